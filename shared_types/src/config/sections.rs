@@ -1,0 +1,257 @@
+//! The sections of [`Config`], one struct per TOML table, and their validation.
+
+use serde::{Deserialize, Serialize};
+
+use super::ConfigError;
+use crate::ipc::PortLimits;
+
+/// The whole configuration of the pipeline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Transport settings.
+    pub ipc: IpcConfig,
+    /// The table.
+    pub table: TableConfig,
+    /// The manipulated object's material and size distribution.
+    pub object: ObjectConfig,
+    /// The physics engine.
+    pub physics: PhysicsConfig,
+    /// The robot.
+    pub robot: RobotConfig,
+    /// The cameras.
+    pub camera: CameraConfig,
+}
+
+/// `[ipc]`: transport settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IpcConfig {
+    /// Prefix of every service and node name.
+    pub service_prefix: String,
+    /// Publishers per service.
+    pub max_publishers: usize,
+    /// Subscribers per service.
+    pub max_subscribers: usize,
+    /// Samples a subscriber buffers.
+    pub subscriber_buffer: usize,
+    /// Nodes per service.
+    pub max_nodes: usize,
+    /// Deadline of every cross-process request (s).
+    pub request_timeout_s: f64,
+    /// Most points of a full cloud.
+    pub max_cloud_points: usize,
+}
+
+/// `[table]`: the table top is the plane z = 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableConfig {
+    /// Centre of the top (m).
+    pub center_xy_m: [f64; 2],
+    /// Size of the top (m).
+    pub size_xy_m: [f64; 2],
+    /// Thickness (m), below z = 0.
+    pub thickness_m: f64,
+    /// Friction coefficient (combined by multiplication).
+    pub friction: f64,
+}
+
+/// `[object]`: material and size distribution of manipulated objects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectConfig {
+    /// Mass (kg).
+    pub mass_kg: f64,
+    /// Friction coefficient (combined by multiplication).
+    pub friction: f64,
+    /// Restitution.
+    pub restitution: f64,
+    /// Smallest cuboid edge (m).
+    pub min_edge_m: f64,
+    /// Largest cuboid edge (m).
+    pub max_edge_m: f64,
+}
+
+/// `[physics]`: the physics engine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsConfig {
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Gravity magnitude (m/s²), along −z.
+    pub gravity_mps2: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Default settle time after a reset (s).
+    pub settle_s: f64,
+    /// Object speed above which an execution is reported as failed (m/s).
+    pub max_object_speed_mps: f64,
+}
+
+/// `[robot]`: the robot model and its palms.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// URDF file; empty for the bundled one.
+    pub urdf_path: String,
+    /// Palm (gel) friction coefficient.
+    pub palm_friction: f64,
+    /// Palm–object normal force above which contact counts as held (N).
+    pub contact_force_threshold_n: f64,
+    /// Right arm home configuration (rad, URDF chain order).
+    pub home_right: [f64; 7],
+    /// Left arm home configuration (rad, URDF chain order).
+    pub home_left: [f64; 7],
+}
+
+/// One camera view around the target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraView {
+    /// Azimuth of the camera around the target, from +x towards +y (deg).
+    pub yaw_deg: f64,
+    /// Elevation of the viewing direction (negative looks down) (deg).
+    pub pitch_deg: f64,
+}
+
+/// `[camera]`: the simulated RGB-D cameras.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Image width (px).
+    pub width_px: usize,
+    /// Image height (px).
+    pub height_px: usize,
+    /// Vertical field of view (deg).
+    pub vfov_deg: f64,
+    /// Point every camera looks at (m).
+    pub target_m: [f64; 3],
+    /// Distance of each camera from the target (m).
+    pub distance_m: f64,
+    /// Depth beyond which nothing is seen (m).
+    pub depth_max_m: f64,
+    /// Whether depth noise is added.
+    pub noise: bool,
+    /// Constant part of the depth noise sigma (m).
+    pub noise_base_m: f64,
+    /// Quadratic part of the depth noise sigma (1/m).
+    pub noise_quad_per_m2: f64,
+    /// Points of the downsampled cloud.
+    pub downsample_points: usize,
+    /// Seed of the depth noise.
+    pub seed: u64,
+    /// The views.
+    pub views: Vec<CameraView>,
+}
+
+fn range<T: PartialOrd + std::fmt::Display + Copy>(key: &str, v: T, lo: T, hi: T) -> Result<(), ConfigError> {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::Range { key: key.to_string(), value: v.to_string(), allowed: format!("allowed [{lo}, {hi}]") })
+    }
+}
+
+fn positive(key: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 && v <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::Range { key: key.to_string(), value: v.to_string(), allowed: format!("allowed (0, {hi}]") })
+    }
+}
+
+fn finite(key: &str, vs: &[f64]) -> Result<(), ConfigError> {
+    match vs.iter().find(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(v) => Err(ConfigError::Range { key: key.to_string(), value: v.to_string(), allowed: "finite".into() }),
+    }
+}
+
+impl Config {
+    /// Checks every value against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let i = &self.ipc;
+        if i.service_prefix.is_empty()
+            || !i.service_prefix.chars().all(|c| c.is_ascii_alphanumeric() || "_-/".contains(c))
+        {
+            return Err(ConfigError::Range {
+                key: "ipc.service_prefix".into(),
+                value: format!("{:?}", i.service_prefix),
+                allowed: "non-empty, letters, digits, '_', '-', '/'".into(),
+            });
+        }
+        range("ipc.max_publishers", i.max_publishers, 1, 64)?;
+        range("ipc.max_subscribers", i.max_subscribers, 1, 64)?;
+        range("ipc.subscriber_buffer", i.subscriber_buffer, 1, 1024)?;
+        range("ipc.max_nodes", i.max_nodes, 2, 256)?;
+        positive("ipc.request_timeout_s", i.request_timeout_s, 3600.0)?;
+        range("ipc.max_cloud_points", i.max_cloud_points, 16, 1 << 20)?;
+
+        let t = &self.table;
+        finite("table.center_xy_m", &t.center_xy_m)?;
+        positive("table.size_xy_m[0]", t.size_xy_m[0], 10.0)?;
+        positive("table.size_xy_m[1]", t.size_xy_m[1], 10.0)?;
+        positive("table.thickness_m", t.thickness_m, 1.0)?;
+        range("table.friction", t.friction, 0.0, 5.0)?;
+
+        let o = &self.object;
+        positive("object.mass_kg", o.mass_kg, 100.0)?;
+        range("object.friction", o.friction, 0.0, 5.0)?;
+        range("object.restitution", o.restitution, 0.0, 1.0)?;
+        positive("object.min_edge_m", o.min_edge_m, 0.3)?;
+        positive("object.max_edge_m", o.max_edge_m, 0.3)?;
+        if o.min_edge_m > o.max_edge_m {
+            return Err(ConfigError::Range {
+                key: "object.min_edge_m".into(),
+                value: o.min_edge_m.to_string(),
+                allowed: format!("allowed (0, object.max_edge_m = {}]", o.max_edge_m),
+            });
+        }
+
+        let p = &self.physics;
+        positive("physics.dt_s", p.dt_s, 0.05)?;
+        range("physics.gravity_mps2", p.gravity_mps2, 0.0, 100.0)?;
+        range("physics.solver_iterations", p.solver_iterations, 1, 100)?;
+        range("physics.settle_s", p.settle_s, 0.0, 10.0)?;
+        positive("physics.max_object_speed_mps", p.max_object_speed_mps, 100.0)?;
+
+        let r = &self.robot;
+        range("robot.palm_friction", r.palm_friction, 0.0, 5.0)?;
+        range("robot.contact_force_threshold_n", r.contact_force_threshold_n, 0.0, 1000.0)?;
+        finite("robot.home_right", &r.home_right)?;
+        finite("robot.home_left", &r.home_left)?;
+
+        let c = &self.camera;
+        range("camera.width_px", c.width_px, 8, 4096)?;
+        range("camera.height_px", c.height_px, 8, 4096)?;
+        range("camera.vfov_deg", c.vfov_deg, 1.0, 170.0)?;
+        finite("camera.target_m", &c.target_m)?;
+        positive("camera.distance_m", c.distance_m, 10.0)?;
+        positive("camera.depth_max_m", c.depth_max_m, 20.0)?;
+        range("camera.noise_base_m", c.noise_base_m, 0.0, 0.1)?;
+        range("camera.noise_quad_per_m2", c.noise_quad_per_m2, 0.0, 0.1)?;
+        range("camera.downsample_points", c.downsample_points, 1, crate::messages::MAX_MODEL_POINTS)?;
+        range("camera.views (count)", c.views.len(), 1, 16)?;
+        for v in &c.views {
+            finite("camera.views.yaw_deg", &[v.yaw_deg])?;
+            range("camera.views.pitch_deg", v.pitch_deg, -89.9, 89.9)?;
+        }
+        Ok(())
+    }
+
+    /// Port limits for every channel.
+    pub fn port_limits(&self) -> PortLimits {
+        PortLimits {
+            max_publishers: self.ipc.max_publishers,
+            max_subscribers: self.ipc.max_subscribers,
+            subscriber_buffer: self.ipc.subscriber_buffer,
+            max_nodes: self.ipc.max_nodes,
+        }
+    }
+
+    /// The request deadline.
+    pub fn request_timeout(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(self.ipc.request_timeout_s)
+    }
+}

@@ -1,0 +1,434 @@
+//! Thin helpers over iceoryx2: a pub/sub service paired with an event service of the same name,
+//! so receivers block in a listener or WaitSet (with a deadline) instead of polling.
+//!
+//! Everything is generic over the iceoryx2 service kind, so tests can use `local::Service` and the
+//! processes `ipc::Service`.
+
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::{Node, NodeView};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use thiserror::Error;
+
+use crate::services::service_name;
+
+/// Failures of the transport layer, each naming the service involved.
+#[derive(Debug, Error)]
+pub enum IpcError {
+    /// The name is not a valid iceoryx2 service name.
+    #[error("invalid service name {name:?}: {detail}")]
+    Name {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A service or port could not be created or opened.
+    #[error("cannot open {what} on service {name:?}: {detail}")]
+    Open {
+        /// Which port.
+        what: &'static str,
+        /// The service.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// Sending failed.
+    #[error("cannot send on service {name:?}: {detail}")]
+    Send {
+        /// The service.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// Receiving failed.
+    #[error("cannot receive on service {name:?}: {detail}")]
+    Receive {
+        /// The service.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// No answer arrived before the deadline.
+    #[error("no message on {name:?} within {timeout:?}")]
+    Timeout {
+        /// The service.
+        name: String,
+        /// The deadline.
+        timeout: Duration,
+    },
+    /// The process was asked to stop (Ctrl-C, SIGTERM) while waiting.
+    #[error("interrupted while waiting on {name:?}")]
+    Interrupted {
+        /// The service.
+        name: String,
+    },
+}
+
+/// Port limits raised above iceoryx2's defaults (DESIGN §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PortLimits {
+    /// Publishers per service.
+    pub max_publishers: usize,
+    /// Subscribers per service.
+    pub max_subscribers: usize,
+    /// Samples a subscriber buffers.
+    pub subscriber_buffer: usize,
+    /// Nodes per service.
+    pub max_nodes: usize,
+}
+
+impl Default for PortLimits {
+    fn default() -> Self {
+        PortLimits { max_publishers: 8, max_subscribers: 8, subscriber_buffer: 8, max_nodes: 16 }
+    }
+}
+
+fn open_err(what: &'static str, name: &str, e: impl Debug) -> IpcError {
+    IpcError::Open { what, name: name.to_string(), detail: format!("{e:?}") }
+}
+
+/// The sending side of a channel: a publisher and a notifier on the service's event.
+pub struct Outbox<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> {
+    name: String,
+    /// The publisher (for zero-copy loans).
+    pub publisher: Publisher<S, P, H>,
+    notifier: Notifier<S>,
+}
+
+/// The receiving side of a channel: a subscriber and a listener on the service's event.
+pub struct Inbox<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> {
+    name: String,
+    /// The subscriber.
+    pub subscriber: Subscriber<S, P, H>,
+    /// The listener (attach it to a WaitSet to multiplex several inboxes).
+    pub listener: Listener<S>,
+}
+
+fn event_ports<S: Service>(
+    node: &Node<S>,
+    name: &str,
+    limits: &PortLimits,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<S>, IpcError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(limits.max_publishers)
+        .max_listeners(limits.max_subscribers)
+        .max_nodes(limits.max_nodes)
+        .open_or_create()
+        .map_err(|e| open_err("event service", name, e))
+}
+
+impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static> Outbox<S, T, ()> {
+    /// Opens (or creates) a fixed-size channel for sending.
+    pub fn fixed(node: &Node<S>, name: &str, limits: &PortLimits) -> Result<Self, IpcError> {
+        let service = node
+            .service_builder(&service_name(name)?)
+            .publish_subscribe::<T>()
+            .max_publishers(limits.max_publishers)
+            .max_subscribers(limits.max_subscribers)
+            .subscriber_max_buffer_size(limits.subscriber_buffer)
+            .max_nodes(limits.max_nodes)
+            .history_size(0)
+            .open_or_create()
+            .map_err(|e| open_err("pub/sub service", name, e))?;
+        let publisher = service.publisher_builder().create().map_err(|e| open_err("publisher", name, e))?;
+        let notifier = event_ports(node, name, limits)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| open_err("notifier", name, e))?;
+        Ok(Outbox { name: name.to_string(), publisher, notifier })
+    }
+
+    /// Sends a copy of `value` and wakes the receivers.
+    pub fn send(&self, value: T) -> Result<(), IpcError> {
+        self.publisher
+            .send_copy(value)
+            .map_err(|e| IpcError::Send { name: self.name.clone(), detail: format!("{e:?}") })?;
+        self.notify()
+    }
+}
+
+impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Default + ZeroCopySend + 'static>
+    Outbox<S, [T], H>
+{
+    /// Opens (or creates) a slice channel with user header `H`; the publisher starts with room for
+    /// `initial_len` elements and grows (power of two) when a longer slice is loaned.
+    pub fn slice(node: &Node<S>, name: &str, limits: &PortLimits, initial_len: usize) -> Result<Self, IpcError> {
+        let service = node
+            .service_builder(&service_name(name)?)
+            .publish_subscribe::<[T]>()
+            .user_header::<H>()
+            .max_publishers(limits.max_publishers)
+            .max_subscribers(limits.max_subscribers)
+            .subscriber_max_buffer_size(limits.subscriber_buffer)
+            .max_nodes(limits.max_nodes)
+            .history_size(0)
+            .open_or_create()
+            .map_err(|e| open_err("pub/sub service", name, e))?;
+        let publisher = service
+            .publisher_builder()
+            .initial_max_slice_len(initial_len.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| open_err("publisher", name, e))?;
+        let notifier = event_ports(node, name, limits)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| open_err("notifier", name, e))?;
+        Ok(Outbox { name: name.to_string(), publisher, notifier })
+    }
+
+    /// Loans `len` elements in shared memory, fills them with `fill(i)`, sets the header (its
+    /// send time stamped by `stamp` right before sending) and wakes the receivers.
+    pub fn send_with(
+        &self,
+        len: usize,
+        header: H,
+        stamp: impl FnOnce(&mut H),
+        fill: impl FnMut(usize) -> T,
+    ) -> Result<(), IpcError> {
+        let err = |e: &dyn Debug| IpcError::Send { name: self.name.clone(), detail: format!("{e:?}") };
+        let mut sample = self.publisher.loan_slice_uninit(len).map_err(|e| err(&e))?;
+        *sample.user_header_mut() = header;
+        let mut sample = sample.write_from_fn(fill);
+        stamp(sample.user_header_mut());
+        sample.send().map_err(|e| err(&e))?;
+        self.notify()
+    }
+
+    /// Copies `items` into shared memory and sends them, see [`Outbox::send_with`].
+    pub fn send_slice(&self, header: H, stamp: impl FnOnce(&mut H), items: &[T]) -> Result<(), IpcError> {
+        self.send_with(items.len(), header, stamp, |i| items[i])
+    }
+}
+
+impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> Outbox<S, P, H> {
+    /// Wakes every listener of the channel.
+    pub fn notify(&self) -> Result<(), IpcError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| IpcError::Send { name: self.name.clone(), detail: format!("notify: {e:?}") })
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static> Inbox<S, T, ()> {
+    /// Opens (or creates) a fixed-size channel for receiving.
+    pub fn fixed(node: &Node<S>, name: &str, limits: &PortLimits) -> Result<Self, IpcError> {
+        let service = node
+            .service_builder(&service_name(name)?)
+            .publish_subscribe::<T>()
+            .max_publishers(limits.max_publishers)
+            .max_subscribers(limits.max_subscribers)
+            .subscriber_max_buffer_size(limits.subscriber_buffer)
+            .max_nodes(limits.max_nodes)
+            .history_size(0)
+            .open_or_create()
+            .map_err(|e| open_err("pub/sub service", name, e))?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(limits.subscriber_buffer)
+            .create()
+            .map_err(|e| open_err("subscriber", name, e))?;
+        let listener = event_ports(node, name, limits)?
+            .listener_builder()
+            .create()
+            .map_err(|e| open_err("listener", name, e))?;
+        Ok(Inbox { name: name.to_string(), subscriber, listener })
+    }
+
+    /// Takes the next sample if one is there.
+    pub fn try_receive(&self) -> Result<Option<Sample<S, T, ()>>, IpcError> {
+        self.subscriber
+            .receive()
+            .map_err(|e| IpcError::Receive { name: self.name.clone(), detail: format!("{e:?}") })
+    }
+
+    /// Waits until a sample for which `accept` returns `Some` arrives, or the deadline passes;
+    /// samples `accept` rejects are dropped.
+    pub fn wait_for<R>(
+        &self,
+        timeout: Duration,
+        accept: impl FnMut(&Sample<S, T, ()>) -> Option<R>,
+    ) -> Result<R, IpcError> {
+        self.wait_with(timeout, || self.try_receive(), accept)
+    }
+}
+
+impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + ZeroCopySend + 'static> Inbox<S, [T], H> {
+    /// Opens (or creates) a slice channel with user header `H` for receiving.
+    pub fn slice(node: &Node<S>, name: &str, limits: &PortLimits) -> Result<Self, IpcError> {
+        let service = node
+            .service_builder(&service_name(name)?)
+            .publish_subscribe::<[T]>()
+            .user_header::<H>()
+            .max_publishers(limits.max_publishers)
+            .max_subscribers(limits.max_subscribers)
+            .subscriber_max_buffer_size(limits.subscriber_buffer)
+            .max_nodes(limits.max_nodes)
+            .history_size(0)
+            .open_or_create()
+            .map_err(|e| open_err("pub/sub service", name, e))?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(limits.subscriber_buffer)
+            .create()
+            .map_err(|e| open_err("subscriber", name, e))?;
+        let listener = event_ports(node, name, limits)?
+            .listener_builder()
+            .create()
+            .map_err(|e| open_err("listener", name, e))?;
+        Ok(Inbox { name: name.to_string(), subscriber, listener })
+    }
+
+    /// Takes the next sample if one is there.
+    pub fn try_receive(&self) -> Result<Option<Sample<S, [T], H>>, IpcError> {
+        self.subscriber
+            .receive()
+            .map_err(|e| IpcError::Receive { name: self.name.clone(), detail: format!("{e:?}") })
+    }
+
+    /// Waits until a sample for which `accept` returns `Some` arrives, or the deadline passes;
+    /// samples `accept` rejects are dropped.
+    pub fn wait_for<R>(
+        &self,
+        timeout: Duration,
+        accept: impl FnMut(&Sample<S, [T], H>) -> Option<R>,
+    ) -> Result<R, IpcError> {
+        self.wait_with(timeout, || self.try_receive(), accept)
+    }
+}
+
+impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> Inbox<S, P, H> {
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Waits (blocking on the event, not spinning) until `recv` yields a sample for which
+    /// `accept` returns `Some`, or the deadline passes. Samples `accept` rejects are dropped.
+    fn wait_with<Smp, R>(
+        &self,
+        timeout: Duration,
+        recv: impl Fn() -> Result<Option<Smp>, IpcError>,
+        mut accept: impl FnMut(&Smp) -> Option<R>,
+    ) -> Result<R, IpcError> {
+        let start = Instant::now();
+        loop {
+            while let Some(sample) = recv()? {
+                if let Some(r) = accept(&sample) {
+                    return Ok(r);
+                }
+            }
+            let elapsed = start.elapsed();
+            if elapsed >= timeout {
+                return Err(IpcError::Timeout { name: self.name.clone(), timeout });
+            }
+            // Wake at least every 50 ms so a lost wake-up can't stall us past the deadline.
+            let slice = (timeout - elapsed).min(Duration::from_millis(50));
+            self.listener
+                .timed_wait(|_| {}, slice)
+                .map_err(|_| IpcError::Interrupted { name: self.name.clone() })?;
+        }
+    }
+
+    /// Drains pending wake-ups of the listener (call after handling an event in a WaitSet).
+    pub fn drain_events(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+}
+
+/// Creates a node named `name` (for finding processes of a pipeline by name).
+pub fn create_node<S: Service>(name: &str) -> Result<Node<S>, IpcError> {
+    let node_name = NodeName::new(name).map_err(|e| open_err("node", name, e))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<S>()
+        .map_err(|e| open_err("node", name, e))
+}
+
+/// Names of the alive nodes whose name starts with `prefix`, and removes the stale resources of
+/// dead nodes (of any pipeline). Returns (alive names, dead nodes cleaned).
+pub fn scan_nodes<S: Service>(prefix: &str) -> (Vec<String>, usize) {
+    let mut alive = Vec::new();
+    let mut dead = Vec::new();
+    let config = Config::global_config();
+    let _ = Node::<S>::list(config, |state| {
+        match state {
+            NodeState::Alive(view) => {
+                if let Some(details) = view.details() {
+                    let name = details.name().to_string();
+                    if name.starts_with(prefix) {
+                        alive.push(name);
+                    }
+                }
+            }
+            NodeState::Dead(view) => dead.push(view),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    });
+    let mut cleaned = 0;
+    for view in dead {
+        if view.try_remove_stale_resources().is_ok() {
+            cleaned += 1;
+        }
+    }
+    (alive, cleaned)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::{CloudHeader, MsgHeader, Point3f};
+
+    fn unique(tag: &str) -> String {
+        format!("rpo_test_{}_{}_{}", tag, std::process::id(), crate::clock::monotonic_ns())
+    }
+
+    #[test]
+    fn fixed_channel_delivers_and_times_out() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let name = unique("fixed");
+        let limits = PortLimits::default();
+        let rx = Inbox::<local::Service, MsgHeader, ()>::fixed(&node, &name, &limits).unwrap();
+        let tx = Outbox::<local::Service, MsgHeader, ()>::fixed(&node, &name, &limits).unwrap();
+        tx.send(MsgHeader::new(42, 1)).unwrap();
+        let got = rx.wait_for(Duration::from_secs(1), |s| Some(**s)).unwrap();
+        assert_eq!(got.trace_id, 42);
+        let err = rx.wait_for(Duration::from_millis(30), |s| Some(**s)).unwrap_err();
+        assert!(matches!(err, IpcError::Timeout { .. }));
+    }
+
+    #[test]
+    fn slice_channel_grows_past_its_initial_length() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let name = unique("slice");
+        let limits = PortLimits::default();
+        let rx = Inbox::<local::Service, [Point3f], CloudHeader>::slice(&node, &name, &limits).unwrap();
+        let tx = Outbox::<local::Service, [Point3f], CloudHeader>::slice(&node, &name, &limits, 4).unwrap();
+        for n in [3usize, 100, 5000] {
+            let header = CloudHeader { header: MsgHeader::new(7, n as u64), n_sampled: n as u32, ..Default::default() };
+            tx.send_with(n, header, |h| h.header.stamp(), |i| Point3f::new(i as f32, 0.0, 0.0)).unwrap();
+            let (len, last, hdr) = rx
+                .wait_for(Duration::from_secs(1), |s| Some((s.payload().len(), s.payload()[n - 1].x, *s.user_header())))
+                .unwrap();
+            assert_eq!(len, n);
+            assert_eq!(last, (n - 1) as f32);
+            assert_eq!(hdr.header.seq, n as u64);
+        }
+    }
+}

@@ -1,0 +1,16 @@
+//! Vocabulary shared by every process of the pipeline: the zero-copy messages, service names,
+//! clocks, poses and shapes, the world configuration, and thin iceoryx2 channel helpers.
+#![warn(missing_docs)]
+
+pub mod clock;
+pub mod config;
+pub mod convert;
+pub mod ipc;
+pub mod messages;
+pub mod pose;
+pub mod services;
+pub mod shape;
+pub mod validate;
+
+pub use pose::Pose7;
+pub use shape::ObjectShape;

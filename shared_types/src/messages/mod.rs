@@ -1,0 +1,47 @@
+//! The zero-copy messages of the pipeline (DESIGN §3). All are `#[repr(C)]`, self-contained
+//! (no pointers), with an explicit versioned type name. Variable-size data travels as a slice
+//! payload beside a fixed-size user header.
+
+mod cloud;
+mod execute;
+mod header;
+mod register;
+mod reset;
+mod sample;
+mod scene;
+mod text;
+mod worker;
+
+pub use cloud::{CloudHeader, Point3f};
+pub use execute::{ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, ARM_DOF};
+pub use header::MsgHeader;
+pub use register::{MaskedPoint, RegisterRequestHeader, RegisterResult};
+pub use reset::{ResetRequest, ResetResult};
+pub use sample::{Candidate, CandidatesHeader, SampleRequestHeader, SkillKind, MAX_MODEL_POINTS};
+pub use scene::{BodyDesc, BodyShapeKind, SceneState, ShapeDesc, MAX_SCENE_BODIES};
+pub use text::FixedText;
+pub use worker::{WorkerHello, WorkerKind};
+
+/// Outcome code carried by every reply.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// The request was served.
+    Ok = 0,
+    /// The request was malformed; the reply's text says why.
+    Rejected = 1,
+    /// The request was valid but the work failed; the reply's text says why.
+    Failed = 2,
+}
+
+impl Status {
+    /// Decodes a wire code.
+    pub fn from_code(code: u32) -> Option<Status> {
+        match code {
+            0 => Some(Status::Ok),
+            1 => Some(Status::Rejected),
+            2 => Some(Status::Failed),
+            _ => None,
+        }
+    }
+}

@@ -2,6 +2,7 @@
 //! clocks, poses and shapes, the world configuration, and thin iceoryx2 channel helpers.
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod clock;
 pub mod config;
 pub mod convert;

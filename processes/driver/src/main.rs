@@ -1,1 +1,240 @@
-fn main(){}
+//! `rpo`: the command-line driver of the pipeline.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use driver::latency::{self, Mode};
+use driver::pipeline::{self, ensure_running};
+use driver::shape_args::ShapeArgs;
+use driver::world_client::WorldClient;
+use iceoryx2::prelude::ipc;
+use serde_json::json;
+use shared_types::Pose7;
+use shared_types::cli::{ConfigArgs, init_tracing};
+use shared_types::ipc::{create_node, scan_nodes};
+use shared_types::services::ServiceNames;
+
+#[derive(Parser)]
+#[command(name = "rpo", version, about = "Plan and execute pointcloud-based dexterous manipulation (pull / grasp-reorient / push) with learned samplers")]
+struct Cli {
+    #[command(flatten)]
+    config: ConfigArgs,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Object and scene tools.
+    #[command(subcommand)]
+    Scene(SceneCommand),
+    /// Camera tools.
+    #[command(subcommand)]
+    Camera(CameraCommand),
+    /// Show which processes of the pipeline (under the configured prefix) are running.
+    Status,
+    /// Remove stale iceoryx2 resources left by dead processes.
+    Cleanup,
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Print an object's stable resting poses on the table as JSON, most probable first.
+    StablePoses {
+        #[command(flatten)]
+        shape: ShapeArgs,
+    },
+}
+
+#[derive(Subcommand)]
+enum CameraCommand {
+    /// Reset the scene with an object at a pose, let it settle, and write the camera's cloud of it
+    /// (through the real simulator and camera processes, launched if none are running).
+    Capture {
+        #[command(flatten)]
+        shape: ShapeArgs,
+        /// Start pose, e.g. '{"pos":[0.4,0,0.03],"quat_xyzw":[0,0,0,1]}'.
+        #[arg(long, value_name = "JSON")]
+        pose_json: String,
+        /// Output PLY file.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Write the full fused cloud instead of the downsampled one.
+        #[arg(long)]
+        full: bool,
+        /// Settle time under gravity (s); default physics.settle_s.
+        #[arg(long)]
+        settle_s: Option<f64>,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// One-way PointCloud latency between two processes: iceoryx2 (wait and spin) vs a Unix socket.
+    Latency {
+        /// Cloud sizes in points.
+        #[arg(long, value_delimiter = ',', default_value = "100,1000,4096,16384,65536")]
+        sizes: Vec<usize>,
+        /// Measured messages per cell.
+        #[arg(long, default_value_t = 10_000)]
+        messages: u64,
+        /// Unmeasured warm-up messages per cell.
+        #[arg(long, default_value_t = 1_000)]
+        warmup: u64,
+        /// Transports to measure.
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "iox-wait,iox-spin,uds")]
+        modes: Vec<Mode>,
+        /// Write the results as JSON here too.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// (internal) The sending side of `bench latency`.
+    #[command(hide = true)]
+    LatencyPeer {
+        #[arg(long, value_enum)]
+        mode: Mode,
+        #[arg(long)]
+        points: usize,
+        #[arg(long)]
+        messages: u64,
+        #[arg(long)]
+        endpoint: String,
+    },
+}
+
+/// An error in what the user gave us (exit code 2), as opposed to a failure while working (1).
+#[derive(Debug)]
+struct InputError(String);
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+fn input(msg: impl Into<String>) -> anyhow::Error {
+    InputError(msg.into()).into()
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_tracing();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<InputError>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Bench(BenchCommand::LatencyPeer { mode, points, messages, endpoint }) => {
+            latency::peer(mode, points, messages, &endpoint)
+        }
+        Command::Bench(BenchCommand::Latency { sizes, messages, warmup, modes, out }) => {
+            if sizes.is_empty() || sizes.iter().any(|s| *s == 0 || *s > 1 << 20) {
+                return Err(input("--sizes must be between 1 and 1048576 points"));
+            }
+            if messages == 0 {
+                return Err(input("--messages must be at least 1"));
+            }
+            let settings = latency::Settings { sizes, messages, warmup, modes };
+            eprintln!("latency: {} measured + {} warm-up messages per cell", settings.messages, settings.warmup);
+            let cells = latency::run(&settings)?;
+            latency::print_table(&cells);
+            if let Some(out) = out {
+                let doc = json!({"settings": settings, "cells": cells, "ratios": latency::ratios(&cells)});
+                std::fs::write(&out, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", out.display()))?;
+                eprintln!("wrote {}", out.display());
+            }
+            Ok(())
+        }
+        command => {
+            let config = cli.config.load().map_err(|e| input(e.to_string()))?;
+            run_with_config(command, &cli.config, &config)
+        }
+    }
+}
+
+fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_types::config::Config) -> Result<()> {
+    let names = ServiceNames::new(&config.ipc.service_prefix);
+    match command {
+        Command::Scene(SceneCommand::StablePoses { shape }) => {
+            let shape = shape.to_shape().map_err(input)?;
+            let poses: Vec<_> = simulator::stable_poses(&shape)
+                .into_iter()
+                .map(|p| {
+                    let pose = Pose7::from_isometry(&p.pose);
+                    json!({"pos": pose.pos, "quat_xyzw": pose.quat_xyzw, "probability": p.probability})
+                })
+                .collect();
+            println!("{}", serde_json::to_string_pretty(&poses)?);
+            Ok(())
+        }
+        Command::Camera(CameraCommand::Capture { shape, pose_json, out, full, settle_s }) => {
+            let shape = shape.to_shape().map_err(input)?;
+            let pose: Pose7 = serde_json::from_str(&pose_json).map_err(|e| input(format!("--pose-json: {e}")))?;
+            pose.validate("--pose-json").map_err(|e| input(e.to_string()))?;
+            let settle_s = settle_s.unwrap_or(config.physics.settle_s);
+            if !(0.0..=10.0).contains(&settle_s) {
+                return Err(input("--settle-s must be within [0, 10]"));
+            }
+            let mut launched = ensure_running(&names, config_args, &["simulator", "camera"], Duration::from_secs(60))?;
+            if !launched.names().is_empty() {
+                eprintln!("started {} (logs in {})", launched.names().join(", "), launched.log_dir.as_ref().map(|d| d.display().to_string()).unwrap_or_default());
+            }
+            let node = create_node::<ipc::Service>(&names.node_name(&format!("rpo-{}", std::process::id())))?;
+            let mut client = WorldClient::open(&node, &names, config)?;
+            let captured = client.reset_and_capture(&shape, &pose, settle_s)?;
+            let points = if full { &captured.full } else { &captured.sampled };
+            camera::write_ply(&out, points).with_context(|| format!("writing {}", out.display()))?;
+            let settled = Pose7::from_isometry(&captured.settled);
+            println!(
+                "{}",
+                json!({
+                    "out": out.display().to_string(),
+                    "points": points.len(),
+                    "full_points": captured.full.len(),
+                    "settled_pose": {"pos": settled.pos, "quat_xyzw": settled.quat_xyzw},
+                    "moved_m": captured.moved_m,
+                    "rotated_rad": captured.rotated_rad,
+                    "render_ms": captured.render_ns as f64 / 1e6,
+                    "end_to_end_ms": captured.end_to_end_ns as f64 / 1e6,
+                })
+            );
+            drop(node);
+            launched.stop();
+            Ok(())
+        }
+        Command::Status => {
+            let processes = ["simulator", "camera", "planner", "sampler", "registration"];
+            let (alive, cleaned) = scan_nodes::<ipc::Service>(&format!("{}/", names.prefix()));
+            let status: serde_json::Map<String, serde_json::Value> = processes
+                .iter()
+                .map(|p| {
+                    let n = alive.iter().filter(|a| a.starts_with(&names.node_name(p))).count();
+                    (p.to_string(), json!(n))
+                })
+                .collect();
+            println!("{}", json!({"prefix": names.prefix(), "running": status, "dead_nodes_cleaned": cleaned}));
+            Ok(())
+        }
+        Command::Cleanup => {
+            let (_, cleaned) = scan_nodes::<ipc::Service>("");
+            println!("removed stale resources of {cleaned} dead node(s)");
+            let _ = pipeline::bin_dir();
+            Ok(())
+        }
+        Command::Bench(_) => Err(anyhow::anyhow!("benchmarks run without a pipeline configuration")),
+    }
+}

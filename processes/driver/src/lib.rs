@@ -1,0 +1,8 @@
+//! The user-facing driver `rpo`: scene tools, cloud capture through the real processes, latency
+//! benchmarks, and (later) data generation, planning problems and evaluation.
+#![warn(missing_docs)]
+
+pub mod latency;
+pub mod pipeline;
+pub mod shape_args;
+pub mod world_client;

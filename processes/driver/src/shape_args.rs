@@ -1,0 +1,47 @@
+//! Object shape arguments shared by the subcommands (`--shape cuboid --dims X Y Z`, ...).
+
+use shared_types::ObjectShape;
+
+/// The kinds of object shape on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShapeKind {
+    /// A box: needs `--dims X Y Z`.
+    Cuboid,
+    /// A cylinder along its z axis: needs `--radius R --height H`.
+    Cylinder,
+}
+
+/// `--shape` and its size arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ShapeArgs {
+    /// Object shape.
+    #[arg(long, value_enum, default_value = "cuboid")]
+    pub shape: ShapeKind,
+    /// Cuboid full extents along its x, y, z axes (m).
+    #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true)]
+    pub dims: Option<Vec<f64>>,
+    /// Cylinder radius (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub radius: Option<f64>,
+    /// Cylinder height (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub height: Option<f64>,
+}
+
+impl ShapeArgs {
+    /// The validated shape, or a one-line reason.
+    pub fn to_shape(&self) -> Result<ObjectShape, String> {
+        let shape = match self.shape {
+            ShapeKind::Cuboid => {
+                let dims = self.dims.as_ref().ok_or("--shape cuboid needs --dims X Y Z")?;
+                ObjectShape::Cuboid { dims: [dims[0], dims[1], dims[2]] }
+            }
+            ShapeKind::Cylinder => ObjectShape::Cylinder {
+                radius: self.radius.ok_or("--shape cylinder needs --radius R")?,
+                height: self.height.ok_or("--shape cylinder needs --height H")?,
+            },
+        };
+        shape.validate().map_err(|e| e.to_string())?;
+        Ok(shape)
+    }
+}

@@ -1,0 +1,116 @@
+//! Client side of the world processes: reset a scene on the simulator and receive the camera's
+//! cloud of it, matched by trace id, each wait with a deadline.
+
+use std::time::Duration;
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::Service;
+use nalgebra::Isometry3;
+use shared_types::ipc::{Inbox, IpcError, Outbox};
+use shared_types::messages::{
+    CloudHeader, MsgHeader, Point3f, ResetRequest, ResetResult, ShapeDesc, Status,
+};
+use shared_types::services::ServiceNames;
+use shared_types::{ObjectShape, Pose7};
+use thiserror::Error;
+
+/// Failures of a world request.
+#[derive(Debug, Error)]
+pub enum WorldError {
+    /// Transport failure or deadline.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The simulator refused or failed the request.
+    #[error("simulator: {0}")]
+    Simulator(String),
+    /// A received message failed validation.
+    #[error("invalid message from {from}: {detail}")]
+    Invalid {
+        /// Which process sent it.
+        from: &'static str,
+        /// What is wrong.
+        detail: String,
+    },
+}
+
+/// The settled scene and the camera's view of it.
+#[derive(Debug, Clone)]
+pub struct Captured {
+    /// Object pose after settling.
+    pub settled: Isometry3<f64>,
+    /// How far it moved while settling (m).
+    pub moved_m: f64,
+    /// How far it rotated while settling (rad).
+    pub rotated_rad: f64,
+    /// Downsampled cloud (model input).
+    pub sampled: Vec<Point3f>,
+    /// Full fused cloud.
+    pub full: Vec<Point3f>,
+    /// Camera render + fusion time (ns).
+    pub render_ns: u64,
+    /// From the reset request's birth to the cloud's arrival (ns).
+    pub end_to_end_ns: u64,
+}
+
+/// Ports to the simulator and camera.
+pub struct WorldClient<S: Service> {
+    reset_tx: Outbox<S, ResetRequest, ()>,
+    reset_rx: Inbox<S, ResetResult, ()>,
+    cloud_rx: Inbox<S, [Point3f], CloudHeader>,
+    timeout: Duration,
+    seq: u64,
+    trace_base: u64,
+}
+
+impl<S: Service> WorldClient<S> {
+    /// Opens the ports (subscribing before anything is sent, so no reply can be missed).
+    pub fn open(node: &Node<S>, names: &ServiceNames, config: &shared_types::config::Config) -> Result<Self, IpcError> {
+        let limits = config.port_limits();
+        Ok(WorldClient {
+            cloud_rx: Inbox::slice(node, &names.cloud(), &limits)?,
+            reset_rx: Inbox::fixed(node, &names.reset_result(), &limits)?,
+            reset_tx: Outbox::fixed(node, &names.reset_request(), &limits)?,
+            timeout: config.request_timeout(),
+            seq: 0,
+            trace_base: ((std::process::id() as u64) << 32) ^ shared_types::clock::monotonic_ns(),
+        })
+    }
+
+    /// Resets the scene with `shape` at `pose`, lets it settle for `settle_s`, and waits for the
+    /// camera's cloud of the settled scene.
+    pub fn reset_and_capture(&mut self, shape: &ObjectShape, pose: &Pose7, settle_s: f64) -> Result<Captured, WorldError> {
+        self.seq += 1;
+        let header = MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq);
+        let request = ResetRequest { header, shape: ShapeDesc::from_shape(shape), pose: *pose, settle_s };
+        self.reset_tx.send(request)?;
+        let result = self.reset_rx.wait_for(self.timeout, |s| {
+            (s.header.trace_id == header.trace_id && s.header.seq == header.seq).then_some(**s)
+        })?;
+        match Status::from_code(result.status) {
+            Some(Status::Ok) => {}
+            Some(_) => return Err(WorldError::Simulator(result.reason.as_str().to_string())),
+            None => {
+                return Err(WorldError::Invalid { from: "simulator", detail: format!("status code {}", result.status) });
+            }
+        }
+        result
+            .settled_pose
+            .validate("reset.settled_pose")
+            .map_err(|e| WorldError::Invalid { from: "simulator", detail: e.to_string() })?;
+        let (hdr, points) = self.cloud_rx.wait_for(self.timeout, |s| {
+            (s.user_header().header.trace_id == header.trace_id).then(|| (*s.user_header(), s.payload().to_vec()))
+        })?;
+        hdr.validate(&points).map_err(|e| WorldError::Invalid { from: "camera", detail: e.to_string() })?;
+        let end_to_end_ns = shared_types::clock::monotonic_ns().saturating_sub(header.t_origin_ns);
+        let n = hdr.n_sampled as usize;
+        Ok(Captured {
+            settled: result.settled_pose.to_isometry(),
+            moved_m: result.moved_m,
+            rotated_rad: result.rotated_rad,
+            sampled: points[..n].to_vec(),
+            full: points[n..].to_vec(),
+            render_ns: hdr.render_ns,
+            end_to_end_ns,
+        })
+    }
+}

@@ -59,15 +59,19 @@ enum CameraCommand {
     Capture {
         #[command(flatten)]
         shape: ShapeArgs,
-        /// Start pose, e.g. '{"pos":[0.4,0,0.03],"quat_xyzw":[0,0,0,1]}'.
+        /// Start pose, e.g. '{"pos":[0.4,0,0.03],"quat_xyzw":[0,0,0,1]}'; default: the object's
+        /// most probable stable pose below the camera target.
         #[arg(long, value_name = "JSON")]
-        pose_json: String,
+        pose_json: Option<String>,
         /// Output PLY file.
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
         /// Write the full fused cloud instead of the downsampled one.
         #[arg(long)]
         full: bool,
+        /// Also write the full fused cloud to this file.
+        #[arg(long, value_name = "FILE")]
+        out_full: Option<PathBuf>,
         /// Settle time under gravity (s); default physics.settle_s.
         #[arg(long)]
         settle_s: Option<f64>,
@@ -166,6 +170,14 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// The most probable stable pose of `shape`, moved below the camera target.
+fn default_pose(shape: &shared_types::ObjectShape, config: &shared_types::config::Config) -> Pose7 {
+    let mut pose = simulator::stable_poses(shape).first().map(|p| Pose7::from_isometry(&p.pose)).unwrap_or_default();
+    pose.pos[0] = config.camera.target_m[0];
+    pose.pos[1] = config.camera.target_m[1];
+    pose
+}
+
 fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_types::config::Config) -> Result<()> {
     let names = ServiceNames::new(&config.ipc.service_prefix);
     match command {
@@ -181,10 +193,16 @@ fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_t
             println!("{}", serde_json::to_string_pretty(&poses)?);
             Ok(())
         }
-        Command::Camera(CameraCommand::Capture { shape, pose_json, out, full, settle_s }) => {
+        Command::Camera(CameraCommand::Capture { shape, pose_json, out, full, out_full, settle_s }) => {
             let shape = shape.to_shape().map_err(input)?;
-            let pose: Pose7 = serde_json::from_str(&pose_json).map_err(|e| input(format!("--pose-json: {e}")))?;
-            pose.validate("--pose-json").map_err(|e| input(e.to_string()))?;
+            let pose = match pose_json {
+                Some(text) => {
+                    let pose: Pose7 = serde_json::from_str(&text).map_err(|e| input(format!("--pose-json: {e}")))?;
+                    pose.validate("--pose-json").map_err(|e| input(e.to_string()))?;
+                    pose
+                }
+                None => default_pose(&shape, config),
+            };
             let settle_s = settle_s.unwrap_or(config.physics.settle_s);
             if !(0.0..=10.0).contains(&settle_s) {
                 return Err(input("--settle-s must be within [0, 10]"));
@@ -198,6 +216,9 @@ fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_t
             let captured = client.reset_and_capture(&shape, &pose, settle_s)?;
             let points = if full { &captured.full } else { &captured.sampled };
             camera::write_ply(&out, points).with_context(|| format!("writing {}", out.display()))?;
+            if let Some(path) = &out_full {
+                camera::write_ply(path, &captured.full).with_context(|| format!("writing {}", path.display()))?;
+            }
             let settled = Pose7::from_isometry(&captured.settled);
             println!(
                 "{}",

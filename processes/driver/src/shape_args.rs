@@ -5,7 +5,7 @@ use shared_types::ObjectShape;
 /// The kinds of object shape on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ShapeKind {
-    /// A box: needs `--dims X Y Z`.
+    /// A box of `--dims X Y Z`.
     Cuboid,
     /// A cylinder along its z axis: needs `--radius R --height H`.
     Cylinder,
@@ -18,8 +18,9 @@ pub struct ShapeArgs {
     #[arg(long, value_enum, default_value = "cuboid")]
     pub shape: ShapeKind,
     /// Cuboid full extents along its x, y, z axes (m).
-    #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true)]
-    pub dims: Option<Vec<f64>>,
+    #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true,
+          default_values_t = [0.1, 0.06, 0.05])]
+    pub dims: Vec<f64>,
     /// Cylinder radius (m).
     #[arg(long, allow_negative_numbers = true)]
     pub radius: Option<f64>,
@@ -33,8 +34,8 @@ impl ShapeArgs {
     pub fn to_shape(&self) -> Result<ObjectShape, String> {
         let shape = match self.shape {
             ShapeKind::Cuboid => {
-                let dims = self.dims.as_ref().ok_or("--shape cuboid needs --dims X Y Z")?;
-                ObjectShape::Cuboid { dims: [dims[0], dims[1], dims[2]] }
+                let [x, y, z] = self.dims[..] else { return Err("--dims needs three values X Y Z".into()) };
+                ObjectShape::Cuboid { dims: [x, y, z] }
             }
             ShapeKind::Cylinder => ObjectShape::Cylinder {
                 radius: self.radius.ok_or("--shape cylinder needs --radius R")?,

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Runs the whole test suite: builds every binary (integration tests launch them as real
+# processes), then runs unit and integration tests with cargo-nextest (cargo test if absent).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --workspace --bins
+if cargo nextest --version >/dev/null 2>&1; then
+  cargo nextest run --workspace --no-fail-fast "$@"
+else
+  cargo test --workspace --no-fail-fast "$@"
+fi

@@ -1,0 +1,5 @@
+//! The planner's library: the robot model (kinematics, IK, collision geometry), the skills'
+//! motion planning and feasibility checks. Used by the planner process and by data generation.
+#![warn(missing_docs)]
+
+pub mod robot;

@@ -1,0 +1,286 @@
+//! Loading the two arm chains and their collision geometry from the URDF.
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use thiserror::Error;
+
+use super::chain::{ArmChain, ChainJoint, LinkGeometry, LinkShape};
+use super::{DOF, Joints};
+
+/// Which arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Arm {
+    /// The right arm (y < 0 side).
+    Right,
+    /// The left arm (y > 0 side).
+    Left,
+}
+
+impl Arm {
+    /// The URDF name suffix.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Arm::Right => "r",
+            Arm::Left => "l",
+        }
+    }
+
+    /// Parses `right` / `left`.
+    pub fn from_name(name: &str) -> Option<Arm> {
+        match name {
+            "right" => Some(Arm::Right),
+            "left" => Some(Arm::Left),
+            _ => None,
+        }
+    }
+
+    /// The other arm.
+    pub fn other(self) -> Arm {
+        match self {
+            Arm::Right => Arm::Left,
+            Arm::Left => Arm::Right,
+        }
+    }
+}
+
+/// Why the robot model could not be built.
+#[derive(Debug, Error)]
+pub enum RobotError {
+    /// The URDF does not parse.
+    #[error("invalid URDF: {0}")]
+    Urdf(String),
+    /// A link or joint the model needs is missing.
+    #[error("URDF has no {kind} named {name:?}")]
+    Missing {
+        /// "joint" or "link".
+        kind: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// A joint is not of the expected type or has bad limits.
+    #[error("URDF joint {name:?}: {reason}")]
+    BadJoint {
+        /// The joint.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// The joint names of one arm in chain order.
+pub const CHAIN_ORDER: [&str; DOF] = ["1", "2", "7", "3", "4", "5", "6"];
+
+/// Both arms of the robot and the body's collision geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotModel {
+    /// Right arm.
+    pub right: ArmChain,
+    /// Left arm.
+    pub left: ArmChain,
+    /// Collision primitives fixed to the body (world frame).
+    pub body: Vec<(Isometry3<f64>, LinkShape)>,
+}
+
+fn origin_iso(o: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [r, p, y] = *o.rpy;
+    Isometry3::from_parts(
+        Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+        UnitQuaternion::from_euler_angles(r, p, y),
+    )
+}
+
+fn shapes(link: &urdf_rs::Link) -> Vec<(Isometry3<f64>, LinkShape)> {
+    link.collision
+        .iter()
+        .filter_map(|c| {
+            let shape = match &c.geometry {
+                urdf_rs::Geometry::Capsule { radius, length } => {
+                    LinkShape::Capsule { radius: *radius, half_length: length / 2.0 }
+                }
+                urdf_rs::Geometry::Box { size } => {
+                    LinkShape::Cuboid { half_extents: Vector3::new(size[0], size[1], size[2]) / 2.0 }
+                }
+                urdf_rs::Geometry::Cylinder { radius, length } => {
+                    // Conservative: a capsule enclosing the cylinder.
+                    LinkShape::Capsule { radius: *radius, half_length: length / 2.0 }
+                }
+                urdf_rs::Geometry::Sphere { radius } => LinkShape::Capsule { radius: *radius, half_length: 0.0 },
+                urdf_rs::Geometry::Mesh { .. } => return None,
+            };
+            Some((origin_iso(&c.origin), shape))
+        })
+        .collect()
+}
+
+impl RobotModel {
+    /// Builds the model from URDF text.
+    pub fn from_urdf(text: &str) -> Result<RobotModel, RobotError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf(e.to_string()))?;
+        let joints: HashMap<&str, &urdf_rs::Joint> = robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
+        let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let find_joint = |name: String| {
+            joints.get(name.as_str()).copied().ok_or(RobotError::Missing { kind: "joint", name })
+        };
+        let chain = |arm: Arm| -> Result<ArmChain, RobotError> {
+            let s = arm.suffix();
+            let mut chain_joints = Vec::with_capacity(DOF);
+            let mut geometry = Vec::new();
+            for (k, id) in CHAIN_ORDER.iter().enumerate() {
+                let j = find_joint(format!("yumi_joint_{id}_{s}"))?;
+                if !matches!(j.joint_type, urdf_rs::JointType::Revolute) {
+                    return Err(RobotError::BadJoint { name: j.name.clone(), reason: "expected revolute".into() });
+                }
+                let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+                let axis = Unit::try_new(axis, 1e-9)
+                    .ok_or_else(|| RobotError::BadJoint { name: j.name.clone(), reason: "zero axis".into() })?;
+                if !(j.limit.lower < j.limit.upper) || j.limit.velocity <= 0.0 {
+                    return Err(RobotError::BadJoint { name: j.name.clone(), reason: "bad limits".into() });
+                }
+                chain_joints.push(ChainJoint {
+                    name: j.name.clone(),
+                    origin: origin_iso(&j.origin),
+                    axis,
+                    lower: j.limit.lower,
+                    upper: j.limit.upper,
+                    velocity: j.limit.velocity,
+                });
+                let link = links
+                    .get(j.child.link.as_str())
+                    .ok_or(RobotError::Missing { kind: "link", name: j.child.link.clone() })?;
+                for (local, shape) in shapes(link) {
+                    geometry.push(LinkGeometry { link: link.name.clone(), link_index: k, local, shape, is_palm: false });
+                }
+            }
+            let palm_joint = find_joint(format!("yumi_palm_joint_{s}"))?;
+            let tip_joint = find_joint(format!("yumi_tip_joint_{s}"))?;
+            let palm_origin = origin_iso(&palm_joint.origin);
+            let palm = links
+                .get(palm_joint.child.link.as_str())
+                .ok_or(RobotError::Missing { kind: "link", name: palm_joint.child.link.clone() })?;
+            for (local, shape) in shapes(palm) {
+                geometry.push(LinkGeometry {
+                    link: palm.name.clone(),
+                    link_index: DOF - 1,
+                    local: palm_origin * local,
+                    shape,
+                    is_palm: true,
+                });
+            }
+            Ok(ArmChain { joints: chain_joints, tip: palm_origin * origin_iso(&tip_joint.origin), geometry })
+        };
+        let body = links.get("yumi_body").map(|l| shapes(l)).unwrap_or_default();
+        Ok(RobotModel { right: chain(Arm::Right)?, left: chain(Arm::Left)?, body })
+    }
+
+    /// The bundled robot.
+    pub fn bundled() -> Result<RobotModel, RobotError> {
+        RobotModel::from_urdf(shared_types::config::DEFAULT_URDF)
+    }
+
+    /// One arm's chain.
+    pub fn arm(&self, arm: Arm) -> &ArmChain {
+        match arm {
+            Arm::Right => &self.right,
+            Arm::Left => &self.left,
+        }
+    }
+}
+
+/// Parses a joint vector from a slice, checking length and finiteness.
+pub fn joints_from_slice(values: &[f64]) -> Result<Joints, String> {
+    if values.len() != DOF {
+        return Err(format!("expected {DOF} joint values, got {}", values.len()));
+    }
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err("joint values must be finite".into());
+    }
+    Ok(Joints::from_column_slice(values))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn home(arm: Arm) -> Joints {
+        match arm {
+            Arm::Right => Joints::from_column_slice(&[0.413, -1.325, -1.040, -0.053, -0.484, 0.841, -1.546]),
+            Arm::Left => Joints::from_column_slice(&[-0.473, -1.450, 1.091, 0.031, 0.513, 0.77, -1.669]),
+        }
+    }
+
+    #[test]
+    fn bundled_urdf_loads_both_arms() {
+        let m = RobotModel::bundled().unwrap();
+        for arm in [Arm::Right, Arm::Left] {
+            let c = m.arm(arm);
+            assert_eq!(c.joints.len(), DOF);
+            assert!(c.geometry.iter().any(|g| g.is_palm));
+            assert_eq!(c.joints[2].name, format!("yumi_joint_7_{}", arm.suffix()));
+        }
+        assert!(!m.body.is_empty());
+    }
+
+    #[test]
+    fn fk_at_home_matches_hand_composition() {
+        // Hand-composed: base origin, then each joint origin and rotation about z, then the palm
+        // tip offset, written out from the DESIGN numbers independently of the URDF parser.
+        let m = RobotModel::bundled().unwrap();
+        let q = home(Arm::Right);
+        let e = |x: f64, y: f64, z: f64, r: f64, p: f64, yaw: f64| {
+            Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, p, yaw))
+        };
+        let rz = |a: f64| Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_euler_angles(0.0, 0.0, a));
+        use std::f64::consts::FRAC_PI_2 as H;
+        let origins = [
+            e(0.05355, -0.0725, 0.41492, -0.9795, -0.5682, -2.3155),
+            e(0.03, 0.0, 0.1, H, 0.0, 0.0),
+            e(-0.03, 0.17283, 0.0, -H, 0.0, 0.0),
+            e(-0.04188, 0.0, 0.07873, H, -H, 0.0),
+            e(0.0405, 0.16461, 0.0, -H, 0.0, 0.0),
+            e(-0.027, 0.0, 0.10039, H, 0.0, 0.0),
+            e(0.027, 0.029, 0.0, -H, 0.0, 0.0),
+        ];
+        let mut t = Isometry3::identity();
+        for k in 0..DOF {
+            t = t * origins[k] * rz(q[k]);
+        }
+        t *= e(0.0, -0.0714, 0.1434, 0.0, 0.0, 0.0);
+        let fk = m.right.fk(&q);
+        assert!((fk.translation.vector - t.translation.vector).norm() < 1e-9);
+        assert!(fk.rotation.angle_to(&t.rotation) < 1e-9);
+        // The palm at home is in front of the body and above the table.
+        assert!(fk.translation.x > 0.0 && fk.translation.z > 0.0, "{:?}", fk.translation);
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let m = RobotModel::bundled().unwrap();
+        for arm in [Arm::Right, Arm::Left] {
+            let c = m.arm(arm);
+            let q = home(arm) + Joints::from_element(0.1);
+            let (tip, jac) = c.fk_jacobian(&q);
+            let h = 1e-7;
+            for k in 0..DOF {
+                let mut dq = q;
+                dq[k] += h;
+                let t2 = c.fk(&dq);
+                let dp = (t2.translation.vector - tip.translation.vector) / h;
+                let dr = (t2.rotation * tip.rotation.inverse()).scaled_axis() / h;
+                for r in 0..3 {
+                    assert!((jac[(r, k)] - dp[r]).abs() < 1e-6, "lin {arm:?} j{k} r{r}: {} vs {}", jac[(r, k)], dp[r]);
+                    assert!((jac[(r + 3, k)] - dr[r]).abs() < 1e-6, "ang {arm:?} j{k}");
+                }
+            }
+            assert!(c.min_singular_value(&q) > 1e-3);
+        }
+    }
+
+    #[test]
+    fn joint_vectors_are_checked() {
+        assert!(joints_from_slice(&[0.0; 6]).is_err());
+        assert!(joints_from_slice(&[0.0, 0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]).is_err());
+        assert!(joints_from_slice(&[0.0; 7]).is_ok());
+        assert!(RobotModel::from_urdf("<robot name='x'></robot>").is_err());
+    }
+}

@@ -2,4 +2,5 @@
 //! motion planning and feasibility checks. Used by the planner process and by data generation.
 #![warn(missing_docs)]
 
+pub mod collision;
 pub mod robot;

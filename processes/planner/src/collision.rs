@@ -1,0 +1,267 @@
+//! Collision checking of the robot against the table, the object, its body and between the arms,
+//! with a safety margin, reporting which pair collided.
+
+use nalgebra::{Isometry3, Vector3};
+use parry3d::math::Vector;
+use parry3d::shape::{Capsule, SharedShape};
+use shared_types::convert::iso_to_pose;
+
+use crate::robot::{Arm, Joints, LinkShape, RobotModel};
+
+/// What a link hit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Obstacle {
+    /// The table.
+    Table,
+    /// The manipulated object.
+    Object,
+    /// The other arm.
+    OtherArm,
+    /// The robot's body.
+    Body,
+}
+
+/// A detected collision: which arm's link hit what.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Collision {
+    /// The arm.
+    pub arm: Arm,
+    /// Its link.
+    pub link: String,
+    /// What it hit.
+    pub obstacle: Obstacle,
+    /// The other arm's link, for arm–arm collisions.
+    pub other_link: Option<String>,
+}
+
+impl std::fmt::Display for Collision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.obstacle, &self.other_link) {
+            (Obstacle::OtherArm, Some(o)) => write!(f, "{} collides with {}", self.link, o),
+            (obstacle, _) => write!(f, "{} collides with the {}", self.link, format!("{obstacle:?}").to_lowercase()),
+        }
+    }
+}
+
+/// The static surroundings of a check: the table and (optionally) the object.
+#[derive(Clone)]
+pub struct Environment {
+    /// Table box (top at z = 0) and its pose.
+    pub table: (SharedShape, Isometry3<f64>),
+    /// The object's collision geometry (e.g. the convex hull of its cloud) and pose.
+    pub object: Option<(SharedShape, Isometry3<f64>)>,
+}
+
+impl Environment {
+    /// A table with its top at z = 0, centred at `center_xy`, of size `size_xy` and `thickness`.
+    pub fn with_table(center_xy: [f64; 2], size_xy: [f64; 2], thickness: f64) -> Self {
+        let shape = SharedShape::cuboid(size_xy[0] as f32 / 2.0, size_xy[1] as f32 / 2.0, thickness as f32 / 2.0);
+        let pose = Isometry3::translation(center_xy[0], center_xy[1], -thickness / 2.0);
+        Environment { table: (shape, pose), object: None }
+    }
+
+    /// The same environment with an object.
+    pub fn with_object(mut self, shape: SharedShape, pose: Isometry3<f64>) -> Self {
+        self.object = Some((shape, pose));
+        self
+    }
+}
+
+/// Which palms may touch the object (the active palms of a skill).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PalmContact {
+    /// The right palm may touch the object.
+    pub right: bool,
+    /// The left palm may touch the object.
+    pub left: bool,
+}
+
+struct LinkCollider {
+    link: String,
+    link_index: usize,
+    local: Isometry3<f64>,
+    shape: SharedShape,
+    is_palm: bool,
+}
+
+/// Checks robot configurations for collisions.
+pub struct CollisionChecker {
+    right: Vec<LinkCollider>,
+    left: Vec<LinkCollider>,
+    body: Vec<(Isometry3<f64>, SharedShape)>,
+    model: RobotModel,
+    margin: f32,
+}
+
+fn to_shape(s: &LinkShape) -> SharedShape {
+    match s {
+        LinkShape::Capsule { radius, half_length } => SharedShape::new(Capsule::new(
+            Vector::new(0.0, 0.0, -*half_length as f32),
+            Vector::new(0.0, 0.0, *half_length as f32),
+            *radius as f32,
+        )),
+        LinkShape::Cuboid { half_extents } => {
+            SharedShape::cuboid(half_extents.x as f32, half_extents.y as f32, half_extents.z as f32)
+        }
+    }
+}
+
+/// First links of each arm, next to the body, skipped in arm–body checks (they always touch it).
+const BODY_ADJACENT_LINKS: usize = 3;
+
+impl CollisionChecker {
+    /// A checker for `model` with a safety margin (m).
+    pub fn new(model: &RobotModel, margin_m: f64) -> Self {
+        let colliders = |arm: Arm| {
+            model
+                .arm(arm)
+                .geometry
+                .iter()
+                .map(|g| LinkCollider {
+                    link: g.link.clone(),
+                    link_index: g.link_index,
+                    local: g.local,
+                    shape: to_shape(&g.shape),
+                    is_palm: g.is_palm,
+                })
+                .collect()
+        };
+        CollisionChecker {
+            right: colliders(Arm::Right),
+            left: colliders(Arm::Left),
+            body: model.body.iter().map(|(p, s)| (*p, to_shape(s))).collect(),
+            model: model.clone(),
+            margin: margin_m as f32,
+        }
+    }
+
+    fn posed(&self, arm: Arm, q: &Joints) -> Vec<(&LinkCollider, Isometry3<f64>)> {
+        let frames = self.model.arm(arm).link_frames(q);
+        let colliders = match arm {
+            Arm::Right => &self.right,
+            Arm::Left => &self.left,
+        };
+        colliders.iter().map(|c| (c, frames[c.link_index] * c.local)).collect()
+    }
+
+    fn near(&self, a: &SharedShape, pa: &Isometry3<f64>, b: &SharedShape, pb: &Isometry3<f64>) -> bool {
+        // Cheap reject on bounding spheres first.
+        let ra = a.compute_local_bounding_sphere().radius;
+        let rb = b.compute_local_bounding_sphere().radius;
+        let ca = pa * nalgebra::Point3::from(shared_types::convert::glam_to_vec(a.compute_local_bounding_sphere().center));
+        let cb = pb * nalgebra::Point3::from(shared_types::convert::glam_to_vec(b.compute_local_bounding_sphere().center));
+        if (ca - cb).norm() > (ra + rb + self.margin) as f64 {
+            return false;
+        }
+        parry3d::query::distance(&iso_to_pose(pa), a.as_ref(), &iso_to_pose(pb), b.as_ref())
+            .map(|d| d.distance <= self.margin)
+            .unwrap_or(true)
+    }
+
+    /// Whether the palm of `arm` at `q` is within the margin of the table.
+    pub fn palm_hits_table(&self, arm: Arm, q: &Joints, env: &Environment) -> bool {
+        self.posed(arm, q)
+            .into_iter()
+            .filter(|(c, _)| c.is_palm)
+            .any(|(c, pose)| self.near(&c.shape, &pose, &env.table.0, &env.table.1))
+    }
+
+    /// The first collision of both arms at (`q_right`, `q_left`), if any. The palms named in
+    /// `contact` may touch the object; palm–table contact is reported like any other.
+    pub fn check(&self, q_right: &Joints, q_left: &Joints, env: &Environment, contact: PalmContact) -> Result<(), Collision> {
+        let right = self.posed(Arm::Right, q_right);
+        let left = self.posed(Arm::Left, q_left);
+        for (arm, links, palm_ok) in [(Arm::Right, &right, contact.right), (Arm::Left, &left, contact.left)] {
+            for (c, pose) in links.iter() {
+                let hit = |obstacle| Collision { arm, link: c.link.clone(), obstacle, other_link: None };
+                if self.near(&c.shape, pose, &env.table.0, &env.table.1) {
+                    return Err(hit(Obstacle::Table));
+                }
+                if let Some((shape, opose)) = &env.object {
+                    if !(c.is_palm && palm_ok) && self.near(&c.shape, pose, shape, opose) {
+                        return Err(hit(Obstacle::Object));
+                    }
+                }
+                if c.link_index >= BODY_ADJACENT_LINKS {
+                    for (bpose, bshape) in &self.body {
+                        if self.near(&c.shape, pose, bshape, bpose) {
+                            return Err(hit(Obstacle::Body));
+                        }
+                    }
+                }
+            }
+        }
+        for (rc, rpose) in &right {
+            for (lc, lpose) in &left {
+                if self.near(&rc.shape, rpose, &lc.shape, lpose) {
+                    return Err(Collision {
+                        arm: Arm::Right,
+                        link: rc.link.clone(),
+                        obstacle: Obstacle::OtherArm,
+                        other_link: Some(lc.link.clone()),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The margin (m).
+    pub fn margin_m(&self) -> f64 {
+        self.margin as f64
+    }
+}
+
+/// Helper for tests and callers: an axis-aligned box object.
+pub fn box_object(half_extents: Vector3<f64>) -> SharedShape {
+    SharedShape::cuboid(half_extents.x as f32, half_extents.y as f32, half_extents.z as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn home() -> (Joints, Joints) {
+        (
+            Joints::from_column_slice(&[0.413, -1.325, -1.040, -0.053, -0.484, 0.841, -1.546]),
+            Joints::from_column_slice(&[-0.473, -1.450, 1.091, 0.031, 0.513, 0.77, -1.669]),
+        )
+    }
+
+    #[test]
+    fn home_is_collision_free_and_an_object_on_the_palm_is_not() {
+        let model = RobotModel::bundled().unwrap();
+        let checker = CollisionChecker::new(&model, 0.005);
+        let env = Environment::with_table([0.5, 0.0], [1.0, 1.2], 0.05);
+        let (r, l) = home();
+        assert_eq!(checker.check(&r, &l, &env, PalmContact::default()), Ok(()));
+        // Put a box right at the right palm tip: collides unless the right palm may touch it.
+        let tip = model.right.fk(&r);
+        let env = env.with_object(box_object(Vector3::new(0.02, 0.02, 0.02)), Isometry3::translation(tip.translation.x, tip.translation.y, tip.translation.z) );
+        let err = checker.check(&r, &l, &env, PalmContact::default()).unwrap_err();
+        assert_eq!(err.obstacle, Obstacle::Object);
+        assert!(err.to_string().contains("yumi_palm_r"), "{err}");
+        assert_eq!(checker.check(&r, &l, &env, PalmContact { right: true, left: false }), Ok(()));
+    }
+
+    #[test]
+    fn arm_through_the_table_is_reported() {
+        use crate::robot::{IkOptions, IkSolver};
+        use rand::SeedableRng;
+        let model = RobotModel::bundled().unwrap();
+        let checker = CollisionChecker::new(&model, 0.005);
+        let env = Environment::with_table([0.5, 0.0], [1.0, 1.2], 0.05);
+        let (r, l) = home();
+        // The palm 1 cm below the table top, facing down (tip y axis up).
+        let mut target = model.right.fk(&r);
+        target.translation.vector = Vector3::new(0.4, -0.15, -0.01);
+        target.rotation = nalgebra::UnitQuaternion::rotation_between(&(target.rotation * Vector3::y()), &Vector3::z()).unwrap()
+            * target.rotation;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let q = IkSolver::new(&model.right, IkOptions::default()).solve(&target, &r, None, &mut rng).unwrap().q;
+        let err = checker.check(&q, &l, &env, PalmContact::default()).unwrap_err();
+        assert_eq!(err.obstacle, Obstacle::Table, "{err}");
+        assert!(checker.palm_hits_table(Arm::Right, &q, &env));
+        assert!(!checker.palm_hits_table(Arm::Right, &r, &env));
+    }
+}

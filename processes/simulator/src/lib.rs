@@ -1,0 +1,24 @@
+//! The simulator's library: the physical truth of the pipeline (DESIGN §2, §5).
+//!
+//! - [`SimWorld`]: a rapier world with the table (top at z = 0), the dual-arm robot as kinematic
+//!   bodies driven by joint trajectories, and one object; resets, settles, executes trajectories
+//!   and measures palm–object contact forces.
+//! - [`stable_poses`]: the resting poses of an object shape and their probabilities.
+//! - [`RobotModel`]: the simulator's own kinematic model of the robot, read from URDF.
+//!
+//! Nothing here touches IPC; `main.rs` wraps it in services.
+#![warn(missing_docs)]
+
+mod error;
+pub mod hull;
+pub mod robot_bodies;
+pub mod robot_model;
+pub mod stable_poses;
+pub mod trajectory;
+pub mod world;
+
+pub use error::SimError;
+pub use robot_model::{Arm, ArmJoints, RobotModel};
+pub use stable_poses::{stable_poses, StablePose};
+pub use trajectory::Trajectory;
+pub use world::{ExecutionReport, SettleReport, SimWorld};

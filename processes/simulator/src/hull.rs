@@ -166,20 +166,23 @@ fn planar_hull(points: &[Point3<f64>], idx: &[usize], n: &Vector3<f64>) -> Vec<u
     let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
         (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
     };
-    // Andrew's monotone chain; collinear points are dropped.
+    // Andrew's monotone chain (lower then upper half); collinear points are dropped.
     let mut hull: Vec<(Vector2<f64>, usize)> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &(Vector2<f64>, usize)>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
-        for p in iter {
-            while hull.len() >= start + 2 && cross(&hull[hull.len() - 2].0, &hull[hull.len() - 1].0, &p.0) <= 0.0 {
-                hull.pop();
-            }
-            hull.push(*p);
+    let chain = |hull: &mut Vec<(Vector2<f64>, usize)>, p: (Vector2<f64>, usize), start: usize| {
+        while hull.len() >= start + 2 && cross(&hull[hull.len() - 2].0, &hull[hull.len() - 1].0, &p.0) <= 0.0 {
+            hull.pop();
         }
-        hull.pop();
+        hull.push(p);
+    };
+    for p in &pts {
+        chain(&mut hull, *p, 0);
     }
+    hull.pop();
+    let start = hull.len();
+    for p in pts.iter().rev() {
+        chain(&mut hull, *p, start);
+    }
+    hull.pop();
     // (u, v, n) is right-handed (v = n × u), so CCW in (u, v) is CCW seen from outside.
     hull.into_iter().map(|(_, i)| i).collect()
 }

@@ -3,7 +3,7 @@
 //! - [`SimWorld`]: a rapier world with the table (top at z = 0), the dual-arm robot as kinematic
 //!   bodies driven by joint trajectories, and one object; resets, settles, executes trajectories
 //!   and measures palm–object contact forces.
-//! - [`stable_poses`]: the resting poses of an object shape and their probabilities.
+//! - [`stable_poses()`]: the resting poses of an object shape and their probabilities.
 //! - [`RobotModel`]: the simulator's own kinematic model of the robot, read from URDF.
 //!
 //! Nothing here touches IPC; `main.rs` wraps it in services.

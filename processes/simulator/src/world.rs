@@ -339,7 +339,7 @@ pub fn cylinder_collider_segments(radius: f64) -> usize {
 /// Cuboids and meshes use parry's shape as is. A cylinder is a compound of parry's round
 /// cylinder and a prism of [`cylinder_collider_segments`] side facets circumscribing it, with
 /// facet centres on the object's ±x and ±y directions (so the side pose of
-/// [`crate::stable_poses`] rests on a facet) and its ends recessed by
+/// [`crate::stable_poses()`] rests on a facet) and its ends recessed by
 /// [`CYLINDER_PRISM_RECESS_M`] (so an upright cylinder stands on its round cap). Either shape
 /// alone fails at rest: on the round cylinder a cylinder lying on its side rolls away by itself
 /// (parry reuses contact points that drift off the lowest line, and nothing resists rolling:

@@ -4,3 +4,4 @@
 
 pub mod collision;
 pub mod robot;
+pub mod skills;

@@ -153,7 +153,9 @@ impl<'a> IkSolver<'a> {
             let a = jac * jac.transpose() + SMatrix::<f64, 6, 6>::identity() * lambda2;
             let Some(chol) = a.cholesky() else { break };
             let mut dq = jac.transpose() * chol.solve(&e);
-            if o.nullspace_gain > 0.0 {
+            // The null-space pull shapes the posture on the way; near the target it is switched
+            // off so it cannot stall the final convergence against clamped joints.
+            if o.nullspace_gain > 0.0 && (ep > 1e-3 || er > 1e-2) {
                 if let Some(p) = preferred {
                     let pull = (p - q) * o.nullspace_gain;
                     let proj = jac.transpose() * chol.solve(&(jac * pull));

@@ -1,0 +1,36 @@
+//! The primitive skills (DESIGN §6): typed parameters → palm Cartesian paths → joint
+//! trajectories for both arms, with a feasibility verdict naming the first failed check.
+//!
+//! Palm convention: the palm tip frame sits at the centre of the contact face; its **y axis is
+//! the contacted face's outward normal** (it points from the object into the palm).
+//! Sticking contact: every palm pose in contact is `T_k · palm_start`, where `T_k` is the
+//! object's motion so far.
+
+mod dubins;
+mod grasp;
+mod motion;
+mod object;
+mod params;
+mod pull;
+mod push;
+
+pub use dubins::{DubinsPath, dubins_path};
+pub use motion::{Infeasible, MotionPlanner, SkillPlan};
+pub use object::ObjectGeometry;
+pub use params::{SkillOptions, SkillParams};
+
+use shared_types::messages::SkillKind;
+
+use crate::robot::Arm;
+
+/// The arm a single-palm skill uses.
+pub fn skill_arm(skill: SkillKind) -> Option<Arm> {
+    match skill {
+        SkillKind::PullRight | SkillKind::PushRight => Some(Arm::Right),
+        SkillKind::PullLeft | SkillKind::PushLeft => Some(Arm::Left),
+        SkillKind::Grasp => None,
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,552 @@
+//! From palm Cartesian paths to checked joint trajectories: IK at every waypoint (seeded by the
+//! previous one), joint jump, limit, velocity and singularity checks, collision checks against
+//! the table, the object (moving with the skill) and the other arm.
+
+use nalgebra::{Isometry3, UnitQuaternion};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use shared_types::messages::{ARM_DOF, JointWaypoint, SkillKind};
+use thiserror::Error;
+
+use super::object::ObjectGeometry;
+use super::params::{SkillOptions, SkillParams};
+use crate::collision::{Collision, CollisionChecker, Environment, PalmContact};
+use crate::robot::{Arm, DOF, IkError, IkOptions, IkSolver, Joints, RobotModel};
+
+/// Why a skill instance is infeasible: the first failed check.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Infeasible {
+    /// A palm touches the table at the start or goal contact pose.
+    #[error("{arm:?} palm collides with the table at the {at} pose")]
+    PalmTable {
+        /// The arm.
+        arm: Arm,
+        /// "start" or "goal".
+        at: &'static str,
+    },
+    /// No IK solution for a waypoint.
+    #[error("{arm:?} arm: no IK solution at waypoint {waypoint}")]
+    Ik {
+        /// The arm.
+        arm: Arm,
+        /// Waypoint index.
+        waypoint: usize,
+    },
+    /// The waypoint is reachable only outside the joint limits.
+    #[error("{arm:?} arm: waypoint {waypoint} needs joint {joint} outside its limits")]
+    JointLimit {
+        /// The arm.
+        arm: Arm,
+        /// Waypoint index.
+        waypoint: usize,
+        /// Joint index (chain order).
+        joint: usize,
+    },
+    /// Consecutive waypoints differ too much in a joint.
+    #[error("{arm:?} arm: joint {joint} jumps {jump_rad:.3} rad at waypoint {waypoint}")]
+    JointJump {
+        /// The arm.
+        arm: Arm,
+        /// Waypoint index.
+        waypoint: usize,
+        /// Joint index.
+        joint: usize,
+        /// The jump (rad).
+        jump_rad: f64,
+    },
+    /// A joint would move faster than allowed.
+    #[error("{arm:?} arm: joint {joint} at {speed_rps:.2} rad/s exceeds its limit at waypoint {waypoint}")]
+    JointVelocity {
+        /// The arm.
+        arm: Arm,
+        /// Waypoint index.
+        waypoint: usize,
+        /// Joint index.
+        joint: usize,
+        /// The speed (rad/s).
+        speed_rps: f64,
+    },
+    /// The arm passes near a singularity.
+    #[error("{arm:?} arm: near-singular (sigma_min {sigma:.4}) at waypoint {waypoint}")]
+    Singularity {
+        /// The arm.
+        arm: Arm,
+        /// Waypoint index.
+        waypoint: usize,
+        /// Smallest singular value.
+        sigma: f64,
+    },
+    /// The robot collides.
+    #[error("collision at waypoint {waypoint}: {collision}")]
+    Collision {
+        /// Waypoint index.
+        waypoint: usize,
+        /// What collided.
+        collision: Collision,
+    },
+    /// A skill precondition does not hold.
+    #[error("precondition: {0}")]
+    Precondition(String),
+    /// A pull/push subgoal is not a planar motion.
+    #[error("subgoal is not SE(2): roll {roll_deg:.1} deg, pitch {pitch_deg:.1} deg, dz {dz_m:.4} m")]
+    NotSe2 {
+        /// Roll (deg).
+        roll_deg: f64,
+        /// Pitch (deg).
+        pitch_deg: f64,
+        /// Height change (m).
+        dz_m: f64,
+    },
+    /// The parameters are malformed (missing palm, NaN).
+    #[error("bad skill parameters: {0}")]
+    BadParams(String),
+}
+
+impl Infeasible {
+    /// A short stable code for histograms and files.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Infeasible::PalmTable { .. } => "palm_table",
+            Infeasible::Ik { .. } => "ik",
+            Infeasible::JointLimit { .. } => "joint_limit",
+            Infeasible::JointJump { .. } => "joint_jump",
+            Infeasible::JointVelocity { .. } => "joint_velocity",
+            Infeasible::Singularity { .. } => "singularity",
+            Infeasible::Collision { .. } => "collision",
+            Infeasible::Precondition(_) => "precondition",
+            Infeasible::NotSe2 { .. } => "not_se2",
+            Infeasible::BadParams(_) => "bad_params",
+        }
+    }
+}
+
+/// A feasible skill instance: the joint trajectory for both arms.
+#[derive(Debug, Clone)]
+pub struct SkillPlan {
+    /// The trajectory (times from 0).
+    pub waypoints: Vec<JointWaypoint>,
+    /// Arm configurations at the end.
+    pub end_q: (Joints, Joints),
+    /// The object's world transform applied by the skill (= the subgoal T).
+    pub transform: Isometry3<f64>,
+}
+
+/// A stretch of motion: each active arm's palm path, the object's transform so far at each
+/// waypoint, whether the palms hold the object.
+pub(super) struct Segment {
+    pub right: Option<Vec<Isometry3<f64>>>,
+    pub left: Option<Vec<Isometry3<f64>>>,
+    pub object: Vec<Isometry3<f64>>,
+    pub contact: bool,
+    pub palms: PalmContact,
+    pub speed_mps: f64,
+}
+
+/// Plans and checks skills for one robot on one table.
+pub struct MotionPlanner {
+    model: RobotModel,
+    checker: CollisionChecker,
+    table: Environment,
+    /// Tunables.
+    pub options: SkillOptions,
+    home: (Joints, Joints),
+    ik: IkOptions,
+}
+
+/// Palm poses from `a` (excluded) to `b` (included), at most `lin` m and `ang` rad apart.
+pub(super) fn interpolate(a: &Isometry3<f64>, b: &Isometry3<f64>, lin: f64, ang: f64) -> Vec<Isometry3<f64>> {
+    let d = (b.translation.vector - a.translation.vector).norm();
+    let r = a.rotation.angle_to(&b.rotation);
+    let n = ((d / lin).ceil().max((r / ang).ceil()).max(1.0)) as usize;
+    (1..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            Isometry3::from_parts(
+                a.translation.vector.lerp(&b.translation.vector, s).into(),
+                a.rotation.slerp(&b.rotation, s),
+            )
+        })
+        .collect()
+}
+
+impl MotionPlanner {
+    /// A planner for `model` on the configured table, arms starting from `home`.
+    pub fn new(model: RobotModel, table: Environment, home: (Joints, Joints), options: SkillOptions) -> Self {
+        let checker = CollisionChecker::new(&model, options.collision_margin_m);
+        let ik = IkOptions { restarts: 0, ..IkOptions::default() };
+        MotionPlanner { model, checker, table, options, home, ik }
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The home configuration.
+    pub fn home(&self) -> (Joints, Joints) {
+        self.home
+    }
+
+    /// Plans `params` for `object`, arms starting at `start` (home if `None`); `step` tags the
+    /// waypoints. The first failed check is the verdict.
+    pub fn plan(
+        &self,
+        params: &SkillParams,
+        object: &ObjectGeometry,
+        start: Option<(Joints, Joints)>,
+        step: u32,
+    ) -> Result<SkillPlan, Infeasible> {
+        let t = &params.transform;
+        if !t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite()) {
+            return Err(Infeasible::BadParams("transform is not finite".into()));
+        }
+        let segments = match params.skill {
+            SkillKind::PullRight | SkillKind::PullLeft => super::pull::segments(self, params, object)?,
+            SkillKind::PushRight | SkillKind::PushLeft => super::push::segments(self, params, object)?,
+            SkillKind::Grasp => super::grasp::segments(self, params, object)?,
+        };
+        self.solve(&segments, object, start.unwrap_or(self.home), step, params.transform)
+    }
+
+    /// Checks that a pull/push subgoal is planar (SE(2)).
+    pub(super) fn check_se2(&self, t: &Isometry3<f64>) -> Result<(), Infeasible> {
+        let (roll, pitch, _) = t.rotation.euler_angles();
+        let dz = t.translation.z;
+        // Tilt of the transform = angle between its z axis and world z.
+        let tilt = (t.rotation * nalgebra::Vector3::z()).z.clamp(-1.0, 1.0).acos();
+        if tilt >= self.options.max_tilt_rad || dz.abs() > self.options.max_dz_m {
+            return Err(Infeasible::NotSe2 { roll_deg: roll.to_degrees(), pitch_deg: pitch.to_degrees(), dz_m: dz });
+        }
+        Ok(())
+    }
+
+    /// Palm pose of `arm` checked against the table (start/goal check).
+    pub(super) fn palm_table_free(&self, arm: Arm, palm: &Isometry3<f64>, at: &'static str) -> Result<(), Infeasible> {
+        // The palm box in the world, from its pose relative to the tip frame.
+        let chain = self.model.arm(arm);
+        let Some(g) = chain.geometry.iter().find(|g| g.is_palm) else { return Ok(()) };
+        let tip_in_link = chain.tip;
+        let palm_box = palm * tip_in_link.inverse() * g.local;
+        let env = &self.table;
+        let shape = match g.shape {
+            crate::robot::LinkShape::Cuboid { half_extents } => crate::collision::box_object(half_extents),
+            crate::robot::LinkShape::Capsule { radius, half_length } => parry3d::shape::SharedShape::capsule_z(half_length as f32, radius as f32),
+        };
+        let d = parry3d::query::distance(
+            &shared_types::convert::iso_to_pose(&palm_box),
+            shape.as_ref(),
+            &shared_types::convert::iso_to_pose(&env.table.1),
+            env.table.0.as_ref(),
+        )
+        .map(|d| d.distance as f64)
+        .unwrap_or(0.0);
+        if d <= self.options.collision_margin_m {
+            return Err(Infeasible::PalmTable { arm, at });
+        }
+        Ok(())
+    }
+
+    fn ik(&self, arm: Arm, target: &Isometry3<f64>, seed: &Joints, waypoint: usize, global: bool) -> Result<Joints, Infeasible> {
+        let chain = self.model.arm(arm);
+        let mut rng = ChaCha8Rng::seed_from_u64(waypoint as u64 ^ 0x5eed);
+        let options = if global {
+            IkOptions { restarts: 40, nullspace_gain: 0.1, ..self.ik }
+        } else {
+            self.ik
+        };
+        let preferred = match arm {
+            Arm::Right => self.home.0,
+            Arm::Left => self.home.1,
+        };
+        match IkSolver::new(chain, options).solve(target, seed, Some(&preferred), &mut rng) {
+            Ok(sol) => Ok(sol.q),
+            Err(IkError::NonFinite) => Err(Infeasible::BadParams("palm pose is not finite".into())),
+            Err(IkError::NoSolution { .. }) => {
+                // Reachable only with the limits lifted? Then the limits are the reason.
+                let mut wide = chain.clone();
+                for j in &mut wide.joints {
+                    j.lower = -2.0 * std::f64::consts::PI;
+                    j.upper = 2.0 * std::f64::consts::PI;
+                }
+                let mut rng = ChaCha8Rng::seed_from_u64(waypoint as u64);
+                match IkSolver::new(&wide, options).solve(target, seed, None, &mut rng) {
+                    Ok(sol) => {
+                        let joint = chain.limit_violation(&sol.q).unwrap_or(0);
+                        Err(Infeasible::JointLimit { arm, waypoint, joint })
+                    }
+                    Err(_) => Err(Infeasible::Ik { arm, waypoint }),
+                }
+            }
+        }
+    }
+
+    fn check_singularity(&self, arm: Arm, q: &Joints, waypoint: usize) -> Result<(), Infeasible> {
+        let sigma = self.model.arm(arm).min_singular_value(q);
+        if sigma < self.options.min_singular_value {
+            return Err(Infeasible::Singularity { arm, waypoint, sigma });
+        }
+        Ok(())
+    }
+
+    fn check_collision(&self, q: &(Joints, Joints), env: &Environment, palms: PalmContact, waypoint: usize) -> Result<(), Infeasible> {
+        self.checker.check(&q.0, &q.1, env, palms).map_err(|collision| Infeasible::Collision { waypoint, collision })
+    }
+
+    fn env_with(&self, object: &ObjectGeometry, t: &Isometry3<f64>) -> Environment {
+        self.table.clone().with_object(object.shape.clone(), t * object.pose)
+    }
+
+    /// A free-space move from `from` to `to`: a straight line in joint space if it is collision
+    /// free, otherwise straight lines of both palms in Cartesian space.
+    fn transfer(
+        &self,
+        from: (Joints, Joints),
+        to: (Joints, Joints),
+        env: &Environment,
+        out: &mut Vec<JointWaypoint>,
+        t: &mut f64,
+        step: u32,
+    ) -> Result<(), Infeasible> {
+        let mut joint_path = Vec::new();
+        let mut tj = *t;
+        match self.joint_line(from, to, env, out.len(), &mut joint_path, &mut tj, step) {
+            Ok(()) => {
+                out.extend(joint_path);
+                *t = tj;
+                Ok(())
+            }
+            Err(joint_err) => {
+                let mut cart = Vec::new();
+                let mut tc = *t;
+                // Then a short joint-space move onto `to` exactly (IK may end on another
+                // configuration of the same palm pose).
+                let landed = self.cartesian_line(from, to, env, out.len(), &mut cart, &mut tc, step).and_then(|end| {
+                    self.joint_line(end, to, env, out.len() + cart.len(), &mut cart, &mut tc, step)
+                });
+                match landed {
+                    Ok(()) => {
+                        out.extend(cart);
+                        *t = tc;
+                        Ok(())
+                    }
+                    Err(_) => Err(joint_err),
+                }
+            }
+        }
+    }
+
+    fn joint_line(
+        &self,
+        from: (Joints, Joints),
+        to: (Joints, Joints),
+        env: &Environment,
+        first_index: usize,
+        out: &mut Vec<JointWaypoint>,
+        t: &mut f64,
+        step: u32,
+    ) -> Result<(), Infeasible> {
+        let vmax_r = self.model.right.velocity_limits() * self.options.velocity_fraction;
+        let vmax_l = self.model.left.velocity_limits() * self.options.velocity_fraction;
+        let dr = to.0 - from.0;
+        let dl = to.1 - from.1;
+        let n = ((dr.amax().max(dl.amax()) / 0.05).ceil() as usize).max(1);
+        let dt = (0..DOF)
+            .map(|k| (dr[k].abs() / vmax_r[k]).max(dl[k].abs() / vmax_l[k]))
+            .fold(0.0f64, f64::max)
+            .max(0.1)
+            / n as f64;
+        for i in 1..=n {
+            let s = i as f64 / n as f64;
+            let q = (from.0 + dr * s, from.1 + dl * s);
+            self.check_collision(&q, env, PalmContact::default(), first_index + out.len())?;
+            *t += dt;
+            out.push(waypoint(*t, &q, step, false));
+        }
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn cartesian_line(
+        &self,
+        from: (Joints, Joints),
+        to: (Joints, Joints),
+        env: &Environment,
+        first_index: usize,
+        out: &mut Vec<JointWaypoint>,
+        t: &mut f64,
+        step: u32,
+    ) -> Result<(Joints, Joints), Infeasible> {
+        let o = &self.options;
+        let (ra, rb) = (self.model.right.fk(&from.0), self.model.right.fk(&to.0));
+        let (la, lb) = (self.model.left.fk(&from.1), self.model.left.fk(&to.1));
+        let pr = interpolate(&ra, &rb, o.cart_step_m, o.ang_step_rad);
+        let pl = interpolate(&la, &lb, o.cart_step_m, o.ang_step_rad);
+        let n = pr.len().max(pl.len());
+        let at = |p: &[Isometry3<f64>], k: usize| p[(k * p.len() / n).min(p.len() - 1)];
+        let mut q = from;
+        for k in 0..n {
+            let index = first_index + out.len();
+            let (tr, tl) = (at(&pr, k), at(&pl, k));
+            let mut next = q;
+            if from.0 != to.0 {
+                next.0 = self.ik(Arm::Right, &tr, &q.0, index, false)?;
+            }
+            if from.1 != to.1 {
+                next.1 = self.ik(Arm::Left, &tl, &q.1, index, false)?;
+            }
+            for (arm, a, b) in [(Arm::Right, &q.0, &next.0), (Arm::Left, &q.1, &next.1)] {
+                let jump = (b - a).amax();
+                if jump > o.jump_threshold_rad {
+                    return Err(Infeasible::JointJump { arm, waypoint: index, joint: 0, jump_rad: jump });
+                }
+            }
+            self.check_collision(&next, env, PalmContact::default(), index)?;
+            *t += 0.02f64.max(o.cart_step_m / o.free_speed_mps);
+            q = next;
+            out.push(waypoint(*t, &q, step, false));
+        }
+        Ok(q)
+    }
+
+    fn solve(
+        &self,
+        segments: &[Segment],
+        object: &ObjectGeometry,
+        start: (Joints, Joints),
+        step: u32,
+        transform: Isometry3<f64>,
+    ) -> Result<SkillPlan, Infeasible> {
+        let mut out = vec![waypoint(0.0, &start, step, false)];
+        let mut t = 0.0;
+        let mut q = start;
+        let o = &self.options;
+        let vmax_r = self.model.right.velocity_limits() * o.velocity_fraction;
+        let vmax_l = self.model.left.velocity_limits() * o.velocity_fraction;
+        let first = segments.first().ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
+        let last = segments.last().ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
+        // Enter from above the pre-pose and leave above the post-pose, palms clear of the object.
+        let raise = |p: &Isometry3<f64>| nalgebra::Translation3::new(0.0, 0.0, o.depart_m) * p;
+        let entry_path = |path: &Option<Vec<Isometry3<f64>>>| -> Result<Option<Vec<Isometry3<f64>>>, Infeasible> {
+            let Some(path) = path else { return Ok(None) };
+            let pre = path.first().ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
+            let mut v = vec![raise(pre)];
+            v.extend(interpolate(&raise(pre), pre, o.cart_step_m, o.ang_step_rad));
+            Ok(Some(v))
+        };
+        let exit_path = |path: &Option<Vec<Isometry3<f64>>>| -> Result<Option<Vec<Isometry3<f64>>>, Infeasible> {
+            let Some(path) = path else { return Ok(None) };
+            let post = path.last().ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
+            Ok(Some(interpolate(post, &raise(post), o.cart_step_m, o.ang_step_rad)))
+        };
+        let fit = |a: Option<Vec<Isometry3<f64>>>, b: Option<Vec<Isometry3<f64>>>| {
+            let n = a.as_ref().map_or(0, Vec::len).max(b.as_ref().map_or(0, Vec::len));
+            let pad = |v: Option<Vec<Isometry3<f64>>>| {
+                v.map(|mut v| {
+                    let end = *v.last().unwrap_or(&Isometry3::identity());
+                    v.resize(n, end);
+                    v
+                })
+            };
+            (pad(a), pad(b), n)
+        };
+        let (er, el, ne) = fit(entry_path(&first.right)?, entry_path(&first.left)?);
+        let entry = Segment {
+            right: er,
+            left: el,
+            object: vec![first.object[0]; ne],
+            contact: false,
+            palms: PalmContact::default(),
+            speed_mps: o.free_speed_mps,
+        };
+        let (xr, xl, nx) = fit(exit_path(&last.right)?, exit_path(&last.left)?);
+        let exit = Segment {
+            right: xr,
+            left: xl,
+            object: vec![*last.object.last().unwrap_or(&transform); nx],
+            contact: false,
+            palms: PalmContact::default(),
+            speed_mps: o.free_speed_mps,
+        };
+        let all: Vec<&Segment> = std::iter::once(&entry).chain(segments.iter()).chain(std::iter::once(&exit)).collect();
+        let first = &entry;
+        // Free-space transfer to the first (raised pre-)pose.
+        let mut pre = q;
+        for (arm, path) in [(Arm::Right, &first.right), (Arm::Left, &first.left)] {
+            if let Some(path) = path {
+                let target = path.first().ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
+                let seed = if arm == Arm::Right { q.0 } else { q.1 };
+                let sol = self.ik(arm, target, &seed, 0, true)?;
+                self.check_singularity(arm, &sol, 0)?;
+                if arm == Arm::Right { pre.0 = sol } else { pre.1 = sol }
+            }
+        }
+        let env0 = self.env_with(object, &first.object[0]);
+        self.check_collision(&pre, &env0, first.palms, out.len())?;
+        self.transfer(q, pre, &env0, &mut out, &mut t, step)?;
+        q = pre;
+        let mut palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>) =
+            (first.right.as_ref().map(|p| p[0]), first.left.as_ref().map(|p| p[0]));
+        for seg in all {
+            let n = seg.object.len();
+            for k in 0..n {
+                let index = out.len();
+                let mut next = q;
+                let mut dist: f64 = 0.0;
+                let mut ang: f64 = 0.0;
+                for (arm, path) in [(Arm::Right, &seg.right), (Arm::Left, &seg.left)] {
+                    let Some(path) = path else { continue };
+                    let target = &path[k];
+                    let prev = if arm == Arm::Right { &mut palm_prev.0 } else { &mut palm_prev.1 };
+                    if let Some(p) = prev {
+                        dist = dist.max((target.translation.vector - p.translation.vector).norm());
+                        ang = ang.max(p.rotation.angle_to(&target.rotation));
+                    }
+                    *prev = Some(*target);
+                    let seed = if arm == Arm::Right { q.0 } else { q.1 };
+                    let sol = self.ik(arm, target, &seed, index, false)?;
+                    let delta = sol - seed;
+                    let (joint, jump) = delta.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| {
+                        if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
+                    });
+                    if jump > o.jump_threshold_rad {
+                        return Err(Infeasible::JointJump { arm, waypoint: index, joint, jump_rad: jump });
+                    }
+                    self.check_singularity(arm, &sol, index)?;
+                    if arm == Arm::Right { next.0 = sol } else { next.1 = sol }
+                }
+                let env = self.env_with(object, &seg.object[k]);
+                self.check_collision(&next, &env, seg.palms, index)?;
+                let dt = (dist / seg.speed_mps).max(ang / o.angular_speed_rps).max(0.02);
+                for (arm, a, b, vmax) in [(Arm::Right, &q.0, &next.0, &vmax_r), (Arm::Left, &q.1, &next.1, &vmax_l)] {
+                    for j in 0..DOF {
+                        let speed = (b[j] - a[j]).abs() / dt;
+                        if speed > vmax[j] {
+                            return Err(Infeasible::JointVelocity { arm, waypoint: index, joint: j, speed_rps: speed });
+                        }
+                    }
+                }
+                t += dt;
+                q = next;
+                out.push(waypoint(t, &q, step, seg.contact));
+            }
+        }
+        // Back home, clear of the object at its goal.
+        let env_end = self.env_with(object, &transform);
+        self.transfer(q, self.home, &env_end, &mut out, &mut t, step)?;
+        Ok(SkillPlan { waypoints: out, end_q: self.home, transform })
+    }
+}
+
+fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWaypoint {
+    let mut w = JointWaypoint { t_s: t, step, expect_contact: contact as u32, ..Default::default() };
+    for k in 0..ARM_DOF {
+        w.q_right[k] = q.0[k];
+        w.q_left[k] = q.1[k];
+    }
+    w
+}
+
+/// The rotation about world z by `yaw`.
+pub(super) fn yaw_rotation(yaw: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw)
+}

@@ -14,6 +14,7 @@ pub mod hull;
 pub mod robot_bodies;
 pub mod robot_model;
 pub mod stable_poses;
+pub mod serve;
 pub mod trajectory;
 pub mod world;
 

@@ -53,7 +53,10 @@ impl<S: Service> SimulatorPorts<S> {
 }
 
 /// Serves requests until the process is asked to stop (SIGINT / SIGTERM).
-pub fn run<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) -> Result<(), ServeError> {
+pub fn run<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) -> Result<(), ServeError>
+where
+    iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
+{
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<S>()

@@ -7,6 +7,8 @@
 //! bodies that can stand between the camera and the object (a cone test per view, then a
 //! bounding-sphere test per ray) whether they hit closer.
 
+use parry3d::bounding_volume::BoundingSphere;
+use parry3d::math::Vector;
 use parry3d::query::Ray;
 use rayon::prelude::*;
 use shared_types::messages::{Point3f, SceneState};
@@ -171,7 +173,7 @@ fn occluders<'a>(view: &PinholeCamera, scene: &'a SceneView, g: &ObjectGeometry)
 /// Range along the unit ray to the object, if within `max_range`.
 #[inline]
 fn cast_object(g: &ObjectGeometry, ray: &Ray, max_range: f32) -> Option<f32> {
-    if !SceneView::ray_meets_sphere(ray.origin, ray.dir, &g.sphere, max_range) {
+    if !ray_meets_sphere(ray.origin, ray.dir, &g.sphere, max_range) {
         return None;
     }
     let o = nalgebra::Point3::new(ray.origin.x as f64, ray.origin.y as f64, ray.origin.z as f64);
@@ -182,8 +184,41 @@ fn cast_object(g: &ObjectGeometry, ray: &Ray, max_range: f32) -> Option<f32> {
 /// Range along the unit ray to a body, if within `max_range`.
 #[inline]
 fn cast_body(b: &SceneBody, ray: &Ray, max_range: f32) -> Option<f32> {
-    if !SceneView::ray_meets_sphere(ray.origin, ray.dir, b.bounding_sphere(), max_range) {
+    if !ray_meets_sphere(ray.origin, ray.dir, b.bounding_sphere(), max_range) {
         return None;
     }
     b.shape().cast_ray(b.pose(), ray, max_range, true)
+}
+
+/// Whether a ray (unit `dir`) meets the sphere within `max_range` of its origin: the cheap
+/// reject before an exact cast.
+#[inline]
+fn ray_meets_sphere(origin: Vector, dir: Vector, sphere: &BoundingSphere, max_range: f32) -> bool {
+    let oc = sphere.center() - origin;
+    let r = sphere.radius();
+    let along = oc.dot(dir);
+    let dist2 = oc.length_squared() - along * along;
+    if dist2 > r * r {
+        return false;
+    }
+    // The ray is inside the sphere for ranges along ± half.
+    let half = (r * r - dist2).max(0.0).sqrt();
+    along + half >= 0.0 && along - half <= max_range
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sphere_reject_is_conservative() {
+        let sphere = BoundingSphere::new(Vector::new(0.0, 0.0, 5.0), 1.0);
+        let o = Vector::ZERO;
+        assert!(ray_meets_sphere(o, Vector::Z, &sphere, 10.0));
+        assert!(!ray_meets_sphere(o, Vector::Z, &sphere, 3.9));
+        assert!(!ray_meets_sphere(o, -Vector::Z, &sphere, 10.0));
+        assert!(!ray_meets_sphere(o, Vector::new(0.0, 0.3, 1.0).normalize(), &sphere, 10.0));
+        // Origin inside the sphere.
+        assert!(ray_meets_sphere(Vector::new(0.0, 0.0, 5.5), -Vector::Z, &sphere, 0.1));
+    }
 }

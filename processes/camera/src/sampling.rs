@@ -27,6 +27,8 @@ pub fn farthest_point_indices(points: &[Point3f], n: usize) -> Vec<usize> {
     let mut chosen = Vec::with_capacity(n);
     for _ in 0..n {
         chosen.push(next);
+        // Never again, even where duplicates leave every distance at 0.
+        min_d2[next] = f32::NEG_INFINITY;
         let q = [cloud.x[next], cloud.y[next], cloud.z[next]];
         next = if points.len() >= PARALLEL_MIN_POINTS {
             let chunk = points.len().div_ceil(rayon::current_num_threads().max(1) * 4).next_multiple_of(LANES);
@@ -181,6 +183,18 @@ mod tests {
         let (a, b) = (min_pairwise(&fps), min_pairwise(&random));
         assert!(a > 3.0 * b.max(1e-6), "fps min distance {a} vs random {b}");
         assert!(a > 0.005, "fps min distance {a}");
+    }
+
+    #[test]
+    fn duplicates_never_repeat_an_index() {
+        let a = Point3f::new(0.0, 0.0, 0.0);
+        let cloud = vec![a, a, a, Point3f::new(1.0, 0.0, 0.0), a];
+        let idx = farthest_point_indices(&cloud, 4);
+        let mut sorted = idx.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 4, "{idx:?}");
+        assert_eq!(idx[0], 3, "the point farthest from the centroid starts");
     }
 
     #[test]

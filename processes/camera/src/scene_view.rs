@@ -2,7 +2,7 @@
 
 use nalgebra::Isometry3;
 use parry3d::bounding_volume::{Aabb, BoundingSphere};
-use parry3d::math::{Pose, Vector};
+use parry3d::math::Pose;
 use parry3d::shape::SharedShape;
 use shared_types::ObjectShape;
 use shared_types::convert::iso_to_pose;
@@ -142,22 +142,6 @@ impl SceneView {
     pub fn object_bounding_sphere(&self) -> Option<BoundingSphere> {
         self.geometry.as_ref().map(|g| g.sphere)
     }
-
-    /// Whether a ray (unit `dir`) meets the sphere within `max_range` of its origin: the cheap
-    /// reject before an exact cast.
-    #[inline]
-    pub(crate) fn ray_meets_sphere(origin: Vector, dir: Vector, sphere: &BoundingSphere, max_range: f32) -> bool {
-        let oc = sphere.center() - origin;
-        let r = sphere.radius();
-        let along = oc.dot(dir);
-        let dist2 = oc.length_squared() - along * along;
-        if dist2 > r * r {
-            return false;
-        }
-        // Nearest entry: along - sqrt(r² - dist²); the sphere is behind or beyond otherwise.
-        let half = (r * r - dist2).max(0.0).sqrt();
-        along + half >= 0.0 && along - half <= max_range
-    }
 }
 
 impl std::fmt::Debug for SceneView {
@@ -223,17 +207,5 @@ mod tests {
         let mut s = scene_state();
         s.bodies[0].kind = 7;
         assert!(SceneView::from_scene_state(&s).is_err());
-    }
-
-    #[test]
-    fn sphere_reject_is_conservative() {
-        let sphere = BoundingSphere::new(Vector::new(0.0, 0.0, 5.0), 1.0);
-        let o = Vector::ZERO;
-        assert!(SceneView::ray_meets_sphere(o, Vector::Z, &sphere, 10.0));
-        assert!(!SceneView::ray_meets_sphere(o, Vector::Z, &sphere, 3.9));
-        assert!(!SceneView::ray_meets_sphere(o, -Vector::Z, &sphere, 10.0));
-        assert!(!SceneView::ray_meets_sphere(o, Vector::new(0.0, 0.3, 1.0).normalize(), &sphere, 10.0));
-        // Origin inside the sphere.
-        assert!(SceneView::ray_meets_sphere(Vector::new(0.0, 0.0, 5.5), -Vector::Z, &sphere, 0.1));
     }
 }

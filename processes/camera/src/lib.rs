@@ -4,6 +4,7 @@
 //!
 //! The rig ([`CameraRig`]) is built from the `[camera]` config; each frame it takes a
 //! [`SceneView`] (the object and the other bodies as parry shapes) and returns a [`Capture`].
+//! [`serve`] is the process's event loop; every other module is free of IPC.
 //! Only the rays that can hit the object are cast: those inside the projection of its
 //! bounding box; the object is cast first, then only the bodies that can stand in front of
 //! it. [`render_depth`] renders a full depth + segmentation image for tests and debugging.
@@ -38,6 +39,7 @@ pub mod ply;
 pub mod render;
 pub mod sampling;
 pub mod scene_view;
+pub mod serve;
 
 pub use camera_rig::CameraRig;
 pub use capture::Capture;

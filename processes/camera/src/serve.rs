@@ -63,7 +63,10 @@ pub fn render_frame(rig: &CameraRig, scene: &SceneView, frame_seed: u64, config:
 }
 
 /// Serves scenes until the process is asked to stop (SIGINT / SIGTERM).
-pub fn run<S: Service>(ports: &CameraPorts<S>, rig: &CameraRig, config: &Config) -> Result<(), ServeError> {
+pub fn run<S: Service>(ports: &CameraPorts<S>, rig: &CameraRig, config: &Config) -> Result<(), ServeError>
+where
+    iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
+{
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<S>()

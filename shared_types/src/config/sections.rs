@@ -109,9 +109,10 @@ pub struct RobotConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraView {
-    /// Azimuth of the camera around the target, from +x towards +y (deg).
+    /// Yaw of the view (deg), pybullet convention: viewing direction
+    /// d = (−cos p·sin y, cos p·cos y, sin p); the camera sits at target − distance·d.
     pub yaw_deg: f64,
-    /// Elevation of the viewing direction (negative looks down) (deg).
+    /// Pitch of the view (deg); negative looks down.
     pub pitch_deg: f64,
 }
 

@@ -11,26 +11,71 @@ const T: Duration = Duration::from_secs(120);
 
 fn assert_clean_error(out: &std::process::Output, needle: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "expected exit 2, stderr: {stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "expected exit 2, stderr: {stderr}"
+    );
     assert!(!stderr.contains("panicked"), "panicked: {stderr}");
-    assert_eq!(stderr.trim().lines().count(), 1, "expected one line: {stderr}");
+    assert_eq!(
+        stderr.trim().lines().count(),
+        1,
+        "expected one line: {stderr}"
+    );
     assert!(stderr.contains(needle), "expected {needle:?} in: {stderr}");
 }
 
 #[test]
 fn stable_poses_json_for_cuboid_and_cylinder() {
-    let out = rpo(&["scene", "stable-poses", "--shape", "cuboid", "--dims", "0.05", "0.1", "0.15"], T);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = rpo(
+        &[
+            "scene",
+            "stable-poses",
+            "--shape",
+            "cuboid",
+            "--dims",
+            "0.05",
+            "0.1",
+            "0.15",
+        ],
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let poses: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(poses.len(), 6);
-    let probs: Vec<f64> = poses.iter().map(|p| p["probability"].as_f64().unwrap()).collect();
+    let probs: Vec<f64> = poses
+        .iter()
+        .map(|p| p["probability"].as_f64().unwrap())
+        .collect();
     assert!((probs.iter().sum::<f64>() - 1.0).abs() < 1e-9);
-    assert!(probs.windows(2).all(|w| w[0] >= w[1]), "sorted by probability: {probs:?}");
+    assert!(
+        probs.windows(2).all(|w| w[0] >= w[1]),
+        "sorted by probability: {probs:?}"
+    );
     assert_eq!(poses[0]["quat_xyzw"].as_array().unwrap().len(), 4);
     let z = poses[0]["pos"][2].as_f64().unwrap();
-    assert!((z - 0.025).abs() < 1e-6, "resting on the largest face, centroid at 2.5 cm: {z}");
+    assert!(
+        (z - 0.025).abs() < 1e-6,
+        "resting on the largest face, centroid at 2.5 cm: {z}"
+    );
 
-    let out = rpo(&["scene", "stable-poses", "--shape", "cylinder", "--radius", "0.03", "--height", "0.1"], T);
+    let out = rpo(
+        &[
+            "scene",
+            "stable-poses",
+            "--shape",
+            "cylinder",
+            "--radius",
+            "0.03",
+            "--height",
+            "0.1",
+        ],
+        T,
+    );
     assert!(out.status.success());
     let poses: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(poses.len(), 3, "two caps and the side");
@@ -38,9 +83,31 @@ fn stable_poses_json_for_cuboid_and_cylinder() {
 
 #[test]
 fn bad_input_is_one_clean_line() {
-    let out = rpo(&["scene", "stable-poses", "--shape", "cuboid", "--dims", "0.1", "-0.1", "0.1"], T);
+    let out = rpo(
+        &[
+            "scene",
+            "stable-poses",
+            "--shape",
+            "cuboid",
+            "--dims",
+            "0.1",
+            "-0.1",
+            "0.1",
+        ],
+        T,
+    );
     assert_clean_error(&out, "object.dims");
-    let out = rpo(&["scene", "stable-poses", "--shape", "cylinder", "--radius", "0.1"], T);
+    let out = rpo(
+        &[
+            "scene",
+            "stable-poses",
+            "--shape",
+            "cylinder",
+            "--radius",
+            "0.1",
+        ],
+        T,
+    );
     assert_clean_error(&out, "--height");
     let out = rpo(&["--set", "camera.widht_px=3", "status"], T);
     assert_clean_error(&out, "widht_px");
@@ -52,9 +119,15 @@ fn bad_input_is_one_clean_line() {
     std::fs::write(&bad, "[ipc\nservice_prefix = ").unwrap();
     let out = rpo(&["--config", bad.to_str().unwrap(), "status"], T);
     assert_clean_error(&out, "invalid config");
-    let out = run_with_timeout(std::process::Command::new(bin("simulator")).args(["--config", bad.to_str().unwrap()]), T);
+    let out = run_with_timeout(
+        std::process::Command::new(bin("simulator")).args(["--config", bad.to_str().unwrap()]),
+        T,
+    );
     assert_clean_error(&out, "invalid config");
-    let out = run_with_timeout(std::process::Command::new(bin("camera")).args(["--set", "camera.vfov_deg=0"]), T);
+    let out = run_with_timeout(
+        std::process::Command::new(bin("camera")).args(["--set", "camera.vfov_deg=0"]),
+        T,
+    );
     assert_clean_error(&out, "camera.vfov_deg");
     let ply = dir.join("x.ply");
     for pose in [
@@ -63,7 +136,18 @@ fn bad_input_is_one_clean_line() {
         r#"{"pos":[0.4,0,0.02]}"#,
     ] {
         let out = rpo(
-            &["camera", "capture", "--dims", "0.1", "0.1", "0.1", "--pose-json", pose, "--out", ply.to_str().unwrap()],
+            &[
+                "camera",
+                "capture",
+                "--dims",
+                "0.1",
+                "0.1",
+                "0.1",
+                "--pose-json",
+                pose,
+                "--out",
+                ply.to_str().unwrap(),
+            ],
             T,
         );
         assert_clean_error(&out, "--pose-json");
@@ -80,18 +164,40 @@ fn capture_launches_the_world_when_none_is_running() {
     let set_prefix = format!("ipc.service_prefix={prefix}");
     let out = rpo(
         &[
-            "--set", &set_prefix, "--set", "camera.width_px=320", "--set", "camera.height_px=240",
-            "camera", "capture", "--shape", "cuboid", "--dims", "0.1", "0.06", "0.05",
-            "--pose-json", r#"{"pos":[0.42,0.0,0.025],"quat_xyzw":[0,0,0,1]}"#, "--out", ply.to_str().unwrap(),
+            "--set",
+            &set_prefix,
+            "--set",
+            "camera.width_px=320",
+            "--set",
+            "camera.height_px=240",
+            "camera",
+            "capture",
+            "--shape",
+            "cuboid",
+            "--dims",
+            "0.1",
+            "0.06",
+            "0.05",
+            "--pose-json",
+            r#"{"pos":[0.42,0.0,0.025],"quat_xyzw":[0,0,0,1]}"#,
+            "--out",
+            ply.to_str().unwrap(),
         ],
         T,
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["points"], 100);
     let text = std::fs::read_to_string(&ply).unwrap();
     assert!(text.starts_with("ply"));
     assert!(text.contains("element vertex 100"));
-    assert!(services_under(&prefix).is_empty(), "capture stopped what it launched and left nothing behind");
+    assert!(
+        services_under(&prefix).is_empty(),
+        "capture stopped what it launched and left nothing behind"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

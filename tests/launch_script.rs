@@ -15,13 +15,20 @@ fn launch(args: &[&str], run_dir: &Path) -> std::process::Output {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/launch.sh");
     let bin_dir = bin("rpo").parent().unwrap().to_path_buf();
     run_with_timeout(
-        Command::new("bash").arg(script).args(args).env("RPO_BIN_DIR", bin_dir).env("RPO_RUN_DIR", run_dir),
+        Command::new("bash")
+            .arg(script)
+            .args(args)
+            .env("RPO_BIN_DIR", bin_dir)
+            .env("RPO_RUN_DIR", run_dir),
         T,
     )
 }
 
 fn running(prefix: &str) -> serde_json::Value {
-    let out = rpo(&["--set", &format!("ipc.service_prefix={prefix}"), "status"], T);
+    let out = rpo(
+        &["--set", &format!("ipc.service_prefix={prefix}"), "status"],
+        T,
+    );
     assert!(out.status.success());
     serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["running"].clone()
 }
@@ -33,9 +40,16 @@ fn launch_stop_and_relaunch_after_a_crash() {
     let run_dir = std::env::temp_dir().join(&prefix);
 
     let out = launch(&["--detach", "--set", &set], &run_dir);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("simulator ready") && stderr.contains("camera ready"), "{stderr}");
+    assert!(
+        stderr.contains("simulator ready") && stderr.contains("camera ready"),
+        "{stderr}"
+    );
     assert!(run_dir.join("simulator.log").exists());
     assert_eq!(running(&prefix)["simulator"], 1);
     assert_eq!(running(&prefix)["camera"], 1);
@@ -46,19 +60,41 @@ fn launch_stop_and_relaunch_after_a_crash() {
 
     // Crash the simulator: its node is dead, its resources stale.
     let pid = std::fs::read_to_string(run_dir.join("simulator.pid")).unwrap();
-    assert!(Command::new("kill").args(["-KILL", pid.trim()]).status().unwrap().success());
+    assert!(
+        Command::new("kill")
+            .args(["-KILL", pid.trim()])
+            .status()
+            .unwrap()
+            .success()
+    );
     std::thread::sleep(Duration::from_millis(200));
     let out = launch(&["stop", "--set", &set], &run_dir);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     // Relaunch with no manual cleanup.
     let out = launch(&["--detach", "--set", &set], &run_dir);
-    assert!(out.status.success(), "relaunch after a crash: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "relaunch after a crash: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_eq!(running(&prefix)["simulator"], 1);
     let out = launch(&["stop", "--set", &set], &run_dir);
     assert!(out.status.success());
     assert_eq!(running(&prefix)["simulator"], 0);
-    assert!(services_under(&prefix).is_empty(), "services left: {:?}", services_under(&prefix));
-    assert!(nodes_under(&prefix).is_empty(), "nodes left: {:?}", nodes_under(&prefix));
+    assert!(
+        services_under(&prefix).is_empty(),
+        "services left: {:?}",
+        services_under(&prefix)
+    );
+    assert!(
+        nodes_under(&prefix).is_empty(),
+        "nodes left: {:?}",
+        nodes_under(&prefix)
+    );
     let _ = std::fs::remove_dir_all(&run_dir);
 }

@@ -12,7 +12,12 @@ use shared_types::ipc::create_node;
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
 
-const SMALL_CAMERAS: [&str; 4] = ["--set", "camera.width_px=320", "--set", "camera.height_px=240"];
+const SMALL_CAMERAS: [&str; 4] = [
+    "--set",
+    "camera.width_px=320",
+    "--set",
+    "camera.height_px=240",
+];
 
 #[test]
 fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
@@ -22,7 +27,11 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
     {
         let config = Config::load(
             None,
-            &[format!("ipc.service_prefix={prefix}"), "camera.width_px=320".into(), "camera.height_px=240".into()],
+            &[
+                format!("ipc.service_prefix={prefix}"),
+                "camera.width_px=320".into(),
+                "camera.height_px=240".into(),
+            ],
         )
         .unwrap();
         let names = ServiceNames::new(&prefix);
@@ -31,41 +40,85 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
 
         let dims = [0.08, 0.06, 0.04];
         let shape = ObjectShape::Cuboid { dims };
-        let pose = Pose7 { pos: [0.4, 0.02, 0.02], quat_xyzw: [0.0, 0.0, 0.2588190, 0.9659258] };
+        let pose = Pose7 {
+            pos: [0.4, 0.02, 0.02],
+            quat_xyzw: [0.0, 0.0, 0.2588190, 0.9659258],
+        };
         let captured = client.reset_and_capture(&shape, &pose, 0.5).unwrap();
-        assert!(captured.moved_m < 1e-3, "a box resting on a face moved {} m", captured.moved_m);
+        assert!(
+            captured.moved_m < 1e-3,
+            "a box resting on a face moved {} m",
+            captured.moved_m
+        );
         assert_eq!(captured.sampled.len(), 100);
-        assert!(captured.full.len() > 300, "only {} points", captured.full.len());
+        assert!(
+            captured.full.len() > 300,
+            "only {} points",
+            captured.full.len()
+        );
         let inv = captured.settled.inverse();
         for p in captured.full.iter().chain(captured.sampled.iter()) {
             let local = inv * Point3::new(p.x as f64, p.y as f64, p.z as f64);
             for k in 0..3 {
-                assert!(local[k].abs() <= dims[k] / 2.0 + 1e-3, "point {local:?} outside the box");
+                assert!(
+                    local[k].abs() <= dims[k] / 2.0 + 1e-3,
+                    "point {local:?} outside the box"
+                );
             }
         }
 
         // A second task on the same processes: a different object gets its own cloud.
-        let cylinder = ObjectShape::Cylinder { radius: 0.03, height: 0.1 };
-        let pose = Pose7 { pos: [0.45, -0.05, 0.05], quat_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let cylinder = ObjectShape::Cylinder {
+            radius: 0.03,
+            height: 0.1,
+        };
+        let pose = Pose7 {
+            pos: [0.45, -0.05, 0.05],
+            quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
         let captured = client.reset_and_capture(&cylinder, &pose, 0.5).unwrap();
         assert_eq!(captured.sampled.len(), 100);
         let c = captured.settled.translation.vector;
         for p in &captured.full {
             let r = ((p.x as f64 - c.x).powi(2) + (p.y as f64 - c.y).powi(2)).sqrt();
-            assert!(r <= 0.031 && (p.z as f64) <= 0.101, "point off the cylinder: r {r}, z {}", p.z);
+            assert!(
+                r <= 0.031 && (p.z as f64) <= 0.101,
+                "point off the cylinder: r {r}, z {}",
+                p.z
+            );
         }
 
         // A bad request is answered with its reason; the processes keep serving.
-        let bad = Pose7 { pos: [0.4, f64::NAN, 0.02], quat_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let bad = Pose7 {
+            pos: [0.4, f64::NAN, 0.02],
+            quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
         match client.reset_and_capture(&shape, &bad, 0.5) {
-            Err(WorldError::Simulator(reason)) => assert!(reason.contains("non-finite"), "{reason}"),
+            Err(WorldError::Simulator(reason)) => {
+                assert!(reason.contains("non-finite"), "{reason}")
+            }
             other => panic!("expected a rejection, got {other:?}"),
         }
-        let pose = Pose7 { pos: [0.4, 0.0, 0.02], quat_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let pose = Pose7 {
+            pos: [0.4, 0.0, 0.02],
+            quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
         assert!(client.reset_and_capture(&shape, &pose, 0.2).is_ok());
     }
-    assert_eq!(sim.terminate(), Some(0), "simulator exits cleanly on SIGTERM");
+    assert_eq!(
+        sim.terminate(),
+        Some(0),
+        "simulator exits cleanly on SIGTERM"
+    );
     assert_eq!(cam.terminate(), Some(0), "camera exits cleanly on SIGTERM");
-    assert_eq!(services_under(&prefix), Vec::<String>::new(), "iceoryx2 services left behind");
-    assert_eq!(nodes_under(&prefix), Vec::<String>::new(), "iceoryx2 nodes left behind");
+    assert_eq!(
+        services_under(&prefix),
+        Vec::<String>::new(),
+        "iceoryx2 services left behind"
+    );
+    assert_eq!(
+        nodes_under(&prefix),
+        Vec::<String>::new(),
+        "iceoryx2 nodes left behind"
+    );
 }

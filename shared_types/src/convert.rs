@@ -1,8 +1,8 @@
 //! The one boundary between our nalgebra f64 math and parry/rapier's glam f32 types.
 
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use parry3d::math::{Pose, Vector};
 use parry3d::glamx::Quat;
+use parry3d::math::{Pose, Vector};
 
 /// nalgebra f64 isometry → parry/rapier pose (f32).
 pub fn iso_to_pose(iso: &Isometry3<f64>) -> Pose {
@@ -20,7 +20,9 @@ pub fn pose_to_iso(pose: &Pose) -> Isometry3<f64> {
     let q = pose.rotation;
     Isometry3::from_parts(
         Translation3::new(t.x as f64, t.y as f64, t.z as f64),
-        UnitQuaternion::from_quaternion(Quaternion::new(q.w as f64, q.x as f64, q.y as f64, q.z as f64)),
+        UnitQuaternion::from_quaternion(Quaternion::new(
+            q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+        )),
     )
 }
 

@@ -86,16 +86,29 @@ pub struct PortLimits {
 
 impl Default for PortLimits {
     fn default() -> Self {
-        PortLimits { max_publishers: 8, max_subscribers: 8, subscriber_buffer: 8, max_nodes: 16 }
+        PortLimits {
+            max_publishers: 8,
+            max_subscribers: 8,
+            subscriber_buffer: 8,
+            max_nodes: 16,
+        }
     }
 }
 
 fn open_err(what: &'static str, name: &str, e: impl Debug) -> IpcError {
-    IpcError::Open { what, name: name.to_string(), detail: format!("{e:?}") }
+    IpcError::Open {
+        what,
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    }
 }
 
 /// The sending side of a channel: a publisher and a notifier on the service's event.
-pub struct Outbox<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> {
+pub struct Outbox<
+    S: Service,
+    P: Debug + IceoryxSend + ?Sized + 'static,
+    H: Debug + ZeroCopySend + 'static,
+> {
     name: String,
     /// The publisher (for zero-copy loans).
     pub publisher: Publisher<S, P, H>,
@@ -103,7 +116,11 @@ pub struct Outbox<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debu
 }
 
 /// The receiving side of a channel: a subscriber and a listener on the service's event.
-pub struct Inbox<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> {
+pub struct Inbox<
+    S: Service,
+    P: Debug + IceoryxSend + ?Sized + 'static,
+    H: Debug + ZeroCopySend + 'static,
+> {
     name: String,
     /// The subscriber.
     pub subscriber: Subscriber<S, P, H>,
@@ -138,29 +155,47 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static> Outbox<S, T, ()> {
             .history_size(0)
             .open_or_create()
             .map_err(|e| open_err("pub/sub service", name, e))?;
-        let publisher = service.publisher_builder().create().map_err(|e| open_err("publisher", name, e))?;
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| open_err("publisher", name, e))?;
         let notifier = event_ports(node, name, limits)?
             .notifier_builder()
             .create()
             .map_err(|e| open_err("notifier", name, e))?;
-        Ok(Outbox { name: name.to_string(), publisher, notifier })
+        Ok(Outbox {
+            name: name.to_string(),
+            publisher,
+            notifier,
+        })
     }
 
     /// Sends a copy of `value` and wakes the receivers.
     pub fn send(&self, value: T) -> Result<(), IpcError> {
         self.publisher
             .send_copy(value)
-            .map_err(|e| IpcError::Send { name: self.name.clone(), detail: format!("{e:?}") })?;
+            .map_err(|e| IpcError::Send {
+                name: self.name.clone(),
+                detail: format!("{e:?}"),
+            })?;
         self.notify()
     }
 }
 
-impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Default + ZeroCopySend + 'static>
-    Outbox<S, [T], H>
+impl<
+    S: Service,
+    T: Debug + Copy + ZeroCopySend + 'static,
+    H: Debug + Copy + Default + ZeroCopySend + 'static,
+> Outbox<S, [T], H>
 {
     /// Opens (or creates) a slice channel with user header `H`; the publisher starts with room for
     /// `initial_len` elements and grows (power of two) when a longer slice is loaned.
-    pub fn slice(node: &Node<S>, name: &str, limits: &PortLimits, initial_len: usize) -> Result<Self, IpcError> {
+    pub fn slice(
+        node: &Node<S>,
+        name: &str,
+        limits: &PortLimits,
+        initial_len: usize,
+    ) -> Result<Self, IpcError> {
         let service = node
             .service_builder(&service_name(name)?)
             .publish_subscribe::<[T]>()
@@ -182,7 +217,11 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Def
             .notifier_builder()
             .create()
             .map_err(|e| open_err("notifier", name, e))?;
-        Ok(Outbox { name: name.to_string(), publisher, notifier })
+        Ok(Outbox {
+            name: name.to_string(),
+            publisher,
+            notifier,
+        })
     }
 
     /// Loans `len` elements in shared memory, fills them with `fill(i)`, sets the header (its
@@ -194,7 +233,10 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Def
         stamp: impl FnOnce(&mut H),
         fill: impl FnMut(usize) -> T,
     ) -> Result<(), IpcError> {
-        let err = |e: &dyn Debug| IpcError::Send { name: self.name.clone(), detail: format!("{e:?}") };
+        let err = |e: &dyn Debug| IpcError::Send {
+            name: self.name.clone(),
+            detail: format!("{e:?}"),
+        };
         let mut sample = self.publisher.loan_slice_uninit(len).map_err(|e| err(&e))?;
         *sample.user_header_mut() = header;
         let mut sample = sample.write_from_fn(fill);
@@ -204,18 +246,28 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Def
     }
 
     /// Copies `items` into shared memory and sends them, see [`Outbox::send_with`].
-    pub fn send_slice(&self, header: H, stamp: impl FnOnce(&mut H), items: &[T]) -> Result<(), IpcError> {
+    pub fn send_slice(
+        &self,
+        header: H,
+        stamp: impl FnOnce(&mut H),
+        items: &[T],
+    ) -> Result<(), IpcError> {
         self.send_with(items.len(), header, stamp, |i| items[i])
     }
 }
 
-impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> Outbox<S, P, H> {
+impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static>
+    Outbox<S, P, H>
+{
     /// Wakes every listener of the channel.
     pub fn notify(&self) -> Result<(), IpcError> {
         self.notifier
             .notify()
             .map(|_| ())
-            .map_err(|e| IpcError::Send { name: self.name.clone(), detail: format!("notify: {e:?}") })
+            .map_err(|e| IpcError::Send {
+                name: self.name.clone(),
+                detail: format!("notify: {e:?}"),
+            })
     }
 
     /// The service name.
@@ -246,14 +298,19 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static> Inbox<S, T, ()> {
             .listener_builder()
             .create()
             .map_err(|e| open_err("listener", name, e))?;
-        Ok(Inbox { name: name.to_string(), subscriber, listener })
+        Ok(Inbox {
+            name: name.to_string(),
+            subscriber,
+            listener,
+        })
     }
 
     /// Takes the next sample if one is there.
     pub fn try_receive(&self) -> Result<Option<Sample<S, T, ()>>, IpcError> {
-        self.subscriber
-            .receive()
-            .map_err(|e| IpcError::Receive { name: self.name.clone(), detail: format!("{e:?}") })
+        self.subscriber.receive().map_err(|e| IpcError::Receive {
+            name: self.name.clone(),
+            detail: format!("{e:?}"),
+        })
     }
 
     /// Waits until a sample for which `accept` returns `Some` arrives, or the deadline passes;
@@ -267,7 +324,9 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static> Inbox<S, T, ()> {
     }
 }
 
-impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + ZeroCopySend + 'static> Inbox<S, [T], H> {
+impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + ZeroCopySend + 'static>
+    Inbox<S, [T], H>
+{
     /// Opens (or creates) a slice channel with user header `H` for receiving.
     pub fn slice(node: &Node<S>, name: &str, limits: &PortLimits) -> Result<Self, IpcError> {
         let service = node
@@ -290,14 +349,19 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Zer
             .listener_builder()
             .create()
             .map_err(|e| open_err("listener", name, e))?;
-        Ok(Inbox { name: name.to_string(), subscriber, listener })
+        Ok(Inbox {
+            name: name.to_string(),
+            subscriber,
+            listener,
+        })
     }
 
     /// Takes the next sample if one is there.
     pub fn try_receive(&self) -> Result<Option<Sample<S, [T], H>>, IpcError> {
-        self.subscriber
-            .receive()
-            .map_err(|e| IpcError::Receive { name: self.name.clone(), detail: format!("{e:?}") })
+        self.subscriber.receive().map_err(|e| IpcError::Receive {
+            name: self.name.clone(),
+            detail: format!("{e:?}"),
+        })
     }
 
     /// Waits until a sample for which `accept` returns `Some` arrives, or the deadline passes;
@@ -311,7 +375,9 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Zer
     }
 }
 
-impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static> Inbox<S, P, H> {
+impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopySend + 'static>
+    Inbox<S, P, H>
+{
     /// The service name.
     pub fn name(&self) -> &str {
         &self.name
@@ -334,13 +400,18 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
             }
             let elapsed = start.elapsed();
             if elapsed >= timeout {
-                return Err(IpcError::Timeout { name: self.name.clone(), timeout });
+                return Err(IpcError::Timeout {
+                    name: self.name.clone(),
+                    timeout,
+                });
             }
             // Wake at least every 50 ms so a lost wake-up can't stall us past the deadline.
             let slice = (timeout - elapsed).min(Duration::from_millis(50));
             self.listener
                 .timed_wait(|_| {}, slice)
-                .map_err(|_| IpcError::Interrupted { name: self.name.clone() })?;
+                .map_err(|_| IpcError::Interrupted {
+                    name: self.name.clone(),
+                })?;
         }
     }
 
@@ -396,7 +467,12 @@ mod tests {
     use crate::messages::{CloudHeader, MsgHeader, Point3f};
 
     fn unique(tag: &str) -> String {
-        format!("rpo_test_{}_{}_{}", tag, std::process::id(), crate::clock::monotonic_ns())
+        format!(
+            "rpo_test_{}_{}_{}",
+            tag,
+            std::process::id(),
+            crate::clock::monotonic_ns()
+        )
     }
 
     #[test]
@@ -409,7 +485,9 @@ mod tests {
         tx.send(MsgHeader::new(42, 1)).unwrap();
         let got = rx.wait_for(Duration::from_secs(1), |s| Some(**s)).unwrap();
         assert_eq!(got.trace_id, 42);
-        let err = rx.wait_for(Duration::from_millis(30), |s| Some(**s)).unwrap_err();
+        let err = rx
+            .wait_for(Duration::from_millis(30), |s| Some(**s))
+            .unwrap_err();
         assert!(matches!(err, IpcError::Timeout { .. }));
     }
 
@@ -418,13 +496,27 @@ mod tests {
         let node = NodeBuilder::new().create::<local::Service>().unwrap();
         let name = unique("slice");
         let limits = PortLimits::default();
-        let rx = Inbox::<local::Service, [Point3f], CloudHeader>::slice(&node, &name, &limits).unwrap();
-        let tx = Outbox::<local::Service, [Point3f], CloudHeader>::slice(&node, &name, &limits, 4).unwrap();
+        let rx =
+            Inbox::<local::Service, [Point3f], CloudHeader>::slice(&node, &name, &limits).unwrap();
+        let tx = Outbox::<local::Service, [Point3f], CloudHeader>::slice(&node, &name, &limits, 4)
+            .unwrap();
         for n in [3usize, 100, 5000] {
-            let header = CloudHeader { header: MsgHeader::new(7, n as u64), n_sampled: n as u32, ..Default::default() };
-            tx.send_with(n, header, |h| h.header.stamp(), |i| Point3f::new(i as f32, 0.0, 0.0)).unwrap();
+            let header = CloudHeader {
+                header: MsgHeader::new(7, n as u64),
+                n_sampled: n as u32,
+                ..Default::default()
+            };
+            tx.send_with(
+                n,
+                header,
+                |h| h.header.stamp(),
+                |i| Point3f::new(i as f32, 0.0, 0.0),
+            )
+            .unwrap();
             let (len, last, hdr) = rx
-                .wait_for(Duration::from_secs(1), |s| Some((s.payload().len(), s.payload()[n - 1].x, *s.user_header())))
+                .wait_for(Duration::from_secs(1), |s| {
+                    Some((s.payload().len(), s.payload()[n - 1].x, *s.user_header()))
+                })
                 .unwrap();
             assert_eq!(len, n);
             assert_eq!(last, (n - 1) as f32);

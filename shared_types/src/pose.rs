@@ -1,7 +1,7 @@
 //! The pose type of messages and files: position + unit quaternion (x, y, z, w), f64.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::validate::MessageError;
@@ -26,11 +26,19 @@ impl Default for Pose7 {
 
 impl Pose7 {
     /// The identity pose.
-    pub const IDENTITY: Pose7 = Pose7 { pos: [0.0; 3], quat_xyzw: [0.0, 0.0, 0.0, 1.0] };
+    pub const IDENTITY: Pose7 = Pose7 {
+        pos: [0.0; 3],
+        quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
 
     /// Checks that every number is finite and the quaternion is (close to) unit length.
     pub fn validate(&self, what: &'static str) -> Result<(), MessageError> {
-        if self.pos.iter().chain(self.quat_xyzw.iter()).any(|v| !v.is_finite()) {
+        if self
+            .pos
+            .iter()
+            .chain(self.quat_xyzw.iter())
+            .any(|v| !v.is_finite())
+        {
             return Err(MessageError::NonFinite { field: what });
         }
         let n = self.quat_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -56,7 +64,10 @@ impl Pose7 {
     pub fn from_isometry(iso: &Isometry3<f64>) -> Self {
         let t = iso.translation.vector;
         let q = iso.rotation.quaternion();
-        Pose7 { pos: [t.x, t.y, t.z], quat_xyzw: [q.i, q.j, q.k, q.w] }
+        Pose7 {
+            pos: [t.x, t.y, t.z],
+            quat_xyzw: [q.i, q.j, q.k, q.w],
+        }
     }
 
     /// Position as a vector.
@@ -89,7 +100,10 @@ mod tests {
         let mut p = Pose7::IDENTITY;
         p.pos[1] = f64::NAN;
         assert!(p.validate("pose").is_err());
-        let q = Pose7 { pos: [0.0; 3], quat_xyzw: [0.0, 0.0, 0.0, 2.0] };
+        let q = Pose7 {
+            pos: [0.0; 3],
+            quat_xyzw: [0.0, 0.0, 0.0, 2.0],
+        };
         assert!(q.validate("pose").is_err());
         assert!(Pose7::IDENTITY.validate("pose").is_ok());
     }

@@ -13,7 +13,9 @@ pub struct ServiceNames {
 impl ServiceNames {
     /// Names under `prefix` (e.g. `rpo`, or a unique one per test).
     pub fn new(prefix: &str) -> Self {
-        ServiceNames { prefix: prefix.trim_end_matches('/').to_string() }
+        ServiceNames {
+            prefix: prefix.trim_end_matches('/').to_string(),
+        }
     }
 
     /// The prefix.
@@ -77,7 +79,10 @@ impl ServiceNames {
 
 /// Turns a name into an iceoryx2 service name.
 pub fn service_name(name: &str) -> Result<ServiceName, crate::ipc::IpcError> {
-    ServiceName::new(name).map_err(|e| crate::ipc::IpcError::Name { name: name.to_string(), detail: format!("{e:?}") })
+    ServiceName::new(name).map_err(|e| crate::ipc::IpcError::Name {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })
 }
 
 #[cfg(test)]
@@ -87,7 +92,13 @@ mod tests {
     #[test]
     fn names_live_under_the_prefix() {
         let n = ServiceNames::new("test/abc/");
-        for s in [n.scene(), n.cloud(), n.reset_request(), n.sampler_jobs(7), n.registration_results()] {
+        for s in [
+            n.scene(),
+            n.cloud(),
+            n.reset_request(),
+            n.sampler_jobs(7),
+            n.registration_results(),
+        ] {
             assert!(s.starts_with("test/abc/"), "{s}");
             assert!(service_name(&s).is_ok());
         }

@@ -48,7 +48,10 @@ impl ObjectShape {
             if !v.is_finite() {
                 Err(MessageError::NonFinite { field })
             } else if v <= 0.0 || v > 1.0 {
-                Err(MessageError::OutOfRange { field, detail: format!("{v} m, allowed (0, 1]") })
+                Err(MessageError::OutOfRange {
+                    field,
+                    detail: format!("{v} m, allowed (0, 1]"),
+                })
             } else {
                 Ok(())
             }
@@ -67,11 +70,16 @@ impl ObjectShape {
                 if vertices.len() < 4 || vertices.len() > MAX_MESH_VERTICES {
                     return Err(MessageError::OutOfRange {
                         field: "object.vertices",
-                        detail: format!("{} vertices, allowed 4..={MAX_MESH_VERTICES}", vertices.len()),
+                        detail: format!(
+                            "{} vertices, allowed 4..={MAX_MESH_VERTICES}",
+                            vertices.len()
+                        ),
                     });
                 }
                 if vertices.iter().flatten().any(|v| !v.is_finite()) {
-                    return Err(MessageError::NonFinite { field: "object.vertices" });
+                    return Err(MessageError::NonFinite {
+                        field: "object.vertices",
+                    });
                 }
                 if self.parry_shape().is_none() {
                     return Err(MessageError::OutOfRange {
@@ -89,7 +97,11 @@ impl ObjectShape {
     pub fn parry_shape(&self) -> Option<(SharedShape, Pose)> {
         match self {
             ObjectShape::Cuboid { dims } => Some((
-                SharedShape::cuboid(dims[0] as f32 / 2.0, dims[1] as f32 / 2.0, dims[2] as f32 / 2.0),
+                SharedShape::cuboid(
+                    dims[0] as f32 / 2.0,
+                    dims[1] as f32 / 2.0,
+                    dims[2] as f32 / 2.0,
+                ),
                 Pose::identity(),
             )),
             ObjectShape::Cylinder { radius, height } => Some((
@@ -98,8 +110,10 @@ impl ObjectShape {
                 Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)),
             )),
             ObjectShape::ConvexMesh { vertices } => {
-                let pts: Vec<Vector> =
-                    vertices.iter().map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)).collect();
+                let pts: Vec<Vector> = vertices
+                    .iter()
+                    .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+                    .collect();
                 SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
             }
         }
@@ -130,9 +144,10 @@ impl ObjectShape {
                 }
                 v
             }
-            ObjectShape::ConvexMesh { vertices } => {
-                vertices.iter().map(|v| Point3::new(v[0], v[1], v[2])).collect()
-            }
+            ObjectShape::ConvexMesh { vertices } => vertices
+                .iter()
+                .map(|v| Point3::new(v[0], v[1], v[2]))
+                .collect(),
         }
     }
 
@@ -140,10 +155,14 @@ impl ObjectShape {
     pub fn bounding_radius(&self) -> f64 {
         match self {
             ObjectShape::Cuboid { dims } => Vector3::new(dims[0], dims[1], dims[2]).norm() / 2.0,
-            ObjectShape::Cylinder { radius, height } => (radius * radius + height * height / 4.0).sqrt(),
-            ObjectShape::ConvexMesh { .. } => {
-                self.hull_vertices().iter().map(|p| p.coords.norm()).fold(0.0, f64::max)
+            ObjectShape::Cylinder { radius, height } => {
+                (radius * radius + height * height / 4.0).sqrt()
             }
+            ObjectShape::ConvexMesh { .. } => self
+                .hull_vertices()
+                .iter()
+                .map(|p| p.coords.norm())
+                .fold(0.0, f64::max),
         }
     }
 
@@ -151,7 +170,9 @@ impl ObjectShape {
     pub fn volume(&self) -> f64 {
         match self {
             ObjectShape::Cuboid { dims } => dims[0] * dims[1] * dims[2],
-            ObjectShape::Cylinder { radius, height } => std::f64::consts::PI * radius * radius * height,
+            ObjectShape::Cylinder { radius, height } => {
+                std::f64::consts::PI * radius * radius * height
+            }
             ObjectShape::ConvexMesh { .. } => self
                 .parry_shape()
                 .map(|(s, _)| s.mass_properties(1.0).mass() as f64)
@@ -166,7 +187,10 @@ mod tests {
 
     #[test]
     fn cylinder_axis_is_object_z() {
-        let shape = ObjectShape::Cylinder { radius: 0.03, height: 0.2 };
+        let shape = ObjectShape::Cylinder {
+            radius: 0.03,
+            height: 0.2,
+        };
         let (s, local) = shape.parry_shape().unwrap();
         let aabb = s.compute_aabb(&local);
         let ext = aabb.maxs - aabb.mins;
@@ -176,18 +200,56 @@ mod tests {
 
     #[test]
     fn rejects_bad_sizes() {
-        assert!(ObjectShape::Cuboid { dims: [0.1, -0.1, 0.1] }.validate().is_err());
-        assert!(ObjectShape::Cuboid { dims: [0.1, f64::NAN, 0.1] }.validate().is_err());
-        assert!(ObjectShape::Cylinder { radius: 0.0, height: 0.1 }.validate().is_err());
-        assert!(ObjectShape::ConvexMesh { vertices: vec![[0.0; 3]; 5] }.validate().is_err());
-        assert!(ObjectShape::Cuboid { dims: [0.05, 0.1, 0.15] }.validate().is_ok());
+        assert!(
+            ObjectShape::Cuboid {
+                dims: [0.1, -0.1, 0.1]
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            ObjectShape::Cuboid {
+                dims: [0.1, f64::NAN, 0.1]
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            ObjectShape::Cylinder {
+                radius: 0.0,
+                height: 0.1
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            ObjectShape::ConvexMesh {
+                vertices: vec![[0.0; 3]; 5]
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            ObjectShape::Cuboid {
+                dims: [0.05, 0.1, 0.15]
+            }
+            .validate()
+            .is_ok()
+        );
     }
 
     #[test]
     fn json_form() {
-        let s: ObjectShape = serde_json::from_str(r#"{"shape":"cuboid","dims":[0.1,0.2,0.3]}"#).unwrap();
-        assert_eq!(s, ObjectShape::Cuboid { dims: [0.1, 0.2, 0.3] });
-        let c: ObjectShape = serde_json::from_str(r#"{"shape":"cylinder","radius":0.1,"height":0.2}"#).unwrap();
+        let s: ObjectShape =
+            serde_json::from_str(r#"{"shape":"cuboid","dims":[0.1,0.2,0.3]}"#).unwrap();
+        assert_eq!(
+            s,
+            ObjectShape::Cuboid {
+                dims: [0.1, 0.2, 0.3]
+            }
+        );
+        let c: ObjectShape =
+            serde_json::from_str(r#"{"shape":"cylinder","radius":0.1,"height":0.2}"#).unwrap();
         assert!(matches!(c, ObjectShape::Cylinder { .. }));
     }
 }

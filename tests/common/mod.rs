@@ -13,15 +13,25 @@ use iceoryx2::prelude::*;
 /// A built binary of the workspace (`cargo build --bins` puts them next to the test's deps dir).
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe.parent().and_then(|d| d.parent()).expect("target profile dir");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target profile dir");
     let path = dir.join(name);
-    assert!(path.exists(), "{} not built: run `cargo build --bins` first (scripts/test.sh does)", path.display());
+    assert!(
+        path.exists(),
+        "{} not built: run `cargo build --bins` first (scripts/test.sh does)",
+        path.display()
+    );
     path
 }
 
 /// A service prefix no other test (or pipeline) uses.
 pub fn unique_prefix(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
     format!("t_{tag}_{}_{nanos}", std::process::id())
 }
 
@@ -32,7 +42,12 @@ pub fn rpo(args: &[&str], timeout: Duration) -> Output {
 
 /// Runs a command to completion, killing it after `timeout`.
 pub fn run_with_timeout(cmd: &mut Command, timeout: Duration) -> Output {
-    let mut child = cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn");
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
     let start = Instant::now();
     loop {
         if child.try_wait().expect("try_wait").is_some() {
@@ -41,7 +56,10 @@ pub fn run_with_timeout(cmd: &mut Command, timeout: Duration) -> Output {
         if start.elapsed() > timeout {
             let _ = child.kill();
             let out = child.wait_with_output().expect("output");
-            panic!("command timed out after {timeout:?}; stderr: {}", String::from_utf8_lossy(&out.stderr));
+            panic!(
+                "command timed out after {timeout:?}; stderr: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -110,7 +128,10 @@ pub fn spawn_ready(name: &str, prefix: &str, extra: &[&str]) -> Proc {
         let _ = child.kill();
         panic!("{name} did not become ready within 60 s");
     }
-    Proc { name: name.to_string(), child }
+    Proc {
+        name: name.to_string(),
+        child,
+    }
 }
 
 /// Names of the iceoryx2 services that still exist under `prefix`.

@@ -24,21 +24,44 @@ impl CameraRig {
     /// Builds the views of `config` (placement convention: [`PinholeCamera::from_view`]).
     pub fn new(config: &CameraConfig) -> Result<CameraRig, CameraError> {
         if config.views.is_empty() {
-            return Err(CameraError::Config { key: "camera.views", value: "[]".into(), allowed: "at least one view" });
+            return Err(CameraError::Config {
+                key: "camera.views",
+                value: "[]".into(),
+                allowed: "at least one view",
+            });
         }
         if config.downsample_points == 0 {
-            return Err(CameraError::Config { key: "camera.downsample_points", value: "0".into(), allowed: ">= 1" });
+            return Err(CameraError::Config {
+                key: "camera.downsample_points",
+                value: "0".into(),
+                allowed: ">= 1",
+            });
         }
-        for (key, v) in [("camera.noise_base_m", config.noise_base_m), ("camera.noise_quad_per_m2", config.noise_quad_per_m2)] {
+        for (key, v) in [
+            ("camera.noise_base_m", config.noise_base_m),
+            ("camera.noise_quad_per_m2", config.noise_quad_per_m2),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(CameraError::Config { key, value: v.to_string(), allowed: "finite and >= 0" });
+                return Err(CameraError::Config {
+                    key,
+                    value: v.to_string(),
+                    allowed: "finite and >= 0",
+                });
             }
         }
-        let views = config.views.iter().map(|v| PinholeCamera::from_view(config, v)).collect::<Result<Vec<_>, _>>()?;
+        let views = config
+            .views
+            .iter()
+            .map(|v| PinholeCamera::from_view(config, v))
+            .collect::<Result<Vec<_>, _>>()?;
         let noise = config
             .noise
             .then(|| DepthNoise::new(config.noise_base_m, config.noise_quad_per_m2, config.seed));
-        Ok(CameraRig { views, noise, downsample_points: config.downsample_points })
+        Ok(CameraRig {
+            views,
+            noise,
+            downsample_points: config.downsample_points,
+        })
     }
 
     /// The cameras, in config order.
@@ -69,7 +92,10 @@ impl CameraRig {
                 render_object_points(view, scene, noise.as_ref())
             })
             .collect();
-        Capture { per_view: per_view.iter().map(Vec::len).collect(), points: per_view.concat() }
+        Capture {
+            per_view: per_view.iter().map(Vec::len).collect(),
+            points: per_view.concat(),
+        }
     }
 
     /// The cloud downsampled to [`CameraRig::downsample_points`] by farthest-point sampling.

@@ -46,7 +46,11 @@ impl Capture {
             s[2] += p.z as f64;
         }
         let n = self.points.len() as f64;
-        Some(Point3f::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32))
+        Some(Point3f::new(
+            (s[0] / n) as f32,
+            (s[1] / n) as f32,
+            (s[2] / n) as f32,
+        ))
     }
 }
 
@@ -57,7 +61,10 @@ mod tests {
     #[test]
     fn view_slices_follow_per_view() {
         let p = |x: f32| Point3f::new(x, 0.0, 0.0);
-        let c = Capture { points: vec![p(0.0), p(1.0), p(2.0)], per_view: vec![1, 0, 2] };
+        let c = Capture {
+            points: vec![p(0.0), p(1.0), p(2.0)],
+            per_view: vec![1, 0, 2],
+        };
         assert_eq!(c.view_points(0), &[p(0.0)]);
         assert!(c.view_points(1).is_empty());
         assert_eq!(c.view_points(2), &[p(1.0), p(2.0)]);

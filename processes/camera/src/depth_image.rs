@@ -79,9 +79,13 @@ impl DepthImage {
     }
 
     /// Mutable rows of depth and id, for the renderer.
-    pub(crate) fn rows_mut(&mut self) -> impl rayon::iter::IndexedParallelIterator<Item = (&mut [f32], &mut [u32])> {
+    pub(crate) fn rows_mut(
+        &mut self,
+    ) -> impl rayon::iter::IndexedParallelIterator<Item = (&mut [f32], &mut [u32])> {
         use rayon::prelude::*;
         let w = self.width_px.max(1);
-        self.depth_m.par_chunks_mut(w).zip(self.body_id.par_chunks_mut(w))
+        self.depth_m
+            .par_chunks_mut(w)
+            .zip(self.body_id.par_chunks_mut(w))
     }
 }

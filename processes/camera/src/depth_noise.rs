@@ -19,7 +19,11 @@ pub struct DepthNoise {
 impl DepthNoise {
     /// Noise with `sigma = base_m + quad_per_m2 · depth²`, seeded by `seed`.
     pub fn new(base_m: f64, quad_per_m2: f64, seed: u64) -> DepthNoise {
-        DepthNoise { base_m, quad_per_m2, seed }
+        DepthNoise {
+            base_m,
+            quad_per_m2,
+            seed,
+        }
     }
 
     /// Standard deviation (m) of the depth noise at `depth_m`.
@@ -31,7 +35,9 @@ impl DepthNoise {
     pub fn for_view(&self, frame_seed: u64, view_index: usize) -> ViewNoise {
         ViewNoise {
             noise: *self,
-            view_seed: splitmix64(splitmix64(splitmix64(self.seed) ^ frame_seed) ^ view_index as u64),
+            view_seed: splitmix64(
+                splitmix64(splitmix64(self.seed) ^ frame_seed) ^ view_index as u64,
+            ),
         }
     }
 }

@@ -3,13 +3,13 @@
 
 use std::process::ExitCode;
 
+use camera::CameraRig;
+use camera::serve::{CameraPorts, run};
 use clap::Parser;
 use iceoryx2::prelude::ipc;
 use shared_types::cli::{ConfigArgs, init_tracing};
 use shared_types::ipc::create_node;
 use shared_types::services::ServiceNames;
-use camera::CameraRig;
-use camera::serve::{CameraPorts, run};
 
 /// Simulated RGB-D cameras with segmentation and fusion into one object cloud.
 #[derive(Parser)]

@@ -33,10 +33,13 @@ impl ObjectCaster {
     /// The caster of `shape`; `None` for a convex mesh that spans no volume.
     pub fn new(shape: &ObjectShape) -> Option<ObjectCaster> {
         match shape {
-            ObjectShape::Cuboid { dims } => Some(ObjectCaster::Cuboid { half: Vector3::from(*dims) / 2.0 }),
-            ObjectShape::Cylinder { radius, height } => {
-                Some(ObjectCaster::Cylinder { radius: *radius, half_height: height / 2.0 })
-            }
+            ObjectShape::Cuboid { dims } => Some(ObjectCaster::Cuboid {
+                half: Vector3::from(*dims) / 2.0,
+            }),
+            ObjectShape::Cylinder { radius, height } => Some(ObjectCaster::Cylinder {
+                radius: *radius,
+                half_height: height / 2.0,
+            }),
             ObjectShape::ConvexMesh { .. } => {
                 let (hull, _) = shape.parry_shape()?;
                 planes_of(&hull).map(ObjectCaster::Planes)
@@ -56,7 +59,10 @@ impl ObjectCaster {
                 }
                 span
             }
-            ObjectCaster::Cylinder { radius, half_height } => {
+            ObjectCaster::Cylinder {
+                radius,
+                half_height,
+            } => {
                 let caps = slab(origin.z, dir.z, *half_height)?;
                 intersect(caps, disc(origin, dir, *radius)?)
             }
@@ -83,8 +89,18 @@ impl ObjectCaster {
 
     /// [`ObjectCaster::cast_local`] for a world ray against the shape at `pose`.
     #[inline]
-    pub fn cast(&self, pose: &Isometry3<f64>, origin: &Point3<f64>, dir: &Vector3<f64>, max_t: f64) -> Option<f64> {
-        self.cast_local(&pose.inverse_transform_point(origin), &pose.inverse_transform_vector(dir), max_t)
+    pub fn cast(
+        &self,
+        pose: &Isometry3<f64>,
+        origin: &Point3<f64>,
+        dir: &Vector3<f64>,
+        max_t: f64,
+    ) -> Option<f64> {
+        self.cast_local(
+            &pose.inverse_transform_point(origin),
+            &pose.inverse_transform_vector(dir),
+            max_t,
+        )
     }
 }
 
@@ -131,7 +147,12 @@ fn planes_of(hull: &SharedShape) -> Option<Vec<(Vector3<f64>, f64)>> {
     for face in poly.faces() {
         let vertex = *adjacent.get(face.first_vertex_or_edge as usize)? as usize;
         let p = points.get(vertex)?;
-        let n = Vector3::new(face.normal.x as f64, face.normal.y as f64, face.normal.z as f64).normalize();
+        let n = Vector3::new(
+            face.normal.x as f64,
+            face.normal.y as f64,
+            face.normal.z as f64,
+        )
+        .normalize();
         planes.push((n, n.dot(&Vector3::new(p.x as f64, p.y as f64, p.z as f64))));
     }
     (planes.len() >= 4).then_some(planes)
@@ -147,22 +168,34 @@ mod tests {
 
     #[test]
     fn cylinder_caps_and_sides_are_exact() {
-        let c = ObjectCaster::new(&ObjectShape::Cylinder { radius: 0.03, height: 0.08 }).unwrap();
+        let c = ObjectCaster::new(&ObjectShape::Cylinder {
+            radius: 0.03,
+            height: 0.08,
+        })
+        .unwrap();
         let (o, d) = down_at(0.02, 0.01);
         assert!((c.cast_local(&o, &d, 2.0).unwrap() - 0.96).abs() < 1e-12);
         let (o, d) = down_at(0.031, 0.0);
         assert_eq!(c.cast_local(&o, &d, 2.0), None);
         // Sideways along x through the axis.
-        let t = c.cast_local(&Point3::new(-1.0, 0.0, 0.01), &Vector3::x(), 2.0).unwrap();
+        let t = c
+            .cast_local(&Point3::new(-1.0, 0.0, 0.01), &Vector3::x(), 2.0)
+            .unwrap();
         assert!((t - 0.97).abs() < 1e-12);
         // Grazing the cap rim from above at a shallow angle.
         let dir = Vector3::new(1.0, 0.0, -0.05).normalize();
         let o = Point3::new(-1.0, 0.0, 0.04 + 0.05 * 0.975);
         let t = c.cast_local(&o, &dir, 2.0).unwrap();
         let p = o + dir * t;
-        assert!((p.z - 0.04).abs() < 1e-12 && (p.x + 0.025).abs() < 1e-9, "{p}");
+        assert!(
+            (p.z - 0.04).abs() < 1e-12 && (p.x + 0.025).abs() < 1e-9,
+            "{p}"
+        );
         // Inside: 0; too far: None.
-        assert_eq!(c.cast_local(&Point3::origin(), &Vector3::x(), 1.0), Some(0.0));
+        assert_eq!(
+            c.cast_local(&Point3::origin(), &Vector3::x(), 1.0),
+            Some(0.0)
+        );
         assert_eq!(c.cast_local(&o, &dir, 0.5), None);
     }
 
@@ -181,12 +214,19 @@ mod tests {
         }
         let mesh = ObjectShape::ConvexMesh { vertices };
         let (reference, _) = cuboid.parry_shape().unwrap();
-        let casters = [ObjectCaster::new(&cuboid).unwrap(), ObjectCaster::new(&mesh).unwrap()];
+        let casters = [
+            ObjectCaster::new(&cuboid).unwrap(),
+            ObjectCaster::new(&mesh).unwrap(),
+        ];
         assert!(matches!(casters[1], ObjectCaster::Planes(ref p) if p.len() == 6));
         for i in 0..200 {
             let a = i as f64 * 0.37;
             let o = Point3::new(0.5 * a.cos(), 0.5 * a.sin(), 0.3 * (a * 1.7).sin());
-            let target = Point3::new(0.04 * (a * 3.1).sin(), 0.025 * (a * 2.3).cos(), 0.03 * (a * 0.7).sin());
+            let target = Point3::new(
+                0.04 * (a * 3.1).sin(),
+                0.025 * (a * 2.3).cos(),
+                0.03 * (a * 0.7).sin(),
+            );
             let d = (target - o).normalize();
             let ray = parry3d::query::Ray::new(
                 parry3d::math::Vector::new(o.x as f32, o.y as f32, o.z as f32),
@@ -207,9 +247,14 @@ mod tests {
 
     #[test]
     fn world_cast_uses_the_pose() {
-        let c = ObjectCaster::new(&ObjectShape::Cuboid { dims: [0.1, 0.1, 0.1] }).unwrap();
+        let c = ObjectCaster::new(&ObjectShape::Cuboid {
+            dims: [0.1, 0.1, 0.1],
+        })
+        .unwrap();
         let pose = Isometry3::new(Vector3::new(0.4, 0.0, 0.05), Vector3::new(0.0, 0.0, 0.3));
-        let t = c.cast(&pose, &Point3::new(0.4, 0.0, 1.0), &-Vector3::z(), 2.0).unwrap();
+        let t = c
+            .cast(&pose, &Point3::new(0.4, 0.0, 1.0), &-Vector3::z(), 2.0)
+            .unwrap();
         assert!((t - 0.9).abs() < 1e-12);
     }
 }

@@ -136,7 +136,10 @@ impl PinholeCamera {
     /// `yaw − 90°` around the target. The default views (yaw 30/150/210/330°, pitch −35/−35/
     /// −20/−20°) stand in front of and beside the robot, above the table, all looking down at
     /// the target.
-    pub fn from_view(config: &CameraConfig, view: &CameraView) -> Result<PinholeCamera, CameraError> {
+    pub fn from_view(
+        config: &CameraConfig,
+        view: &CameraView,
+    ) -> Result<PinholeCamera, CameraError> {
         if !(view.pitch_deg.is_finite() && view.pitch_deg.abs() < 90.0) {
             return Err(CameraError::Config {
                 key: "camera.views.pitch_deg",
@@ -169,7 +172,14 @@ impl PinholeCamera {
         let (p, y) = (view.pitch_deg.to_radians(), view.yaw_deg.to_radians());
         let d = Vector3::new(-p.cos() * y.sin(), p.cos() * y.cos(), p.sin());
         let eye = target - config.distance_m * d;
-        PinholeCamera::look_at(eye, target, config.width_px, config.height_px, config.vfov_deg, config.depth_max_m)
+        PinholeCamera::look_at(
+            eye,
+            target,
+            config.width_px,
+            config.height_px,
+            config.vfov_deg,
+            config.depth_max_m,
+        )
     }
 
     /// Camera-to-world pose (camera frame as in the module docs).
@@ -220,13 +230,21 @@ impl PinholeCamera {
             return None;
         }
         let (cx, cy) = self.principal_point();
-        Some((cx + self.focal_px * p.x / p.z, cy + self.focal_px * p.y / p.z, p.z))
+        Some((
+            cx + self.focal_px * p.x / p.z,
+            cy + self.focal_px * p.y / p.z,
+            p.z,
+        ))
     }
 
     /// The world point at continuous image coordinates `(u, v)` and depth `depth_m`.
     pub fn back_project(&self, u: f64, v: f64, depth_m: f64) -> Point3<f64> {
         let (cx, cy) = self.principal_point();
-        let p = Point3::new((u - cx) / self.focal_px * depth_m, (v - cy) / self.focal_px * depth_m, depth_m);
+        let p = Point3::new(
+            (u - cx) / self.focal_px * depth_m,
+            (v - cy) / self.focal_px * depth_m,
+            depth_m,
+        );
         self.camera_to_world * p
     }
 
@@ -273,7 +291,10 @@ mod tests {
         assert!((p - q).norm() < 1e-12);
         // The target projects to the image centre at the configured distance.
         let (u, v, d) = cam.project(&Point3::from(cfg.target_m)).unwrap();
-        assert!((u - 320.0).abs() < 1e-9 && (v - 240.0).abs() < 1e-9, "{u} {v}");
+        assert!(
+            (u - 320.0).abs() < 1e-9 && (v - 240.0).abs() < 1e-9,
+            "{u} {v}"
+        );
         assert!((d - cfg.distance_m).abs() < 1e-12);
     }
 
@@ -299,7 +320,11 @@ mod tests {
             let cam = PinholeCamera::from_view(&cfg, view).unwrap();
             let pos = cam.position();
             assert!(pos.z > 0.3, "camera below 0.3 m: {pos}");
-            assert!(cam.forward().z < -0.3, "not looking down: {}", cam.forward());
+            assert!(
+                cam.forward().z < -0.3,
+                "not looking down: {}",
+                cam.forward()
+            );
             assert!(((pos - Point3::from(cfg.target_m)).norm() - cfg.distance_m).abs() < 1e-9);
             // Upright: image x (right) is horizontal, image y (down) points downwards.
             let r = cam.pose().rotation;
@@ -308,7 +333,11 @@ mod tests {
         }
         // Yaw 30°: the camera stands in front of the robot on its right (y < 0).
         let cam = PinholeCamera::from_view(&cfg, &cfg.views[0]).unwrap();
-        assert!(cam.position().x > 0.6 && cam.position().y < -0.4, "{}", cam.position());
+        assert!(
+            cam.position().x > 0.6 && cam.position().y < -0.4,
+            "{}",
+            cam.position()
+        );
     }
 
     #[test]
@@ -317,11 +346,24 @@ mod tests {
         cfg.vfov_deg = 0.0;
         assert!(PinholeCamera::from_view(&cfg, &cfg.views[0]).is_err());
         let cfg = default_config();
-        let bad = CameraView { yaw_deg: 0.0, pitch_deg: 90.0 };
+        let bad = CameraView {
+            yaw_deg: 0.0,
+            pitch_deg: 90.0,
+        };
         assert!(PinholeCamera::from_view(&cfg, &bad).is_err());
-        assert!(PinholeCamera::look_at(Point3::origin(), Point3::origin(), 8, 8, 60.0, 1.0).is_err());
+        assert!(
+            PinholeCamera::look_at(Point3::origin(), Point3::origin(), 8, 8, 60.0, 1.0).is_err()
+        );
         // Straight down is fine through look_at.
-        let cam = PinholeCamera::look_at(Point3::new(0.0, 0.0, 1.0), Point3::origin(), 8, 8, 60.0, 2.0).unwrap();
+        let cam = PinholeCamera::look_at(
+            Point3::new(0.0, 0.0, 1.0),
+            Point3::origin(),
+            8,
+            8,
+            60.0,
+            2.0,
+        )
+        .unwrap();
         assert!((cam.forward() + Vector3::z()).norm() < 1e-12);
     }
 }

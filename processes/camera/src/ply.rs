@@ -14,7 +14,11 @@ pub fn write_ply(path: &Path, points: &[Point3f]) -> std::io::Result<()> {
     let mut text = String::with_capacity(64 + points.len() * 30);
     text.push_str("ply\nformat ascii 1.0\ncomment world-frame object cloud (m)\n");
     // Writing into a String cannot fail.
-    let _ = write!(text, "element vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n", points.len());
+    let _ = write!(
+        text,
+        "element vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+        points.len()
+    );
     for p in points {
         let _ = writeln!(text, "{} {} {}", p.x, p.y, p.z);
     }
@@ -26,9 +30,15 @@ pub fn write_ply(path: &Path, points: &[Point3f]) -> std::io::Result<()> {
 /// Reads the `x y z` properties of the `vertex` element of an ASCII PLY file (other properties
 /// and elements are skipped). Binary PLY is rejected.
 pub fn read_ply(path: &Path) -> Result<Vec<Point3f>, CameraError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| CameraError::Io { path: path.display().to_string(), source })?;
-    parse_ply(&text).map_err(|(line, reason)| CameraError::Ply { path: path.display().to_string(), line, reason })
+    let text = std::fs::read_to_string(path).map_err(|source| CameraError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    parse_ply(&text).map_err(|(line, reason)| CameraError::Ply {
+        path: path.display().to_string(),
+        line,
+        reason,
+    })
 }
 
 /// An element declared in the header: name, count, property names.
@@ -43,7 +53,15 @@ fn parse_ply(text: &str) -> Result<Vec<Point3f>, (usize, String)> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim()));
     match lines.next() {
         Some((_, "ply")) => {}
-        other => return Err((1, format!("expected \"ply\", found {:?}", other.map(|o| o.1).unwrap_or("")))),
+        other => {
+            return Err((
+                1,
+                format!(
+                    "expected \"ply\", found {:?}",
+                    other.map(|o| o.1).unwrap_or("")
+                ),
+            ));
+        }
     }
     let mut elements: Vec<Element> = Vec::new();
     let mut format_seen = false;
@@ -52,11 +70,19 @@ fn parse_ply(text: &str) -> Result<Vec<Point3f>, (usize, String)> {
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["format", "ascii", _] => format_seen = true,
-            ["format", other, ..] => return Err((n, format!("unsupported format {other:?} (only ascii)"))),
+            ["format", other, ..] => {
+                return Err((n, format!("unsupported format {other:?} (only ascii)")));
+            }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => {
-                let count = count.parse().map_err(|_| (n, format!("bad element count {count:?}")))?;
-                elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
+                let count = count
+                    .parse()
+                    .map_err(|_| (n, format!("bad element count {count:?}")))?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    properties: Vec::new(),
+                });
             }
             ["property", "list", _, _, name] | ["property", _, name] => match elements.last_mut() {
                 Some(e) => e.properties.push(name.to_string()),
@@ -82,25 +108,36 @@ fn parse_ply(text: &str) -> Result<Vec<Point3f>, (usize, String)> {
             for _ in 0..e.count {
                 match lines.next() {
                     Some((n, _)) => last_line = n,
-                    None => return Err((last_line, format!("file ends inside element {:?}", e.name))),
+                    None => {
+                        return Err((last_line, format!("file ends inside element {:?}", e.name)));
+                    }
                 }
             }
             continue;
         }
         let index = |axis: &str| {
-            e.properties.iter().position(|p| p == axis).ok_or((header_end, format!("vertex has no property {axis}")))
+            e.properties
+                .iter()
+                .position(|p| p == axis)
+                .ok_or((header_end, format!("vertex has no property {axis}")))
         };
         let (ix, iy, iz) = (index("x")?, index("y")?, index("z")?);
         points.reserve(e.count);
         for _ in 0..e.count {
             let Some((n, line)) = lines.next() else {
-                return Err((last_line, format!("expected {} vertices, found {}", e.count, points.len())));
+                return Err((
+                    last_line,
+                    format!("expected {} vertices, found {}", e.count, points.len()),
+                ));
             };
             last_line = n;
             let values: Vec<&str> = line.split_whitespace().collect();
             let get = |i: usize| -> Result<f32, (usize, String)> {
-                let s = values.get(i).ok_or((n, format!("vertex line has {} values", values.len())))?;
-                s.parse::<f32>().map_err(|_| (n, format!("bad number {s:?}")))
+                let s = values
+                    .get(i)
+                    .ok_or((n, format!("vertex line has {} values", values.len())))?;
+                s.parse::<f32>()
+                    .map_err(|_| (n, format!("bad number {s:?}")))
             };
             points.push(Point3f::new(get(ix)?, get(iy)?, get(iz)?));
         }
@@ -140,7 +177,10 @@ mod tests {
                     property float y\nproperty float x\nelement face 1\nproperty list uchar int vertex_indices\n\
                     end_header\n9 3 2 1\n9 6 5 4\n3 0 1 1\n";
         let pts = parse_ply(text).unwrap();
-        assert_eq!(pts, vec![Point3f::new(1.0, 2.0, 3.0), Point3f::new(4.0, 5.0, 6.0)]);
+        assert_eq!(
+            pts,
+            vec![Point3f::new(1.0, 2.0, 3.0), Point3f::new(4.0, 5.0, 6.0)]
+        );
     }
 
     #[test]
@@ -148,7 +188,9 @@ mod tests {
         assert!(parse_ply("plx\n").is_err());
         assert!(parse_ply("ply\nformat binary_little_endian 1.0\nend_header\n").is_err());
         assert!(parse_ply("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n").is_err());
-        let e = parse_ply("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 a 3\n");
+        let e = parse_ply(
+            "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 a 3\n",
+        );
         assert_eq!(e.unwrap_err().0, 8);
         let missing = read_ply(Path::new("/nonexistent/cloud.ply"));
         assert!(matches!(missing, Err(CameraError::Io { .. })));

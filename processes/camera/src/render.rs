@@ -55,7 +55,11 @@ pub fn render_depth(view: &PinholeCamera, scene: &SceneView) -> DepthImage {
 /// Casts only the rays of `view` that can hit the object and returns the visible object points
 /// (world frame, row-major order), with depth noise when `noise` is given. Empty when the
 /// object is out of view, beyond the depth range, or hidden.
-pub fn render_object_points(view: &PinholeCamera, scene: &SceneView, noise: Option<&ViewNoise>) -> Vec<Point3f> {
+pub fn render_object_points(
+    view: &PinholeCamera,
+    scene: &SceneView,
+    noise: Option<&ViewNoise>,
+) -> Vec<Point3f> {
     let Some(g) = scene.object_geometry() else {
         return Vec::new();
     };
@@ -76,7 +80,10 @@ pub fn render_object_points(view: &PinholeCamera, scene: &SceneView, noise: Opti
                 let Some(t) = cast_object(g, &ray, depth_max / cos) else {
                     continue;
                 };
-                if occluders.iter().any(|b| cast_body(b, &ray, t).is_some_and(|tb| tb < t)) {
+                if occluders
+                    .iter()
+                    .any(|b| cast_body(b, &ray, t).is_some_and(|tb| tb < t))
+                {
                     continue;
                 }
                 let range = match row_noise.as_mut() {
@@ -113,7 +120,12 @@ struct Window {
 /// view or entirely beyond the depth range.
 fn object_window(view: &PinholeCamera, g: &ObjectGeometry) -> Option<Window> {
     let (w, h) = (view.width_px(), view.height_px());
-    let full = Window { u0: 0, u1: w, v0: 0, v1: h };
+    let full = Window {
+        u0: 0,
+        u1: w,
+        v0: 0,
+        v1: h,
+    };
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
     let mut nearest = f64::INFINITY;
@@ -144,9 +156,14 @@ fn object_window(view: &PinholeCamera, g: &ObjectGeometry) -> Option<Window> {
 
 /// The bodies that can hide part of the object from `view`: those whose bounding sphere
 /// overlaps the cone from the camera to the object's bounding sphere, nearer than its far side.
-fn occluders<'a>(view: &PinholeCamera, scene: &'a SceneView, g: &ObjectGeometry) -> Vec<&'a SceneBody> {
+fn occluders<'a>(
+    view: &PinholeCamera,
+    scene: &'a SceneView,
+    g: &ObjectGeometry,
+) -> Vec<&'a SceneBody> {
     let origin = view.position().coords;
-    let f64v = |v: parry3d::math::Vector| nalgebra::Vector3::new(v.x as f64, v.y as f64, v.z as f64);
+    let f64v =
+        |v: parry3d::math::Vector| nalgebra::Vector3::new(v.x as f64, v.y as f64, v.z as f64);
     let to_object = f64v(g.sphere.center()) - origin;
     let d_obj = to_object.norm();
     let r_obj = g.sphere.radius() as f64;
@@ -164,7 +181,10 @@ fn occluders<'a>(view: &PinholeCamera, scene: &'a SceneView, g: &ObjectGeometry)
             if d_body - r_body > d_obj + r_obj {
                 return false; // entirely behind the object
             }
-            let angle = to_object.cross(&to_body).norm().atan2(to_object.dot(&to_body));
+            let angle = to_object
+                .cross(&to_body)
+                .norm()
+                .atan2(to_object.dot(&to_body));
             angle <= (r_obj / d_obj).asin() + (r_body / d_body).asin() + 1e-6
         })
         .collect()
@@ -176,9 +196,15 @@ fn cast_object(g: &ObjectGeometry, ray: &Ray, max_range: f32) -> Option<f32> {
     if !ray_meets_sphere(ray.origin, ray.dir, &g.sphere, max_range) {
         return None;
     }
-    let o = nalgebra::Point3::new(ray.origin.x as f64, ray.origin.y as f64, ray.origin.z as f64);
+    let o = nalgebra::Point3::new(
+        ray.origin.x as f64,
+        ray.origin.y as f64,
+        ray.origin.z as f64,
+    );
     let d = nalgebra::Vector3::new(ray.dir.x as f64, ray.dir.y as f64, ray.dir.z as f64);
-    g.caster.cast(&g.pose, &o, &d, max_range as f64).map(|t| t as f32)
+    g.caster
+        .cast(&g.pose, &o, &d, max_range as f64)
+        .map(|t| t as f32)
 }
 
 /// Range along the unit ray to a body, if within `max_range`.
@@ -217,8 +243,18 @@ mod tests {
         assert!(ray_meets_sphere(o, Vector::Z, &sphere, 10.0));
         assert!(!ray_meets_sphere(o, Vector::Z, &sphere, 3.9));
         assert!(!ray_meets_sphere(o, -Vector::Z, &sphere, 10.0));
-        assert!(!ray_meets_sphere(o, Vector::new(0.0, 0.3, 1.0).normalize(), &sphere, 10.0));
+        assert!(!ray_meets_sphere(
+            o,
+            Vector::new(0.0, 0.3, 1.0).normalize(),
+            &sphere,
+            10.0
+        ));
         // Origin inside the sphere.
-        assert!(ray_meets_sphere(Vector::new(0.0, 0.0, 5.5), -Vector::Z, &sphere, 0.1));
+        assert!(ray_meets_sphere(
+            Vector::new(0.0, 0.0, 5.5),
+            -Vector::Z,
+            &sphere,
+            0.1
+        ));
     }
 }

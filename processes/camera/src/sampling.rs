@@ -31,7 +31,10 @@ pub fn farthest_point_indices(points: &[Point3f], n: usize) -> Vec<usize> {
         min_d2[next] = f32::NEG_INFINITY;
         let q = [cloud.x[next], cloud.y[next], cloud.z[next]];
         next = if points.len() >= PARALLEL_MIN_POINTS {
-            let chunk = points.len().div_ceil(rayon::current_num_threads().max(1) * 4).next_multiple_of(LANES);
+            let chunk = points
+                .len()
+                .div_ceil(rayon::current_num_threads().max(1) * 4)
+                .next_multiple_of(LANES);
             min_d2
                 .par_chunks_mut(chunk)
                 .enumerate()
@@ -53,7 +56,10 @@ pub fn farthest_point_indices(points: &[Point3f], n: usize) -> Vec<usize> {
 /// `n` points chosen by farthest-point sampling (see [`farthest_point_indices`]); all points
 /// when the cloud has at most `n`.
 pub fn farthest_point_sample(points: &[Point3f], n: usize) -> Vec<Point3f> {
-    farthest_point_indices(points, n).into_iter().map(|i| points[i]).collect()
+    farthest_point_indices(points, n)
+        .into_iter()
+        .map(|i| points[i])
+        .collect()
 }
 
 /// Coordinates split by axis, so the sweep vectorises.
@@ -117,7 +123,11 @@ fn sweep(cloud: &Soa<'_>, min_d2: &mut [f32], offset: usize, q: [f32; 3]) -> usi
 
 /// The farther of two candidates, the lower index on ties.
 fn better(a: (usize, f32), b: (usize, f32)) -> (usize, f32) {
-    if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) { b } else { a }
+    if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) {
+        b
+    } else {
+        a
+    }
 }
 
 #[cfg(test)]
@@ -137,7 +147,11 @@ mod tests {
                     p[k] = rng.random_range(-h[k]..h[k]);
                 }
                 let axis = rng.random_range(0..3);
-                p[axis] = if rng.random_bool(0.5) { h[axis] } else { -h[axis] };
+                p[axis] = if rng.random_bool(0.5) {
+                    h[axis]
+                } else {
+                    -h[axis]
+                };
                 // Crowd one corner so uniform subsets are uneven.
                 if rng.random_bool(0.5) {
                     for k in 0..3 {
@@ -171,7 +185,10 @@ mod tests {
         sorted.dedup();
         assert_eq!(sorted.len(), 100, "indices repeat");
         assert_eq!(idx, farthest_point_indices(&cloud, 100));
-        assert_eq!(farthest_point_sample(&cloud, 100), idx.iter().map(|i| cloud[*i]).collect::<Vec<_>>());
+        assert_eq!(
+            farthest_point_sample(&cloud, 100),
+            idx.iter().map(|i| cloud[*i]).collect::<Vec<_>>()
+        );
     }
 
     #[test]
@@ -179,7 +196,9 @@ mod tests {
         let cloud = box_cloud(5000, 2);
         let fps = farthest_point_sample(&cloud, 100);
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let random: Vec<Point3f> = (0..100).map(|_| cloud[rng.random_range(0..cloud.len())]).collect();
+        let random: Vec<Point3f> = (0..100)
+            .map(|_| cloud[rng.random_range(0..cloud.len())])
+            .collect();
         let (a, b) = (min_pairwise(&fps), min_pairwise(&random));
         assert!(a > 3.0 * b.max(1e-6), "fps min distance {a} vs random {b}");
         assert!(a > 0.005, "fps min distance {a}");
@@ -217,7 +236,12 @@ mod tests {
         let mut serial = Vec::new();
         for _ in 0..20 {
             serial.push(next);
-            next = sweep(&soa, &mut d, 0, [cloud[next].x, cloud[next].y, cloud[next].z]);
+            next = sweep(
+                &soa,
+                &mut d,
+                0,
+                [cloud[next].x, cloud[next].y, cloud[next].z],
+            );
         }
         assert_eq!(par, serial);
     }

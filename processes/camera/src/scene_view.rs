@@ -24,7 +24,12 @@ impl SceneBody {
     /// A body with segmentation id `id`, its shape and world pose.
     pub fn new(id: u32, shape: SharedShape, pose: Pose) -> SceneBody {
         let sphere = shape.compute_bounding_sphere(&pose);
-        SceneBody { id, shape, pose, sphere }
+        SceneBody {
+            id,
+            shape,
+            pose,
+            sphere,
+        }
     }
 
     /// Segmentation id.
@@ -83,15 +88,36 @@ impl SceneView {
     /// `(segmentation id, shape, world pose)`. Other bodies should not use
     /// [`SceneState::OBJECT_ID`]. An object whose shape spans no volume (a degenerate mesh) is
     /// invisible; [`SceneView::from_scene_state`] rejects it instead.
-    pub fn new(object: ObjectShape, pose: Isometry3<f64>, others: Vec<(u32, SharedShape, Pose)>) -> SceneView {
-        let geometry = object.parry_shape().zip(ObjectCaster::new(&object)).map(|((shape, local), caster)| {
-            let world = iso_to_pose(&pose) * local;
-            let sphere = shape.compute_bounding_sphere(&world);
-            let aabb = shape.compute_aabb(&world);
-            ObjectGeometry { caster, pose, sphere, aabb }
-        });
-        let others = others.into_iter().map(|(id, shape, pose)| SceneBody::new(id, shape, pose)).collect();
-        SceneView { object, object_pose: pose, geometry, others }
+    pub fn new(
+        object: ObjectShape,
+        pose: Isometry3<f64>,
+        others: Vec<(u32, SharedShape, Pose)>,
+    ) -> SceneView {
+        let geometry =
+            object
+                .parry_shape()
+                .zip(ObjectCaster::new(&object))
+                .map(|((shape, local), caster)| {
+                    let world = iso_to_pose(&pose) * local;
+                    let sphere = shape.compute_bounding_sphere(&world);
+                    let aabb = shape.compute_aabb(&world);
+                    ObjectGeometry {
+                        caster,
+                        pose,
+                        sphere,
+                        aabb,
+                    }
+                });
+        let others = others
+            .into_iter()
+            .map(|(id, shape, pose)| SceneBody::new(id, shape, pose))
+            .collect();
+        SceneView {
+            object,
+            object_pose: pose,
+            geometry,
+            others,
+        }
     }
 
     /// Builds the view of a received scene after validating it. Bodies: `Cuboid` params are half
@@ -105,7 +131,10 @@ impl SceneView {
         let mut others = Vec::with_capacity(s.bodies().len());
         for (index, b) in s.bodies().iter().enumerate() {
             if b.body_id == SceneState::OBJECT_ID {
-                return Err(CameraError::ReservedBodyId { index, id: b.body_id });
+                return Err(CameraError::ReservedBodyId {
+                    index,
+                    id: b.body_id,
+                });
             }
             let [p0, p1, p2] = b.params.map(|v| v as f32);
             let shape = if b.kind == BodyShapeKind::Cuboid as u32 {
@@ -162,8 +191,13 @@ mod tests {
 
     fn scene_state() -> SceneState {
         let mut s = SceneState {
-            object_shape: ShapeDesc::from_shape(&ObjectShape::Cuboid { dims: [0.1, 0.06, 0.04] }),
-            object_pose: Pose7 { pos: [0.4, 0.0, 0.02], quat_xyzw: [0.0, 0.0, 0.0, 1.0] },
+            object_shape: ShapeDesc::from_shape(&ObjectShape::Cuboid {
+                dims: [0.1, 0.06, 0.04],
+            }),
+            object_pose: Pose7 {
+                pos: [0.4, 0.0, 0.02],
+                quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+            },
             n_bodies: 2,
             ..SceneState::default()
         };
@@ -171,13 +205,19 @@ mod tests {
             body_id: SceneState::TABLE_ID,
             kind: BodyShapeKind::Cuboid as u32,
             params: [0.5, 0.6, 0.025],
-            pose: Pose7 { pos: [0.5, 0.0, -0.025], quat_xyzw: [0.0, 0.0, 0.0, 1.0] },
+            pose: Pose7 {
+                pos: [0.5, 0.0, -0.025],
+                quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+            },
         };
         s.bodies[1] = BodyDesc {
             body_id: 2,
             kind: BodyShapeKind::Capsule as u32,
             params: [0.03, 0.1, 0.0],
-            pose: Pose7 { pos: [0.1, 0.2, 0.3], quat_xyzw: [0.0, 0.0, 0.0, 1.0] },
+            pose: Pose7 {
+                pos: [0.1, 0.2, 0.3],
+                quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+            },
         };
         s
     }
@@ -186,11 +226,15 @@ mod tests {
     fn builds_bodies_from_a_scene_state() {
         let view = SceneView::from_scene_state(&scene_state()).unwrap();
         assert_eq!(view.bodies().len(), 2);
-        let table = view.bodies()[0].shape().compute_aabb(view.bodies()[0].pose());
+        let table = view.bodies()[0]
+            .shape()
+            .compute_aabb(view.bodies()[0].pose());
         assert!((table.maxs.z - 0.0).abs() < 1e-6 && (table.mins.z + 0.05).abs() < 1e-6);
         assert!((table.maxs.x - 1.0).abs() < 1e-6);
         // Capsule along local z: radius 0.03, half height 0.1.
-        let cap = view.bodies()[1].shape().compute_aabb(view.bodies()[1].pose());
+        let cap = view.bodies()[1]
+            .shape()
+            .compute_aabb(view.bodies()[1].pose());
         assert!((cap.maxs.z - 0.43).abs() < 1e-6, "{cap:?}");
         assert!((cap.maxs.x - 0.13).abs() < 1e-6, "{cap:?}");
         assert!((view.object_pose().translation.vector.x - 0.4).abs() < 1e-12);
@@ -200,10 +244,16 @@ mod tests {
     fn rejects_invalid_scenes() {
         let mut s = scene_state();
         s.bodies[1].body_id = SceneState::OBJECT_ID;
-        assert!(matches!(SceneView::from_scene_state(&s), Err(CameraError::ReservedBodyId { index: 1, .. })));
+        assert!(matches!(
+            SceneView::from_scene_state(&s),
+            Err(CameraError::ReservedBodyId { index: 1, .. })
+        ));
         let mut s = scene_state();
         s.object_pose.pos[0] = f64::NAN;
-        assert!(matches!(SceneView::from_scene_state(&s), Err(CameraError::Scene(_))));
+        assert!(matches!(
+            SceneView::from_scene_state(&s),
+            Err(CameraError::Scene(_))
+        ));
         let mut s = scene_state();
         s.bodies[0].kind = 7;
         assert!(SceneView::from_scene_state(&s).is_err());

@@ -63,7 +63,11 @@ pub fn render_frame(rig: &CameraRig, scene: &SceneView, frame_seed: u64, config:
 }
 
 /// Serves scenes until the process is asked to stop (SIGINT / SIGTERM).
-pub fn run<S: Service>(ports: &CameraPorts<S>, rig: &CameraRig, config: &Config) -> Result<(), ServeError>
+pub fn run<S: Service>(
+    ports: &CameraPorts<S>,
+    rig: &CameraRig,
+    config: &Config,
+) -> Result<(), ServeError>
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
@@ -94,7 +98,11 @@ where
     }
 }
 
-fn serve_pending<S: Service>(ports: &CameraPorts<S>, rig: &CameraRig, config: &Config) -> Result<(), ServeError> {
+fn serve_pending<S: Service>(
+    ports: &CameraPorts<S>,
+    rig: &CameraRig,
+    config: &Config,
+) -> Result<(), ServeError> {
     while let Some(sample) = ports.scene_rx.try_receive()? {
         let scene = *sample;
         drop(sample);
@@ -116,10 +124,24 @@ fn serve_pending<S: Service>(ports: &CameraPorts<S>, rig: &CameraRig, config: &C
             render_ns: started.elapsed().as_nanos() as u64,
         };
         let n = frame.sampled.len();
-        ports.cloud_tx.send_with(n + frame.full.len(), header, |h| h.header.stamp(), |i| {
-            if i < n { frame.sampled[i] } else { frame.full[i - n] }
-        })?;
-        tracing::debug!("published {} + {} points in {:?}", n, frame.full.len(), started.elapsed());
+        ports.cloud_tx.send_with(
+            n + frame.full.len(),
+            header,
+            |h| h.header.stamp(),
+            |i| {
+                if i < n {
+                    frame.sampled[i]
+                } else {
+                    frame.full[i - n]
+                }
+            },
+        )?;
+        tracing::debug!(
+            "published {} + {} points in {:?}",
+            n,
+            frame.full.len(),
+            started.elapsed()
+        );
     }
     Ok(())
 }

@@ -120,7 +120,11 @@ pub fn run(settings: &Settings) -> Result<Vec<Cell>> {
                 Mode::Uds => receive_uds(points, settings)?,
             };
             let cell = cell_from(mode, points, &h);
-            eprintln!("p50 {:.2} µs ({:.1} s)", cell.p50_us, started.elapsed().as_secs_f64());
+            eprintln!(
+                "p50 {:.2} µs ({:.1} s)",
+                cell.p50_us,
+                started.elapsed().as_secs_f64()
+            );
             cells.push(cell);
         }
     }
@@ -135,8 +139,13 @@ fn receive_iox(mode: Mode, points: usize, s: &Settings) -> Result<Histogram<u64>
     let prefix = bench_prefix();
     let limits = PortLimits::default();
     let node = create_node::<ipc::Service>(&format!("{prefix}/receiver"))?;
-    let rx = Inbox::<ipc::Service, [Point3f], CloudHeader>::slice(&node, &format!("{prefix}/cloud"), &limits)?;
-    let ack = Outbox::<ipc::Service, MsgHeader, ()>::fixed(&node, &format!("{prefix}/ack"), &limits)?;
+    let rx = Inbox::<ipc::Service, [Point3f], CloudHeader>::slice(
+        &node,
+        &format!("{prefix}/cloud"),
+        &limits,
+    )?;
+    let ack =
+        Outbox::<ipc::Service, MsgHeader, ()>::fixed(&node, &format!("{prefix}/ack"), &limits)?;
     let total = s.warmup + s.messages;
     let mut peer = spawn_peer(mode, points, total, &prefix)?;
     let mut h = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3)?;
@@ -154,10 +163,15 @@ fn receive_iox(mode: Mode, points: usize, s: &Settings) -> Result<Histogram<u64>
         let got = match mode {
             Mode::IoxSpin => {
                 let mut got = None;
-                let spin_until = Instant::now() + Duration::from_millis(if next == 1 { 10 } else { 1000 });
+                let spin_until =
+                    Instant::now() + Duration::from_millis(if next == 1 { 10 } else { 1000 });
                 while Instant::now() < spin_until {
                     if let Some(sample) = rx.try_receive()? {
-                        got = Some((monotonic_ns(), *sample.user_header(), sample.payload().len()));
+                        got = Some((
+                            monotonic_ns(),
+                            *sample.user_header(),
+                            sample.payload().len(),
+                        ));
                         break;
                     }
                     std::hint::spin_loop();
@@ -165,14 +179,27 @@ fn receive_iox(mode: Mode, points: usize, s: &Settings) -> Result<Histogram<u64>
                 got
             }
             _ => rx
-                .wait_for(Duration::from_millis(if next == 1 { 10 } else { 1000 }), |sample| {
-                    Some((monotonic_ns(), *sample.user_header(), sample.payload().len()))
-                })
+                .wait_for(
+                    Duration::from_millis(if next == 1 { 10 } else { 1000 }),
+                    |sample| {
+                        Some((
+                            monotonic_ns(),
+                            *sample.user_header(),
+                            sample.payload().len(),
+                        ))
+                    },
+                )
                 .ok(),
         };
-        let Some((t_recv, hdr, len)) = got else { continue };
+        let Some((t_recv, hdr, len)) = got else {
+            continue;
+        };
         if hdr.header.seq != next || len != points {
-            bail!("latency peer sent seq {} ({} points), expected seq {next} ({points} points)", hdr.header.seq, len);
+            bail!(
+                "latency peer sent seq {} ({} points), expected seq {next} ({points} points)",
+                hdr.header.seq,
+                len
+            );
         }
         if next > s.warmup {
             h.record(t_recv.saturating_sub(hdr.header.t_send_ns).max(1))?;
@@ -218,7 +245,8 @@ fn socket_path() -> PathBuf {
 
 fn receive_uds(points: usize, s: &Settings) -> Result<Histogram<u64>> {
     let path = socket_path();
-    let listener = UnixListener::bind(&path).with_context(|| format!("cannot bind {}", path.display()))?;
+    let listener =
+        UnixListener::bind(&path).with_context(|| format!("cannot bind {}", path.display()))?;
     let total = s.warmup + s.messages;
     let mut peer = spawn_peer(Mode::Uds, points, total, &path.display().to_string())?;
     listener.set_nonblocking(true)?;
@@ -242,11 +270,18 @@ fn receive_uds(points: usize, s: &Settings) -> Result<Histogram<u64>> {
     let mut hdr = [CloudHeader::default()];
     let mut buf = vec![Point3f::default(); points];
     for next in 1..=total {
-        stream.read_exact(as_bytes_mut(&mut hdr)).context("reading from the latency peer")?;
-        stream.read_exact(as_bytes_mut(&mut buf)).context("reading from the latency peer")?;
+        stream
+            .read_exact(as_bytes_mut(&mut hdr))
+            .context("reading from the latency peer")?;
+        stream
+            .read_exact(as_bytes_mut(&mut buf))
+            .context("reading from the latency peer")?;
         let t_recv = monotonic_ns();
         if hdr[0].header.seq != next {
-            bail!("latency peer sent seq {}, expected {next}", hdr[0].header.seq);
+            bail!(
+                "latency peer sent seq {}, expected {next}",
+                hdr[0].header.seq
+            );
         }
         if next > s.warmup {
             h.record(t_recv.saturating_sub(hdr[0].header.t_send_ns).max(1))?;
@@ -259,7 +294,9 @@ fn receive_uds(points: usize, s: &Settings) -> Result<Histogram<u64>> {
 }
 
 fn cloud(points: usize) -> Vec<Point3f> {
-    (0..points).map(|i| Point3f::new(i as f32 * 1e-4, 0.5, 0.25)).collect()
+    (0..points)
+        .map(|i| Point3f::new(i as f32 * 1e-4, 0.5, 0.25))
+        .collect()
 }
 
 /// The sending side, run in its own process.
@@ -271,7 +308,11 @@ pub fn peer(mode: Mode, points: usize, messages: u64, endpoint: &str) -> Result<
             stream.set_read_timeout(Some(PEER_TIMEOUT))?;
             let mut ack = [0u8; 8];
             for seq in 1..=messages {
-                let mut hdr = [CloudHeader { header: MsgHeader::new(1, seq), n_sampled: points as u32, ..Default::default() }];
+                let mut hdr = [CloudHeader {
+                    header: MsgHeader::new(1, seq),
+                    n_sampled: points as u32,
+                    ..Default::default()
+                }];
                 hdr[0].header.stamp();
                 stream.write_all(as_bytes(&hdr))?;
                 stream.write_all(as_bytes(&data))?;
@@ -284,8 +325,17 @@ pub fn peer(mode: Mode, points: usize, messages: u64, endpoint: &str) -> Result<
         Mode::IoxWait | Mode::IoxSpin => {
             let limits = PortLimits::default();
             let node = create_node::<ipc::Service>(&format!("{endpoint}/sender"))?;
-            let tx = Outbox::<ipc::Service, [Point3f], CloudHeader>::slice(&node, &format!("{endpoint}/cloud"), &limits, points)?;
-            let ack = Inbox::<ipc::Service, MsgHeader, ()>::fixed(&node, &format!("{endpoint}/ack"), &limits)?;
+            let tx = Outbox::<ipc::Service, [Point3f], CloudHeader>::slice(
+                &node,
+                &format!("{endpoint}/cloud"),
+                &limits,
+                points,
+            )?;
+            let ack = Inbox::<ipc::Service, MsgHeader, ()>::fixed(
+                &node,
+                &format!("{endpoint}/ack"),
+                &limits,
+            )?;
             let wait_ack = |expected: u64| -> Result<()> {
                 let deadline = Instant::now() + PEER_TIMEOUT;
                 loop {
@@ -296,7 +346,12 @@ pub fn peer(mode: Mode, points: usize, messages: u64, endpoint: &str) -> Result<
                             }
                         }
                         std::hint::spin_loop();
-                    } else if ack.wait_for(Duration::from_millis(100), |a| (a.seq == expected).then_some(())).is_ok() {
+                    } else if ack
+                        .wait_for(Duration::from_millis(100), |a| {
+                            (a.seq == expected).then_some(())
+                        })
+                        .is_ok()
+                    {
                         return Ok(());
                     }
                     if Instant::now() > deadline {
@@ -306,8 +361,15 @@ pub fn peer(mode: Mode, points: usize, messages: u64, endpoint: &str) -> Result<
             };
             wait_ack(0)?;
             for seq in 1..=messages {
-                let header = CloudHeader { header: MsgHeader::new(1, seq), n_sampled: points as u32, ..Default::default() };
-                let sample = tx.publisher.loan_slice_uninit(points).map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
+                let header = CloudHeader {
+                    header: MsgHeader::new(1, seq),
+                    n_sampled: points as u32,
+                    ..Default::default()
+                };
+                let sample = tx
+                    .publisher
+                    .loan_slice_uninit(points)
+                    .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
                 let mut sample = sample.write_from_slice(&data);
                 *sample.user_header_mut() = header;
                 sample.user_header_mut().header.stamp();
@@ -342,11 +404,19 @@ pub fn print_table(cells: &[Cell]) {
     let ratios = ratios(cells);
     if !ratios.is_empty() {
         println!();
-        println!("| points | uds p50 / iox-wait p50 | uds p50 / iox-spin p50 | uds p99 / iox-wait p99 |");
+        println!(
+            "| points | uds p50 / iox-wait p50 | uds p50 / iox-spin p50 | uds p99 / iox-wait p99 |"
+        );
         println!("|---:|---:|---:|---:|");
         for r in ratios {
             let f = |v: Option<f64>| v.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into());
-            println!("| {} | {} | {} | {} |", r.points, f(r.uds_over_wait_p50), f(r.uds_over_spin_p50), f(r.uds_over_wait_p99));
+            println!(
+                "| {} | {} | {} | {} |",
+                r.points,
+                f(r.uds_over_wait_p50),
+                f(r.uds_over_spin_p50),
+                f(r.uds_over_wait_p99)
+            );
         }
     }
 }

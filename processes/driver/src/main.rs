@@ -18,7 +18,11 @@ use shared_types::ipc::{create_node, scan_nodes};
 use shared_types::services::ServiceNames;
 
 #[derive(Parser)]
-#[command(name = "rpo", version, about = "Plan and execute pointcloud-based dexterous manipulation (pull / grasp-reorient / push) with learned samplers")]
+#[command(
+    name = "rpo",
+    version,
+    about = "Plan and execute pointcloud-based dexterous manipulation (pull / grasp-reorient / push) with learned samplers"
+)]
 struct Cli {
     #[command(flatten)]
     config: ConfigArgs,
@@ -114,7 +118,11 @@ enum BenchCommand {
     /// One-way PointCloud latency between two processes: iceoryx2 (wait and spin) vs a Unix socket.
     Latency {
         /// Cloud sizes in points.
-        #[arg(long, value_delimiter = ',', default_value = "100,1000,4096,16384,65536")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "100,1000,4096,16384,65536"
+        )]
         sizes: Vec<usize>,
         /// Measured messages per cell.
         #[arg(long, default_value_t = 10_000)]
@@ -123,7 +131,12 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1_000)]
         warmup: u64,
         /// Transports to measure.
-        #[arg(long, value_enum, value_delimiter = ',', default_value = "iox-wait,iox-spin,uds")]
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "iox-wait,iox-spin,uds"
+        )]
         modes: Vec<Mode>,
         /// Write the results as JSON here too.
         #[arg(long, value_name = "FILE")]
@@ -166,30 +179,52 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<InputError>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+            if e.downcast_ref::<InputError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
         }
     }
 }
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Bench(BenchCommand::LatencyPeer { mode, points, messages, endpoint }) => {
-            latency::peer(mode, points, messages, &endpoint)
-        }
-        Command::Bench(BenchCommand::Latency { sizes, messages, warmup, modes, out }) => {
+        Command::Bench(BenchCommand::LatencyPeer {
+            mode,
+            points,
+            messages,
+            endpoint,
+        }) => latency::peer(mode, points, messages, &endpoint),
+        Command::Bench(BenchCommand::Latency {
+            sizes,
+            messages,
+            warmup,
+            modes,
+            out,
+        }) => {
             if sizes.is_empty() || sizes.iter().any(|s| *s == 0 || *s > 1 << 20) {
                 return Err(input("--sizes must be between 1 and 1048576 points"));
             }
             if messages == 0 {
                 return Err(input("--messages must be at least 1"));
             }
-            let settings = latency::Settings { sizes, messages, warmup, modes };
-            eprintln!("latency: {} measured + {} warm-up messages per cell", settings.messages, settings.warmup);
+            let settings = latency::Settings {
+                sizes,
+                messages,
+                warmup,
+                modes,
+            };
+            eprintln!(
+                "latency: {} measured + {} warm-up messages per cell",
+                settings.messages, settings.warmup
+            );
             let cells = latency::run(&settings)?;
             latency::print_table(&cells);
             if let Some(out) = out {
                 let doc = json!({"settings": settings, "cells": cells, "ratios": latency::ratios(&cells)});
-                std::fs::write(&out, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", out.display()))?;
+                std::fs::write(&out, serde_json::to_string_pretty(&doc)?)
+                    .with_context(|| format!("writing {}", out.display()))?;
                 eprintln!("wrote {}", out.display());
             }
             Ok(())
@@ -206,7 +241,10 @@ fn robot_command(cmd: RobotCommand, config: &shared_types::config::Config) -> Re
     use rand::SeedableRng;
     let urdf = config.robot_urdf().map_err(|e| input(e.to_string()))?;
     let model = RobotModel::from_urdf(&urdf).map_err(|e| input(e.to_string()))?;
-    let arm_of = |name: &str| Arm::from_name(name).ok_or_else(|| input(format!("--arm must be right or left, got {name}")));
+    let arm_of = |name: &str| {
+        Arm::from_name(name)
+            .ok_or_else(|| input(format!("--arm must be right or left, got {name}")))
+    };
     match cmd {
         RobotCommand::Fk { arm, joints } => {
             let arm = arm_of(&arm)?;
@@ -214,15 +252,23 @@ fn robot_command(cmd: RobotCommand, config: &shared_types::config::Config) -> Re
             let pose = Pose7::from_isometry(&model.arm(arm).fk(&q));
             println!("{}", json!({"pos": pose.pos, "quat_xyzw": pose.quat_xyzw}));
         }
-        RobotCommand::Ik { arm, pose_json, seed_joints, seed } => {
+        RobotCommand::Ik {
+            arm,
+            pose_json,
+            seed_joints,
+            seed,
+        } => {
             let arm = arm_of(&arm)?;
-            let pose: Pose7 = serde_json::from_str(&pose_json).map_err(|e| input(format!("--pose-json: {e}")))?;
-            pose.validate("--pose-json").map_err(|e| input(e.to_string()))?;
+            let pose: Pose7 =
+                serde_json::from_str(&pose_json).map_err(|e| input(format!("--pose-json: {e}")))?;
+            pose.validate("--pose-json")
+                .map_err(|e| input(e.to_string()))?;
             let home = match arm {
                 Arm::Right => config.robot.home_right,
                 Arm::Left => config.robot.home_left,
             };
-            let seed_q = joints_from_slice(seed_joints.as_deref().unwrap_or(&home)).map_err(|e| input(format!("--seed-joints: {e}")))?;
+            let seed_q = joints_from_slice(seed_joints.as_deref().unwrap_or(&home))
+                .map_err(|e| input(format!("--seed-joints: {e}")))?;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let chain = model.arm(arm);
             let solution = IkSolver::new(chain, IkOptions::default())
@@ -245,13 +291,20 @@ fn robot_command(cmd: RobotCommand, config: &shared_types::config::Config) -> Re
 
 /// The most probable stable pose of `shape`, moved below the camera target.
 fn default_pose(shape: &shared_types::ObjectShape, config: &shared_types::config::Config) -> Pose7 {
-    let mut pose = simulator::stable_poses(shape).first().map(|p| Pose7::from_isometry(&p.pose)).unwrap_or_default();
+    let mut pose = simulator::stable_poses(shape)
+        .first()
+        .map(|p| Pose7::from_isometry(&p.pose))
+        .unwrap_or_default();
     pose.pos[0] = config.camera.target_m[0];
     pose.pos[1] = config.camera.target_m[1];
     pose
 }
 
-fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_types::config::Config) -> Result<()> {
+fn run_with_config(
+    command: Command,
+    config_args: &ConfigArgs,
+    config: &shared_types::config::Config,
+) -> Result<()> {
     let names = ServiceNames::new(&config.ipc.service_prefix);
     match command {
         Command::Scene(SceneCommand::StablePoses { shape }) => {
@@ -266,12 +319,21 @@ fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_t
             println!("{}", serde_json::to_string_pretty(&poses)?);
             Ok(())
         }
-        Command::Camera(CameraCommand::Capture { shape, pose_json, out, full, out_full, settle_s }) => {
+        Command::Camera(CameraCommand::Capture {
+            shape,
+            pose_json,
+            out,
+            full,
+            out_full,
+            settle_s,
+        }) => {
             let shape = shape.to_shape().map_err(input)?;
             let pose = match pose_json {
                 Some(text) => {
-                    let pose: Pose7 = serde_json::from_str(&text).map_err(|e| input(format!("--pose-json: {e}")))?;
-                    pose.validate("--pose-json").map_err(|e| input(e.to_string()))?;
+                    let pose: Pose7 = serde_json::from_str(&text)
+                        .map_err(|e| input(format!("--pose-json: {e}")))?;
+                    pose.validate("--pose-json")
+                        .map_err(|e| input(e.to_string()))?;
                     pose
                 }
                 None => default_pose(&shape, config),
@@ -280,17 +342,38 @@ fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_t
             if !(0.0..=10.0).contains(&settle_s) {
                 return Err(input("--settle-s must be within [0, 10]"));
             }
-            let mut launched = ensure_running(&names, config_args, &["simulator", "camera"], Duration::from_secs(60))?;
+            let mut launched = ensure_running(
+                &names,
+                config_args,
+                &["simulator", "camera"],
+                Duration::from_secs(60),
+            )?;
             if !launched.names().is_empty() {
-                eprintln!("started {} (logs in {})", launched.names().join(", "), launched.log_dir.as_ref().map(|d| d.display().to_string()).unwrap_or_default());
+                eprintln!(
+                    "started {} (logs in {})",
+                    launched.names().join(", "),
+                    launched
+                        .log_dir
+                        .as_ref()
+                        .map(|d| d.display().to_string())
+                        .unwrap_or_default()
+                );
             }
-            let node = create_node::<ipc::Service>(&names.node_name(&format!("rpo-{}", std::process::id())))?;
+            let node = create_node::<ipc::Service>(
+                &names.node_name(&format!("rpo-{}", std::process::id())),
+            )?;
             let mut client = WorldClient::open(&node, &names, config)?;
             let captured = client.reset_and_capture(&shape, &pose, settle_s)?;
-            let points = if full { &captured.full } else { &captured.sampled };
-            camera::write_ply(&out, points).with_context(|| format!("writing {}", out.display()))?;
+            let points = if full {
+                &captured.full
+            } else {
+                &captured.sampled
+            };
+            camera::write_ply(&out, points)
+                .with_context(|| format!("writing {}", out.display()))?;
             if let Some(path) = &out_full {
-                camera::write_ply(path, &captured.full).with_context(|| format!("writing {}", path.display()))?;
+                camera::write_ply(path, &captured.full)
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             let settled = Pose7::from_isometry(&captured.settled);
             println!(
@@ -317,11 +400,17 @@ fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_t
             let status: serde_json::Map<String, serde_json::Value> = processes
                 .iter()
                 .map(|p| {
-                    let n = alive.iter().filter(|a| a.starts_with(&names.node_name(p))).count();
+                    let n = alive
+                        .iter()
+                        .filter(|a| a.starts_with(&names.node_name(p)))
+                        .count();
                     (p.to_string(), json!(n))
                 })
                 .collect();
-            println!("{}", json!({"prefix": names.prefix(), "running": status, "dead_nodes_cleaned": cleaned}));
+            println!(
+                "{}",
+                json!({"prefix": names.prefix(), "running": status, "dead_nodes_cleaned": cleaned})
+            );
             Ok(())
         }
         Command::Cleanup => {
@@ -330,6 +419,8 @@ fn run_with_config(command: Command, config_args: &ConfigArgs, config: &shared_t
             let _ = pipeline::bin_dir();
             Ok(())
         }
-        Command::Bench(_) => Err(anyhow::anyhow!("benchmarks run without a pipeline configuration")),
+        Command::Bench(_) => Err(anyhow::anyhow!(
+            "benchmarks run without a pipeline configuration"
+        )),
     }
 }

@@ -20,7 +20,9 @@ pub const READY_LINE: &str = "ready";
 #[derive(Debug, Error)]
 pub enum PipelineError {
     /// The binary is not next to `rpo`.
-    #[error("cannot find the {name} binary at {path} (build all binaries: cargo build --release --bins)")]
+    #[error(
+        "cannot find the {name} binary at {path} (build all binaries: cargo build --release --bins)"
+    )]
     MissingBinary {
         /// Process name.
         name: String,
@@ -75,7 +77,9 @@ impl Launched {
             loop {
                 match child.try_wait() {
                     Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(20))
+                    }
                     _ => {
                         tracing::warn!("{name} did not stop on SIGTERM; killing it");
                         let _ = child.kill();
@@ -109,7 +113,10 @@ pub fn running(names: &ServiceNames, processes: &[&str]) -> Vec<bool> {
     if cleaned > 0 {
         tracing::info!("removed stale resources of {cleaned} dead node(s)");
     }
-    processes.iter().map(|p| alive.iter().any(|a| a == &names.node_name(p))).collect()
+    processes
+        .iter()
+        .map(|p| alive.iter().any(|a| a == &names.node_name(p)))
+        .collect()
 }
 
 /// Starts every process of `processes` that is not already running under the prefix, with the
@@ -137,20 +144,34 @@ pub fn ensure_running(
     Ok(launched)
 }
 
-fn spawn_ready(process: &str, config_args: &ConfigArgs, log_dir: &Path, timeout: Duration) -> Result<Child, PipelineError> {
+fn spawn_ready(
+    process: &str,
+    config_args: &ConfigArgs,
+    log_dir: &Path,
+    timeout: Duration,
+) -> Result<Child, PipelineError> {
     let path = bin_dir().join(process);
     if !path.exists() {
-        return Err(PipelineError::MissingBinary { name: process.into(), path: path.display().to_string() });
+        return Err(PipelineError::MissingBinary {
+            name: process.into(),
+            path: path.display().to_string(),
+        });
     }
     let log = log_dir.join(format!("{process}.log"));
-    let log_file = std::fs::File::create(&log).map_err(|source| PipelineError::Spawn { name: process.into(), source })?;
+    let log_file = std::fs::File::create(&log).map_err(|source| PipelineError::Spawn {
+        name: process.into(),
+        source,
+    })?;
     let mut child = Command::new(&path)
         .args(config_args.to_args())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::from(log_file))
         .spawn()
-        .map_err(|source| PipelineError::Spawn { name: process.into(), source })?;
+        .map_err(|source| PipelineError::Spawn {
+            name: process.into(),
+            source,
+        })?;
     let stdout = child.stdout.take();
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
@@ -168,7 +189,11 @@ fn spawn_ready(process: &str, config_args: &ConfigArgs, log_dir: &Path, timeout:
         Err(_) => {
             let _ = child.kill();
             let _ = child.wait();
-            Err(PipelineError::NotReady { name: process.into(), timeout, log: log.display().to_string() })
+            Err(PipelineError::NotReady {
+                name: process.into(),
+                timeout,
+                log: log.display().to_string(),
+            })
         }
     }
 }

@@ -34,7 +34,9 @@ impl ShapeArgs {
     pub fn to_shape(&self) -> Result<ObjectShape, String> {
         let shape = match self.shape {
             ShapeKind::Cuboid => {
-                let [x, y, z] = self.dims[..] else { return Err("--dims needs three values X Y Z".into()) };
+                let [x, y, z] = self.dims[..] else {
+                    return Err("--dims needs three values X Y Z".into());
+                };
                 ObjectShape::Cuboid { dims: [x, y, z] }
             }
             ShapeKind::Cylinder => ObjectShape::Cylinder {

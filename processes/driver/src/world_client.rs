@@ -64,7 +64,11 @@ pub struct WorldClient<S: Service> {
 
 impl<S: Service> WorldClient<S> {
     /// Opens the ports (subscribing before anything is sent, so no reply can be missed).
-    pub fn open(node: &Node<S>, names: &ServiceNames, config: &shared_types::config::Config) -> Result<Self, IpcError> {
+    pub fn open(
+        node: &Node<S>,
+        names: &ServiceNames,
+        config: &shared_types::config::Config,
+    ) -> Result<Self, IpcError> {
         let limits = config.port_limits();
         Ok(WorldClient {
             cloud_rx: Inbox::slice(node, &names.cloud(), &limits)?,
@@ -78,10 +82,20 @@ impl<S: Service> WorldClient<S> {
 
     /// Resets the scene with `shape` at `pose`, lets it settle for `settle_s`, and waits for the
     /// camera's cloud of the settled scene.
-    pub fn reset_and_capture(&mut self, shape: &ObjectShape, pose: &Pose7, settle_s: f64) -> Result<Captured, WorldError> {
+    pub fn reset_and_capture(
+        &mut self,
+        shape: &ObjectShape,
+        pose: &Pose7,
+        settle_s: f64,
+    ) -> Result<Captured, WorldError> {
         self.seq += 1;
         let header = MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq);
-        let request = ResetRequest { header, shape: ShapeDesc::from_shape(shape), pose: *pose, settle_s };
+        let request = ResetRequest {
+            header,
+            shape: ShapeDesc::from_shape(shape),
+            pose: *pose,
+            settle_s,
+        };
         self.reset_tx.send(request)?;
         let result = self.reset_rx.wait_for(self.timeout, |s| {
             (s.header.trace_id == header.trace_id && s.header.seq == header.seq).then_some(**s)
@@ -90,17 +104,27 @@ impl<S: Service> WorldClient<S> {
             Some(Status::Ok) => {}
             Some(_) => return Err(WorldError::Simulator(result.reason.as_str().to_string())),
             None => {
-                return Err(WorldError::Invalid { from: "simulator", detail: format!("status code {}", result.status) });
+                return Err(WorldError::Invalid {
+                    from: "simulator",
+                    detail: format!("status code {}", result.status),
+                });
             }
         }
         result
             .settled_pose
             .validate("reset.settled_pose")
-            .map_err(|e| WorldError::Invalid { from: "simulator", detail: e.to_string() })?;
+            .map_err(|e| WorldError::Invalid {
+                from: "simulator",
+                detail: e.to_string(),
+            })?;
         let (hdr, points) = self.cloud_rx.wait_for(self.timeout, |s| {
-            (s.user_header().header.trace_id == header.trace_id).then(|| (*s.user_header(), s.payload().to_vec()))
+            (s.user_header().header.trace_id == header.trace_id)
+                .then(|| (*s.user_header(), s.payload().to_vec()))
         })?;
-        hdr.validate(&points).map_err(|e| WorldError::Invalid { from: "camera", detail: e.to_string() })?;
+        hdr.validate(&points).map_err(|e| WorldError::Invalid {
+            from: "camera",
+            detail: e.to_string(),
+        })?;
         let end_to_end_ns = shared_types::clock::monotonic_ns().saturating_sub(header.t_origin_ns);
         let n = hdr.n_sampled as usize;
         Ok(Captured {

@@ -38,7 +38,12 @@ impl std::fmt::Display for Collision {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match (&self.obstacle, &self.other_link) {
             (Obstacle::OtherArm, Some(o)) => write!(f, "{} collides with {}", self.link, o),
-            (obstacle, _) => write!(f, "{} collides with the {}", self.link, format!("{obstacle:?}").to_lowercase()),
+            (obstacle, _) => write!(
+                f,
+                "{} collides with the {}",
+                self.link,
+                format!("{obstacle:?}").to_lowercase()
+            ),
         }
     }
 }
@@ -55,9 +60,16 @@ pub struct Environment {
 impl Environment {
     /// A table with its top at z = 0, centred at `center_xy`, of size `size_xy` and `thickness`.
     pub fn with_table(center_xy: [f64; 2], size_xy: [f64; 2], thickness: f64) -> Self {
-        let shape = SharedShape::cuboid(size_xy[0] as f32 / 2.0, size_xy[1] as f32 / 2.0, thickness as f32 / 2.0);
+        let shape = SharedShape::cuboid(
+            size_xy[0] as f32 / 2.0,
+            size_xy[1] as f32 / 2.0,
+            thickness as f32 / 2.0,
+        );
         let pose = Isometry3::translation(center_xy[0], center_xy[1], -thickness / 2.0);
-        Environment { table: (shape, pose), object: None }
+        Environment {
+            table: (shape, pose),
+            object: None,
+        }
     }
 
     /// The same environment with an object.
@@ -95,14 +107,19 @@ pub struct CollisionChecker {
 
 fn to_shape(s: &LinkShape) -> SharedShape {
     match s {
-        LinkShape::Capsule { radius, half_length } => SharedShape::new(Capsule::new(
+        LinkShape::Capsule {
+            radius,
+            half_length,
+        } => SharedShape::new(Capsule::new(
             Vector::new(0.0, 0.0, -*half_length as f32),
             Vector::new(0.0, 0.0, *half_length as f32),
             *radius as f32,
         )),
-        LinkShape::Cuboid { half_extents } => {
-            SharedShape::cuboid(half_extents.x as f32, half_extents.y as f32, half_extents.z as f32)
-        }
+        LinkShape::Cuboid { half_extents } => SharedShape::cuboid(
+            half_extents.x as f32,
+            half_extents.y as f32,
+            half_extents.z as f32,
+        ),
     }
 }
 
@@ -141,15 +158,30 @@ impl CollisionChecker {
             Arm::Right => &self.right,
             Arm::Left => &self.left,
         };
-        colliders.iter().map(|c| (c, frames[c.link_index] * c.local)).collect()
+        colliders
+            .iter()
+            .map(|c| (c, frames[c.link_index] * c.local))
+            .collect()
     }
 
-    fn near(&self, a: &SharedShape, pa: &Isometry3<f64>, b: &SharedShape, pb: &Isometry3<f64>) -> bool {
+    fn near(
+        &self,
+        a: &SharedShape,
+        pa: &Isometry3<f64>,
+        b: &SharedShape,
+        pb: &Isometry3<f64>,
+    ) -> bool {
         // Cheap reject on bounding spheres first.
         let ra = a.compute_local_bounding_sphere().radius;
         let rb = b.compute_local_bounding_sphere().radius;
-        let ca = pa * nalgebra::Point3::from(shared_types::convert::glam_to_vec(a.compute_local_bounding_sphere().center));
-        let cb = pb * nalgebra::Point3::from(shared_types::convert::glam_to_vec(b.compute_local_bounding_sphere().center));
+        let ca = pa
+            * nalgebra::Point3::from(shared_types::convert::glam_to_vec(
+                a.compute_local_bounding_sphere().center,
+            ));
+        let cb = pb
+            * nalgebra::Point3::from(shared_types::convert::glam_to_vec(
+                b.compute_local_bounding_sphere().center,
+            ));
         if (ca - cb).norm() > (ra + rb + self.margin) as f64 {
             return false;
         }
@@ -168,12 +200,26 @@ impl CollisionChecker {
 
     /// The first collision of both arms at (`q_right`, `q_left`), if any. The palms named in
     /// `contact` may touch the object; palm–table contact is reported like any other.
-    pub fn check(&self, q_right: &Joints, q_left: &Joints, env: &Environment, contact: PalmContact) -> Result<(), Collision> {
+    pub fn check(
+        &self,
+        q_right: &Joints,
+        q_left: &Joints,
+        env: &Environment,
+        contact: PalmContact,
+    ) -> Result<(), Collision> {
         let right = self.posed(Arm::Right, q_right);
         let left = self.posed(Arm::Left, q_left);
-        for (arm, links, palm_ok) in [(Arm::Right, &right, contact.right), (Arm::Left, &left, contact.left)] {
+        for (arm, links, palm_ok) in [
+            (Arm::Right, &right, contact.right),
+            (Arm::Left, &left, contact.left),
+        ] {
             for (c, pose) in links.iter() {
-                let hit = |obstacle| Collision { arm, link: c.link.clone(), obstacle, other_link: None };
+                let hit = |obstacle| Collision {
+                    arm,
+                    link: c.link.clone(),
+                    obstacle,
+                    other_link: None,
+                };
                 if self.near(&c.shape, pose, &env.table.0, &env.table.1) {
                     return Err(hit(Obstacle::Table));
                 }
@@ -214,7 +260,11 @@ impl CollisionChecker {
 
 /// Helper for tests and callers: an axis-aligned box object.
 pub fn box_object(half_extents: Vector3<f64>) -> SharedShape {
-    SharedShape::cuboid(half_extents.x as f32, half_extents.y as f32, half_extents.z as f32)
+    SharedShape::cuboid(
+        half_extents.x as f32,
+        half_extents.y as f32,
+        half_extents.z as f32,
+    )
 }
 
 #[cfg(test)]
@@ -237,11 +287,27 @@ mod tests {
         assert_eq!(checker.check(&r, &l, &env, PalmContact::default()), Ok(()));
         // Put a box right at the right palm tip: collides unless the right palm may touch it.
         let tip = model.right.fk(&r);
-        let env = env.with_object(box_object(Vector3::new(0.02, 0.02, 0.02)), Isometry3::translation(tip.translation.x, tip.translation.y, tip.translation.z) );
-        let err = checker.check(&r, &l, &env, PalmContact::default()).unwrap_err();
+        let env = env.with_object(
+            box_object(Vector3::new(0.02, 0.02, 0.02)),
+            Isometry3::translation(tip.translation.x, tip.translation.y, tip.translation.z),
+        );
+        let err = checker
+            .check(&r, &l, &env, PalmContact::default())
+            .unwrap_err();
         assert_eq!(err.obstacle, Obstacle::Object);
         assert!(err.to_string().contains("yumi_palm_r"), "{err}");
-        assert_eq!(checker.check(&r, &l, &env, PalmContact { right: true, left: false }), Ok(()));
+        assert_eq!(
+            checker.check(
+                &r,
+                &l,
+                &env,
+                PalmContact {
+                    right: true,
+                    left: false
+                }
+            ),
+            Ok(())
+        );
     }
 
     #[test]
@@ -255,11 +321,20 @@ mod tests {
         // The palm 1 cm below the table top, facing down (tip y axis up).
         let mut target = model.right.fk(&r);
         target.translation.vector = Vector3::new(0.4, -0.15, -0.01);
-        target.rotation = nalgebra::UnitQuaternion::rotation_between(&(target.rotation * Vector3::y()), &Vector3::z()).unwrap()
+        target.rotation = nalgebra::UnitQuaternion::rotation_between(
+            &(target.rotation * Vector3::y()),
+            &Vector3::z(),
+        )
+        .unwrap()
             * target.rotation;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let q = IkSolver::new(&model.right, IkOptions::default()).solve(&target, &r, None, &mut rng).unwrap().q;
-        let err = checker.check(&q, &l, &env, PalmContact::default()).unwrap_err();
+        let q = IkSolver::new(&model.right, IkOptions::default())
+            .solve(&target, &r, None, &mut rng)
+            .unwrap()
+            .q;
+        let err = checker
+            .check(&q, &l, &env, PalmContact::default())
+            .unwrap_err();
         assert_eq!(err.obstacle, Obstacle::Table, "{err}");
         assert!(checker.palm_hits_table(Arm::Right, &q, &env));
         assert!(!checker.palm_hits_table(Arm::Right, &r, &env));

@@ -35,7 +35,9 @@ pub enum SimError {
         name: String,
     },
     /// A link's collision geometry has a kind the simulator cannot represent.
-    #[error("robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)")]
+    #[error(
+        "robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)"
+    )]
     UnsupportedGeometry {
         /// The link.
         link: String,
@@ -83,7 +85,9 @@ pub enum SimError {
         index: usize,
     },
     /// A trajectory's times do not strictly increase.
-    #[error("trajectory waypoint {index} has time {t_s} s, not after the previous waypoint's {prev_s} s")]
+    #[error(
+        "trajectory waypoint {index} has time {t_s} s, not after the previous waypoint's {prev_s} s"
+    )]
     NonIncreasingTime {
         /// Index of the waypoint.
         index: usize,

@@ -34,18 +34,27 @@ pub struct ConvexHull {
 impl ConvexHull {
     /// The hull of `points`; `None` when they span no volume or are not finite.
     pub fn new(points: &[Point3<f64>]) -> Option<ConvexHull> {
-        if points.len() < 4 || points.iter().any(|p| !p.coords.iter().all(|v| v.is_finite())) {
+        if points.len() < 4
+            || points
+                .iter()
+                .any(|p| !p.coords.iter().all(|v| v.is_finite()))
+        {
             return None;
         }
         let mean = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len() as f64;
-        let scale = points.iter().map(|p| (p.coords - mean).norm()).fold(0.0, f64::max);
+        let scale = points
+            .iter()
+            .map(|p| (p.coords - mean).norm())
+            .fold(0.0, f64::max);
         if scale <= 0.0 {
             return None;
         }
         let eps = PLANE_TOLERANCE * scale;
 
-        let glam_pts: Vec<Vector> =
-            points.iter().map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32)).collect();
+        let glam_pts: Vec<Vector> = points
+            .iter()
+            .map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32))
+            .collect();
         let (hull_pts, triangles) = try_convex_hull(&glam_pts).ok()?;
         // parry renormalises its points: map each output vertex back to the nearest input.
         let to_input: Vec<usize> = hull_pts
@@ -75,9 +84,13 @@ impl ConvexHull {
             if n.dot(&(a.coords - mean)) < 0.0 {
                 n = -n;
             }
-            let offset = points.iter().map(|p| n.dot(&p.coords)).fold(f64::NEG_INFINITY, f64::max);
-            let mut on_plane: Vec<usize> =
-                (0..points.len()).filter(|&i| n.dot(&points[i].coords) >= offset - eps).collect();
+            let offset = points
+                .iter()
+                .map(|p| n.dot(&p.coords))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let mut on_plane: Vec<usize> = (0..points.len())
+                .filter(|&i| n.dot(&points[i].coords) >= offset - eps)
+                .collect();
             if on_plane.len() < 3 {
                 continue;
             }
@@ -88,24 +101,38 @@ impl ConvexHull {
             let polygon = planar_hull(points, &on_plane, &n);
             seen.push(on_plane);
             if polygon.len() >= 3 {
-                facets.push(HullFacet { normal: Unit::new_unchecked(n), offset, polygon });
+                facets.push(HullFacet {
+                    normal: Unit::new_unchecked(n),
+                    offset,
+                    polygon,
+                });
             }
         }
         if facets.len() < 4 {
             return None;
         }
-        Some(ConvexHull { vertices: points.to_vec(), facets })
+        Some(ConvexHull {
+            vertices: points.to_vec(),
+            facets,
+        })
     }
 
     /// Volume and centroid of the solid (uniform density).
     pub fn volume_centroid(&self) -> (f64, Point3<f64>) {
         let used: Vec<usize> = {
-            let mut u: Vec<usize> = self.facets.iter().flat_map(|f| f.polygon.iter().copied()).collect();
+            let mut u: Vec<usize> = self
+                .facets
+                .iter()
+                .flat_map(|f| f.polygon.iter().copied())
+                .collect();
             u.sort_unstable();
             u.dedup();
             u
         };
-        let p0 = used.iter().fold(Vector3::zeros(), |a, &i| a + self.vertices[i].coords) / used.len() as f64;
+        let p0 = used
+            .iter()
+            .fold(Vector3::zeros(), |a, &i| a + self.vertices[i].coords)
+            / used.len() as f64;
         let mut volume = 0.0;
         let mut moment = Vector3::zeros();
         for f in &self.facets {
@@ -125,7 +152,13 @@ impl ConvexHull {
         let a = self.vertices[facet.polygon[0]] - eye;
         facet.polygon[1..]
             .windows(2)
-            .map(|w| triangle_solid_angle(&a, &(self.vertices[w[0]] - eye), &(self.vertices[w[1]] - eye)))
+            .map(|w| {
+                triangle_solid_angle(
+                    &a,
+                    &(self.vertices[w[0]] - eye),
+                    &(self.vertices[w[1]] - eye),
+                )
+            })
             .sum()
     }
 
@@ -133,8 +166,15 @@ impl ConvexHull {
     /// polygon (by more than a small tolerance relative to the facet's size).
     pub fn projects_inside(&self, facet: &HullFacet, p: &Point3<f64>) -> bool {
         let n = facet.normal.into_inner();
-        let poly: Vec<Vector3<f64>> = facet.polygon.iter().map(|&i| self.vertices[i].coords).collect();
-        let size = poly.iter().map(|v| (v - poly[0]).norm()).fold(0.0, f64::max);
+        let poly: Vec<Vector3<f64>> = facet
+            .polygon
+            .iter()
+            .map(|&i| self.vertices[i].coords)
+            .collect();
+        let size = poly
+            .iter()
+            .map(|v| (v - poly[0]).norm())
+            .fold(0.0, f64::max);
         let margin = 1e-9 * size;
         (0..poly.len()).all(|i| {
             let a = poly[i];
@@ -157,11 +197,22 @@ pub fn triangle_solid_angle(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>
 /// Counter-clockwise (about `n`) convex hull of the points `idx`, which lie on a plane of normal
 /// `n`; returns indices into `points`.
 fn planar_hull(points: &[Point3<f64>], idx: &[usize], n: &Vector3<f64>) -> Vec<usize> {
-    let seed = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let seed = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let u = n.cross(&seed).normalize();
     let v = n.cross(&u);
-    let mut pts: Vec<(Vector2<f64>, usize)> =
-        idx.iter().map(|&i| (Vector2::new(points[i].coords.dot(&u), points[i].coords.dot(&v)), i)).collect();
+    let mut pts: Vec<(Vector2<f64>, usize)> = idx
+        .iter()
+        .map(|&i| {
+            (
+                Vector2::new(points[i].coords.dot(&u), points[i].coords.dot(&v)),
+                i,
+            )
+        })
+        .collect();
     pts.sort_by(|a, b| a.0.x.total_cmp(&b.0.x).then(a.0.y.total_cmp(&b.0.y)));
     let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
         (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
@@ -169,7 +220,9 @@ fn planar_hull(points: &[Point3<f64>], idx: &[usize], n: &Vector3<f64>) -> Vec<u
     // Andrew's monotone chain (lower then upper half); collinear points are dropped.
     let mut hull: Vec<(Vector2<f64>, usize)> = Vec::with_capacity(2 * pts.len());
     let chain = |hull: &mut Vec<(Vector2<f64>, usize)>, p: (Vector2<f64>, usize), start: usize| {
-        while hull.len() >= start + 2 && cross(&hull[hull.len() - 2].0, &hull[hull.len() - 1].0, &p.0) <= 0.0 {
+        while hull.len() >= start + 2
+            && cross(&hull[hull.len() - 2].0, &hull[hull.len() - 1].0, &p.0) <= 0.0
+        {
             hull.pop();
         }
         hull.push(p);
@@ -213,7 +266,12 @@ mod tests {
         assert!(c.coords.norm() < 1e-15);
         for f in &hull.facets {
             // Axis-aligned normals, exactly.
-            assert_eq!(f.normal.iter().filter(|v| v.abs() == 1.0).count(), 1, "{:?}", f.normal);
+            assert_eq!(
+                f.normal.iter().filter(|v| v.abs() == 1.0).count(),
+                1,
+                "{:?}",
+                f.normal
+            );
         }
     }
 
@@ -224,19 +282,30 @@ mod tests {
         pts.push(Point3::new(0.01, 0.0, 0.0)); // interior point, ignored
         let hull = ConvexHull::new(&pts).unwrap();
         let (_, c) = hull.volume_centroid();
-        let total: f64 = hull.facets.iter().map(|f| hull.facet_solid_angle(f, &c)).sum();
+        let total: f64 = hull
+            .facets
+            .iter()
+            .map(|f| hull.facet_solid_angle(f, &c))
+            .sum();
         assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-9, "{total}");
         for f in &hull.facets {
             let p: Vec<_> = f.polygon.iter().map(|&i| hull.vertices[i].coords).collect();
-            let area_normal = (1..p.len() - 1).fold(Vector3::zeros(), |a, i| a + (p[i] - p[0]).cross(&(p[i + 1] - p[0])));
-            assert!(area_normal.dot(&f.normal) > 0.0, "facet not CCW about its normal");
+            let area_normal = (1..p.len() - 1).fold(Vector3::zeros(), |a, i| {
+                a + (p[i] - p[0]).cross(&(p[i + 1] - p[0]))
+            });
+            assert!(
+                area_normal.dot(&f.normal) > 0.0,
+                "facet not CCW about its normal"
+            );
         }
     }
 
     #[test]
     fn degenerate_input_gives_none() {
         assert!(ConvexHull::new(&[Point3::origin(); 6]).is_none());
-        let flat: Vec<_> = (0..6).map(|i| Point3::new(i as f64, (i * i) as f64, 0.0)).collect();
+        let flat: Vec<_> = (0..6)
+            .map(|i| Point3::new(i as f64, (i * i) as f64, 0.0))
+            .collect();
         assert!(ConvexHull::new(&flat).is_none());
         assert!(ConvexHull::new(&[Point3::new(f64::NAN, 0.0, 0.0); 5]).is_none());
     }

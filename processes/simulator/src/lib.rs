@@ -13,13 +13,13 @@ mod error;
 pub mod hull;
 pub mod robot_bodies;
 pub mod robot_model;
-pub mod stable_poses;
 pub mod serve;
+pub mod stable_poses;
 pub mod trajectory;
 pub mod world;
 
 pub use error::SimError;
 pub use robot_model::{Arm, ArmJoints, RobotModel};
-pub use stable_poses::{stable_poses, StablePose};
+pub use stable_poses::{StablePose, stable_poses};
 pub use trajectory::Trajectory;
 pub use world::{ExecutionReport, SettleReport, SimWorld};

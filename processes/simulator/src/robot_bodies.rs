@@ -3,11 +3,12 @@
 
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::prelude::{
-    CoefficientCombineRule, ColliderBuilder, ColliderHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    CoefficientCombineRule, ColliderBuilder, ColliderHandle, PhysicsWorld, RigidBodyBuilder,
+    RigidBodyHandle,
 };
+use shared_types::Pose7;
 use shared_types::convert::iso_to_pose;
 use shared_types::messages::{BodyDesc, BodyShapeKind};
-use shared_types::Pose7;
 
 use crate::robot_model::{Arm, CollisionShape, RobotModel};
 
@@ -51,16 +52,24 @@ impl RobotBodySet {
             if link.collisions.is_empty() {
                 continue;
             }
-            let builder =
-                if link.moves { RigidBodyBuilder::kinematic_position_based() } else { RigidBodyBuilder::fixed() };
+            let builder = if link.moves {
+                RigidBodyBuilder::kinematic_position_based()
+            } else {
+                RigidBodyBuilder::fixed()
+            };
             let body = world.insert_body(builder.pose(iso_to_pose(&link_poses[i])));
             let palm_of = Arm::BOTH.into_iter().find(|a| model.palm_link(*a) == i);
-            let friction = if palm_of.is_some() { material.palm_friction } else { material.link_friction };
+            let friction = if palm_of.is_some() {
+                material.palm_friction
+            } else {
+                material.link_friction
+            };
             for c in &link.collisions {
                 let builder = match c.shape {
-                    CollisionShape::Capsule { radius, half_height } => {
-                        ColliderBuilder::capsule_z(half_height as f32, radius as f32)
-                    }
+                    CollisionShape::Capsule {
+                        radius,
+                        half_height,
+                    } => ColliderBuilder::capsule_z(half_height as f32, radius as f32),
                     CollisionShape::Cuboid { half_extents: h } => {
                         ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
                     }
@@ -81,9 +90,17 @@ impl RobotBodySet {
                 }
                 n_collisions += 1;
             }
-            bodies.push(LinkBody { link: i, body, moves: link.moves });
+            bodies.push(LinkBody {
+                link: i,
+                body,
+                moves: link.moves,
+            });
         }
-        RobotBodySet { bodies, palms, n_collisions }
+        RobotBodySet {
+            bodies,
+            palms,
+            n_collisions,
+        }
     }
 
     /// Collision primitives of the robot (bodies in a `SceneState`).
@@ -116,15 +133,26 @@ impl RobotBodySet {
 
     /// Scene descriptions of every collision primitive at `link_poses`, ids from `first_id` on,
     /// in the model's link order.
-    pub fn body_descs(&self, model: &RobotModel, link_poses: &[Isometry3<f64>], first_id: u32) -> Vec<BodyDesc> {
+    pub fn body_descs(
+        &self,
+        model: &RobotModel,
+        link_poses: &[Isometry3<f64>],
+        first_id: u32,
+    ) -> Vec<BodyDesc> {
         let mut out = Vec::with_capacity(self.n_collisions);
         for b in &self.bodies {
             for c in &model.links()[b.link].collisions {
                 let (kind, params) = match c.shape {
-                    CollisionShape::Capsule { radius, half_height } => {
-                        (BodyShapeKind::Capsule, Vector3::new(radius, half_height, 0.0))
+                    CollisionShape::Capsule {
+                        radius,
+                        half_height,
+                    } => (
+                        BodyShapeKind::Capsule,
+                        Vector3::new(radius, half_height, 0.0),
+                    ),
+                    CollisionShape::Cuboid { half_extents } => {
+                        (BodyShapeKind::Cuboid, half_extents)
                     }
-                    CollisionShape::Cuboid { half_extents } => (BodyShapeKind::Cuboid, half_extents),
                 };
                 out.push(BodyDesc {
                     body_id: first_id + out.len() as u32,

@@ -101,7 +101,8 @@ pub struct RobotModel {
 impl RobotModel {
     /// Parses a URDF text. Joints other than the 14 arm joints are held at zero.
     pub fn from_urdf_str(text: &str) -> Result<RobotModel, SimError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|source| SimError::UrdfParse { source })?;
+        let robot =
+            urdf_rs::read_from_string(text).map_err(|source| SimError::UrdfParse { source })?;
         let structure = |reason: String| SimError::UrdfStructure { reason };
 
         let joint_by_name: HashMap<&str, &urdf_rs::Joint> =
@@ -111,7 +112,10 @@ impl RobotModel {
         for j in &robot.joints {
             for end in [&j.parent.link, &j.child.link] {
                 if !link_by_name.contains_key(end.as_str()) {
-                    return Err(structure(format!("joint {:?} names unknown link {end:?}", j.name)));
+                    return Err(structure(format!(
+                        "joint {:?} names unknown link {end:?}",
+                        j.name
+                    )));
                 }
             }
         }
@@ -124,9 +128,14 @@ impl RobotModel {
             let mut prev_child: Option<&str> = None;
             for k in 0..ARM_DOF {
                 let name = arm.joint_name(k);
-                let j = joint_by_name.get(name.as_str()).ok_or(SimError::MissingJoint { name: name.clone() })?;
+                let j = joint_by_name
+                    .get(name.as_str())
+                    .ok_or(SimError::MissingJoint { name: name.clone() })?;
                 if !matches!(j.joint_type, JointType::Revolute | JointType::Continuous) {
-                    return Err(structure(format!("arm joint {name:?} is {:?}, expected revolute", j.joint_type)));
+                    return Err(structure(format!(
+                        "arm joint {name:?} is {:?}, expected revolute",
+                        j.joint_type
+                    )));
                 }
                 check_chain(&name, &j.parent.link, prev_child)?;
                 prev_child = Some(j.child.link.as_str());
@@ -134,7 +143,9 @@ impl RobotModel {
             }
             for (fixed, out) in [("palm", &mut palm_names), ("tip", &mut tip_names)] {
                 let name = format!("yumi_{fixed}_joint_{}", arm.suffix());
-                let j = joint_by_name.get(name.as_str()).ok_or(SimError::MissingJoint { name: name.clone() })?;
+                let j = joint_by_name
+                    .get(name.as_str())
+                    .ok_or(SimError::MissingJoint { name: name.clone() })?;
                 check_chain(&name, &j.parent.link, prev_child)?;
                 prev_child = Some(j.child.link.as_str());
                 out[arm as usize] = j.child.link.clone();
@@ -145,13 +156,22 @@ impl RobotModel {
         let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
         for j in &robot.joints {
             if parent_joint.insert(j.child.link.as_str(), j).is_some() {
-                return Err(structure(format!("link {:?} is the child of two joints", j.child.link)));
+                return Err(structure(format!(
+                    "link {:?} is the child of two joints",
+                    j.child.link
+                )));
             }
         }
-        let roots: Vec<&str> =
-            robot.links.iter().map(|l| l.name.as_str()).filter(|n| !parent_joint.contains_key(n)).collect();
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !parent_joint.contains_key(n))
+            .collect();
         let [root] = roots[..] else {
-            return Err(structure(format!("expected one root link, found {roots:?}")));
+            return Err(structure(format!(
+                "expected one root link, found {roots:?}"
+            )));
         };
 
         // Breadth-first from the root, so parents come before children.
@@ -159,20 +179,32 @@ impl RobotModel {
         let mut index: HashMap<String, usize> = HashMap::new();
         let mut queue = std::collections::VecDeque::from([root]);
         while let Some(name) = queue.pop_front() {
-            let (parent, joint_origin, joint_axis, dof, parent_moves) = match parent_joint.get(name) {
+            let (parent, joint_origin, joint_axis, dof, parent_moves) = match parent_joint.get(name)
+            {
                 None => (None, Isometry3::identity(), Vector3::z_axis(), None, false),
                 Some(j) => {
                     let p = index[j.parent.link.as_str()];
                     let [ax, ay, az] = j.axis.xyz.0;
                     let axis = Unit::try_new(Vector3::new(ax, ay, az), 1e-9)
                         .ok_or_else(|| structure(format!("joint {:?} has a zero axis", j.name)))?;
-                    (Some(p), urdf_pose(&j.origin), axis, dof_of_joint.get(j.name.as_str()).copied(), links[p].moves)
+                    (
+                        Some(p),
+                        urdf_pose(&j.origin),
+                        axis,
+                        dof_of_joint.get(j.name.as_str()).copied(),
+                        links[p].moves,
+                    )
                 }
             };
             let collisions = link_by_name[name]
                 .collision
                 .iter()
-                .map(|c| Ok(LinkCollision { origin: urdf_pose(&c.origin), shape: collision_shape(name, &c.geometry)? }))
+                .map(|c| {
+                    Ok(LinkCollision {
+                        origin: urdf_pose(&c.origin),
+                        shape: collision_shape(name, &c.geometry)?,
+                    })
+                })
                 .collect::<Result<Vec<_>, SimError>>()?;
             index.insert(name.to_string(), links.len());
             links.push(RobotLink {
@@ -184,7 +216,13 @@ impl RobotModel {
                 moves: parent_moves || dof.is_some(),
                 collisions,
             });
-            queue.extend(robot.joints.iter().filter(|j| j.parent.link == name).map(|j| j.child.link.as_str()));
+            queue.extend(
+                robot
+                    .joints
+                    .iter()
+                    .filter(|j| j.parent.link == name)
+                    .map(|j| j.child.link.as_str()),
+            );
         }
         // Every link has at most one parent joint, so a link missed here sits on a joint cycle.
         if links.len() != robot.links.len() {
@@ -242,7 +280,9 @@ impl RobotModel {
 fn check_chain(joint: &str, parent: &str, expected: Option<&str>) -> Result<(), SimError> {
     match expected {
         Some(e) if e != parent => Err(SimError::UrdfStructure {
-            reason: format!("joint {joint:?} hangs from link {parent:?}, expected the previous joint's child {e:?}"),
+            reason: format!(
+                "joint {joint:?} hangs from link {parent:?}, expected the previous joint's child {e:?}"
+            ),
         }),
         _ => Ok(()),
     }
@@ -259,25 +299,41 @@ fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
 }
 
 fn collision_shape(link: &str, g: &Geometry) -> Result<CollisionShape, SimError> {
-    let unsupported = |kind| SimError::UnsupportedGeometry { link: link.to_string(), kind };
+    let unsupported = |kind| SimError::UnsupportedGeometry {
+        link: link.to_string(),
+        kind,
+    };
     let shape = match g {
         Geometry::Box { size } => {
             let [x, y, z] = size.0;
-            CollisionShape::Cuboid { half_extents: Vector3::new(x, y, z) / 2.0 }
+            CollisionShape::Cuboid {
+                half_extents: Vector3::new(x, y, z) / 2.0,
+            }
         }
-        Geometry::Capsule { radius, length } => CollisionShape::Capsule { radius: *radius, half_height: length / 2.0 },
-        Geometry::Sphere { radius } => CollisionShape::Capsule { radius: *radius, half_height: 0.0 },
+        Geometry::Capsule { radius, length } => CollisionShape::Capsule {
+            radius: *radius,
+            half_height: length / 2.0,
+        },
+        Geometry::Sphere { radius } => CollisionShape::Capsule {
+            radius: *radius,
+            half_height: 0.0,
+        },
         Geometry::Cylinder { .. } => return Err(unsupported("cylinder")),
         Geometry::Mesh { .. } => return Err(unsupported("mesh")),
     };
     let ok = match shape {
-        CollisionShape::Cuboid { half_extents } => half_extents.iter().all(|v| v.is_finite() && *v > 0.0),
-        CollisionShape::Capsule { radius, half_height } => {
-            radius.is_finite() && radius > 0.0 && half_height.is_finite() && half_height >= 0.0
+        CollisionShape::Cuboid { half_extents } => {
+            half_extents.iter().all(|v| v.is_finite() && *v > 0.0)
         }
+        CollisionShape::Capsule {
+            radius,
+            half_height,
+        } => radius.is_finite() && radius > 0.0 && half_height.is_finite() && half_height >= 0.0,
     };
     if !ok {
-        return Err(SimError::UrdfStructure { reason: format!("link {link:?} has a collision primitive of non-positive size") });
+        return Err(SimError::UrdfStructure {
+            reason: format!("link {link:?} has a collision primitive of non-positive size"),
+        });
     }
     Ok(shape)
 }
@@ -289,17 +345,28 @@ mod tests {
 
     fn model() -> (RobotModel, Config) {
         let config = Config::default_config();
-        (RobotModel::from_urdf_str(&config.robot_urdf().unwrap()).unwrap(), config)
+        (
+            RobotModel::from_urdf_str(&config.robot_urdf().unwrap()).unwrap(),
+            config,
+        )
     }
 
     #[test]
     fn rpy_follows_the_urdf_convention() {
-        let p = urdf_rs::Pose { xyz: urdf_rs::Vec3([0.0; 3]), rpy: urdf_rs::Vec3([0.3, -0.5, 1.1]) };
+        let p = urdf_rs::Pose {
+            xyz: urdf_rs::Vec3([0.0; 3]),
+            rpy: urdf_rs::Vec3([0.3, -0.5, 1.1]),
+        };
         let r = urdf_pose(&p).rotation;
         let (roll, pitch, yaw) = r.euler_angles(); // nalgebra: Rz(yaw)·Ry(pitch)·Rx(roll)
-        assert!((roll - 0.3).abs() < 1e-12 && (pitch + 0.5).abs() < 1e-12 && (yaw - 1.1).abs() < 1e-12);
+        assert!(
+            (roll - 0.3).abs() < 1e-12 && (pitch + 0.5).abs() < 1e-12 && (yaw - 1.1).abs() < 1e-12
+        );
         // Rx(π/2) maps y onto z.
-        let q = urdf_pose(&urdf_rs::Pose { xyz: urdf_rs::Vec3([0.0; 3]), rpy: urdf_rs::Vec3([std::f64::consts::FRAC_PI_2, 0.0, 0.0]) });
+        let q = urdf_pose(&urdf_rs::Pose {
+            xyz: urdf_rs::Vec3([0.0; 3]),
+            rpy: urdf_rs::Vec3([std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+        });
         assert!((q * Vector3::y() - Vector3::z()).norm() < 1e-12);
     }
 
@@ -312,7 +379,13 @@ mod tests {
         assert_eq!(m.links()[m.tip_link(Arm::Left)].name, "yumi_tip_l");
         let palm = &m.links()[m.palm_link(Arm::Left)];
         assert!(palm.moves);
-        assert!(matches!(palm.collisions[..], [LinkCollision { shape: CollisionShape::Cuboid { .. }, .. }]));
+        assert!(matches!(
+            palm.collisions[..],
+            [LinkCollision {
+                shape: CollisionShape::Cuboid { .. },
+                ..
+            }]
+        ));
         assert_eq!(m.links()[0].name, "yumi_body");
         assert!(!m.links()[0].moves);
         let n_collisions: usize = m.links().iter().map(|l| l.collisions.len()).sum();
@@ -324,17 +397,38 @@ mod tests {
         let (m, c) = model();
         let (qr, ql) = (c.robot.home_right, c.robot.home_left);
         let poses = m.link_poses(&qr, &ql);
-        assert!(poses.iter().all(|p| p.translation.vector.iter().all(|v| v.is_finite())));
+        assert!(
+            poses
+                .iter()
+                .all(|p| p.translation.vector.iter().all(|v| v.is_finite()))
+        );
         for arm in Arm::BOTH {
             let tip = m.tip_pose(arm, &qr, &ql);
             let palm = poses[m.palm_link(arm)];
-            println!("{arm:?}: tip {:?} palm {:?}", tip.translation.vector, palm.translation.vector);
-            assert!(tip.translation.x > 0.0 && tip.translation.z > 0.0, "{arm:?} tip at {:?}", tip.translation);
-            assert!(palm.translation.x > 0.0 && palm.translation.z > 0.0, "{arm:?} palm at {:?}", palm.translation);
+            println!(
+                "{arm:?}: tip {:?} palm {:?}",
+                tip.translation.vector, palm.translation.vector
+            );
+            assert!(
+                tip.translation.x > 0.0 && tip.translation.z > 0.0,
+                "{arm:?} tip at {:?}",
+                tip.translation
+            );
+            assert!(
+                palm.translation.x > 0.0 && palm.translation.z > 0.0,
+                "{arm:?} palm at {:?}",
+                palm.translation
+            );
         }
         // The arms mirror each other about y = 0 (roughly: the numbers differ slightly).
-        let (r, l) = (m.tip_pose(Arm::Right, &qr, &ql), m.tip_pose(Arm::Left, &qr, &ql));
-        assert!(r.translation.y < 0.0 && l.translation.y > 0.0, "{r:?} {l:?}");
+        let (r, l) = (
+            m.tip_pose(Arm::Right, &qr, &ql),
+            m.tip_pose(Arm::Left, &qr, &ql),
+        );
+        assert!(
+            r.translation.y < 0.0 && l.translation.y > 0.0,
+            "{r:?} {l:?}"
+        );
     }
 
     #[test]
@@ -345,15 +439,26 @@ mod tests {
         qr2[4] += 0.5;
         let a = m.link_poses(&qr, &ql);
         let b = m.link_poses(&qr2, &ql);
-        assert!((a[m.tip_link(Arm::Left)].translation.vector - b[m.tip_link(Arm::Left)].translation.vector).norm() < 1e-15);
-        assert!((a[m.tip_link(Arm::Right)].translation.vector - b[m.tip_link(Arm::Right)].translation.vector).norm() > 1e-3);
+        assert!(
+            (a[m.tip_link(Arm::Left)].translation.vector
+                - b[m.tip_link(Arm::Left)].translation.vector)
+                .norm()
+                < 1e-15
+        );
+        assert!(
+            (a[m.tip_link(Arm::Right)].translation.vector
+                - b[m.tip_link(Arm::Right)].translation.vector)
+                .norm()
+                > 1e-3
+        );
     }
 
     #[test]
     fn bad_urdf_is_reported() {
         let e = RobotModel::from_urdf_str("<robot name='x'><link name=").unwrap_err();
         assert!(matches!(e, SimError::UrdfParse { .. }), "{e}");
-        let text = shared_types::config::DEFAULT_URDF.replace("yumi_joint_5_l", "yumi_joint_five_l");
+        let text =
+            shared_types::config::DEFAULT_URDF.replace("yumi_joint_5_l", "yumi_joint_five_l");
         let e = RobotModel::from_urdf_str(&text).unwrap_err();
         assert!(e.to_string().contains("yumi_joint_5_l"), "{e}");
         let text = shared_types::config::DEFAULT_URDF.replacen(

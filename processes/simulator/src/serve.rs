@@ -5,14 +5,14 @@ use std::time::Duration;
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
+use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    ContactSample, ExecuteHeader, ExecuteResultHeader, FixedText, JointWaypoint, MsgHeader, ResetRequest, ResetResult,
-    SceneState, Status,
+    ContactSample, ExecuteHeader, ExecuteResultHeader, FixedText, JointWaypoint, MsgHeader,
+    ResetRequest, ResetResult, SceneState, Status,
 };
 use shared_types::services::ServiceNames;
-use shared_types::Pose7;
 use thiserror::Error;
 
 use crate::SimWorld;
@@ -89,7 +89,10 @@ where
     }
 }
 
-fn serve_pending<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) -> Result<(), ServeError> {
+fn serve_pending<S: Service>(
+    ports: &SimulatorPorts<S>,
+    world: &mut SimWorld,
+) -> Result<(), ServeError> {
     while let Some(request) = ports.reset_rx.try_receive()? {
         let request = *request;
         let span = tracing::debug_span!("reset", trace_id = request.header.trace_id);
@@ -106,7 +109,9 @@ fn serve_pending<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) ->
         let _enter = span.enter();
         let (result, samples) = handle_execute(world, &header, sample.payload());
         drop(sample);
-        ports.exec_tx.send_with(samples.len(), result, |h| h.header.stamp(), |i| samples[i])?;
+        ports
+            .exec_tx
+            .send_with(samples.len(), result, |h| h.header.stamp(), |i| samples[i])?;
         if result.status == Status::Ok as u32 {
             publish_scene(ports, world, &header.header)?;
         }
@@ -114,7 +119,11 @@ fn serve_pending<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) ->
     Ok(())
 }
 
-fn publish_scene<S: Service>(ports: &SimulatorPorts<S>, world: &SimWorld, cause: &MsgHeader) -> Result<(), IpcError> {
+fn publish_scene<S: Service>(
+    ports: &SimulatorPorts<S>,
+    world: &SimWorld,
+    cause: &MsgHeader,
+) -> Result<(), IpcError> {
     let mut scene = SceneState::default();
     world.fill_scene_state(&mut scene);
     scene.header = MsgHeader::reply_to(cause);
@@ -165,9 +174,19 @@ fn handle_execute(
     header: &ExecuteHeader,
     waypoints: &[JointWaypoint],
 ) -> (ExecuteResultHeader, Vec<ContactSample>) {
-    let mut result = ExecuteResultHeader { header: MsgHeader::reply_to(&header.header), ..Default::default() };
+    let mut result = ExecuteResultHeader {
+        header: MsgHeader::reply_to(&header.header),
+        ..Default::default()
+    };
     let fail = |mut r: ExecuteResultHeader, status: Status, why: String| {
-        tracing::warn!("execute request {}: {why}", if status == Status::Rejected { "rejected" } else { "failed" });
+        tracing::warn!(
+            "execute request {}: {why}",
+            if status == Status::Rejected {
+                "rejected"
+            } else {
+                "failed"
+            }
+        );
         r.status = status as u32;
         r.reason = FixedText::new(&why);
         (r, Vec::new())
@@ -177,7 +196,11 @@ fn handle_execute(
     }
     if header.reset_object == 1 {
         let Some(shape) = world.object_shape().cloned() else {
-            return fail(result, Status::Rejected, "reset_object set but no object in the scene".into());
+            return fail(
+                result,
+                Status::Rejected,
+                "reset_object set but no object in the scene".into(),
+            );
         };
         if let Err(e) = world.reset(&shape, &header.object_pose.to_isometry(), 0.0) {
             return fail(result, Status::Failed, e.to_string());

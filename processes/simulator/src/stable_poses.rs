@@ -37,7 +37,9 @@ pub fn stable_poses(shape: &ObjectShape) -> Vec<StablePose> {
     }
     let mut poses = match shape {
         ObjectShape::Cylinder { radius, height } => cylinder_poses(*radius, *height),
-        ObjectShape::Cuboid { .. } | ObjectShape::ConvexMesh { .. } => hull_poses(&shape.hull_vertices()),
+        ObjectShape::Cuboid { .. } | ObjectShape::ConvexMesh { .. } => {
+            hull_poses(&shape.hull_vertices())
+        }
     };
     let total: f64 = poses.iter().map(|p| p.probability).sum();
     if total <= 0.0 || !total.is_finite() {
@@ -60,7 +62,10 @@ fn rotation_onto_down(n: &Vector3<f64>) -> UnitQuaternion<f64> {
 
 /// The pose with rotation `rot` whose lowest vertex touches z = 0, at x = y = 0.
 fn resting(rot: UnitQuaternion<f64>, vertices: &[Point3<f64>]) -> Isometry3<f64> {
-    let lowest = vertices.iter().map(|v| (rot * v).z).fold(f64::INFINITY, f64::min);
+    let lowest = vertices
+        .iter()
+        .map(|v| (rot * v).z)
+        .fold(f64::INFINITY, f64::min);
     Isometry3::from_parts(Translation3::new(0.0, 0.0, -lowest), rot)
 }
 
@@ -77,11 +82,17 @@ fn hull_poses(vertices: &[Point3<f64>]) -> Vec<StablePose> {
             // Rest on the facet's own vertices: exact for the plane, and the hull lies above it.
             let on_facet: Vec<Point3<f64>> = f.polygon.iter().map(|&i| hull.vertices[i]).collect();
             let mut pose = resting(rot, &on_facet);
-            let lowest = vertices.iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
+            let lowest = vertices
+                .iter()
+                .map(|v| (pose * v).z)
+                .fold(f64::INFINITY, f64::min);
             if lowest < 0.0 {
                 pose.translation.vector.z -= lowest;
             }
-            StablePose { pose, probability: hull.facet_solid_angle(f, &com) }
+            StablePose {
+                pose,
+                probability: hull.facet_solid_angle(f, &com),
+            }
         })
         .collect()
 }
@@ -91,14 +102,28 @@ fn cylinder_poses(radius: f64, height: f64) -> Vec<StablePose> {
     // Solid angle of a cap disc seen from the centre.
     let cap = 2.0 * PI * (1.0 - d / (d * d + radius * radius).sqrt());
     let side = 4.0 * PI - 2.0 * cap;
-    let at = |rot: UnitQuaternion<f64>, z: f64| Isometry3::from_parts(Translation3::new(0.0, 0.0, z), rot);
+    let at = |rot: UnitQuaternion<f64>, z: f64| {
+        Isometry3::from_parts(Translation3::new(0.0, 0.0, z), rot)
+    };
     vec![
         // Bottom cap (−z face) down.
-        StablePose { pose: at(UnitQuaternion::identity(), d), probability: cap },
+        StablePose {
+            pose: at(UnitQuaternion::identity(), d),
+            probability: cap,
+        },
         // Top cap down.
-        StablePose { pose: at(UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI), d), probability: cap },
+        StablePose {
+            pose: at(UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI), d),
+            probability: cap,
+        },
         // On its side: the object's −y direction points down, the axis lies along world y.
-        StablePose { pose: at(UnitQuaternion::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2), radius), probability: side },
+        StablePose {
+            pose: at(
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2),
+                radius,
+            ),
+            probability: side,
+        },
     ]
 }
 
@@ -107,12 +132,18 @@ mod tests {
     use super::*;
 
     fn lowest_z(shape: &ObjectShape, pose: &Isometry3<f64>) -> f64 {
-        shape.hull_vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
+        shape
+            .hull_vertices()
+            .iter()
+            .map(|v| (pose * v).z)
+            .fold(f64::INFINITY, f64::min)
     }
 
     #[test]
     fn cuboid_has_six_poses_and_large_faces_win() {
-        let shape = ObjectShape::Cuboid { dims: [0.05, 0.1, 0.15] };
+        let shape = ObjectShape::Cuboid {
+            dims: [0.05, 0.1, 0.15],
+        };
         let poses = stable_poses(&shape);
         assert_eq!(poses.len(), 6);
         let sum: f64 = poses.iter().map(|p| p.probability).sum();
@@ -139,12 +170,19 @@ mod tests {
     fn cube_poses_are_equally_likely() {
         let poses = stable_poses(&ObjectShape::Cuboid { dims: [0.08; 3] });
         assert_eq!(poses.len(), 6);
-        assert!(poses.iter().all(|p| (p.probability - 1.0 / 6.0).abs() < 1e-12));
+        assert!(
+            poses
+                .iter()
+                .all(|p| (p.probability - 1.0 / 6.0).abs() < 1e-12)
+        );
     }
 
     #[test]
     fn cylinder_has_two_caps_and_a_side() {
-        let shape = ObjectShape::Cylinder { radius: 0.03, height: 0.1 };
+        let shape = ObjectShape::Cylinder {
+            radius: 0.03,
+            height: 0.1,
+        };
         let poses = stable_poses(&shape);
         assert_eq!(poses.len(), 3);
         let sum: f64 = poses.iter().map(|p| p.probability).sum();
@@ -152,7 +190,10 @@ mod tests {
         // Tall cylinder: the side is the most likely.
         assert!((poses[0].pose.translation.z - 0.03).abs() < 1e-12);
         let axis = poses[0].pose.rotation * Vector3::z();
-        assert!(axis.z.abs() < 1e-12, "side pose axis must be horizontal: {axis:?}");
+        assert!(
+            axis.z.abs() < 1e-12,
+            "side pose axis must be horizontal: {axis:?}"
+        );
         for p in &poses[1..] {
             assert!((p.pose.translation.z - 0.05).abs() < 1e-12);
             assert!(((p.pose.rotation * Vector3::z()).z.abs() - 1.0).abs() < 1e-12);
@@ -162,7 +203,10 @@ mod tests {
             assert!(lowest_z(&shape, &p.pose).abs() < 1e-9);
         }
         // A flat disc mostly lands on a cap.
-        let disc = stable_poses(&ObjectShape::Cylinder { radius: 0.1, height: 0.02 });
+        let disc = stable_poses(&ObjectShape::Cylinder {
+            radius: 0.1,
+            height: 0.02,
+        });
         assert!((disc[0].pose.translation.z - 0.01).abs() < 1e-12);
     }
 
@@ -187,7 +231,11 @@ mod tests {
         for p in &poses {
             assert!(lowest_z(&shape, &p.pose).abs() < 1e-9);
         }
-        assert!(poses.windows(2).all(|w| w[0].probability >= w[1].probability));
+        assert!(
+            poses
+                .windows(2)
+                .all(|w| w[0].probability >= w[1].probability)
+        );
     }
 
     #[test]
@@ -209,7 +257,18 @@ mod tests {
 
     #[test]
     fn invalid_shape_gives_no_pose() {
-        assert!(stable_poses(&ObjectShape::Cuboid { dims: [0.1, -0.1, 0.1] }).is_empty());
-        assert!(stable_poses(&ObjectShape::Cylinder { radius: f64::NAN, height: 0.1 }).is_empty());
+        assert!(
+            stable_poses(&ObjectShape::Cuboid {
+                dims: [0.1, -0.1, 0.1]
+            })
+            .is_empty()
+        );
+        assert!(
+            stable_poses(&ObjectShape::Cylinder {
+                radius: f64::NAN,
+                height: 0.1
+            })
+            .is_empty()
+        );
     }
 }

@@ -2,8 +2,8 @@
 
 use shared_types::messages::JointWaypoint;
 
-use crate::robot_model::ArmJoints;
 use crate::SimError;
+use crate::robot_model::ArmJoints;
 
 /// Longest trajectory accepted (s), as in `ExecuteHeader::validate`.
 pub const MAX_TRAJECTORY_S: f64 = 600.0;
@@ -31,17 +31,30 @@ impl<'a> Trajectory<'a> {
         let first = waypoints.first().ok_or(SimError::EmptyTrajectory)?;
         let mut prev_s = f64::NEG_INFINITY;
         for (index, w) in waypoints.iter().enumerate() {
-            if !w.t_s.is_finite() || w.q_right.iter().chain(w.q_left.iter()).any(|q| !q.is_finite()) {
+            if !w.t_s.is_finite()
+                || w.q_right
+                    .iter()
+                    .chain(w.q_left.iter())
+                    .any(|q| !q.is_finite())
+            {
                 return Err(SimError::NonFiniteWaypoint { index });
             }
             if w.t_s <= prev_s {
-                return Err(SimError::NonIncreasingTime { index, t_s: w.t_s, prev_s });
+                return Err(SimError::NonIncreasingTime {
+                    index,
+                    t_s: w.t_s,
+                    prev_s,
+                });
             }
             prev_s = w.t_s;
         }
         let duration = prev_s - first.t_s;
         if duration > MAX_TRAJECTORY_S {
-            return Err(SimError::BadDuration { what: "trajectory duration", value: duration, max: MAX_TRAJECTORY_S });
+            return Err(SimError::BadDuration {
+                what: "trajectory duration",
+                value: duration,
+                max: MAX_TRAJECTORY_S,
+            });
         }
         Ok(Trajectory { waypoints })
     }
@@ -69,15 +82,28 @@ impl<'a> Trajectory<'a> {
         // Index of the first waypoint strictly after t.
         let next = w.partition_point(|p| p.t_s <= t);
         if next == 0 {
-            return TrajectorySample { q_right: w[0].q_right, q_left: w[0].q_left, current: &w[0] };
+            return TrajectorySample {
+                q_right: w[0].q_right,
+                q_left: w[0].q_left,
+                current: &w[0],
+            };
         }
         let a = &w[next - 1];
         let Some(b) = w.get(next) else {
-            return TrajectorySample { q_right: a.q_right, q_left: a.q_left, current: a };
+            return TrajectorySample {
+                q_right: a.q_right,
+                q_left: a.q_left,
+                current: a,
+            };
         };
         let s = ((t - a.t_s) / (b.t_s - a.t_s)).clamp(0.0, 1.0);
-        let lerp = |qa: &ArmJoints, qb: &ArmJoints| std::array::from_fn(|k| qa[k] + s * (qb[k] - qa[k]));
-        TrajectorySample { q_right: lerp(&a.q_right, &b.q_right), q_left: lerp(&a.q_left, &b.q_left), current: a }
+        let lerp =
+            |qa: &ArmJoints, qb: &ArmJoints| std::array::from_fn(|k| qa[k] + s * (qb[k] - qa[k]));
+        TrajectorySample {
+            q_right: lerp(&a.q_right, &b.q_right),
+            q_left: lerp(&a.q_left, &b.q_left),
+            current: a,
+        }
     }
 }
 
@@ -86,7 +112,13 @@ mod tests {
     use super::*;
 
     fn wp(t_s: f64, q: f64, step: u32) -> JointWaypoint {
-        JointWaypoint { t_s, q_right: [q; 7], q_left: [-q; 7], step, expect_contact: step }
+        JointWaypoint {
+            t_s,
+            q_right: [q; 7],
+            q_left: [-q; 7],
+            step,
+            expect_contact: step,
+        }
     }
 
     #[test]
@@ -108,16 +140,28 @@ mod tests {
 
     #[test]
     fn rejects_empty_nan_and_unordered() {
-        assert!(matches!(Trajectory::new(&[]), Err(SimError::EmptyTrajectory)));
+        assert!(matches!(
+            Trajectory::new(&[]),
+            Err(SimError::EmptyTrajectory)
+        ));
         let mut w = [wp(0.0, 0.0, 0), wp(1.0, 0.0, 0)];
         w[1].q_left[2] = f64::NAN;
-        assert!(matches!(Trajectory::new(&w), Err(SimError::NonFiniteWaypoint { index: 1 })));
+        assert!(matches!(
+            Trajectory::new(&w),
+            Err(SimError::NonFiniteWaypoint { index: 1 })
+        ));
         let w = [wp(0.0, 0.0, 0), wp(0.0, 0.0, 0)];
         let e = Trajectory::new(&w).unwrap_err();
-        assert!(matches!(e, SimError::NonIncreasingTime { index: 1, .. }), "{e}");
+        assert!(
+            matches!(e, SimError::NonIncreasingTime { index: 1, .. }),
+            "{e}"
+        );
         let w = [wp(f64::INFINITY, 0.0, 0)];
         assert!(Trajectory::new(&w).is_err());
         let w = [wp(0.0, 0.0, 0), wp(1000.0, 0.0, 0)];
-        assert!(matches!(Trajectory::new(&w), Err(SimError::BadDuration { .. })));
+        assert!(matches!(
+            Trajectory::new(&w),
+            Err(SimError::BadDuration { .. })
+        ));
     }
 }

@@ -3,22 +3,22 @@
 
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::prelude::{
-    CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, IntegrationParameters, PhysicsWorld,
-    RigidBodyBuilder, RigidBodyHandle, SharedShape, SpringCoefficients, Vector,
+    CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, IntegrationParameters,
+    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SharedShape, SpringCoefficients, Vector,
 };
 use shared_types::config::Config;
 use shared_types::convert::{iso_to_pose, pose_to_iso};
 use shared_types::messages::{
-    BodyDesc, BodyShapeKind, ContactSample, JointWaypoint, SceneState, ShapeDesc, MAX_SCENE_BODIES,
+    BodyDesc, BodyShapeKind, ContactSample, JointWaypoint, MAX_SCENE_BODIES, SceneState, ShapeDesc,
 };
 use shared_types::pose::pose_error;
 use shared_types::validate::MessageError;
 use shared_types::{ObjectShape, Pose7};
 
+use crate::SimError;
 use crate::robot_bodies::{RobotBodySet, RobotMaterial};
 use crate::robot_model::{Arm, ArmJoints, RobotModel};
 use crate::trajectory::Trajectory;
-use crate::SimError;
 
 /// Natural frequency of contacts with fixed bodies (the table), Hz; see [`SimWorld::new`].
 pub const TABLE_CONTACT_HZ: f32 = 120.0;
@@ -85,7 +85,10 @@ impl std::fmt::Debug for SimWorld {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SimWorld")
             .field("q", &self.q)
-            .field("object", &self.object.as_ref().map(|o| (&o.shape, self.object_pose())))
+            .field(
+                "object",
+                &self.object.as_ref().map(|o| (&o.shape, self.object_pose())),
+            )
             .finish_non_exhaustive()
     }
 }
@@ -93,7 +96,9 @@ impl std::fmt::Debug for SimWorld {
 impl SimWorld {
     /// The table and the robot at its home configuration, no object.
     pub fn new(config: &Config) -> Result<SimWorld, SimError> {
-        let urdf = config.robot_urdf().map_err(|source| SimError::UrdfRead { source })?;
+        let urdf = config
+            .robot_urdf()
+            .map_err(|source| SimError::UrdfRead { source })?;
         let model = RobotModel::from_urdf_str(&urdf)?;
         let home = (config.robot.home_right, config.robot.home_left);
         check_joints("robot home configuration", &home.0, &home.1)?;
@@ -123,7 +128,11 @@ impl SimWorld {
         };
 
         let t = &config.table;
-        let half = Vector3::new(t.size_xy_m[0] / 2.0, t.size_xy_m[1] / 2.0, t.thickness_m / 2.0);
+        let half = Vector3::new(
+            t.size_xy_m[0] / 2.0,
+            t.size_xy_m[1] / 2.0,
+            t.thickness_m / 2.0,
+        );
         let table_pose = Isometry3::translation(t.center_xy_m[0], t.center_xy_m[1], -half.z);
         physics.insert(
             RigidBodyBuilder::fixed().pose(iso_to_pose(&table_pose)),
@@ -141,11 +150,17 @@ impl SimWorld {
 
         let poses = model.link_poses(&home.0, &home.1);
         // Every robot surface shares the palm friction; only the palms are meant to touch.
-        let material = RobotMaterial { palm_friction: config.robot.palm_friction, link_friction: config.robot.palm_friction };
+        let material = RobotMaterial {
+            palm_friction: config.robot.palm_friction,
+            link_friction: config.robot.palm_friction,
+        };
         let robot = RobotBodySet::insert(&mut physics, &model, &poses, material);
         let count = 1 + robot.collision_count();
         if count > MAX_SCENE_BODIES {
-            return Err(SimError::TooManyBodies { count, max: MAX_SCENE_BODIES });
+            return Err(SimError::TooManyBodies {
+                count,
+                max: MAX_SCENE_BODIES,
+            });
         }
         let o = &config.object;
         Ok(SimWorld {
@@ -155,7 +170,11 @@ impl SimWorld {
             home,
             q: home,
             table,
-            object_material: ObjectMaterial { mass_kg: o.mass_kg, friction: o.friction, restitution: o.restitution },
+            object_material: ObjectMaterial {
+                mass_kg: o.mass_kg,
+                friction: o.friction,
+                restitution: o.restitution,
+            },
             object: None,
             dt_s: p.dt_s,
         })
@@ -163,13 +182,24 @@ impl SimWorld {
 
     /// Replaces the object by `shape` at `pose`, puts the arms at home and lets the object settle
     /// under gravity for `settle_s` seconds.
-    pub fn reset(&mut self, shape: &ObjectShape, pose: &Isometry3<f64>, settle_s: f64) -> Result<SettleReport, SimError> {
-        shape.validate().map_err(|source| SimError::InvalidShape { source })?;
+    pub fn reset(
+        &mut self,
+        shape: &ObjectShape,
+        pose: &Isometry3<f64>,
+        settle_s: f64,
+    ) -> Result<SettleReport, SimError> {
+        shape
+            .validate()
+            .map_err(|source| SimError::InvalidShape { source })?;
         check_pose("object pose", pose)?;
         check_duration("settle time", settle_s)?;
-        let (collider_shape, local) = object_collider_shape(shape).ok_or_else(|| SimError::InvalidShape {
-            source: MessageError::OutOfRange { field: "object.vertices", detail: "vertices span no volume".into() },
-        })?;
+        let (collider_shape, local) =
+            object_collider_shape(shape).ok_or_else(|| SimError::InvalidShape {
+                source: MessageError::OutOfRange {
+                    field: "object.vertices",
+                    detail: "vertices span no volume".into(),
+                },
+            })?;
 
         if let Some(old) = self.object.take() {
             self.physics.remove_body(old.body);
@@ -178,7 +208,10 @@ impl SimWorld {
 
         let m = self.object_material;
         let body = self.physics.insert_body(
-            RigidBodyBuilder::dynamic().pose(iso_to_pose(pose)).ccd_enabled(true).can_sleep(false),
+            RigidBodyBuilder::dynamic()
+                .pose(iso_to_pose(pose))
+                .ccd_enabled(true)
+                .can_sleep(false),
         );
         let collider = self.physics.insert_collider(
             ColliderBuilder::new(collider_shape)
@@ -189,7 +222,11 @@ impl SimWorld {
                 .restitution(m.restitution as f32),
             Some(body),
         );
-        self.object = Some(ObjectBody { shape: shape.clone(), body, collider });
+        self.object = Some(ObjectBody {
+            shape: shape.clone(),
+            body,
+            collider,
+        });
 
         let start = self.object_pose().unwrap_or(*pose);
         let steps = (settle_s / self.dt()).round() as usize;
@@ -198,7 +235,12 @@ impl SimWorld {
         }
         let settled = self.object_pose().unwrap_or(start);
         let (moved_m, rotated_rad) = pose_error(&start, &settled);
-        Ok(SettleReport { start, settled, moved_m, rotated_rad })
+        Ok(SettleReport {
+            start,
+            settled,
+            moved_m,
+            rotated_rad,
+        })
     }
 
     /// Plays a joint trajectory with physics, then holds the last waypoint for `settle_after_s`.
@@ -206,7 +248,11 @@ impl SimWorld {
     /// The arms jump to the first waypoint before the first step. Each physics step records a
     /// [`ContactSample`]: `t_s` is the time since the first waypoint, `step` and `expect_contact`
     /// come from the latest waypoint reached. The arms stay where the trajectory ends.
-    pub fn execute(&mut self, trajectory: &[JointWaypoint], settle_after_s: f64) -> Result<ExecutionReport, SimError> {
+    pub fn execute(
+        &mut self,
+        trajectory: &[JointWaypoint],
+        settle_after_s: f64,
+    ) -> Result<ExecutionReport, SimError> {
         let trajectory = Trajectory::new(trajectory)?;
         check_duration("settle time after the trajectory", settle_after_s)?;
         let start_pose = self.object_pose().ok_or(SimError::NoObject)?;
@@ -215,7 +261,9 @@ impl SimWorld {
         self.set_arms_now(first.q_right, first.q_left);
 
         let dt = self.dt();
-        let steps = ((trajectory.duration_s() + settle_after_s) / dt - 1e-9).ceil().max(0.0) as usize;
+        let steps = ((trajectory.duration_s() + settle_after_s) / dt - 1e-9)
+            .ceil()
+            .max(0.0) as usize;
         let mut samples = Vec::with_capacity(steps);
         let mut max_speed: f64 = 0.0;
         for k in 1..=steps {
@@ -237,13 +285,21 @@ impl SimWorld {
             });
         }
         let final_pose = self.object_pose().ok_or(SimError::NoObject)?;
-        Ok(ExecutionReport { start_pose, final_pose, samples, max_object_speed_mps: max_speed })
+        Ok(ExecutionReport {
+            start_pose,
+            final_pose,
+            samples,
+            max_object_speed_mps: max_speed,
+        })
     }
 
     /// The object's pose (world frame, origin at its centroid), if there is an object.
     pub fn object_pose(&self) -> Option<Isometry3<f64>> {
         let o = self.object.as_ref()?;
-        self.physics.bodies.get(o.body).map(|b| pose_to_iso(b.position()))
+        self.physics
+            .bodies
+            .get(o.body)
+            .map(|b| pose_to_iso(b.position()))
     }
 
     /// The object's shape, if there is an object.
@@ -270,7 +326,9 @@ impl SimWorld {
             out.object_pose = Pose7::from_isometry(&pose);
         }
         let poses = self.model.link_poses(&self.q.0, &self.q.1);
-        let robot = self.robot.body_descs(&self.model, &poses, SceneState::OBJECT_ID + 1);
+        let robot = self
+            .robot
+            .body_descs(&self.model, &poses, SceneState::OBJECT_ID + 1);
         out.bodies[0] = self.table;
         // `new` checked that the table and the robot fit.
         let n = (1 + robot.len()).min(MAX_SCENE_BODIES);
@@ -306,7 +364,9 @@ impl SimWorld {
     fn step(&mut self, t_s: f64) -> Result<(), SimError> {
         self.physics.step();
         match self.object_state() {
-            Some((p, v)) if !(p.iter().all(|c| c.is_finite()) && v.is_finite()) => Err(SimError::Diverged { t_s }),
+            Some((p, v)) if !(p.iter().all(|c| c.is_finite()) && v.is_finite()) => {
+                Err(SimError::Diverged { t_s })
+            }
             None if self.object.is_some() => Err(SimError::Diverged { t_s }),
             _ => Ok(()),
         }
@@ -317,7 +377,10 @@ impl SimWorld {
         let o = self.object.as_ref()?;
         let b = self.physics.bodies.get(o.body)?;
         let t = b.translation();
-        Some((Vector3::new(t.x as f64, t.y as f64, t.z as f64), b.linvel().length() as f64))
+        Some((
+            Vector3::new(t.x as f64, t.y as f64, t.z as f64),
+            b.linvel().length() as f64,
+        ))
     }
 }
 
@@ -330,7 +393,9 @@ pub const CYLINDER_MIN_FACET_HALF_WIDTH_M: f64 = 0.0015;
 /// Side facets of the prism of a cylinder of `radius`: as many as keep each facet at least
 /// [`CYLINDER_MIN_FACET_HALF_WIDTH_M`] wide, a multiple of 4 in [16, 64].
 pub fn cylinder_collider_segments(radius: f64) -> usize {
-    let n = (std::f64::consts::PI * radius / CYLINDER_MIN_FACET_HALF_WIDTH_M / 4.0).floor() as usize * 4;
+    let n = (std::f64::consts::PI * radius / CYLINDER_MIN_FACET_HALF_WIDTH_M / 4.0).floor()
+        as usize
+        * 4;
     n.clamp(16, CYLINDER_COLLIDER_MAX_SEGMENTS)
 }
 
@@ -359,11 +424,21 @@ pub fn object_collider_shape(shape: &ObjectShape) -> Option<(SharedShape, rapier
             for i in 0..n {
                 let a = (i as f64 + 0.5) / n as f64 * std::f64::consts::TAU;
                 for z in [-hz, hz] {
-                    points.push(Vector::new((rv * a.cos()) as f32, (rv * a.sin()) as f32, z as f32));
+                    points.push(Vector::new(
+                        (rv * a.cos()) as f32,
+                        (rv * a.sin()) as f32,
+                        z as f32,
+                    ));
                 }
             }
             let prism = SharedShape::convex_hull(&points)?;
-            Some((SharedShape::compound(vec![(local, cylinder), (rapier3d::math::Pose::identity(), prism)]), rapier3d::math::Pose::identity()))
+            Some((
+                SharedShape::compound(vec![
+                    (local, cylinder),
+                    (rapier3d::math::Pose::identity(), prism),
+                ]),
+                rapier3d::math::Pose::identity(),
+            ))
         }
         _ => shape.parry_shape(),
     }
@@ -374,19 +449,36 @@ pub const CYLINDER_PRISM_RECESS_M: f64 = 0.0005;
 
 fn check_pose(what: &'static str, pose: &Isometry3<f64>) -> Result<(), SimError> {
     let q = pose.rotation.quaternion();
-    let finite = pose.translation.vector.iter().chain(q.coords.iter()).all(|v| v.is_finite());
-    if finite { Ok(()) } else { Err(SimError::NonFinite { what }) }
+    let finite = pose
+        .translation
+        .vector
+        .iter()
+        .chain(q.coords.iter())
+        .all(|v| v.is_finite());
+    if finite {
+        Ok(())
+    } else {
+        Err(SimError::NonFinite { what })
+    }
 }
 
 fn check_joints(what: &'static str, right: &ArmJoints, left: &ArmJoints) -> Result<(), SimError> {
-    if right.iter().chain(left.iter()).all(|v| v.is_finite()) { Ok(()) } else { Err(SimError::NonFinite { what }) }
+    if right.iter().chain(left.iter()).all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::NonFinite { what })
+    }
 }
 
 fn check_duration(what: &'static str, value: f64) -> Result<(), SimError> {
     if value.is_finite() && (0.0..=MAX_SETTLE_S).contains(&value) {
         Ok(())
     } else {
-        Err(SimError::BadDuration { what, value, max: MAX_SETTLE_S })
+        Err(SimError::BadDuration {
+            what,
+            value,
+            max: MAX_SETTLE_S,
+        })
     }
 }
 

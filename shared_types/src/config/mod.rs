@@ -64,8 +64,10 @@ impl Config {
     pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Config, ConfigError> {
         let (text, origin) = match path {
             Some(p) => (
-                std::fs::read_to_string(p)
-                    .map_err(|source| ConfigError::Read { path: p.display().to_string(), source })?,
+                std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
+                    path: p.display().to_string(),
+                    source,
+                })?,
                 format!(" {}", p.display()),
             ),
             None => (DEFAULT_TOML.to_string(), String::new()),
@@ -77,9 +79,13 @@ impl Config {
         for arg in overrides {
             apply_override(&mut table, arg)?;
         }
-        let config: Config = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Parse { origin, message: one_line(&e.to_string()) })?;
+        let config: Config =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    origin,
+                    message: one_line(&e.to_string()),
+                })?;
         config.validate()?;
         Ok(config)
     }
@@ -87,7 +93,8 @@ impl Config {
     /// The bundled defaults, validated.
     pub fn default_config() -> Config {
         // The bundled file is validated by a unit test, so this cannot fail at run time.
-        Config::load(None, &[]).unwrap_or_else(|e| panic!("bundled config/default.toml is invalid: {e}"))
+        Config::load(None, &[])
+            .unwrap_or_else(|e| panic!("bundled config/default.toml is invalid: {e}"))
     }
 
     /// The robot URDF text: the file named by `robot.urdf_path`, or the bundled one.
@@ -95,8 +102,10 @@ impl Config {
         if self.robot.urdf_path.is_empty() {
             Ok(DEFAULT_URDF.to_string())
         } else {
-            std::fs::read_to_string(&self.robot.urdf_path)
-                .map_err(|source| ConfigError::Read { path: self.robot.urdf_path.clone(), source })
+            std::fs::read_to_string(&self.robot.urdf_path).map_err(|source| ConfigError::Read {
+                path: self.robot.urdf_path.clone(),
+                source,
+            })
         }
     }
 }
@@ -106,8 +115,13 @@ fn one_line(s: &str) -> String {
 }
 
 fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
-    let bad = |reason: &str| ConfigError::Override { arg: arg.to_string(), reason: reason.to_string() };
-    let (key, raw) = arg.split_once('=').ok_or_else(|| bad("expected key=value"))?;
+    let bad = |reason: &str| ConfigError::Override {
+        arg: arg.to_string(),
+        reason: reason.to_string(),
+    };
+    let (key, raw) = arg
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value"))?;
     let key = key.trim();
     let raw = raw.trim();
     let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
@@ -147,7 +161,14 @@ mod tests {
 
     #[test]
     fn overrides_apply_and_unknown_keys_are_rejected() {
-        let c = Config::load(None, &["camera.width_px=320".into(), "ipc.service_prefix=abc".into()]).unwrap();
+        let c = Config::load(
+            None,
+            &[
+                "camera.width_px=320".into(),
+                "ipc.service_prefix=abc".into(),
+            ],
+        )
+        .unwrap();
         assert_eq!(c.camera.width_px, 320);
         assert_eq!(c.ipc.service_prefix, "abc");
         let e = Config::load(None, &["camera.widht_px=320".into()]).unwrap_err();
@@ -161,7 +182,10 @@ mod tests {
     fn out_of_range_names_the_key_and_range() {
         let e = Config::load(None, &["physics.dt_s=-1.0".into()]).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("physics.dt_s") && msg.contains("allowed"), "{msg}");
+        assert!(
+            msg.contains("physics.dt_s") && msg.contains("allowed"),
+            "{msg}"
+        );
         let e = Config::load(None, &["camera.width_px=\"wide\"".into()]).unwrap_err();
         assert!(matches!(e, ConfigError::Parse { .. }), "{e}");
         let e = Config::load(None, &["object.min_edge_m=0.5".into()]).unwrap_err();
@@ -174,12 +198,22 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let bad = dir.join("bad.toml");
         std::fs::write(&bad, "[ipc\nservice_prefix = 1").unwrap();
-        assert!(matches!(Config::load(Some(&bad), &[]).unwrap_err(), ConfigError::Parse { .. }));
+        assert!(matches!(
+            Config::load(Some(&bad), &[]).unwrap_err(),
+            ConfigError::Parse { .. }
+        ));
         let unknown = dir.join("unknown.toml");
-        std::fs::write(&unknown, DEFAULT_TOML.replace("[table]", "[table]\ncolour = \"red\"")).unwrap();
+        std::fs::write(
+            &unknown,
+            DEFAULT_TOML.replace("[table]", "[table]\ncolour = \"red\""),
+        )
+        .unwrap();
         let e = Config::load(Some(&unknown), &[]).unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");
-        assert!(matches!(Config::load(Some(&dir.join("missing.toml")), &[]), Err(ConfigError::Read { .. })));
+        assert!(matches!(
+            Config::load(Some(&dir.join("missing.toml")), &[]),
+            Err(ConfigError::Read { .. })
+        ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -146,11 +146,20 @@ pub struct CameraConfig {
     pub views: Vec<CameraView>,
 }
 
-fn range<T: PartialOrd + std::fmt::Display + Copy>(key: &str, v: T, lo: T, hi: T) -> Result<(), ConfigError> {
+fn range<T: PartialOrd + std::fmt::Display + Copy>(
+    key: &str,
+    v: T,
+    lo: T,
+    hi: T,
+) -> Result<(), ConfigError> {
     if v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(ConfigError::Range { key: key.to_string(), value: v.to_string(), allowed: format!("allowed [{lo}, {hi}]") })
+        Err(ConfigError::Range {
+            key: key.to_string(),
+            value: v.to_string(),
+            allowed: format!("allowed [{lo}, {hi}]"),
+        })
     }
 }
 
@@ -158,14 +167,22 @@ fn positive(key: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 && v <= hi {
         Ok(())
     } else {
-        Err(ConfigError::Range { key: key.to_string(), value: v.to_string(), allowed: format!("allowed (0, {hi}]") })
+        Err(ConfigError::Range {
+            key: key.to_string(),
+            value: v.to_string(),
+            allowed: format!("allowed (0, {hi}]"),
+        })
     }
 }
 
 fn finite(key: &str, vs: &[f64]) -> Result<(), ConfigError> {
     match vs.iter().find(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(v) => Err(ConfigError::Range { key: key.to_string(), value: v.to_string(), allowed: "finite".into() }),
+        Some(v) => Err(ConfigError::Range {
+            key: key.to_string(),
+            value: v.to_string(),
+            allowed: "finite".into(),
+        }),
     }
 }
 
@@ -174,7 +191,10 @@ impl Config {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let i = &self.ipc;
         if i.service_prefix.is_empty()
-            || !i.service_prefix.chars().all(|c| c.is_ascii_alphanumeric() || "_-/".contains(c))
+            || !i
+                .service_prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-/".contains(c))
         {
             return Err(ConfigError::Range {
                 key: "ipc.service_prefix".into(),
@@ -215,11 +235,20 @@ impl Config {
         range("physics.gravity_mps2", p.gravity_mps2, 0.0, 100.0)?;
         range("physics.solver_iterations", p.solver_iterations, 1, 100)?;
         range("physics.settle_s", p.settle_s, 0.0, 10.0)?;
-        positive("physics.max_object_speed_mps", p.max_object_speed_mps, 100.0)?;
+        positive(
+            "physics.max_object_speed_mps",
+            p.max_object_speed_mps,
+            100.0,
+        )?;
 
         let r = &self.robot;
         range("robot.palm_friction", r.palm_friction, 0.0, 5.0)?;
-        range("robot.contact_force_threshold_n", r.contact_force_threshold_n, 0.0, 1000.0)?;
+        range(
+            "robot.contact_force_threshold_n",
+            r.contact_force_threshold_n,
+            0.0,
+            1000.0,
+        )?;
         finite("robot.home_right", &r.home_right)?;
         finite("robot.home_left", &r.home_left)?;
 
@@ -232,7 +261,12 @@ impl Config {
         positive("camera.depth_max_m", c.depth_max_m, 20.0)?;
         range("camera.noise_base_m", c.noise_base_m, 0.0, 0.1)?;
         range("camera.noise_quad_per_m2", c.noise_quad_per_m2, 0.0, 0.1)?;
-        range("camera.downsample_points", c.downsample_points, 1, crate::messages::MAX_MODEL_POINTS)?;
+        range(
+            "camera.downsample_points",
+            c.downsample_points,
+            1,
+            crate::messages::MAX_MODEL_POINTS,
+        )?;
         range("camera.views (count)", c.views.len(), 1, 16)?;
         for v in &c.views {
             finite("camera.views.yaw_deg", &[v.yaw_deg])?;

@@ -49,10 +49,16 @@ impl CloudHeader {
     pub fn validate(&self, points: &[Point3f]) -> Result<(), MessageError> {
         let expected = self.n_sampled as usize + self.n_full as usize;
         if points.len() != expected {
-            return Err(MessageError::Length { field: "cloud.points", got: points.len(), expected });
+            return Err(MessageError::Length {
+                field: "cloud.points",
+                got: points.len(),
+                expected,
+            });
         }
         if !points.iter().all(Point3f::is_finite) {
-            return Err(MessageError::NonFinite { field: "cloud.points" });
+            return Err(MessageError::NonFinite {
+                field: "cloud.points",
+            });
         }
         Ok(())
     }

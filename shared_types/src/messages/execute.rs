@@ -62,8 +62,15 @@ impl ExecuteHeader {
         }
         let mut last_t = f64::NEG_INFINITY;
         for w in waypoints {
-            if !w.t_s.is_finite() || w.q_right.iter().chain(w.q_left.iter()).any(|q| !q.is_finite()) {
-                return Err(MessageError::NonFinite { field: "execute.waypoints" });
+            if !w.t_s.is_finite()
+                || w.q_right
+                    .iter()
+                    .chain(w.q_left.iter())
+                    .any(|q| !q.is_finite())
+            {
+                return Err(MessageError::NonFinite {
+                    field: "execute.waypoints",
+                });
             }
             if w.t_s <= last_t {
                 return Err(MessageError::OutOfRange {

@@ -22,12 +22,20 @@ impl MsgHeader {
     /// A header for new data born now.
     pub fn new(trace_id: u64, seq: u64) -> Self {
         let now = monotonic_ns();
-        MsgHeader { trace_id, seq, t_origin_ns: now, t_send_ns: now }
+        MsgHeader {
+            trace_id,
+            seq,
+            t_origin_ns: now,
+            t_send_ns: now,
+        }
     }
 
     /// A header continuing the task of `parent` (same trace id, origin and seq).
     pub fn reply_to(parent: &MsgHeader) -> Self {
-        MsgHeader { t_send_ns: monotonic_ns(), ..*parent }
+        MsgHeader {
+            t_send_ns: monotonic_ns(),
+            ..*parent
+        }
     }
 
     /// Stamps the send time; call right before `send()`.

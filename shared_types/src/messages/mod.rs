@@ -13,12 +13,12 @@ mod text;
 mod worker;
 
 pub use cloud::{CloudHeader, Point3f};
-pub use execute::{ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, ARM_DOF};
+pub use execute::{ARM_DOF, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint};
 pub use header::MsgHeader;
 pub use register::{MaskedPoint, RegisterRequestHeader, RegisterResult};
 pub use reset::{ResetRequest, ResetResult};
-pub use sample::{Candidate, CandidatesHeader, SampleRequestHeader, SkillKind, MAX_MODEL_POINTS};
-pub use scene::{BodyDesc, BodyShapeKind, SceneState, ShapeDesc, MAX_SCENE_BODIES};
+pub use sample::{Candidate, CandidatesHeader, MAX_MODEL_POINTS, SampleRequestHeader, SkillKind};
+pub use scene::{BodyDesc, BodyShapeKind, MAX_SCENE_BODIES, SceneState, ShapeDesc};
 pub use text::FixedText;
 pub use worker::{WorkerHello, WorkerKind};
 

@@ -41,10 +41,15 @@ impl RegisterRequestHeader {
             });
         }
         if !points.iter().all(|p| p.p.is_finite()) {
-            return Err(MessageError::NonFinite { field: "register.points" });
+            return Err(MessageError::NonFinite {
+                field: "register.points",
+            });
         }
         if !points.iter().any(|p| p.mask != 0) {
-            return Err(MessageError::OutOfRange { field: "register.mask", detail: "no point is masked".into() });
+            return Err(MessageError::OutOfRange {
+                field: "register.mask",
+                detail: "no point is masked".into(),
+            });
         }
         Ok(())
     }

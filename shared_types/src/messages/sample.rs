@@ -25,8 +25,13 @@ pub enum SkillKind {
 
 impl SkillKind {
     /// All skills.
-    pub const ALL: [SkillKind; 5] =
-        [SkillKind::PullRight, SkillKind::PullLeft, SkillKind::PushRight, SkillKind::PushLeft, SkillKind::Grasp];
+    pub const ALL: [SkillKind; 5] = [
+        SkillKind::PullRight,
+        SkillKind::PullLeft,
+        SkillKind::PushRight,
+        SkillKind::PushLeft,
+        SkillKind::Grasp,
+    ];
 
     /// Decodes a wire code.
     pub fn from_code(code: u32) -> Option<SkillKind> {
@@ -77,7 +82,10 @@ impl SampleRequestHeader {
     /// Checks the header against its payload.
     pub fn validate(&self, n_points: usize) -> Result<(), MessageError> {
         if SkillKind::from_code(self.skill).is_none() {
-            return Err(MessageError::UnknownCode { field: "sample.skill", code: self.skill });
+            return Err(MessageError::UnknownCode {
+                field: "sample.skill",
+                code: self.skill,
+            });
         }
         if n_points != self.n_points as usize || n_points == 0 || n_points > MAX_MODEL_POINTS {
             return Err(MessageError::Length {
@@ -146,12 +154,25 @@ impl Candidate {
         if self.has_transform == 1 {
             self.transform.validate("candidate.transform")?;
         }
-        let set = self.mask[..n_points.min(MAX_MODEL_POINTS)].iter().filter(|m| **m != 0).count();
-        if set != self.n_masked as usize || self.mask[n_points.min(MAX_MODEL_POINTS)..].iter().any(|m| *m != 0) {
-            return Err(MessageError::Length { field: "candidate.mask", got: set, expected: self.n_masked as usize });
+        let set = self.mask[..n_points.min(MAX_MODEL_POINTS)]
+            .iter()
+            .filter(|m| **m != 0)
+            .count();
+        if set != self.n_masked as usize
+            || self.mask[n_points.min(MAX_MODEL_POINTS)..]
+                .iter()
+                .any(|m| *m != 0)
+        {
+            return Err(MessageError::Length {
+                field: "candidate.mask",
+                got: set,
+                expected: self.n_masked as usize,
+            });
         }
         if !self.score.is_finite() {
-            return Err(MessageError::NonFinite { field: "candidate.score" });
+            return Err(MessageError::NonFinite {
+                field: "candidate.score",
+            });
         }
         Ok(())
     }

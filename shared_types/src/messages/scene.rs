@@ -25,7 +25,12 @@ pub struct ShapeDesc {
 
 impl Default for ShapeDesc {
     fn default() -> Self {
-        ShapeDesc { kind: 0, n_vertices: 0, params: [0.0; 3], vertices: [[0.0; 3]; MAX_MESH_VERTICES] }
+        ShapeDesc {
+            kind: 0,
+            n_vertices: 0,
+            params: [0.0; 3],
+            vertices: [[0.0; 3]; MAX_MESH_VERTICES],
+        }
     }
 }
 
@@ -58,7 +63,10 @@ impl ShapeDesc {
     pub fn to_shape(&self) -> Result<ObjectShape, MessageError> {
         let shape = match self.kind {
             1 => ObjectShape::Cuboid { dims: self.params },
-            2 => ObjectShape::Cylinder { radius: self.params[0], height: self.params[1] },
+            2 => ObjectShape::Cylinder {
+                radius: self.params[0],
+                height: self.params[1],
+            },
             3 => {
                 let n = self.n_vertices as usize;
                 if n > MAX_MESH_VERTICES {
@@ -75,7 +83,12 @@ impl ShapeDesc {
                         .collect(),
                 }
             }
-            code => return Err(MessageError::UnknownCode { field: "shape.kind", code }),
+            code => {
+                return Err(MessageError::UnknownCode {
+                    field: "shape.kind",
+                    code,
+                });
+            }
         };
         shape.validate()?;
         Ok(shape)
@@ -167,7 +180,10 @@ impl SceneState {
                 });
             }
             if b.kind != BodyShapeKind::Cuboid as u32 && b.kind != BodyShapeKind::Capsule as u32 {
-                return Err(MessageError::UnknownCode { field: "scene.bodies.kind", code: b.kind });
+                return Err(MessageError::UnknownCode {
+                    field: "scene.bodies.kind",
+                    code: b.kind,
+                });
             }
         }
         Ok(())
@@ -181,15 +197,28 @@ mod tests {
     #[test]
     fn shape_desc_round_trip() {
         for s in [
-            ObjectShape::Cuboid { dims: [0.1, 0.05, 0.07] },
-            ObjectShape::Cylinder { radius: 0.03, height: 0.1 },
+            ObjectShape::Cuboid {
+                dims: [0.1, 0.05, 0.07],
+            },
+            ObjectShape::Cylinder {
+                radius: 0.03,
+                height: 0.1,
+            },
             ObjectShape::ConvexMesh {
-                vertices: vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]],
+                vertices: vec![
+                    [0.0, 0.0, 0.0],
+                    [0.1, 0.0, 0.0],
+                    [0.0, 0.1, 0.0],
+                    [0.0, 0.0, 0.1],
+                ],
             },
         ] {
             let back = ShapeDesc::from_shape(&s).to_shape().unwrap();
             match (&s, &back) {
-                (ObjectShape::ConvexMesh { vertices: a }, ObjectShape::ConvexMesh { vertices: b }) => {
+                (
+                    ObjectShape::ConvexMesh { vertices: a },
+                    ObjectShape::ConvexMesh { vertices: b },
+                ) => {
                     assert_eq!(a.len(), b.len())
                 }
                 _ => assert_eq!(s, back),

@@ -11,7 +11,10 @@ pub struct FixedText {
 
 impl Default for FixedText {
     fn default() -> Self {
-        FixedText { len: 0, bytes: [0; 252] }
+        FixedText {
+            len: 0,
+            bytes: [0; 252],
+        }
     }
 }
 

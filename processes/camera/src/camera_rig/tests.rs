@@ -17,12 +17,19 @@ fn config() -> CameraConfig {
 }
 
 fn table() -> (u32, SharedShape, Pose) {
-    (SceneState::TABLE_ID, SharedShape::cuboid(0.5, 0.6, 0.025), Pose::from_translation(Vector::new(0.5, 0.0, -0.025)))
+    (
+        SceneState::TABLE_ID,
+        SharedShape::cuboid(0.5, 0.6, 0.025),
+        Pose::from_translation(Vector::new(0.5, 0.0, -0.025)),
+    )
 }
 
 /// The test box resting on the table near the target, yawed 0.5 rad.
 fn box_pose() -> Isometry3<f64> {
-    Isometry3::new(Vector3::new(0.42, -0.03, DIMS[2] / 2.0), Vector3::new(0.0, 0.0, 0.5))
+    Isometry3::new(
+        Vector3::new(0.42, -0.03, DIMS[2] / 2.0),
+        Vector3::new(0.0, 0.0, 0.5),
+    )
 }
 
 fn box_scene(others: Vec<(u32, SharedShape, Pose)>) -> SceneView {
@@ -32,14 +39,20 @@ fn box_scene(others: Vec<(u32, SharedShape, Pose)>) -> SceneView {
 }
 
 fn in_box_frame(p: &Point3f) -> Vector3<f64> {
-    box_pose().inverse_transform_point(&Point3::new(p.x as f64, p.y as f64, p.z as f64)).coords
+    box_pose()
+        .inverse_transform_point(&Point3::new(p.x as f64, p.y as f64, p.z as f64))
+        .coords
 }
 
 /// Distance from a box-frame point to the box boundary (inside or outside).
 fn box_surface_distance(q: &Vector3<f64>) -> f64 {
     let h = Vector3::from(DIMS) / 2.0;
     let excess = q.abs() - h;
-    if excess.iter().all(|e| *e <= 0.0) { -excess.max() } else { excess.map(|e| e.max(0.0)).norm() }
+    if excess.iter().all(|e| *e <= 0.0) {
+        -excess.max()
+    } else {
+        excess.map(|e| e.max(0.0)).norm()
+    }
 }
 
 /// Index 0..6 of the face a surface point lies on: +x, −x, +y, −y, +z, −z.
@@ -47,7 +60,10 @@ fn face_of(q: &Vector3<f64>) -> usize {
     let h = Vector3::from(DIMS) / 2.0;
     let (axis, _) = (0..3)
         .map(|k| (k, h[k] - q[k].abs()))
-        .fold((0, f64::INFINITY), |best, c| if c.1 < best.1 { c } else { best });
+        .fold(
+            (0, f64::INFINITY),
+            |best, c| if c.1 < best.1 { c } else { best },
+        );
     2 * axis + usize::from(q[axis] < 0.0)
 }
 
@@ -68,12 +84,19 @@ fn box_cloud_lies_on_the_visible_faces_in_the_world_frame() {
         faces[face_of(&q)] += 1;
     }
     for (face, name) in ["+x", "-x", "+y", "-y", "+z"].iter().enumerate() {
-        assert!(faces[face] >= 20, "face {name} has {} points: {faces:?}", faces[face]);
+        assert!(
+            faces[face] >= 20,
+            "face {name} has {} points: {faces:?}",
+            faces[face]
+        );
     }
     assert_eq!(faces[5], 0, "the bottom face rests on the table: {faces:?}");
     let c = capture.centroid().unwrap();
     let t = box_pose().translation.vector;
-    assert!(((c.x as f64 - t.x).powi(2) + (c.y as f64 - t.y).powi(2)).sqrt() < 0.02, "centroid {c:?}");
+    assert!(
+        ((c.x as f64 - t.x).powi(2) + (c.y as f64 - t.y).powi(2)).sqrt() < 0.02,
+        "centroid {c:?}"
+    );
     assert!(c.z > 0.0 && c.z < DIMS[2] as f32 + 1e-3, "centroid {c:?}");
 }
 
@@ -82,8 +105,14 @@ fn fast_path_agrees_with_the_full_depth_image() {
     // A body partly between view 0 and the object exercises occluder culling too.
     let rig = CameraRig::new(&config()).unwrap();
     let cam = rig.views()[0].position();
-    let mid = cam + (Point3::from(box_pose().translation.vector) - cam) * 0.5 + Vector3::new(0.0, 0.0, 0.03);
-    let blocker = (7, SharedShape::ball(0.03), Pose::from_translation(Vector::new(mid.x as f32, mid.y as f32, mid.z as f32)));
+    let mid = cam
+        + (Point3::from(box_pose().translation.vector) - cam) * 0.5
+        + Vector3::new(0.0, 0.0, 0.03);
+    let blocker = (
+        7,
+        SharedShape::ball(0.03),
+        Pose::from_translation(Vector::new(mid.x as f32, mid.y as f32, mid.z as f32)),
+    );
     let scene = box_scene(vec![blocker]);
     let capture = rig.capture(&scene, 0);
     for (i, view) in rig.views().iter().enumerate() {
@@ -95,9 +124,15 @@ fn fast_path_agrees_with_the_full_depth_image() {
             let d = ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
             assert!(d < 1e-5, "view {i}: {a:?} vs {b:?}");
         }
-        assert!(image.count(SceneState::TABLE_ID) > image.count(SceneState::OBJECT_ID), "view {i}");
+        assert!(
+            image.count(SceneState::TABLE_ID) > image.count(SceneState::OBJECT_ID),
+            "view {i}"
+        );
     }
-    assert!(render_depth(&rig.views()[0], &scene).count(7) > 0, "the blocker is seen by view 0");
+    assert!(
+        render_depth(&rig.views()[0], &scene).count(7) > 0,
+        "the blocker is seen by view 0"
+    );
 }
 
 #[test]
@@ -107,8 +142,16 @@ fn a_body_between_camera_and_object_hides_it_from_that_view() {
     // A 10 × 10 × 16 cm box on the table between view 0 and the object.
     let cam = rig.views()[0].position();
     let obj = box_pose().translation.vector;
-    let between = obj + (cam.coords - obj).component_mul(&Vector3::new(1.0, 1.0, 0.0)).normalize() * 0.15;
-    let blocker = (2, SharedShape::cuboid(0.05, 0.05, 0.08), Pose::from_translation(Vector::new(between.x as f32, between.y as f32, 0.08)));
+    let between = obj
+        + (cam.coords - obj)
+            .component_mul(&Vector3::new(1.0, 1.0, 0.0))
+            .normalize()
+            * 0.15;
+    let blocker = (
+        2,
+        SharedShape::cuboid(0.05, 0.05, 0.08),
+        Pose::from_translation(Vector::new(between.x as f32, between.y as f32, 0.08)),
+    );
     let hidden = rig.capture(&box_scene(vec![blocker]), 0);
     assert!(
         hidden.per_view[0] * 5 < clear.per_view[0],
@@ -136,7 +179,11 @@ fn noise_moves_points_off_the_surface_reproducibly() {
     let sigma_max = cfg.noise_base_m + cfg.noise_quad_per_m2 * cfg.depth_max_m.powi(2);
     // The widest ray is 36.9° off axis at 640 × 480, 60° vertical FOV: range error ≤ depth error / 0.8.
     let bound = 6.0 * sigma_max / 0.79;
-    let d: Vec<f64> = a.points.iter().map(|p| box_surface_distance(&in_box_frame(p)).abs()).collect();
+    let d: Vec<f64> = a
+        .points
+        .iter()
+        .map(|p| box_surface_distance(&in_box_frame(p)).abs())
+        .collect();
     let max = d.iter().cloned().fold(0.0, f64::max);
     let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
     assert!(max < bound, "max {max} beyond {bound}");
@@ -157,27 +204,55 @@ fn noise_moves_points_off_the_surface_reproducibly() {
 #[test]
 fn an_object_out_of_view_gives_an_empty_cloud() {
     let rig = CameraRig::new(&config()).unwrap();
-    for pos in [Vector3::new(5.0, 5.0, 0.02), Vector3::new(0.4, 0.0, -3.0), Vector3::new(0.4, 0.0, 2.5)] {
-        let scene = SceneView::new(ObjectShape::Cuboid { dims: DIMS }, Isometry3::translation(pos.x, pos.y, pos.z), vec![table()]);
+    for pos in [
+        Vector3::new(5.0, 5.0, 0.02),
+        Vector3::new(0.4, 0.0, -3.0),
+        Vector3::new(0.4, 0.0, 2.5),
+    ] {
+        let scene = SceneView::new(
+            ObjectShape::Cuboid { dims: DIMS },
+            Isometry3::translation(pos.x, pos.y, pos.z),
+            vec![table()],
+        );
         let capture = rig.capture(&scene, 0);
-        assert!(capture.is_empty(), "object at {pos} seen: {:?}", capture.per_view);
+        assert!(
+            capture.is_empty(),
+            "object at {pos} seen: {:?}",
+            capture.per_view
+        );
         assert_eq!(capture.per_view, vec![0; 4]);
         assert!(rig.downsample(&capture.points).is_empty());
     }
     // Right behind camera 0 (its box reaches behind the image plane: the full-window path).
     let behind = rig.views()[0].position() - rig.views()[0].forward() * 0.2;
-    let scene = SceneView::new(ObjectShape::Cuboid { dims: DIMS }, Isometry3::translation(behind.x, behind.y, behind.z), vec![]);
+    let scene = SceneView::new(
+        ObjectShape::Cuboid { dims: DIMS },
+        Isometry3::translation(behind.x, behind.y, behind.z),
+        vec![],
+    );
     assert_eq!(rig.capture(&scene, 0).per_view[0], 0);
     // A degenerate object is invisible.
-    let flat = ObjectShape::ConvexMesh { vertices: vec![[0.0; 3], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]] };
-    assert!(rig.capture(&SceneView::new(flat, box_pose(), vec![]), 0).is_empty());
+    let flat = ObjectShape::ConvexMesh {
+        vertices: vec![[0.0; 3], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]],
+    };
+    assert!(
+        rig.capture(&SceneView::new(flat, box_pose(), vec![]), 0)
+            .is_empty()
+    );
 }
 
 #[test]
 fn a_cylinder_cloud_lies_on_its_surface() {
     let (radius, height) = (0.03, 0.08);
-    let pose = Isometry3::new(Vector3::new(0.38, 0.02, height / 2.0), Vector3::new(0.0, 0.0, 0.3));
-    let scene = SceneView::new(ObjectShape::Cylinder { radius, height }, pose, vec![table()]);
+    let pose = Isometry3::new(
+        Vector3::new(0.38, 0.02, height / 2.0),
+        Vector3::new(0.0, 0.0, 0.3),
+    );
+    let scene = SceneView::new(
+        ObjectShape::Cylinder { radius, height },
+        pose,
+        vec![table()],
+    );
     let mut cfg = config();
     cfg.width_px = 320;
     cfg.height_px = 240;
@@ -188,8 +263,14 @@ fn a_cylinder_cloud_lies_on_its_surface() {
         let q = pose.inverse_transform_point(&Point3::new(p.x as f64, p.y as f64, p.z as f64));
         let r = (q.x * q.x + q.y * q.y).sqrt();
         let d = (r - radius).abs().min((q.z.abs() - height / 2.0).abs());
-        assert!(d < 5e-4 && r < radius + 5e-4 && q.z.abs() < height / 2.0 + 5e-4, "{q:?}");
-        assert!(!((q.z + height / 2.0).abs() < 5e-4 && r < radius - 1e-3), "bottom face seen: {q:?}");
+        assert!(
+            d < 5e-4 && r < radius + 5e-4 && q.z.abs() < height / 2.0 + 5e-4,
+            "{q:?}"
+        );
+        assert!(
+            !((q.z + height / 2.0).abs() < 5e-4 && r < radius - 1e-3),
+            "bottom face seen: {q:?}"
+        );
         if (q.z - height / 2.0).abs() < 5e-4 {
             top += 1;
         }
@@ -211,7 +292,10 @@ fn scene_state_round_trip_renders_the_same() {
         body_id: SceneState::TABLE_ID,
         kind: BodyShapeKind::Cuboid as u32,
         params: [0.5, 0.6, 0.025],
-        pose: Pose7 { pos: [0.5, 0.0, -0.025], quat_xyzw: [0.0, 0.0, 0.0, 1.0] },
+        pose: Pose7 {
+            pos: [0.5, 0.0, -0.025],
+            quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+        },
     };
     let rig = CameraRig::new(&config()).unwrap();
     let from_msg = rig.capture(&SceneView::from_scene_state(&s).unwrap(), 0);
@@ -223,7 +307,13 @@ fn scene_state_round_trip_renders_the_same() {
 fn rejects_unusable_configs() {
     let mut cfg = config();
     cfg.views.clear();
-    assert!(matches!(CameraRig::new(&cfg), Err(CameraError::Config { key: "camera.views", .. })));
+    assert!(matches!(
+        CameraRig::new(&cfg),
+        Err(CameraError::Config {
+            key: "camera.views",
+            ..
+        })
+    ));
     let mut cfg = config();
     cfg.noise_base_m = -1.0;
     assert!(CameraRig::new(&cfg).is_err());

@@ -65,7 +65,10 @@ pub struct ArmChain {
 }
 
 fn joint_rotation(j: &ChainJoint, q: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&j.axis, q))
+    Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&j.axis, q),
+    )
 }
 
 impl ArmChain {
@@ -106,7 +109,10 @@ impl ArmChain {
         let mut jac = SMatrix::<f64, 6, DOF>::zeros();
         for k in 0..DOF {
             let lin = axes[k].cross(&(p - origins[k]));
-            jac.set_column(k, &Matrix6x1::new(lin.x, lin.y, lin.z, axes[k].x, axes[k].y, axes[k].z));
+            jac.set_column(
+                k,
+                &Matrix6x1::new(lin.x, lin.y, lin.z, axes[k].x, axes[k].y, axes[k].z),
+            );
         }
         (tip, jac)
     }
@@ -117,7 +123,11 @@ impl ArmChain {
         // σ_min(J) = sqrt(λ_min(J Jᵀ)) for the 6 × 6 Gram matrix.
         let gram = jac * jac.transpose();
         let eig = gram.symmetric_eigenvalues();
-        eig.iter().cloned().fold(f64::INFINITY, f64::min).max(0.0).sqrt()
+        eig.iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0)
+            .sqrt()
     }
 
     /// Lower joint limits.

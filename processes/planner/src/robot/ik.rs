@@ -5,8 +5,8 @@ use nalgebra::{Isometry3, SMatrix, Vector6};
 use rand::Rng;
 use thiserror::Error;
 
-use super::chain::ArmChain;
 use super::Joints;
+use super::chain::ArmChain;
 
 /// Tuning of the IK solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,7 +61,9 @@ pub enum IkError {
     #[error("IK target or seed is not finite")]
     NonFinite,
     /// No attempt converged.
-    #[error("no IK solution after {attempts} attempts (best: {pos_err_m:.4} m, {rot_err_rad:.4} rad off)")]
+    #[error(
+        "no IK solution after {attempts} attempts (best: {pos_err_m:.4} m, {rot_err_rad:.4} rad off)"
+    )]
     NoSolution {
         /// Attempts made.
         attempts: usize,
@@ -90,7 +92,12 @@ fn pose_error(target: &Isometry3<f64>, current: &Isometry3<f64>) -> Vector6<f64>
 impl<'a> IkSolver<'a> {
     /// A solver for `chain`.
     pub fn new(chain: &'a ArmChain, options: IkOptions) -> Self {
-        IkSolver { chain, options, lower: chain.lower(), upper: chain.upper() }
+        IkSolver {
+            chain,
+            options,
+            lower: chain.lower(),
+            upper: chain.upper(),
+        }
     }
 
     /// Solves for `target` starting from `seed`, then from random configurations; `preferred`
@@ -128,10 +135,19 @@ impl<'a> IkSolver<'a> {
                 }
             }
         }
-        Err(IkError::NoSolution { attempts, pos_err_m: best.0, rot_err_rad: best.1 })
+        Err(IkError::NoSolution {
+            attempts,
+            pos_err_m: best.0,
+            rot_err_rad: best.1,
+        })
     }
 
-    fn descend(&self, target: &Isometry3<f64>, mut q: Joints, preferred: Option<&Joints>) -> Result<IkSolution, (f64, f64)> {
+    fn descend(
+        &self,
+        target: &Isometry3<f64>,
+        mut q: Joints,
+        preferred: Option<&Joints>,
+    ) -> Result<IkSolution, (f64, f64)> {
         let o = &self.options;
         let lambda2 = o.damping * o.damping;
         let mut last = (f64::INFINITY, f64::INFINITY);
@@ -141,7 +157,12 @@ impl<'a> IkSolver<'a> {
             let (ep, er) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
             last = (ep, er);
             if ep < o.pos_tol_m && er < o.rot_tol_rad {
-                return Ok(IkSolution { q, pos_err_m: ep, rot_err_rad: er, attempts: 0 });
+                return Ok(IkSolution {
+                    q,
+                    pos_err_m: ep,
+                    rot_err_rad: er,
+                    attempts: 0,
+                });
             }
             // Keep each linearised step small where the error is large.
             if ep > 0.1 {
@@ -208,7 +229,10 @@ mod tests {
                 let seed = Joints::from_fn(|k, _| rng.random_range(lo[k]..hi[k]));
                 let sol = solver.solve(&target, &seed, None, &mut rng).unwrap();
                 let got = chain.fk(&sol.q);
-                assert!((got.translation.vector - target.translation.vector).norm() < 1e-4, "0.1 mm");
+                assert!(
+                    (got.translation.vector - target.translation.vector).norm() < 1e-4,
+                    "0.1 mm"
+                );
                 assert!(got.rotation.angle_to(&target.rotation) < 1e-3, "0.001 rad");
                 assert!(chain.limit_violation(&sol.q).is_none());
             }
@@ -219,11 +243,20 @@ mod tests {
     fn unreachable_and_nan_targets_fail_cleanly() {
         let m = RobotModel::bundled().unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let options = IkOptions { restarts: 3, ..IkOptions::default() };
+        let options = IkOptions {
+            restarts: 3,
+            ..IkOptions::default()
+        };
         let solver = IkSolver::new(&m.right, options);
         let far = Isometry3::translation(3.0, 0.0, 0.5);
-        assert!(matches!(solver.solve(&far, &Joints::zeros(), None, &mut rng), Err(IkError::NoSolution { .. })));
+        assert!(matches!(
+            solver.solve(&far, &Joints::zeros(), None, &mut rng),
+            Err(IkError::NoSolution { .. })
+        ));
         let nan = Isometry3::translation(f64::NAN, 0.0, 0.5);
-        assert_eq!(solver.solve(&nan, &Joints::zeros(), None, &mut rng), Err(IkError::NonFinite));
+        assert_eq!(
+            solver.solve(&nan, &Joints::zeros(), None, &mut rng),
+            Err(IkError::NonFinite)
+        );
     }
 }

@@ -95,17 +95,24 @@ fn shapes(link: &urdf_rs::Link) -> Vec<(Isometry3<f64>, LinkShape)> {
         .iter()
         .filter_map(|c| {
             let shape = match &c.geometry {
-                urdf_rs::Geometry::Capsule { radius, length } => {
-                    LinkShape::Capsule { radius: *radius, half_length: length / 2.0 }
-                }
-                urdf_rs::Geometry::Box { size } => {
-                    LinkShape::Cuboid { half_extents: Vector3::new(size[0], size[1], size[2]) / 2.0 }
-                }
+                urdf_rs::Geometry::Capsule { radius, length } => LinkShape::Capsule {
+                    radius: *radius,
+                    half_length: length / 2.0,
+                },
+                urdf_rs::Geometry::Box { size } => LinkShape::Cuboid {
+                    half_extents: Vector3::new(size[0], size[1], size[2]) / 2.0,
+                },
                 urdf_rs::Geometry::Cylinder { radius, length } => {
                     // Conservative: a capsule enclosing the cylinder.
-                    LinkShape::Capsule { radius: *radius, half_length: length / 2.0 }
+                    LinkShape::Capsule {
+                        radius: *radius,
+                        half_length: length / 2.0,
+                    }
                 }
-                urdf_rs::Geometry::Sphere { radius } => LinkShape::Capsule { radius: *radius, half_length: 0.0 },
+                urdf_rs::Geometry::Sphere { radius } => LinkShape::Capsule {
+                    radius: *radius,
+                    half_length: 0.0,
+                },
                 urdf_rs::Geometry::Mesh { .. } => return None,
             };
             Some((origin_iso(&c.origin), shape))
@@ -117,10 +124,18 @@ impl RobotModel {
     /// Builds the model from URDF text.
     pub fn from_urdf(text: &str) -> Result<RobotModel, RobotError> {
         let robot = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf(e.to_string()))?;
-        let joints: HashMap<&str, &urdf_rs::Joint> = robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
-        let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let joints: HashMap<&str, &urdf_rs::Joint> =
+            robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
+        let links: HashMap<&str, &urdf_rs::Link> =
+            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
         let find_joint = |name: String| {
-            joints.get(name.as_str()).copied().ok_or(RobotError::Missing { kind: "joint", name })
+            joints
+                .get(name.as_str())
+                .copied()
+                .ok_or(RobotError::Missing {
+                    kind: "joint",
+                    name,
+                })
         };
         let chain = |arm: Arm| -> Result<ArmChain, RobotError> {
             let s = arm.suffix();
@@ -129,13 +144,21 @@ impl RobotModel {
             for (k, id) in CHAIN_ORDER.iter().enumerate() {
                 let j = find_joint(format!("yumi_joint_{id}_{s}"))?;
                 if !matches!(j.joint_type, urdf_rs::JointType::Revolute) {
-                    return Err(RobotError::BadJoint { name: j.name.clone(), reason: "expected revolute".into() });
+                    return Err(RobotError::BadJoint {
+                        name: j.name.clone(),
+                        reason: "expected revolute".into(),
+                    });
                 }
                 let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-                let axis = Unit::try_new(axis, 1e-9)
-                    .ok_or_else(|| RobotError::BadJoint { name: j.name.clone(), reason: "zero axis".into() })?;
+                let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| RobotError::BadJoint {
+                    name: j.name.clone(),
+                    reason: "zero axis".into(),
+                })?;
                 if !(j.limit.lower < j.limit.upper) || j.limit.velocity <= 0.0 {
-                    return Err(RobotError::BadJoint { name: j.name.clone(), reason: "bad limits".into() });
+                    return Err(RobotError::BadJoint {
+                        name: j.name.clone(),
+                        reason: "bad limits".into(),
+                    });
                 }
                 chain_joints.push(ChainJoint {
                     name: j.name.clone(),
@@ -147,9 +170,18 @@ impl RobotModel {
                 });
                 let link = links
                     .get(j.child.link.as_str())
-                    .ok_or(RobotError::Missing { kind: "link", name: j.child.link.clone() })?;
+                    .ok_or(RobotError::Missing {
+                        kind: "link",
+                        name: j.child.link.clone(),
+                    })?;
                 for (local, shape) in shapes(link) {
-                    geometry.push(LinkGeometry { link: link.name.clone(), link_index: k, local, shape, is_palm: false });
+                    geometry.push(LinkGeometry {
+                        link: link.name.clone(),
+                        link_index: k,
+                        local,
+                        shape,
+                        is_palm: false,
+                    });
                 }
             }
             let palm_joint = find_joint(format!("yumi_palm_joint_{s}"))?;
@@ -157,7 +189,10 @@ impl RobotModel {
             let palm_origin = origin_iso(&palm_joint.origin);
             let palm = links
                 .get(palm_joint.child.link.as_str())
-                .ok_or(RobotError::Missing { kind: "link", name: palm_joint.child.link.clone() })?;
+                .ok_or(RobotError::Missing {
+                    kind: "link",
+                    name: palm_joint.child.link.clone(),
+                })?;
             for (local, shape) in shapes(palm) {
                 geometry.push(LinkGeometry {
                     link: palm.name.clone(),
@@ -167,10 +202,21 @@ impl RobotModel {
                     is_palm: true,
                 });
             }
-            Ok(ArmChain { joints: chain_joints, tip: palm_origin * origin_iso(&tip_joint.origin), geometry })
+            Ok(ArmChain {
+                joints: chain_joints,
+                tip: palm_origin * origin_iso(&tip_joint.origin),
+                geometry,
+            })
         };
-        let body = links.get("yumi_body").map(|l| shapes(l)).unwrap_or_default();
-        Ok(RobotModel { right: chain(Arm::Right)?, left: chain(Arm::Left)?, body })
+        let body = links
+            .get("yumi_body")
+            .map(|l| shapes(l))
+            .unwrap_or_default();
+        Ok(RobotModel {
+            right: chain(Arm::Right)?,
+            left: chain(Arm::Left)?,
+            body,
+        })
     }
 
     /// The bundled robot.
@@ -204,8 +250,12 @@ mod tests {
 
     pub(crate) fn home(arm: Arm) -> Joints {
         match arm {
-            Arm::Right => Joints::from_column_slice(&[0.413, -1.325, -1.040, -0.053, -0.484, 0.841, -1.546]),
-            Arm::Left => Joints::from_column_slice(&[-0.473, -1.450, 1.091, 0.031, 0.513, 0.77, -1.669]),
+            Arm::Right => {
+                Joints::from_column_slice(&[0.413, -1.325, -1.040, -0.053, -0.484, 0.841, -1.546])
+            }
+            Arm::Left => {
+                Joints::from_column_slice(&[-0.473, -1.450, 1.091, 0.031, 0.513, 0.77, -1.669])
+            }
         }
     }
 
@@ -228,9 +278,17 @@ mod tests {
         let m = RobotModel::bundled().unwrap();
         let q = home(Arm::Right);
         let e = |x: f64, y: f64, z: f64, r: f64, p: f64, yaw: f64| {
-            Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, p, yaw))
+            Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                UnitQuaternion::from_euler_angles(r, p, yaw),
+            )
         };
-        let rz = |a: f64| Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_euler_angles(0.0, 0.0, a));
+        let rz = |a: f64| {
+            Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, a),
+            )
+        };
         use std::f64::consts::FRAC_PI_2 as H;
         let origins = [
             e(0.05355, -0.0725, 0.41492, -0.9795, -0.5682, -2.3155),
@@ -250,7 +308,11 @@ mod tests {
         assert!((fk.translation.vector - t.translation.vector).norm() < 1e-9);
         assert!(fk.rotation.angle_to(&t.rotation) < 1e-9);
         // The palm at home is in front of the body and above the table.
-        assert!(fk.translation.x > 0.0 && fk.translation.z > 0.0, "{:?}", fk.translation);
+        assert!(
+            fk.translation.x > 0.0 && fk.translation.z > 0.0,
+            "{:?}",
+            fk.translation
+        );
     }
 
     #[test]
@@ -268,7 +330,12 @@ mod tests {
                 let dp = (t2.translation.vector - tip.translation.vector) / h;
                 let dr = (t2.rotation * tip.rotation.inverse()).scaled_axis() / h;
                 for r in 0..3 {
-                    assert!((jac[(r, k)] - dp[r]).abs() < 1e-6, "lin {arm:?} j{k} r{r}: {} vs {}", jac[(r, k)], dp[r]);
+                    assert!(
+                        (jac[(r, k)] - dp[r]).abs() < 1e-6,
+                        "lin {arm:?} j{k} r{r}: {} vs {}",
+                        jac[(r, k)],
+                        dp[r]
+                    );
                     assert!((jac[(r + 3, k)] - dr[r]).abs() < 1e-6, "ang {arm:?} j{k}");
                 }
             }

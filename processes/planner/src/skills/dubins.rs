@@ -37,8 +37,16 @@ fn m2pi(a: f64) -> f64 {
 }
 
 /// The shortest path from `start` to `goal` (x, y, heading) with turning `radius`.
-pub fn dubins_path(start: (f64, f64, f64), goal: (f64, f64, f64), radius: f64) -> Option<DubinsPath> {
-    if !(radius > 0.0) || [start.0, start.1, start.2, goal.0, goal.1, goal.2].iter().any(|v| !v.is_finite()) {
+pub fn dubins_path(
+    start: (f64, f64, f64),
+    goal: (f64, f64, f64),
+    radius: f64,
+) -> Option<DubinsPath> {
+    if !(radius > 0.0)
+        || [start.0, start.1, start.2, goal.0, goal.1, goal.2]
+            .iter()
+            .any(|v| !v.is_finite())
+    {
         return None;
     }
     let dx = goal.0 - start.0;
@@ -60,45 +68,68 @@ pub fn dubins_path(start: (f64, f64, f64), goal: (f64, f64, f64), radius: f64) -
     };
     // LSL
     let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb);
-    consider(Word::Lsl, (p2 >= 0.0).then(|| {
-        let tmp = (cb - ca).atan2(d + sa - sb);
-        [m2pi(tmp - a), p2.sqrt(), m2pi(b - tmp)]
-    }));
+    consider(
+        Word::Lsl,
+        (p2 >= 0.0).then(|| {
+            let tmp = (cb - ca).atan2(d + sa - sb);
+            [m2pi(tmp - a), p2.sqrt(), m2pi(b - tmp)]
+        }),
+    );
     // RSR
     let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa);
-    consider(Word::Rsr, (p2 >= 0.0).then(|| {
-        let tmp = (ca - cb).atan2(d - sa + sb);
-        [m2pi(a - tmp), p2.sqrt(), m2pi(tmp - b)]
-    }));
+    consider(
+        Word::Rsr,
+        (p2 >= 0.0).then(|| {
+            let tmp = (ca - cb).atan2(d - sa + sb);
+            [m2pi(a - tmp), p2.sqrt(), m2pi(tmp - b)]
+        }),
+    );
     // LSR
     let p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb);
-    consider(Word::Lsr, (p2 >= 0.0).then(|| {
-        let p = p2.sqrt();
-        let tmp = (-ca - cb).atan2(d + sa + sb) - (-2.0f64).atan2(p);
-        [m2pi(tmp - a), p, m2pi(tmp - b)]
-    }));
+    consider(
+        Word::Lsr,
+        (p2 >= 0.0).then(|| {
+            let p = p2.sqrt();
+            let tmp = (-ca - cb).atan2(d + sa + sb) - (-2.0f64).atan2(p);
+            [m2pi(tmp - a), p, m2pi(tmp - b)]
+        }),
+    );
     // RSL
     let p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb);
-    consider(Word::Rsl, (p2 >= 0.0).then(|| {
-        let p = p2.sqrt();
-        let tmp = (ca + cb).atan2(d - sa - sb) - 2.0f64.atan2(p);
-        [m2pi(a - tmp), p, m2pi(b - tmp)]
-    }));
+    consider(
+        Word::Rsl,
+        (p2 >= 0.0).then(|| {
+            let p = p2.sqrt();
+            let tmp = (ca + cb).atan2(d - sa - sb) - 2.0f64.atan2(p);
+            [m2pi(a - tmp), p, m2pi(b - tmp)]
+        }),
+    );
     // RLR
     let tmp = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0;
-    consider(Word::Rlr, (tmp.abs() <= 1.0).then(|| {
-        let p = m2pi(TAU - tmp.acos());
-        let t = m2pi(a - (ca - cb).atan2(d - sa + sb) + p / 2.0);
-        [t, p, m2pi(a - b - t + p)]
-    }));
+    consider(
+        Word::Rlr,
+        (tmp.abs() <= 1.0).then(|| {
+            let p = m2pi(TAU - tmp.acos());
+            let t = m2pi(a - (ca - cb).atan2(d - sa + sb) + p / 2.0);
+            [t, p, m2pi(a - b - t + p)]
+        }),
+    );
     // LRL
     let tmp = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0;
-    consider(Word::Lrl, (tmp.abs() <= 1.0).then(|| {
-        let p = m2pi(TAU - tmp.acos());
-        let t = m2pi(-a - (ca - cb).atan2(d + sa - sb) + p / 2.0);
-        [t, p, m2pi(m2pi(b) - a - t + p)]
-    }));
-    best.map(|(_, word, lengths)| DubinsPath { start, radius, word, lengths })
+    consider(
+        Word::Lrl,
+        (tmp.abs() <= 1.0).then(|| {
+            let p = m2pi(TAU - tmp.acos());
+            let t = m2pi(-a - (ca - cb).atan2(d + sa - sb) + p / 2.0);
+            [t, p, m2pi(m2pi(b) - a - t + p)]
+        }),
+    );
+    best.map(|(_, word, lengths)| DubinsPath {
+        start,
+        radius,
+        word,
+        lengths,
+    })
 }
 
 impl DubinsPath {
@@ -153,7 +184,9 @@ impl DubinsPath {
     pub fn sample(&self, step: f64) -> Vec<(f64, f64, f64)> {
         let len = self.length();
         let n = ((len / step).ceil() as usize).max(1);
-        (1..=n).map(|i| self.at(len * i as f64 / n as f64)).collect()
+        (1..=n)
+            .map(|i| self.at(len * i as f64 / n as f64))
+            .collect()
     }
 }
 
@@ -170,14 +203,23 @@ mod tests {
     fn reaches_the_goal_for_many_pairs() {
         let mut seed = 1u64;
         let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         for _ in 0..500 {
             let s = (next() - 0.5, next() - 0.5, (next() - 0.5) * 6.0);
             let g = (next() - 0.5, next() - 0.5, (next() - 0.5) * 6.0);
             let p = dubins_path(s, g, 0.125).expect("a Dubins path always exists");
-            assert!(close(p.at(p.length()), g), "{:?} -> {:?}: {:?} {:?}", s, g, p.word, p.at(p.length()));
+            assert!(
+                close(p.at(p.length()), g),
+                "{:?} -> {:?}: {:?} {:?}",
+                s,
+                g,
+                p.word,
+                p.at(p.length())
+            );
             assert!(p.length() >= ((g.0 - s.0).powi(2) + (g.1 - s.1).powi(2)).sqrt() - 1e-9);
         }
     }

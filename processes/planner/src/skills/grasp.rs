@@ -9,25 +9,47 @@ use super::params::SkillParams;
 use super::pull::along_normal;
 use crate::collision::PalmContact;
 
-fn both(right: Vec<Isometry3<f64>>, left: Vec<Isometry3<f64>>, object: Vec<Isometry3<f64>>, contact: bool, speed: f64) -> Segment {
+fn both(
+    right: Vec<Isometry3<f64>>,
+    left: Vec<Isometry3<f64>>,
+    object: Vec<Isometry3<f64>>,
+    contact: bool,
+    speed: f64,
+) -> Segment {
     Segment {
         right: Some(right),
         left: Some(left),
         object,
         contact,
-        palms: PalmContact { right: true, left: true },
+        palms: PalmContact {
+            right: true,
+            left: true,
+        },
         speed_mps: speed,
     }
 }
 
 /// Palm paths for both palms through a sequence of object transforms (palms rigidly attached).
-fn attached(transforms: &[Isometry3<f64>], right: &Isometry3<f64>, left: &Isometry3<f64>) -> (Vec<Isometry3<f64>>, Vec<Isometry3<f64>>) {
-    (transforms.iter().map(|t| t * right).collect(), transforms.iter().map(|t| t * left).collect())
+fn attached(
+    transforms: &[Isometry3<f64>],
+    right: &Isometry3<f64>,
+    left: &Isometry3<f64>,
+) -> (Vec<Isometry3<f64>>, Vec<Isometry3<f64>>) {
+    (
+        transforms.iter().map(|t| t * right).collect(),
+        transforms.iter().map(|t| t * left).collect(),
+    )
 }
 
 /// Object transforms from `a` to `b`: the centroid `c` moves on a straight line while the
 /// object turns about it.
-fn object_path(a: &Isometry3<f64>, b: &Isometry3<f64>, c: &nalgebra::Point3<f64>, lin: f64, ang: f64) -> Vec<Isometry3<f64>> {
+fn object_path(
+    a: &Isometry3<f64>,
+    b: &Isometry3<f64>,
+    c: &nalgebra::Point3<f64>,
+    lin: f64,
+    ang: f64,
+) -> Vec<Isometry3<f64>> {
     let ca = a * c;
     let cb = b * c;
     let d = (cb - ca).norm();
@@ -44,7 +66,11 @@ fn object_path(a: &Isometry3<f64>, b: &Isometry3<f64>, c: &nalgebra::Point3<f64>
         .collect()
 }
 
-pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &ObjectGeometry) -> Result<Vec<Segment>, Infeasible> {
+pub(super) fn segments(
+    mp: &MotionPlanner,
+    params: &SkillParams,
+    object: &ObjectGeometry,
+) -> Result<Vec<Segment>, Infeasible> {
     let o = &mp.options;
     let (Some(right), Some(left)) = (params.palm_right, params.palm_left) else {
         return Err(Infeasible::BadParams("grasp needs both palm poses".into()));
@@ -59,16 +85,25 @@ pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &Object
     let nr = right.rotation * Vector3::y();
     let nl = left.rotation * Vector3::y();
     if nr.dot(&nl) > -0.9 {
-        return Err(Infeasible::Precondition(format!("palm normals are not antipodal (cos {:.2})", nr.dot(&nl))));
+        return Err(Infeasible::Precondition(format!(
+            "palm normals are not antipodal (cos {:.2})",
+            nr.dot(&nl)
+        )));
     }
     let t = params.transform;
-    for (arm, palm) in [(crate::robot::Arm::Right, &right), (crate::robot::Arm::Left, &left)] {
+    for (arm, palm) in [
+        (crate::robot::Arm::Right, &right),
+        (crate::robot::Arm::Left, &left),
+    ] {
         mp.palm_table_free(arm, palm, "start")?;
         mp.palm_table_free(arm, &(t * palm), "goal")?;
     }
     let half = o.squeeze_m / 2.0;
     let (rp, lp) = (along_normal(&right, -half), along_normal(&left, -half));
-    let (rpre, lpre) = (along_normal(&right, o.pre_pose_m), along_normal(&left, o.pre_pose_m));
+    let (rpre, lpre) = (
+        along_normal(&right, o.pre_pose_m),
+        along_normal(&left, o.pre_pose_m),
+    );
     let (lin, ang) = (o.cart_step_m, o.ang_step_rad);
 
     // Approach both palms together.
@@ -79,7 +114,13 @@ pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &Object
     let n = ar.len().max(al.len());
     ar.resize(n, rp);
     al.resize(n, lp);
-    let approach = both(ar, al, vec![Isometry3::identity(); n], false, o.contact_speed_mps);
+    let approach = both(
+        ar,
+        al,
+        vec![Isometry3::identity(); n],
+        false,
+        o.contact_speed_mps,
+    );
 
     let lift = Isometry3::translation(0.0, 0.0, o.lift_m);
     let up = object_path(&Isometry3::identity(), &lift, &c, lin, ang);
@@ -92,7 +133,10 @@ pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &Object
     let hold = both(cr, cl, carry, true, o.contact_speed_mps);
 
     let (gr, gl) = (t * rp, t * lp);
-    let (pr, pl) = (along_normal(&(t * right), o.pre_pose_m), along_normal(&(t * left), o.pre_pose_m));
+    let (pr, pl) = (
+        along_normal(&(t * right), o.pre_pose_m),
+        along_normal(&(t * left), o.pre_pose_m),
+    );
     let mut rr = interpolate(&gr, &pr, lin, ang);
     let mut rl = interpolate(&gl, &pl, lin, ang);
     let m = rr.len().max(rl.len());

@@ -55,7 +55,9 @@ pub enum Infeasible {
         jump_rad: f64,
     },
     /// A joint would move faster than allowed.
-    #[error("{arm:?} arm: joint {joint} at {speed_rps:.2} rad/s exceeds its limit at waypoint {waypoint}")]
+    #[error(
+        "{arm:?} arm: joint {joint} at {speed_rps:.2} rad/s exceeds its limit at waypoint {waypoint}"
+    )]
     JointVelocity {
         /// The arm.
         arm: Arm,
@@ -88,7 +90,9 @@ pub enum Infeasible {
     #[error("precondition: {0}")]
     Precondition(String),
     /// A pull/push subgoal is not a planar motion.
-    #[error("subgoal is not SE(2): roll {roll_deg:.1} deg, pitch {pitch_deg:.1} deg, dz {dz_m:.4} m")]
+    #[error(
+        "subgoal is not SE(2): roll {roll_deg:.1} deg, pitch {pitch_deg:.1} deg, dz {dz_m:.4} m"
+    )]
     NotSe2 {
         /// Roll (deg).
         roll_deg: f64,
@@ -154,7 +158,12 @@ pub struct MotionPlanner {
 }
 
 /// Palm poses from `a` (excluded) to `b` (included), at most `lin` m and `ang` rad apart.
-pub(super) fn interpolate(a: &Isometry3<f64>, b: &Isometry3<f64>, lin: f64, ang: f64) -> Vec<Isometry3<f64>> {
+pub(super) fn interpolate(
+    a: &Isometry3<f64>,
+    b: &Isometry3<f64>,
+    lin: f64,
+    ang: f64,
+) -> Vec<Isometry3<f64>> {
     let d = (b.translation.vector - a.translation.vector).norm();
     let r = a.rotation.angle_to(&b.rotation);
     let n = ((d / lin).ceil().max((r / ang).ceil()).max(1.0)) as usize;
@@ -171,10 +180,25 @@ pub(super) fn interpolate(a: &Isometry3<f64>, b: &Isometry3<f64>, lin: f64, ang:
 
 impl MotionPlanner {
     /// A planner for `model` on the configured table, arms starting from `home`.
-    pub fn new(model: RobotModel, table: Environment, home: (Joints, Joints), options: SkillOptions) -> Self {
+    pub fn new(
+        model: RobotModel,
+        table: Environment,
+        home: (Joints, Joints),
+        options: SkillOptions,
+    ) -> Self {
         let checker = CollisionChecker::new(&model, options.collision_margin_m);
-        let ik = IkOptions { restarts: 0, ..IkOptions::default() };
-        MotionPlanner { model, checker, table, options, home, ik }
+        let ik = IkOptions {
+            restarts: 0,
+            ..IkOptions::default()
+        };
+        MotionPlanner {
+            model,
+            checker,
+            table,
+            options,
+            home,
+            ik,
+        }
     }
 
     /// The robot model.
@@ -197,15 +221,31 @@ impl MotionPlanner {
         step: u32,
     ) -> Result<SkillPlan, Infeasible> {
         let t = &params.transform;
-        if !t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite()) {
+        if !t
+            .translation
+            .vector
+            .iter()
+            .chain(t.rotation.coords.iter())
+            .all(|v| v.is_finite())
+        {
             return Err(Infeasible::BadParams("transform is not finite".into()));
         }
         let segments = match params.skill {
-            SkillKind::PullRight | SkillKind::PullLeft => super::pull::segments(self, params, object)?,
-            SkillKind::PushRight | SkillKind::PushLeft => super::push::segments(self, params, object)?,
+            SkillKind::PullRight | SkillKind::PullLeft => {
+                super::pull::segments(self, params, object)?
+            }
+            SkillKind::PushRight | SkillKind::PushLeft => {
+                super::push::segments(self, params, object)?
+            }
             SkillKind::Grasp => super::grasp::segments(self, params, object)?,
         };
-        self.solve(&segments, object, start.unwrap_or(self.home), step, params.transform)
+        self.solve(
+            &segments,
+            object,
+            start.unwrap_or(self.home),
+            step,
+            params.transform,
+        )
     }
 
     /// Checks that a pull/push subgoal is planar (SE(2)).
@@ -213,24 +253,43 @@ impl MotionPlanner {
         let (roll, pitch, _) = t.rotation.euler_angles();
         let dz = t.translation.z;
         // Tilt of the transform = angle between its z axis and world z.
-        let tilt = (t.rotation * nalgebra::Vector3::z()).z.clamp(-1.0, 1.0).acos();
+        let tilt = (t.rotation * nalgebra::Vector3::z())
+            .z
+            .clamp(-1.0, 1.0)
+            .acos();
         if tilt >= self.options.max_tilt_rad || dz.abs() > self.options.max_dz_m {
-            return Err(Infeasible::NotSe2 { roll_deg: roll.to_degrees(), pitch_deg: pitch.to_degrees(), dz_m: dz });
+            return Err(Infeasible::NotSe2 {
+                roll_deg: roll.to_degrees(),
+                pitch_deg: pitch.to_degrees(),
+                dz_m: dz,
+            });
         }
         Ok(())
     }
 
     /// Palm pose of `arm` checked against the table (start/goal check).
-    pub(super) fn palm_table_free(&self, arm: Arm, palm: &Isometry3<f64>, at: &'static str) -> Result<(), Infeasible> {
+    pub(super) fn palm_table_free(
+        &self,
+        arm: Arm,
+        palm: &Isometry3<f64>,
+        at: &'static str,
+    ) -> Result<(), Infeasible> {
         // The palm box in the world, from its pose relative to the tip frame.
         let chain = self.model.arm(arm);
-        let Some(g) = chain.geometry.iter().find(|g| g.is_palm) else { return Ok(()) };
+        let Some(g) = chain.geometry.iter().find(|g| g.is_palm) else {
+            return Ok(());
+        };
         let tip_in_link = chain.tip;
         let palm_box = palm * tip_in_link.inverse() * g.local;
         let env = &self.table;
         let shape = match g.shape {
-            crate::robot::LinkShape::Cuboid { half_extents } => crate::collision::box_object(half_extents),
-            crate::robot::LinkShape::Capsule { radius, half_length } => parry3d::shape::SharedShape::capsule_z(half_length as f32, radius as f32),
+            crate::robot::LinkShape::Cuboid { half_extents } => {
+                crate::collision::box_object(half_extents)
+            }
+            crate::robot::LinkShape::Capsule {
+                radius,
+                half_length,
+            } => parry3d::shape::SharedShape::capsule_z(half_length as f32, radius as f32),
         };
         let d = parry3d::query::distance(
             &shared_types::convert::iso_to_pose(&palm_box),
@@ -246,11 +305,22 @@ impl MotionPlanner {
         Ok(())
     }
 
-    fn ik(&self, arm: Arm, target: &Isometry3<f64>, seed: &Joints, waypoint: usize, global: bool) -> Result<Joints, Infeasible> {
+    fn ik(
+        &self,
+        arm: Arm,
+        target: &Isometry3<f64>,
+        seed: &Joints,
+        waypoint: usize,
+        global: bool,
+    ) -> Result<Joints, Infeasible> {
         let chain = self.model.arm(arm);
         let mut rng = ChaCha8Rng::seed_from_u64(waypoint as u64 ^ 0x5eed);
         let options = if global {
-            IkOptions { restarts: 40, nullspace_gain: 0.1, ..self.ik }
+            IkOptions {
+                restarts: 40,
+                nullspace_gain: 0.1,
+                ..self.ik
+            }
         } else {
             self.ik
         };
@@ -272,7 +342,11 @@ impl MotionPlanner {
                 match IkSolver::new(&wide, options).solve(target, seed, None, &mut rng) {
                     Ok(sol) => {
                         let joint = chain.limit_violation(&sol.q).unwrap_or(0);
-                        Err(Infeasible::JointLimit { arm, waypoint, joint })
+                        Err(Infeasible::JointLimit {
+                            arm,
+                            waypoint,
+                            joint,
+                        })
                     }
                     Err(_) => Err(Infeasible::Ik { arm, waypoint }),
                 }
@@ -283,17 +357,34 @@ impl MotionPlanner {
     fn check_singularity(&self, arm: Arm, q: &Joints, waypoint: usize) -> Result<(), Infeasible> {
         let sigma = self.model.arm(arm).min_singular_value(q);
         if sigma < self.options.min_singular_value {
-            return Err(Infeasible::Singularity { arm, waypoint, sigma });
+            return Err(Infeasible::Singularity {
+                arm,
+                waypoint,
+                sigma,
+            });
         }
         Ok(())
     }
 
-    fn check_collision(&self, q: &(Joints, Joints), env: &Environment, palms: PalmContact, waypoint: usize) -> Result<(), Infeasible> {
-        self.checker.check(&q.0, &q.1, env, palms).map_err(|collision| Infeasible::Collision { waypoint, collision })
+    fn check_collision(
+        &self,
+        q: &(Joints, Joints),
+        env: &Environment,
+        palms: PalmContact,
+        waypoint: usize,
+    ) -> Result<(), Infeasible> {
+        self.checker
+            .check(&q.0, &q.1, env, palms)
+            .map_err(|collision| Infeasible::Collision {
+                waypoint,
+                collision,
+            })
     }
 
     fn env_with(&self, object: &ObjectGeometry, t: &Isometry3<f64>) -> Environment {
-        self.table.clone().with_object(object.shape.clone(), t * object.pose)
+        self.table
+            .clone()
+            .with_object(object.shape.clone(), t * object.pose)
     }
 
     /// A free-space move from `from` to `to`: a straight line in joint space if it is collision
@@ -320,9 +411,19 @@ impl MotionPlanner {
                 let mut tc = *t;
                 // Then a short joint-space move onto `to` exactly (IK may end on another
                 // configuration of the same palm pose).
-                let landed = self.cartesian_line(from, to, env, out.len(), &mut cart, &mut tc, step).and_then(|end| {
-                    self.joint_line(end, to, env, out.len() + cart.len(), &mut cart, &mut tc, step)
-                });
+                let landed = self
+                    .cartesian_line(from, to, env, out.len(), &mut cart, &mut tc, step)
+                    .and_then(|end| {
+                        self.joint_line(
+                            end,
+                            to,
+                            env,
+                            out.len() + cart.len(),
+                            &mut cart,
+                            &mut tc,
+                            step,
+                        )
+                    });
                 match landed {
                     Ok(()) => {
                         out.extend(cart);
@@ -397,7 +498,12 @@ impl MotionPlanner {
             for (arm, a, b) in [(Arm::Right, &q.0, &next.0), (Arm::Left, &q.1, &next.1)] {
                 let jump = (b - a).amax();
                 if jump > o.jump_threshold_rad {
-                    return Err(Infeasible::JointJump { arm, waypoint: index, joint: 0, jump_rad: jump });
+                    return Err(Infeasible::JointJump {
+                        arm,
+                        waypoint: index,
+                        joint: 0,
+                        jump_rad: jump,
+                    });
                 }
             }
             self.check_collision(&next, env, PalmContact::default(), index)?;
@@ -422,8 +528,12 @@ impl MotionPlanner {
         let o = &self.options;
         let vmax_r = self.model.right.velocity_limits() * o.velocity_fraction;
         let vmax_l = self.model.left.velocity_limits() * o.velocity_fraction;
-        let first = segments.first().ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
-        let last = segments.last().ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
+        let first = segments
+            .first()
+            .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
+        let last = segments
+            .last()
+            .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
         // Enter from above the pre-pose and leave above the post-pose, palms clear of the object.
         let raise = |p: &Isometry3<f64>| nalgebra::Translation3::new(0.0, 0.0, o.depart_m) * p;
         let entry_path = |path: &Option<Vec<Isometry3<f64>>>| -> Result<Option<Vec<Isometry3<f64>>>, Infeasible> {
@@ -439,7 +549,10 @@ impl MotionPlanner {
             Ok(Some(interpolate(post, &raise(post), o.cart_step_m, o.ang_step_rad)))
         };
         let fit = |a: Option<Vec<Isometry3<f64>>>, b: Option<Vec<Isometry3<f64>>>| {
-            let n = a.as_ref().map_or(0, Vec::len).max(b.as_ref().map_or(0, Vec::len));
+            let n = a
+                .as_ref()
+                .map_or(0, Vec::len)
+                .max(b.as_ref().map_or(0, Vec::len));
             let pad = |v: Option<Vec<Isometry3<f64>>>| {
                 v.map(|mut v| {
                     let end = *v.last().unwrap_or(&Isometry3::identity());
@@ -467,25 +580,36 @@ impl MotionPlanner {
             palms: PalmContact::default(),
             speed_mps: o.free_speed_mps,
         };
-        let all: Vec<&Segment> = std::iter::once(&entry).chain(segments.iter()).chain(std::iter::once(&exit)).collect();
+        let all: Vec<&Segment> = std::iter::once(&entry)
+            .chain(segments.iter())
+            .chain(std::iter::once(&exit))
+            .collect();
         let first = &entry;
         // Free-space transfer to the first (raised pre-)pose.
         let mut pre = q;
         for (arm, path) in [(Arm::Right, &first.right), (Arm::Left, &first.left)] {
             if let Some(path) = path {
-                let target = path.first().ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
+                let target = path
+                    .first()
+                    .ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
                 let seed = if arm == Arm::Right { q.0 } else { q.1 };
                 let sol = self.ik(arm, target, &seed, 0, true)?;
                 self.check_singularity(arm, &sol, 0)?;
-                if arm == Arm::Right { pre.0 = sol } else { pre.1 = sol }
+                if arm == Arm::Right {
+                    pre.0 = sol
+                } else {
+                    pre.1 = sol
+                }
             }
         }
         let env0 = self.env_with(object, &first.object[0]);
         self.check_collision(&pre, &env0, first.palms, out.len())?;
         self.transfer(q, pre, &env0, &mut out, &mut t, step)?;
         q = pre;
-        let mut palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>) =
-            (first.right.as_ref().map(|p| p[0]), first.left.as_ref().map(|p| p[0]));
+        let mut palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>) = (
+            first.right.as_ref().map(|p| p[0]),
+            first.left.as_ref().map(|p| p[0]),
+        );
         for seg in all {
             let n = seg.object.len();
             for k in 0..n {
@@ -496,7 +620,11 @@ impl MotionPlanner {
                 for (arm, path) in [(Arm::Right, &seg.right), (Arm::Left, &seg.left)] {
                     let Some(path) = path else { continue };
                     let target = &path[k];
-                    let prev = if arm == Arm::Right { &mut palm_prev.0 } else { &mut palm_prev.1 };
+                    let prev = if arm == Arm::Right {
+                        &mut palm_prev.0
+                    } else {
+                        &mut palm_prev.1
+                    };
                     if let Some(p) = prev {
                         dist = dist.max((target.translation.vector - p.translation.vector).norm());
                         ang = ang.max(p.rotation.angle_to(&target.rotation));
@@ -505,23 +633,46 @@ impl MotionPlanner {
                     let seed = if arm == Arm::Right { q.0 } else { q.1 };
                     let sol = self.ik(arm, target, &seed, index, false)?;
                     let delta = sol - seed;
-                    let (joint, jump) = delta.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| {
-                        if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
-                    });
+                    let (joint, jump) =
+                        delta
+                            .iter()
+                            .enumerate()
+                            .fold((0, 0.0f64), |(bj, bv), (j, v)| {
+                                if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
+                            });
                     if jump > o.jump_threshold_rad {
-                        return Err(Infeasible::JointJump { arm, waypoint: index, joint, jump_rad: jump });
+                        return Err(Infeasible::JointJump {
+                            arm,
+                            waypoint: index,
+                            joint,
+                            jump_rad: jump,
+                        });
                     }
                     self.check_singularity(arm, &sol, index)?;
-                    if arm == Arm::Right { next.0 = sol } else { next.1 = sol }
+                    if arm == Arm::Right {
+                        next.0 = sol
+                    } else {
+                        next.1 = sol
+                    }
                 }
                 let env = self.env_with(object, &seg.object[k]);
                 self.check_collision(&next, &env, seg.palms, index)?;
-                let dt = (dist / seg.speed_mps).max(ang / o.angular_speed_rps).max(0.02);
-                for (arm, a, b, vmax) in [(Arm::Right, &q.0, &next.0, &vmax_r), (Arm::Left, &q.1, &next.1, &vmax_l)] {
+                let dt = (dist / seg.speed_mps)
+                    .max(ang / o.angular_speed_rps)
+                    .max(0.02);
+                for (arm, a, b, vmax) in [
+                    (Arm::Right, &q.0, &next.0, &vmax_r),
+                    (Arm::Left, &q.1, &next.1, &vmax_l),
+                ] {
                     for j in 0..DOF {
                         let speed = (b[j] - a[j]).abs() / dt;
                         if speed > vmax[j] {
-                            return Err(Infeasible::JointVelocity { arm, waypoint: index, joint: j, speed_rps: speed });
+                            return Err(Infeasible::JointVelocity {
+                                arm,
+                                waypoint: index,
+                                joint: j,
+                                speed_rps: speed,
+                            });
                         }
                     }
                 }
@@ -533,12 +684,21 @@ impl MotionPlanner {
         // Back home, clear of the object at its goal.
         let env_end = self.env_with(object, &transform);
         self.transfer(q, self.home, &env_end, &mut out, &mut t, step)?;
-        Ok(SkillPlan { waypoints: out, end_q: self.home, transform })
+        Ok(SkillPlan {
+            waypoints: out,
+            end_q: self.home,
+            transform,
+        })
     }
 }
 
 fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWaypoint {
-    let mut w = JointWaypoint { t_s: t, step, expect_contact: contact as u32, ..Default::default() };
+    let mut w = JointWaypoint {
+        t_s: t,
+        step,
+        expect_contact: contact as u32,
+        ..Default::default()
+    };
     for k in 0..ARM_DOF {
         w.q_right[k] = q.0[k];
         w.q_left[k] = q.1[k];

@@ -20,13 +20,23 @@ impl ObjectGeometry {
     /// The convex hull of a world-frame cloud (frame = world, pose = identity). `None` if the
     /// cloud spans no volume.
     pub fn from_cloud(points: &[Point3<f64>]) -> Option<ObjectGeometry> {
-        let pts: Vec<Vector> = points.iter().map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32)).collect();
+        let pts: Vec<Vector> = points
+            .iter()
+            .map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32))
+            .collect();
         let shape = SharedShape::convex_hull(&pts)?;
-        Some(ObjectGeometry { shape, pose: Isometry3::identity(), points: points.to_vec() })
+        Some(ObjectGeometry {
+            shape,
+            pose: Isometry3::identity(),
+            points: points.to_vec(),
+        })
     }
 
     /// A known shape at a known pose (privileged), with sample points of its hull.
-    pub fn from_shape(shape: &shared_types::ObjectShape, pose: Isometry3<f64>) -> Option<ObjectGeometry> {
+    pub fn from_shape(
+        shape: &shared_types::ObjectShape,
+        pose: Isometry3<f64>,
+    ) -> Option<ObjectGeometry> {
         let (s, local) = shape.parry_shape()?;
         let local = shared_types::convert::pose_to_iso(&local);
         let shape = if local == Isometry3::identity() {
@@ -41,12 +51,20 @@ impl ObjectGeometry {
             SharedShape::convex_hull(&pts)?
         };
         let points = shape_points(&shape);
-        Some(ObjectGeometry { shape, pose, points })
+        Some(ObjectGeometry {
+            shape,
+            pose,
+            points,
+        })
     }
 
     /// The geometry moved by the world-frame transform `t`.
     pub fn transformed(&self, t: &Isometry3<f64>) -> ObjectGeometry {
-        ObjectGeometry { shape: self.shape.clone(), pose: t * self.pose, points: self.points.clone() }
+        ObjectGeometry {
+            shape: self.shape.clone(),
+            pose: t * self.pose,
+            points: self.points.clone(),
+        }
     }
 
     /// World-frame points of the geometry at its pose.
@@ -57,20 +75,31 @@ impl ObjectGeometry {
     /// The world-frame centroid of the points.
     pub fn centroid(&self) -> Point3<f64> {
         let n = self.points.len().max(1) as f64;
-        Point3::from(self.world_points().fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords) / n)
+        Point3::from(
+            self.world_points()
+                .fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords)
+                / n,
+        )
     }
 }
 
 fn shape_points(shape: &SharedShape) -> Vec<Point3<f64>> {
     if let Some(poly) = shape.as_convex_polyhedron() {
-        poly.points().iter().map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64)).collect()
+        poly.points()
+            .iter()
+            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
+            .collect()
     } else if let Some(c) = shape.as_cuboid() {
         let h = c.half_extents;
         let mut v = Vec::new();
         for sx in [-1.0, 1.0] {
             for sy in [-1.0, 1.0] {
                 for sz in [-1.0, 1.0] {
-                    v.push(Point3::new(sx * h.x as f64, sy * h.y as f64, sz * h.z as f64));
+                    v.push(Point3::new(
+                        sx * h.x as f64,
+                        sy * h.y as f64,
+                        sz * h.z as f64,
+                    ));
                 }
             }
         }

@@ -17,30 +17,53 @@ pub(super) fn along_normal(palm: &Isometry3<f64>, d: f64) -> Isometry3<f64> {
 
 /// Which palms are active for a single-arm skill.
 pub(super) fn contact_for(arm: Arm) -> PalmContact {
-    PalmContact { right: arm == Arm::Right, left: arm == Arm::Left }
+    PalmContact {
+        right: arm == Arm::Right,
+        left: arm == Arm::Left,
+    }
 }
 
 /// The palm of a single-arm skill, or why it is missing.
 pub(super) fn single_palm(params: &SkillParams) -> Result<(Arm, Isometry3<f64>), Infeasible> {
-    let arm = skill_arm(params.skill).ok_or_else(|| Infeasible::BadParams("not a single-arm skill".into()))?;
+    let arm = skill_arm(params.skill)
+        .ok_or_else(|| Infeasible::BadParams("not a single-arm skill".into()))?;
     let palm = match arm {
         Arm::Right => params.palm_right,
         Arm::Left => params.palm_left,
     }
-    .ok_or_else(|| Infeasible::BadParams(format!("{} needs a {arm:?} palm pose", params.skill.name())))?;
+    .ok_or_else(|| {
+        Infeasible::BadParams(format!("{} needs a {arm:?} palm pose", params.skill.name()))
+    })?;
     Ok((arm, palm))
 }
 
 /// One-arm segment with the other arm holding still.
-pub(super) fn one_arm(arm: Arm, path: Vec<Isometry3<f64>>, object: Vec<Isometry3<f64>>, contact: bool, speed: f64) -> Segment {
+pub(super) fn one_arm(
+    arm: Arm,
+    path: Vec<Isometry3<f64>>,
+    object: Vec<Isometry3<f64>>,
+    contact: bool,
+    speed: f64,
+) -> Segment {
     let (right, left) = match arm {
         Arm::Right => (Some(path), None),
         Arm::Left => (None, Some(path)),
     };
-    Segment { right, left, object, contact, palms: contact_for(arm), speed_mps: speed }
+    Segment {
+        right,
+        left,
+        object,
+        contact,
+        palms: contact_for(arm),
+        speed_mps: speed,
+    }
 }
 
-pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, _object: &ObjectGeometry) -> Result<Vec<Segment>, Infeasible> {
+pub(super) fn segments(
+    mp: &MotionPlanner,
+    params: &SkillParams,
+    _object: &ObjectGeometry,
+) -> Result<Vec<Segment>, Infeasible> {
     let (arm, palm) = single_palm(params)?;
     let o = &mp.options;
     mp.check_se2(&params.transform)?;
@@ -60,7 +83,13 @@ pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, _object: &Objec
     let retreat = interpolate(&goal, &post, o.cart_step_m, o.ang_step_rad);
     let m = retreat.len();
     Ok(vec![
-        one_arm(arm, approach, vec![Isometry3::identity(); n], false, o.contact_speed_mps),
+        one_arm(
+            arm,
+            approach,
+            vec![Isometry3::identity(); n],
+            false,
+            o.contact_speed_mps,
+        ),
         one_arm(arm, pull, moved, true, o.contact_speed_mps),
         one_arm(arm, retreat, vec![t; m], false, o.contact_speed_mps),
     ])

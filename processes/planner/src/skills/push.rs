@@ -8,14 +8,20 @@ use super::object::ObjectGeometry;
 use super::params::SkillParams;
 use super::pull::{along_normal, one_arm, single_palm};
 
-pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &ObjectGeometry) -> Result<Vec<Segment>, Infeasible> {
+pub(super) fn segments(
+    mp: &MotionPlanner,
+    params: &SkillParams,
+    object: &ObjectGeometry,
+) -> Result<Vec<Segment>, Infeasible> {
     let (arm, palm) = single_palm(params)?;
     let o = &mp.options;
     mp.check_se2(&params.transform)?;
     let t = params.transform;
     let n = palm.rotation * Vector3::y();
     if n.z.abs() > 0.3 {
-        return Err(Infeasible::Precondition(format!("push palm normal {n:?} is not horizontal")));
+        return Err(Infeasible::Precondition(format!(
+            "push palm normal {n:?} is not horizontal"
+        )));
     }
     mp.palm_table_free(arm, &palm, "start")?;
     mp.palm_table_free(arm, &(t * palm), "goal")?;
@@ -26,8 +32,12 @@ pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &Object
     let heading = (-n.y).atan2(-n.x);
     let (_, _, dyaw) = t.rotation.euler_angles();
     let c1 = t * c0;
-    let path = dubins_path((c0.x, c0.y, heading), (c1.x, c1.y, heading + dyaw), o.dubins_radius_m)
-        .ok_or_else(|| Infeasible::Precondition("no Dubins path to the subgoal".into()))?;
+    let path = dubins_path(
+        (c0.x, c0.y, heading),
+        (c1.x, c1.y, heading + dyaw),
+        o.dubins_radius_m,
+    )
+    .ok_or_else(|| Infeasible::Precondition("no Dubins path to the subgoal".into()))?;
     let samples = path.sample(o.dubins_step_m);
     let to_origin = Translation3::new(-c0.x, -c0.y, 0.0);
     let moved: Vec<Isometry3<f64>> = samples
@@ -52,7 +62,13 @@ pub(super) fn segments(mp: &MotionPlanner, params: &SkillParams, object: &Object
     let retreat = interpolate(&goal, &post, o.cart_step_m, o.ang_step_rad);
     let r = retreat.len();
     Ok(vec![
-        one_arm(arm, approach, vec![Isometry3::identity(); k], false, o.contact_speed_mps),
+        one_arm(
+            arm,
+            approach,
+            vec![Isometry3::identity(); k],
+            false,
+            o.contact_speed_mps,
+        ),
         one_arm(arm, push, moved, true, o.contact_speed_mps),
         one_arm(arm, retreat, vec![t; r], false, o.contact_speed_mps),
     ])

@@ -12,7 +12,12 @@ fn planner() -> MotionPlanner {
         Joints::from_column_slice(&[0.413, -1.325, -1.040, -0.053, -0.484, 0.841, -1.546]),
         Joints::from_column_slice(&[-0.473, -1.450, 1.091, 0.031, 0.513, 0.77, -1.669]),
     );
-    MotionPlanner::new(RobotModel::bundled().unwrap(), Environment::with_table([0.5, 0.0], [1.0, 1.2], 0.05), home, SkillOptions::default())
+    MotionPlanner::new(
+        RobotModel::bundled().unwrap(),
+        Environment::with_table([0.5, 0.0], [1.0, 1.2], 0.05),
+        home,
+        SkillOptions::default(),
+    )
 }
 
 /// A palm pose from its axes (columns x, y, z) and position.
@@ -23,7 +28,11 @@ pub(crate) fn palm(x: [f64; 3], y: [f64; 3], z: [f64; 3], pos: [f64; 3]) -> Isom
 }
 
 fn cuboid(dims: [f64; 3], pos: [f64; 3]) -> ObjectGeometry {
-    ObjectGeometry::from_shape(&shared_types::ObjectShape::Cuboid { dims }, Isometry3::translation(pos[0], pos[1], pos[2])).unwrap()
+    ObjectGeometry::from_shape(
+        &shared_types::ObjectShape::Cuboid { dims },
+        Isometry3::translation(pos[0], pos[1], pos[2]),
+    )
+    .unwrap()
 }
 
 /// The world transform rotating by `rot` about `c` and then moving `c` to `c_new`.
@@ -34,24 +43,53 @@ fn about(c: [f64; 3], rot: UnitQuaternion<f64>, c_new: [f64; 3]) -> Isometry3<f6
 fn check_plan(mp: &MotionPlanner, plan: &SkillPlan, arm: Arm, palm_goal: &Isometry3<f64>) {
     let w = &plan.waypoints;
     assert!(w.windows(2).all(|p| p[1].t_s > p[0].t_s), "times increase");
-    assert!(w.iter().any(|p| p.expect_contact == 1), "some waypoints hold contact");
+    assert!(
+        w.iter().any(|p| p.expect_contact == 1),
+        "some waypoints hold contact"
+    );
     // The last contact waypoint puts the palm at its goal.
     let last = w.iter().rev().find(|p| p.expect_contact == 1).unwrap();
-    let q = Joints::from_column_slice(if arm == Arm::Right { &last.q_right } else { &last.q_left });
+    let q = Joints::from_column_slice(if arm == Arm::Right {
+        &last.q_right
+    } else {
+        &last.q_left
+    });
     let tip = mp.model().arm(arm).fk(&q);
-    assert!((tip.translation.vector - palm_goal.translation.vector).norm() < 1e-3, "palm reaches its goal");
+    assert!(
+        (tip.translation.vector - palm_goal.translation.vector).norm() < 1e-3,
+        "palm reaches its goal"
+    );
     let end = w.last().unwrap();
-    assert!((Joints::from_column_slice(&end.q_right) - mp.home().0).norm() < 1e-9, "ends at home");
+    assert!(
+        (Joints::from_column_slice(&end.q_right) - mp.home().0).norm() < 1e-9,
+        "ends at home"
+    );
 }
 
 #[test]
 fn pull_feasible_case() {
     let mp = planner();
     let obj = cuboid([0.08, 0.06, 0.05], [0.4, -0.15, 0.025]);
-    let p = palm([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.4, -0.15, 0.05]);
-    let t = about([0.4, -0.15, 0.025], UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3), [0.33, -0.1, 0.025]);
-    let params = SkillParams { skill: SkillKind::PullRight, palm_right: Some(p), palm_left: None, transform: t };
-    let plan = mp.plan(&params, &obj, None, 0).unwrap_or_else(|e| panic!("pull should be feasible: {e}"));
+    let p = palm(
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        [0.4, -0.15, 0.05],
+    );
+    let t = about(
+        [0.4, -0.15, 0.025],
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3),
+        [0.33, -0.1, 0.025],
+    );
+    let params = SkillParams {
+        skill: SkillKind::PullRight,
+        palm_right: Some(p),
+        palm_left: None,
+        transform: t,
+    };
+    let plan = mp
+        .plan(&params, &obj, None, 0)
+        .unwrap_or_else(|e| panic!("pull should be feasible: {e}"));
     let pressed = Translation3::new(0.0, 0.0, -mp.options.press_m) * p;
     check_plan(&mp, &plan, Arm::Right, &(t * pressed));
 }
@@ -63,17 +101,47 @@ fn pull_infeasible_cases_name_their_reason() {
     let down = |pos: [f64; 3]| palm([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], pos);
     let ident = Isometry3::translation(-0.05, 0.0, 0.0);
     let case = |p: Isometry3<f64>, t: Isometry3<f64>, o: &ObjectGeometry| {
-        mp.plan(&SkillParams { skill: SkillKind::PullRight, palm_right: Some(p), palm_left: None, transform: t }, o, None, 0)
-            .unwrap_err()
+        mp.plan(
+            &SkillParams {
+                skill: SkillKind::PullRight,
+                palm_right: Some(p),
+                palm_left: None,
+                transform: t,
+            },
+            o,
+            None,
+            0,
+        )
+        .unwrap_err()
     };
-    assert_eq!(case(down([0.4, -0.15, 0.002]), ident, &obj).code(), "palm_table");
+    assert_eq!(
+        case(down([0.4, -0.15, 0.002]), ident, &obj).code(),
+        "palm_table"
+    );
     let far = cuboid([0.08, 0.06, 0.05], [0.95, -0.6, 0.025]);
     let e = case(down([0.95, -0.6, 0.05]), ident, &far);
-    assert!(matches!(e.code(), "ik" | "joint_limit"), "out of reach: {e}");
-    let tilt = about([0.4, -0.15, 0.025], UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.6), [0.4, -0.15, 0.025]);
+    assert!(
+        matches!(e.code(), "ik" | "joint_limit"),
+        "out of reach: {e}"
+    );
+    let tilt = about(
+        [0.4, -0.15, 0.025],
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.6),
+        [0.4, -0.15, 0.025],
+    );
     assert_eq!(case(down([0.4, -0.15, 0.05]), tilt, &obj).code(), "not_se2");
     let e = mp
-        .plan(&SkillParams { skill: SkillKind::PullRight, palm_right: None, palm_left: None, transform: ident }, &obj, None, 0)
+        .plan(
+            &SkillParams {
+                skill: SkillKind::PullRight,
+                palm_right: None,
+                palm_left: None,
+                transform: ident,
+            },
+            &obj,
+            None,
+            0,
+        )
         .unwrap_err();
     assert_eq!(e.code(), "bad_params");
 }
@@ -83,16 +151,47 @@ fn push_feasible_and_infeasible() {
     let mp = planner();
     let obj = cuboid([0.06, 0.06, 0.1], [0.33, -0.2, 0.05]);
     // Right palm on the object's −x face (normal −x), fingers down.
-    let p = palm([0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.30, -0.2, 0.06]);
-    let t = about([0.33, -0.2, 0.05], UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2), [0.43, -0.17, 0.05]);
-    let params = SkillParams { skill: SkillKind::PushRight, palm_right: Some(p), palm_left: None, transform: t };
-    let plan = mp.plan(&params, &obj, None, 0).unwrap_or_else(|e| panic!("push should be feasible: {e}"));
+    let p = palm(
+        [0.0, -1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [0.30, -0.2, 0.06],
+    );
+    let t = about(
+        [0.33, -0.2, 0.05],
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2),
+        [0.43, -0.17, 0.05],
+    );
+    let params = SkillParams {
+        skill: SkillKind::PushRight,
+        palm_right: Some(p),
+        palm_left: None,
+        transform: t,
+    };
+    let plan = mp
+        .plan(&params, &obj, None, 0)
+        .unwrap_or_else(|e| panic!("push should be feasible: {e}"));
     let pressed = Translation3::new(mp.options.press_m, 0.0, 0.0) * p;
     check_plan(&mp, &plan, Arm::Right, &(t * pressed));
     // A palm whose lower edge is in the table.
-    let low = palm([0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.30, -0.2, 0.02]);
+    let low = palm(
+        [0.0, -1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [0.30, -0.2, 0.02],
+    );
     let e = mp
-        .plan(&SkillParams { skill: SkillKind::PushRight, palm_right: Some(low), palm_left: None, transform: t }, &obj, None, 0)
+        .plan(
+            &SkillParams {
+                skill: SkillKind::PushRight,
+                palm_right: Some(low),
+                palm_left: None,
+                transform: t,
+            },
+            &obj,
+            None,
+            0,
+        )
         .unwrap_err();
     assert_eq!(e.code(), "palm_table", "{e}");
 }
@@ -103,12 +202,33 @@ fn grasp_feasible_and_outside_its_region() {
     let c = [0.4, 0.0, 0.06];
     let obj = cuboid([0.08, 0.08, 0.12], c);
     // Palms on the ±y faces, fingers pointing forward (+x).
-    let right = palm([0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.4, -0.04, 0.06]);
-    let left = palm([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.4, 0.04, 0.06]);
+    let right = palm(
+        [0.0, 0.0, 1.0],
+        [0.0, -1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.4, -0.04, 0.06],
+    );
+    let left = palm(
+        [0.0, 0.0, -1.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.4, 0.04, 0.06],
+    );
     // Tip the box forward onto its side: 90° about the grasp axis (world y).
-    let t = about(c, UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2), [0.4, 0.0, 0.04]);
-    let params = SkillParams { skill: SkillKind::Grasp, palm_right: Some(right), palm_left: Some(left), transform: t };
-    let plan = mp.plan(&params, &obj, None, 0).unwrap_or_else(|e| panic!("grasp should be feasible: {e}"));
+    let t = about(
+        c,
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2),
+        [0.4, 0.0, 0.04],
+    );
+    let params = SkillParams {
+        skill: SkillKind::Grasp,
+        palm_right: Some(right),
+        palm_left: Some(left),
+        transform: t,
+    };
+    let plan = mp
+        .plan(&params, &obj, None, 0)
+        .unwrap_or_else(|e| panic!("grasp should be feasible: {e}"));
     let squeezed = Translation3::new(0.0, mp.options.squeeze_m / 2.0, 0.0) * right;
     check_plan(&mp, &plan, Arm::Right, &(t * squeezed));
     let c_goal = t * Point3::from(c);
@@ -116,6 +236,14 @@ fn grasp_feasible_and_outside_its_region() {
 
     let away = cuboid([0.08, 0.08, 0.12], [0.25, 0.0, 0.06]);
     let shift = Isometry3::translation(-0.15, 0.0, 0.0);
-    let params = SkillParams { skill: SkillKind::Grasp, palm_right: Some(shift * right), palm_left: Some(shift * left), transform: t };
-    assert_eq!(mp.plan(&params, &away, None, 0).unwrap_err().code(), "precondition");
+    let params = SkillParams {
+        skill: SkillKind::Grasp,
+        palm_right: Some(shift * right),
+        palm_left: Some(shift * left),
+        transform: t,
+    };
+    assert_eq!(
+        mp.plan(&params, &away, None, 0).unwrap_err().code(),
+        "precondition"
+    );
 }

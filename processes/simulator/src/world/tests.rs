@@ -14,7 +14,13 @@ fn on_table(pose: &Isometry3<f64>, x: f64, y: f64) -> Isometry3<f64> {
 
 fn hold(q: (ArmJoints, ArmJoints), duration_s: f64) -> Vec<JointWaypoint> {
     [0.0, duration_s]
-        .map(|t_s| JointWaypoint { t_s, q_right: q.0, q_left: q.1, step: 0, expect_contact: 0 })
+        .map(|t_s| JointWaypoint {
+            t_s,
+            q_right: q.0,
+            q_left: q.1,
+            step: 0,
+            expect_contact: 0,
+        })
         .to_vec()
 }
 
@@ -26,17 +32,29 @@ fn scene_state_lists_table_and_robot() {
     assert_eq!(s.n_bodies, 16, "table + body box + 2 × (6 capsules + palm)");
     assert_eq!(s.bodies()[0].body_id, SceneState::TABLE_ID);
     assert_eq!(s.bodies()[0].kind, BodyShapeKind::Cuboid as u32);
-    assert!((s.bodies()[0].pose.pos[2] + s.bodies()[0].params[2]).abs() < 1e-12, "table top at z = 0");
+    assert!(
+        (s.bodies()[0].pose.pos[2] + s.bodies()[0].params[2]).abs() < 1e-12,
+        "table top at z = 0"
+    );
     for (i, b) in s.bodies()[1..].iter().enumerate() {
         assert_eq!(b.body_id, 2 + i as u32);
         b.pose.validate("body").unwrap();
     }
-    let capsules = s.bodies().iter().filter(|b| b.kind == BodyShapeKind::Capsule as u32).count();
+    let capsules = s
+        .bodies()
+        .iter()
+        .filter(|b| b.kind == BodyShapeKind::Capsule as u32)
+        .count();
     assert_eq!(capsules, 12);
     // No object yet: the object fields are untouched, so the state does not validate.
     assert!(s.validate().is_err());
     let mut w = w;
-    w.reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &Isometry3::translation(0.4, 0.0, 0.025), 0.0).unwrap();
+    w.reset(
+        &ObjectShape::Cuboid { dims: [0.05; 3] },
+        &Isometry3::translation(0.4, 0.0, 0.025),
+        0.0,
+    )
+    .unwrap();
     w.fill_scene_state(&mut s);
     s.validate().unwrap();
     assert!((s.object_pose.pos[0] - 0.4).abs() < 1e-6);
@@ -45,11 +63,23 @@ fn scene_state_lists_table_and_robot() {
 #[test]
 fn stable_poses_stay_put_when_settled() {
     let mut w = world();
-    for shape in [ObjectShape::Cuboid { dims: [0.05, 0.1, 0.15] }, ObjectShape::Cylinder { radius: 0.03, height: 0.1 }] {
+    for shape in [
+        ObjectShape::Cuboid {
+            dims: [0.05, 0.1, 0.15],
+        },
+        ObjectShape::Cylinder {
+            radius: 0.03,
+            height: 0.1,
+        },
+    ] {
         for sp in stable_poses(&shape) {
             let pose = on_table(&sp.pose, 0.4, 0.1);
             let r = w.reset(&shape, &pose, 1.0).unwrap();
-            assert!(r.moved_m < 1e-3 && r.rotated_rad < 0.01, "{shape:?} from {:?}: {r:?}", sp.pose);
+            assert!(
+                r.moved_m < 1e-3 && r.rotated_rad < 0.01,
+                "{shape:?} from {:?}: {r:?}",
+                sp.pose
+            );
             assert_eq!(w.object_shape(), Some(&shape));
         }
     }
@@ -58,26 +88,51 @@ fn stable_poses_stay_put_when_settled() {
 #[test]
 fn cuboid_balanced_on_an_edge_falls_onto_a_face() {
     let mut w = world();
-    let shape = ObjectShape::Cuboid { dims: [0.05, 0.1, 0.15] };
+    let shape = ObjectShape::Cuboid {
+        dims: [0.05, 0.1, 0.15],
+    };
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 30f64.to_radians());
-    let lowest = shape.hull_vertices().iter().map(|v| (rot * v).z).fold(f64::INFINITY, f64::min);
+    let lowest = shape
+        .hull_vertices()
+        .iter()
+        .map(|v| (rot * v).z)
+        .fold(f64::INFINITY, f64::min);
     let pose = Isometry3::from_parts(Translation3::new(0.4, 0.0, -lowest), rot);
     let r = w.reset(&shape, &pose, 2.0).unwrap();
     let settled = r.settled;
-    let best = [Vector3::x(), Vector3::y(), Vector3::z(), -Vector3::x(), -Vector3::y(), -Vector3::z()]
-        .iter()
-        .map(|n| (settled.rotation * n).angle(&-Vector3::z()))
-        .fold(f64::INFINITY, f64::min);
-    assert!(best < 2f64.to_radians(), "no face down after settling: {best} rad off, {settled:?}");
+    let best = [
+        Vector3::x(),
+        Vector3::y(),
+        Vector3::z(),
+        -Vector3::x(),
+        -Vector3::y(),
+        -Vector3::z(),
+    ]
+    .iter()
+    .map(|n| (settled.rotation * n).angle(&-Vector3::z()))
+    .fold(f64::INFINITY, f64::min);
+    assert!(
+        best < 2f64.to_radians(),
+        "no face down after settling: {best} rad off, {settled:?}"
+    );
     assert!(r.rotated_rad > 0.3, "it should have tipped over: {r:?}");
-    let lowest_after = shape.hull_vertices().iter().map(|v| (settled * v).z).fold(f64::INFINITY, f64::min);
-    assert!(lowest_after.abs() < 2e-3, "rests on the table: {lowest_after}");
+    let lowest_after = shape
+        .hull_vertices()
+        .iter()
+        .map(|v| (settled * v).z)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        lowest_after.abs() < 2e-3,
+        "rests on the table: {lowest_after}"
+    );
 }
 
 #[test]
 fn holding_at_home_leaves_the_object_alone() {
     let mut w = world();
-    let shape = ObjectShape::Cuboid { dims: [0.06, 0.08, 0.05] };
+    let shape = ObjectShape::Cuboid {
+        dims: [0.06, 0.08, 0.05],
+    };
     let start = stable_poses(&shape)[0].pose;
     w.reset(&shape, &on_table(&start, 0.4, 0.0), 0.5).unwrap();
     let home = w.arm_joints();
@@ -85,8 +140,17 @@ fn holding_at_home_leaves_the_object_alone() {
     assert_eq!(report.samples.len(), 125, "0.5 s at dt = 4 ms");
     let (moved, turned) = pose_error(&report.start_pose, &report.final_pose);
     assert!(moved < 1e-3 && turned < 0.01, "{moved} m {turned} rad");
-    assert!(report.samples.iter().all(|s| s.force_right_n.abs() < 1e-6 && s.force_left_n.abs() < 1e-6));
-    assert!(report.max_object_speed_mps < 0.05, "{}", report.max_object_speed_mps);
+    assert!(
+        report
+            .samples
+            .iter()
+            .all(|s| s.force_right_n.abs() < 1e-6 && s.force_left_n.abs() < 1e-6)
+    );
+    assert!(
+        report.max_object_speed_mps < 0.05,
+        "{}",
+        report.max_object_speed_mps
+    );
     let last = report.samples.last().unwrap();
     assert!((last.t_s - 0.5).abs() < 1e-9);
     assert!((last.object_pos[0] - 0.4).abs() < 1e-3);
@@ -114,15 +178,34 @@ fn palm_pressing_on_the_object_reports_a_force() {
             }
         }
     }
-    let low = corners.iter().min_by(|a, b| a.z.total_cmp(&b.z)).copied().unwrap();
+    let low = corners
+        .iter()
+        .min_by(|a, b| a.z.total_cmp(&b.z))
+        .copied()
+        .unwrap();
     assert!(low.z > 0.01, "right palm corner at home is at {low:?}");
     // A column whose top sits 2 mm above that corner, centred under it.
     let height = low.z + 0.002;
-    let shape = ObjectShape::Cuboid { dims: [0.04, 0.04, height] };
-    w.reset(&shape, &Isometry3::translation(low.x, low.y, height / 2.0), 0.0).unwrap();
+    let shape = ObjectShape::Cuboid {
+        dims: [0.04, 0.04, height],
+    };
+    w.reset(
+        &shape,
+        &Isometry3::translation(low.x, low.y, height / 2.0),
+        0.0,
+    )
+    .unwrap();
     let report = w.execute(&hold((qr, ql), 0.3), 0.0).unwrap();
-    let max_right = report.samples.iter().map(|s| s.force_right_n).fold(0.0, f64::max);
-    let max_left = report.samples.iter().map(|s| s.force_left_n).fold(0.0, f64::max);
+    let max_right = report
+        .samples
+        .iter()
+        .map(|s| s.force_right_n)
+        .fold(0.0, f64::max);
+    let max_left = report
+        .samples
+        .iter()
+        .map(|s| s.force_left_n)
+        .fold(0.0, f64::max);
     assert!(max_right > 0.05, "right palm force {max_right} N");
     assert!(max_left < 1e-6, "left palm force {max_left} N");
 }
@@ -130,14 +213,31 @@ fn palm_pressing_on_the_object_reports_a_force() {
 #[test]
 fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
     let mut w = world();
-    w.reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &Isometry3::translation(0.45, 0.0, 0.025), 0.2).unwrap();
+    w.reset(
+        &ObjectShape::Cuboid { dims: [0.05; 3] },
+        &Isometry3::translation(0.45, 0.0, 0.025),
+        0.2,
+    )
+    .unwrap();
     let (mut qr, ql) = w.arm_joints();
     qr[0] += 0.3; // swing the right arm outwards (away from the object at y = 0)
     let mut qr_end = qr;
     qr_end[0] += 0.2;
     let traj = vec![
-        JointWaypoint { t_s: 0.0, q_right: qr, q_left: ql, step: 0, expect_contact: 0 },
-        JointWaypoint { t_s: 0.2, q_right: qr_end, q_left: ql, step: 1, expect_contact: 1 },
+        JointWaypoint {
+            t_s: 0.0,
+            q_right: qr,
+            q_left: ql,
+            step: 0,
+            expect_contact: 0,
+        },
+        JointWaypoint {
+            t_s: 0.2,
+            q_right: qr_end,
+            q_left: ql,
+            step: 1,
+            expect_contact: 1,
+        },
     ];
     let r = w.execute(&traj, 0.1).unwrap();
     assert_eq!(w.arm_joints(), (qr_end, ql));
@@ -151,7 +251,10 @@ fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
     let model = w.robot_model();
     let palm = model.palm_link(Arm::Right);
     let expected = model.link_poses(&qr_end, &ql)[palm] * model.links()[palm].collisions[0].origin;
-    let found = s.bodies().iter().any(|b| pose_error(&b.pose.to_isometry(), &expected).0 < 1e-9);
+    let found = s
+        .bodies()
+        .iter()
+        .any(|b| pose_error(&b.pose.to_isometry(), &expected).0 < 1e-9);
     assert!(found, "the right palm box is reported at its final pose");
 }
 
@@ -159,26 +262,62 @@ fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
 fn bad_requests_are_errors_not_panics() {
     let mut w = world();
     let home = w.arm_joints();
-    assert!(matches!(w.execute(&hold(home, 0.1), 0.0), Err(SimError::NoObject)));
-    w.reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &Isometry3::translation(0.4, 0.0, 0.025), 0.0).unwrap();
-    assert!(matches!(w.execute(&[], 0.0), Err(SimError::EmptyTrajectory)));
+    assert!(matches!(
+        w.execute(&hold(home, 0.1), 0.0),
+        Err(SimError::NoObject)
+    ));
+    w.reset(
+        &ObjectShape::Cuboid { dims: [0.05; 3] },
+        &Isometry3::translation(0.4, 0.0, 0.025),
+        0.0,
+    )
+    .unwrap();
+    assert!(matches!(
+        w.execute(&[], 0.0),
+        Err(SimError::EmptyTrajectory)
+    ));
     let mut nan = hold(home, 0.1);
     nan[1].q_right[3] = f64::NAN;
     let e = w.execute(&nan, 0.0).unwrap_err();
     assert!(matches!(e, SimError::NonFiniteWaypoint { index: 1 }), "{e}");
     let mut back = hold(home, 0.1);
     back[1].t_s = -1.0;
-    assert!(matches!(w.execute(&back, 0.0), Err(SimError::NonIncreasingTime { .. })));
-    assert!(matches!(w.execute(&hold(home, 0.1), f64::NAN), Err(SimError::BadDuration { .. })));
-    assert!(matches!(w.execute(&hold(home, 0.1), -1.0), Err(SimError::BadDuration { .. })));
+    assert!(matches!(
+        w.execute(&back, 0.0),
+        Err(SimError::NonIncreasingTime { .. })
+    ));
+    assert!(matches!(
+        w.execute(&hold(home, 0.1), f64::NAN),
+        Err(SimError::BadDuration { .. })
+    ));
+    assert!(matches!(
+        w.execute(&hold(home, 0.1), -1.0),
+        Err(SimError::BadDuration { .. })
+    ));
 
     let mut p = Isometry3::translation(0.4, 0.0, 0.1);
     p.translation.vector.y = f64::NAN;
-    let e = w.reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &p, 0.0).unwrap_err();
+    let e = w
+        .reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &p, 0.0)
+        .unwrap_err();
     assert!(matches!(e, SimError::NonFinite { .. }), "{e}");
-    let e = w.reset(&ObjectShape::Cuboid { dims: [0.05, 0.0, 0.1] }, &Isometry3::identity(), 0.0).unwrap_err();
+    let e = w
+        .reset(
+            &ObjectShape::Cuboid {
+                dims: [0.05, 0.0, 0.1],
+            },
+            &Isometry3::identity(),
+            0.0,
+        )
+        .unwrap_err();
     assert!(matches!(e, SimError::InvalidShape { .. }), "{e}");
-    let e = w.reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &Isometry3::identity(), 1e6).unwrap_err();
+    let e = w
+        .reset(
+            &ObjectShape::Cuboid { dims: [0.05; 3] },
+            &Isometry3::identity(),
+            1e6,
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("settle"), "{e}");
     for e in [e, SimError::EmptyTrajectory] {
         assert!(!e.to_string().contains('\n'));
@@ -190,14 +329,33 @@ fn bad_requests_are_errors_not_panics() {
 #[test]
 fn reset_replaces_the_object() {
     let mut w = world();
-    w.reset(&ObjectShape::Cuboid { dims: [0.05; 3] }, &Isometry3::translation(0.4, 0.0, 0.025), 0.1).unwrap();
-    let cyl = ObjectShape::Cylinder { radius: 0.03, height: 0.08 };
-    w.reset(&cyl, &Isometry3::translation(0.3, 0.2, 0.04), 0.1).unwrap();
+    w.reset(
+        &ObjectShape::Cuboid { dims: [0.05; 3] },
+        &Isometry3::translation(0.4, 0.0, 0.025),
+        0.1,
+    )
+    .unwrap();
+    let cyl = ObjectShape::Cylinder {
+        radius: 0.03,
+        height: 0.08,
+    };
+    w.reset(&cyl, &Isometry3::translation(0.3, 0.2, 0.04), 0.1)
+        .unwrap();
     assert_eq!(w.object_shape(), Some(&cyl));
     let p = w.object_pose().unwrap();
-    assert!((p.translation.vector - Vector3::new(0.3, 0.2, 0.04)).norm() < 1e-3, "{p:?}");
+    assert!(
+        (p.translation.vector - Vector3::new(0.3, 0.2, 0.04)).norm() < 1e-3,
+        "{p:?}"
+    );
     // Only one dynamic body remains.
-    assert_eq!(w.physics.bodies.iter().filter(|(_, b)| b.is_dynamic()).count(), 1);
+    assert_eq!(
+        w.physics
+            .bodies
+            .iter()
+            .filter(|(_, b)| b.is_dynamic())
+            .count(),
+        1
+    );
 }
 
 #[test]
@@ -211,8 +369,14 @@ fn falling_object_lands_on_the_table() {
             [0.0, 0.0, 0.04],
         ],
     };
-    let r = w.reset(&shape, &Isometry3::translation(0.4, -0.1, 0.1), 1.0).unwrap();
-    let lowest = shape.hull_vertices().iter().map(|v| (r.settled * v).z).fold(f64::INFINITY, f64::min);
+    let r = w
+        .reset(&shape, &Isometry3::translation(0.4, -0.1, 0.1), 1.0)
+        .unwrap();
+    let lowest = shape
+        .hull_vertices()
+        .iter()
+        .map(|v| (r.settled * v).z)
+        .fold(f64::INFINITY, f64::min);
     assert!(lowest.abs() < 2e-3, "lowest vertex at {lowest}");
     assert!(r.moved_m > 0.05);
 }
@@ -227,8 +391,14 @@ fn regression_cylinders_at_rest_do_not_roll() {
         for height in [0.03, 0.15] {
             let shape = ObjectShape::Cylinder { radius, height };
             for sp in stable_poses(&shape) {
-                let r = w.reset(&shape, &on_table(&sp.pose, 0.4, -0.1), 2.0).unwrap();
-                assert!(r.moved_m < 1e-3 && r.rotated_rad < 0.01, "r = {radius}, h = {height}, {:?}: {r:?}", sp.pose);
+                let r = w
+                    .reset(&shape, &on_table(&sp.pose, 0.4, -0.1), 2.0)
+                    .unwrap();
+                assert!(
+                    r.moved_m < 1e-3 && r.rotated_rad < 0.01,
+                    "r = {radius}, h = {height}, {:?}: {r:?}",
+                    sp.pose
+                );
             }
         }
     }

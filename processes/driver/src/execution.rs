@@ -1,0 +1,117 @@
+//! Judging a physics execution against the plan: the executed object transform vs the intended
+//! subgoal, whether the object ended on the intended face, whether sticking contact held in each
+//! step (active palms' normal force above the threshold), and whether the object stayed sane.
+
+use nalgebra::{Isometry3, Vector3};
+use shared_types::messages::{ContactSample, SkillKind};
+
+/// Tolerances of the judgement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Palm–object normal force above which contact counts as held (N).
+    pub contact_force_n: f64,
+    /// Fraction of a step's contact samples that must hold the force.
+    pub contact_fraction: f64,
+    /// Largest angle between the intended and the executed down-facing direction (rad).
+    pub face_angle_rad: f64,
+    /// Object speed above which the execution counts as blown up (m/s).
+    pub max_speed_mps: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances { contact_force_n: 1.0, contact_fraction: 0.8, face_angle_rad: 15f64.to_radians(), max_speed_mps: 3.0 }
+    }
+}
+
+/// Contact through one skill step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepContact {
+    /// Step index.
+    pub step: u32,
+    /// Samples where contact was expected.
+    pub samples: usize,
+    /// Fraction of them where every active palm pressed with at least the threshold force.
+    pub held_fraction: f64,
+    /// Whether contact held.
+    pub held: bool,
+}
+
+/// The verdict on one execution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExecutionOutcome {
+    /// Executed object transform (final · start⁻¹).
+    pub achieved: Isometry3<f64>,
+    /// Distance between the executed and intended final object positions (m).
+    pub pos_error_m: f64,
+    /// Angle between the executed and intended final orientations (rad).
+    pub ori_error_rad: f64,
+    /// Whether the object rests on the intended face.
+    pub on_intended_face: bool,
+    /// Contact per step.
+    pub steps: Vec<StepContact>,
+    /// Whether sticking contact held in every step.
+    pub sticking: bool,
+    /// Largest object speed (m/s).
+    pub max_speed_mps: f64,
+    /// Whether the object stayed sane (no flying off, no tunnelling below the table).
+    pub sane: bool,
+}
+
+fn active(skill: SkillKind) -> (bool, bool) {
+    match skill {
+        SkillKind::PullRight | SkillKind::PushRight => (true, false),
+        SkillKind::PullLeft | SkillKind::PushLeft => (false, true),
+        SkillKind::Grasp => (true, true),
+    }
+}
+
+/// Judges an execution that started with the object at `start` and should have applied the
+/// world-frame `intended` transform; `skills[k]` is the skill of step `k`.
+pub fn judge(
+    start: &Isometry3<f64>,
+    end: &Isometry3<f64>,
+    samples: &[ContactSample],
+    max_speed_mps: f64,
+    intended: &Isometry3<f64>,
+    skills: &[SkillKind],
+    tol: &Tolerances,
+) -> ExecutionOutcome {
+    let goal = intended * start;
+    let pos_error_m = (end.translation.vector - goal.translation.vector).norm();
+    let ori_error_rad = end.rotation.angle_to(&goal.rotation);
+    let down_achieved = end.rotation.inverse() * -Vector3::z();
+    let down_intended = goal.rotation.inverse() * -Vector3::z();
+    let on_intended_face = down_achieved.angle(&down_intended) < tol.face_angle_rad;
+    let mut steps: Vec<StepContact> = Vec::new();
+    for (k, skill) in skills.iter().enumerate() {
+        let (r, l) = active(*skill);
+        let expected: Vec<&ContactSample> =
+            samples.iter().filter(|s| s.step == k as u32 && s.expect_contact == 1).collect();
+        let ok = expected
+            .iter()
+            .filter(|s| (!r || s.force_right_n >= tol.contact_force_n) && (!l || s.force_left_n >= tol.contact_force_n))
+            .count();
+        let held_fraction = if expected.is_empty() { 0.0 } else { ok as f64 / expected.len() as f64 };
+        steps.push(StepContact {
+            step: k as u32,
+            samples: expected.len(),
+            held_fraction,
+            held: !expected.is_empty() && held_fraction >= tol.contact_fraction,
+        });
+    }
+    let below_table = samples.iter().any(|s| s.object_pos[2] < -0.005) || end.translation.z < -0.005;
+    ExecutionOutcome {
+        achieved: end * start.inverse(),
+        pos_error_m,
+        ori_error_rad,
+        on_intended_face,
+        sticking: steps.iter().all(|s| s.held),
+        steps,
+        max_speed_mps,
+        sane: max_speed_mps <= tol.max_speed_mps && !below_table,
+    }
+}
+
+#[cfg(test)]
+mod tests;

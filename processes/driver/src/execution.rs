@@ -8,8 +8,11 @@ use shared_types::messages::{ContactSample, SkillKind};
 /// Tolerances of the judgement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerances {
-    /// Palm–object normal force above which contact counts as held (N).
+    /// Palm–object normal force above which a pull or grasp contact counts as held (N).
     pub contact_force_n: f64,
+    /// Normal force above which a push contact counts as held (N): a push presses only against
+    /// the object's friction on the table (about 0.06 N for 30 g), so this only asks for touch.
+    pub push_contact_force_n: f64,
     /// Fraction of a step's contact samples that must hold the force.
     pub contact_fraction: f64,
     /// Largest angle between the intended and the executed down-facing direction (rad).
@@ -20,7 +23,7 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { contact_force_n: 1.0, contact_fraction: 0.8, face_angle_rad: 15f64.to_radians(), max_speed_mps: 3.0 }
+        Tolerances { contact_force_n: 1.0, push_contact_force_n: 0.005, contact_fraction: 0.8, face_angle_rad: 15f64.to_radians(), max_speed_mps: 3.0 }
     }
 }
 
@@ -86,11 +89,15 @@ pub fn judge(
     let mut steps: Vec<StepContact> = Vec::new();
     for (k, skill) in skills.iter().enumerate() {
         let (r, l) = active(*skill);
+        let threshold = match skill {
+            SkillKind::PushRight | SkillKind::PushLeft => tol.push_contact_force_n,
+            _ => tol.contact_force_n,
+        };
         let expected: Vec<&ContactSample> =
             samples.iter().filter(|s| s.step == k as u32 && s.expect_contact == 1).collect();
         let ok = expected
             .iter()
-            .filter(|s| (!r || s.force_right_n >= tol.contact_force_n) && (!l || s.force_left_n >= tol.contact_force_n))
+            .filter(|s| (!r || s.force_right_n >= threshold) && (!l || s.force_left_n >= threshold))
             .count();
         let held_fraction = if expected.is_empty() { 0.0 } else { ok as f64 / expected.len() as f64 };
         steps.push(StepContact {

@@ -65,6 +65,7 @@ fn planned_push_reaches_its_subgoal() {
     let out = run([0.06, 0.06, 0.1], c, SkillParams { skill: SkillKind::PushRight, palm_right: Some(p), palm_left: None, transform: t });
     assert!(out.sane);
     assert!(out.pos_error_m < 0.005 && out.ori_error_rad < 3f64.to_radians(), "{out:?}");
+    assert!(out.sticking && out.on_intended_face, "{out:?}");
 }
 
 #[test]

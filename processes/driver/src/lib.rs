@@ -2,6 +2,7 @@
 //! benchmarks, and (later) data generation, planning problems and evaluation.
 #![warn(missing_docs)]
 
+pub mod datagen;
 pub mod execution;
 pub mod latency;
 pub mod pipeline;

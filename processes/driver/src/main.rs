@@ -38,6 +38,8 @@ enum Command {
     /// Camera tools.
     #[command(subcommand)]
     Camera(CameraCommand),
+    /// Generate a training dataset of successful skill executions (rejection sampling).
+    Datagen(driver::datagen::DatagenArgs),
     /// Robot kinematics.
     #[command(subcommand)]
     Robot(RobotCommand),
@@ -394,6 +396,7 @@ fn run_with_config(
             Ok(())
         }
         Command::Robot(cmd) => robot_command(cmd, config),
+        Command::Datagen(args) => driver::datagen::run(&args, config),
         Command::Status => {
             let processes = ["simulator", "camera", "planner", "sampler", "registration"];
             let (alive, cleaned) = scan_nodes::<ipc::Service>(&format!("{}/", names.prefix()));

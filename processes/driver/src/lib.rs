@@ -6,5 +6,6 @@ pub mod datagen;
 pub mod execution;
 pub mod latency;
 pub mod pipeline;
+pub mod robot_bench;
 pub mod shape_args;
 pub mod world_client;

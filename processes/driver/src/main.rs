@@ -7,7 +7,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use driver::latency::{self, Mode};
-use driver::pipeline::{self, ensure_running};
+use driver::pipeline::ensure_running;
 use driver::shape_args::ShapeArgs;
 use driver::world_client::WorldClient;
 use iceoryx2::prelude::ipc;
@@ -140,6 +140,18 @@ enum BenchCommand {
             default_value = "iox-wait,iox-spin,uds"
         )]
         modes: Vec<Mode>,
+        /// Write the results as JSON here too.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// Kinematics, IK, collision, skill feasibility and physics timings (with success rates).
+    Robot {
+        /// IK targets (FK of random configurations within the limits).
+        #[arg(long, default_value_t = 10_000)]
+        targets: usize,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// Write the results as JSON here too.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
@@ -419,11 +431,27 @@ fn run_with_config(
         Command::Cleanup => {
             let (_, cleaned) = scan_nodes::<ipc::Service>("");
             println!("removed stale resources of {cleaned} dead node(s)");
-            let _ = pipeline::bin_dir();
+            Ok(())
+        }
+        Command::Bench(BenchCommand::Robot { targets, seed, out }) => {
+            if targets == 0 {
+                return Err(input("--targets must be at least 1"));
+            }
+            let rows = driver::robot_bench::run(config, targets, seed)?;
+            driver::robot_bench::print(&rows);
+            if let Some(out) = out {
+                std::fs::write(
+                    &out,
+                    serde_json::to_string_pretty(
+                        &json!({"targets": targets, "seed": seed, "rows": rows}),
+                    )?,
+                )
+                .with_context(|| format!("writing {}", out.display()))?;
+            }
             Ok(())
         }
         Command::Bench(_) => Err(anyhow::anyhow!(
-            "benchmarks run without a pipeline configuration"
+            "latency benchmarks run without a pipeline configuration"
         )),
     }
 }

@@ -1,0 +1,179 @@
+//! `rpo bench robot`: timings of the robot and skill stack, with success rates, as a table.
+//! FK, Jacobian, IK from random and from near seeds on reachable targets (FK of random
+//! configurations), one collision check, one skill feasibility check and one physics execution.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use planner::collision::{CollisionChecker, Environment, PalmContact};
+use planner::robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use shared_types::ObjectShape;
+use shared_types::config::Config;
+use shared_types::messages::SkillKind;
+use simulator::SimWorld;
+
+/// One row of the table.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// What was timed.
+    pub name: String,
+    /// Repetitions.
+    pub count: usize,
+    /// Mean time per repetition (µs).
+    pub mean_us: f64,
+    /// Success rate, where it applies.
+    pub success: Option<f64>,
+}
+
+fn time<F: FnMut(usize) -> bool>(name: &str, count: usize, mut f: F) -> Row {
+    let start = Instant::now();
+    let mut ok = 0usize;
+    for i in 0..count {
+        if f(i) {
+            ok += 1;
+        }
+    }
+    let mean_us = start.elapsed().as_secs_f64() * 1e6 / count as f64;
+    Row {
+        name: name.into(),
+        count,
+        mean_us,
+        success: Some(ok as f64 / count as f64),
+    }
+}
+
+fn palm(x: [f64; 3], y: [f64; 3], z: [f64; 3], pos: [f64; 3]) -> Isometry3<f64> {
+    let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
+    Isometry3::from_parts(
+        Translation3::new(pos[0], pos[1], pos[2]),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
+    )
+}
+
+/// Runs every benchmark; `n` is the number of IK targets.
+pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
+    let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
+    let chain = model.arm(Arm::Right);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (lo, hi) = (chain.lower(), chain.upper());
+    let random_q = |rng: &mut ChaCha8Rng| Joints::from_fn(|k, _| rng.random_range(lo[k]..hi[k]));
+    let qs: Vec<Joints> = (0..n).map(|_| random_q(&mut rng)).collect();
+    let targets: Vec<Isometry3<f64>> = qs.iter().map(|q| chain.fk(q)).collect();
+    let mut rows = Vec::new();
+
+    let mut sink = 0.0;
+    let mut fk = time("FK (palm tip)", n * 10, |i| {
+        sink += chain.fk(&qs[i % n]).translation.x;
+        true
+    });
+    fk.success = None;
+    rows.push(fk);
+    let mut jac = time("FK + Jacobian 6x7", n * 10, |i| {
+        sink += chain.fk_jacobian(&qs[i % n]).1[(0, 0)];
+        true
+    });
+    jac.success = None;
+    rows.push(jac);
+
+    let solver = IkSolver::new(chain, IkOptions::default());
+    let seeds: Vec<Joints> = (0..n).map(|_| random_q(&mut rng)).collect();
+    let mut ik_rng = ChaCha8Rng::seed_from_u64(seed ^ 1);
+    rows.push(time("IK, random seed (reachable targets)", n, |i| {
+        solver
+            .solve(&targets[i], &seeds[i], None, &mut ik_rng)
+            .is_ok()
+    }));
+    let near: Vec<Joints> = qs
+        .iter()
+        .map(|q| q + Joints::from_fn(|_, _| rng.random_range(-0.05..0.05)))
+        .collect();
+    rows.push(time("IK, near seed (±0.05 rad)", n, |i| {
+        solver
+            .solve(&targets[i], &near[i], None, &mut ik_rng)
+            .is_ok()
+    }));
+
+    let checker = CollisionChecker::new(&model, 0.003);
+    let t = &config.table;
+    let env = Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m).with_object(
+        planner::collision::box_object(Vector3::new(0.04, 0.03, 0.025)),
+        Isometry3::translation(0.4, -0.15, 0.025),
+    );
+    let left = Joints::from_column_slice(&config.robot.home_left);
+    let mut free = time("collision check (both arms, table, object)", n, |i| {
+        checker
+            .check(&qs[i], &left, &env, PalmContact::default())
+            .is_ok()
+    });
+    free.name += " [success = collision-free]";
+    rows.push(free);
+
+    let home = (Joints::from_column_slice(&config.robot.home_right), left);
+    let mp = MotionPlanner::new(
+        model.clone(),
+        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
+        home,
+        SkillOptions::default(),
+    );
+    let shape = ObjectShape::Cuboid {
+        dims: [0.08, 0.06, 0.05],
+    };
+    let start = Isometry3::translation(0.4, -0.15, 0.025);
+    let object = ObjectGeometry::from_shape(&shape, start)
+        .ok_or_else(|| anyhow::anyhow!("bad benchmark object"))?;
+    let p = palm(
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        [0.4, -0.15, 0.05],
+    );
+    let tr = Translation3::new(0.33, -0.1, 0.025)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)
+        * Translation3::new(-0.4, 0.15, -0.025);
+    let params = SkillParams {
+        skill: SkillKind::PullRight,
+        palm_right: Some(p),
+        palm_left: None,
+        transform: tr,
+    };
+    let reps = (n / 100).max(10);
+    rows.push(time(
+        "pull: full feasibility check + trajectory",
+        reps,
+        |_| mp.plan(&params, &object, None, 0).is_ok(),
+    ));
+    let plan = mp
+        .plan(&params, &object, None, 0)
+        .map_err(|e| anyhow::anyhow!("benchmark pull infeasible: {e}"))?;
+    let mut world = SimWorld::new(config)?;
+    let duration = plan.waypoints.last().map(|w| w.t_s).unwrap_or(0.0);
+    let mut exec = time(
+        &format!("pull: physics execution ({duration:.1} s simulated)"),
+        10,
+        |_| world.reset(&shape, &start, 0.0).is_ok() && world.execute(&plan.waypoints, 0.5).is_ok(),
+    );
+    exec.name += "";
+    rows.push(exec);
+    if sink.is_nan() {
+        eprintln!("(ignore) {sink}");
+    }
+    Ok(rows)
+}
+
+/// Prints the rows as a table.
+pub fn print(rows: &[Row]) {
+    println!("| benchmark | n | mean µs | success |");
+    println!("|---|---:|---:|---:|");
+    for r in rows {
+        let s = r
+            .success
+            .map(|s| format!("{:.2} %", s * 100.0))
+            .unwrap_or_else(|| "-".into());
+        println!("| {} | {} | {:.3} | {} |", r.name, r.count, r.mean_us, s);
+    }
+}

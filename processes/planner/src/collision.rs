@@ -123,6 +123,20 @@ fn to_shape(s: &LinkShape) -> SharedShape {
     }
 }
 
+/// A bounding sphere in a shape's frame.
+struct Sphere {
+    center: nalgebra::Point3<f64>,
+    radius: f64,
+}
+
+fn sphere_of(shape: &SharedShape) -> Sphere {
+    let s = shape.compute_local_bounding_sphere();
+    Sphere {
+        center: nalgebra::Point3::from(shared_types::convert::glam_to_vec(s.center)),
+        radius: s.radius as f64,
+    }
+}
+
 /// First links of each arm, next to the body, skipped in arm–body checks (they always touch it).
 const BODY_ADJACENT_LINKS: usize = 3;
 
@@ -171,18 +185,21 @@ impl CollisionChecker {
         b: &SharedShape,
         pb: &Isometry3<f64>,
     ) -> bool {
+        self.near_s(a, &sphere_of(a), pa, b, &sphere_of(b), pb)
+    }
+
+    /// Like `near`, with the bounding spheres already known.
+    fn near_s(
+        &self,
+        a: &SharedShape,
+        sa: &Sphere,
+        pa: &Isometry3<f64>,
+        b: &SharedShape,
+        sb: &Sphere,
+        pb: &Isometry3<f64>,
+    ) -> bool {
         // Cheap reject on bounding spheres first.
-        let ra = a.compute_local_bounding_sphere().radius;
-        let rb = b.compute_local_bounding_sphere().radius;
-        let ca = pa
-            * nalgebra::Point3::from(shared_types::convert::glam_to_vec(
-                a.compute_local_bounding_sphere().center,
-            ));
-        let cb = pb
-            * nalgebra::Point3::from(shared_types::convert::glam_to_vec(
-                b.compute_local_bounding_sphere().center,
-            ));
-        if (ca - cb).norm() > (ra + rb + self.margin) as f64 {
+        if (pa * sa.center - pb * sb.center).norm() > sa.radius + sb.radius + self.margin as f64 {
             return false;
         }
         parry3d::query::distance(&iso_to_pose(pa), a.as_ref(), &iso_to_pose(pb), b.as_ref())
@@ -207,6 +224,8 @@ impl CollisionChecker {
         env: &Environment,
         contact: PalmContact,
     ) -> Result<(), Collision> {
+        let table_sphere = sphere_of(&env.table.0);
+        let object_sphere = env.object.as_ref().map(|(shape, _)| sphere_of(shape));
         let right = self.posed(Arm::Right, q_right);
         let left = self.posed(Arm::Left, q_left);
         for (arm, links, palm_ok) in [
@@ -220,11 +239,27 @@ impl CollisionChecker {
                     obstacle,
                     other_link: None,
                 };
-                if self.near(&c.shape, pose, &env.table.0, &env.table.1) {
+                if self.near_s(
+                    &c.shape,
+                    &sphere_of(&c.shape),
+                    pose,
+                    &env.table.0,
+                    &table_sphere,
+                    &env.table.1,
+                ) {
                     return Err(hit(Obstacle::Table));
                 }
                 if let Some((shape, opose)) = &env.object {
-                    if !(c.is_palm && palm_ok) && self.near(&c.shape, pose, shape, opose) {
+                    if !(c.is_palm && palm_ok)
+                        && self.near_s(
+                            &c.shape,
+                            &sphere_of(&c.shape),
+                            pose,
+                            shape,
+                            object_sphere.as_ref().unwrap_or(&sphere_of(shape)),
+                            opose,
+                        )
+                    {
                         return Err(hit(Obstacle::Object));
                     }
                 }

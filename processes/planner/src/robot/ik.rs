@@ -151,6 +151,9 @@ impl<'a> IkSolver<'a> {
         let o = &self.options;
         let lambda2 = o.damping * o.damping;
         let mut last = (f64::INFINITY, f64::INFINITY);
+        // Give up on an attempt that stops making progress, so a restart comes sooner.
+        let mut best = f64::INFINITY;
+        let mut stalled = 0;
         for _ in 0..o.max_iterations {
             let (tip, jac) = self.chain.fk_jacobian(&q);
             let mut e = pose_error(target, &tip);
@@ -163,6 +166,16 @@ impl<'a> IkSolver<'a> {
                     rot_err_rad: er,
                     attempts: 0,
                 });
+            }
+            let score = ep + 0.1 * er;
+            if score < best * 0.99 {
+                best = score;
+                stalled = 0;
+            } else {
+                stalled += 1;
+                if stalled > 12 {
+                    break;
+                }
             }
             // Keep each linearised step small where the error is large.
             if ep > 0.1 {

@@ -3,7 +3,8 @@
 # processes), then runs unit and integration tests with cargo-nextest (cargo test if absent).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --workspace --bins
+# --tests too: the same feature set as the test build, so nextest reuses these artifacts.
+cargo build --workspace --bins --tests
 if cargo nextest --version >/dev/null 2>&1; then
   cargo nextest run --workspace --no-fail-fast "$@"
 else

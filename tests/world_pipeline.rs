@@ -9,6 +9,7 @@ use iceoryx2::prelude::ipc;
 use nalgebra::Point3;
 use shared_types::config::Config;
 use shared_types::ipc::create_node;
+use shared_types::messages::JointWaypoint;
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
 
@@ -104,6 +105,28 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
             quat_xyzw: [0.0, 0.0, 0.0, 1.0],
         };
         assert!(client.reset_and_capture(&shape, &pose, 0.2).is_ok());
+
+        // Execute a trajectory over iceoryx2: arms hold at home for 0.4 s; the resting box stays.
+        let hold: Vec<JointWaypoint> = [0.0, 0.4]
+            .iter()
+            .map(|&t_s| JointWaypoint {
+                t_s,
+                q_right: config.robot.home_right,
+                q_left: config.robot.home_left,
+                ..Default::default()
+            })
+            .collect();
+        let executed = client.execute(&hold, None, 0.1).unwrap();
+        assert!(executed.samples.len() >= 100, "one contact sample per physics step");
+        assert!((executed.end.translation.vector - executed.start.translation.vector).norm() < 1e-3);
+        assert!(executed.samples.iter().all(|s| s.force_right_n < 1e-3 && s.force_left_n < 1e-3));
+        // A malformed trajectory (times not increasing) is refused with its reason.
+        let mut bad = hold.clone();
+        bad[1].t_s = 0.0;
+        match client.execute(&bad, None, 0.1) {
+            Err(WorldError::Simulator(reason)) => assert!(reason.contains("increase"), "{reason}"),
+            other => panic!("expected a rejection, got {other:?}"),
+        }
     }
     assert_eq!(
         sim.terminate(),

@@ -8,7 +8,8 @@ use iceoryx2::prelude::Service;
 use nalgebra::Isometry3;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    CloudHeader, MsgHeader, Point3f, ResetRequest, ResetResult, ShapeDesc, Status,
+    CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, MsgHeader, Point3f,
+    ResetRequest, ResetResult, ShapeDesc, Status,
 };
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
@@ -52,11 +53,26 @@ pub struct Captured {
     pub end_to_end_ns: u64,
 }
 
+/// The simulator's report of an execution.
+#[derive(Debug, Clone)]
+pub struct Executed {
+    /// Object pose at the start.
+    pub start: Isometry3<f64>,
+    /// Object pose at the end (after settling).
+    pub end: Isometry3<f64>,
+    /// Palm–object contact and object position per physics step.
+    pub samples: Vec<ContactSample>,
+    /// Largest object speed (m/s).
+    pub max_object_speed_mps: f64,
+}
+
 /// Ports to the simulator and camera.
 pub struct WorldClient<S: Service> {
     reset_tx: Outbox<S, ResetRequest, ()>,
     reset_rx: Inbox<S, ResetResult, ()>,
     cloud_rx: Inbox<S, [Point3f], CloudHeader>,
+    exec_tx: Outbox<S, [JointWaypoint], ExecuteHeader>,
+    exec_rx: Inbox<S, [ContactSample], ExecuteResultHeader>,
     timeout: Duration,
     seq: u64,
     trace_base: u64,
@@ -74,6 +90,8 @@ impl<S: Service> WorldClient<S> {
             cloud_rx: Inbox::slice(node, &names.cloud(), &limits)?,
             reset_rx: Inbox::fixed(node, &names.reset_result(), &limits)?,
             reset_tx: Outbox::fixed(node, &names.reset_request(), &limits)?,
+            exec_rx: Inbox::slice(node, &names.execute_result(), &limits)?,
+            exec_tx: Outbox::slice(node, &names.execute_request(), &limits, 1024)?,
             timeout: config.request_timeout(),
             seq: 0,
             trace_base: ((std::process::id() as u64) << 32) ^ shared_types::clock::monotonic_ns(),
@@ -135,6 +153,55 @@ impl<S: Service> WorldClient<S> {
             full: points[n..].to_vec(),
             render_ns: hdr.render_ns,
             end_to_end_ns,
+        })
+    }
+
+    /// Executes a two-arm joint trajectory on the current scene (or after resetting the object to
+    /// `reset_to`), settles for `settle_after_s`, and returns the simulator's report.
+    pub fn execute(
+        &mut self,
+        waypoints: &[JointWaypoint],
+        reset_to: Option<&Pose7>,
+        settle_after_s: f64,
+    ) -> Result<Executed, WorldError> {
+        self.seq += 1;
+        let header = ExecuteHeader {
+            header: MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq),
+            n_waypoints: waypoints.len() as u32,
+            reset_object: reset_to.is_some() as u32,
+            object_pose: reset_to.copied().unwrap_or_default(),
+            settle_after_s,
+        };
+        self.exec_tx.send_slice(header, |h| h.header.stamp(), waypoints)?;
+        // The execution takes as long as the physics does: allow the trajectory's duration on top.
+        let duration = waypoints.last().map(|w| w.t_s).unwrap_or(0.0) + settle_after_s;
+        let timeout = self.timeout + Duration::from_secs_f64(duration.clamp(0.0, 3600.0));
+        let (result, samples) = self.exec_rx.wait_for(timeout, |s| {
+            let h = s.user_header();
+            (h.header.trace_id == header.header.trace_id && h.header.seq == header.header.seq)
+                .then(|| (*h, s.payload().to_vec()))
+        })?;
+        match Status::from_code(result.status) {
+            Some(Status::Ok) => {}
+            Some(_) => return Err(WorldError::Simulator(result.reason.as_str().to_string())),
+            None => {
+                return Err(WorldError::Invalid { from: "simulator", detail: format!("status code {}", result.status) });
+            }
+        }
+        let invalid = |e: shared_types::validate::MessageError| WorldError::Invalid { from: "simulator", detail: e.to_string() };
+        result.start_pose.validate("execute.start_pose").map_err(invalid)?;
+        result.final_pose.validate("execute.final_pose").map_err(invalid)?;
+        if samples.len() != result.n_samples as usize {
+            return Err(WorldError::Invalid {
+                from: "simulator",
+                detail: format!("{} contact samples, header says {}", samples.len(), result.n_samples),
+            });
+        }
+        Ok(Executed {
+            start: result.start_pose.to_isometry(),
+            end: result.final_pose.to_isometry(),
+            samples,
+            max_object_speed_mps: result.max_object_speed_mps,
         })
     }
 }

@@ -23,7 +23,13 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { contact_force_n: 1.0, push_contact_force_n: 0.005, contact_fraction: 0.8, face_angle_rad: 15f64.to_radians(), max_speed_mps: 3.0 }
+        Tolerances {
+            contact_force_n: 1.0,
+            push_contact_force_n: 0.005,
+            contact_fraction: 0.8,
+            face_angle_rad: 15f64.to_radians(),
+            max_speed_mps: 3.0,
+        }
     }
 }
 
@@ -93,13 +99,19 @@ pub fn judge(
             SkillKind::PushRight | SkillKind::PushLeft => tol.push_contact_force_n,
             _ => tol.contact_force_n,
         };
-        let expected: Vec<&ContactSample> =
-            samples.iter().filter(|s| s.step == k as u32 && s.expect_contact == 1).collect();
+        let expected: Vec<&ContactSample> = samples
+            .iter()
+            .filter(|s| s.step == k as u32 && s.expect_contact == 1)
+            .collect();
         let ok = expected
             .iter()
             .filter(|s| (!r || s.force_right_n >= threshold) && (!l || s.force_left_n >= threshold))
             .count();
-        let held_fraction = if expected.is_empty() { 0.0 } else { ok as f64 / expected.len() as f64 };
+        let held_fraction = if expected.is_empty() {
+            0.0
+        } else {
+            ok as f64 / expected.len() as f64
+        };
         steps.push(StepContact {
             step: k as u32,
             samples: expected.len(),
@@ -107,7 +119,8 @@ pub fn judge(
             held: !expected.is_empty() && held_fraction >= tol.contact_fraction,
         });
     }
-    let below_table = samples.iter().any(|s| s.object_pos[2] < -0.005) || end.translation.z < -0.005;
+    let below_table =
+        samples.iter().any(|s| s.object_pos[2] < -0.005) || end.translation.z < -0.005;
     ExecutionOutcome {
         achieved: end * start.inverse(),
         pos_error_m,

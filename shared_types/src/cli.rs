@@ -47,3 +47,37 @@ pub fn init_tracing() {
         .with_target(false)
         .try_init();
 }
+
+/// The body of a pipeline process's `main`: loads the configuration (exit code 2 with one line
+/// if it is invalid), sets up logging, runs `body`, and maps its failure to exit code 1 with the
+/// error and its causes on one line.
+pub fn process_main(
+    name: &str,
+    config_args: &ConfigArgs,
+    body: impl FnOnce(Config) -> anyhow::Result<()>,
+) -> std::process::ExitCode {
+    init_tracing();
+    let config = match config_args.load() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    match body(config) {
+        Ok(()) => {
+            tracing::info!("{name} stopping");
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(1)
+        }
+    }
+}
+
+/// Tells whoever launched this process that all its ports are open (the line `ready` on stdout).
+pub fn announce_ready(name: &str, prefix: &str) {
+    println!("ready");
+    tracing::info!("{name} ready under prefix {prefix:?}");
+}

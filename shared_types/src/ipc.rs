@@ -421,6 +421,47 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
     }
 }
 
+/// A periodic wake-up of every event loop, so a lost notification delays work by at most this.
+pub const LOOP_TICK: Duration = Duration::from_millis(200);
+
+/// Blocks in a WaitSet on `listeners` (and a periodic [`LOOP_TICK`]), calling `on_wake` after
+/// every wake-up, until a termination signal (SIGINT / SIGTERM) arrives — then `Ok` — or
+/// `on_wake` fails — then its error.
+pub fn event_loop<S: Service, E: From<IpcError>>(
+    listeners: &[&Listener<S>],
+    mut on_wake: impl FnMut() -> Result<(), E>,
+) -> Result<(), E>
+where
+    Listener<S>: SynchronousMultiplexing,
+{
+    let waitset_err = |e: &dyn Debug| IpcError::Open { what: "waitset", name: String::new(), detail: format!("{e:?}") };
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<S>()
+        .map_err(|e| waitset_err(&e))?;
+    let mut guards = Vec::with_capacity(listeners.len());
+    for l in listeners {
+        guards.push(waitset.attach_notification(*l).map_err(|e| waitset_err(&e))?);
+    }
+    let _tick = waitset.attach_interval(LOOP_TICK).map_err(|e| waitset_err(&e))?;
+    let mut failure = None;
+    waitset
+        .wait_and_process(|_| {
+            for l in listeners {
+                let _ = l.try_wait(|_| {});
+            }
+            match on_wake() {
+                Ok(()) => CallbackProgression::Continue,
+                Err(e) => {
+                    failure = Some(e);
+                    CallbackProgression::Stop
+                }
+            }
+        })
+        .map_err(|e| waitset_err(&e))?;
+    failure.map_or(Ok(()), Err)
+}
+
 /// Creates a node named `name` (for finding processes of a pipeline by name).
 pub fn create_node<S: Service>(name: &str) -> Result<Node<S>, IpcError> {
     let node_name = NodeName::new(name).map_err(|e| open_err("node", name, e))?;

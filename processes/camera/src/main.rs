@@ -7,7 +7,7 @@ use camera::CameraRig;
 use camera::serve::{CameraPorts, run};
 use clap::Parser;
 use iceoryx2::prelude::ipc;
-use shared_types::cli::{ConfigArgs, init_tracing};
+use shared_types::cli::{ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::services::ServiceNames;
 
@@ -21,30 +21,13 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    init_tracing();
-    let config = match args.config.load() {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let names = ServiceNames::new(&config.ipc.service_prefix);
-    let result = (|| -> anyhow::Result<()> {
+    process_main("camera", &args.config, |config| {
+        let names = ServiceNames::new(&config.ipc.service_prefix);
         let rig = CameraRig::new(&config.camera)?;
         let node = create_node::<ipc::Service>(&names.node_name("camera"))?;
         let ports = CameraPorts::open(&node, &config)?;
-        println!("ready");
-        tracing::info!("camera ready under prefix {:?}", names.prefix());
+        announce_ready("camera", names.prefix());
         run(&ports, &rig, &config)?;
-        tracing::info!("camera stopping");
         Ok(())
-    })();
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    })
 }

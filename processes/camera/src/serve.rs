@@ -1,7 +1,7 @@
 //! The camera's event loop: renders a cloud for every `SceneState` and publishes it. Generic over
 //! the iceoryx2 service kind so tests can run it in-process.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
@@ -19,9 +19,6 @@ pub enum ServeError {
     /// Transport failure.
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    /// The WaitSet failed.
-    #[error("waitset: {0}")]
-    WaitSet(String),
 }
 
 /// The camera's ports.
@@ -71,31 +68,7 @@ pub fn run<S: Service>(
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<S>()
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    let _guard = waitset
-        .attach_notification(&ports.scene_rx.listener)
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    let _tick = waitset
-        .attach_interval(Duration::from_millis(200))
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    let mut failure = None;
-    waitset
-        .wait_and_process(|_| {
-            ports.scene_rx.drain_events();
-            if let Err(e) = serve_pending(ports, rig, config) {
-                failure = Some(e);
-                return CallbackProgression::Stop;
-            }
-            CallbackProgression::Continue
-        })
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    shared_types::ipc::event_loop(&[&ports.scene_rx.listener], || serve_pending(ports, rig, config))
 }
 
 fn serve_pending<S: Service>(

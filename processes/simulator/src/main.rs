@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use iceoryx2::prelude::ipc;
-use shared_types::cli::{ConfigArgs, init_tracing};
+use shared_types::cli::{ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::services::ServiceNames;
 use simulator::SimWorld;
@@ -21,30 +21,13 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    init_tracing();
-    let config = match args.config.load() {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let names = ServiceNames::new(&config.ipc.service_prefix);
-    let result = (|| -> anyhow::Result<()> {
+    process_main("simulator", &args.config, |config| {
+        let names = ServiceNames::new(&config.ipc.service_prefix);
         let mut world = SimWorld::new(&config)?;
         let node = create_node::<ipc::Service>(&names.node_name("simulator"))?;
         let ports = SimulatorPorts::open(&node, &config)?;
-        println!("ready");
-        tracing::info!("simulator ready under prefix {:?}", names.prefix());
+        announce_ready("simulator", names.prefix());
         run(&ports, &mut world)?;
-        tracing::info!("simulator stopping");
         Ok(())
-    })();
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    })
 }

@@ -1,8 +1,6 @@
 //! The simulator's event loop: serves reset and execute requests and publishes the scene after
 //! each. Generic over the iceoryx2 service kind so tests can run it in-process.
 
-use std::time::Duration;
-
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use shared_types::Pose7;
@@ -23,9 +21,6 @@ pub enum ServeError {
     /// Transport failure.
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    /// The WaitSet failed.
-    #[error("waitset: {0}")]
-    WaitSet(String),
 }
 
 /// The simulator's ports.
@@ -57,36 +52,7 @@ pub fn run<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) -> Resul
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<S>()
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    let _reset_guard = waitset
-        .attach_notification(&ports.reset_rx.listener)
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    let _exec_guard = waitset
-        .attach_notification(&ports.exec_rx.listener)
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    // A periodic wake-up, so a lost notification delays a request by at most this long.
-    let _tick = waitset
-        .attach_interval(Duration::from_millis(200))
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    let mut failure = None;
-    waitset
-        .wait_and_process(|_| {
-            ports.reset_rx.drain_events();
-            ports.exec_rx.drain_events();
-            if let Err(e) = serve_pending(ports, world) {
-                failure = Some(e);
-                return CallbackProgression::Stop;
-            }
-            CallbackProgression::Continue
-        })
-        .map_err(|e| ServeError::WaitSet(format!("{e:?}")))?;
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    shared_types::ipc::event_loop(&[&ports.reset_rx.listener, &ports.exec_rx.listener], || serve_pending(ports, world))
 }
 
 fn serve_pending<S: Service>(

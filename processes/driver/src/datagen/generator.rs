@@ -1,0 +1,437 @@
+//! One worker's view of data generation: a start state is drawn and settled in a fresh physics
+//! world; then several skill parameter candidates are drawn from the privileged model, planned,
+//! and the feasible ones executed with physics (the object reset to the settled pose before
+//! each) and judged. The cameras capture the settled scene once, when the first candidate is
+//! accepted. Everything about start state `i` is a
+//! pure function of `(seed, i)`, so datasets do not depend on how work is spread over threads.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Isometry3;
+use planner::collision::Environment;
+use planner::robot::{Joints, RobotModel};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use shared_types::Pose7;
+use shared_types::config::Config;
+use shared_types::messages::{JointWaypoint, SceneState, SkillKind};
+use simulator::SimWorld;
+use thiserror::Error;
+
+use super::param_sampler::{ParamSampler, SamplerOptions};
+use super::record::{MASK_HEIGHT_M, Record, table_mask};
+use super::split::{Split, sizes_of};
+use super::start_state::{SkillRegion, StartState};
+use crate::execution::{ExecutionOutcome, Tolerances, judge};
+
+/// Tunables of generation (the CLI's flags).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GenOptions {
+    /// Parameter candidates drawn per start state.
+    pub candidates_per_start: usize,
+    /// Settle time after placing the object (s).
+    pub settle_s: f64,
+    /// Time the arms hold still after the (trimmed) trajectory before judging (s).
+    pub settle_after_s: f64,
+    /// Largest final position error of an accepted record (m).
+    pub pos_tol_m: f64,
+    /// Largest `1 − |q_w|` of the final orientation error quaternion of an accepted record.
+    pub ori_tol: f64,
+    /// Execute only from `lead_s` before the first contact waypoint to `tail_s` after the last
+    /// one (the arms start there at once); `false` plays the whole plan from home to home.
+    pub trim: bool,
+    /// Free-space time kept before contact when trimming (s).
+    pub lead_s: f64,
+    /// Free-space time kept after contact when trimming (s).
+    pub tail_s: f64,
+    /// Parameter sampling.
+    pub sampler: SamplerOptions,
+}
+
+impl Default for GenOptions {
+    fn default() -> Self {
+        GenOptions {
+            candidates_per_start: 4,
+            settle_s: 0.5,
+            settle_after_s: 0.3,
+            pos_tol_m: 0.003,
+            ori_tol: 0.01,
+            trim: true,
+            lead_s: 0.5,
+            tail_s: 0.5,
+            sampler: SamplerOptions::default(),
+        }
+    }
+}
+
+/// Why a generator could not be built (bad configuration).
+#[derive(Debug, Error)]
+pub enum GeneratorError {
+    /// The robot description is unusable.
+    #[error("robot model: {0}")]
+    Robot(String),
+    /// The camera configuration is unusable.
+    #[error("camera: {0}")]
+    Camera(#[from] camera::CameraError),
+    /// The physics world cannot be built.
+    #[error("simulator: {0}")]
+    Sim(#[from] simulator::SimError),
+    /// The configured edge range holds no size of the split.
+    #[error(
+        "object.min_edge_m..object.max_edge_m = {min}..{max} holds no {split} size on the 5 mm lattice"
+    )]
+    NoSizes {
+        /// The split.
+        split: &'static str,
+        /// Configured smallest edge.
+        min: f64,
+        /// Configured largest edge.
+        max: f64,
+    },
+    /// The skill's start region and its precondition do not overlap.
+    #[error("the start region of {0} misses its precondition region")]
+    NoRegion(&'static str),
+}
+
+/// What became of one candidate.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Planned, executed and judged successful.
+    Accepted(Box<Record>),
+    /// Rejected, with the reason's code (an `Infeasible::code()`, a sampling or execution code).
+    Rejected(&'static str),
+}
+
+/// Wall time spent per stage (summed over whatever ran).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// World construction, placement and settling.
+    pub settle: Duration,
+    /// Camera capture and downsampling.
+    pub capture: Duration,
+    /// Parameter sampling and motion planning.
+    pub plan: Duration,
+    /// Physics execution and judging.
+    pub execute: Duration,
+}
+
+impl StageTimes {
+    /// Adds another's times.
+    pub fn add(&mut self, o: &StageTimes) {
+        self.settle += o.settle;
+        self.capture += o.capture;
+        self.plan += o.plan;
+        self.execute += o.execute;
+    }
+}
+
+/// All that came of one start state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Episode {
+    /// The start state's index.
+    pub start_id: u64,
+    /// Why the start state itself was unusable (then `outcomes` is empty).
+    pub start_rejection: Option<&'static str>,
+    /// One outcome per candidate, in draw order.
+    pub outcomes: Vec<Outcome>,
+    /// Time per stage.
+    pub times: StageTimes,
+}
+
+/// Generates records of one skill and split.
+pub struct Generator {
+    config: Config,
+    skill: SkillKind,
+    split: Split,
+    region: SkillRegion,
+    options: GenOptions,
+    planner: MotionPlanner,
+    rig: camera::CameraRig,
+    sampler: ParamSampler,
+    tolerances: Tolerances,
+}
+
+/// The random stream of start state `start_id` under `seed`.
+pub fn episode_rng(seed: u64, start_id: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(start_id);
+    rng
+}
+
+impl Generator {
+    /// A generator for `skill` drawing sizes of `split` under `config`.
+    pub fn new(
+        config: &Config,
+        skill: SkillKind,
+        split: Split,
+        options: GenOptions,
+    ) -> Result<Generator, GeneratorError> {
+        let urdf = config
+            .robot_urdf()
+            .map_err(|e| GeneratorError::Robot(e.to_string()))?;
+        let model =
+            RobotModel::from_urdf(&urdf).map_err(|e| GeneratorError::Robot(e.to_string()))?;
+        let sampler = ParamSampler::new(&model, options.sampler)
+            .ok_or_else(|| GeneratorError::Robot("an arm has no box palm".into()))?;
+        let t = &config.table;
+        let home = (
+            Joints::from_column_slice(&config.robot.home_right),
+            Joints::from_column_slice(&config.robot.home_left),
+        );
+        let skill_options = SkillOptions::default();
+        let mut region = SkillRegion::of(skill);
+        if skill == SkillKind::Grasp {
+            // Starts outside the grasp precondition can never give a record: drawing only
+            // inside it keeps the distribution of accepted records and saves the work.
+            region = region
+                .within(skill_options.grasp_x_m, skill_options.grasp_y_m)
+                .ok_or(GeneratorError::NoRegion(skill.name()))?;
+        }
+        let planner = MotionPlanner::new(
+            model,
+            Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
+            home,
+            skill_options,
+        );
+        let rig = camera::CameraRig::new(&config.camera)?;
+        SimWorld::new(config)?;
+        let o = &config.object;
+        if sizes_of(split, o.min_edge_m, o.max_edge_m).is_empty() {
+            return Err(GeneratorError::NoSizes {
+                split: split.name(),
+                min: o.min_edge_m,
+                max: o.max_edge_m,
+            });
+        }
+        let tolerances = Tolerances {
+            contact_force_n: config.robot.contact_force_threshold_n,
+            max_speed_mps: config.physics.max_object_speed_mps,
+            ..Tolerances::default()
+        };
+        Ok(Generator {
+            config: config.clone(),
+            skill,
+            split,
+            region,
+            options,
+            planner,
+            rig,
+            sampler,
+            tolerances,
+        })
+    }
+
+    /// The skill.
+    pub fn skill(&self) -> SkillKind {
+        self.skill
+    }
+
+    /// The options.
+    pub fn options(&self) -> &GenOptions {
+        &self.options
+    }
+
+    /// The start region actually drawn from.
+    pub fn region(&self) -> &SkillRegion {
+        &self.region
+    }
+
+    /// The judge's tolerances (besides the pose tolerances of the options).
+    pub fn tolerances(&self) -> &Tolerances {
+        &self.tolerances
+    }
+
+    /// Runs start state `start_id` of the dataset seeded `seed`.
+    pub fn episode(&self, seed: u64, start_id: u64) -> Episode {
+        let mut times = StageTimes::default();
+        let mut episode = Episode {
+            start_id,
+            start_rejection: None,
+            outcomes: Vec::new(),
+            times,
+        };
+        let reject_start = |mut e: Episode, code: &'static str, times: StageTimes| {
+            e.start_rejection = Some(code);
+            e.times = times;
+            e
+        };
+        let mut rng = episode_rng(seed, start_id);
+        let clock = Instant::now();
+        let Some(start) =
+            StartState::sample(&self.region, self.split, &self.config.object, &mut rng)
+        else {
+            return reject_start(episode, "start_no_size", times);
+        };
+        let frame_seed: u64 = rng.random();
+        // A start state the palms cannot be put on (checked on the placement; settling moves
+        // the object by micrometres) is dropped before any physics.
+        if let Err(e) = self
+            .sampler
+            .sample(self.skill, &start.dims, &start.pose, &mut rng)
+        {
+            return reject_start(episode, e.start_code(), times);
+        }
+        // A fresh world per start state: nothing carries over between start states.
+        let Ok(mut world) = SimWorld::new(&self.config) else {
+            return reject_start(episode, "start_sim_error", times);
+        };
+        let settled = match world.reset(&start.shape, &start.pose, self.options.settle_s) {
+            Ok(r) => r.settled,
+            Err(_) => return reject_start(episode, "start_sim_error", times),
+        };
+        times.settle += clock.elapsed();
+
+        // The cameras see the settled object with the arms at home; the frame is rendered only
+        // once a candidate is accepted (most start states of some skills give none).
+        let mut scene = SceneState::default();
+        world.fill_scene_state(&mut scene);
+        let mut frame: Option<camera::serve::Frame> = None;
+        let Some(object) = ObjectGeometry::from_shape(&start.shape, settled) else {
+            return reject_start(episode, "start_degenerate_object", times);
+        };
+
+        for _ in 0..self.options.candidates_per_start {
+            let clock = Instant::now();
+            let params = match self
+                .sampler
+                .sample(self.skill, &start.dims, &settled, &mut rng)
+            {
+                Ok(p) => p,
+                Err(e) => {
+                    times.plan += clock.elapsed();
+                    episode.outcomes.push(Outcome::Rejected(e.code()));
+                    continue;
+                }
+            };
+            let plan = self.planner.plan(&params, &object, None, 0);
+            times.plan += clock.elapsed();
+            let plan = match plan {
+                Ok(plan) => plan,
+                Err(e) => {
+                    episode.outcomes.push(Outcome::Rejected(e.code()));
+                    continue;
+                }
+            };
+            let clock = Instant::now();
+            let verdict = self.execute(&mut world, &start, &settled, &params, &plan.waypoints);
+            times.execute += clock.elapsed();
+            if let Err(code) = verdict {
+                episode.outcomes.push(Outcome::Rejected(code));
+                continue;
+            }
+            let frame = match &frame {
+                Some(f) => f,
+                None => {
+                    let clock = Instant::now();
+                    let rendered = match camera::SceneView::from_scene_state(&scene) {
+                        Ok(view) => {
+                            camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config)
+                        }
+                        Err(_) => return reject_start(episode, "start_scene_error", times),
+                    };
+                    times.capture += clock.elapsed();
+                    if rendered.sampled.len() < self.config.camera.downsample_points {
+                        // Too few points for the model's cloud: the start state is dropped.
+                        episode.outcomes.clear();
+                        return reject_start(episode, "start_cloud_too_small", times);
+                    }
+                    frame.insert(rendered)
+                }
+            };
+            let outcome = Outcome::Accepted(Box::new(Record {
+                skill: self.skill,
+                mask: table_mask(&frame.sampled, &params.transform, MASK_HEIGHT_M),
+                points: frame.sampled.clone(),
+                full_points: frame.full.clone(),
+                palm_right: params.palm_right.as_ref().map(Pose7::from_isometry),
+                palm_left: params.palm_left.as_ref().map(Pose7::from_isometry),
+                transform: Pose7::from_isometry(&params.transform),
+                dims: start.dims,
+                start_pose: Pose7::from_isometry(&settled),
+                start_id,
+            }));
+            episode.outcomes.push(outcome);
+        }
+        episode.times = times;
+        episode
+    }
+
+    /// Executes a plan from the settled start and judges it; `Err` carries the failure code.
+    fn execute(
+        &self,
+        world: &mut SimWorld,
+        start: &StartState,
+        settled: &Isometry3<f64>,
+        params: &SkillParams,
+        waypoints: &[JointWaypoint],
+    ) -> Result<(), &'static str> {
+        let begin = world
+            .reset(&start.shape, settled, 0.0)
+            .map_err(|_| "exec_sim_error")?
+            .settled;
+        let waypoints = if self.options.trim {
+            trim_to_contact(waypoints, self.options.lead_s, self.options.tail_s)
+        } else {
+            waypoints
+        };
+        let report = world
+            .execute(waypoints, self.options.settle_after_s)
+            .map_err(|_| "exec_sim_error")?;
+        let outcome = judge(
+            &begin,
+            &report.final_pose,
+            &report.samples,
+            report.max_object_speed_mps,
+            &params.transform,
+            &[params.skill],
+            &self.tolerances,
+        );
+        self.verdict(&outcome, &(params.transform * begin), &report.final_pose)
+    }
+
+    /// Success: sane, sticking, and the final pose within the position and orientation
+    /// tolerances of the intended one.
+    fn verdict(
+        &self,
+        outcome: &ExecutionOutcome,
+        goal: &Isometry3<f64>,
+        end: &Isometry3<f64>,
+    ) -> Result<(), &'static str> {
+        if !outcome.sane {
+            return Err("exec_insane");
+        }
+        if !outcome.sticking {
+            return Err("exec_no_sticking");
+        }
+        if outcome.pos_error_m > self.options.pos_tol_m {
+            return Err("exec_pos_error");
+        }
+        let q_err = goal.rotation.inverse() * end.rotation;
+        if 1.0 - q_err.w.abs() >= self.options.ori_tol {
+            return Err("exec_ori_error");
+        }
+        Ok(())
+    }
+}
+
+/// The part of a trajectory from `lead_s` before its first contact waypoint to `tail_s` after its
+/// last one (the whole trajectory when it has no contact waypoint).
+pub fn trim_to_contact(waypoints: &[JointWaypoint], lead_s: f64, tail_s: f64) -> &[JointWaypoint] {
+    let (Some(first), Some(last)) = (
+        waypoints.iter().position(|w| w.expect_contact == 1),
+        waypoints.iter().rposition(|w| w.expect_contact == 1),
+    ) else {
+        return waypoints;
+    };
+    let t0 = waypoints[first].t_s;
+    let t1 = waypoints[last].t_s;
+    let begin = (0..=first)
+        .rev()
+        .find(|&j| t0 - waypoints[j].t_s >= lead_s)
+        .unwrap_or(0);
+    let end = (last..waypoints.len())
+        .find(|&j| waypoints[j].t_s - t1 >= tail_s)
+        .unwrap_or(waypoints.len() - 1);
+    &waypoints[begin..=end]
+}

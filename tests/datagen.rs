@@ -59,7 +59,11 @@ fn check_records(ds: &Dataset, skill: &str) {
         assert_eq!(r.skill.name(), skill);
         assert_eq!(r.points.len(), 100);
         assert!(r.full_points.len() >= 100);
-        assert_eq!(r.recomputed_mask(), r.mask, "record {i}: mask vs T and the cloud");
+        assert_eq!(
+            r.recomputed_mask(),
+            r.mask,
+            "record {i}: mask vs T and the cloud"
+        );
         let start = r.start_pose.to_isometry();
         let palms: Vec<_> = [r.palm_right, r.palm_left].into_iter().flatten().collect();
         assert!(!palms.is_empty());
@@ -67,15 +71,24 @@ fn check_records(ds: &Dataset, skill: &str) {
             let palm = palm.to_isometry();
             let tip = Point3::from(palm.translation.vector);
             let d = box_distance(&r.dims, &start, &tip);
-            assert!(d.abs() < 0.003, "record {i}: palm {d:.4} m from the surface");
+            assert!(
+                d.abs() < 0.003,
+                "record {i}: palm {d:.4} m from the surface"
+            );
             let n = palm.rotation * Vector3::y();
             let out = box_distance(&r.dims, &start, &(tip + n * 0.01));
-            assert!(out > 0.007, "record {i}: palm normal does not point out of the face");
+            assert!(
+                out > 0.007,
+                "record {i}: palm normal does not point out of the face"
+            );
         }
         // The cloud was seen on the object at the start pose.
         for p in &r.points {
             let p = Point3::new(p.x as f64, p.y as f64, p.z as f64);
-            assert!(box_distance(&r.dims, &start, &p).abs() < 0.003, "record {i}: stray point");
+            assert!(
+                box_distance(&r.dims, &start, &p).abs() < 0.003,
+                "record {i}: stray point"
+            );
         }
     }
 }
@@ -84,11 +97,23 @@ fn check_records(ds: &Dataset, skill: &str) {
 fn same_seed_same_dataset_whatever_the_workers() {
     let (a, b) = (out_dir("w1"), out_dir("w2"));
     let run_a = datagen("push_right", "20", &a, &["--seed", "7", "--workers", "1"]);
-    assert!(run_a.status.success(), "{}", String::from_utf8_lossy(&run_a.stderr));
+    assert!(
+        run_a.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run_a.stderr)
+    );
     let run_b = datagen("push_right", "20", &b, &["--seed", "7", "--workers", "2"]);
-    assert!(run_b.status.success(), "{}", String::from_utf8_lossy(&run_b.stderr));
+    assert!(
+        run_b.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run_b.stderr)
+    );
     let bytes_a = std::fs::read(a.join("data.npz")).unwrap();
-    assert_eq!(bytes_a, std::fs::read(b.join("data.npz")).unwrap(), "datasets differ");
+    assert_eq!(
+        bytes_a,
+        std::fs::read(b.join("data.npz")).unwrap(),
+        "datasets differ"
+    );
 
     let ds = Dataset::load(&a).unwrap();
     assert_eq!(ds.records.len(), 20);
@@ -96,7 +121,10 @@ fn same_seed_same_dataset_whatever_the_workers() {
     let m = ds.manifest.as_ref().unwrap();
     let mb: serde_json::Value =
         serde_json::from_slice(&std::fs::read(b.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(m["counts"], mb["counts"], "counts independent of the workers");
+    assert_eq!(
+        m["counts"], mb["counts"],
+        "counts independent of the workers"
+    );
     assert_eq!(m["rejections"], mb["rejections"]);
     assert_eq!(m["counts"]["records"], 20);
     assert_eq!(m["seed"], 7);
@@ -110,11 +138,18 @@ fn same_seed_same_dataset_whatever_the_workers() {
         .filter(|(k, _)| !k.starts_with("start_"))
         .map(|(_, v)| v.as_u64().unwrap())
         .sum();
-    assert_eq!(rejected + 20, candidates, "every candidate is accepted or has a reason");
+    assert_eq!(
+        rejected + 20,
+        candidates,
+        "every candidate is accepted or has a reason"
+    );
     let ratio = m["acceptance_ratio"].as_f64().unwrap();
     assert!((ratio - 20.0 / candidates as f64).abs() < 1e-12);
     for d in &ds.records {
-        assert!(!driver::datagen::split::is_test_size(&d.dims), "train run drew a test size");
+        assert!(
+            !driver::datagen::split::is_test_size(&d.dims),
+            "train run drew a test size"
+        );
     }
     for dir in [a, b] {
         std::fs::remove_dir_all(dir).unwrap();
@@ -126,7 +161,11 @@ fn grasp_and_pull_records_are_consistent_and_test_split_draws_test_sizes() {
     for (skill, split) in [("grasp", "test"), ("pull_left", "train")] {
         let dir = out_dir(skill);
         let run = datagen(skill, "3", &dir, &["--seed", "1", "--split", split]);
-        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
         let ds = Dataset::load(&dir).unwrap();
         assert_eq!(ds.records.len(), 3);
         check_records(&ds, skill);
@@ -146,7 +185,11 @@ fn assert_clean_error(out: &std::process::Output, needle: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "expected failure, stderr: {stderr}");
     assert!(!stderr.contains("panicked"), "panicked: {stderr}");
-    assert_eq!(stderr.trim().lines().count(), 1, "expected one line: {stderr}");
+    assert_eq!(
+        stderr.trim().lines().count(),
+        1,
+        "expected one line: {stderr}"
+    );
     assert!(stderr.starts_with("error: "), "{stderr}");
     assert!(stderr.contains(needle), "expected {needle:?} in: {stderr}");
 }
@@ -160,6 +203,9 @@ fn bad_input_gives_one_clean_line() {
     // A directory below a regular file cannot be created.
     let file = out_dir("file");
     std::fs::write(&file, b"x").unwrap();
-    assert_clean_error(&datagen("grasp", "5", &file.join("sub"), &[]), "output directory");
+    assert_clean_error(
+        &datagen("grasp", "5", &file.join("sub"), &[]),
+        "output directory",
+    );
     std::fs::remove_file(file).unwrap();
 }

@@ -58,8 +58,8 @@ impl Default for GenOptions {
             pos_tol_m: 0.003,
             ori_tol: 0.01,
             trim: true,
-            lead_s: 0.5,
-            tail_s: 0.5,
+            lead_s: 0.25,
+            tail_s: 0.25,
             sampler: SamplerOptions::default(),
         }
     }

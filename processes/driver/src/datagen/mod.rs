@@ -82,8 +82,8 @@ pub struct DatagenArgs {
     /// Largest 1 − |q_w| of the final orientation error quaternion of an accepted record.
     #[arg(long, default_value_t = 0.01)]
     pub ori_tol: f64,
-    /// Execute whole plans, home to home (default: only the contact part, from 0.5 s before the
-    /// first contact waypoint to 0.5 s after the last; the arms start there at once).
+    /// Execute whole plans, home to home (default: only the contact part, from 0.25 s before the
+    /// first contact waypoint to 0.25 s after the last; the arms start there at once).
     #[arg(long)]
     pub full_execution: bool,
     /// Give up after this many start states (default: 1000 + 200 per record).

@@ -82,7 +82,7 @@ pub fn splitmix64(x: u64) -> u64 {
 pub fn is_test_size(dims: &[f64; 3]) -> bool {
     let [a, b, c] = size_key(dims);
     let key = (a & 0xffff) | ((b & 0xffff) << 16) | ((c & 0xffff) << 32);
-    splitmix64(key ^ SALT) % MODULUS == 0
+    splitmix64(key ^ SALT).is_multiple_of(MODULUS)
 }
 
 /// The split `dims` belongs to.

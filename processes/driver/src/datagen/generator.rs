@@ -106,7 +106,11 @@ pub enum Outcome {
 /// Wall time spent per stage (summed over whatever ran).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
-    /// World construction, placement and settling.
+    /// Start-state draws (and the palm-room check on them).
+    pub draw: Duration,
+    /// Physics world construction.
+    pub world: Duration,
+    /// Placement and settling.
     pub settle: Duration,
     /// Camera capture and downsampling.
     pub capture: Duration,
@@ -119,6 +123,8 @@ pub struct StageTimes {
 impl StageTimes {
     /// Adds another's times.
     pub fn add(&mut self, o: &StageTimes) {
+        self.draw += o.draw;
+        self.world += o.world;
         self.settle += o.settle;
         self.capture += o.capture;
         self.plan += o.plan;
@@ -266,16 +272,20 @@ impl Generator {
         let frame_seed: u64 = rng.random();
         // A start state the palms cannot be put on (checked on the placement; settling moves
         // the object by micrometres) is dropped before any physics.
-        if let Err(e) = self
+        let room = self
             .sampler
-            .sample(self.skill, &start.dims, &start.pose, &mut rng)
-        {
+            .sample(self.skill, &start.dims, &start.pose, &mut rng);
+        times.draw += clock.elapsed();
+        if let Err(e) = room {
             return reject_start(episode, e.start_code(), times);
         }
         // A fresh world per start state: nothing carries over between start states.
+        let clock = Instant::now();
         let Ok(mut world) = SimWorld::new(&self.config) else {
             return reject_start(episode, "start_sim_error", times);
         };
+        times.world += clock.elapsed();
+        let clock = Instant::now();
         let settled = match world.reset(&start.shape, &start.pose, self.options.settle_s) {
             Ok(r) => r.settled,
             Err(_) => return reject_start(episode, "start_sim_error", times),

@@ -70,6 +70,8 @@ impl Tally {
     pub fn stage_seconds(&self) -> BTreeMap<&'static str, f64> {
         let t = &self.times;
         BTreeMap::from([
+            ("draw", t.draw.as_secs_f64()),
+            ("world", t.world.as_secs_f64()),
             ("settle", t.settle.as_secs_f64()),
             ("capture", t.capture.as_secs_f64()),
             ("plan", t.plan.as_secs_f64()),

@@ -47,6 +47,9 @@ pub struct GenOptions {
     pub tail_s: f64,
     /// Parameter sampling.
     pub sampler: SamplerOptions,
+    /// Keep at most this many points of each full cloud (farthest-point sampled); `None` keeps
+    /// the whole fused cloud (capped at `ipc.max_cloud_points` like the pipeline's).
+    pub full_points_max: Option<usize>,
 }
 
 impl Default for GenOptions {
@@ -61,6 +64,7 @@ impl Default for GenOptions {
             lead_s: 0.25,
             tail_s: 0.25,
             sampler: SamplerOptions::default(),
+            full_points_max: None,
         }
     }
 }
@@ -334,7 +338,7 @@ impl Generator {
                 Some(f) => f,
                 None => {
                     let clock = Instant::now();
-                    let rendered = match camera::SceneView::from_scene_state(&scene) {
+                    let mut rendered = match camera::SceneView::from_scene_state(&scene) {
                         Ok(view) => {
                             camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config)
                         }
@@ -345,6 +349,11 @@ impl Generator {
                         // Too few points for the model's cloud: the start state is dropped.
                         episode.outcomes.clear();
                         return reject_start(episode, "start_cloud_too_small", times);
+                    }
+                    if let Some(max) = self.options.full_points_max {
+                        if rendered.full.len() > max {
+                            rendered.full = camera::farthest_point_sample(&rendered.full, max);
+                        }
                     }
                     frame.insert(rendered)
                 }

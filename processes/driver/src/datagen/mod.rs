@@ -86,6 +86,9 @@ pub struct DatagenArgs {
     /// first contact waypoint to 0.25 s after the last; the arms start there at once).
     #[arg(long)]
     pub full_execution: bool,
+    /// Keep at most this many points of each full cloud (farthest-point sampled; default: all).
+    #[arg(long, value_name = "POINTS")]
+    pub full_points_max: Option<usize>,
     /// Give up after this many start states (default: 1000 + 200 per record).
     #[arg(long)]
     pub max_start_states: Option<u64>,
@@ -194,6 +197,7 @@ pub fn options_of(args: &DatagenArgs) -> GenOptions {
         ori_tol: args.ori_tol,
         trim: !args.full_execution,
         sampler: SamplerOptions::default(),
+        full_points_max: args.full_points_max,
         ..GenOptions::default()
     }
 }
@@ -247,6 +251,10 @@ fn prepare_out_dir(dir: &Path) -> Result<()> {
 /// Runs `rpo datagen`.
 pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
     let skill = check_args(args)?;
+    let least = config.camera.downsample_points;
+    if args.full_points_max.is_some_and(|m| m < least) {
+        bail!("--full-points-max must be at least camera.downsample_points ({least})");
+    }
     prepare_out_dir(&args.out)?;
     let workers = args.workers.unwrap_or_else(|| {
         std::thread::available_parallelism()
@@ -363,6 +371,7 @@ fn manifest(
             "start_region": {"x_m": [r.x_m.0, r.x_m.1], "y_m": [r.y_m.0, r.y_m.1], "yaw_rad": r.yaw_rad},
             "palm_clearance_m": o.sampler.clearance_m,
             "mask_height_m": record::MASK_HEIGHT_M,
+            "full_points_max": o.full_points_max,
         },
         "acceptance": {
             "pos_tol_m": o.pos_tol_m,

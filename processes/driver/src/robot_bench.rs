@@ -5,10 +5,12 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use planner::collision::{CollisionChecker, Environment, PalmContact};
 use planner::robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
-use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
+use planner::skills::{
+    MotionPlanner, ObjectGeometry, SkillOptions, SkillParams, palm_from_axes as palm,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -45,14 +47,6 @@ fn time<F: FnMut(usize) -> bool>(name: &str, count: usize, mut f: F) -> Row {
         mean_us,
         success: Some(ok as f64 / count as f64),
     }
-}
-
-fn palm(x: [f64; 3], y: [f64; 3], z: [f64; 3], pos: [f64; 3]) -> Isometry3<f64> {
-    let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
-    Isometry3::from_parts(
-        Translation3::new(pos[0], pos[1], pos[2]),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
-    )
 }
 
 /// Runs every benchmark; `n` is the number of IK targets.

@@ -1,7 +1,7 @@
 //! Hand-built feasible skills planned by the planner library and executed with physics in the
 //! simulator library: the object must reach the subgoal.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use planner::collision::Environment;
 use planner::robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
@@ -11,14 +11,7 @@ use shared_types::messages::SkillKind;
 use simulator::SimWorld;
 
 use super::*;
-
-fn palm(x: [f64; 3], y: [f64; 3], z: [f64; 3], pos: [f64; 3]) -> Isometry3<f64> {
-    let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
-    Isometry3::from_parts(
-        Translation3::new(pos[0], pos[1], pos[2]),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
-    )
-}
+use planner::skills::palm_from_axes as palm;
 
 fn about(c: [f64; 3], rot: UnitQuaternion<f64>, c_new: [f64; 3]) -> Isometry3<f64> {
     Translation3::new(c_new[0], c_new[1], c_new[2]) * rot * Translation3::new(-c[0], -c[1], -c[2])

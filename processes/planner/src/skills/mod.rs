@@ -23,6 +23,20 @@ use shared_types::messages::SkillKind;
 
 use crate::robot::Arm;
 
+/// A palm pose from its axes in the world frame (columns x, y = face normal, z = fingers) and
+/// the contact point; the axes must be orthonormal and right-handed.
+pub fn palm_from_axes(
+    x: [f64; 3],
+    y: [f64; 3],
+    z: [f64; 3],
+    pos: [f64; 3],
+) -> nalgebra::Isometry3<f64> {
+    use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+    let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
+    Isometry3::from_parts(Translation3::new(pos[0], pos[1], pos[2]), rot)
+}
+
 /// The arm a single-palm skill uses.
 pub fn skill_arm(skill: SkillKind) -> Option<Arm> {
     match skill {

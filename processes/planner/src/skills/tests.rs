@@ -1,8 +1,9 @@
 //! Hand-built feasible and infeasible instances of every skill.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use shared_types::messages::SkillKind;
 
+use super::palm_from_axes as palm;
 use super::*;
 use crate::collision::Environment;
 use crate::robot::{Arm, Joints, RobotModel};
@@ -18,13 +19,6 @@ fn planner() -> MotionPlanner {
         home,
         SkillOptions::default(),
     )
-}
-
-/// A palm pose from its axes (columns x, y, z) and position.
-pub(crate) fn palm(x: [f64; 3], y: [f64; 3], z: [f64; 3], pos: [f64; 3]) -> Isometry3<f64> {
-    let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
-    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
-    Isometry3::from_parts(Translation3::new(pos[0], pos[1], pos[2]), rot)
 }
 
 fn cuboid(dims: [f64; 3], pos: [f64; 3]) -> ObjectGeometry {

@@ -47,8 +47,9 @@ pub struct GenOptions {
     pub tail_s: f64,
     /// Parameter sampling.
     pub sampler: SamplerOptions,
-    /// Keep at most this many points of each full cloud (farthest-point sampled); `None` keeps
-    /// the whole fused cloud (capped at `ipc.max_cloud_points` like the pipeline's).
+    /// Keep at most this many points of each full cloud (a seeded uniform random subset, in
+    /// capture order); `None` keeps the whole fused cloud (capped at `ipc.max_cloud_points` like
+    /// the pipeline's).
     pub full_points_max: Option<usize>,
 }
 
@@ -351,9 +352,7 @@ impl Generator {
                         return reject_start(episode, "start_cloud_too_small", times);
                     }
                     if let Some(max) = self.options.full_points_max {
-                        if rendered.full.len() > max {
-                            rendered.full = camera::farthest_point_sample(&rendered.full, max);
-                        }
+                        rendered.full = random_subset(&rendered.full, max, frame_seed);
                     }
                     frame.insert(rendered)
                 }
@@ -432,6 +431,23 @@ impl Generator {
         }
         Ok(())
     }
+}
+
+/// `max` points of `points` drawn uniformly without replacement (seeded by `seed`), kept in their
+/// order; all of them when there are at most `max`.
+pub fn random_subset<T: Copy>(points: &[T], max: usize, seed: u64) -> Vec<T> {
+    if points.len() <= max {
+        return points.to_vec();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5ab5_e7f0_11c1_0d00);
+    let mut index: Vec<usize> = (0..points.len()).collect();
+    for i in 0..max {
+        let j = rng.random_range(i..index.len());
+        index.swap(i, j);
+    }
+    let mut chosen = index[..max].to_vec();
+    chosen.sort_unstable();
+    chosen.into_iter().map(|i| points[i]).collect()
 }
 
 /// The part of a trajectory from `lead_s` before its first contact waypoint to `tail_s` after its

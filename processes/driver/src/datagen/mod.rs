@@ -86,7 +86,8 @@ pub struct DatagenArgs {
     /// first contact waypoint to 0.25 s after the last; the arms start there at once).
     #[arg(long)]
     pub full_execution: bool,
-    /// Keep at most this many points of each full cloud (farthest-point sampled; default: all).
+    /// Keep at most this many points of each full cloud (a seeded uniform random subset, in
+    /// capture order; default: all, which at 640 x 480 is about 18 000 points, ~220 KB a record).
     #[arg(long, value_name = "POINTS")]
     pub full_points_max: Option<usize>,
     /// Give up after this many start states (default: 1000 + 200 per record).

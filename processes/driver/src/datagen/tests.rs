@@ -9,7 +9,7 @@ use shared_types::config::Config;
 use shared_types::messages::{JointWaypoint, Point3f, SkillKind};
 
 use super::dataset::Dataset;
-use super::generator::trim_to_contact;
+use super::generator::{random_subset, trim_to_contact};
 use super::npy::{Dtype, NpyArray, read_npz, write_npz};
 use super::param_sampler::{ParamSampler, SamplerOptions};
 use super::record::{MASK_HEIGHT_M, Record, table_mask};
@@ -359,4 +359,15 @@ fn sampled_palms_sit_on_the_faces_with_the_normal_out_and_clear_the_table() {
         }
         assert!(drawn > 20, "{skill:?}: only {drawn} draws");
     }
+}
+
+#[test]
+fn random_subsets_are_seeded_ordered_and_without_repeats() {
+    let v: Vec<u32> = (0..1000).collect();
+    let a = random_subset(&v, 100, 5);
+    assert_eq!(a.len(), 100);
+    assert!(a.windows(2).all(|w| w[0] < w[1]), "in order, no repeats");
+    assert_eq!(a, random_subset(&v, 100, 5));
+    assert_ne!(a, random_subset(&v, 100, 6));
+    assert_eq!(random_subset(&v, 2000, 5), v);
 }

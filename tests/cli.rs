@@ -157,18 +157,36 @@ fn bad_input_is_one_clean_line() {
 
 #[test]
 fn robot_fk_ik_round_trip_and_bad_input() {
-    let home = ["0.413", "-1.325", "-1.040", "-0.053", "-0.484", "0.841", "-1.546"];
+    let home = [
+        "0.413", "-1.325", "-1.040", "-0.053", "-0.484", "0.841", "-1.546",
+    ];
     let mut args = vec!["robot", "fk", "--arm", "right", "--joints"];
     args.extend(home);
     let out = rpo(&args, T);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let pose = String::from_utf8(out.stdout).unwrap();
     let fk: serde_json::Value = serde_json::from_str(&pose).unwrap();
-    let out = rpo(&["robot", "ik", "--arm", "right", "--pose-json", pose.trim()], T);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = rpo(
+        &["robot", "ik", "--arm", "right", "--pose-json", pose.trim()],
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let ik: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(ik["pos_error_m"].as_f64().unwrap() < 1e-4);
-    let joints: Vec<String> = ik["joints"].as_array().unwrap().iter().map(|v| v.to_string()).collect();
+    let joints: Vec<String> = ik["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
     let mut args = vec!["robot", "fk", "--arm", "right", "--joints"];
     args.extend(joints.iter().map(String::as_str));
     let again: serde_json::Value = serde_json::from_slice(&rpo(&args, T).stdout).unwrap();
@@ -177,13 +195,43 @@ fn robot_fk_ik_round_trip_and_bad_input() {
         assert!(d.abs() < 1e-4, "IK(FK(q)) lands on the pose");
     }
 
-    assert_clean_error(&rpo(&["robot", "fk", "--arm", "right", "--joints", "1", "2", "3"], T), "expected 7 joint values");
     assert_clean_error(
-        &rpo(&["robot", "ik", "--arm", "left", "--pose-json", r#"{"pos":[0.4,NaN,0.1],"quat_xyzw":[0,0,0,1]}"#], T),
+        &rpo(
+            &["robot", "fk", "--arm", "right", "--joints", "1", "2", "3"],
+            T,
+        ),
+        "expected 7 joint values",
+    );
+    assert_clean_error(
+        &rpo(
+            &[
+                "robot",
+                "ik",
+                "--arm",
+                "left",
+                "--pose-json",
+                r#"{"pos":[0.4,NaN,0.1],"quat_xyzw":[0,0,0,1]}"#,
+            ],
+            T,
+        ),
         "--pose-json",
     );
-    let out = rpo(&["robot", "ik", "--arm", "left", "--pose-json", r#"{"pos":[3,0,0],"quat_xyzw":[0,0,0,1]}"#], T);
-    assert_eq!(out.status.code(), Some(1), "unreachable is a failure, not bad input");
+    let out = rpo(
+        &[
+            "robot",
+            "ik",
+            "--arm",
+            "left",
+            "--pose-json",
+            r#"{"pos":[3,0,0],"quat_xyzw":[0,0,0,1]}"#,
+        ],
+        T,
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "unreachable is a failure, not bad input"
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("no IK solution"));
 }
 

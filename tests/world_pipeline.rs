@@ -117,9 +117,19 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
             })
             .collect();
         let executed = client.execute(&hold, None, 0.1).unwrap();
-        assert!(executed.samples.len() >= 100, "one contact sample per physics step");
-        assert!((executed.end.translation.vector - executed.start.translation.vector).norm() < 1e-3);
-        assert!(executed.samples.iter().all(|s| s.force_right_n < 1e-3 && s.force_left_n < 1e-3));
+        assert!(
+            executed.samples.len() >= 100,
+            "one contact sample per physics step"
+        );
+        assert!(
+            (executed.end.translation.vector - executed.start.translation.vector).norm() < 1e-3
+        );
+        assert!(
+            executed
+                .samples
+                .iter()
+                .all(|s| s.force_right_n < 1e-3 && s.force_left_n < 1e-3)
+        );
         // A malformed trajectory (times not increasing) is refused with its reason.
         let mut bad = hold.clone();
         bad[1].t_s = 0.0;

@@ -434,16 +434,26 @@ pub fn event_loop<S: Service, E: From<IpcError>>(
 where
     Listener<S>: SynchronousMultiplexing,
 {
-    let waitset_err = |e: &dyn Debug| IpcError::Open { what: "waitset", name: String::new(), detail: format!("{e:?}") };
+    let waitset_err = |e: &dyn Debug| IpcError::Open {
+        what: "waitset",
+        name: String::new(),
+        detail: format!("{e:?}"),
+    };
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<S>()
         .map_err(|e| waitset_err(&e))?;
     let mut guards = Vec::with_capacity(listeners.len());
     for l in listeners {
-        guards.push(waitset.attach_notification(*l).map_err(|e| waitset_err(&e))?);
+        guards.push(
+            waitset
+                .attach_notification(*l)
+                .map_err(|e| waitset_err(&e))?,
+        );
     }
-    let _tick = waitset.attach_interval(LOOP_TICK).map_err(|e| waitset_err(&e))?;
+    let _tick = waitset
+        .attach_interval(LOOP_TICK)
+        .map_err(|e| waitset_err(&e))?;
     let mut failure = None;
     waitset
         .wait_and_process(|_| {

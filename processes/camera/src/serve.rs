@@ -68,7 +68,9 @@ pub fn run<S: Service>(
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
-    shared_types::ipc::event_loop(&[&ports.scene_rx.listener], || serve_pending(ports, rig, config))
+    shared_types::ipc::event_loop(&[&ports.scene_rx.listener], || {
+        serve_pending(ports, rig, config)
+    })
 }
 
 fn serve_pending<S: Service>(

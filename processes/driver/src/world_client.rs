@@ -8,8 +8,8 @@ use iceoryx2::prelude::Service;
 use nalgebra::Isometry3;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, MsgHeader, Point3f,
-    ResetRequest, ResetResult, ShapeDesc, Status,
+    CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, MsgHeader,
+    Point3f, ResetRequest, ResetResult, ShapeDesc, Status,
 };
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
@@ -172,7 +172,8 @@ impl<S: Service> WorldClient<S> {
             object_pose: reset_to.copied().unwrap_or_default(),
             settle_after_s,
         };
-        self.exec_tx.send_slice(header, |h| h.header.stamp(), waypoints)?;
+        self.exec_tx
+            .send_slice(header, |h| h.header.stamp(), waypoints)?;
         // The execution takes as long as the physics does: allow the trajectory's duration on top.
         let duration = waypoints.last().map(|w| w.t_s).unwrap_or(0.0) + settle_after_s;
         let timeout = self.timeout + Duration::from_secs_f64(duration.clamp(0.0, 3600.0));
@@ -185,16 +186,32 @@ impl<S: Service> WorldClient<S> {
             Some(Status::Ok) => {}
             Some(_) => return Err(WorldError::Simulator(result.reason.as_str().to_string())),
             None => {
-                return Err(WorldError::Invalid { from: "simulator", detail: format!("status code {}", result.status) });
+                return Err(WorldError::Invalid {
+                    from: "simulator",
+                    detail: format!("status code {}", result.status),
+                });
             }
         }
-        let invalid = |e: shared_types::validate::MessageError| WorldError::Invalid { from: "simulator", detail: e.to_string() };
-        result.start_pose.validate("execute.start_pose").map_err(invalid)?;
-        result.final_pose.validate("execute.final_pose").map_err(invalid)?;
+        let invalid = |e: shared_types::validate::MessageError| WorldError::Invalid {
+            from: "simulator",
+            detail: e.to_string(),
+        };
+        result
+            .start_pose
+            .validate("execute.start_pose")
+            .map_err(invalid)?;
+        result
+            .final_pose
+            .validate("execute.final_pose")
+            .map_err(invalid)?;
         if samples.len() != result.n_samples as usize {
             return Err(WorldError::Invalid {
                 from: "simulator",
-                detail: format!("{} contact samples, header says {}", samples.len(), result.n_samples),
+                detail: format!(
+                    "{} contact samples, header says {}",
+                    samples.len(),
+                    result.n_samples
+                ),
             });
         }
         Ok(Executed {

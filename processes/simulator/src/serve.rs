@@ -52,7 +52,9 @@ pub fn run<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) -> Resul
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
-    shared_types::ipc::event_loop(&[&ports.reset_rx.listener, &ports.exec_rx.listener], || serve_pending(ports, world))
+    shared_types::ipc::event_loop(&[&ports.reset_rx.listener, &ports.exec_rx.listener], || {
+        serve_pending(ports, world)
+    })
 }
 
 fn serve_pending<S: Service>(

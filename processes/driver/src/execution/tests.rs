@@ -1,7 +1,7 @@
 //! Hand-built feasible skills planned by the planner library and executed with physics in the
 //! simulator library: the object must reach the subgoal.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use planner::collision::Environment;
 use planner::robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
@@ -12,10 +12,7 @@ use simulator::SimWorld;
 
 use super::*;
 use planner::skills::palm_from_axes as palm;
-
-fn about(c: [f64; 3], rot: UnitQuaternion<f64>, c_new: [f64; 3]) -> Isometry3<f64> {
-    Translation3::new(c_new[0], c_new[1], c_new[2]) * rot * Translation3::new(-c[0], -c[1], -c[2])
-}
+use planner::skills::transform_about as about;
 
 fn run(dims: [f64; 3], c: [f64; 3], params: SkillParams) -> ExecutionOutcome {
     let config = Config::default_config();

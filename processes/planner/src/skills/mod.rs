@@ -37,6 +37,17 @@ pub fn palm_from_axes(
     Isometry3::from_parts(Translation3::new(pos[0], pos[1], pos[2]), rot)
 }
 
+/// The world-frame subgoal that rotates the object by `rot` about its centroid `c` and moves the
+/// centroid to `c_new`.
+pub fn transform_about(
+    c: [f64; 3],
+    rot: nalgebra::UnitQuaternion<f64>,
+    c_new: [f64; 3],
+) -> nalgebra::Isometry3<f64> {
+    use nalgebra::Translation3;
+    Translation3::new(c_new[0], c_new[1], c_new[2]) * rot * Translation3::new(-c[0], -c[1], -c[2])
+}
+
 /// The arm a single-palm skill uses.
 pub fn skill_arm(skill: SkillKind) -> Option<Arm> {
     match skill {

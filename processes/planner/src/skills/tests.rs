@@ -4,6 +4,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use shared_types::messages::SkillKind;
 
 use super::palm_from_axes as palm;
+use super::transform_about as about;
 use super::*;
 use crate::collision::Environment;
 use crate::robot::{Arm, Joints, RobotModel};
@@ -30,9 +31,6 @@ fn cuboid(dims: [f64; 3], pos: [f64; 3]) -> ObjectGeometry {
 }
 
 /// The world transform rotating by `rot` about `c` and then moving `c` to `c_new`.
-fn about(c: [f64; 3], rot: UnitQuaternion<f64>, c_new: [f64; 3]) -> Isometry3<f64> {
-    Translation3::new(c_new[0], c_new[1], c_new[2]) * rot * Translation3::new(-c[0], -c[1], -c[2])
-}
 
 fn check_plan(mp: &MotionPlanner, plan: &SkillPlan, arm: Arm, palm_goal: &Isometry3<f64>) {
     let w = &plan.waypoints;

@@ -21,6 +21,60 @@ pub struct Config {
     pub robot: RobotConfig,
     /// The cameras.
     pub camera: CameraConfig,
+    /// The registration workers.
+    pub registration: RegistrationConfig,
+    /// The sampler workers.
+    pub sampler: SamplerConfig,
+    /// The multi-step planner.
+    pub planner: PlannerConfig,
+}
+
+/// `[registration]`: the workers that turn a table-contact mask into a subgoal transform.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegistrationConfig {
+    /// Registration workers the launch script starts.
+    pub workers: usize,
+    /// ICP iterations at most.
+    pub icp_max_iterations: usize,
+    /// ICP stops when an iteration moves the points less than this (m).
+    pub icp_tolerance_m: f64,
+    /// A masked point within this distance of the table counts as placed (fitness, m).
+    pub fitness_tolerance_m: f64,
+}
+
+/// `[sampler]`: the baseline / learned sampler workers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplerConfig {
+    /// Kinds the launch script starts (`uniform`, `heuristic`), one entry per worker.
+    pub workers: Vec<String>,
+    /// Inlier distance of the RANSAC plane fits (m).
+    pub ransac_threshold_m: f64,
+    /// Points of a candidate's table-contact mask.
+    pub mask_points: usize,
+}
+
+/// `[planner]`: the tree search over a plan skeleton.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Wall-clock budget of one planning task (s).
+    pub budget_s: f64,
+    /// Candidates evaluated per task at most.
+    pub max_samples: usize,
+    /// Candidates asked of a sampler worker per job.
+    pub candidates_per_job: usize,
+    /// Goal test: position error below this (m).
+    pub goal_pos_tol_m: f64,
+    /// Goal test: orientation error below this (deg).
+    pub goal_ori_tol_deg: f64,
+    /// A job not answered within this is re-sent to another worker (s).
+    pub job_deadline_s: f64,
+    /// With no worker of a needed kind, wait this long for one before failing the task (s).
+    pub worker_wait_s: f64,
+    /// A worker silent for this long is presumed dead (s).
+    pub worker_timeout_s: f64,
 }
 
 /// `[ipc]`: transport settings.
@@ -272,6 +326,43 @@ impl Config {
             finite("camera.views.yaw_deg", &[v.yaw_deg])?;
             range("camera.views.pitch_deg", v.pitch_deg, -89.9, 89.9)?;
         }
+
+        let g = &self.registration;
+        range("registration.workers", g.workers, 0, 64)?;
+        range("registration.icp_max_iterations", g.icp_max_iterations, 1, 10_000)?;
+        positive("registration.icp_tolerance_m", g.icp_tolerance_m, 1.0)?;
+        positive("registration.fitness_tolerance_m", g.fitness_tolerance_m, 1.0)?;
+
+        let s = &self.sampler;
+        range("sampler.workers (count)", s.workers.len(), 0, 64)?;
+        if let Some(k) = s
+            .workers
+            .iter()
+            .find(|k| !["uniform", "heuristic"].contains(&k.as_str()))
+        {
+            return Err(ConfigError::Range {
+                key: "sampler.workers".into(),
+                value: format!("{k:?}"),
+                allowed: "\"uniform\" or \"heuristic\"".into(),
+            });
+        }
+        positive("sampler.ransac_threshold_m", s.ransac_threshold_m, 1.0)?;
+        range(
+            "sampler.mask_points",
+            s.mask_points,
+            1,
+            crate::messages::MAX_MODEL_POINTS,
+        )?;
+
+        let p = &self.planner;
+        positive("planner.budget_s", p.budget_s, 86_400.0)?;
+        range("planner.max_samples", p.max_samples, 1, 100_000_000)?;
+        range("planner.candidates_per_job", p.candidates_per_job, 1, 1024)?;
+        positive("planner.goal_pos_tol_m", p.goal_pos_tol_m, 10.0)?;
+        positive("planner.goal_ori_tol_deg", p.goal_ori_tol_deg, 180.0)?;
+        positive("planner.job_deadline_s", p.job_deadline_s, 3600.0)?;
+        positive("planner.worker_wait_s", p.worker_wait_s, 3600.0)?;
+        positive("planner.worker_timeout_s", p.worker_timeout_s, 3600.0)?;
         Ok(())
     }
 

@@ -1,0 +1,3 @@
+//! Registration: point-to-point / point-to-plane ICP over kd-trees, plane RANSAC, and the
+//! mask-to-table registration that turns a table-contact mask into an object subgoal transform.
+#![warn(missing_docs)]

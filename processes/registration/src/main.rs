@@ -1,0 +1,2 @@
+//! The `registration` worker process.
+fn main() {}

@@ -1,0 +1,2 @@
+//! The `sampler` worker process.
+fn main() {}

@@ -20,7 +20,7 @@ pub use reset::{ResetRequest, ResetResult};
 pub use sample::{Candidate, CandidatesHeader, MAX_MODEL_POINTS, SampleRequestHeader, SkillKind};
 pub use scene::{BodyDesc, BodyShapeKind, MAX_SCENE_BODIES, SceneState, ShapeDesc};
 pub use text::FixedText;
-pub use worker::{WorkerHello, WorkerKind};
+pub use worker::{SamplerFlavour, WorkerHello, WorkerKind};
 
 /// Outcome code carried by every reply.
 #[repr(u32)]

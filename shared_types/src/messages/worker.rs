@@ -30,3 +30,43 @@ pub struct WorkerHello {
     /// 1 when the worker is leaving (clean shutdown).
     pub leaving: u32,
 }
+
+/// What kind of sampler a sampler worker is (its `WorkerHello::flavour`).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SamplerFlavour {
+    /// Uniform baseline (DESIGN §11).
+    Uniform = 1,
+    /// Heuristic baseline: RANSAC planes, antipodal pairs (DESIGN §11).
+    Heuristic = 2,
+    /// A learned model.
+    Learned = 3,
+}
+
+impl SamplerFlavour {
+    /// All flavours.
+    pub const ALL: [SamplerFlavour; 3] = [
+        SamplerFlavour::Uniform,
+        SamplerFlavour::Heuristic,
+        SamplerFlavour::Learned,
+    ];
+
+    /// Decodes a wire code.
+    pub fn from_code(code: u32) -> Option<SamplerFlavour> {
+        SamplerFlavour::ALL.into_iter().find(|f| *f as u32 == code)
+    }
+
+    /// The name used on command lines and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SamplerFlavour::Uniform => "uniform",
+            SamplerFlavour::Heuristic => "heuristic",
+            SamplerFlavour::Learned => "learned",
+        }
+    }
+
+    /// Parses a name.
+    pub fn from_name(name: &str) -> Option<SamplerFlavour> {
+        SamplerFlavour::ALL.into_iter().find(|f| f.name() == name)
+    }
+}

@@ -1,3 +1,5 @@
 //! Registration: point-to-point / point-to-plane ICP over kd-trees, plane RANSAC, and the
 //! mask-to-table registration that turns a table-contact mask into an object subgoal transform.
 #![warn(missing_docs)]
+
+pub mod kdtree;

@@ -8,7 +8,8 @@
 //! ([`crate::pool::Registry`]) learns workers from those hellos, presumes a worker dead when its
 //! process is gone or it has been silent too long, and re-sends its in-flight jobs elsewhere.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
@@ -16,7 +17,9 @@ use iceoryx2::prelude::*;
 
 use crate::clock::monotonic_ns;
 use crate::ipc::{Inbox, IpcError, Outbox, PortLimits};
-use crate::messages::{MsgHeader, WorkerHello, WorkerKind};
+use crate::messages::{
+    MsgHeader, RegisterRequestHeader, SampleRequestHeader, WorkerHello, WorkerKind,
+};
 use crate::services::ServiceNames;
 
 /// How often a worker repeats its hello.
@@ -135,7 +138,7 @@ pub enum PoolEvent {
 pub struct Registry<S: Service> {
     hello_rx: Inbox<S, WorkerHello, ()>,
     workers: BTreeMap<u64, WorkerInfo>,
-    gone: std::collections::BTreeSet<u64>,
+    gone: BTreeSet<u64>,
     silence: Duration,
 }
 
@@ -239,6 +242,308 @@ impl<S: Service> Registry<S> {
     }
 }
 
+/// A job header the [`Dispatcher`] can address and number.
+pub trait PoolJob: Debug + Copy + Default + ZeroCopySend + 'static {
+    /// The job's sequence number (its id within the dispatcher).
+    fn seq(&self) -> u64;
+    /// Sets the job's sequence number.
+    fn set_seq(&mut self, seq: u64);
+    /// Addresses the job to a worker.
+    fn set_target(&mut self, worker_id: u64);
+    /// Stamps the send time.
+    fn stamp(&mut self);
+}
+
+impl PoolJob for SampleRequestHeader {
+    fn seq(&self) -> u64 {
+        self.header.seq
+    }
+    fn set_seq(&mut self, seq: u64) {
+        self.header.seq = seq;
+    }
+    fn set_target(&mut self, worker_id: u64) {
+        self.target_worker = worker_id;
+    }
+    fn stamp(&mut self) {
+        self.header.stamp();
+    }
+}
+
+impl PoolJob for RegisterRequestHeader {
+    fn seq(&self) -> u64 {
+        self.header.seq
+    }
+    fn set_seq(&mut self, seq: u64) {
+        self.header.seq = seq;
+    }
+    fn set_target(&mut self, worker_id: u64) {
+        self.target_worker = worker_id;
+    }
+    fn stamp(&mut self) {
+        self.header.stamp();
+    }
+}
+
+struct PendingJob<T, H> {
+    header: H,
+    payload: Vec<T>,
+    flavour: Option<u32>,
+    worker: Option<u64>,
+    sent_at: Instant,
+    first_sent_at: Option<Instant>,
+    attempts: u32,
+}
+
+/// A job the dispatcher no longer tracks because its answer arrived.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Completed {
+    /// When it was last sent.
+    pub sent_at: Instant,
+    /// When it was first sent.
+    pub first_sent_at: Instant,
+    /// How many times it was sent.
+    pub attempts: u32,
+}
+
+/// The dispatching side of one kind of job: addresses each job to one live worker (the least
+/// loaded of the wanted flavour), keeps a copy until its answer arrives, and re-sends it to
+/// another worker when its worker is gone or the deadline passes. Jobs for which no worker is
+/// alive wait in a queue; [`Dispatcher::starved_for`] says for how long.
+pub struct Dispatcher<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> {
+    kind: WorkerKind,
+    job_service: fn(&ServiceNames, u64) -> String,
+    names: ServiceNames,
+    limits: PortLimits,
+    initial_len: usize,
+    deadline: Duration,
+    outboxes: BTreeMap<u64, Outbox<S, [T], H>>,
+    jobs: BTreeMap<u64, PendingJob<T, H>>,
+    queue: VecDeque<u64>,
+    next_seq: u64,
+    resent: u64,
+    starved_since: Option<Instant>,
+}
+
+impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatcher<S, T, H> {
+    /// A dispatcher of `kind` jobs on the services `job_service(names, worker_id)`, re-sending
+    /// jobs unanswered after `deadline`.
+    pub fn new(
+        kind: WorkerKind,
+        job_service: fn(&ServiceNames, u64) -> String,
+        names: &ServiceNames,
+        limits: &PortLimits,
+        initial_len: usize,
+        deadline: Duration,
+    ) -> Self {
+        Dispatcher {
+            kind,
+            job_service,
+            names: names.clone(),
+            limits: *limits,
+            initial_len,
+            deadline,
+            outboxes: BTreeMap::new(),
+            jobs: BTreeMap::new(),
+            queue: VecDeque::new(),
+            next_seq: 1,
+            resent: 0,
+            starved_since: None,
+        }
+    }
+
+    /// Submits a job (its seq and target are set here) for a worker of `flavour` (any if
+    /// `None`); returns its seq. Sent at once if a worker is alive, else queued.
+    pub fn submit(
+        &mut self,
+        node: &Node<S>,
+        registry: &Registry<S>,
+        header: H,
+        payload: Vec<T>,
+        flavour: Option<u32>,
+    ) -> u64 {
+        let seq = self.next_seq;
+        self.next_seq += 1;
+        let mut header = header;
+        header.set_seq(seq);
+        self.jobs.insert(
+            seq,
+            PendingJob {
+                header,
+                payload,
+                flavour,
+                worker: None,
+                sent_at: Instant::now(),
+                first_sent_at: None,
+                attempts: 0,
+            },
+        );
+        if !self.send(node, registry, seq, None) {
+            self.queue.push_back(seq);
+        }
+        seq
+    }
+
+    /// Marks job `seq` answered; `None` if it is unknown (already answered, or cancelled).
+    pub fn complete(&mut self, seq: u64) -> Option<Completed> {
+        let job = self.jobs.remove(&seq)?;
+        self.queue.retain(|s| *s != seq);
+        Some(Completed {
+            sent_at: job.sent_at,
+            first_sent_at: job.first_sent_at.unwrap_or(job.sent_at),
+            attempts: job.attempts,
+        })
+    }
+
+    /// Forgets a gone worker: its in-flight jobs are re-sent to others (or queued).
+    pub fn worker_gone(&mut self, node: &Node<S>, registry: &Registry<S>, worker_id: u64) {
+        self.outboxes.remove(&worker_id);
+        let orphans: Vec<u64> = self
+            .jobs
+            .iter()
+            .filter(|(_, j)| j.worker == Some(worker_id))
+            .map(|(s, _)| *s)
+            .collect();
+        for seq in orphans {
+            if let Some(job) = self.jobs.get_mut(&seq) {
+                job.worker = None;
+            }
+            self.resent += 1;
+            if !self.send(node, registry, seq, Some(worker_id)) {
+                self.queue.push_back(seq);
+            }
+        }
+    }
+
+    /// Sends queued jobs to workers that joined and re-sends overdue ones; call on every
+    /// wake-up. Returns how many jobs were (re-)sent.
+    pub fn maintain(&mut self, node: &Node<S>, registry: &Registry<S>) -> usize {
+        let mut sent = 0;
+        for _ in 0..self.queue.len() {
+            let Some(seq) = self.queue.pop_front() else {
+                break;
+            };
+            if !self.jobs.contains_key(&seq) {
+                continue;
+            }
+            if self.send(node, registry, seq, None) {
+                sent += 1;
+            } else {
+                self.queue.push_back(seq);
+            }
+        }
+        let overdue: Vec<(u64, Option<u64>)> = self
+            .jobs
+            .iter()
+            .filter(|(_, j)| j.worker.is_some() && j.sent_at.elapsed() > self.deadline)
+            .map(|(s, j)| (*s, j.worker))
+            .collect();
+        for (seq, worker) in overdue {
+            // Another worker gets it if there is one; the first answer wins either way.
+            if self.send(node, registry, seq, worker) {
+                self.resent += 1;
+                sent += 1;
+            } else if let Some(job) = self.jobs.get_mut(&seq) {
+                job.sent_at = Instant::now();
+            }
+        }
+        if self.queue.is_empty() {
+            self.starved_since = None;
+        } else if self.starved_since.is_none() {
+            self.starved_since = Some(Instant::now());
+        }
+        sent
+    }
+
+    /// How long jobs have been waiting with no worker to take them (`None` if none wait).
+    pub fn starved_for(&self) -> Option<Duration> {
+        self.starved_since.map(|t| t.elapsed())
+    }
+
+    /// Jobs sent and not yet answered, plus queued ones.
+    pub fn outstanding(&self) -> usize {
+        self.jobs.len()
+    }
+
+    /// Jobs re-sent so far (deadline missed or worker gone).
+    pub fn resent(&self) -> u64 {
+        self.resent
+    }
+
+    /// Drops every outstanding job (their late answers are then ignored).
+    pub fn cancel_all(&mut self) {
+        self.jobs.clear();
+        self.queue.clear();
+        self.starved_since = None;
+    }
+
+    /// Whether a live worker of `flavour` (any if `None`) exists.
+    pub fn has_worker(&self, registry: &Registry<S>, flavour: Option<u32>) -> bool {
+        registry
+            .alive(self.kind)
+            .any(|w| flavour.is_none_or(|f| f == w.flavour))
+    }
+
+    /// Sends job `seq` to the least loaded live worker of its flavour, avoiding `avoid` when
+    /// another exists. False if there is none (or every send failed).
+    fn send(
+        &mut self,
+        node: &Node<S>,
+        registry: &Registry<S>,
+        seq: u64,
+        avoid: Option<u64>,
+    ) -> bool {
+        let Some(flavour) = self.jobs.get(&seq).map(|j| j.flavour) else {
+            return false;
+        };
+        let mut load: BTreeMap<u64, usize> = BTreeMap::new();
+        for j in self.jobs.values() {
+            if let Some(w) = j.worker {
+                *load.entry(w).or_insert(0) += 1;
+            }
+        }
+        let mut candidates: Vec<(usize, u64)> = registry
+            .alive(self.kind)
+            .filter(|w| flavour.is_none_or(|f| f == w.flavour))
+            .map(|w| (load.get(&w.id).copied().unwrap_or(0), w.id))
+            .collect();
+        if candidates.len() > 1 {
+            candidates.retain(|(_, id)| Some(*id) != avoid);
+        }
+        candidates.sort_unstable();
+        for (_, worker) in candidates {
+            if !self.outboxes.contains_key(&worker) {
+                let name = (self.job_service)(&self.names, worker);
+                match Outbox::slice(node, &name, &self.limits, self.initial_len) {
+                    Ok(o) => {
+                        self.outboxes.insert(worker, o);
+                    }
+                    Err(e) => {
+                        tracing::warn!("cannot reach worker {worker:016x}: {e}");
+                        continue;
+                    }
+                }
+            }
+            let (Some(outbox), Some(job)) = (self.outboxes.get(&worker), self.jobs.get_mut(&seq))
+            else {
+                continue;
+            };
+            job.header.set_target(worker);
+            let header = job.header;
+            if outbox
+                .send_slice(header, |h| h.stamp(), &job.payload)
+                .is_ok()
+            {
+                job.worker = Some(worker);
+                job.sent_at = Instant::now();
+                job.first_sent_at.get_or_insert(job.sent_at);
+                job.attempts += 1;
+                return true;
+            }
+        }
+        false
+    }
+}
+
 fn worker_kind(code: u32) -> Option<WorkerKind> {
     match code {
         1 => Some(WorkerKind::Sampler),
@@ -252,7 +557,12 @@ mod tests {
     use super::*;
 
     fn prefix(tag: &str) -> String {
-        format!("rpo_test_pool_{}_{}_{}", tag, std::process::id(), monotonic_ns())
+        format!(
+            "rpo_test_pool_{}_{}_{}",
+            tag,
+            std::process::id(),
+            monotonic_ns()
+        )
     }
 
     #[test]
@@ -260,8 +570,7 @@ mod tests {
         let node = NodeBuilder::new().create::<local::Service>().unwrap();
         let names = ServiceNames::new(&prefix("join"));
         let limits = PortLimits::default();
-        let mut registry =
-            Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
         let mut worker =
             WorkerAnnouncer::open(&node, &names, &limits, 42, WorkerKind::Sampler, 1).unwrap();
         worker.announce().unwrap();
@@ -270,7 +579,10 @@ mod tests {
         assert_eq!(registry.alive(WorkerKind::Sampler).count(), 1);
         assert_eq!(registry.alive(WorkerKind::Registration).count(), 0);
         worker.announce().unwrap();
-        assert!(registry.refresh().unwrap().is_empty(), "a heartbeat is no news");
+        assert!(
+            registry.refresh().unwrap().is_empty(),
+            "a heartbeat is no news"
+        );
         worker.leave();
         let events = registry.refresh().unwrap();
         assert!(matches!(&events[..], [PoolEvent::Gone(w, "left")] if w.id == 42));
@@ -296,5 +608,94 @@ mod tests {
         assert!(registry.refresh().unwrap().is_empty());
         assert!(!process_alive(0));
         assert!(process_alive(std::process::id()));
+    }
+
+    #[test]
+    fn jobs_of_a_gone_worker_go_to_another_and_queue_without_workers() {
+        use crate::messages::Point3f;
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("dispatch"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let mut dispatcher = Dispatcher::<local::Service, Point3f, SampleRequestHeader>::new(
+            WorkerKind::Sampler,
+            ServiceNames::sampler_jobs,
+            &names,
+            &limits,
+            8,
+            Duration::from_secs(60),
+        );
+        // No worker: the job waits.
+        let s1 = dispatcher.submit(
+            &node,
+            &registry,
+            SampleRequestHeader::default(),
+            vec![Point3f::new(1.0, 2.0, 3.0)],
+            None,
+        );
+        assert_eq!(dispatcher.outstanding(), 1);
+        dispatcher.maintain(&node, &registry);
+        assert!(dispatcher.starved_for().is_some());
+
+        let inboxes: Vec<Inbox<local::Service, [Point3f], SampleRequestHeader>> = [1u64, 2]
+            .iter()
+            .map(|id| Inbox::slice(&node, &names.sampler_jobs(*id), &limits).unwrap())
+            .collect();
+        // Announcers stay alive: a dropped publisher takes its unread samples with it.
+        let mut workers: Vec<WorkerAnnouncer<local::Service>> = [1u64, 2]
+            .iter()
+            .map(|id| {
+                WorkerAnnouncer::open(&node, &names, &limits, *id, WorkerKind::Sampler, 1).unwrap()
+            })
+            .collect();
+        for w in &mut workers {
+            w.announce().unwrap();
+        }
+        assert_eq!(registry.refresh().unwrap().len(), 2);
+        assert_eq!(
+            dispatcher.maintain(&node, &registry),
+            1,
+            "the queued job goes out"
+        );
+        assert!(dispatcher.starved_for().is_none());
+        let s2 = dispatcher.submit(
+            &node,
+            &registry,
+            SampleRequestHeader::default(),
+            vec![],
+            None,
+        );
+        // Least loaded: the two jobs went to different workers.
+        let got: Vec<(u64, u64)> = inboxes
+            .iter()
+            .map(|rx| {
+                let s = rx.try_receive().unwrap().unwrap();
+                (s.user_header().target_worker, s.user_header().header.seq)
+            })
+            .collect();
+        assert_ne!(got[0].0, got[1].0);
+        // Worker 1 dies: its job is re-sent to worker 2.
+        let (dead_seq, _) = got
+            .iter()
+            .map(|(w, s)| (*s, *w))
+            .find(|(_, w)| *w == 1)
+            .unwrap();
+        registry.evict(1);
+        dispatcher.worker_gone(&node, &registry, 1);
+        let resent = inboxes[1].try_receive().unwrap().unwrap();
+        assert_eq!(resent.user_header().target_worker, 2);
+        assert_eq!(resent.user_header().header.seq, dead_seq);
+        assert_eq!(resent.payload().len(), if dead_seq == s1 { 1 } else { 0 });
+        assert_eq!(dispatcher.resent(), 1);
+        assert!(dispatcher.complete(s1).is_some());
+        assert!(
+            dispatcher.complete(s1).is_none(),
+            "a duplicate answer is ignored"
+        );
+        assert_eq!(
+            dispatcher.complete(s2).map(|c| c.attempts),
+            Some(if dead_seq == s2 { 2 } else { 1 })
+        );
+        assert_eq!(dispatcher.outstanding(), 0);
     }
 }

@@ -71,6 +71,14 @@ impl ServiceNames {
     pub fn registration_results(&self) -> String {
         self.join("registration/results")
     }
+    /// Planning tasks (`PlanRequest`) to the planner.
+    pub fn plan_request(&self) -> String {
+        self.join("planner/request")
+    }
+    /// Plan results (`PlanResultHeader` + `[ContactSample]`) from the planner.
+    pub fn plan_result(&self) -> String {
+        self.join("planner/result")
+    }
     /// Node name of a process of this pipeline (used to find running processes).
     pub fn node_name(&self, process: &str) -> String {
         self.join(process)

@@ -5,6 +5,7 @@
 mod cloud;
 mod execute;
 mod header;
+mod plan;
 mod register;
 mod reset;
 mod sample;
@@ -15,6 +16,7 @@ mod worker;
 pub use cloud::{CloudHeader, Point3f};
 pub use execute::{ARM_DOF, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint};
 pub use header::MsgHeader;
+pub use plan::{MAX_PLAN_STEPS, PlanRequest, PlanResultHeader, PlanStep, PlanTimings};
 pub use register::{MaskedPoint, RegisterRequestHeader, RegisterResult};
 pub use reset::{ResetRequest, ResetResult};
 pub use sample::{Candidate, CandidatesHeader, MAX_MODEL_POINTS, SampleRequestHeader, SkillKind};

@@ -1,0 +1,245 @@
+use iceoryx2::prelude::ZeroCopySend;
+
+use super::{FixedText, MsgHeader, SamplerFlavour, SkillKind};
+use crate::pose::Pose7;
+use crate::validate::MessageError;
+
+/// Most steps of a plan skeleton.
+pub const MAX_PLAN_STEPS: usize = 8;
+
+/// A planning task for the planner: plan the skeleton on the cloud the camera published under
+/// `header.trace_id` (the scene reset's trace), then execute the plan in the simulator.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rpo::PlanRequest.v1")]
+pub struct PlanRequest {
+    /// Trace (the cloud's) and timing.
+    pub header: MsgHeader,
+    /// Steps used in `skeleton`.
+    pub n_steps: u32,
+    /// [`SkillKind`] codes of the skeleton, in order.
+    pub skeleton: [u32; MAX_PLAN_STEPS],
+    /// [`SamplerFlavour`] code of the sampler workers to use; 0 for any.
+    pub sampler_flavour: u32,
+    /// 1: execute the plan found in the simulator.
+    pub execute: u32,
+    /// Reserved, keep zero.
+    pub reserved: u32,
+    /// Desired object transform (world frame): object_goal = T_des · object_now.
+    pub goal_transform: Pose7,
+    /// Wall-clock budget (s); 0 for the planner's configured one.
+    pub budget_s: f64,
+    /// Candidates evaluated at most; 0 for the planner's configured cap.
+    pub max_samples: u64,
+    /// Seed of the search's randomness.
+    pub seed: u64,
+}
+
+impl Default for PlanRequest {
+    fn default() -> Self {
+        PlanRequest {
+            header: MsgHeader::default(),
+            n_steps: 0,
+            skeleton: [0; MAX_PLAN_STEPS],
+            sampler_flavour: 0,
+            execute: 1,
+            reserved: 0,
+            goal_transform: Pose7::IDENTITY,
+            budget_s: 0.0,
+            max_samples: 0,
+            seed: 0,
+        }
+    }
+}
+
+impl PlanRequest {
+    /// The skeleton's skills.
+    pub fn skills(&self) -> Result<Vec<SkillKind>, MessageError> {
+        let n = self.n_steps as usize;
+        if n == 0 || n > MAX_PLAN_STEPS {
+            return Err(MessageError::OutOfRange {
+                field: "plan.n_steps",
+                detail: format!("{n}, allowed 1..={MAX_PLAN_STEPS}"),
+            });
+        }
+        self.skeleton[..n]
+            .iter()
+            .map(|&code| {
+                SkillKind::from_code(code).ok_or(MessageError::UnknownCode {
+                    field: "plan.skeleton",
+                    code,
+                })
+            })
+            .collect()
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), MessageError> {
+        self.skills()?;
+        if self.sampler_flavour != 0 && SamplerFlavour::from_code(self.sampler_flavour).is_none() {
+            return Err(MessageError::UnknownCode {
+                field: "plan.sampler_flavour",
+                code: self.sampler_flavour,
+            });
+        }
+        self.goal_transform.validate("plan.goal_transform")?;
+        if !self.budget_s.is_finite() || !(0.0..=86_400.0).contains(&self.budget_s) {
+            return Err(MessageError::OutOfRange {
+                field: "plan.budget_s",
+                detail: format!("{} s, allowed [0, 86400]", self.budget_s),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One step of a found plan.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rpo::PlanStep.v1")]
+pub struct PlanStep {
+    /// [`SkillKind`] code.
+    pub skill: u32,
+    /// Waypoints of this step in the executed trajectory.
+    pub n_waypoints: u32,
+    /// Right palm contact pose (world frame, at the step's start).
+    pub palm_right: Pose7,
+    /// Left palm contact pose (world frame, at the step's start).
+    pub palm_left: Pose7,
+    /// The step's object subgoal transform (world frame).
+    pub transform: Pose7,
+}
+
+impl Default for PlanStep {
+    fn default() -> Self {
+        PlanStep {
+            skill: 0,
+            n_waypoints: 0,
+            palm_right: Pose7::IDENTITY,
+            palm_left: Pose7::IDENTITY,
+            transform: Pose7::IDENTITY,
+        }
+    }
+}
+
+/// Where a planning task's wall time went (ns, summed over the task).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rpo::PlanTimings.v1")]
+pub struct PlanTimings {
+    /// Camera → planner: the cloud's one-way hop.
+    pub cloud_hop_ns: u64,
+    /// Sampler jobs answered.
+    pub sampler_jobs: u64,
+    /// Sum of sampler round trips (job sent → candidates received).
+    pub sampler_round_trip_ns: u64,
+    /// Sum of the samplers' own compute time.
+    pub sampler_compute_ns: u64,
+    /// Registration jobs answered.
+    pub registration_jobs: u64,
+    /// Sum of registration round trips.
+    pub registration_round_trip_ns: u64,
+    /// Sum of the registration workers' own compute time.
+    pub registration_compute_ns: u64,
+    /// Feasibility checks (motion planning) in the planner.
+    pub feasibility_ns: u64,
+    /// Planner → simulator → planner round trip of the execution.
+    pub execute_round_trip_ns: u64,
+    /// Simulated physics inside that round trip (the simulator's compute).
+    pub execute_compute_ns: u64,
+    /// Jobs re-sent to another worker (deadline missed or worker gone).
+    pub resent_jobs: u64,
+    /// Planning wall time (request received → plan found or given up).
+    pub planning_ns: u64,
+}
+
+/// User header of a plan result; the payload is the execution's contact samples.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rpo::PlanResultHeader.v1")]
+pub struct PlanResultHeader {
+    /// Same trace id and seq as the request.
+    pub header: MsgHeader,
+    /// A [`super::Status`] code: Ok when the search ran (planned or not), Rejected for a bad
+    /// request, Failed when it could not run (no cloud, no worker, simulator error).
+    pub status: u32,
+    /// 1 when a plan reaching the goal was found.
+    pub planned: u32,
+    /// 1 when the plan was executed.
+    pub executed: u32,
+    /// Steps in `steps`.
+    pub n_steps: u32,
+    /// The plan.
+    pub steps: [PlanStep; MAX_PLAN_STEPS],
+    /// Candidates evaluated (feasibility-checked or rejected on arrival).
+    pub samples: u64,
+    /// Nodes in the search tree when it stopped.
+    pub nodes: u64,
+    /// Time breakdown.
+    pub timings: PlanTimings,
+    /// Object pose when the execution started (simulator's report).
+    pub start_pose: Pose7,
+    /// Object pose after the execution (simulator's report).
+    pub final_pose: Pose7,
+    /// Largest object speed during the execution (m/s).
+    pub max_object_speed_mps: f64,
+    /// Contact samples in the payload.
+    pub n_contacts: u32,
+    /// Reserved, keep zero.
+    pub reserved: u32,
+    /// Why planning or execution failed.
+    pub reason: FixedText,
+}
+
+impl Default for PlanResultHeader {
+    fn default() -> Self {
+        PlanResultHeader {
+            header: MsgHeader::default(),
+            status: 0,
+            planned: 0,
+            executed: 0,
+            n_steps: 0,
+            steps: [PlanStep::default(); MAX_PLAN_STEPS],
+            samples: 0,
+            nodes: 0,
+            timings: PlanTimings::default(),
+            start_pose: Pose7::IDENTITY,
+            final_pose: Pose7::IDENTITY,
+            max_object_speed_mps: 0.0,
+            n_contacts: 0,
+            reserved: 0,
+            reason: FixedText::default(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skeleton_and_fields_are_checked() {
+        let mut r = PlanRequest {
+            n_steps: 2,
+            ..Default::default()
+        };
+        r.skeleton[0] = SkillKind::PullRight as u32;
+        r.skeleton[1] = SkillKind::Grasp as u32;
+        assert_eq!(
+            r.skills().unwrap(),
+            vec![SkillKind::PullRight, SkillKind::Grasp]
+        );
+        assert!(r.validate().is_ok());
+        r.skeleton[1] = 99;
+        assert!(r.validate().is_err());
+        r.skeleton[1] = SkillKind::Grasp as u32;
+        r.budget_s = f64::NAN;
+        assert!(r.validate().is_err());
+        r.budget_s = 1.0;
+        r.n_steps = 0;
+        assert!(r.validate().is_err());
+        r.n_steps = 2;
+        r.sampler_flavour = 42;
+        assert!(r.validate().is_err());
+    }
+}

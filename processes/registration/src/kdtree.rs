@@ -67,11 +67,10 @@ impl PointTree {
             return Ok(PointTree { tree: None, len: 0 });
         }
         let coords: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
-        let tree = ImmutableKdTree::new_from_slice(&coords).map_err(|e| {
-            KdTreeError::Construction {
+        let tree =
+            ImmutableKdTree::new_from_slice(&coords).map_err(|e| KdTreeError::Construction {
                 detail: format!("{e:?}"),
-            }
-        })?;
+            })?;
         Ok(PointTree {
             tree: Some(tree),
             len: points.len(),
@@ -172,7 +171,10 @@ mod tests {
             assert!((g.distance_sq - d).abs() < 1e-12);
         }
         assert_eq!(tree.nearest_k(&q, 0).len(), 0);
-        assert_eq!(PointTree::new(&points[..3]).unwrap().nearest_k(&q, 8).len(), 3);
+        assert_eq!(
+            PointTree::new(&points[..3]).unwrap().nearest_k(&q, 8).len(),
+            3
+        );
     }
 
     #[test]

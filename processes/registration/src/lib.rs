@@ -2,4 +2,7 @@
 //! mask-to-table registration that turns a table-contact mask into an object subgoal transform.
 #![warn(missing_docs)]
 
+pub mod icp;
 pub mod kdtree;
+pub mod normals;
+pub mod synthetic;

@@ -5,4 +5,5 @@
 pub mod icp;
 pub mod kdtree;
 pub mod normals;
+pub mod plane;
 pub mod synthetic;

@@ -4,6 +4,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 use shared_types::messages::{ContactSample, SkillKind};
+use simulator::ExecutionReport;
 
 /// Tolerances of the judgement.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,6 +20,9 @@ pub struct Tolerances {
     pub face_angle_rad: f64,
     /// Object speed above which the execution counts as blown up (m/s).
     pub max_speed_mps: f64,
+    /// Depth below the table top that any point of the object may reach (m); deeper counts as
+    /// tunnelling.
+    pub max_table_penetration_m: f64,
 }
 
 impl Default for Tolerances {
@@ -29,6 +33,7 @@ impl Default for Tolerances {
             contact_fraction: 0.8,
             face_angle_rad: 15f64.to_radians(),
             max_speed_mps: 3.0,
+            max_table_penetration_m: 0.005,
         }
     }
 }
@@ -63,7 +68,13 @@ pub struct ExecutionOutcome {
     pub sticking: bool,
     /// Largest object speed (m/s).
     pub max_speed_mps: f64,
-    /// Whether the object stayed sane (no flying off, no tunnelling below the table).
+    /// Lowest height any point of the object reached (m).
+    pub lowest_z_m: f64,
+    /// Whether the object stayed slower than the speed bound (did not fly off).
+    pub speed_ok: bool,
+    /// Whether the object stayed above the table (no tunnelling).
+    pub above_table: bool,
+    /// Whether the object stayed sane: `speed_ok && above_table`.
     pub sane: bool,
 }
 
@@ -79,13 +90,13 @@ fn active(skill: SkillKind) -> (bool, bool) {
 /// world-frame `intended` transform; `skills[k]` is the skill of step `k`.
 pub fn judge(
     start: &Isometry3<f64>,
-    end: &Isometry3<f64>,
-    samples: &[ContactSample],
-    max_speed_mps: f64,
+    report: &ExecutionReport,
     intended: &Isometry3<f64>,
     skills: &[SkillKind],
     tol: &Tolerances,
 ) -> ExecutionOutcome {
+    let end = &report.final_pose;
+    let samples: &[ContactSample] = &report.samples;
     let goal = intended * start;
     let pos_error_m = (end.translation.vector - goal.translation.vector).norm();
     let ori_error_rad = end.rotation.angle_to(&goal.rotation);
@@ -119,8 +130,8 @@ pub fn judge(
             held: !expected.is_empty() && held_fraction >= tol.contact_fraction,
         });
     }
-    let below_table =
-        samples.iter().any(|s| s.object_pos[2] < -0.005) || end.translation.z < -0.005;
+    let above_table = report.lowest_z_m >= -tol.max_table_penetration_m;
+    let speed_ok = report.max_object_speed_mps <= tol.max_speed_mps;
     ExecutionOutcome {
         achieved: end * start.inverse(),
         pos_error_m,
@@ -128,8 +139,11 @@ pub fn judge(
         on_intended_face,
         sticking: steps.iter().all(|s| s.held),
         steps,
-        max_speed_mps,
-        sane: max_speed_mps <= tol.max_speed_mps && !below_table,
+        max_speed_mps: report.max_object_speed_mps,
+        lowest_z_m: report.lowest_z_m,
+        speed_ok,
+        above_table,
+        sane: speed_ok && above_table,
     }
 }
 

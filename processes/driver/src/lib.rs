@@ -4,6 +4,7 @@
 
 pub mod datagen;
 pub mod execution;
+pub mod fidelity;
 pub mod latency;
 pub mod pipeline;
 pub mod robot_bench;

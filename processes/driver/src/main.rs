@@ -156,6 +156,8 @@ enum BenchCommand {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Physics fidelity: feasible privileged samples per skill executed within 5 mm and 3 deg of T.
+    Fidelity(driver::fidelity::FidelityArgs),
     /// (internal) The sending side of `bench latency`.
     #[command(hide = true)]
     LatencyPeer {
@@ -193,7 +195,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<InputError>().is_some() {
+            if e.downcast_ref::<InputError>().is_some()
+                || e.downcast_ref::<driver::datagen::ArgError>().is_some()
+            {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)
@@ -449,6 +453,9 @@ fn run_with_config(
                 .with_context(|| format!("writing {}", out.display()))?;
             }
             Ok(())
+        }
+        Command::Bench(BenchCommand::Fidelity(args)) => {
+            driver::fidelity::run(&args, config).map(|_| ())
         }
         Command::Bench(_) => Err(anyhow::anyhow!(
             "latency benchmarks run without a pipeline configuration"

@@ -50,6 +50,10 @@ pub struct ExecutionReport {
     pub samples: Vec<ContactSample>,
     /// Largest object speed seen (m/s).
     pub max_object_speed_mps: f64,
+    /// Lowest height any point of the object reached over the steps (m; the bottom of its
+    /// bounding box, exact for a cuboid): a few tenths of a millimetre below 0 is contact
+    /// softness, centimetres below is tunnelling through the table.
+    pub lowest_z_m: f64,
 }
 
 /// The object in the world and its rapier handles.
@@ -266,6 +270,7 @@ impl SimWorld {
             .max(0.0) as usize;
         let mut samples = Vec::with_capacity(steps);
         let mut max_speed: f64 = 0.0;
+        let mut lowest_z = self.object_bottom_z().unwrap_or(f64::INFINITY);
         for k in 1..=steps {
             let t_s = k as f64 * dt;
             let s = trajectory.sample(t_s);
@@ -275,6 +280,7 @@ impl SimWorld {
             self.step(t_s)?;
             let (pos, speed) = self.object_state().ok_or(SimError::NoObject)?;
             max_speed = max_speed.max(speed);
+            lowest_z = lowest_z.min(self.object_bottom_z().unwrap_or(f64::INFINITY));
             samples.push(ContactSample {
                 t_s,
                 force_right_n: self.palm_force_n(Arm::Right),
@@ -290,6 +296,7 @@ impl SimWorld {
             final_pose,
             samples,
             max_object_speed_mps: max_speed,
+            lowest_z_m: lowest_z,
         })
     }
 
@@ -370,6 +377,13 @@ impl SimWorld {
             None if self.object.is_some() => Err(SimError::Diverged { t_s }),
             _ => Ok(()),
         }
+    }
+
+    /// The bottom of the object's bounding box (m).
+    fn object_bottom_z(&self) -> Option<f64> {
+        let o = self.object.as_ref()?;
+        let c = self.physics.colliders.get(o.collider)?;
+        Some(c.compute_aabb().mins.z as f64)
     }
 
     /// Object position and speed.

@@ -137,6 +137,19 @@ impl StageTimes {
     }
 }
 
+/// What the physics did with one feasible candidate: the measured errors and the verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Executed {
+    /// The candidate's index within its start state.
+    pub candidate: usize,
+    /// The judged execution (errors, contact, sanity).
+    pub outcome: ExecutionOutcome,
+    /// `1 − |q_w|` of the final orientation error quaternion (the acceptance measure).
+    pub ori_one_minus_qw: f64,
+    /// `None` if the candidate was accepted, else the `exec_*` rejection code.
+    pub rejection: Option<&'static str>,
+}
+
 /// All that came of one start state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Episode {
@@ -146,6 +159,9 @@ pub struct Episode {
     pub start_rejection: Option<&'static str>,
     /// One outcome per candidate, in draw order.
     pub outcomes: Vec<Outcome>,
+    /// The executed (feasible) candidates' measurements, in draw order; kept even when the start
+    /// state is dropped afterwards (too few cloud points).
+    pub executions: Vec<Executed>,
     /// Time per stage.
     pub times: StageTimes,
 }
@@ -260,6 +276,7 @@ impl Generator {
             start_id,
             start_rejection: None,
             outcomes: Vec::new(),
+            executions: Vec::new(),
             times,
         };
         let reject_start = |mut e: Episode, code: &'static str, times: StageTimes| {
@@ -306,7 +323,7 @@ impl Generator {
             return reject_start(episode, "start_degenerate_object", times);
         };
 
-        for _ in 0..self.options.candidates_per_start {
+        for candidate in 0..self.options.candidates_per_start {
             let clock = Instant::now();
             let params = match self
                 .sampler
@@ -329,9 +346,22 @@ impl Generator {
                 }
             };
             let clock = Instant::now();
-            let verdict = self.execute(&mut world, &start, &settled, &params, &plan.waypoints);
+            let executed = self.execute(&mut world, &start, &settled, &params, &plan.waypoints);
             times.execute += clock.elapsed();
-            if let Err(code) = verdict {
+            let executed = match executed {
+                Ok((outcome, ori_one_minus_qw)) => {
+                    let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
+                    episode.executions.push(Executed {
+                        candidate,
+                        outcome,
+                        ori_one_minus_qw,
+                        rejection,
+                    });
+                    rejection
+                }
+                Err(code) => Some(code),
+            };
+            if let Some(code) = executed {
                 episode.outcomes.push(Outcome::Rejected(code));
                 continue;
             }
@@ -375,7 +405,8 @@ impl Generator {
         episode
     }
 
-    /// Executes a plan from the settled start and judges it; `Err` carries the failure code.
+    /// Executes a plan from the settled start and judges it: the outcome and the `1 − |q_w|` of
+    /// its orientation error; `Err` carries the code of a simulator failure.
     fn execute(
         &self,
         world: &mut SimWorld,
@@ -383,7 +414,7 @@ impl Generator {
         settled: &Isometry3<f64>,
         params: &SkillParams,
         waypoints: &[JointWaypoint],
-    ) -> Result<(), &'static str> {
+    ) -> Result<(ExecutionOutcome, f64), &'static str> {
         let begin = world
             .reset(&start.shape, settled, 0.0)
             .map_err(|_| "exec_sim_error")?
@@ -398,14 +429,14 @@ impl Generator {
             .map_err(|_| "exec_sim_error")?;
         let outcome = judge(
             &begin,
-            &report.final_pose,
-            &report.samples,
-            report.max_object_speed_mps,
+            &report,
             &params.transform,
             &[params.skill],
             &self.tolerances,
         );
-        self.verdict(&outcome, &(params.transform * begin), &report.final_pose)
+        let goal = params.transform * begin;
+        let q_err = goal.rotation.inverse() * report.final_pose.rotation;
+        Ok((outcome, 1.0 - q_err.w.abs()))
     }
 
     /// Success: sane, sticking, and the final pose within the position and orientation
@@ -413,8 +444,7 @@ impl Generator {
     fn verdict(
         &self,
         outcome: &ExecutionOutcome,
-        goal: &Isometry3<f64>,
-        end: &Isometry3<f64>,
+        ori_one_minus_qw: f64,
     ) -> Result<(), &'static str> {
         if !outcome.sane {
             return Err("exec_insane");
@@ -425,8 +455,7 @@ impl Generator {
         if outcome.pos_error_m > self.options.pos_tol_m {
             return Err("exec_pos_error");
         }
-        let q_err = goal.rotation.inverse() * end.rotation;
-        if 1.0 - q_err.w.abs() >= self.options.ori_tol {
+        if ori_one_minus_qw >= self.options.ori_tol {
             return Err("exec_ori_error");
         }
         Ok(())

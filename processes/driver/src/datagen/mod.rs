@@ -39,7 +39,7 @@ use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 
 pub use dataset::Dataset;
-pub use generator::{Episode, GenOptions, Generator, Outcome};
+pub use generator::{Episode, Executed, GenOptions, Generator, Outcome};
 pub use record::Record;
 pub use split::Split;
 pub use tally::Tally;
@@ -93,6 +93,16 @@ pub struct DatagenArgs {
     /// Give up after this many start states (default: 1000 + 200 per record).
     #[arg(long)]
     pub max_start_states: Option<u64>,
+}
+
+/// A bad argument of `rpo datagen` or `rpo bench fidelity`: the caller's fault (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ArgError(pub String);
+
+/// An [`ArgError`] as an `anyhow` error.
+fn bad(msg: String) -> anyhow::Error {
+    ArgError(msg).into()
 }
 
 /// A finished generation: the records (in start-state order) and the counts behind them.
@@ -203,22 +213,26 @@ pub fn options_of(args: &DatagenArgs) -> GenOptions {
     }
 }
 
+/// The skill of `args`, or an [`ArgError`] naming the first bad argument.
 fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
-    let skill = SkillKind::from_name(&args.skill).with_context(|| {
-        format!(
+    let skill = SkillKind::from_name(&args.skill).ok_or_else(|| {
+        bad(format!(
             "unknown skill {:?}: expected one of {}",
             args.skill,
             SkillKind::ALL.map(|s| s.name()).join(", ")
-        )
+        ))
     })?;
     if args.records == 0 {
-        bail!("--records must be at least 1");
+        return Err(bad("--records must be at least 1".into()));
     }
     if args.workers == Some(0) {
-        bail!("--workers must be at least 1");
+        return Err(bad("--workers must be at least 1".into()));
     }
     if args.candidates_per_start == 0 {
-        bail!("--candidates-per-start must be at least 1");
+        return Err(bad("--candidates-per-start must be at least 1".into()));
+    }
+    if args.max_start_states == Some(0) {
+        return Err(bad("--max-start-states must be at least 1".into()));
     }
     for (flag, v, max) in [
         ("--settle-s", args.settle_s, simulator::world::MAX_SETTLE_S),
@@ -231,7 +245,7 @@ fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
         ("--ori-tol", args.ori_tol, 1.0),
     ] {
         if !(v.is_finite() && (0.0..=max).contains(&v)) {
-            bail!("{flag} must be within [0, {max}], got {v}");
+            return Err(bad(format!("{flag} must be within [0, {max}], got {v}")));
         }
     }
     Ok(skill)
@@ -239,12 +253,21 @@ fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
 
 /// Creates `dir` and checks that a file can be written in it.
 fn prepare_out_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        bad(format!(
+            "cannot create output directory {}: {e}",
+            dir.display()
+        ))
+    })?;
     let probe = dir.join(".rpo-datagen-write-test");
     std::fs::File::create(&probe)
         .and_then(|mut f| f.write_all(b"ok"))
-        .with_context(|| format!("output directory {} is not writable", dir.display()))?;
+        .map_err(|e| {
+            bad(format!(
+                "output directory {} is not writable: {e}",
+                dir.display()
+            ))
+        })?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
 }
@@ -254,7 +277,9 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
     let skill = check_args(args)?;
     let least = config.camera.downsample_points;
     if args.full_points_max.is_some_and(|m| m < least) {
-        bail!("--full-points-max must be at least camera.downsample_points ({least})");
+        return Err(bad(format!(
+            "--full-points-max must be at least camera.downsample_points ({least})"
+        )));
     }
     prepare_out_dir(&args.out)?;
     let workers = args.workers.unwrap_or_else(|| {

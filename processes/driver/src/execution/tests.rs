@@ -38,9 +38,7 @@ fn run(dims: [f64; 3], c: [f64; 3], params: SkillParams) -> ExecutionOutcome {
     let report = world.execute(&plan.waypoints, 0.5).unwrap();
     let out = judge(
         &settled,
-        &report.final_pose,
-        &report.samples,
-        report.max_object_speed_mps,
+        &report,
         &params.transform,
         &[params.skill],
         &Tolerances::default(),

@@ -1,0 +1,71 @@
+//! Miss classification and percentiles of the fidelity benchmark.
+
+use nalgebra::Isometry3;
+
+use super::*;
+use crate::execution::ExecutionOutcome;
+
+fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
+    Executed {
+        candidate: 0,
+        outcome: ExecutionOutcome {
+            achieved: Isometry3::identity(),
+            pos_error_m: pos_mm * 1e-3,
+            ori_error_rad: ori_deg.to_radians(),
+            on_intended_face: true,
+            steps: Vec::new(),
+            sticking: true,
+            max_speed_mps: 0.1,
+            lowest_z_m: -1e-4,
+            speed_ok: true,
+            above_table: true,
+            sane: true,
+        },
+        ori_one_minus_qw: 0.0,
+        rejection: None,
+    }
+}
+
+#[test]
+fn misses_take_the_first_cause_that_applies() {
+    let tol = FidelityTolerances::default();
+    assert_eq!(miss_of(&sample(4.9, 2.9), &tol), None);
+    assert_eq!(miss_of(&sample(5.1, 1.0), &tol), Some(Miss::Pos));
+    assert_eq!(miss_of(&sample(1.0, 3.1), &tol), Some(Miss::Ori));
+    assert_eq!(miss_of(&sample(6.0, 4.0), &tol), Some(Miss::PosAndOri));
+    let mut s = sample(6.0, 0.0);
+    s.outcome.sticking = false;
+    assert_eq!(miss_of(&s, &tol), Some(Miss::NoSticking));
+    // Contact judged lost but the pose within: not a miss.
+    let mut s = sample(1.0, 0.0);
+    s.outcome.sticking = false;
+    assert_eq!(miss_of(&s, &tol), None);
+    let mut s = sample(1.0, 0.0);
+    s.outcome.above_table = false;
+    assert_eq!(
+        miss_of(&s, &tol),
+        Some(Miss::Tunnel),
+        "even within the pose"
+    );
+    s.outcome.speed_ok = false;
+    assert_eq!(miss_of(&s, &tol), Some(Miss::FlyOff));
+}
+
+#[test]
+fn summary_counts_and_percentiles() {
+    let tol = FidelityTolerances::default();
+    let mut samples: Vec<Executed> = (1..=10).map(|k| sample(k as f64, 0.0)).collect();
+    samples[0].rejection = Some("exec_pos_error");
+    let r = summarise(SkillKind::PushLeft, &samples, &tol, (3.0, 0.005));
+    assert_eq!(r.samples, 10);
+    assert_eq!(r.within, 5, "1..=5 mm are within 5 mm");
+    assert!((r.fraction - 0.5).abs() < 1e-12);
+    assert_eq!(r.misses.get("pos"), Some(&5));
+    assert_eq!(r.datagen_accepted, 9);
+    assert!((r.pos_error_mm.p50 - 5.0).abs() < 1e-9);
+    assert!((r.pos_error_mm.p90 - 9.0).abs() < 1e-9);
+    assert!((r.pos_error_mm.max - 10.0).abs() < 1e-9);
+    assert!((r.lowest_z_mm.0 + 0.1).abs() < 1e-9);
+    assert_eq!(r.target, 0.9);
+    assert_eq!(target_of(SkillKind::Grasp), 0.85);
+}

@@ -1,0 +1,77 @@
+//! Drawn skill parameters and their wire form, [`Candidate`].
+
+use nalgebra::Isometry3;
+use planner::skills::SkillParams;
+use shared_types::Pose7;
+use shared_types::messages::{Candidate, MAX_MODEL_POINTS, SkillKind};
+
+/// One draw: the palms the skill uses, the subgoal when it is known, the mask otherwise.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Draw {
+    pub palm_right: Option<Isometry3<f64>>,
+    pub palm_left: Option<Isometry3<f64>>,
+    pub transform: Option<Isometry3<f64>>,
+    pub mask: Vec<usize>,
+    pub score: f32,
+}
+
+impl Draw {
+    /// A single-palm draw of `skill` with a known subgoal.
+    pub fn single(skill: SkillKind, palm: Isometry3<f64>, transform: Isometry3<f64>) -> Draw {
+        let right = matches!(skill, SkillKind::PullRight | SkillKind::PushRight);
+        Draw {
+            palm_right: right.then_some(palm),
+            palm_left: (!right).then_some(palm),
+            transform: Some(transform),
+            mask: Vec::new(),
+            score: 0.0,
+        }
+    }
+
+    /// The wire form for a cloud of `n_points`; an unused palm is the identity pose.
+    pub fn to_candidate(&self, _skill: SkillKind, n_points: usize) -> Candidate {
+        let pose =
+            |p: &Option<Isometry3<f64>>| p.as_ref().map_or(Pose7::IDENTITY, Pose7::from_isometry);
+        let mut c = Candidate {
+            palm_right: pose(&self.palm_right),
+            palm_left: pose(&self.palm_left),
+            score: if self.score.is_finite() {
+                self.score
+            } else {
+                0.0
+            },
+            ..Candidate::default()
+        };
+        if let Some(t) = &self.transform {
+            c.has_transform = 1;
+            c.transform = Pose7::from_isometry(t);
+        }
+        for &i in &self.mask {
+            if i < n_points.min(MAX_MODEL_POINTS) && c.mask[i] == 0 {
+                c.mask[i] = 1;
+                c.n_masked += 1;
+            }
+        }
+        c
+    }
+}
+
+/// The skill parameters of `candidate` with subgoal `transform` (the candidate's own when it has
+/// one, else the registered mask's): the palms `skill` uses, the others `None`.
+pub fn skill_params(
+    skill: SkillKind,
+    candidate: &Candidate,
+    transform: Isometry3<f64>,
+) -> SkillParams {
+    let (right, left) = match skill {
+        SkillKind::PullRight | SkillKind::PushRight => (true, false),
+        SkillKind::PullLeft | SkillKind::PushLeft => (false, true),
+        SkillKind::Grasp => (true, true),
+    };
+    SkillParams {
+        skill,
+        palm_right: right.then(|| candidate.palm_right.to_isometry()),
+        palm_left: left.then(|| candidate.palm_left.to_isometry()),
+        transform,
+    }
+}

@@ -4,4 +4,6 @@
 
 pub mod collision;
 pub mod robot;
+pub mod search;
+pub mod serve;
 pub mod skills;

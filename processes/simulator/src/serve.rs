@@ -75,7 +75,9 @@ fn serve_pending<S: Service>(
         let header = *sample.user_header();
         let span = tracing::debug_span!("execute", trace_id = header.header.trace_id);
         let _enter = span.enter();
-        let (result, samples) = handle_execute(world, &header, sample.payload());
+        let clock = std::time::Instant::now();
+        let (mut result, samples) = handle_execute(world, &header, sample.payload());
+        result.compute_ns = clock.elapsed().as_nanos() as u64;
         drop(sample);
         ports
             .exec_tx

@@ -112,7 +112,7 @@ pub struct ContactSample {
 /// User header of an `ExecuteResult`; the payload is a slice of [`ContactSample`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("rpo::ExecuteResultHeader.v1")]
+#[type_name("rpo::ExecuteResultHeader.v2")]
 pub struct ExecuteResultHeader {
     /// Same trace id and seq as the request.
     pub header: MsgHeader,
@@ -126,6 +126,8 @@ pub struct ExecuteResultHeader {
     pub final_pose: Pose7,
     /// Largest object speed seen (m/s): a guard against tunnelling / flying off.
     pub max_object_speed_mps: f64,
+    /// Time the simulator spent on the request (ns).
+    pub compute_ns: u64,
     /// Why it failed, if it did.
     pub reason: FixedText,
 }

@@ -7,3 +7,4 @@ pub mod kdtree;
 pub mod normals;
 pub mod plane;
 pub mod synthetic;
+pub mod table;

@@ -97,7 +97,7 @@ impl IcpOptions {
             });
         }
         if let Some(d) = self.max_correspondence_m
-            && !(d > 0.0)
+            && (d.is_nan() || d <= 0.0)
         {
             return Err(IcpError::BadOption {
                 field: "max_correspondence_m",

@@ -6,5 +6,6 @@ pub mod icp;
 pub mod kdtree;
 pub mod normals;
 pub mod plane;
+pub mod serve;
 pub mod synthetic;
 pub mod table;

@@ -96,7 +96,7 @@ fn least_squares(points: &[Point3<f64>], indices: &[usize]) -> (Unit<Vector3<f64
 /// assert!((plane.normal.z.abs() - 1.0).abs() < 1e-9);
 /// ```
 pub fn fit_plane(points: &[Point3<f64>], threshold_m: f64, rng: &mut impl Rng) -> Option<Plane> {
-    if !(threshold_m > 0.0) {
+    if threshold_m.is_nan() || threshold_m <= 0.0 {
         return None;
     }
     let candidates: Vec<usize> = (0..points.len()).filter(|&i| finite(&points[i])).collect();

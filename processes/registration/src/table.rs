@@ -136,7 +136,7 @@ impl TableOptions {
             );
         }
         if let Some(d) = self.max_correspondence_m
-            && !(d > 0.0)
+            && (d.is_nan() || d <= 0.0)
         {
             return bad("max_correspondence_m", d, "> 0");
         }
@@ -641,7 +641,7 @@ mod tests {
             Err(TableError::NonFinite { index: 7 })
         );
         assert_eq!(
-            register_to_table(&cloud, &vec![false; 50], &o),
+            register_to_table(&cloud, &[false; 50], &o),
             Err(TableError::NoMaskedPoints)
         );
         let mut two = vec![false; 50];

@@ -1,0 +1,356 @@
+//! The registration worker's ports and event loop: jobs addressed to this worker in, results out
+//! on the shared result service (DESIGN §4). Generic over the iceoryx2 service kind so tests run
+//! it in-process.
+
+use std::time::Instant;
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+use nalgebra::Point3;
+use shared_types::Pose7;
+use shared_types::ipc::{Inbox, IpcError, Outbox, PortLimits, event_loop};
+use shared_types::messages::{
+    FixedText, MaskedPoint, MsgHeader, RegisterRequestHeader, RegisterResult, Status, WorkerKind,
+};
+use shared_types::pool::WorkerAnnouncer;
+use shared_types::services::ServiceNames;
+use thiserror::Error;
+
+use crate::table::{TableOptions, register_to_table};
+
+/// Failures of the event loop itself (bad jobs are answered, not raised).
+#[derive(Debug, Error)]
+pub enum ServeError {
+    /// Transport failure.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+/// One registration worker's ports.
+pub struct RegistrationPorts<S: Service> {
+    worker_id: u64,
+    /// Jobs addressed to this worker.
+    pub jobs: Inbox<S, [MaskedPoint], RegisterRequestHeader>,
+    /// Results of all registration workers.
+    pub results: Outbox<S, RegisterResult, ()>,
+    /// The worker's hello and heartbeat.
+    pub announcer: WorkerAnnouncer<S>,
+}
+
+impl<S: Service> RegistrationPorts<S> {
+    /// Opens the job inbox and the result outbox, then announces the worker (so no job sent
+    /// after the hello is missed).
+    pub fn open(
+        node: &Node<S>,
+        names: &ServiceNames,
+        limits: &PortLimits,
+        worker_id: u64,
+    ) -> Result<Self, IpcError> {
+        let jobs = Inbox::slice(node, &names.registration_jobs(worker_id), limits)?;
+        let results = Outbox::fixed(node, &names.registration_results(), limits)?;
+        let mut announcer =
+            WorkerAnnouncer::open(node, names, limits, worker_id, WorkerKind::Registration, 0)?;
+        announcer.announce()?;
+        Ok(RegistrationPorts {
+            worker_id,
+            jobs,
+            results,
+            announcer,
+        })
+    }
+
+    /// The worker's id.
+    pub fn worker_id(&self) -> u64 {
+        self.worker_id
+    }
+}
+
+/// Serves jobs until the process is asked to stop (SIGINT / SIGTERM), then says goodbye.
+pub fn run<S: Service>(
+    ports: &mut RegistrationPorts<S>,
+    options: &TableOptions,
+) -> Result<(), ServeError>
+where
+    iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
+{
+    let RegistrationPorts {
+        worker_id,
+        jobs,
+        results,
+        announcer,
+    } = ports;
+    let result = event_loop(&[&jobs.listener], || {
+        announcer.beat()?;
+        serve_jobs(*worker_id, jobs, results, options).map(|_| ())
+    });
+    announcer.leave();
+    result
+}
+
+/// Answers every pending job addressed to this worker; returns how many were answered (jobs for
+/// other workers are dropped unanswered).
+pub fn serve_pending<S: Service>(
+    ports: &RegistrationPorts<S>,
+    options: &TableOptions,
+) -> Result<usize, ServeError> {
+    serve_jobs(ports.worker_id, &ports.jobs, &ports.results, options)
+}
+
+fn serve_jobs<S: Service>(
+    worker_id: u64,
+    jobs: &Inbox<S, [MaskedPoint], RegisterRequestHeader>,
+    results: &Outbox<S, RegisterResult, ()>,
+    options: &TableOptions,
+) -> Result<usize, ServeError> {
+    let mut served = 0;
+    while let Some(sample) = jobs.try_receive()? {
+        let header = *sample.user_header();
+        if header.target_worker != worker_id {
+            continue;
+        }
+        let span = tracing::debug_span!("register", trace_id = header.header.trace_id);
+        let _enter = span.enter();
+        let mut reply = handle_job(worker_id, &header, sample.payload(), options);
+        drop(sample);
+        reply.header.stamp();
+        results.send(reply)?;
+        served += 1;
+    }
+    Ok(served)
+}
+
+/// The reply to one job: validated, registered, timed. A malformed job (lengths, non-finite
+/// points, no or too few masked points) is `Rejected` with a one-line reason; a registration
+/// whose result is not finite is `Failed`.
+pub fn handle_job(
+    worker_id: u64,
+    header: &RegisterRequestHeader,
+    points: &[MaskedPoint],
+    options: &TableOptions,
+) -> RegisterResult {
+    let start = Instant::now();
+    let mut reply = RegisterResult {
+        header: MsgHeader::reply_to(&header.header),
+        worker_id,
+        status: Status::Ok as u32,
+        reserved: 0,
+        transform: Pose7::IDENTITY,
+        fitness: 0.0,
+        rmse_m: 0.0,
+        compute_ns: 0,
+        reason: FixedText::default(),
+    };
+    let outcome = header
+        .validate(points)
+        .map_err(|e| e.to_string())
+        .and_then(|()| {
+            let cloud: Vec<Point3<f64>> = points
+                .iter()
+                .map(|m| Point3::new(f64::from(m.p.x), f64::from(m.p.y), f64::from(m.p.z)))
+                .collect();
+            let mask: Vec<bool> = points.iter().map(|m| m.mask != 0).collect();
+            register_to_table(&cloud, &mask, options).map_err(|e| e.to_string())
+        });
+    match outcome {
+        Err(why) => {
+            tracing::warn!("rejected registration job {}: {why}", header.header.seq);
+            reply.status = Status::Rejected as u32;
+            reply.reason = FixedText::new(&why);
+        }
+        Ok(fit) => {
+            let pose = Pose7::from_isometry(&fit.transform);
+            if pose.validate("register.transform").is_err()
+                || !fit.fitness.is_finite()
+                || !fit.rmse_m.is_finite()
+            {
+                reply.status = Status::Failed as u32;
+                reply.reason = FixedText::new("registration gave a non-finite transform");
+            } else {
+                reply.transform = pose;
+                reply.fitness = fit.fitness;
+                reply.rmse_m = fit.rmse_m;
+            }
+        }
+    }
+    reply.compute_ns = start.elapsed().as_nanos() as u64;
+    reply
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use super::*;
+    use crate::synthetic::cuboid_surface;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use shared_types::clock::monotonic_ns;
+    use shared_types::messages::Point3f;
+    use shared_types::pool::{PoolEvent, Registry};
+
+    fn names(tag: &str) -> ServiceNames {
+        ServiceNames::new(&format!(
+            "rpo_test_registration_{tag}_{}_{}",
+            std::process::id(),
+            monotonic_ns()
+        ))
+    }
+
+    /// A 6 × 5 × 4 cm cuboid resting on the table, its +x face masked.
+    fn job_points() -> Vec<MaskedPoint> {
+        let dims = [0.06, 0.05, 0.04];
+        cuboid_surface(dims, 100, &mut ChaCha8Rng::seed_from_u64(50))
+            .iter()
+            .map(|p| MaskedPoint {
+                p: Point3f::new(
+                    (p.x + 0.4) as f32,
+                    (p.y + 0.02) as f32,
+                    (p.z + dims[2] / 2.0) as f32,
+                ),
+                mask: u32::from((p.x - dims[0] / 2.0).abs() < 1e-9),
+            })
+            .collect()
+    }
+
+    fn job(target: u64, seq: u64, n: usize) -> RegisterRequestHeader {
+        RegisterRequestHeader {
+            header: MsgHeader::new(77, seq),
+            target_worker: target,
+            n_points: n as u32,
+            reserved: 0,
+        }
+    }
+
+    fn check_ok(reply: &RegisterResult, points: &[MaskedPoint]) {
+        assert_eq!(reply.status, Status::Ok as u32, "{}", reply.reason.as_str());
+        assert!(reply.fitness > 0.99, "{reply:?}");
+        let t = reply.transform.to_isometry();
+        for m in points {
+            let z = (t * Point3::new(f64::from(m.p.x), f64::from(m.p.y), f64::from(m.p.z))).z;
+            assert!(z > -1e-3);
+            if m.mask != 0 {
+                assert!(z.abs() < 1e-3, "{z}");
+            }
+        }
+    }
+
+    /// Over local services: a job addressed to the worker gets its transform, one for another
+    /// worker is ignored, and a malformed one is answered `Rejected` with a reason.
+    #[test]
+    fn jobs_are_answered_and_bad_jobs_rejected() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = names("serve");
+        let limits = PortLimits::default();
+        let results = Inbox::<local::Service, RegisterResult, ()>::fixed(
+            &node,
+            &names.registration_results(),
+            &limits,
+        )
+        .unwrap();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let ports = RegistrationPorts::<local::Service>::open(&node, &names, &limits, 9).unwrap();
+        let events = registry.refresh().unwrap();
+        assert!(
+            matches!(&events[..], [PoolEvent::Joined(w)] if w.id == 9 && w.kind == WorkerKind::Registration)
+        );
+        let jobs_tx = Outbox::<local::Service, [MaskedPoint], RegisterRequestHeader>::slice(
+            &node,
+            &names.registration_jobs(9),
+            &limits,
+            128,
+        )
+        .unwrap();
+        let points = job_points();
+        let options = TableOptions::default();
+
+        jobs_tx
+            .send_slice(job(9, 1, points.len()), |h| h.header.stamp(), &points)
+            .unwrap();
+        jobs_tx
+            .send_slice(job(10, 2, points.len()), |h| h.header.stamp(), &points)
+            .unwrap();
+        // Length mismatch: n_points says 5.
+        jobs_tx
+            .send_slice(job(9, 3, 5), |h| h.header.stamp(), &points)
+            .unwrap();
+        let mut unmasked = points.clone();
+        unmasked.iter_mut().take(98).for_each(|m| m.mask = 0);
+        unmasked[98].mask = 1;
+        unmasked[99].mask = 1;
+        jobs_tx
+            .send_slice(job(9, 4, 100), |h| h.header.stamp(), &unmasked)
+            .unwrap();
+        assert_eq!(serve_pending(&ports, &options).unwrap(), 3);
+
+        let mut replies = Vec::new();
+        while let Some(s) = results.try_receive().unwrap() {
+            replies.push(*s);
+        }
+        assert_eq!(replies.len(), 3);
+        assert_eq!(replies[0].header.seq, 1);
+        assert_eq!(replies[0].header.trace_id, 77);
+        assert_eq!(replies[0].worker_id, 9);
+        check_ok(&replies[0], &points);
+        assert!(replies[0].compute_ns > 0);
+        for (r, seq) in [(&replies[1], 3), (&replies[2], 4)] {
+            assert_eq!(r.header.seq, seq);
+            assert_eq!(r.status, Status::Rejected as u32);
+            assert!(!r.reason.as_str().is_empty() && !r.reason.as_str().contains('\n'));
+        }
+        assert!(
+            replies[2].reason.as_str().contains("masked"),
+            "{}",
+            replies[2].reason.as_str()
+        );
+    }
+
+    /// The event loop itself, in a thread with its own node: it announces the worker, answers a
+    /// job, and keeps beating.
+    #[test]
+    fn the_event_loop_serves_a_job() {
+        let names = names("loop");
+        let limits = PortLimits::default();
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let results = Inbox::<local::Service, RegisterResult, ()>::fixed(
+            &node,
+            &names.registration_results(),
+            &limits,
+        )
+        .unwrap();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let worker_names = names.clone();
+        // The worker thread runs until the test process ends (the loop stops only on a signal).
+        std::thread::spawn(move || {
+            let node = NodeBuilder::new().create::<local::Service>().unwrap();
+            let mut ports =
+                RegistrationPorts::<local::Service>::open(&node, &worker_names, &limits, 21)
+                    .unwrap();
+            let _ = run(&mut ports, &TableOptions::default());
+        });
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while registry.alive(WorkerKind::Registration).count() == 0 {
+            assert!(
+                Instant::now() < deadline,
+                "the worker never announced itself"
+            );
+            registry.refresh().unwrap();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let jobs_tx = Outbox::<local::Service, [MaskedPoint], RegisterRequestHeader>::slice(
+            &node,
+            &names.registration_jobs(21),
+            &limits,
+            128,
+        )
+        .unwrap();
+        let points = job_points();
+        jobs_tx
+            .send_slice(job(21, 5, points.len()), |h| h.header.stamp(), &points)
+            .unwrap();
+        let reply = results
+            .wait_for(Duration::from_secs(10), |s| Some(**s))
+            .unwrap();
+        assert_eq!(reply.header.seq, 5);
+        check_ok(&reply, &points);
+    }
+}

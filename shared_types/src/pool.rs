@@ -150,14 +150,10 @@ impl<S: Service> Registry<S> {
         limits: &PortLimits,
         silence: Duration,
     ) -> Result<Self, IpcError> {
-        // Hellos arrive every HEARTBEAT from every worker: buffer enough that a busy dispatcher
-        // drops none that matter (a dropped heartbeat is harmless; the next one comes).
-        let limits = PortLimits {
-            subscriber_buffer: limits.subscriber_buffer.max(32),
-            ..*limits
-        };
+        // The hello service must be opened with the same limits as the workers open it; an
+        // overflowing buffer only drops old heartbeats, and the next ones come.
         Ok(Registry {
-            hello_rx: Inbox::fixed(node, &names.worker_hello(), &limits)?,
+            hello_rx: Inbox::fixed(node, &names.worker_hello(), limits)?,
             workers: BTreeMap::new(),
             gone: Default::default(),
             silence: silence.max(HEARTBEAT * 2),

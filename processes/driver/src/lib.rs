@@ -3,10 +3,13 @@
 #![warn(missing_docs)]
 
 pub mod datagen;
+pub mod eval;
+pub mod eval_cmd;
 pub mod execution;
 pub mod fidelity;
 pub mod latency;
 pub mod pipeline;
+pub mod problems;
 pub mod robot_bench;
 pub mod shape_args;
 pub mod world_client;

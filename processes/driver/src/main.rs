@@ -50,6 +50,12 @@ enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Write planning problems on object sizes never used in training.
+    Problems(driver::eval_cmd::ProblemsArgs),
+    /// Plan and execute a problem file through the real processes, write the results.
+    Eval(driver::eval_cmd::EvalArgs),
+    /// Plan and execute one pull -> grasp -> pull problem and print each step.
+    Demo(driver::eval_cmd::DemoArgs),
 }
 
 #[derive(Subcommand)]
@@ -196,6 +202,7 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<InputError>().is_some()
+                || e.downcast_ref::<driver::eval_cmd::EvalInputError>().is_some()
                 || e.downcast_ref::<driver::datagen::ArgError>().is_some()
             {
                 ExitCode::from(2)
@@ -325,6 +332,9 @@ fn run_with_config(
 ) -> Result<()> {
     let names = ServiceNames::new(&config.ipc.service_prefix);
     match command {
+        Command::Problems(args) => driver::eval_cmd::problems_command(&args, config),
+        Command::Eval(args) => driver::eval_cmd::eval_command(&args, config_args, config),
+        Command::Demo(args) => driver::eval_cmd::demo_command(&args, config_args, config),
         Command::Scene(SceneCommand::StablePoses { shape }) => {
             let shape = shape.to_shape().map_err(input)?;
             let poses: Vec<_> = simulator::stable_poses(&shape)

@@ -7,9 +7,12 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
 use shared_types::cli::ConfigArgs;
-use shared_types::ipc::scan_nodes;
+use shared_types::ipc::{PortLimits, scan_nodes};
+use shared_types::messages::WorkerKind;
+use shared_types::pool::{HEARTBEAT, Registry, WorkerInfo};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
@@ -138,14 +141,87 @@ pub fn ensure_running(
             let _ = std::fs::create_dir_all(&d);
             d
         });
-        let child = spawn_ready(process, config_args, log_dir, timeout)?;
+        let child = spawn_ready(process, &[], process, config_args, log_dir, timeout)?;
         launched.children.push((process.to_string(), child));
     }
     Ok(launched)
 }
 
+/// Worker processes to keep running: `count` of `binary args…` recognised by their hellos'
+/// kind and flavour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorkerSpec {
+    /// Binary next to `rpo`.
+    pub binary: &'static str,
+    /// Its arguments besides the configuration ones.
+    pub args: Vec<String>,
+    /// The kind its hellos announce.
+    pub kind: WorkerKind,
+    /// The flavour its hellos announce (`None`: any).
+    pub flavour: Option<u32>,
+    /// How many must be alive.
+    pub count: usize,
+}
+
+/// The workers announcing themselves under the prefix (listens for two heartbeats).
+pub fn census(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+    limits: &PortLimits,
+) -> Vec<WorkerInfo> {
+    let Ok(mut registry) = Registry::open(node, names, limits, Duration::from_secs(5)) else {
+        return Vec::new();
+    };
+    std::thread::sleep(HEARTBEAT * 2 + Duration::from_millis(50));
+    let _ = registry.refresh();
+    let mut all: Vec<WorkerInfo> = registry.alive(WorkerKind::Sampler).cloned().collect();
+    all.extend(registry.alive(WorkerKind::Registration).cloned());
+    all
+}
+
+/// Starts the workers of `specs` that are missing (beyond the ones alive) and adds them to
+/// `launched`.
+pub fn ensure_workers(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+    limits: &PortLimits,
+    config_args: &ConfigArgs,
+    specs: &[WorkerSpec],
+    timeout: Duration,
+    launched: &mut Launched,
+) -> Result<(), PipelineError> {
+    let alive = census(node, names, limits);
+    for spec in specs {
+        let have = alive
+            .iter()
+            .filter(|w| w.kind == spec.kind && spec.flavour.is_none_or(|f| f == w.flavour))
+            .count();
+        for i in have..spec.count {
+            let log_dir = launched.log_dir.get_or_insert_with(|| {
+                let d = std::env::temp_dir().join(format!("rpo-logs-{}", std::process::id()));
+                let _ = std::fs::create_dir_all(&d);
+                d
+            });
+            let tag = spec.args.last().map_or(String::new(), |a| format!("-{a}"));
+            let log_name = format!("{}{tag}-{i}", spec.binary);
+            let child = spawn_ready(
+                spec.binary,
+                &spec.args,
+                &log_name,
+                config_args,
+                log_dir,
+                timeout,
+            )?;
+            launched.children.push((log_name, child));
+        }
+    }
+    Ok(())
+}
+
 fn spawn_ready(
     process: &str,
+    args: &[String],
+    log_name: &str,
     config_args: &ConfigArgs,
     log_dir: &Path,
     timeout: Duration,
@@ -157,12 +233,13 @@ fn spawn_ready(
             path: path.display().to_string(),
         });
     }
-    let log = log_dir.join(format!("{process}.log"));
+    let log = log_dir.join(format!("{log_name}.log"));
     let log_file = std::fs::File::create(&log).map_err(|source| PipelineError::Spawn {
         name: process.into(),
         source,
     })?;
     let mut child = Command::new(&path)
+        .args(args)
         .args(config_args.to_args())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())

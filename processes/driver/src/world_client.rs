@@ -37,6 +37,8 @@ pub enum WorldError {
 /// The settled scene and the camera's view of it.
 #[derive(Debug, Clone)]
 pub struct Captured {
+    /// The reset's trace id (the cloud and any plan on it carry it).
+    pub trace_id: u64,
     /// Object pose after settling.
     pub settled: Isometry3<f64>,
     /// How far it moved while settling (m).
@@ -146,6 +148,7 @@ impl<S: Service> WorldClient<S> {
         let end_to_end_ns = shared_types::clock::monotonic_ns().saturating_sub(header.t_origin_ns);
         let n = hdr.n_sampled as usize;
         Ok(Captured {
+            trace_id: header.trace_id,
             settled: result.settled_pose.to_isometry(),
             moved_m: result.moved_m,
             rotated_rad: result.rotated_rad,

@@ -622,6 +622,7 @@ where
         out.start_pose = result.start_pose;
         out.final_pose = result.final_pose;
         out.max_object_speed_mps = result.max_object_speed_mps;
+        out.lowest_z_m = result.lowest_z_m;
         out.n_contacts = contacts.len() as u32;
         Ok(contacts)
     }

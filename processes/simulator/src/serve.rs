@@ -183,6 +183,7 @@ fn handle_execute(
             result.start_pose = Pose7::from_isometry(&report.start_pose);
             result.final_pose = Pose7::from_isometry(&report.final_pose);
             result.max_object_speed_mps = report.max_object_speed_mps;
+            result.lowest_z_m = report.lowest_z_m;
             (result, report.samples)
         }
         Err(e) => fail(result, Status::Failed, e.to_string()),

@@ -126,6 +126,8 @@ pub struct ExecuteResultHeader {
     pub final_pose: Pose7,
     /// Largest object speed seen (m/s): a guard against tunnelling / flying off.
     pub max_object_speed_mps: f64,
+    /// Lowest height any point of the object reached (m): centimetres below 0 is tunnelling.
+    pub lowest_z_m: f64,
     /// Time the simulator spent on the request (ns).
     pub compute_ns: u64,
     /// Why it failed, if it did.

@@ -183,6 +183,8 @@ pub struct PlanResultHeader {
     pub final_pose: Pose7,
     /// Largest object speed during the execution (m/s).
     pub max_object_speed_mps: f64,
+    /// Lowest height any point of the object reached during the execution (m).
+    pub lowest_z_m: f64,
     /// Contact samples in the payload.
     pub n_contacts: u32,
     /// Reserved, keep zero.
@@ -206,6 +208,7 @@ impl Default for PlanResultHeader {
             start_pose: Pose7::IDENTITY,
             final_pose: Pose7::IDENTITY,
             max_object_speed_mps: 0.0,
+            lowest_z_m: 0.0,
             n_contacts: 0,
             reserved: 0,
             reason: FixedText::default(),

@@ -123,9 +123,10 @@ pub(super) fn segments(
     );
 
     let lift = Isometry3::translation(0.0, 0.0, o.lift_m);
-    let up = object_path(&Isometry3::identity(), &lift, &c, lin, ang);
-    let turn = object_path(&lift, &(lift * t), &c, lin, ang);
-    let down = object_path(&(lift * t), &t, &c, lin, ang);
+    let carry_ang = o.carry_ang_step_rad;
+    let up = object_path(&Isometry3::identity(), &lift, &c, lin, carry_ang);
+    let turn = object_path(&lift, &(lift * t), &c, lin, carry_ang);
+    let down = object_path(&(lift * t), &t, &c, lin, carry_ang);
     let mut carry: Vec<Isometry3<f64>> = up;
     carry.extend(turn);
     carry.extend(down);

@@ -40,6 +40,11 @@ pub struct SkillOptions {
     pub squeeze_m: f64,
     /// Lift height of a grasp (m).
     pub lift_m: f64,
+    /// Angular step between IK waypoints while a grasp carries the object (rad): the arms move
+    /// linearly in joint space between waypoints, which opens the squeeze between the two palms
+    /// by about 1 mm in the middle of a 0.1 rad step (force dips below 1 N, the object slips by
+    /// millimetres over a quarter turn); the gap shrinks with the square of the step.
+    pub carry_ang_step_rad: f64,
     /// Largest roll/pitch of a pull or push subgoal (rad).
     pub max_tilt_rad: f64,
     /// Largest height change of a pull or push subgoal (m).
@@ -75,6 +80,7 @@ impl Default for SkillOptions {
             press_m: 0.0015,
             squeeze_m: 0.007,
             lift_m: 0.075,
+            carry_ang_step_rad: 0.025,
             max_tilt_rad: 20f64.to_radians(),
             max_dz_m: 0.005,
             free_speed_mps: 0.15,

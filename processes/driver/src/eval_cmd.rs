@@ -1,0 +1,436 @@
+//! The `rpo problems`, `rpo eval` and `rpo demo` commands.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use iceoryx2::prelude::ipc;
+use indicatif::{ProgressBar, ProgressStyle};
+use shared_types::cli::ConfigArgs;
+use shared_types::config::Config;
+use shared_types::ipc::create_node;
+use shared_types::messages::{SamplerFlavour, WorkerKind};
+use shared_types::services::ServiceNames;
+
+use crate::eval::{
+    EvalSettings, PlanClient, ProblemResult, describe_object, invalid_result, run_problem,
+    summarize, write_results,
+};
+use crate::pipeline::{Launched, WorkerSpec, ensure_running, ensure_workers};
+use crate::problems::{self, Entry, GenerateSettings};
+use crate::world_client::WorldClient;
+
+/// A user-input error (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct EvalInputError(pub String);
+
+fn input(msg: impl Into<String>) -> anyhow::Error {
+    EvalInputError(msg.into()).into()
+}
+
+/// `rpo problems`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProblemsArgs {
+    /// Plan skeleton: pg, gp, pgp, or a comma list of skills (pull_right, pull_left, push_right,
+    /// push_left, grasp).
+    #[arg(long, default_value = "pgp")]
+    pub skeleton: String,
+    /// Distinct cuboid sizes, drawn from the test split (sizes never used in training).
+    #[arg(long, default_value_t = 20)]
+    pub objects: usize,
+    /// Problems per object.
+    #[arg(long, default_value_t = 10)]
+    pub per_object: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output file (JSON).
+    #[arg(long, default_value = "problems.json")]
+    pub out: PathBuf,
+}
+
+/// `rpo eval`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct EvalArgs {
+    /// Problem file (from `rpo problems`, or your own in the same format).
+    #[arg(long)]
+    pub problems: PathBuf,
+    /// Sampler kind: uniform or heuristic.
+    #[arg(long, default_value = "uniform")]
+    pub sampler: String,
+    /// Planning budget per problem (s).
+    #[arg(long, default_value_t = 30.0)]
+    pub budget_s: f64,
+    /// Candidates per problem at most (0: the config's planner.max_samples).
+    #[arg(long, default_value_t = 0)]
+    pub max_samples: u64,
+    /// Sampler workers to have running (started if fewer are alive).
+    #[arg(long, default_value_t = 1)]
+    pub samplers: usize,
+    /// Seed of the searches (problem i uses seed + i).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Results file (JSON), rewritten after every problem.
+    #[arg(long, default_value = "results.json")]
+    pub out: PathBuf,
+    /// Run only the first N problems of the file.
+    #[arg(long)]
+    pub limit: Option<usize>,
+}
+
+/// `rpo demo`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DemoArgs {
+    /// Sampler kind: uniform or heuristic.
+    #[arg(long, default_value = "heuristic")]
+    pub sampler: String,
+    /// Planning budget (s).
+    #[arg(long, default_value_t = 30.0)]
+    pub budget_s: f64,
+    /// Seed of the search.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also write the result (JSON) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Writes generated problems.
+pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
+    let skills = problems::parse_skeleton(&args.skeleton).map_err(input)?;
+    if args.objects == 0 || args.per_object == 0 {
+        return Err(input("--objects and --per-object must be at least 1"));
+    }
+    let settings = GenerateSettings {
+        skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
+        objects: args.objects,
+        per_object: args.per_object,
+        seed: args.seed,
+    };
+    let list = problems::generate(&settings, config).map_err(input)?;
+    let doc = serde_json::json!({
+        "generator": settings,
+        "split_rule": crate::datagen::split::rule_description(),
+        "problems": list,
+    });
+    std::fs::write(&args.out, serde_json::to_string_pretty(&doc)?)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} {} problems on {} test-split sizes to {}",
+        list.len(),
+        problems::skeleton_name(&skills),
+        args.objects,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn check_sampler(kind: &str) -> Result<SamplerFlavour> {
+    match SamplerFlavour::from_name(kind) {
+        Some(f @ (SamplerFlavour::Uniform | SamplerFlavour::Heuristic)) => Ok(f),
+        _ => Err(input(format!(
+            "--sampler {kind:?}: the available samplers are uniform and heuristic"
+        ))),
+    }
+}
+
+/// The processes and workers a run needs; starts the missing ones (stopped again on drop).
+fn bring_up(
+    node: &iceoryx2::node::Node<ipc::Service>,
+    names: &ServiceNames,
+    config_args: &ConfigArgs,
+    config: &Config,
+    flavour: SamplerFlavour,
+    samplers: usize,
+) -> Result<Launched> {
+    let timeout = Duration::from_secs(60);
+    let mut launched = ensure_running(
+        names,
+        config_args,
+        &["simulator", "camera", "planner"],
+        timeout,
+    )?;
+    let specs = [
+        WorkerSpec {
+            binary: "registration",
+            args: vec![],
+            kind: WorkerKind::Registration,
+            flavour: None,
+            count: config.registration.workers.max(1),
+        },
+        WorkerSpec {
+            binary: "sampler",
+            args: vec!["--kind".into(), flavour.name().into()],
+            kind: WorkerKind::Sampler,
+            flavour: Some(flavour as u32),
+            count: samplers.max(1),
+        },
+    ];
+    ensure_workers(
+        node,
+        names,
+        &config.port_limits(),
+        config_args,
+        &specs,
+        timeout,
+        &mut launched,
+    )?;
+    if !launched.names().is_empty() {
+        eprintln!(
+            "started {} (logs in {})",
+            launched.names().join(", "),
+            launched
+                .log_dir
+                .as_ref()
+                .map_or("-".into(), |d| d.display().to_string())
+        );
+    }
+    Ok(launched)
+}
+
+/// Runs a problem file.
+pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
+    let flavour = check_sampler(&args.sampler)?;
+    if !args.budget_s.is_finite() || args.budget_s <= 0.0 || args.budget_s > 86_400.0 {
+        return Err(input("--budget-s must be in (0, 86400]"));
+    }
+    let text = std::fs::read_to_string(&args.problems)
+        .map_err(|e| input(format!("cannot read {}: {e}", args.problems.display())))?;
+    let mut entries = problems::load(&text, config)
+        .map_err(|e| input(format!("{}: {e}", args.problems.display())))?;
+    if let Some(n) = args.limit {
+        entries.truncate(n);
+    }
+    if entries.is_empty() {
+        return Err(input(format!(
+            "{} holds no problem",
+            args.problems.display()
+        )));
+    }
+    let names = ServiceNames::new(&config.ipc.service_prefix);
+    let node =
+        create_node::<ipc::Service>(&names.node_name(&format!("rpo-eval-{}", std::process::id())))?;
+    let _launched = bring_up(&node, &names, config_args, config, flavour, args.samplers)?;
+    let mut world = WorldClient::open(&node, &names, config)?;
+    let mut planner = PlanClient::open(&node, &names, config)?;
+    let settings = EvalSettings {
+        sampler: flavour.name().into(),
+        budget_s: args.budget_s,
+        max_samples: args.max_samples,
+        seed: args.seed,
+        settle_s: config.physics.settle_s,
+    };
+    let progress = ProgressBar::new(entries.len() as u64);
+    progress.set_style(
+        ProgressStyle::with_template(
+            "eval [{elapsed_precise}] {bar:30} {pos}/{len} problems (eta {eta}) {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let problems_path = args.problems.display().to_string();
+    let mut results: Vec<ProblemResult> = Vec::new();
+    let mut invalid: Vec<String> = Vec::new();
+    let (mut planned, mut ran) = (0usize, 0usize);
+    for (i, entry) in entries.iter().enumerate() {
+        let result = match entry {
+            Entry::Valid(p) => {
+                ran += 1;
+                run_problem(
+                    &mut world,
+                    &mut planner,
+                    p,
+                    &settings,
+                    args.seed.wrapping_add(i as u64),
+                    config,
+                )
+            }
+            Entry::Invalid { .. } => {
+                invalid.push(entry.id().to_string());
+                invalid_result(entry).unwrap_or_else(|| unreachable!("invalid entry"))
+            }
+        };
+        planned += result.planned as usize;
+        if !progress.is_hidden() && !std::io::stderr().is_terminal() {
+            // Logs and CI get one line per problem.
+            progress.println(format!(
+                "{} {}: planned {} in {:.1} s, {} samples{}",
+                result.id,
+                result.skeleton,
+                result.planned,
+                result.planning_time_s,
+                result.samples,
+                result
+                    .reason
+                    .as_ref()
+                    .map_or(String::new(), |r| format!(" ({r})"))
+            ));
+        }
+        results.push(result);
+        progress.set_message(format!("planned {planned}/{ran}"));
+        progress.inc(1);
+        write_results(
+            &args.out,
+            &settings,
+            &problems_path,
+            config,
+            &results,
+            &invalid,
+            false,
+        )?;
+    }
+    progress.finish();
+    write_results(
+        &args.out,
+        &settings,
+        &problems_path,
+        config,
+        &results,
+        &invalid,
+        true,
+    )?;
+    print_summary(&results, &invalid);
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}
+
+fn print_summary(results: &[ProblemResult], invalid: &[String]) {
+    println!(
+        "| skeleton | problems | valid | planning success | sticking contact | goal reached | median time s | median samples |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    for (name, s) in summarize(results, invalid) {
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+        println!(
+            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} |",
+            s.problems,
+            s.valid,
+            s.planning_success,
+            s.sticking_contact_success,
+            s.goal_reached_rate,
+            f(s.median_planning_time_s),
+            f(s.median_samples)
+        );
+    }
+}
+
+/// The demo's problem: a pull → grasp → pull on a test-split cuboid.
+pub fn demo_problem(config: &Config) -> Result<problems::ValidProblem> {
+    let text = serde_json::json!({"problems": [{
+        "id": "demo",
+        "object": {"shape": "cuboid", "dims": DEMO_DIMS},
+        "start": {"pos": [0.3, -0.15, DEMO_DIMS[2] / 2.0], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+        // A quarter turn about x puts the object on its y face.
+        "goal": {"pos": [0.35, -0.1, DEMO_DIMS[1] / 2.0],
+                 "quat_xyzw": [std::f64::consts::FRAC_1_SQRT_2, 0.0, 0.0, std::f64::consts::FRAC_1_SQRT_2]},
+        "skeleton": ["pull_right", "grasp", "pull_right"],
+    }]})
+    .to_string();
+    match problems::load(&text, config)
+        .map_err(anyhow::Error::msg)?
+        .pop()
+    {
+        Some(Entry::Valid(p)) => Ok(*p),
+        Some(Entry::Invalid { reason, .. }) => bail!("the demo problem is invalid: {reason}"),
+        None => bail!("no demo problem"),
+    }
+}
+
+/// Cuboid of the demo (a test-split size: never seen in training).
+pub const DEMO_DIMS: [f64; 3] = [0.065, 0.085, 0.05];
+
+/// Plans and executes the default PGP problem, printing each step.
+pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
+    let flavour = check_sampler(&args.sampler)?;
+    let problem = demo_problem(config)?;
+    let p = &problem.problem;
+    println!(
+        "demo: {} from ({:.2}, {:.2}) to ({:.2}, {:.2}) onto another face, skeleton {}",
+        describe_object(&p.object),
+        p.start.pos[0],
+        p.start.pos[1],
+        p.goal.pos[0],
+        p.goal.pos[1],
+        p.skeleton.join(" -> ")
+    );
+    let names = ServiceNames::new(&config.ipc.service_prefix);
+    let node =
+        create_node::<ipc::Service>(&names.node_name(&format!("rpo-demo-{}", std::process::id())))?;
+    let clock = Instant::now();
+    let _launched = bring_up(&node, &names, config_args, config, flavour, 1)?;
+    println!(
+        "pipeline up in {:.1} s; planning with the {} sampler (budget {:.0} s)...",
+        clock.elapsed().as_secs_f64(),
+        flavour.name(),
+        args.budget_s
+    );
+    let mut world = WorldClient::open(&node, &names, config)?;
+    let mut planner = PlanClient::open(&node, &names, config)?;
+    let settings = EvalSettings {
+        sampler: flavour.name().into(),
+        budget_s: args.budget_s,
+        max_samples: 0,
+        seed: args.seed,
+        settle_s: config.physics.settle_s,
+    };
+    let result = run_problem(
+        &mut world,
+        &mut planner,
+        &problem,
+        &settings,
+        args.seed,
+        config,
+    );
+    if result.planned {
+        println!(
+            "planned in {:.2} s with {} samples ({} sampler jobs, {} registrations):",
+            result.planning_time_s,
+            result.samples,
+            result.timings.sampler_jobs,
+            result.timings.registration_jobs
+        );
+    }
+    for (i, s) in result.steps.iter().enumerate() {
+        let t = s.transform.to_isometry();
+        let (_, _, yaw) = t.rotation.euler_angles();
+        println!(
+            "  step {}: {:<10} move {:+.3} {:+.3} {:+.3} m, turn {:.0} deg (yaw {:+.0}), sticking contact {}",
+            i + 1,
+            s.skill,
+            t.translation.x,
+            t.translation.y,
+            t.translation.z,
+            t.rotation.angle().to_degrees(),
+            yaw.to_degrees(),
+            s.sticking.map_or("-".into(), |b| if b {
+                "held".to_string()
+            } else {
+                "lost".to_string()
+            })
+        );
+    }
+    if result.executed {
+        println!(
+            "executed: object ended {:.1} mm / {:.1} deg from the goal; sticking contact {}",
+            result.pos_error_m.unwrap_or(f64::NAN) * 1e3,
+            result.ori_error_rad.unwrap_or(f64::NAN).to_degrees(),
+            if result.sticking_contact {
+                "held in every step"
+            } else {
+                "lost"
+            }
+        );
+    }
+    if let Some(out) = &args.out {
+        std::fs::write(out, serde_json::to_string_pretty(&result)?)
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
+    match &result.reason {
+        None => {
+            println!("demo succeeded");
+            Ok(())
+        }
+        Some(r) => bail!("demo failed: {r}"),
+    }
+}

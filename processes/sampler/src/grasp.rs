@@ -11,7 +11,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::candidate::Draw;
 use crate::object_faces::{Face, ObjectFaces};
-use crate::palm_box::palm_pose;
+use crate::palm_box::{palm_pose, rise_to_clear};
+use crate::pull_push::CONTACT_EDGE_M;
 use crate::sampler::{SampleError, Sampler, SamplerKind};
 
 /// A mask face whose normal is within this of perpendicular to the grasp axis (|cos| below it)
@@ -106,13 +107,23 @@ impl Sampler {
                 }
             };
             let fingers = -Vector3::z() * a.cos() + away * a.sin();
-            let (Some(right), Some(left)) = (
+            let (Some(mut right), Some(mut left)) = (
                 palm_pose(&rf.normal, &fingers, &at_r),
                 palm_pose(&lf.normal, &fingers, &at_l),
             ) else {
                 continue;
             };
             let cl = o.clearance_m;
+            if self.kind() == SamplerKind::Heuristic {
+                // A low object: both contacts higher up the faces, if the faces reach that high.
+                let rise = rise_to_clear(rb, &right, cl).max(rise_to_clear(lb, &left, cl));
+                if rise > 0.0 && at_r.z.max(at_l.z) + rise > rf.top_z.min(lf.top_z) - CONTACT_EDGE_M
+                {
+                    continue;
+                }
+                right.translation.vector.z += rise;
+                left.translation.vector.z += rise;
+            }
             if !(rb.clear(&right, cl) && lb.clear(&left, cl)) {
                 continue;
             }
@@ -134,7 +145,12 @@ impl Sampler {
             }
             match self.kind() {
                 SamplerKind::Uniform => {
+                    // Any face; palms that would end under the table once it is down are
+                    // drawn again.
                     let face = &faces.faces[rng.random_range(0..faces.faces.len())];
+                    if !goal_clear(&face_down_transform(faces, &face.normal)) {
+                        continue;
+                    }
                     draw.mask = face.inliers.clone();
                     return Ok(draw);
                 }

@@ -3,7 +3,7 @@
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
 
-use crate::plane_fit::{Plane, segment_planes};
+use crate::plane_fit::{Plane, point_normals, segment_planes};
 
 /// A face normal within this of vertical (|n_z| above it) is a top face.
 pub const TOP_NORMAL_Z: f64 = 0.9;
@@ -28,6 +28,8 @@ pub struct Face {
     pub tangents: [Vector3<f64>; 2],
     /// Half extents of the face's points along the tangents (m).
     pub half: [f64; 2],
+    /// Highest z of the face's points (m).
+    pub top_z: f64,
 }
 
 impl Face {
@@ -77,6 +79,11 @@ impl Face {
             centre: Point3::from(centre),
             tangents: [t0, t1],
             half: [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0],
+            top_z: plane
+                .inliers
+                .iter()
+                .map(|i| points[*i].z)
+                .fold(f64::NEG_INFINITY, f64::max),
         }
     }
 
@@ -129,6 +136,10 @@ pub struct FaceOptions {
     pub min_inliers: usize,
     /// Most faces.
     pub max_faces: usize,
+    /// Neighbours of a point's normal estimate.
+    pub normal_neighbours: usize,
+    /// A point belongs to a face only if its normal is within `acos` of this of the face's.
+    pub normal_min_cos: f64,
 }
 
 /// The object's cloud and its planar faces.
@@ -157,19 +168,42 @@ impl ObjectFaces {
         let centroid = Point3::from(
             points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len() as f64,
         );
+        let normals = point_normals(&points, options.normal_neighbours);
         let planes = segment_planes(
             &points,
+            Some(&normals),
+            options.normal_min_cos,
             options.threshold_m,
             options.iterations,
             options.min_inliers,
             options.max_faces,
             rng,
         );
-        let faces = planes
+        let mut faces: Vec<Face> = planes
             .iter()
             .map(|p| Face::from_plane(p, &points, &centroid))
             .collect();
         let min_z = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+        if !faces.iter().any(Face::is_top) {
+            // A face too small for RANSAC to find first: the highest points whose normals look
+            // up, on a horizontal plane (an object rests on the table, so its top is level).
+            let max_z = points.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+            let inliers: Vec<usize> = (0..points.len())
+                .filter(|i| {
+                    points[*i].z >= max_z - 2.0 * options.threshold_m
+                        && normals[*i].z.abs() >= options.normal_min_cos
+                })
+                .collect();
+            if inliers.len() >= options.min_inliers.max(3) {
+                let z = inliers.iter().map(|i| points[*i].z).sum::<f64>() / inliers.len() as f64;
+                let plane = Plane {
+                    normal: Vector3::z_axis(),
+                    offset: z,
+                    inliers,
+                };
+                faces.push(Face::from_plane(&plane, &points, &centroid));
+            }
+        }
         Some(ObjectFaces {
             points,
             centroid,

@@ -50,6 +50,11 @@ impl PalmBox {
     }
 }
 
+/// How far `palm` must rise so that its box clears the table by `clearance_m` (0 if it does).
+pub fn rise_to_clear(boxed: &PalmBox, palm: &Isometry3<f64>, clearance_m: f64) -> f64 {
+    (clearance_m + 1e-4 - boxed.lowest_z(palm)).max(0.0)
+}
+
 /// Both palms' boxes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PalmBoxes {

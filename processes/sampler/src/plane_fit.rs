@@ -52,15 +52,24 @@ pub fn fit_plane(points: &[Point3<f64>]) -> Option<Plane> {
 /// Planes found one after another by RANSAC (`iterations` tries of three points each, inliers
 /// within `threshold_m`, refined by a least-squares fit), each taking its inliers out of the
 /// cloud, until fewer than `min_inliers` points would support the next one or `max_planes` are
-/// found. Inlier indices refer to `points`.
+/// found. Inlier indices refer to `points`. With `normals` (one per point, sign free), a point
+/// is an inlier only if its normal is within `acos(min_cos)` of the plane's, so the points of
+/// an edge are not taken by the first of its two faces.
 pub fn segment_planes<R: Rng + ?Sized>(
     points: &[Point3<f64>],
+    normals: Option<&[Vector3<f64>]>,
+    min_cos: f64,
     threshold_m: f64,
     iterations: usize,
     min_inliers: usize,
     max_planes: usize,
     rng: &mut R,
 ) -> Vec<Plane> {
+    let agrees =
+        |i: usize, n: &Vector3<f64>| normals.is_none_or(|ns| ns[i].dot(n).abs() >= min_cos);
+    let is_inlier = |i: usize, n: &Vector3<f64>, offset: f64| {
+        (n.dot(&points[i].coords) - offset).abs() <= threshold_m && agrees(i, n)
+    };
     let mut left: Vec<usize> = (0..points.len()).collect();
     let mut planes = Vec::new();
     while planes.len() < max_planes && left.len() >= min_inliers.max(3) {
@@ -75,7 +84,7 @@ pub fn segment_planes<R: Rng + ?Sized>(
             let offset = normal.dot(&a.coords);
             let count = left
                 .iter()
-                .filter(|i| (normal.dot(&points[**i].coords) - offset).abs() <= threshold_m)
+                .filter(|i| is_inlier(**i, &normal, offset))
                 .count();
             if best.is_none_or(|(_, _, n)| count > n) {
                 best = Some((normal, offset, count));
@@ -90,7 +99,7 @@ pub fn segment_planes<R: Rng + ?Sized>(
         let inliers: Vec<usize> = left
             .iter()
             .copied()
-            .filter(|i| (normal.dot(&points[*i].coords) - offset).abs() <= threshold_m)
+            .filter(|i| is_inlier(*i, &normal, offset))
             .collect();
         let pts: Vec<Point3<f64>> = inliers.iter().map(|i| points[*i]).collect();
         // Refine on the inliers; keep the refined plane's inliers if it still has enough.
@@ -99,7 +108,7 @@ pub fn segment_planes<R: Rng + ?Sized>(
                 let refined: Vec<usize> = left
                     .iter()
                     .copied()
-                    .filter(|i| fit.distance(&points[*i]).abs() <= threshold_m)
+                    .filter(|i| is_inlier(*i, &fit.normal, fit.offset))
                     .collect();
                 if refined.len() >= inliers.len() {
                     Plane {
@@ -120,6 +129,9 @@ pub fn segment_planes<R: Rng + ?Sized>(
                 inliers,
             },
         };
+        if plane.inliers.len() < min_inliers {
+            break;
+        }
         left.retain(|i| !plane.inliers.contains(i));
         planes.push(plane);
     }
@@ -142,7 +154,7 @@ mod tests {
             }
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let planes = segment_planes(&pts, 0.005, 100, 10, 4, &mut rng);
+        let planes = segment_planes(&pts, None, 0.0, 0.005, 100, 10, 4, &mut rng);
         assert_eq!(planes.len(), 2);
         for p in &planes {
             assert!(p.inliers.len() >= 90);
@@ -156,4 +168,28 @@ mod tests {
         let pts: Vec<_> = (0..5).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
         assert!(fit_plane(&pts).is_none());
     }
+}
+
+/// Per-point normals: the smallest principal axis of each point's `k` nearest neighbours (itself
+/// included); sign arbitrary, `z` where the neighbourhood spans no plane.
+pub fn point_normals(points: &[Point3<f64>], k: usize) -> Vec<Vector3<f64>> {
+    let mut near: Vec<(f64, usize)> = Vec::with_capacity(points.len());
+    points
+        .iter()
+        .map(|p| {
+            near.clear();
+            near.extend(
+                points
+                    .iter()
+                    .enumerate()
+                    .map(|(j, q)| ((q - p).norm_squared(), j)),
+            );
+            let k = k.min(near.len());
+            if k < near.len() {
+                near.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0));
+            }
+            let pts: Vec<Point3<f64>> = near[..k].iter().map(|(_, j)| points[*j]).collect();
+            fit_plane(&pts).map_or(Vector3::z(), |pl| pl.normal.into_inner())
+        })
+        .collect()
 }

@@ -11,7 +11,10 @@ use shared_types::messages::SkillKind;
 
 use crate::candidate::Draw;
 use crate::object_faces::ObjectFaces;
-use crate::palm_box::{PalmBox, palm_pose};
+use crate::palm_box::{PalmBox, palm_pose, rise_to_clear};
+
+/// A contact point raised for table clearance stays this far below the face's top (m).
+pub(crate) const CONTACT_EDGE_M: f64 = 0.005;
 use crate::sampler::{SampleError, Sampler, SamplerKind};
 
 /// The SE(2) subgoal turning the object by `dyaw` about its centroid `c` and moving the
@@ -153,9 +156,17 @@ impl Sampler {
                     -Vector3::z(),
                 ),
             };
-            let Some(palm) = palm_pose(&face.normal, &fingers, &at) else {
+            let Some(mut palm) = palm_pose(&face.normal, &fingers, &at) else {
                 continue;
             };
+            if self.kind() == SamplerKind::Heuristic {
+                // A low object: contact higher up the face, if the face reaches that high.
+                let rise = rise_to_clear(boxed, &palm, o.clearance_m);
+                if rise > 0.0 && at.z + rise > face.top_z - CONTACT_EDGE_M {
+                    continue;
+                }
+                palm.translation.vector.z += rise;
+            }
             let t = match to_go {
                 Some(t) => t,
                 None => self.push_subgoal(skill, &c, &face.normal, rng),

@@ -55,6 +55,10 @@ pub struct SamplerOptions {
     pub min_face_points: usize,
     /// Most faces segmented.
     pub max_faces: usize,
+    /// Neighbours of a point's normal estimate.
+    pub normal_neighbours: usize,
+    /// A point joins a face only if its normal is within `acos` of this of the face's.
+    pub normal_min_cos: f64,
     /// Points of a heuristic grasp mask.
     pub mask_points: usize,
     /// Least height of a palm box above the table at the start and the goal (m).
@@ -90,6 +94,8 @@ impl Default for SamplerOptions {
             ransac_iterations: 200,
             min_face_points: 5,
             max_faces: 8,
+            normal_neighbours: 8,
+            normal_min_cos: 0.85,
             mask_points: 15,
             clearance_m: 0.006,
             tries: 64,
@@ -124,6 +130,8 @@ impl SamplerOptions {
             iterations: self.ransac_iterations,
             min_inliers: self.min_face_points,
             max_faces: self.max_faces,
+            normal_neighbours: self.normal_neighbours,
+            normal_min_cos: self.normal_min_cos,
         }
     }
 }

@@ -150,7 +150,7 @@ mod tests {
             for j in 0..10 {
                 let (u, v) = (i as f64 * 0.01, j as f64 * 0.01);
                 pts.push(Point3::new(u, v, 0.1));
-                pts.push(Point3::new(0.2, u, v));
+                pts.push(Point3::new(0.2, u, v / 2.0));
             }
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
@@ -159,7 +159,11 @@ mod tests {
         for p in &planes {
             assert!(p.inliers.len() >= 90);
             let n = p.normal.into_inner();
-            assert!(n.z.abs() > 0.999 || n.x.abs() > 0.999);
+            assert!(
+                n.z.abs() > 0.999 || n.x.abs() > 0.999,
+                "{n:?} {}",
+                p.inliers.len()
+            );
         }
     }
 

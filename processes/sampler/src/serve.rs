@@ -190,3 +190,185 @@ fn validate(header: &SampleRequestHeader, points: &[Point3f]) -> Result<SkillKin
     }
     SkillKind::from_code(header.skill).ok_or_else(|| format!("unknown skill {}", header.skill))
 }
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use planner::robot::RobotModel;
+    use shared_types::clock::monotonic_ns;
+    use shared_types::messages::SamplerFlavour;
+    use shared_types::pool::{PoolEvent, Registry};
+
+    use super::*;
+    use crate::synthetic::{cuboid_cloud, resting_pose};
+    use crate::{SamplerKind, SamplerOptions};
+
+    type Client = (
+        Outbox<local::Service, [Point3f], SampleRequestHeader>,
+        Inbox<local::Service, [Candidate], CandidatesHeader>,
+    );
+
+    fn setup(tag: &str) -> (Node<local::Service>, ServiceNames, PortLimits) {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let prefix = format!(
+            "rpo_test_sampler_{tag}_{}_{}",
+            std::process::id(),
+            monotonic_ns()
+        );
+        (node, ServiceNames::new(&prefix), PortLimits::default())
+    }
+
+    fn client(
+        node: &Node<local::Service>,
+        names: &ServiceNames,
+        limits: &PortLimits,
+        id: u64,
+    ) -> Client {
+        (
+            Outbox::slice(node, &names.sampler_jobs(id), limits, 128).unwrap(),
+            Inbox::slice(node, &names.sampler_results(), limits).unwrap(),
+        )
+    }
+
+    fn request(target: u64, seq: u64, cloud: &[Point3f]) -> SampleRequestHeader {
+        SampleRequestHeader {
+            header: MsgHeader::new(77, seq),
+            target_worker: target,
+            skill: SkillKind::PushRight as u32,
+            n_candidates: 8,
+            n_points: cloud.len() as u32,
+            seed: 3,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_job_is_answered_and_a_bad_one_rejected() {
+        let (node, names, limits) = setup("serve");
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let sampler = Sampler::new(
+            SamplerKind::Heuristic,
+            &RobotModel::bundled().unwrap(),
+            SamplerOptions::default(),
+        )
+        .unwrap();
+        let flavour = SamplerKind::Heuristic.flavour() as u32;
+        let ports = SamplerPorts::open(&node, &names, &limits, 42, flavour).unwrap();
+        let events = registry.refresh().unwrap();
+        assert!(matches!(&events[..], [PoolEvent::Joined(w)] if w.id == 42
+                && w.flavour == SamplerFlavour::Heuristic as u32));
+        let (jobs_tx, results_rx) = client(&node, &names, &limits, 42);
+        let dims = [0.08, 0.1, 0.09];
+        let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.3, -0.2, 0.2), 100, 0.001, 1);
+
+        // A good job, one for another worker (ignored), a malformed one.
+        jobs_tx
+            .send_slice(request(42, 1, &cloud), |h| h.header.stamp(), &cloud)
+            .unwrap();
+        jobs_tx
+            .send_slice(request(7, 2, &cloud), |h| h.header.stamp(), &cloud)
+            .unwrap();
+        let mut bad = request(42, 3, &cloud);
+        bad.n_points = 5;
+        jobs_tx
+            .send_slice(bad, |h| h.header.stamp(), &cloud)
+            .unwrap();
+        assert_eq!(serve_pending(&ports, &sampler).unwrap(), 2);
+
+        let (reply, candidates) = results_rx
+            .wait_for(Duration::from_secs(1), |s| {
+                Some((*s.user_header(), s.payload().to_vec()))
+            })
+            .unwrap();
+        assert_eq!(reply.header.trace_id, 77);
+        assert_eq!(reply.header.seq, 1);
+        assert_eq!(reply.worker_id, 42);
+        assert_eq!(reply.status, Status::Ok as u32);
+        assert_eq!(reply.n_candidates as usize, candidates.len());
+        assert_eq!(candidates.len(), 8);
+        assert!(reply.compute_ns > 0);
+        assert!(reply.header.t_send_ns >= reply.header.t_origin_ns);
+        for c in &candidates {
+            c.validate(cloud.len()).unwrap();
+            assert_eq!(c.has_transform, 1);
+        }
+        // The same job and seed, served directly, gives the same candidates.
+        let (_, again) = handle_job(&sampler, 42, &request(42, 1, &cloud), &cloud);
+        assert_eq!(again, candidates);
+
+        let (reply, n) = results_rx
+            .wait_for(Duration::from_secs(1), |s| {
+                Some((*s.user_header(), s.payload().len()))
+            })
+            .unwrap();
+        assert_eq!(reply.header.seq, 3);
+        assert_eq!(reply.status, Status::Rejected as u32);
+        assert_eq!((reply.n_candidates, n), (0, 0));
+        assert!(
+            results_rx.try_receive().unwrap().is_none(),
+            "nothing for worker 7's job"
+        );
+    }
+
+    #[test]
+    fn malformed_headers_are_rejected_not_panicked_on() {
+        let sampler = Sampler::new(
+            SamplerKind::Uniform,
+            &RobotModel::bundled().unwrap(),
+            SamplerOptions::default(),
+        )
+        .unwrap();
+        let dims = [0.08, 0.1, 0.09];
+        let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.4, 0.0, 0.0), 100, 0.0, 1);
+        let good = request(1, 1, &cloud);
+        let mut nan = cloud.clone();
+        nan[0].z = f32::INFINITY;
+        let mut cases = vec![
+            (SampleRequestHeader { skill: 99, ..good }, cloud.clone()),
+            (
+                SampleRequestHeader {
+                    n_candidates: 0,
+                    ..good
+                },
+                cloud.clone(),
+            ),
+            (
+                SampleRequestHeader {
+                    n_candidates: 5000,
+                    ..good
+                },
+                cloud.clone(),
+            ),
+            (good, nan),
+            (
+                SampleRequestHeader {
+                    n_points: 0,
+                    ..good
+                },
+                Vec::new(),
+            ),
+        ];
+        let mut to_go = good;
+        to_go.has_transform_to_go = 1;
+        to_go.transform_to_go.quat_xyzw = [0.0, 0.0, 0.0, 3.0];
+        cases.push((to_go, cloud.clone()));
+        for (header, points) in cases {
+            let (reply, candidates) = handle_job(&sampler, 1, &header, &points);
+            assert_eq!(reply.status, Status::Rejected as u32, "{header:?}");
+            assert!(candidates.is_empty());
+        }
+        // A valid job on a cloud with nothing to grasp fails, with a reply.
+        let flat: Vec<Point3f> = (0..64)
+            .map(|i| Point3f::new(0.4 + (i % 8) as f32 * 0.01, (i / 8) as f32 * 0.01, 0.05))
+            .collect();
+        let header = SampleRequestHeader {
+            skill: SkillKind::Grasp as u32,
+            n_points: flat.len() as u32,
+            ..good
+        };
+        let (reply, candidates) = handle_job(&sampler, 1, &header, &flat);
+        assert_eq!(reply.status, Status::Failed as u32);
+        assert!(candidates.is_empty());
+    }
+}

@@ -9,9 +9,8 @@
 //!
 //! 1. Seeds (initial rotations). The original pitches the cloud by ±π/2 about world y through
 //!    the mask centroid. Here the pitch axis is the horizontal axis perpendicular to the
-//!    horizontal part `d` of the mask's outward normal (`z × d`: world y when the mask faces +x,
-//!    as in the original; for a mask facing up or down, `d` is the direction from the object's
-//!    centroid to the mask centroid, and world y if that is vertical too), so a side face at any
+//!    horizontal part `d` of the mask's outward PCA normal (`z × d`: world y when the mask faces
+//!    +x, as in the original; world y too for a mask facing up or down), so a side face at any
 //!    yaw turns down with `+π/2` ([`Seed::PitchPositive`]); `−π/2`
 //!    ([`Seed::PitchNegative`]) is the original's retry. Two more seeds cover masks a pitch cannot
 //!    bring down: no rotation ([`Seed::Identity`], the mask already at the bottom) and the
@@ -285,23 +284,13 @@ fn outward_normal(
 }
 
 /// The horizontal axis about which a `+π/2` turn brings the mask's side down: perpendicular to
-/// the horizontal part of the mask's outward normal (or, for a near-horizontal mask, of the
-/// direction from the centroid to the mask centroid; world y if both are vertical).
-fn pitch_axis(
-    normal: &Vector3<f64>,
-    centroid: &Point3<f64>,
-    mask_centroid: &Point3<f64>,
-) -> Unit<Vector3<f64>> {
-    let d = mask_centroid - centroid;
-    let horizontal = if normal.xy().norm() > 0.1 {
-        Vector3::new(normal.x, normal.y, 0.0)
-    } else {
-        Vector3::new(d.x, d.y, 0.0)
-    };
-    if horizontal.norm() < 1e-9 {
+/// the horizontal part of the mask's outward normal; world y (the original's axis) for a mask
+/// facing up or down.
+fn pitch_axis(normal: &Vector3<f64>) -> Unit<Vector3<f64>> {
+    if normal.xy().norm() < 0.1 {
         return Vector3::y_axis();
     }
-    Unit::new_normalize(Vector3::z().cross(&horizontal))
+    Unit::new_normalize(Vector3::z().cross(&Vector3::new(normal.x, normal.y, 0.0)))
 }
 
 fn seed_rotation(
@@ -313,7 +302,7 @@ fn seed_rotation(
 ) -> UnitQuaternion<f64> {
     let half_pi = std::f64::consts::FRAC_PI_2;
     let n = outward_normal(points, masked, centroid, mask_centroid);
-    let axis = pitch_axis(&n, centroid, mask_centroid);
+    let axis = pitch_axis(&n);
     match seed {
         Seed::PitchPositive => UnitQuaternion::from_axis_angle(&axis, half_pi),
         Seed::PitchNegative => UnitQuaternion::from_axis_angle(&axis, -half_pi),
@@ -549,6 +538,9 @@ mod tests {
         let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
         check_on_table(&cloud, &mask, &fit);
         assert!((fit.transform.rotation.angle() - std::f64::consts::PI).abs() < 1e-3);
+        // Half a turn about world y (a flip between palms on the ±y faces).
+        let axis = fit.transform.rotation.axis().unwrap();
+        assert!(axis.y.abs() > 0.999, "{axis:?}");
     }
 
     #[test]

@@ -9,6 +9,8 @@ use planner::skills::transform_about;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use registration::normals::pca_normal;
+
 use crate::candidate::Draw;
 use crate::object_faces::{Face, ObjectFaces};
 use crate::palm_box::{palm_pose, rise_to_clear};
@@ -41,13 +43,19 @@ pub fn face_down_transform(faces: &ObjectFaces, normal: &Vector3<f64>) -> Isomet
 /// [`face_down_transform`] for the plane fitted to the masked points (`None` if they span no
 /// plane): a stand-in for mask registration in tests and quality measurements.
 pub fn mask_transform(faces: &ObjectFaces, mask: &[usize]) -> Option<Isometry3<f64>> {
-    let pts: Vec<_> = mask
+    let pts: Vec<usize> = mask
         .iter()
-        .filter_map(|i| faces.points.get(*i).copied())
+        .copied()
+        .filter(|i| *i < faces.points.len())
         .collect();
-    let plane = crate::plane_fit::fit_plane(&pts)?;
-    let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / pts.len() as f64;
-    let mut n = plane.normal.into_inner();
+    if pts.len() < 3 {
+        return None;
+    }
+    let mean = pts
+        .iter()
+        .fold(Vector3::zeros(), |a, i| a + faces.points[*i].coords)
+        / pts.len() as f64;
+    let mut n = pca_normal(&faces.points, pts.iter().copied()).into_inner();
     if n.dot(&(mean - faces.centroid.coords)) < 0.0 {
         n = -n;
     }

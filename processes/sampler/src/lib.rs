@@ -34,7 +34,6 @@ mod candidate;
 mod grasp;
 mod object_faces;
 mod palm_box;
-mod plane_fit;
 mod pull_push;
 pub mod quality;
 mod sampler;

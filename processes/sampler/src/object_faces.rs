@@ -3,7 +3,9 @@
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
 
-use crate::plane_fit::{Plane, point_normals, segment_planes};
+use registration::kdtree::PointTree;
+use registration::normals::estimate_normals;
+use registration::plane::{Plane, segment_planes};
 
 /// A face normal within this of vertical (|n_z| above it) is a top face.
 pub const TOP_NORMAL_Z: f64 = 0.9;
@@ -157,7 +159,7 @@ pub struct ObjectFaces {
 
 impl ObjectFaces {
     /// Segments the faces of `points` (`None` for an empty cloud).
-    pub fn new<R: Rng + ?Sized>(
+    pub fn new<R: Rng>(
         points: Vec<Point3<f64>>,
         options: &FaceOptions,
         rng: &mut R,
@@ -168,17 +170,24 @@ impl ObjectFaces {
         let centroid = Point3::from(
             points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len() as f64,
         );
-        let normals = point_normals(&points, options.normal_neighbours);
-        let planes = segment_planes(
+        let tree = PointTree::new(&points).ok()?;
+        let normals = estimate_normals(&points, &tree, options.normal_neighbours);
+        let mut planes = segment_planes(
             &points,
-            Some(&normals),
-            options.normal_min_cos,
             options.threshold_m,
-            options.iterations,
             options.min_inliers,
             options.max_faces,
             rng,
         );
+        // A face keeps only the points whose own normal agrees with it: the points of an edge
+        // go to neither of its faces rather than to the first one found.
+        for plane in &mut planes {
+            let n = plane.normal;
+            plane
+                .inliers
+                .retain(|i| normals[*i].dot(&n).abs() >= options.normal_min_cos);
+        }
+        planes.retain(|p| p.inliers.len() >= options.min_inliers.max(3));
         let mut faces: Vec<Face> = planes
             .iter()
             .map(|p| Face::from_plane(p, &points, &centroid))

@@ -183,16 +183,19 @@ impl<S: Service> Registry<S> {
                 }
                 continue;
             }
-            let now = Instant::now();
+            // Liveness runs on the hello's own send time (CLOCK_MONOTONIC is system-wide), so a
+            // dispatcher that was busy for a while still sees the heartbeats its buffer kept.
+            let age = Duration::from_nanos(monotonic_ns().saturating_sub(hello.header.t_send_ns));
+            let sent = Instant::now().checked_sub(age).unwrap_or_else(Instant::now);
             match self.workers.get_mut(&hello.worker_id) {
-                Some(info) => info.last_seen = now,
+                Some(info) => info.last_seen = info.last_seen.max(sent),
                 None => {
                     let info = WorkerInfo {
                         id: hello.worker_id,
                         kind,
                         flavour: hello.flavour,
                         pid: hello.pid,
-                        last_seen: now,
+                        last_seen: sent,
                     };
                     self.workers.insert(info.id, info.clone());
                     events.push(PoolEvent::Joined(info));
@@ -214,14 +217,17 @@ impl<S: Service> Registry<S> {
             .collect();
         for (id, why) in dead {
             if let Some(info) = self.workers.remove(&id) {
-                self.gone.insert(id);
+                // A silent worker may only have been stalled: its next hello brings it back.
+                if why != "silent" {
+                    self.gone.insert(id);
+                }
                 events.push(PoolEvent::Gone(info, why));
             }
         }
         Ok(events)
     }
 
-    /// Marks a worker dead (e.g. it missed a job deadline); its hellos are ignored from now on.
+    /// Marks a worker dead for good; its hellos are ignored from now on.
     pub fn evict(&mut self, id: u64) -> Option<WorkerInfo> {
         self.gone.insert(id);
         self.workers.remove(&id)
@@ -599,7 +605,10 @@ mod tests {
         std::thread::sleep(HEARTBEAT * 2 + Duration::from_millis(50));
         let events = registry.refresh().unwrap();
         assert!(matches!(&events[..], [PoolEvent::Gone(w, "silent")] if w.id == 7));
-        // Late heartbeats of an evicted worker do not bring it back.
+        // A stalled worker that speaks again rejoins; an evicted one does not.
+        worker.announce().unwrap();
+        assert!(matches!(&registry.refresh().unwrap()[..], [PoolEvent::Joined(w)] if w.id == 7));
+        registry.evict(7);
         worker.announce().unwrap();
         assert!(registry.refresh().unwrap().is_empty());
         assert!(!process_alive(0));

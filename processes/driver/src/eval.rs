@@ -96,14 +96,19 @@ pub struct TimeBreakdown {
     pub cloud_hop_s: f64,
     /// Sampler jobs answered.
     pub sampler_jobs: u64,
-    /// Transport and queueing of sampler jobs (round trips minus the workers' compute).
+    /// Transport of sampler jobs (job and result hops, see `PlanTimings`).
     pub sampler_transport_s: f64,
+    /// Sampler round trips (sent → read; includes the workers' queues and the time results
+    /// waited while the planner checked feasibility).
+    pub sampler_round_trip_s: f64,
     /// Sampler compute.
     pub sampler_compute_s: f64,
     /// Registration jobs answered.
     pub registration_jobs: u64,
-    /// Transport and queueing of registration jobs.
+    /// Transport of registration jobs.
     pub registration_transport_s: f64,
+    /// Registration round trips.
+    pub registration_round_trip_s: f64,
     /// Registration compute.
     pub registration_compute_s: f64,
     /// Feasibility checks in the planner.
@@ -298,12 +303,12 @@ pub fn judge_result(
     let timings = TimeBreakdown {
         cloud_hop_s: s(t.cloud_hop_ns),
         sampler_jobs: t.sampler_jobs,
-        sampler_transport_s: s(t.sampler_round_trip_ns.saturating_sub(t.sampler_compute_ns)),
+        sampler_transport_s: s(t.sampler_transport_ns),
+        sampler_round_trip_s: s(t.sampler_round_trip_ns),
         sampler_compute_s: s(t.sampler_compute_ns),
         registration_jobs: t.registration_jobs,
-        registration_transport_s: s(t
-            .registration_round_trip_ns
-            .saturating_sub(t.registration_compute_ns)),
+        registration_transport_s: s(t.registration_transport_ns),
+        registration_round_trip_s: s(t.registration_round_trip_ns),
         registration_compute_s: s(t.registration_compute_ns),
         feasibility_s: s(t.feasibility_ns),
         execute_transport_s: s(t.execute_round_trip_ns.saturating_sub(t.execute_compute_ns)),

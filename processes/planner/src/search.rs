@@ -300,6 +300,15 @@ impl<'a> Search<'a> {
         self.nodes.len()
     }
 
+    /// Nodes per buffer (buffer `i` holds the nodes whose next step is `i`), as `1/12/3`.
+    pub fn buffer_sizes(&self) -> String {
+        self.buffers
+            .iter()
+            .map(|b| b.len().to_string())
+            .collect::<Vec<_>>()
+            .join("/")
+    }
+
     /// Rejections by code.
     pub fn rejections(&self) -> &std::collections::BTreeMap<&'static str, u64> {
         &self.rejections

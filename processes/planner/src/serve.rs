@@ -22,7 +22,7 @@ use shared_types::messages::{
     PlanResultHeader, PlanStep, Point3f, RegisterRequestHeader, RegisterResult,
     SampleRequestHeader, SamplerFlavour, SkillKind, Status, WorkerKind,
 };
-use shared_types::pool::{Dispatcher, PoolEvent, Registry};
+use shared_types::pool::{Completed, Dispatcher, PoolEvent, Registry};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
@@ -56,14 +56,17 @@ struct StoredCloud {
 /// while the planner works).
 pub struct Tasks<S: Service> {
     rx: Inbox<S, PlanRequest, ()>,
+    cloud_rx: Inbox<S, [Point3f], CloudHeader>,
 }
 
 impl<S: Service> Tasks<S> {
     /// Subscribes to planning tasks.
     pub fn open(node: &Node<S>, config: &Config) -> Result<Self, IpcError> {
         let names = ServiceNames::new(&config.ipc.service_prefix);
+        let limits = config.port_limits();
         Ok(Tasks {
-            rx: Inbox::fixed(node, &names.plan_request(), &config.port_limits())?,
+            rx: Inbox::fixed(node, &names.plan_request(), &limits)?,
+            cloud_rx: Inbox::slice(node, &names.cloud(), &limits)?,
         })
     }
 }
@@ -74,7 +77,6 @@ pub struct Planner<S: Service> {
     config: Config,
     motion: MotionPlanner,
     result_tx: Outbox<S, [ContactSample], PlanResultHeader>,
-    cloud_rx: Inbox<S, [Point3f], CloudHeader>,
     candidates_rx: Inbox<S, [Candidate], CandidatesHeader>,
     registered_rx: Inbox<S, RegisterResult, ()>,
     exec_tx: Outbox<S, [JointWaypoint], ExecuteHeader>,
@@ -98,7 +100,6 @@ where
         let deadline = Duration::from_secs_f64(p.job_deadline_s);
         Ok(Planner {
             result_tx: Outbox::slice(node, &names.plan_result(), &limits, 4096)?,
-            cloud_rx: Inbox::slice(node, &names.cloud(), &limits)?,
             candidates_rx: Inbox::slice(node, &names.sampler_results(), &limits)?,
             registered_rx: Inbox::fixed(node, &names.registration_results(), &limits)?,
             exec_tx: Outbox::slice(node, &names.execute_request(), &limits, 4096)?,
@@ -135,19 +136,21 @@ where
 
     /// Serves tasks until the process is asked to stop (SIGINT / SIGTERM).
     pub fn run(&mut self, node: &Node<S>, tasks: &Tasks<S>) -> Result<(), ServeError> {
-        shared_types::ipc::event_loop(&[&tasks.rx.listener], || self.on_wake(node, tasks))
+        shared_types::ipc::event_loop(&[&tasks.rx.listener, &tasks.cloud_rx.listener], || {
+            self.on_wake(node, tasks)
+        })
     }
 
     /// Handles whatever is pending: pool changes, clouds, tasks.
     pub fn on_wake(&mut self, node: &Node<S>, tasks: &Tasks<S>) -> Result<(), ServeError> {
         self.refresh_pool(node)?;
-        self.store_clouds()?;
+        self.store_clouds(tasks)?;
         while let Some(sample) = tasks.rx.try_receive()? {
             let request = *sample;
             drop(sample);
             let span = tracing::info_span!("task", trace_id = request.header.trace_id);
             let _enter = span.enter();
-            let (header, contacts) = self.run_task(node, &request);
+            let (header, contacts) = self.run_task(node, tasks, &request);
             self.result_tx.send_with(
                 contacts.len(),
                 header,
@@ -193,8 +196,8 @@ where
         Ok(())
     }
 
-    fn store_clouds(&mut self) -> Result<(), IpcError> {
-        while let Some(sample) = self.cloud_rx.try_receive()? {
+    fn store_clouds(&mut self, tasks: &Tasks<S>) -> Result<(), IpcError> {
+        while let Some(sample) = tasks.cloud_rx.try_receive()? {
             let header = *sample.user_header();
             let hop_ns = monotonic_ns().saturating_sub(header.header.t_send_ns);
             if let Err(e) = header.validate(sample.payload()) {
@@ -219,10 +222,14 @@ where
     }
 
     /// The cloud of `trace_id`, waiting for it up to the request deadline.
-    fn cloud_for(&mut self, trace_id: u64) -> Result<(Vec<Point3<f64>>, u64), String> {
+    fn cloud_for(
+        &mut self,
+        tasks: &Tasks<S>,
+        trace_id: u64,
+    ) -> Result<(Vec<Point3<f64>>, u64), String> {
         let deadline = Instant::now() + self.config.request_timeout();
         loop {
-            self.store_clouds().map_err(|e| e.to_string())?;
+            self.store_clouds(tasks).map_err(|e| e.to_string())?;
             if let Some(c) = self.clouds.iter().rev().find(|c| c.trace_id == trace_id) {
                 return Ok((c.points.clone(), c.hop_ns));
             }
@@ -233,7 +240,7 @@ where
                     self.config.ipc.request_timeout_s
                 ));
             }
-            let _ = self
+            let _ = tasks
                 .cloud_rx
                 .listener
                 .timed_wait(|_| {}, (deadline - now).min(TASK_TICK));
@@ -244,6 +251,7 @@ where
     fn run_task(
         &mut self,
         node: &Node<S>,
+        tasks: &Tasks<S>,
         request: &PlanRequest,
     ) -> (PlanResultHeader, Vec<ContactSample>) {
         let mut out = PlanResultHeader {
@@ -261,7 +269,7 @@ where
             return fail(out, Status::Rejected, &e.to_string());
         }
         let started = Instant::now();
-        let (cloud, hop_ns) = match self.cloud_for(request.header.trace_id) {
+        let (cloud, hop_ns) = match self.cloud_for(tasks, request.header.trace_id) {
             Ok(c) => c,
             Err(why) => return fail(out, Status::Failed, &why),
         };
@@ -380,19 +388,24 @@ where
         let mut register_jobs: HashMap<u64, (SampleJob, CandidateIn)> = HashMap::new();
         let n_candidates = p.candidates_per_job as u32;
         let resent_before = samplers.resent() + registrations.resent();
+        let mut sampler_hops = HopStats::default();
+        let mut registration_hops = HopStats::default();
+        let mut wait_began_ns;
         let result = 'search: loop {
             if started.elapsed() >= budget {
                 out.reason = FixedText::new(&format!(
-                    "budget of {:.1} s spent after {} samples ({})",
+                    "budget of {:.1} s spent after {} samples (nodes per step {}; {})",
                     budget.as_secs_f64(),
                     search.samples(),
+                    search.buffer_sizes(),
                     top_rejections(search.rejections())
                 ));
                 break Ok(None);
             }
             if search.samples() >= max_samples {
                 out.reason = FixedText::new(&format!(
-                    "sample cap of {max_samples} reached ({})",
+                    "sample cap of {max_samples} reached (nodes per step {}; {})",
+                    search.buffer_sizes(),
                     top_rejections(search.rejections())
                 ));
                 break Ok(None);
@@ -424,6 +437,7 @@ where
                 sample_jobs.insert(seq, job);
             }
             let remaining = budget.saturating_sub(started.elapsed());
+            wait_began_ns = monotonic_ns();
             let woke = waitset.wait_and_process_once_with_timeout(
                 |_| CallbackProgression::Continue,
                 remaining.min(TASK_TICK),
@@ -453,6 +467,7 @@ where
                 };
                 out.timings.sampler_jobs += 1;
                 out.timings.sampler_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
+                sampler_hops.add(&done, h.job_received_ns, h.header.t_send_ns, wait_began_ns);
                 out.timings.sampler_compute_ns += h.compute_ns;
                 if h.status != Status::Ok as u32
                     || sample.payload().len() != h.n_candidates as usize
@@ -463,6 +478,9 @@ where
                 let candidates: Vec<Candidate> = sample.payload().to_vec();
                 drop(sample);
                 for c in &candidates {
+                    if started.elapsed() >= budget {
+                        break;
+                    }
                     if c.validate(job.cloud.len()).is_err() {
                         search.count_rejection("bad_candidate");
                         continue;
@@ -515,6 +533,7 @@ where
                 };
                 out.timings.registration_jobs += 1;
                 out.timings.registration_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
+                registration_hops.add(&done, r.job_received_ns, r.header.t_send_ns, wait_began_ns);
                 out.timings.registration_compute_ns += r.compute_ns;
                 if r.status != Status::Ok as u32 || r.transform.validate("register").is_err() {
                     search.count_rejection("registration_failed");
@@ -572,6 +591,8 @@ where
         };
         out.samples = search.samples();
         out.nodes = search.nodes() as u64;
+        out.timings.sampler_transport_ns = sampler_hops.total_ns();
+        out.timings.registration_transport_ns = registration_hops.total_ns();
         out.timings.resent_jobs = samplers.resent() + registrations.resent() - resent_before;
         samplers.cancel_all();
         registrations.cancel_all();
@@ -625,6 +646,45 @@ where
         out.lowest_z_m = result.lowest_z_m;
         out.n_contacts = contacts.len() as u32;
         Ok(contacts)
+    }
+}
+
+/// Transport time of one pool's jobs: job hops (sent → taken by the worker) and result hops
+/// (sent → read by the planner). A result that arrived while the planner was busy checking
+/// feasibility waited for the planner, not for the transport: it counts the mean result hop of
+/// those that arrived while the planner waited.
+#[derive(Debug, Default)]
+struct HopStats {
+    job_ns: u64,
+    fresh_ns: u64,
+    fresh: u64,
+    busy: u64,
+}
+
+impl HopStats {
+    fn add(
+        &mut self,
+        done: &Completed,
+        job_received_ns: u64,
+        result_sent_ns: u64,
+        wait_began_ns: u64,
+    ) {
+        let now = monotonic_ns();
+        let job_sent_ns = now.saturating_sub(done.sent_at.elapsed().as_nanos() as u64);
+        if job_received_ns >= job_sent_ns && job_received_ns <= now {
+            self.job_ns += job_received_ns - job_sent_ns;
+        }
+        if result_sent_ns >= wait_began_ns && result_sent_ns <= now {
+            self.fresh_ns += now - result_sent_ns;
+            self.fresh += 1;
+        } else {
+            self.busy += 1;
+        }
+    }
+
+    fn total_ns(&self) -> u64 {
+        let mean = self.fresh_ns.checked_div(self.fresh).unwrap_or(0);
+        self.job_ns + self.fresh_ns + self.busy * mean
     }
 }
 

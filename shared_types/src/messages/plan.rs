@@ -135,12 +135,18 @@ pub struct PlanTimings {
     pub sampler_round_trip_ns: u64,
     /// Sum of the samplers' own compute time.
     pub sampler_compute_ns: u64,
+    /// Sum of sampler transport: job hops (sent → taken by the worker) and result hops (sent →
+    /// read by the planner while it waited; results that arrived while it was busy count the
+    /// mean of the measured result hops).
+    pub sampler_transport_ns: u64,
     /// Registration jobs answered.
     pub registration_jobs: u64,
     /// Sum of registration round trips.
     pub registration_round_trip_ns: u64,
     /// Sum of the registration workers' own compute time.
     pub registration_compute_ns: u64,
+    /// Sum of registration transport (as for the samplers).
+    pub registration_transport_ns: u64,
     /// Feasibility checks (motion planning) in the planner.
     pub feasibility_ns: u64,
     /// Planner → simulator → planner round trip of the execution.

@@ -15,6 +15,7 @@ fn both(
     object: Vec<Isometry3<f64>>,
     contact: bool,
     speed: f64,
+    angular: f64,
 ) -> Segment {
     Segment {
         right: Some(right),
@@ -26,6 +27,7 @@ fn both(
             left: true,
         },
         speed_mps: speed,
+        angular_speed_rps: angular,
     }
 }
 
@@ -120,6 +122,7 @@ pub(super) fn segments(
         vec![Isometry3::identity(); n],
         false,
         o.contact_speed_mps,
+        o.angular_speed_rps,
     );
 
     let lift = Isometry3::translation(0.0, 0.0, o.lift_m);
@@ -131,7 +134,14 @@ pub(super) fn segments(
     carry.extend(turn);
     carry.extend(down);
     let (cr, cl) = attached(&carry, &rp, &lp);
-    let hold = both(cr, cl, carry, true, o.contact_speed_mps);
+    let hold = both(
+        cr,
+        cl,
+        carry,
+        true,
+        o.carry_speed_mps,
+        o.carry_angular_speed_rps,
+    );
 
     let (gr, gl) = (t * rp, t * lp);
     let (pr, pl) = (
@@ -143,6 +153,13 @@ pub(super) fn segments(
     let m = rr.len().max(rl.len());
     rr.resize(m, pr);
     rl.resize(m, pl);
-    let release = both(rr, rl, vec![t; m], false, o.contact_speed_mps);
+    let release = both(
+        rr,
+        rl,
+        vec![t; m],
+        false,
+        o.contact_speed_mps,
+        o.angular_speed_rps,
+    );
     Ok(vec![approach, hold, release])
 }

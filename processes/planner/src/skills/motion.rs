@@ -144,6 +144,8 @@ pub(super) struct Segment {
     pub contact: bool,
     pub palms: PalmContact,
     pub speed_mps: f64,
+    /// Palm angular speed (rad/s).
+    pub angular_speed_rps: f64,
 }
 
 /// Plans and checks skills for one robot on one table.
@@ -570,6 +572,7 @@ impl MotionPlanner {
             contact: false,
             palms: PalmContact::default(),
             speed_mps: o.free_speed_mps,
+            angular_speed_rps: o.angular_speed_rps,
         };
         let (xr, xl, nx) = fit(exit_path(&last.right)?, exit_path(&last.left)?);
         let exit = Segment {
@@ -579,6 +582,7 @@ impl MotionPlanner {
             contact: false,
             palms: PalmContact::default(),
             speed_mps: o.free_speed_mps,
+            angular_speed_rps: o.angular_speed_rps,
         };
         let all: Vec<&Segment> = std::iter::once(&entry)
             .chain(segments.iter())
@@ -658,7 +662,7 @@ impl MotionPlanner {
                 let env = self.env_with(object, &seg.object[k]);
                 self.check_collision(&next, &env, seg.palms, index)?;
                 let dt = (dist / seg.speed_mps)
-                    .max(ang / o.angular_speed_rps)
+                    .max(ang / seg.angular_speed_rps)
                     .max(0.02);
                 for (arm, a, b, vmax) in [
                     (Arm::Right, &q.0, &next.0, &vmax_r),

@@ -55,6 +55,10 @@ pub struct SkillOptions {
     pub contact_speed_mps: f64,
     /// Palm angular speed (rad/s).
     pub angular_speed_rps: f64,
+    /// Palm speed while a grasp carries the object (lift, turn, place; m/s).
+    pub carry_speed_mps: f64,
+    /// Palm angular speed while a grasp carries the object (rad/s).
+    pub carry_angular_speed_rps: f64,
     /// Fraction of the joint velocity limit a trajectory may use.
     pub velocity_fraction: f64,
     /// Turning radius of the push's Dubins path (m).
@@ -86,6 +90,8 @@ impl Default for SkillOptions {
             free_speed_mps: 0.15,
             contact_speed_mps: 0.05,
             angular_speed_rps: 0.6,
+            carry_speed_mps: 0.1,
+            carry_angular_speed_rps: 0.6,
             velocity_fraction: 0.5,
             dubins_radius_m: 0.125,
             dubins_step_m: 0.015,

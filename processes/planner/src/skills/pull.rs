@@ -44,6 +44,7 @@ pub(super) fn one_arm(
     object: Vec<Isometry3<f64>>,
     contact: bool,
     speed: f64,
+    angular: f64,
 ) -> Segment {
     let (right, left) = match arm {
         Arm::Right => (Some(path), None),
@@ -56,6 +57,7 @@ pub(super) fn one_arm(
         contact,
         palms: contact_for(arm),
         speed_mps: speed,
+        angular_speed_rps: angular,
     }
 }
 
@@ -89,8 +91,23 @@ pub(super) fn segments(
             vec![Isometry3::identity(); n],
             false,
             o.contact_speed_mps,
+            o.angular_speed_rps,
         ),
-        one_arm(arm, pull, moved, true, o.contact_speed_mps),
-        one_arm(arm, retreat, vec![t; m], false, o.contact_speed_mps),
+        one_arm(
+            arm,
+            pull,
+            moved,
+            true,
+            o.contact_speed_mps,
+            o.angular_speed_rps,
+        ),
+        one_arm(
+            arm,
+            retreat,
+            vec![t; m],
+            false,
+            o.contact_speed_mps,
+            o.angular_speed_rps,
+        ),
     ])
 }

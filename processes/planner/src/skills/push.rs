@@ -68,8 +68,23 @@ pub(super) fn segments(
             vec![Isometry3::identity(); k],
             false,
             o.contact_speed_mps,
+            o.angular_speed_rps,
         ),
-        one_arm(arm, push, moved, true, o.contact_speed_mps),
-        one_arm(arm, retreat, vec![t; r], false, o.contact_speed_mps),
+        one_arm(
+            arm,
+            push,
+            moved,
+            true,
+            o.contact_speed_mps,
+            o.angular_speed_rps,
+        ),
+        one_arm(
+            arm,
+            retreat,
+            vec![t; r],
+            false,
+            o.contact_speed_mps,
+            o.angular_speed_rps,
+        ),
     ])
 }

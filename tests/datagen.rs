@@ -184,6 +184,11 @@ fn grasp_and_pull_records_are_consistent_and_test_split_draws_test_sizes() {
 fn assert_clean_error(out: &std::process::Output, needle: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "expected failure, stderr: {stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "bad input exits with code 2: {stderr}"
+    );
     assert!(!stderr.contains("panicked"), "panicked: {stderr}");
     assert_eq!(
         stderr.trim().lines().count(),
@@ -199,6 +204,18 @@ fn bad_input_gives_one_clean_line() {
     let dir = out_dir("bad");
     assert_clean_error(&datagen("juggle", "5", &dir, &[]), "unknown skill");
     assert_clean_error(&datagen("grasp", "0", &dir, &[]), "--records");
+    assert_clean_error(
+        &datagen("grasp", "5", &dir, &["--workers", "0"]),
+        "--workers",
+    );
+    assert_clean_error(
+        &datagen("grasp", "5", &dir, &["--settle-s=-1"]),
+        "--settle-s",
+    );
+    let fidelity = rpo(&["bench", "fidelity", "--skill", "juggle"], T);
+    assert_clean_error(&fidelity, "unknown skill");
+    let fidelity = rpo(&["bench", "fidelity", "--samples", "0"], T);
+    assert_clean_error(&fidelity, "--samples");
     assert!(!dir.exists(), "nothing written for bad arguments");
     // A directory below a regular file cannot be created.
     let file = out_dir("file");

@@ -8,6 +8,7 @@
 //! [`Miss`]. The same seed gives the same samples whatever the number of workers.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -41,6 +42,9 @@ pub struct FidelityArgs {
     /// Write the results as JSON here too.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Write one JSON line per executed sample here (errors, contact, cause of a miss).
+    #[arg(long, value_name = "FILE")]
+    pub dump: Option<PathBuf>,
 }
 
 /// Pose tolerances of a faithful execution.
@@ -329,6 +333,13 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     });
     let tol = FidelityTolerances::default();
     let mut rows = Vec::new();
+    let mut dump = match &args.dump {
+        Some(path) => Some(std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .map_err(|e| ArgError(format!("cannot create {}: {e}", path.display())))?,
+        )),
+        None => None,
+    };
     for skill in skills {
         let generator = Generator::new(config, skill, args.split, GenOptions::default())
             .context("setting up the samples")?;
@@ -355,6 +366,11 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
             &progress,
         )?;
         progress.finish_and_clear();
+        if let Some(w) = dump.as_mut() {
+            for e in &samples {
+                writeln!(w, "{}", sample_json(e, &tol)).context("writing the per-sample dump")?;
+            }
+        }
         let mut row = summarise(skill, &samples, &tol, bounds);
         row.start_states = starts;
         row.elapsed_s = clock.elapsed().as_secs_f64();
@@ -373,6 +389,37 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
             .with_context(|| format!("writing {}", out.display()))?;
     }
     Ok(rows)
+}
+
+/// One sample as a JSON object: where the object ended against its goal, contact and cause.
+pub fn sample_json(e: &Executed, tol: &FidelityTolerances) -> serde_json::Value {
+    let o = &e.outcome;
+    let goal = e.params.transform * e.start_pose;
+    let end = o.achieved * e.start_pose;
+    let d = (end.translation.vector - goal.translation.vector) * 1e3;
+    let pose = |p: &nalgebra::Isometry3<f64>| {
+        let q = p.rotation.coords;
+        serde_json::json!({"pos": p.translation.vector.as_slice(), "quat_xyzw": [q.x, q.y, q.z, q.w]})
+    };
+    serde_json::json!({
+        "skill": e.params.skill.name(),
+        "start_id": e.start_id,
+        "candidate": e.candidate,
+        "dims_m": e.dims,
+        "start": pose(&e.start_pose),
+        "goal": pose(&goal),
+        "end": pose(&end),
+        "error_mm": [d.x, d.y, d.z],
+        "pos_error_mm": o.pos_error_m * 1e3,
+        "ori_error_deg": o.ori_error_rad.to_degrees(),
+        "on_intended_face": o.on_intended_face,
+        "sticking": o.sticking,
+        "held_fraction": o.steps.iter().map(|s| s.held_fraction).collect::<Vec<_>>(),
+        "max_speed_mps": o.max_speed_mps,
+        "lowest_z_mm": o.lowest_z_m * 1e3,
+        "miss": miss_of(e, tol).map(Miss::name),
+        "datagen_rejection": e.rejection,
+    })
 }
 
 fn pct(p: &Percentiles) -> String {

@@ -3,8 +3,9 @@
 
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::prelude::{
-    CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, IntegrationParameters,
-    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SharedShape, SpringCoefficients, Vector,
+    CoefficientCombineRule, ColliderBuilder, ColliderHandle, CollisionPipeline, FrictionModel,
+    IntegrationParameters, PhysicsPipeline, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    SharedShape, SpringCoefficients, Vector,
 };
 use shared_types::config::Config;
 use shared_types::convert::{iso_to_pose, pose_to_iso};
@@ -94,6 +95,41 @@ impl std::fmt::Debug for SimWorld {
                 &self.object.as_ref().map(|o| (&o.shape, self.object_pose())),
             )
             .finish_non_exhaustive()
+    }
+}
+
+/// A copy of the whole physical state (bodies, colliders, contacts, broad phase, islands) with
+/// fresh solver workspaces (rapier keeps only scratch data in its pipelines): stepping the copy
+/// does exactly what stepping the original would. Much cheaper than [`SimWorld::new`], which
+/// parses the URDF.
+impl Clone for SimWorld {
+    fn clone(&self) -> Self {
+        let p = &self.physics;
+        SimWorld {
+            physics: PhysicsWorld {
+                gravity: p.gravity,
+                integration_parameters: p.integration_parameters,
+                physics_pipeline: PhysicsPipeline::new(),
+                collision_pipeline: CollisionPipeline::new(),
+                islands: p.islands.clone(),
+                broad_phase: p.broad_phase.clone(),
+                narrow_phase: p.narrow_phase.clone(),
+                bodies: p.bodies.clone(),
+                colliders: p.colliders.clone(),
+                impulse_joints: p.impulse_joints.clone(),
+                multibody_joints: p.multibody_joints.clone(),
+                soft_bodies: p.soft_bodies.clone(),
+                ccd_solver: p.ccd_solver.clone(),
+            },
+            model: self.model.clone(),
+            robot: self.robot.clone(),
+            home: self.home,
+            q: self.q,
+            table: self.table,
+            object_material: self.object_material,
+            object: self.object.clone(),
+            dt_s: self.dt_s,
+        }
     }
 }
 

@@ -1,5 +1,5 @@
-//! One worker's view of data generation: a start state is drawn and settled in a fresh physics
-//! world; then several skill parameter candidates are drawn from the privileged model, planned,
+//! One worker's view of data generation: a start state is drawn and settled in a copy of the
+//! pristine physics world; then several skill parameter candidates are drawn from the privileged model, planned,
 //! and the feasible ones executed with physics (the object reset to the settled pose before
 //! each) and judged. The cameras capture the settled scene once, when the first candidate is
 //! accepted. Everything about start state `i` is a
@@ -140,8 +140,16 @@ impl StageTimes {
 /// What the physics did with one feasible candidate: the measured errors and the verdict.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Executed {
+    /// The start state's index.
+    pub start_id: u64,
     /// The candidate's index within its start state.
     pub candidate: usize,
+    /// The object's dimensions (m).
+    pub dims: [f64; 3],
+    /// The settled start pose the execution began from.
+    pub start_pose: Isometry3<f64>,
+    /// The executed skill parameters (palms and the intended T).
+    pub params: SkillParams,
     /// The judged execution (errors, contact, sanity).
     pub outcome: ExecutionOutcome,
     /// `1 − |q_w|` of the final orientation error quaternion (the acceptance measure).
@@ -177,6 +185,8 @@ pub struct Generator {
     rig: camera::CameraRig,
     sampler: ParamSampler,
     tolerances: Tolerances,
+    /// The world every start state begins from (table and robot at home, no object), copied.
+    template: SimWorld,
 }
 
 /// The random stream of start state `start_id` under `seed`.
@@ -222,7 +232,7 @@ impl Generator {
             skill_options,
         );
         let rig = camera::CameraRig::new(&config.camera)?;
-        SimWorld::new(config)?;
+        let template = SimWorld::new(config)?;
         let o = &config.object;
         if sizes_of(split, o.min_edge_m, o.max_edge_m).is_empty() {
             return Err(GeneratorError::NoSizes {
@@ -246,6 +256,7 @@ impl Generator {
             rig,
             sampler,
             tolerances,
+            template,
         })
     }
 
@@ -301,11 +312,10 @@ impl Generator {
         if let Err(e) = room {
             return reject_start(episode, e.start_code(), times);
         }
-        // A fresh world per start state: nothing carries over between start states.
+        // A copy of the pristine world per start state: nothing carries over between start
+        // states (a copy steps exactly like a freshly built world).
         let clock = Instant::now();
-        let Ok(mut world) = SimWorld::new(&self.config) else {
-            return reject_start(episode, "start_sim_error", times);
-        };
+        let mut world = self.template.clone();
         times.world += clock.elapsed();
         let clock = Instant::now();
         let settled = match world.reset(&start.shape, &start.pose, self.options.settle_s) {
@@ -352,7 +362,11 @@ impl Generator {
                 Ok((outcome, ori_one_minus_qw)) => {
                     let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
                     episode.executions.push(Executed {
+                        start_id,
                         candidate,
+                        dims: start.dims,
+                        start_pose: settled,
+                        params: params.clone(),
                         outcome,
                         ori_one_minus_qw,
                         rejection,

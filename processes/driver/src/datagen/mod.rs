@@ -7,8 +7,8 @@
 //! planner library and executed with physics; a candidate becomes a [`Record`] when the judged
 //! execution is sane, keeps sticking contact and ends within the pose tolerances of its subgoal.
 //!
-//! Determinism: start state `i` uses its own random stream of `(seed, i)` and a fresh physics
-//! world; worker threads take start states in index order and their episodes are consumed in
+//! Determinism: start state `i` uses its own random stream of `(seed, i)` and a copy of the
+//! pristine physics world (which steps exactly like a freshly built one); worker threads take start states in index order and their episodes are consumed in
 //! index order, so the same seed gives the same records whatever the number of workers.
 //!
 //! Output: `DIR/data.npz` (arrays: [`dataset`]) and `DIR/manifest.json` (config, arguments,

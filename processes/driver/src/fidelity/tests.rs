@@ -7,7 +7,16 @@ use crate::execution::ExecutionOutcome;
 
 fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
     Executed {
+        start_id: 0,
         candidate: 0,
+        dims: [0.05; 3],
+        start_pose: Isometry3::identity(),
+        params: planner::skills::SkillParams {
+            skill: SkillKind::PushLeft,
+            palm_right: None,
+            palm_left: Some(Isometry3::identity()),
+            transform: Isometry3::identity(),
+        },
         outcome: ExecutionOutcome {
             achieved: Isometry3::identity(),
             pos_error_m: pos_mm * 1e-3,

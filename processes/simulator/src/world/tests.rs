@@ -403,3 +403,55 @@ fn regression_cylinders_at_rest_do_not_roll() {
         }
     }
 }
+
+/// A cloned world (fresh or mid-run) steps exactly like the original: the data generator copies
+/// one template world per start state instead of parsing the URDF each time, and its datasets
+/// must not depend on that.
+#[test]
+fn a_cloned_world_steps_exactly_like_the_original() {
+    let config = Config::default_config();
+    let template = SimWorld::new(&config).unwrap();
+    let shape = ObjectShape::Cuboid {
+        dims: [0.05, 0.08, 0.04],
+    };
+    let pose = Isometry3::from_parts(
+        Translation3::new(0.4, -0.05, 0.03),
+        UnitQuaternion::from_euler_angles(0.2, 0.1, 0.7),
+    );
+    let (qr, ql) = template.arm_joints();
+    let mut moved = qr;
+    moved[0] += 0.3;
+    let traj = vec![
+        JointWaypoint {
+            t_s: 0.0,
+            q_right: qr,
+            q_left: ql,
+            step: 0,
+            expect_contact: 0,
+        },
+        JointWaypoint {
+            t_s: 0.4,
+            q_right: moved,
+            q_left: ql,
+            step: 0,
+            expect_contact: 0,
+        },
+    ];
+    let run = |w: &mut SimWorld| {
+        let settled = w.reset(&shape, &pose, 0.3).unwrap();
+        (settled, w.execute(&traj, 0.1).unwrap())
+    };
+    let mut fresh = SimWorld::new(&config).unwrap();
+    let expected = run(&mut fresh);
+    let mut copy = template.clone();
+    assert_eq!(run(&mut copy), expected, "clone of a new world");
+    // A clone of a world that already ran continues exactly like it.
+    let mut a = SimWorld::new(&config).unwrap();
+    a.reset(&shape, &pose, 0.2).unwrap();
+    let mut b = a.clone();
+    assert_eq!(
+        a.execute(&traj, 0.2).unwrap(),
+        b.execute(&traj, 0.2).unwrap(),
+        "clone of a world mid-run"
+    );
+}

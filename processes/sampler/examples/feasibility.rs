@@ -1,20 +1,39 @@
-//! Feasible fraction of each sampler's candidates per skill, on synthetic cuboid clouds.
+//! Feasible fraction of each sampler's candidates per skill, on clouds the cameras render of
+//! cuboids (edges 3–15 cm) in each skill's start region, grasp masks registered to subgoals as
+//! the planner does; prints the first failed check of the others (for grasps with the phase
+//! and the colliding pair).
 //!
-//! `cargo run -p sampler --example feasibility -- [OBJECTS] [CANDIDATES_PER_OBJECT] [SEED]`
+//! `cargo run --release -p sampler --example feasibility -- [OBJECTS] [CANDIDATES_PER_OBJECT]
+//! [SEED] [--synthetic] [--details]`
+//!
+//! Rows: every skill from its start region; `grasp*` grasps at any yaw (after a pull);
+//! `grasp_last` grasps on a last step (the transformation to go given, palms only).
 
+use camera::serve::render_frame;
+use camera::{CameraRig, SceneView};
+use nalgebra::Isometry3;
 use planner::collision::Environment;
 use planner::robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, SkillOptions};
-use sampler::quality::measure_feasibility;
+use registration::table::TableOptions;
+use sampler::quality::{Measurement, StartRegion, start_region};
 use sampler::{Sampler, SamplerKind, SamplerOptions};
+use shared_types::ObjectShape;
 use shared_types::config::Config;
-use shared_types::messages::SkillKind;
+use shared_types::messages::{Point3f, SkillKind};
 
 fn main() -> anyhow::Result<()> {
+    let flags: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a.starts_with("--"))
+        .collect();
     let args: Vec<u64> = std::env::args()
         .skip(1)
+        .filter(|a| !a.starts_with("--"))
         .map(|a| a.parse())
         .collect::<Result<_, _>>()?;
+    let synthetic = flags.iter().any(|f| f == "--synthetic");
+    let details = flags.iter().any(|f| f == "--details");
     let objects = args.first().copied().unwrap_or(10) as usize;
     let per_object = args.get(1).copied().unwrap_or(16) as usize;
     let seed = args.get(2).copied().unwrap_or(1);
@@ -30,24 +49,61 @@ fn main() -> anyhow::Result<()> {
         ),
         SkillOptions::default(),
     );
-    println!("{objects} cuboids x {per_object} candidates per skill and kind, seed {seed}");
+    let mut measurement =
+        Measurement::new(&planner, TableOptions::from_config(&config.registration));
+    if !synthetic {
+        let rig = CameraRig::new(&config.camera)?;
+        let config = config.clone();
+        measurement.clouds = Box::new(move |dims: &[f64; 3], pose: &Isometry3<f64>, seed| {
+            let view = SceneView::new(ObjectShape::Cuboid { dims: *dims }, *pose, vec![]);
+            let frame: Vec<Point3f> = render_frame(&rig, &view, seed, &config).sampled;
+            frame
+        });
+    }
     println!(
-        "{:<10} {:<10} {:>9} {:>9}  failures",
+        "{objects} cuboids x {per_object} candidates per skill and kind, seed {seed}, {} clouds",
+        if synthetic { "synthetic" } else { "rendered" }
+    );
+    println!(
+        "{:<10} {:<11} {:>9} {:>9}  failures",
         "kind", "skill", "returned", "feasible"
     );
+    let mut rows: Vec<(&str, SkillKind, StartRegion, bool)> = SkillKind::ALL
+        .into_iter()
+        .map(|s| (s.name(), s, start_region(s), false))
+        .collect();
+    rows.push((
+        "grasp*",
+        SkillKind::Grasp,
+        StartRegion::GRASP_AFTER_PULL,
+        false,
+    ));
+    rows.push((
+        "grasp_last",
+        SkillKind::Grasp,
+        start_region(SkillKind::Grasp),
+        true,
+    ));
     for kind in SamplerKind::ALL {
         let sampler = Sampler::new(kind, &model, SamplerOptions::from_config(&config.sampler))?;
-        for skill in SkillKind::ALL {
-            let r = measure_feasibility(&sampler, &planner, skill, objects, per_object, seed);
+        for (name, skill, region, last) in &rows {
+            let r = measurement.run(&sampler, *skill, region, objects, per_object, *last, seed);
             let fails: Vec<String> = r.failures.iter().map(|(k, v)| format!("{k}:{v}")).collect();
             println!(
-                "{:<10} {:<10} {:>9} {:>8.1}%  {}",
+                "{:<10} {:<11} {:>9} {:>8.1}%  {}",
                 kind.name(),
-                skill.name(),
+                name,
                 r.returned,
                 100.0 * r.fraction(),
                 fails.join(" ")
             );
+            if details && *skill == SkillKind::Grasp {
+                let mut d: Vec<(&String, &usize)> = r.details.iter().collect();
+                d.sort_by(|a, b| b.1.cmp(a.1));
+                for (k, v) in d {
+                    println!("{:>24} {v:>4}  {k}", "");
+                }
+            }
         }
     }
     Ok(())

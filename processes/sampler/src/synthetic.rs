@@ -66,3 +66,45 @@ pub fn cuboid_cloud(
         })
         .collect()
 }
+
+/// A cloud like the cameras give: `dense` points on the visible faces of the cuboid (all but
+/// the bottom), farthest-point sampled down to `n` (even spacing, edges and small faces
+/// covered), with noise as in [`cuboid_cloud`]; seeded.
+pub fn camera_like_cloud(
+    dims: &[f64; 3],
+    pose: &Isometry3<f64>,
+    n: usize,
+    noise_m: f64,
+    seed: u64,
+) -> Vec<Point3f> {
+    let dense = cuboid_cloud(dims, pose, (20 * n).max(1), noise_m, seed);
+    farthest_point_sample(&dense, n)
+}
+
+/// `n` points of `points` chosen greedily, each the farthest from those already chosen
+/// (starting from the first point).
+pub fn farthest_point_sample(points: &[Point3f], n: usize) -> Vec<Point3f> {
+    if points.len() <= n {
+        return points.to_vec();
+    }
+    let d2 = |a: &Point3f, b: &Point3f| {
+        let (dx, dy, dz) = (a.x - b.x, a.y - b.y, a.z - b.z);
+        dx * dx + dy * dy + dz * dz
+    };
+    let mut nearest = vec![f32::INFINITY; points.len()];
+    let mut out = Vec::with_capacity(n);
+    let mut next = 0;
+    for _ in 0..n {
+        let chosen = points[next];
+        out.push(chosen);
+        let mut far = (0, -1.0f32);
+        for (i, p) in points.iter().enumerate() {
+            nearest[i] = nearest[i].min(d2(p, &chosen));
+            if nearest[i] > far.1 {
+                far = (i, nearest[i]);
+            }
+        }
+        next = far.0;
+    }
+    out
+}

@@ -189,7 +189,9 @@ fn heuristic_candidates_are_often_feasible() {
     );
     let s = sampler(SamplerKind::Heuristic);
     for skill in [SkillKind::PullRight, SkillKind::PushRight] {
-        let r = crate::quality::measure_feasibility(&s, &planner, skill, 4, 6, 11);
+        let m = crate::quality::Measurement::new(&planner, Default::default());
+        let region = crate::quality::start_region(skill);
+        let r = m.run(&s, skill, &region, 4, 6, false, 11);
         assert!(r.feasible > 0, "{skill:?}: {r:?}");
     }
 }

@@ -1,13 +1,32 @@
 #!/usr/bin/env bash
-# One-way PointCloud hop latency between two real processes for 100 ... 65 536 points:
-# iceoryx2 with event wake-up, iceoryx2 busy-polling, and a Unix-socket copying baseline, all in
-# one run. Prints a table (p50/p90/p99/p99.9/max and baseline/iceoryx2 ratios) and writes JSON.
+# Latency benchmarks, all in one run:
+# 1. One-way PointCloud hop latency between two real processes for 100 ... 65 536 points:
+#    iceoryx2 with event wake-up, iceoryx2 busy-polling, and a Unix-socket copying baseline
+#    (p50/p90/p99/p99.9/max and baseline/iceoryx2 ratios; JSON in OUT_DIR/latency.json).
+# 2. Candidate throughput of 1 and 2 sampler workers kept busy through the worker pool.
+# 3. Every hop of real planning tasks (camera -> planner, planner -> sampler -> planner,
+#    planner -> registration -> planner, planner -> simulator -> planner) and the breakdown of
+#    the tasks' wall time into transport vs compute per stage, from `rpo eval` on
+#    $RPO_BENCH_PROBLEMS generated pull -> grasp problems (default 6, budget 10 s each).
 #
-#   scripts/bench_latency.sh [OUT.json] [extra args for `rpo bench latency`, e.g. --messages 20000]
+#   scripts/bench_latency.sh [OUT_DIR] [extra args for `rpo bench latency`, e.g. --messages 20000]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-out=${1:-$root/target/bench/latency.json}
+out=${1:-$root/target/bench}
 [ $# -gt 0 ] && shift
-mkdir -p "$(dirname "$out")"
-(cd "$root" && cargo build --release --bin rpo --quiet)
-"$root/target/release/rpo" bench latency --out "$out" "$@"
+mkdir -p "$out"
+(cd "$root" && cargo build --release --bins --quiet)
+rpo="$root/target/release/rpo"
+prefix="bench_latency_$$"
+echo "== transport: one PointCloud hop ==" >&2
+"$rpo" bench latency --out "$out/latency.json" "$@"
+echo >&2
+echo "== candidate throughput through the worker pool ==" >&2
+"$rpo" --set "ipc.service_prefix=$prefix" bench samplers --kind uniform --skill grasp --workers 1,2 --seconds 5
+echo >&2
+echo "== hops of real planning tasks ==" >&2
+n=${RPO_BENCH_PROBLEMS:-6}
+"$rpo" problems --skeleton pg --objects "$n" --per-object 1 --seed 0 --out "$out/task_problems.json"
+"$rpo" --set "ipc.service_prefix=$prefix" eval --problems "$out/task_problems.json" \
+  --sampler heuristic --budget-s 10 --out "$out/task_results.json" >/dev/null
+"$rpo" bench task --results "$out/task_results.json"

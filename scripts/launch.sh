@@ -5,14 +5,17 @@
 #   scripts/launch.sh [--detach] [--config FILE] [--set key=value ...]   start (foreground by default)
 #   scripts/launch.sh stop [--config FILE] [--set key=value ...]         stop a detached set
 #
-# Processes: $RPO_PROCESSES (default: "simulator camera"). Binaries: $RPO_BIN_DIR (default:
+# Processes: simulator, camera, planner, `registration.workers` registration workers and one
+# sampler per entry of `sampler.workers` (e.g. --set 'sampler.workers=["uniform","heuristic"]');
+# $RPO_PROCESSES (e.g. "simulator camera") starts only those binaries instead. More samplers can
+# join a running set: scripts/add_sampler.sh KIND [N]. Binaries: $RPO_BIN_DIR (default:
 # target/release, built if missing). Logs and pids: $RPO_RUN_DIR (default /tmp/rpo-run-<prefix>).
 # Stale iceoryx2 resources of dead processes are removed before every start.
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin_dir=${RPO_BIN_DIR:-$root/target/release}
-processes=${RPO_PROCESSES:-"simulator camera"}
+processes=${RPO_PROCESSES:-}
 ready_timeout_s=${RPO_READY_TIMEOUT_S:-60}
 
 action=start
@@ -22,14 +25,14 @@ while [ $# -gt 0 ]; do
   case "$1" in
     stop) action=stop ;;
     --detach) detach=1 ;;
-    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) args+=("$1") ;;
   esac
   shift
 done
 
 need_build=0
-for p in $processes rpo; do [ -x "$bin_dir/$p" ] || need_build=1; done
+for p in simulator camera planner registration sampler rpo; do [ -x "$bin_dir/$p" ] || need_build=1; done
 if [ "$need_build" = 1 ]; then
   if [ -n "${RPO_BIN_DIR:-}" ]; then echo "error: binaries missing in $bin_dir" >&2; exit 1; fi
   echo "building release binaries (first run only) ..." >&2
@@ -37,6 +40,13 @@ if [ "$need_build" = 1 ]; then
 fi
 
 status=$("$bin_dir/rpo" "${args[@]+"${args[@]}"}" status) || exit 2
+# One "name binary [args...]" line per process to start.
+if [ -n "$processes" ]; then
+  plan=$(for p in $processes; do echo "$p $p"; done)
+else
+  plan=$("$bin_dir/rpo" "${args[@]+"${args[@]}"}" status --launch-plan) || exit 2
+fi
+names=$(printf '%s\n' "$plan" | awk '{print $1}')
 prefix=$(printf '%s' "$status" | sed -n 's/.*"prefix":"\([^"]*\)".*/\1/p')
 run_dir=${RPO_RUN_DIR:-/tmp/rpo-run-${prefix//\//_}}
 mkdir -p "$run_dir"
@@ -80,10 +90,12 @@ started=()
 on_exit() { if [ ${#started[@]} -gt 0 ]; then stop_all; fi; }
 trap 'on_exit; exit 130' INT TERM
 
-for p in $processes; do
+while read -r p binary extra; do
+  [ -n "$p" ] || continue
   log="$run_dir/$p.log"
   : > "$log"
-  "$bin_dir/$p" "${args[@]+"${args[@]}"}" >"$log" 2>&1 &
+  # shellcheck disable=SC2086 # the plan's extra arguments are words
+  "$bin_dir/$binary" $extra "${args[@]+"${args[@]}"}" >"$log" 2>&1 &
   pid=$!
   echo "$pid" > "$run_dir/$p.pid"
   started+=("$p")
@@ -98,7 +110,7 @@ for p in $processes; do
     sleep 0.05
   done
   echo "$p ready (pid $pid, log $log)" >&2
-done
+done <<< "$plan"
 
 echo "process set running under prefix '$prefix'; logs in $run_dir" >&2
 if [ "$detach" = 1 ]; then
@@ -107,7 +119,7 @@ if [ "$detach" = 1 ]; then
 fi
 echo "press Ctrl-C to stop" >&2
 while true; do
-  for p in $processes; do
+  for p in $names; do
     pid=$(cat "$run_dir/$p.pid" 2>/dev/null || echo 0)
     if ! alive "$pid"; then
       echo "error: $p (pid $pid) exited; see $run_dir/$p.log" >&2

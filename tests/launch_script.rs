@@ -24,6 +24,19 @@ fn launch(args: &[&str], run_dir: &Path) -> std::process::Output {
     )
 }
 
+fn add_sampler(args: &[&str], run_dir: &Path) -> std::process::Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/add_sampler.sh");
+    let bin_dir = bin("rpo").parent().unwrap().to_path_buf();
+    run_with_timeout(
+        Command::new("bash")
+            .arg(script)
+            .args(args)
+            .env("RPO_BIN_DIR", bin_dir)
+            .env("RPO_RUN_DIR", run_dir),
+        T,
+    )
+}
+
 fn running(prefix: &str) -> serde_json::Value {
     let out = rpo(
         &["--set", &format!("ipc.service_prefix={prefix}"), "status"],
@@ -46,13 +59,31 @@ fn launch_stop_and_relaunch_after_a_crash() {
         String::from_utf8_lossy(&out.stderr)
     );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("simulator ready") && stderr.contains("camera ready"),
-        "{stderr}"
-    );
+    for p in [
+        "simulator",
+        "camera",
+        "planner",
+        "registration-0",
+        "sampler-uniform-0",
+    ] {
+        assert!(stderr.contains(&format!("{p} ready")), "{p}: {stderr}");
+    }
     assert!(run_dir.join("simulator.log").exists());
-    assert_eq!(running(&prefix)["simulator"], 1);
-    assert_eq!(running(&prefix)["camera"], 1);
+    let up = running(&prefix);
+    for p in ["simulator", "camera", "planner", "registration", "sampler"] {
+        assert_eq!(up[p], 1, "{p}: {up}");
+    }
+
+    // More samplers join the running set.
+    let out = add_sampler(&["heuristic", "2", "--set", &set], &run_dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(running(&prefix)["sampler"], 3);
+    let out = add_sampler(&["fancy", "--set", &set], &run_dir);
+    assert_eq!(out.status.code(), Some(2), "unknown kind");
 
     // A second launch under the same prefix refuses instead of doubling the processes.
     let out = launch(&["--detach", "--set", &set], &run_dir);
@@ -85,7 +116,10 @@ fn launch_stop_and_relaunch_after_a_crash() {
     assert_eq!(running(&prefix)["simulator"], 1);
     let out = launch(&["stop", "--set", &set], &run_dir);
     assert!(out.status.success());
-    assert_eq!(running(&prefix)["simulator"], 0);
+    let up = running(&prefix);
+    for p in ["simulator", "camera", "planner", "registration", "sampler"] {
+        assert_eq!(up[p], 0, "{p}: {up}");
+    }
     assert!(
         services_under(&prefix).is_empty(),
         "services left: {:?}",

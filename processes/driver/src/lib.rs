@@ -9,6 +9,7 @@ pub mod execution;
 pub mod fidelity;
 pub mod latency;
 pub mod pipeline;
+pub mod pool_bench;
 pub mod problems;
 pub mod robot_bench;
 pub mod shape_args;

@@ -44,7 +44,13 @@ enum Command {
     #[command(subcommand)]
     Robot(RobotCommand),
     /// Show which processes of the pipeline (under the configured prefix) are running.
-    Status,
+    Status {
+        /// Instead, print the configured process set, one `name binary [args]` line each (what
+        /// scripts/launch.sh starts: simulator, camera, planner, `registration.workers`
+        /// registration workers, one sampler per `sampler.workers` entry).
+        #[arg(long)]
+        launch_plan: bool,
+    },
     /// Remove stale iceoryx2 resources left by dead processes.
     Cleanup,
     /// Benchmarks.
@@ -150,6 +156,27 @@ enum BenchCommand {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Candidate throughput of 1, 2, ... sampler workers kept busy through the worker pool.
+    Samplers {
+        /// Sampler kind: uniform or heuristic.
+        #[arg(long, default_value = "uniform")]
+        kind: String,
+        /// Skill asked for.
+        #[arg(long, default_value = "grasp")]
+        skill: String,
+        /// Worker counts to measure (one run each).
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        workers: Vec<usize>,
+        /// Seconds per run.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+    },
+    /// Per-hop latency and transport-vs-compute breakdown of the tasks in an `rpo eval` results file.
+    Task {
+        /// The results file.
+        #[arg(long)]
+        results: PathBuf,
+    },
     /// Kinematics, IK, collision, skill feasibility and physics timings (with success rates).
     Robot {
         /// IK targets (FK of random configurations within the limits).
@@ -202,7 +229,8 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<InputError>().is_some()
-                || e.downcast_ref::<driver::eval_cmd::EvalInputError>().is_some()
+                || e.downcast_ref::<driver::eval_cmd::EvalInputError>()
+                    .is_some()
                 || e.downcast_ref::<driver::datagen::ArgError>().is_some()
             {
                 ExitCode::from(2)
@@ -423,7 +451,54 @@ fn run_with_config(
         }
         Command::Robot(cmd) => robot_command(cmd, config),
         Command::Datagen(args) => driver::datagen::run(&args, config),
-        Command::Status => {
+        Command::Bench(BenchCommand::Samplers {
+            kind,
+            skill,
+            workers,
+            seconds,
+        }) => {
+            let kind = shared_types::messages::SamplerFlavour::from_name(&kind)
+                .filter(|k| *k != shared_types::messages::SamplerFlavour::Learned)
+                .ok_or_else(|| input(format!("--kind {kind:?}: uniform or heuristic")))?;
+            let skill = shared_types::messages::SkillKind::from_name(&skill)
+                .ok_or_else(|| input(format!("--skill {skill:?}: unknown skill")))?;
+            if workers.is_empty() || workers.iter().any(|w| *w == 0 || *w > 16) {
+                return Err(input("--workers must be between 1 and 16"));
+            }
+            if !(0.1..=600.0).contains(&seconds) {
+                return Err(input("--seconds must be in [0.1, 600]"));
+            }
+            let mut rows = Vec::new();
+            for w in workers {
+                eprintln!("{w} {} sampler worker(s), {seconds} s ...", kind.name());
+                rows.push(driver::pool_bench::sampler_throughput(
+                    config_args,
+                    config,
+                    kind,
+                    skill,
+                    w,
+                    seconds,
+                )?);
+            }
+            driver::pool_bench::print_throughput(&rows);
+            Ok(())
+        }
+        Command::Bench(BenchCommand::Task { results }) => {
+            driver::pool_bench::print_task_breakdown(&results).map_err(|e| input(format!("{e:#}")))
+        }
+        Command::Status { launch_plan: true } => {
+            for p in ["simulator", "camera", "planner"] {
+                println!("{p} {p}");
+            }
+            for i in 0..config.registration.workers {
+                println!("registration-{i} registration");
+            }
+            for (i, kind) in config.sampler.workers.iter().enumerate() {
+                println!("sampler-{kind}-{i} sampler --kind {kind}");
+            }
+            Ok(())
+        }
+        Command::Status { launch_plan: false } => {
             let processes = ["simulator", "camera", "planner", "sampler", "registration"];
             let (alive, cleaned) = scan_nodes::<ipc::Service>(&format!("{}/", names.prefix()));
             let status: serde_json::Map<String, serde_json::Value> = processes

@@ -100,7 +100,7 @@ pub struct Search<'a> {
     root_centroid: Point3<f64>,
     solution: Option<usize>,
     samples: u64,
-    rejections: std::collections::BTreeMap<&'static str, u64>,
+    rejections: std::collections::BTreeMap<(usize, &'static str), u64>,
 }
 
 /// Why a search cannot start.
@@ -222,7 +222,7 @@ impl<'a> Search<'a> {
                 if candidate.mask.iter().any(|m| *m) {
                     return Evaluation::NeedsRegistration;
                 }
-                return self.reject("no_subgoal");
+                return self.reject(job.step, "no_subgoal");
             }
         };
         self.samples += 1;
@@ -238,7 +238,7 @@ impl<'a> Search<'a> {
             .plan(&params, &parent.geometry, None, job.step as u32)
         {
             Ok(p) => p,
-            Err(e) => return self.reject(infeasible_code(&e)),
+            Err(e) => return self.reject(job.step, infeasible_code(&e)),
         };
         let total = transform * parent.total;
         let cloud: Vec<Point3<f64>> = parent.cloud.iter().map(|p| transform * p).collect();
@@ -261,19 +261,19 @@ impl<'a> Search<'a> {
             self.solution = Some(id);
             Evaluation::Goal(id)
         } else {
-            self.reject("goal_missed")
+            self.reject(job.step, "goal_missed")
         }
     }
 
-    /// Counts a rejection that happened outside [`Search::evaluate`] (e.g. a failed
-    /// registration).
-    pub fn count_rejection(&mut self, code: &'static str) {
+    /// Counts a rejection of a candidate for step `step` that happened outside
+    /// [`Search::evaluate`] (e.g. a failed registration).
+    pub fn count_rejection(&mut self, step: usize, code: &'static str) {
         self.samples += 1;
-        *self.rejections.entry(code).or_insert(0) += 1;
+        *self.rejections.entry((step, code)).or_insert(0) += 1;
     }
 
-    fn reject(&mut self, code: &'static str) -> Evaluation {
-        *self.rejections.entry(code).or_insert(0) += 1;
+    fn reject(&mut self, step: usize, code: &'static str) -> Evaluation {
+        *self.rejections.entry((step, code)).or_insert(0) += 1;
         Evaluation::Rejected(code)
     }
 
@@ -309,8 +309,8 @@ impl<'a> Search<'a> {
             .join("/")
     }
 
-    /// Rejections by code.
-    pub fn rejections(&self) -> &std::collections::BTreeMap<&'static str, u64> {
+    /// Rejections by (skeleton step, code).
+    pub fn rejections(&self) -> &std::collections::BTreeMap<(usize, &'static str), u64> {
         &self.rejections
     }
 

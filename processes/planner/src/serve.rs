@@ -398,7 +398,7 @@ where
                     budget.as_secs_f64(),
                     search.samples(),
                     search.buffer_sizes(),
-                    top_rejections(search.rejections())
+                    top_rejections(search.rejections(), skeleton)
                 ));
                 break Ok(None);
             }
@@ -406,7 +406,7 @@ where
                 out.reason = FixedText::new(&format!(
                     "sample cap of {max_samples} reached (nodes per step {}; {})",
                     search.buffer_sizes(),
-                    top_rejections(search.rejections())
+                    top_rejections(search.rejections(), skeleton)
                 ));
                 break Ok(None);
             }
@@ -472,7 +472,7 @@ where
                 if h.status != Status::Ok as u32
                     || sample.payload().len() != h.n_candidates as usize
                 {
-                    search.count_rejection("sampler_failed");
+                    search.count_rejection(job.step, "sampler_failed");
                     continue;
                 }
                 let candidates: Vec<Candidate> = sample.payload().to_vec();
@@ -482,7 +482,7 @@ where
                         break;
                     }
                     if c.validate(job.cloud.len()).is_err() {
-                        search.count_rejection("bad_candidate");
+                        search.count_rejection(job.step, "bad_candidate");
                         continue;
                     }
                     let candidate = candidate_in(c, job.skill, job.cloud.len());
@@ -536,7 +536,7 @@ where
                 registration_hops.add(&done, r.job_received_ns, r.header.t_send_ns, wait_began_ns);
                 out.timings.registration_compute_ns += r.compute_ns;
                 if r.status != Status::Ok as u32 || r.transform.validate("register").is_err() {
-                    search.count_rejection("registration_failed");
+                    search.count_rejection(job.step, "registration_failed");
                     continue;
                 }
                 let clock = Instant::now();
@@ -718,16 +718,23 @@ fn kind_name(kind: WorkerKind, flavour: u32) -> String {
     }
 }
 
-/// The three most frequent rejection reasons, for the failure message.
-fn top_rejections(r: &std::collections::BTreeMap<&'static str, u64>) -> String {
-    let mut v: Vec<(&&str, &u64)> = r.iter().collect();
+/// The four most frequent rejection reasons with their step, for the failure message, e.g.
+/// `2:grasp joint_limit 429`.
+fn top_rejections(
+    r: &std::collections::BTreeMap<(usize, &'static str), u64>,
+    skeleton: &[SkillKind],
+) -> String {
+    let mut v: Vec<(&(usize, &str), &u64)> = r.iter().collect();
     v.sort_by(|a, b| b.1.cmp(a.1));
     if v.is_empty() {
         return "no candidate arrived".into();
     }
     v.iter()
-        .take(3)
-        .map(|(k, n)| format!("{k} {n}"))
+        .take(4)
+        .map(|((step, code), n)| {
+            let skill = skeleton.get(*step).map_or("?", |s| s.name());
+            format!("{}:{skill} {code} {n}", step + 1)
+        })
         .collect::<Vec<_>>()
         .join(", ")
 }

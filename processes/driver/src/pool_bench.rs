@@ -1,0 +1,302 @@
+//! Benchmarks of the worker pools and of a planning task's wall time:
+//! - `rpo bench samplers`: candidate throughput of N sampler workers kept busy through the pool
+//!   dispatcher (two jobs in flight per worker), on a cloud of a resting cuboid.
+//! - `rpo bench task`: a results file of `rpo eval` turned into the per-hop latency table and the
+//!   breakdown of the tasks' wall time into transport vs compute per stage.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use iceoryx2::prelude::*;
+use serde::Serialize;
+use serde_json::Value;
+use shared_types::Pose7;
+use shared_types::cli::ConfigArgs;
+use shared_types::config::Config;
+use shared_types::ipc::{Inbox, create_node};
+use shared_types::messages::{
+    Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SamplerFlavour,
+    SkillKind, WorkerKind,
+};
+use shared_types::pool::{Dispatcher, Registry};
+use shared_types::services::ServiceNames;
+
+use crate::pipeline::{Launched, WorkerSpec, ensure_workers};
+
+/// One cell of the throughput benchmark.
+#[derive(Debug, Clone, Serialize)]
+pub struct Throughput {
+    /// Sampler kind.
+    pub kind: String,
+    /// Skill asked for.
+    pub skill: String,
+    /// Workers.
+    pub workers: usize,
+    /// Jobs answered.
+    pub jobs: u64,
+    /// Candidates received.
+    pub candidates: u64,
+    /// Measured time (s).
+    pub seconds: f64,
+    /// Candidates per second.
+    pub candidates_per_s: f64,
+    /// Mean job round trip (ms).
+    pub mean_round_trip_ms: f64,
+}
+
+/// Surface points of a 6.5 × 8.5 × 5 cm box resting at (0.4, 0) (the faces a camera sees: top
+/// and sides), 100 of them.
+pub fn bench_cloud() -> Vec<Point3f> {
+    let d = [0.065f32, 0.085, 0.05];
+    let mut pts = Vec::new();
+    let n = 5;
+    for i in 0..n {
+        for j in 0..n {
+            let u = (i as f32 + 0.5) / n as f32 - 0.5;
+            let v = (j as f32 + 0.5) / n as f32 - 0.5;
+            pts.push([u * d[0], v * d[1], 0.5 * d[2]]);
+            pts.push([0.5 * d[0], u * d[1], v * d[2]]);
+            pts.push([-0.5 * d[0], u * d[1], v * d[2]]);
+            pts.push([u * d[0], 0.5 * d[1], v * d[2]]);
+        }
+    }
+    pts.iter()
+        .map(|p| Point3f::new(p[0] + 0.4, p[1], p[2] + 0.5 * d[2]))
+        .collect()
+}
+
+/// Keeps `workers` sampler workers of `kind` busy for `seconds` and counts candidates. The
+/// workers run under a prefix of their own so a running pipeline is not disturbed.
+pub fn sampler_throughput(
+    config_args: &ConfigArgs,
+    config: &Config,
+    kind: SamplerFlavour,
+    skill: SkillKind,
+    workers: usize,
+    seconds: f64,
+) -> Result<Throughput> {
+    let prefix = format!(
+        "{}/bench-{}-{workers}",
+        config.ipc.service_prefix,
+        std::process::id()
+    );
+    let mut args = config_args.clone();
+    args.overrides.push(format!("ipc.service_prefix={prefix}"));
+    let names = ServiceNames::new(&prefix);
+    let limits = config.port_limits();
+    let node = create_node::<ipc::Service>(&names.node_name("bench"))?;
+    let mut launched = Launched::default();
+    let spec = WorkerSpec {
+        binary: "sampler",
+        args: vec!["--kind".into(), kind.name().into()],
+        kind: WorkerKind::Sampler,
+        flavour: Some(kind as u32),
+        count: workers,
+    };
+    ensure_workers(
+        &node,
+        &names,
+        &limits,
+        &args,
+        &[spec],
+        Duration::from_secs(60),
+        &mut launched,
+    )?;
+    let results: Inbox<ipc::Service, [Candidate], CandidatesHeader> =
+        Inbox::slice(&node, &names.sampler_results(), &limits)?;
+    let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5))?;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while registry.alive(WorkerKind::Sampler).count() < workers {
+        if Instant::now() > deadline {
+            bail!("the sampler workers did not announce themselves");
+        }
+        registry.refresh()?;
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut dispatcher = Dispatcher::<ipc::Service, Point3f, SampleRequestHeader>::new(
+        WorkerKind::Sampler,
+        ServiceNames::sampler_jobs,
+        &names,
+        &limits,
+        128,
+        Duration::from_secs(5),
+    );
+    let cloud = bench_cloud();
+    let header = |seed: u64| SampleRequestHeader {
+        header: MsgHeader::new(1, 0),
+        target_worker: 0,
+        skill: skill as u32,
+        n_candidates: config.planner.candidates_per_job as u32,
+        n_points: cloud.len() as u32,
+        has_transform_to_go: 0,
+        transform_to_go: Pose7::IDENTITY,
+        seed,
+    };
+    let (mut jobs, mut candidates, mut rtt) = (0u64, 0u64, Duration::ZERO);
+    let mut seed = 0;
+    let clock = Instant::now();
+    let length = Duration::from_secs_f64(seconds);
+    while clock.elapsed() < length {
+        while dispatcher.outstanding() < 2 * workers {
+            seed += 1;
+            dispatcher.submit(&node, &registry, header(seed), cloud.clone(), None);
+        }
+        let _ = results
+            .listener
+            .timed_wait(|_| {}, Duration::from_millis(10));
+        while let Some(sample) = results.try_receive()? {
+            let h = sample.user_header();
+            if let Some(done) = dispatcher.complete(h.header.seq) {
+                jobs += 1;
+                candidates += sample.payload().len() as u64;
+                rtt += done.sent_at.elapsed();
+            }
+        }
+        registry.refresh()?;
+        dispatcher.maintain(&node, &registry);
+    }
+    let seconds = clock.elapsed().as_secs_f64();
+    launched.stop();
+    Ok(Throughput {
+        kind: kind.name().into(),
+        skill: skill.name().into(),
+        workers,
+        jobs,
+        candidates,
+        seconds,
+        candidates_per_s: candidates as f64 / seconds,
+        mean_round_trip_ms: if jobs == 0 {
+            0.0
+        } else {
+            rtt.as_secs_f64() * 1e3 / jobs as f64
+        },
+    })
+}
+
+/// Prints the throughput table and the ratio of each row to the first (one worker).
+pub fn print_throughput(rows: &[Throughput]) {
+    println!(
+        "| sampler | skill | workers | jobs | candidates/s | vs 1 worker | mean round trip ms |"
+    );
+    println!("|---|---|---:|---:|---:|---:|---:|");
+    let base = rows.first().map_or(1.0, |r| r.candidates_per_s.max(1e-9));
+    for r in rows {
+        println!(
+            "| {} | {} | {} | {} | {:.0} | {:.2} | {:.2} |",
+            r.kind,
+            r.skill,
+            r.workers,
+            r.jobs,
+            r.candidates_per_s,
+            r.candidates_per_s / base,
+            r.mean_round_trip_ms
+        );
+    }
+}
+
+fn f(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or(0.0)
+}
+
+/// Reads an `rpo eval` results file and prints, over its tasks, the mean latency of every hop
+/// and the share of the tasks' wall time spent in transport vs compute per stage.
+pub fn print_task_breakdown(path: &Path) -> Result<()> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let doc: Value = serde_json::from_str(&text).context("not a results file")?;
+    let results = doc["results"].as_array().context("no results list")?;
+    let tasks: Vec<&Value> = results
+        .iter()
+        .filter(|r| r["timings"]["sampler_jobs"].as_u64().unwrap_or(0) > 0)
+        .collect();
+    if tasks.is_empty() {
+        bail!("{} holds no task that reached the planner", path.display());
+    }
+    let sum = |k: &str| tasks.iter().map(|r| f(&r["timings"], k)).sum::<f64>();
+    let count = |k: &str| {
+        tasks
+            .iter()
+            .map(|r| r["timings"][k].as_u64().unwrap_or(0))
+            .sum::<u64>()
+    };
+    let executed = tasks.iter().filter(|r| r["executed"] == true).count();
+    let wall: f64 = tasks
+        .iter()
+        .map(|r| {
+            f(r, "planning_time_s")
+                + f(&r["timings"], "execute_transport_s")
+                + f(&r["timings"], "execute_compute_s")
+        })
+        .sum();
+    let (sj, rj) = (count("sampler_jobs"), count("registration_jobs"));
+    println!(
+        "{} tasks ({} executed), {} sampler jobs, {} registration jobs, {:.1} s wall time",
+        tasks.len(),
+        executed,
+        sj,
+        rj,
+        wall
+    );
+    println!("\n| hop | messages | mean transport µs |");
+    println!("|---|---:|---:|");
+    let per = |s: f64, n: u64| if n == 0 { 0.0 } else { s * 1e6 / n as f64 };
+    println!(
+        "| camera → planner (cloud) | {} | {:.1} |",
+        tasks.len(),
+        per(sum("cloud_hop_s"), tasks.len() as u64)
+    );
+    println!(
+        "| planner → sampler → planner (job + candidates) | {} | {:.1} |",
+        sj,
+        per(sum("sampler_transport_s"), sj)
+    );
+    println!(
+        "| planner → registration → planner (mask + subgoal) | {} | {:.1} |",
+        rj,
+        per(sum("registration_transport_s"), rj)
+    );
+    println!(
+        "| planner → simulator → planner (plan + outcome) | {} | {:.1} |",
+        executed,
+        per(sum("execute_transport_s"), executed as u64)
+    );
+    let transport = sum("cloud_hop_s")
+        + sum("sampler_transport_s")
+        + sum("registration_transport_s")
+        + sum("execute_transport_s");
+    println!("\n| stage | compute s | transport s | share of wall time |");
+    println!("|---|---:|---:|---:|");
+    let share = |s: f64| 100.0 * s / wall.max(1e-12);
+    for (stage, compute, transport) in [
+        ("camera → planner", 0.0, sum("cloud_hop_s")),
+        (
+            "samplers",
+            sum("sampler_compute_s"),
+            sum("sampler_transport_s"),
+        ),
+        (
+            "registration",
+            sum("registration_compute_s"),
+            sum("registration_transport_s"),
+        ),
+        ("planner feasibility checks", sum("feasibility_s"), 0.0),
+        (
+            "simulator execution",
+            sum("execute_compute_s"),
+            sum("execute_transport_s"),
+        ),
+    ] {
+        println!(
+            "| {stage} | {compute:.3} | {transport:.6} | compute {:.2} %, transport {:.4} % |",
+            share(compute),
+            share(transport)
+        );
+    }
+    println!(
+        "\ntransport in all: {:.6} s = {:.4} % of the tasks' wall time",
+        transport,
+        share(transport)
+    );
+    Ok(())
+}

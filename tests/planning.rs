@@ -1,0 +1,307 @@
+//! Planning end to end through the real processes: `rpo problems` and `rpo eval` launch the
+//! simulator, camera, planner, registration and sampler workers, plan each problem on the
+//! camera's cloud, execute it in the simulator and judge it. Also: a bad problem among good ones,
+//! and a sampler worker killed with SIGKILL in the middle of a run.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use common::{bin, nodes_under, rpo, run_with_timeout, unique_prefix};
+use serde_json::Value;
+
+const T: Duration = Duration::from_secs(600);
+
+struct Scratch {
+    dir: PathBuf,
+    prefix: String,
+}
+
+impl Scratch {
+    fn new(tag: &str) -> Scratch {
+        let prefix = unique_prefix(tag);
+        let dir = std::env::temp_dir().join(&prefix);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch { dir, prefix }
+    }
+
+    fn set(&self) -> String {
+        format!("ipc.service_prefix={}", self.prefix)
+    }
+
+    fn path(&self, name: &str) -> String {
+        self.dir.join(name).display().to_string()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn read_json(path: &str) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn eval(s: &Scratch, problems: &str, extra: &[&str]) -> (std::process::Output, Value) {
+    let out_path = s.path("results.json");
+    let set = s.set();
+    let mut args = vec![
+        "--set",
+        &set,
+        "--set",
+        "physics.settle_s=0.3",
+        "eval",
+        "--problems",
+        problems,
+        "--out",
+        &out_path,
+    ];
+    args.extend_from_slice(extra);
+    let out = rpo(&args, T);
+    let results = if Path::new(&out_path).exists() {
+        read_json(&out_path)
+    } else {
+        Value::Null
+    };
+    (out, results)
+}
+
+fn write_problems(s: &Scratch, name: &str, problems: Value) -> String {
+    let path = s.path(name);
+    std::fs::write(
+        &path,
+        serde_json::json!({ "problems": problems }).to_string(),
+    )
+    .unwrap();
+    path
+}
+
+/// A cuboid of a test-split size resting on its largest face.
+fn pull_problem(id: &str, start: [f64; 2], goal: [f64; 2], yaw: f64) -> Value {
+    let (s, c) = (yaw / 2.0).sin_cos();
+    serde_json::json!({
+        "id": id,
+        "object": {"shape": "cuboid", "dims": [0.065, 0.085, 0.05]},
+        "start": {"pos": [start[0], start[1], 0.025], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+        "goal": {"pos": [goal[0], goal[1], 0.025], "quat_xyzw": [0.0, 0.0, s, c]},
+        "skeleton": ["pull_right"],
+    })
+}
+
+fn assert_success(r: &Value) {
+    assert_eq!(r["planned"], true, "{r}");
+    assert_eq!(r["executed"], true, "{r}");
+    assert_eq!(r["sticking_contact"], true, "{r}");
+    assert_eq!(r["goal_reached"], true, "{r}");
+    assert!(r["reason"].is_null(), "{r}");
+    assert!(r["pos_error_m"].as_f64().unwrap() < 0.05, "{r}");
+}
+
+#[test]
+fn a_pull_problem_is_planned_and_executed_and_a_bad_problem_gets_its_reason() {
+    let s = Scratch::new("plan1");
+    let bad = pull_problem("off-table", [0.3, -0.15], [2.0, 0.0], 0.0);
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([
+            pull_problem("pull-a", [0.32, -0.15], [0.38, -0.1], 0.4),
+            bad,
+            pull_problem("pull-b", [0.4, -0.05], [0.35, -0.15], -0.3),
+        ]),
+    );
+    let (out, results) = eval(
+        &s,
+        &problems,
+        &["--sampler", "heuristic", "--budget-s", "20", "--seed", "1"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rs = results["results"].as_array().unwrap();
+    assert_eq!(rs.len(), 3);
+    assert_eq!(rs[1]["id"], "off-table");
+    assert_eq!(rs[1]["planned"], false);
+    assert!(
+        rs[1]["reason"].as_str().unwrap().contains("off the table"),
+        "{}",
+        rs[1]
+    );
+    assert_success(&rs[0]);
+    assert_success(&rs[2]);
+    assert_eq!(results["summary"]["p"]["valid"], 2);
+    assert_eq!(results["summary"]["p"]["planning_success"], 1.0);
+    assert_eq!(results["config"]["complete"], true);
+    // Everything the run started is gone again.
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}
+
+#[test]
+fn a_pull_then_grasp_problem_is_planned_and_executed() {
+    let s = Scratch::new("plan2");
+    let h = 0.065 / 2.0;
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([{
+            "id": "pg",
+            "object": {"shape": "cuboid", "dims": [0.065, 0.085, 0.05]},
+            "start": {"pos": [0.33, -0.12, 0.025], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+            // A quarter turn about y: the object ends on its x face.
+            "goal": {"pos": [0.4, 0.0, h], "quat_xyzw": [0.0, q, 0.0, q]},
+            "skeleton": ["pull_right", "grasp"],
+        }]),
+    );
+    let (out, results) = eval(
+        &s,
+        &problems,
+        &["--sampler", "heuristic", "--budget-s", "60", "--seed", "2"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = &results["results"][0];
+    assert_eq!(r["planned"], true, "{r}");
+    assert_eq!(r["executed"], true, "{r}");
+    assert_eq!(r["steps"].as_array().unwrap().len(), 2, "{r}");
+    assert_eq!(r["steps"][1]["skill"], "grasp", "{r}");
+}
+
+#[test]
+fn a_sampler_killed_mid_run_loses_no_problem() {
+    let s = Scratch::new("kill");
+    let set = s.set();
+    let run_dir = s.dir.join("run");
+    // The whole set with two uniform samplers, detached, so the test knows their pids.
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/launch.sh");
+    let bin_dir = bin("rpo").parent().unwrap().to_path_buf();
+    let launch = |args: &[&str]| {
+        run_with_timeout(
+            Command::new("bash")
+                .arg(&script)
+                .args(args)
+                .env("RPO_BIN_DIR", &bin_dir)
+                .env("RPO_RUN_DIR", &run_dir),
+            T,
+        )
+    };
+    let workers = r#"sampler.workers=["uniform","uniform"]"#;
+    let out = launch(&["--detach", "--set", &set, "--set", workers]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let problems = s.path("problems.json");
+    let out = rpo(
+        &[
+            "--set",
+            &set,
+            "problems",
+            "--skeleton",
+            "pull_right",
+            "--objects",
+            "2",
+            "--per-object",
+            "3",
+            "--seed",
+            "5",
+            "--out",
+            &problems,
+        ],
+        T,
+    );
+    assert!(out.status.success());
+
+    let results_path = s.path("results.json");
+    let mut eval = Command::new(bin("rpo"))
+        .args([
+            "--set",
+            &set,
+            "--set",
+            workers,
+            "--set",
+            "physics.settle_s=0.3",
+            "eval",
+            "--problems",
+            &problems,
+            "--sampler",
+            "uniform",
+            "--samplers",
+            "2",
+            "--budget-s",
+            "10",
+            "--out",
+            &results_path,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Kill one sampler once two problems are done.
+    let start = Instant::now();
+    let done = |path: &str| {
+        std::fs::read_to_string(path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .map_or(0, |v| v["results"].as_array().map_or(0, |a| a.len()))
+    };
+    while done(&results_path) < 2 {
+        assert!(start.elapsed() < T, "eval made no progress");
+        if let Some(status) = eval.try_wait().unwrap() {
+            panic!("eval ended early: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = std::fs::read_to_string(run_dir.join("sampler-uniform-0.pid")).unwrap();
+    assert!(
+        Command::new("kill")
+            .args(["-KILL", pid.trim()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let status = loop {
+        if let Some(status) = eval.try_wait().unwrap() {
+            break status;
+        }
+        assert!(start.elapsed() < T, "eval hangs after the kill");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(eval.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    assert!(status.success(), "{stderr}");
+    let results = read_json(&results_path);
+    let rs = results["results"].as_array().unwrap();
+    assert_eq!(rs.len(), 6, "every problem has a result");
+    for r in rs {
+        // A problem may fail to plan, but never for want of an answer.
+        let reason = r["reason"].as_str().unwrap_or("");
+        assert!(
+            !reason.contains("planner:") && !reason.contains("no sampler worker"),
+            "{r}"
+        );
+    }
+    let planned = rs.iter().filter(|r| r["planned"] == true).count();
+    assert!(planned >= 4, "{planned} of 6 planned: {results}");
+    let out = launch(&["stop", "--set", &set]);
+    assert!(out.status.success());
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}

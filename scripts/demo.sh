@@ -1,15 +1,28 @@
 #!/usr/bin/env bash
-# The main job on the bundled defaults: builds the release binaries, launches the world
-# processes (simulator, camera), resets a default cuboid on the table and writes the camera's
-# fused, segmented cloud of it (100-point model cloud and the full cloud) as PLY files.
+# The main job on the bundled defaults: builds the release binaries, captures the camera's cloud
+# of the demo scene (out/cloud.ply, out/cloud_full.ply), then runs `rpo demo`: plans a
+# pull -> grasp-reorient -> pull of a box onto another face from the cloud alone, executes the
+# plan in the simulator and prints each step. Uses a running process set (scripts/launch.sh) or
+# starts the missing processes itself.
 #
-#   scripts/demo.sh [OUT_DIR] [--config FILE] [--set key=value ...]
+#   scripts/demo.sh [OUT_DIR] [--sampler uniform|heuristic] [--budget-s S] [--config FILE] [--set key=value ...]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-out=${1:-$root/out}
-[ $# -gt 0 ] && shift
+out=$root/out
+if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then out=$1; shift; fi
+config=()
+demo=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --config|--set) config+=("$1" "$2"); shift 2 ;;
+    *) demo+=("$1"); shift ;;
+  esac
+done
 mkdir -p "$out"
 (cd "$root" && cargo build --release --bins --quiet)
 rpo="$root/target/release/rpo"
-"$rpo" "$@" camera capture --out "$out/cloud.ply" --out-full "$out/cloud_full.ply"
+"$rpo" "${config[@]+"${config[@]}"}" camera capture --shape cuboid --dims 0.065 0.085 0.05 \
+  --pose-json '{"pos":[0.3,-0.15,0.025],"quat_xyzw":[0,0,0,1]}' \
+  --out "$out/cloud.ply" --out-full "$out/cloud_full.ply" >/dev/null
 echo "wrote $out/cloud.ply and $out/cloud_full.ply" >&2
+"$rpo" "${config[@]+"${config[@]}"}" demo --out "$out/demo.json" "${demo[@]+"${demo[@]}"}"

@@ -1,10 +1,18 @@
 //! Grasp: two palms on antipodal side faces; the subgoal comes from registering the mask (a
 //! face of the cloud that should end on the table), or is the transformation to go on the
 //! skeleton's last step.
+//!
+//! The palm box reaches about 5 cm to either side of the contact across the fingers and 3 cm
+//! beyond it along them, so where the contact may sit is decided by the table at the start and
+//! at the goal: with the fingers horizontal (pointing away from the robot) the contact must be
+//! high on the faces, and after the quarter turn that brings the far face down the fingers
+//! point down, so the contact must lie towards the robot on the faces. Every draw solves these
+//! two bounds (the box's lowest point moves linearly with the contact) instead of hoping for a
+//! random point to clear.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::{Isometry3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
 use planner::skills::transform_about;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -13,13 +21,19 @@ use registration::normals::pca_normal;
 
 use crate::candidate::Draw;
 use crate::object_faces::{Face, ObjectFaces};
-use crate::palm_box::{palm_pose, rise_to_clear};
+use crate::palm_box::palm_pose;
 use crate::pull_push::CONTACT_EDGE_M;
 use crate::sampler::{SampleError, Sampler, SamplerKind};
 
 /// A mask face whose normal is within this of perpendicular to the grasp axis (|cos| below it)
-/// is a face the grasp can turn onto the table.
+/// is a face the grasp can turn onto the table with a quarter turn about that axis.
 const MASK_AXIS_COS: f64 = 0.3;
+/// A face normal within this of the horizontal direction away from (or towards) the robot in
+/// the palms' face plane (cos above it) is the far (near) face.
+const FAR_FACE_COS: f64 = 0.8;
+/// Points of the cloud within this of its extreme along a direction make a mask when RANSAC
+/// found no face there (m).
+const MASK_SLAB_M: f64 = 0.005;
 
 /// The subgoal that turns the outward `normal` of a face of the cloud to −z (the smallest
 /// rotation about the centroid) and puts the lowest point on z = 0: an estimate of what
@@ -41,7 +55,7 @@ pub fn face_down_transform(faces: &ObjectFaces, normal: &Vector3<f64>) -> Isomet
 }
 
 /// [`face_down_transform`] for the plane fitted to the masked points (`None` if they span no
-/// plane): a stand-in for mask registration in tests and quality measurements.
+/// plane): a quick stand-in for mask registration.
 pub fn mask_transform(faces: &ObjectFaces, mask: &[usize]) -> Option<Isometry3<f64>> {
     let pts: Vec<usize> = mask
         .iter()
@@ -62,16 +76,57 @@ pub fn mask_transform(faces: &ObjectFaces, mask: &[usize]) -> Option<Isometry3<f
     Some(face_down_transform(faces, &n))
 }
 
+/// An interval `[lo, hi]`; empty when `lo > hi`.
+#[derive(Debug, Clone, Copy)]
+struct Span(f64, f64);
+
+impl Span {
+    /// Points `x` with `slope · x + offset ≥ 0` kept.
+    fn at_least(self, slope: f64, offset: f64) -> Span {
+        if slope.abs() < 1e-9 {
+            return if offset >= 0.0 { self } else { Span(1.0, 0.0) };
+        }
+        let x = -offset / slope;
+        if slope > 0.0 {
+            Span(self.0.max(x), self.1)
+        } else {
+            Span(self.0, self.1.min(x))
+        }
+    }
+
+    fn draw(self, rng: &mut ChaCha8Rng) -> Option<f64> {
+        (self.0 <= self.1).then(|| {
+            if self.1 - self.0 < 1e-9 {
+                self.0
+            } else {
+                rng.random_range(self.0..=self.1)
+            }
+        })
+    }
+}
+
+/// Where a mask turns the object: the face (if RANSAC found it) and the estimated subgoal.
+struct MaskChoice<'a> {
+    face: Option<&'a Face>,
+    /// The outward direction of the masked side.
+    normal: Vector3<f64>,
+}
+
 impl Sampler {
     /// Grasp palms (right palm on the face towards −y) and a mask or the given subgoal.
     ///
-    /// Uniform: a random antipodal pair of side faces, a random point, fingers at a random
-    /// angle in the face plane (never up); the mask = the points of a random face.
-    /// Heuristic: the pair whose normals lie closest to ±y, the palm snapped onto a cloud point
-    /// near the face centre, fingers horizontal away from the robot tilted down by up to
-    /// [`crate::SamplerOptions::grasp_max_tilt_rad`]; the mask = the points nearest a face the
-    /// grasp can turn onto the table, chosen so the palms clear the table and keep their fingers
-    /// down at the estimated goal ([`face_down_transform`]).
+    /// The mask is a side face perpendicular to the grasp axis (registration turns it down
+    /// with a quarter turn about that axis). Uniform: a random antipodal pair of side faces, a
+    /// random such face as the mask (all its points), a random contact on the faces and fingers
+    /// at a random angle between 30° towards the robot from straight down and horizontal away
+    /// from it, redrawn until the palms clear the table at the start and the estimated goal.
+    /// Heuristic: the pair whose normals lie closest to ±y, the face away from the robot as the
+    /// mask (the points nearest its plane), fingers horizontal away from the robot tilted down
+    /// by up to [`crate::SamplerOptions::grasp_max_tilt_rad`] (if the object is too low for
+    /// that: fingers down, tilted towards the robot by up to as much, and the near face as the
+    /// mask), the contact drawn where both palm boxes clear the table at the start and at the
+    /// goal ([`face_down_transform`]) and the pads stay on the faces. On a last step the given
+    /// subgoal replaces the mask's.
     pub(crate) fn grasp(
         &self,
         faces: &ObjectFaces,
@@ -86,98 +141,78 @@ impl Sampler {
             });
         }
         let o = &self.options;
-        let (rb, lb) = (&self.palms.right, &self.palms.left);
         let c = faces.centroid;
         let best_pair = pairs
             .iter()
             .max_by(|a, b| a.0.normal.y.abs().total_cmp(&b.0.normal.y.abs()))
             .copied();
+        let heuristic = self.kind() == SamplerKind::Heuristic;
         for _ in 0..o.tries {
-            let (rf, lf) = match (self.kind(), best_pair) {
-                (SamplerKind::Heuristic, Some(pair)) => pair,
+            let (rf, lf) = match best_pair {
+                Some(pair) if heuristic => pair,
                 _ => pairs[rng.random_range(0..pairs.len())],
             };
-            let at_r = match self.kind() {
-                SamplerKind::Uniform => rf.random_point(0.9, rng),
-                SamplerKind::Heuristic => faces.snap(rf, &rf.random_point(0.5, rng)),
-            };
-            // Through the object along the right face's normal onto the left face.
-            let cos = lf.normal.dot(&rf.normal);
-            let at_l = at_r - rf.normal * ((lf.normal.dot(&at_r.coords) - lf.offset) / cos);
+            // The horizontal direction in the palms' face plane pointing away from the robot.
             let mut away = rf.normal.cross(&Vector3::z());
-            if away.dot(&(c.coords - Vector3::new(0.0, 0.0, c.z))) < 0.0 {
+            if away.dot(&Vector3::new(c.x, c.y, 0.0)) < 0.0 {
                 away = -away;
             }
-            let a = match self.kind() {
-                SamplerKind::Uniform => rng.random_range(-FRAC_PI_2..=FRAC_PI_2),
-                SamplerKind::Heuristic => {
-                    rng.random_range(FRAC_PI_2 - o.grasp_max_tilt_rad..=FRAC_PI_2)
-                }
-            };
-            let fingers = -Vector3::z() * a.cos() + away * a.sin();
-            let (Some(mut right), Some(mut left)) = (
-                palm_pose(&rf.normal, &fingers, &at_r),
-                palm_pose(&lf.normal, &fingers, &at_l),
-            ) else {
+            let Some(away) = away.try_normalize(1e-9) else {
                 continue;
             };
-            let cl = o.clearance_m;
-            if self.kind() == SamplerKind::Heuristic {
-                // A low object: both contacts higher up the faces, if the faces reach that high.
-                let rise = rise_to_clear(rb, &right, cl).max(rise_to_clear(lb, &left, cl));
-                if rise > 0.0 && at_r.z.max(at_l.z) + rise > rf.top_z.min(lf.top_z) - CONTACT_EDGE_M
-                {
+            // Fingers f(φ) = cos φ · down + sin φ · away; φ = π/2 is horizontal away from the
+            // robot, φ < 0 leans towards the robot. The heuristic tries the far face down with
+            // fingers about horizontal first, then the near face down with fingers about down.
+            let tilt = o.grasp_max_tilt_rad;
+            let families = if heuristic {
+                vec![true, false]
+            } else {
+                vec![rng.random_bool(0.5)]
+            };
+            for far in families {
+                let mask = match to_go {
+                    Some(_) => None,
+                    None => match self.grasp_mask(faces, &rf.normal, &away, far, rng) {
+                        Some(m) => Some(m),
+                        None => continue,
+                    },
+                };
+                let t = match (&to_go, &mask) {
+                    (Some(t), _) => *t,
+                    (None, Some(m)) => face_down_transform(faces, &m.normal),
+                    (None, None) => continue,
+                };
+                let phi = match (heuristic, far) {
+                    (true, true) => rng.random_range(FRAC_PI_2 - tilt..=FRAC_PI_2),
+                    (true, false) => rng.random_range(-tilt..=0.0),
+                    (false, _) => rng.random_range(-PI / 6.0..=FRAC_PI_2),
+                };
+                let fingers = -Vector3::z() * phi.cos() + away * phi.sin();
+                let Some((right, left)) =
+                    self.grasp_contacts(faces, rf, lf, &away, &fingers, &t, rng)
+                else {
                     continue;
-                }
-                right.translation.vector.z += rise;
-                left.translation.vector.z += rise;
-            }
-            if !(rb.clear(&right, cl) && lb.clear(&left, cl)) {
-                continue;
-            }
-            let goal_clear =
-                |t: &Isometry3<f64>| rb.clear(&(t * right), cl) && lb.clear(&(t * left), cl);
-            let mut draw = Draw {
-                palm_right: Some(right),
-                palm_left: Some(left),
-                transform: None,
-                mask: Vec::new(),
-                score: 0.0,
-            };
-            if let Some(t) = to_go {
-                if goal_clear(&t) {
-                    draw.transform = Some(t);
-                    return Ok(draw);
-                }
-                continue;
-            }
-            match self.kind() {
-                SamplerKind::Uniform => {
-                    // Any face; palms that would end under the table once it is down are
-                    // drawn again.
-                    let face = &faces.faces[rng.random_range(0..faces.faces.len())];
-                    if !goal_clear(&face_down_transform(faces, &face.normal)) {
-                        continue;
+                };
+                let mut out = Draw {
+                    palm_right: Some(right),
+                    palm_left: Some(left),
+                    transform: None,
+                    mask: Vec::new(),
+                    score: 0.0,
+                };
+                match (to_go, mask) {
+                    (Some(t), _) => out.transform = Some(t),
+                    (None, Some(m)) => {
+                        out.mask = match (m.face, heuristic) {
+                            (Some(face), true) => faces.nearest_to_plane(face, o.mask_points),
+                            (Some(face), false) => face.inliers.clone(),
+                            (None, _) => slab(faces, &m.normal),
+                        };
+                        out.score = out.mask.len() as f32 / faces.points.len() as f32;
                     }
-                    draw.mask = face.inliers.clone();
-                    return Ok(draw);
+                    (None, None) => continue,
                 }
-                SamplerKind::Heuristic => {
-                    let axis = rf.normal;
-                    let mut options: Vec<&Face> = faces
-                        .faces
-                        .iter()
-                        .filter(|f| f.normal.dot(&axis).abs() < MASK_AXIS_COS)
-                        .filter(|f| goal_clear(&face_down_transform(faces, &f.normal)))
-                        .collect();
-                    if options.is_empty() {
-                        continue;
-                    }
-                    let face = options.swap_remove(rng.random_range(0..options.len()));
-                    draw.mask = faces.nearest_to_plane(face, o.mask_points);
-                    draw.score = face.inliers.len() as f32 / faces.points.len() as f32;
-                    return Ok(draw);
-                }
+                return Ok(out);
             }
         }
         Err(SampleError::NoClearance {
@@ -185,4 +220,135 @@ impl Sampler {
             tries: o.tries,
         })
     }
+
+    /// The mask side for palms on faces of normal ±`axis`: heuristic: the far face (`far`) or
+    /// the near one, a RANSAC face if there is one there, else the cloud's extreme slab;
+    /// uniform: a random face perpendicular to the axis with a horizontal normal.
+    fn grasp_mask<'a>(
+        &self,
+        faces: &'a ObjectFaces,
+        axis: &Vector3<f64>,
+        away: &Vector3<f64>,
+        far: bool,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<MaskChoice<'a>> {
+        if self.kind() == SamplerKind::Uniform {
+            let options: Vec<&Face> = faces
+                .sides()
+                .into_iter()
+                .filter(|f| f.normal.dot(axis).abs() < MASK_AXIS_COS)
+                .collect();
+            if options.is_empty() {
+                return None;
+            }
+            let face = options[rng.random_range(0..options.len())];
+            return Some(MaskChoice {
+                face: Some(face),
+                normal: face.normal,
+            });
+        }
+        let dir = if far { *away } else { -away };
+        let face = faces
+            .sides()
+            .into_iter()
+            .filter(|f| f.normal.dot(&dir) > FAR_FACE_COS)
+            .max_by(|a, b| a.normal.dot(&dir).total_cmp(&b.normal.dot(&dir)));
+        match face {
+            Some(f) => Some(MaskChoice {
+                face: Some(f),
+                normal: f.normal,
+            }),
+            None => (slab(faces, &dir).len() >= 3).then_some(MaskChoice {
+                face: None,
+                normal: dir,
+            }),
+        }
+    }
+
+    /// Contact poses of both palms with `fingers`, on the faces `rf` (right) and `lf` (left):
+    /// uniform: a random point of the right face's extent; heuristic: drawn within the region
+    /// where both palm boxes clear the table at the start and with subgoal `t`. Both kinds keep
+    /// the contact on the faces (pads inside the cloud's extent) and reject draws that do not
+    /// clear.
+    #[allow(clippy::too_many_arguments)]
+    fn grasp_contacts(
+        &self,
+        faces: &ObjectFaces,
+        rf: &Face,
+        lf: &Face,
+        away: &Vector3<f64>,
+        fingers: &Vector3<f64>,
+        t: &Isometry3<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(Isometry3<f64>, Isometry3<f64>)> {
+        let (rb, lb) = (&self.palms.right, &self.palms.left);
+        let cl = self.options.clearance_m;
+        let c = faces.centroid;
+        // The cloud's extent along `away` and up (the object rests on the table).
+        let along = |p: &Point3<f64>| away.dot(&(p - c));
+        let (u_lo, u_hi) = faces
+            .points
+            .iter()
+            .map(along)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+                (a.min(u), b.max(u))
+            });
+        let z_hi = faces
+            .points
+            .iter()
+            .map(|p| p.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let z_lo = faces.min_z.max(0.0);
+        let e = CONTACT_EDGE_M;
+        let pair = |at_r: Point3<f64>| {
+            // Through the object along the right face's normal onto the left face.
+            let cos = lf.normal.dot(&rf.normal);
+            let at_l = at_r - rf.normal * ((lf.normal.dot(&at_r.coords) - lf.offset) / cos);
+            Some((
+                palm_pose(&rf.normal, fingers, &at_r)?,
+                palm_pose(&lf.normal, fingers, &at_l)?,
+            ))
+        };
+        // The reference contact: the right face's plane at the centroid's height and position
+        // along `away`.
+        let p0 = rf.project(&Point3::new(c.x, c.y, (z_lo + z_hi) / 2.0));
+        let p0 = p0 - away * along(&p0);
+        let up = Vector3::z();
+        let at = |ds: f64, dd: f64| rf.project(&(p0 + away * ds + up * dd));
+        let (ds, dd) = if self.kind() == SamplerKind::Uniform {
+            (
+                rng.random_range(u_lo + e..=(u_hi - e).max(u_lo + e)),
+                rng.random_range(z_lo + e - p0.z..=(z_hi - e - p0.z).max(z_lo + e - p0.z)),
+            )
+        } else {
+            let (r0, l0) = pair(p0)?;
+            // Lowest box points, linear in the contact's shift (ds along away, dd up).
+            let start = rb.lowest_z(&r0).min(lb.lowest_z(&l0)) - cl - 1e-4;
+            let goal = rb.lowest_z(&(t * r0)).min(lb.lowest_z(&(t * l0))) - cl - 1e-4;
+            let (gs, gd) = ((t.rotation * away).z, (t.rotation * up).z);
+            let d_span = Span(z_lo + e - p0.z, z_hi - e - p0.z).at_least(1.0, start);
+            // The goal bound couples both shifts; the span of dd that leaves some ds.
+            let s_full = Span(u_lo + e, u_hi - e);
+            let best_s = gs.max(0.0) * s_full.1 + gs.min(0.0) * s_full.0;
+            let d_span = d_span.at_least(gd, goal + best_s);
+            let dd = d_span.draw(rng)?;
+            let ds = s_full.at_least(gs, goal + gd * dd).draw(rng)?;
+            (ds, dd)
+        };
+        let (right, left) = pair(at(ds, dd))?;
+        let clear = |r: &Isometry3<f64>, l: &Isometry3<f64>| rb.clear(r, cl) && lb.clear(l, cl);
+        (clear(&right, &left) && clear(&(t * right), &(t * left))).then_some((right, left))
+    }
+}
+
+/// The cloud points within [`MASK_SLAB_M`] of the cloud's extreme along `dir`.
+fn slab(faces: &ObjectFaces, dir: &Vector3<f64>) -> Vec<usize> {
+    let top = faces
+        .points
+        .iter()
+        .map(|p| dir.dot(&p.coords))
+        .fold(f64::NEG_INFINITY, f64::max);
+    (0..faces.points.len())
+        .filter(|i| dir.dot(&faces.points[*i].coords) >= top - MASK_SLAB_M)
+        .collect()
 }

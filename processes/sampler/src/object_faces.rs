@@ -172,26 +172,47 @@ impl ObjectFaces {
         );
         let tree = PointTree::new(&points).ok()?;
         let normals = estimate_normals(&points, &tree, options.normal_neighbours);
-        let mut planes = segment_planes(
-            &points,
-            options.threshold_m,
-            options.min_inliers,
-            options.max_faces,
-            rng,
-        );
-        // A face keeps only the points whose own normal agrees with it: the points of an edge
-        // go to neither of its faces rather than to the first one found.
-        for plane in &mut planes {
-            let n = plane.normal;
-            plane
-                .inliers
-                .retain(|i| normals[*i].dot(&n).abs() >= options.normal_min_cos);
+        // Sequential RANSAC claims points for the first planes it finds, so a small face whose
+        // points went to a plane across an edge is missed: the points no face kept are
+        // segmented again until no new face turns up.
+        let mut planes: Vec<Plane> = Vec::new();
+        let mut free: Vec<usize> = (0..points.len()).collect();
+        while planes.len() < options.max_faces {
+            let subset: Vec<Point3<f64>> = free.iter().map(|i| points[*i]).collect();
+            let mut found = segment_planes(
+                &subset,
+                options.threshold_m,
+                options.min_inliers,
+                options.max_faces - planes.len(),
+                rng,
+            );
+            // A face keeps only the points whose own normal agrees with it: the points of an
+            // edge go to neither of its faces rather than to the first one found.
+            for plane in &mut found {
+                let n = plane.normal;
+                plane.inliers = plane
+                    .inliers
+                    .iter()
+                    .map(|k| free[*k])
+                    .filter(|i| normals[*i].dot(&n).abs() >= options.normal_min_cos)
+                    .collect();
+            }
+            found.retain(|p| p.inliers.len() >= options.min_inliers.max(3));
+            if found.is_empty() {
+                break;
+            }
+            let claimed: std::collections::HashSet<usize> = found
+                .iter()
+                .flat_map(|p| p.inliers.iter().copied())
+                .collect();
+            free.retain(|i| !claimed.contains(i));
+            planes.extend(found);
         }
-        planes.retain(|p| p.inliers.len() >= options.min_inliers.max(3));
         let mut faces: Vec<Face> = planes
             .iter()
             .map(|p| Face::from_plane(p, &points, &centroid))
             .collect();
+        faces.sort_by(|a, b| b.inliers.len().cmp(&a.inliers.len()));
         let min_z = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
         if !faces.iter().any(Face::is_top) {
             // A face too small for RANSAC to find first: the highest points whose normals look

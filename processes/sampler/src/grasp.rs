@@ -34,6 +34,9 @@ const FAR_FACE_COS: f64 = 0.8;
 /// Points of the cloud within this of its extreme along a direction make a mask when RANSAC
 /// found no face there (m).
 const MASK_SLAB_M: f64 = 0.005;
+/// Uniform grasps: the fingers' smallest angle from straight down (rad); draws between it and
+/// horizontal.
+const UNIFORM_FINGERS_RAD: f64 = PI / 3.0;
 
 /// The subgoal that turns the outward `normal` of a face of the cloud to −z (the smallest
 /// rotation about the centroid) and puts the lowest point on z = 0: an estimate of what
@@ -122,11 +125,9 @@ impl Sampler {
     /// from it, redrawn until the palms clear the table at the start and the estimated goal.
     /// Heuristic: the pair whose normals lie closest to ±y, the face away from the robot as the
     /// mask (the points nearest its plane), fingers horizontal away from the robot tilted down
-    /// by up to [`crate::SamplerOptions::grasp_max_tilt_rad`] (if the object is too low for
-    /// that: fingers down, tilted towards the robot by up to as much, and the near face as the
-    /// mask), the contact drawn where both palm boxes clear the table at the start and at the
-    /// goal ([`face_down_transform`]) and the pads stay on the faces. On a last step the given
-    /// subgoal replaces the mask's.
+    /// by up to [`crate::SamplerOptions::grasp_max_tilt_rad`], the contact drawn where both palm
+    /// boxes clear the table at the start and at the goal ([`face_down_transform`]) and the
+    /// pads stay on the faces. On a last step the given subgoal replaces the mask's.
     pub(crate) fn grasp(
         &self,
         faces: &ObjectFaces,
@@ -161,14 +162,12 @@ impl Sampler {
                 continue;
             };
             // Fingers f(φ) = cos φ · down + sin φ · away; φ = π/2 is horizontal away from the
-            // robot, φ < 0 leans towards the robot. The heuristic tries the far face down with
-            // fingers about horizontal first, then the near face down with fingers about down.
+            // robot. Fingers that start lower end pointing at the robot after the quarter turn
+            // and, like a near face turned down (fingers about down at the start), all but
+            // never plan; the heuristic keeps the far face and fingers within a few degrees of
+            // horizontal, where the arms stay clear of the body through the turn.
             let tilt = o.grasp_max_tilt_rad;
-            let families = if heuristic {
-                vec![true, false]
-            } else {
-                vec![rng.random_bool(0.5)]
-            };
+            let families = [heuristic || rng.random_bool(0.5)];
             for far in families {
                 let mask = match to_go {
                     Some(_) => None,
@@ -182,10 +181,10 @@ impl Sampler {
                     (None, Some(m)) => face_down_transform(faces, &m.normal),
                     (None, None) => continue,
                 };
-                let phi = match (heuristic, far) {
-                    (true, true) => rng.random_range(FRAC_PI_2 - tilt..=FRAC_PI_2),
-                    (true, false) => rng.random_range(-tilt..=0.0),
-                    (false, _) => rng.random_range(-PI / 6.0..=FRAC_PI_2),
+                let phi = if heuristic {
+                    rng.random_range(FRAC_PI_2 - tilt..=FRAC_PI_2)
+                } else {
+                    rng.random_range(UNIFORM_FINGERS_RAD..=FRAC_PI_2)
                 };
                 let fingers = -Vector3::z() * phi.cos() + away * phi.sin();
                 let Some((right, left)) =

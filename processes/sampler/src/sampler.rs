@@ -83,7 +83,8 @@ pub struct SamplerOptions {
     pub push_max_yaw_rad: f64,
     /// Turning radius of the push's Dubins path (m); heuristic arcs turn no tighter.
     pub dubins_radius_m: f64,
-    /// Heuristic grasp: largest tilt of the fingers below horizontal (rad).
+    /// Heuristic grasp: largest tilt of the fingers below horizontal (rad); beyond about 10°
+    /// the arms' elbows and wrists run into the body and their limits during the turn.
     pub grasp_max_tilt_rad: f64,
 }
 
@@ -108,7 +109,7 @@ impl Default for SamplerOptions {
             push_length_m: (0.03, 0.15),
             push_max_yaw_rad: 0.5,
             dubins_radius_m: 0.125,
-            grasp_max_tilt_rad: std::f64::consts::FRAC_PI_6,
+            grasp_max_tilt_rad: 10f64.to_radians(),
         }
     }
 }

@@ -195,3 +195,184 @@ fn heuristic_candidates_are_often_feasible() {
         assert!(r.feasible > 0, "{skill:?}: {r:?}");
     }
 }
+
+fn motion_planner() -> planner::skills::MotionPlanner {
+    use planner::collision::Environment;
+    use planner::robot::Joints;
+    use planner::skills::{MotionPlanner, SkillOptions};
+    let config = shared_types::config::Config::default_config();
+    let t = &config.table;
+    MotionPlanner::new(
+        RobotModel::bundled().unwrap(),
+        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
+        (
+            Joints::from_column_slice(&config.robot.home_right),
+            Joints::from_column_slice(&config.robot.home_left),
+        ),
+        SkillOptions::default(),
+    )
+}
+
+fn registration() -> registration::table::TableOptions {
+    registration::table::TableOptions::from_config(
+        &shared_types::config::Config::default_config().registration,
+    )
+}
+
+/// Feasible grasps of `kind` out of `n` on an 8 × 6 × 9 cm cuboid at (0.4, 0), subgoals
+/// registered from the masks.
+fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
+    use nalgebra::Point3;
+    use planner::skills::ObjectGeometry;
+    let dims = [0.08, 0.06, 0.09];
+    let cloud = crate::synthetic::camera_like_cloud(
+        &dims,
+        &resting_pose(&dims, 0.4, 0.0, yaw),
+        100,
+        0.001,
+        5,
+    );
+    let points: Vec<Point3<f64>> = cloud
+        .iter()
+        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
+        .collect();
+    let geometry = ObjectGeometry::from_cloud(&points).unwrap();
+    let mp = motion_planner();
+    let mut j = job(SkillKind::Grasp, &cloud, seed);
+    j.n_candidates = n;
+    sampler(kind)
+        .sample(&j)
+        .unwrap()
+        .iter()
+        .filter(|c| {
+            let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
+            let fit = registration::table::register_to_table(&points, &mask, &registration());
+            let t = fit.unwrap().transform;
+            mp.plan(
+                &crate::skill_params(SkillKind::Grasp, c, t),
+                &geometry,
+                None,
+                0,
+            )
+            .is_ok()
+        })
+        .count()
+}
+
+/// Guards the grasp contacts solved for table clearance with fingers near horizontal (before,
+/// about 1 in 50 heuristic grasps planned).
+#[test]
+fn heuristic_grasps_on_a_graspable_cuboid_mostly_plan() {
+    // Measured with these seeds: 17, 11 and 8 of 20 (yaws near ±0.3 plan far less often: the
+    // elbows meet the body).
+    for (yaw, least) in [(0.0, 12), (0.15, 6), (-0.5, 4)] {
+        let ok = feasible_grasps(SamplerKind::Heuristic, yaw, 20, 3);
+        assert!(ok >= least, "yaw {yaw}: {ok} of 20");
+    }
+}
+
+#[test]
+fn uniform_grasps_on_a_graspable_cuboid_sometimes_plan() {
+    let ok = feasible_grasps(SamplerKind::Uniform, 0.0, 20, 3);
+    assert!(ok >= 2, "{ok} of 20");
+}
+
+/// Every grasp mask registers to a quarter turn about the grasp axis (the palms' normal), never
+/// the half turn of a top-face mask.
+#[test]
+fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
+    use nalgebra::Point3;
+    for (k, yaw) in [0.0, 0.4, -0.5, 1.2].into_iter().enumerate() {
+        let dims = [0.1, 0.07, 0.1];
+        let pose = resting_pose(&dims, 0.4, 0.02, yaw);
+        let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, k as u64);
+        let points: Vec<Point3<f64>> = cloud
+            .iter()
+            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
+            .collect();
+        for kind in SamplerKind::ALL {
+            for c in sampler(kind)
+                .sample(&job(SkillKind::Grasp, &cloud, 9))
+                .unwrap()
+            {
+                let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
+                let fit = registration::table::register_to_table(&points, &mask, &registration())
+                    .unwrap();
+                let (axis, angle) = fit.transform.rotation.axis_angle().unwrap();
+                assert!(
+                    (angle - std::f64::consts::FRAC_PI_2).abs() < 0.15,
+                    "{kind:?} yaw {yaw}: {angle}"
+                );
+                assert!(
+                    axis.dot(&normal(&c.palm_right)).abs() > 0.95,
+                    "{kind:?} yaw {yaw}"
+                );
+                // The fingers end pointing down, not at the robot or up.
+                let fingers =
+                    fit.transform.rotation * (c.palm_right.to_isometry().rotation * Vector3::z());
+                assert!(fingers.z < -0.8, "{kind:?} yaw {yaw}: {fingers:?}");
+            }
+        }
+    }
+}
+
+/// On a last step with a quarter turn onto the far face to go, the heuristic's palms plan.
+#[test]
+fn last_step_grasps_carry_the_transform_to_go_and_plan() {
+    use nalgebra::{Point3, Translation3, UnitQuaternion};
+    use planner::skills::ObjectGeometry;
+    let dims = [0.08, 0.06, 0.09];
+    let pose = resting_pose(&dims, 0.4, 0.0, 0.0);
+    let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, 5);
+    let points: Vec<Point3<f64>> = cloud
+        .iter()
+        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
+        .collect();
+    // +x (the far face) down: a quarter turn about +y; the object then stands 8 cm tall.
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+    let to_go = Translation3::new(0.4, 0.0, 0.04) * rot * Translation3::new(-0.4, 0.0, -0.045);
+    let mut j = job(SkillKind::Grasp, &cloud, 4);
+    j.n_candidates = 10;
+    j.transform_to_go = Some(to_go);
+    let out = sampler(SamplerKind::Heuristic).sample(&j).unwrap();
+    assert_eq!(out.len(), 10);
+    let geometry = ObjectGeometry::from_cloud(&points).unwrap();
+    let mp = motion_planner();
+    let ok = out
+        .iter()
+        .filter(|c| {
+            c.has_transform == 1
+                && mp
+                    .plan(
+                        &crate::skill_params(SkillKind::Grasp, c, to_go),
+                        &geometry,
+                        None,
+                        0,
+                    )
+                    .is_ok()
+        })
+        .count();
+    assert!(ok >= 4, "{ok} of 10");
+}
+
+/// Sequential RANSAC can hand a narrow face's points to a plane across an edge; the second
+/// pass finds all four side faces of a tall narrow cuboid anyway.
+#[test]
+fn every_side_face_of_a_narrow_tall_cuboid_is_found() {
+    use nalgebra::Point3;
+    use rand::SeedableRng;
+    let dims = [0.049, 0.05, 0.115];
+    for seed in 0..4 {
+        let pose = resting_pose(&dims, 0.41, -0.03, 0.24);
+        let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, seed);
+        let points: Vec<Point3<f64>> = cloud
+            .iter()
+            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
+            .collect();
+        let o = SamplerOptions::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let faces = crate::ObjectFaces::new(points, &o.face_options(), &mut rng).unwrap();
+        assert_eq!(faces.sides().len(), 4, "seed {seed}");
+        assert_eq!(faces.antipodal_pairs().len(), 2, "seed {seed}");
+    }
+}

@@ -1,6 +1,5 @@
 //! The `rpo problems`, `rpo eval` and `rpo demo` commands.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -252,10 +251,12 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
             }
         };
         planned += result.planned as usize;
-        if !progress.is_hidden() && !std::io::stderr().is_terminal() {
-            // Logs and CI get one line per problem.
-            progress.println(format!(
-                "{} {}: planned {} in {:.1} s, {} samples{}",
+        if progress.is_hidden() {
+            // No terminal (logs, CI): one line per problem instead of the bar.
+            eprintln!(
+                "[{}/{}] {} {}: planned {} in {:.1} s, {} samples{}",
+                i + 1,
+                entries.len(),
                 result.id,
                 result.skeleton,
                 result.planned,
@@ -265,7 +266,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
                     .reason
                     .as_ref()
                     .map_or(String::new(), |r| format!(" ({r})"))
-            ));
+            );
         }
         results.push(result);
         progress.set_message(format!("planned {planned}/{ran}"));

@@ -244,6 +244,14 @@ impl<'a> Search<'a> {
         let cloud: Vec<Point3<f64>> = parent.cloud.iter().map(|p| transform * p).collect();
         let geometry = parent.geometry.transformed(&transform);
         let step = job.step + 1;
+        if step < self.skeleton.len()
+            && !self
+                .planner
+                .precondition_holds(self.skeleton[step], &geometry)
+        {
+            // No instance of the next skill could start from this child.
+            return self.reject(job.step, "next_precondition");
+        }
         let id = self.nodes.len();
         self.nodes.push(Node {
             step,
@@ -519,17 +527,26 @@ mod tests {
             search.evaluate(&job, &masked, None),
             Evaluation::NeedsRegistration
         );
-        // A good pull becomes a child in the grasp buffer.
-        let good = CandidateIn {
+        // A feasible pull that leaves the object outside the grasp region grows nothing.
+        let short = CandidateIn {
             transform: Some(Isometry3::translation(0.03, 0.02, 0.0)),
             mask: vec![],
             ..masked
+        };
+        assert_eq!(
+            search.evaluate(&job, &short, None),
+            Evaluation::Rejected("next_precondition")
+        );
+        // A good pull into the grasp region becomes a child in the grasp buffer.
+        let good = CandidateIn {
+            transform: Some(Isometry3::translation(0.0, 0.1, 0.0)),
+            ..short
         };
         assert!(matches!(
             search.evaluate(&job, &good, None),
             Evaluation::Child(1)
         ));
-        assert_eq!(search.samples(), 2);
+        assert_eq!(search.samples(), 3);
     }
 
     #[test]

@@ -250,6 +250,22 @@ impl MotionPlanner {
         )
     }
 
+    /// Whether `skill`'s precondition on the object's position holds (the grasp region for a
+    /// grasp; pull and push have none), so a search can drop nodes no such step can leave.
+    pub fn precondition_holds(&self, skill: SkillKind, object: &ObjectGeometry) -> bool {
+        let o = &self.options;
+        match skill {
+            SkillKind::Grasp => {
+                let c = object.centroid();
+                c.x > o.grasp_x_m.0
+                    && c.x < o.grasp_x_m.1
+                    && c.y > o.grasp_y_m.0
+                    && c.y < o.grasp_y_m.1
+            }
+            _ => true,
+        }
+    }
+
     /// Checks that a pull/push subgoal is planar (SE(2)).
     pub(super) fn check_se2(&self, t: &Isometry3<f64>) -> Result<(), Infeasible> {
         let (roll, pitch, _) = t.rotation.euler_angles();

@@ -149,24 +149,24 @@ fn a_pull_problem_is_planned_and_executed_and_a_bad_problem_gets_its_reason() {
 #[test]
 fn a_pull_then_grasp_problem_is_planned_and_executed() {
     let s = Scratch::new("plan2");
-    let h = 0.065 / 2.0;
     let q = std::f64::consts::FRAC_1_SQRT_2;
+    // Tall enough for the palms to grasp it clear of the table before and after the turn.
     let problems = write_problems(
         &s,
         "problems.json",
         serde_json::json!([{
             "id": "pg",
-            "object": {"shape": "cuboid", "dims": [0.065, 0.085, 0.05]},
-            "start": {"pos": [0.33, -0.12, 0.025], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+            "object": {"shape": "cuboid", "dims": [0.075, 0.065, 0.08]},
+            "start": {"pos": [0.38, -0.05, 0.04], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
             // A quarter turn about y: the object ends on its x face.
-            "goal": {"pos": [0.4, 0.0, h], "quat_xyzw": [0.0, q, 0.0, q]},
+            "goal": {"pos": [0.4, 0.0, 0.0375], "quat_xyzw": [0.0, q, 0.0, q]},
             "skeleton": ["pull_right", "grasp"],
         }]),
     );
     let (out, results) = eval(
         &s,
         &problems,
-        &["--sampler", "heuristic", "--budget-s", "60", "--seed", "2"],
+        &["--sampler", "heuristic", "--budget-s", "60", "--seed", "1"],
     );
     assert!(
         out.status.success(),
@@ -178,6 +178,7 @@ fn a_pull_then_grasp_problem_is_planned_and_executed() {
     assert_eq!(r["executed"], true, "{r}");
     assert_eq!(r["steps"].as_array().unwrap().len(), 2, "{r}");
     assert_eq!(r["steps"][1]["skill"], "grasp", "{r}");
+    assert!(r["pos_error_m"].as_f64().unwrap() < 0.05, "{r}");
 }
 
 #[test]

@@ -22,6 +22,18 @@ use crate::messages::{
 };
 use crate::services::ServiceNames;
 
+/// Port limits of a pool's job and result services: one subscriber each side in practice, but
+/// deep buffers, because the dispatcher sends bursts (a batch of masks to register) and reads
+/// results only between feasibility checks; a shallow buffer would drop (overwrite) them.
+/// Workers and dispatchers must both open the pool services with these.
+pub fn pool_limits(base: &PortLimits) -> PortLimits {
+    PortLimits {
+        max_subscribers: 2,
+        subscriber_buffer: base.subscriber_buffer.max(256),
+        ..*base
+    }
+}
+
 /// How often a worker repeats its hello.
 pub const HEARTBEAT: Duration = Duration::from_millis(250);
 

@@ -321,10 +321,10 @@ pub fn demo_problem(config: &Config) -> Result<problems::ValidProblem> {
     let text = serde_json::json!({"problems": [{
         "id": "demo",
         "object": {"shape": "cuboid", "dims": DEMO_DIMS},
-        "start": {"pos": [0.3, -0.15, DEMO_DIMS[2] / 2.0], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
-        // A quarter turn about x puts the object on its y face.
-        "goal": {"pos": [0.35, -0.1, DEMO_DIMS[1] / 2.0],
-                 "quat_xyzw": [std::f64::consts::FRAC_1_SQRT_2, 0.0, 0.0, std::f64::consts::FRAC_1_SQRT_2]},
+        "start": {"pos": [0.33, -0.12, DEMO_DIMS[2] / 2.0], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+        // A quarter turn about y puts the object on its x face.
+        "goal": {"pos": [0.35, -0.1, DEMO_DIMS[0] / 2.0],
+                 "quat_xyzw": [0.0, std::f64::consts::FRAC_1_SQRT_2, 0.0, std::f64::consts::FRAC_1_SQRT_2]},
         "skeleton": ["pull_right", "grasp", "pull_right"],
     }]})
     .to_string();
@@ -338,8 +338,9 @@ pub fn demo_problem(config: &Config) -> Result<problems::ValidProblem> {
     }
 }
 
-/// Cuboid of the demo (a test-split size: never seen in training).
-pub const DEMO_DIMS: [f64; 3] = [0.065, 0.085, 0.05];
+/// Cuboid of the demo: a test-split size (never seen in training), tall enough for the palms
+/// to grasp it clear of the table on both faces it rests on.
+pub const DEMO_DIMS: [f64; 3] = [0.075, 0.065, 0.08];
 
 /// Plans and executes the default PGP problem, printing each step.
 pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {

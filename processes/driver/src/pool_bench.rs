@@ -103,8 +103,9 @@ pub fn sampler_throughput(
         Duration::from_secs(60),
         &mut launched,
     )?;
+    let pool = shared_types::pool::pool_limits(&limits);
     let results: Inbox<ipc::Service, [Candidate], CandidatesHeader> =
-        Inbox::slice(&node, &names.sampler_results(), &limits)?;
+        Inbox::slice(&node, &names.sampler_results(), &pool)?;
     let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5))?;
     let deadline = Instant::now() + Duration::from_secs(10);
     while registry.alive(WorkerKind::Sampler).count() < workers {
@@ -118,7 +119,7 @@ pub fn sampler_throughput(
         WorkerKind::Sampler,
         ServiceNames::sampler_jobs,
         &names,
-        &limits,
+        &pool,
         128,
         Duration::from_secs(5),
     );

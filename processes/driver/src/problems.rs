@@ -500,6 +500,15 @@ mod tests {
     }
 
     #[test]
+    fn the_demo_problem_is_valid_on_a_test_size() {
+        let demo = crate::eval_cmd::demo_problem(&config()).unwrap();
+        assert!(crate::datagen::split::is_test_size(
+            &crate::eval_cmd::DEMO_DIMS
+        ));
+        assert_eq!(demo.skeleton_name, "pgp");
+    }
+
+    #[test]
     fn skeleton_names_parse() {
         assert_eq!(
             parse_skeleton("pgp").unwrap(),

@@ -98,10 +98,11 @@ where
         let limits = config.port_limits();
         let p = &config.planner;
         let deadline = Duration::from_secs_f64(p.job_deadline_s);
+        let pool = shared_types::pool::pool_limits(&limits);
         Ok(Planner {
             result_tx: Outbox::slice(node, &names.plan_result(), &limits, 4096)?,
-            candidates_rx: Inbox::slice(node, &names.sampler_results(), &limits)?,
-            registered_rx: Inbox::fixed(node, &names.registration_results(), &limits)?,
+            candidates_rx: Inbox::slice(node, &names.sampler_results(), &pool)?,
+            registered_rx: Inbox::fixed(node, &names.registration_results(), &pool)?,
             exec_tx: Outbox::slice(node, &names.execute_request(), &limits, 4096)?,
             exec_rx: Inbox::slice(node, &names.execute_result(), &limits)?,
             registry: Registry::open(
@@ -114,7 +115,7 @@ where
                 WorkerKind::Sampler,
                 ServiceNames::sampler_jobs,
                 &names,
-                &limits,
+                &pool,
                 MAX_MODEL_POINTS,
                 deadline,
             ),
@@ -122,7 +123,7 @@ where
                 WorkerKind::Registration,
                 ServiceNames::registration_jobs,
                 &names,
-                &limits,
+                &pool,
                 MAX_MODEL_POINTS,
                 deadline,
             ),

@@ -46,8 +46,9 @@ impl<S: Service> RegistrationPorts<S> {
         limits: &PortLimits,
         worker_id: u64,
     ) -> Result<Self, IpcError> {
-        let jobs = Inbox::slice(node, &names.registration_jobs(worker_id), limits)?;
-        let results = Outbox::fixed(node, &names.registration_results(), limits)?;
+        let pool = shared_types::pool::pool_limits(limits);
+        let jobs = Inbox::slice(node, &names.registration_jobs(worker_id), &pool)?;
+        let results = Outbox::fixed(node, &names.registration_results(), &pool)?;
         let mut announcer =
             WorkerAnnouncer::open(node, names, limits, worker_id, WorkerKind::Registration, 0)?;
         announcer.announce()?;
@@ -245,7 +246,7 @@ mod tests {
         let results = Inbox::<local::Service, RegisterResult, ()>::fixed(
             &node,
             &names.registration_results(),
-            &limits,
+            &shared_types::pool::pool_limits(&limits),
         )
         .unwrap();
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
@@ -257,7 +258,7 @@ mod tests {
         let jobs_tx = Outbox::<local::Service, [MaskedPoint], RegisterRequestHeader>::slice(
             &node,
             &names.registration_jobs(9),
-            &limits,
+            &shared_types::pool::pool_limits(&limits),
             128,
         )
         .unwrap();
@@ -315,7 +316,7 @@ mod tests {
         let results = Inbox::<local::Service, RegisterResult, ()>::fixed(
             &node,
             &names.registration_results(),
-            &limits,
+            &shared_types::pool::pool_limits(&limits),
         )
         .unwrap();
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
@@ -340,7 +341,7 @@ mod tests {
         let jobs_tx = Outbox::<local::Service, [MaskedPoint], RegisterRequestHeader>::slice(
             &node,
             &names.registration_jobs(21),
-            &limits,
+            &shared_types::pool::pool_limits(&limits),
             128,
         )
         .unwrap();

@@ -50,8 +50,9 @@ impl<S: Service> SamplerPorts<S> {
         worker_id: u64,
         flavour: u32,
     ) -> Result<Self, IpcError> {
-        let jobs = Inbox::slice(node, &names.sampler_jobs(worker_id), limits)?;
-        let results = Outbox::slice(node, &names.sampler_results(), limits, RESULT_INITIAL_LEN)?;
+        let pool = shared_types::pool::pool_limits(limits);
+        let jobs = Inbox::slice(node, &names.sampler_jobs(worker_id), &pool)?;
+        let results = Outbox::slice(node, &names.sampler_results(), &pool, RESULT_INITIAL_LEN)?;
         let mut announcer =
             WorkerAnnouncer::open(node, names, limits, worker_id, WorkerKind::Sampler, flavour)?;
         announcer.announce()?;
@@ -227,8 +228,19 @@ mod tests {
         id: u64,
     ) -> Client {
         (
-            Outbox::slice(node, &names.sampler_jobs(id), limits, 128).unwrap(),
-            Inbox::slice(node, &names.sampler_results(), limits).unwrap(),
+            Outbox::slice(
+                node,
+                &names.sampler_jobs(id),
+                &shared_types::pool::pool_limits(limits),
+                128,
+            )
+            .unwrap(),
+            Inbox::slice(
+                node,
+                &names.sampler_results(),
+                &shared_types::pool::pool_limits(limits),
+            )
+            .unwrap(),
         )
     }
 

@@ -329,9 +329,18 @@ impl Config {
 
         let g = &self.registration;
         range("registration.workers", g.workers, 0, 64)?;
-        range("registration.icp_max_iterations", g.icp_max_iterations, 1, 10_000)?;
+        range(
+            "registration.icp_max_iterations",
+            g.icp_max_iterations,
+            1,
+            10_000,
+        )?;
         positive("registration.icp_tolerance_m", g.icp_tolerance_m, 1.0)?;
-        positive("registration.fitness_tolerance_m", g.fitness_tolerance_m, 1.0)?;
+        positive(
+            "registration.fitness_tolerance_m",
+            g.fitness_tolerance_m,
+            1.0,
+        )?;
 
         let s = &self.sampler;
         range("sampler.workers (count)", s.workers.len(), 0, 64)?;

@@ -22,7 +22,7 @@ use shared_types::messages::{
     PlanResultHeader, PlanStep, Point3f, RegisterRequestHeader, RegisterResult,
     SampleRequestHeader, SamplerFlavour, SkillKind, Status, WorkerKind,
 };
-use shared_types::pool::{Completed, Dispatcher, PoolEvent, Registry};
+use shared_types::pool::{Dispatcher, PoolEvent, Registry};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
@@ -443,6 +443,7 @@ where
                 |_| CallbackProgression::Continue,
                 remaining.min(TASK_TICK),
             );
+            let woke_ns = monotonic_ns();
             if matches!(woke, Ok(WaitSetRunResult::TerminationRequest)) {
                 break Err("interrupted".to_string());
             }
@@ -468,7 +469,7 @@ where
                 };
                 out.timings.sampler_jobs += 1;
                 out.timings.sampler_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
-                sampler_hops.add(&done, h.job_received_ns, h.header.t_send_ns, wait_began_ns);
+                sampler_hops.add(h.header.t_send_ns, wait_began_ns, woke_ns);
                 out.timings.sampler_compute_ns += h.compute_ns;
                 if h.status != Status::Ok as u32
                     || sample.payload().len() != h.n_candidates as usize
@@ -534,7 +535,7 @@ where
                 };
                 out.timings.registration_jobs += 1;
                 out.timings.registration_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
-                registration_hops.add(&done, r.job_received_ns, r.header.t_send_ns, wait_began_ns);
+                registration_hops.add(r.header.t_send_ns, wait_began_ns, woke_ns);
                 out.timings.registration_compute_ns += r.compute_ns;
                 if r.status != Status::Ok as u32 || r.transform.validate("register").is_err() {
                     search.count_rejection(job.step, "registration_failed");
@@ -650,42 +651,30 @@ where
     }
 }
 
-/// Transport time of one pool's jobs: job hops (sent → taken by the worker) and result hops
-/// (sent → read by the planner). A result that arrived while the planner was busy checking
-/// feasibility waited for the planner, not for the transport: it counts the mean result hop of
-/// those that arrived while the planner waited.
+/// Transport time of one pool's jobs. A result's one-way hop is measured when it arrived while
+/// the planner waited for it (sent during the wait: hop = wake-up − send); results that arrived
+/// while the planner was busy checking feasibility waited for the planner, not for the
+/// transport. Jobs travel the same publish + notify path the other way, so a round trip's
+/// transport is taken as twice the mean measured hop.
 #[derive(Debug, Default)]
 struct HopStats {
-    job_ns: u64,
-    fresh_ns: u64,
-    fresh: u64,
-    busy: u64,
+    jobs: u64,
+    measured_ns: u64,
+    measured: u64,
 }
 
 impl HopStats {
-    fn add(
-        &mut self,
-        done: &Completed,
-        job_received_ns: u64,
-        result_sent_ns: u64,
-        wait_began_ns: u64,
-    ) {
-        let now = monotonic_ns();
-        let job_sent_ns = now.saturating_sub(done.sent_at.elapsed().as_nanos() as u64);
-        if job_received_ns >= job_sent_ns && job_received_ns <= now {
-            self.job_ns += job_received_ns - job_sent_ns;
-        }
-        if result_sent_ns >= wait_began_ns && result_sent_ns <= now {
-            self.fresh_ns += now - result_sent_ns;
-            self.fresh += 1;
-        } else {
-            self.busy += 1;
+    fn add(&mut self, result_sent_ns: u64, wait_began_ns: u64, woke_ns: u64) {
+        self.jobs += 1;
+        if (wait_began_ns..=woke_ns).contains(&result_sent_ns) {
+            self.measured_ns += woke_ns - result_sent_ns;
+            self.measured += 1;
         }
     }
 
     fn total_ns(&self) -> u64 {
-        let mean = self.fresh_ns.checked_div(self.fresh).unwrap_or(0);
-        self.job_ns + self.fresh_ns + self.busy * mean
+        let mean = self.measured_ns.checked_div(self.measured).unwrap_or(0);
+        2 * mean * self.jobs
     }
 }
 

@@ -135,9 +135,8 @@ pub struct PlanTimings {
     pub sampler_round_trip_ns: u64,
     /// Sum of the samplers' own compute time.
     pub sampler_compute_ns: u64,
-    /// Sum of sampler transport: job hops (sent → taken by the worker) and result hops (sent →
-    /// read by the planner while it waited; results that arrived while it was busy count the
-    /// mean of the measured result hops).
+    /// Sampler transport: jobs × 2 × the mean one-way hop of the results that arrived while
+    /// the planner waited (send → wake-up).
     pub sampler_transport_ns: u64,
     /// Registration jobs answered.
     pub registration_jobs: u64,

@@ -22,7 +22,7 @@ echo "== transport: one PointCloud hop ==" >&2
 "$rpo" bench latency --out "$out/latency.json" "$@"
 echo >&2
 echo "== candidate throughput through the worker pool ==" >&2
-"$rpo" --set "ipc.service_prefix=$prefix" bench samplers --kind uniform --skill grasp --workers 1,2 --seconds 5
+"$rpo" --set "ipc.service_prefix=$prefix" bench samplers --kind heuristic --skill pull_right --workers 1,2 --seconds 5
 echo >&2
 echo "== hops of real planning tasks ==" >&2
 n=${RPO_BENCH_PROBLEMS:-6}

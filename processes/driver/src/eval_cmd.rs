@@ -393,16 +393,21 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
             result.timings.registration_jobs
         );
     }
+    // Each step's subgoal moves the object's centroid (from the nominal start on).
+    let mut centroid = nalgebra::Point3::from(nalgebra::Vector3::from(p.start.pos));
     for (i, s) in result.steps.iter().enumerate() {
         let t = s.transform.to_isometry();
         let (_, _, yaw) = t.rotation.euler_angles();
+        let moved = t * centroid;
+        let d = moved - centroid;
+        centroid = moved;
         println!(
-            "  step {}: {:<10} move {:+.3} {:+.3} {:+.3} m, turn {:.0} deg (yaw {:+.0}), sticking contact {}",
+            "  step {}: {:<10} centroid {:+.3} {:+.3} {:+.3} m, turn {:.0} deg (yaw {:+.0}), sticking contact {}",
             i + 1,
             s.skill,
-            t.translation.x,
-            t.translation.y,
-            t.translation.z,
+            d.x,
+            d.y,
+            d.z,
             t.rotation.angle().to_degrees(),
             yaw.to_degrees(),
             s.sticking.map_or("-".into(), |b| if b {

@@ -20,51 +20,14 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use planner::robot::{ArmChain, LinkShape, RobotModel};
+use planner::robot::RobotModel;
 use planner::skills::SkillParams;
 use rand::Rng;
 use shared_types::messages::SkillKind;
 
 use super::start_state::SkillRegion;
 
-/// The palm's collision box relative to its tip frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PalmBox {
-    /// Half extents (m).
-    pub half_extents: Vector3<f64>,
-    /// Box centre pose in the tip frame.
-    pub in_tip: Isometry3<f64>,
-}
-
-impl PalmBox {
-    /// The palm box of an arm chain (`None` if the chain has no box palm).
-    pub fn of(chain: &ArmChain) -> Option<PalmBox> {
-        let g = chain.geometry.iter().find(|g| g.is_palm)?;
-        let LinkShape::Cuboid { half_extents } = g.shape else {
-            return None;
-        };
-        Some(PalmBox {
-            half_extents,
-            in_tip: chain.tip.inverse() * g.local,
-        })
-    }
-
-    /// The lowest world z of the box with the tip frame at `palm`.
-    pub fn lowest_z(&self, palm: &Isometry3<f64>) -> f64 {
-        let pose = palm * self.in_tip;
-        let h = self.half_extents;
-        let mut lowest = f64::INFINITY;
-        for sx in [-1.0, 1.0] {
-            for sy in [-1.0, 1.0] {
-                for sz in [-1.0, 1.0] {
-                    let p = pose * Point3::new(sx * h.x, sy * h.y, sz * h.z);
-                    lowest = lowest.min(p.z);
-                }
-            }
-        }
-        lowest
-    }
-}
+pub use planner::robot::PalmBox;
 
 /// Tunables of parameter sampling.
 #[derive(Debug, Clone, Copy, PartialEq)]

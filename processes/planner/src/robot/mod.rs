@@ -4,10 +4,12 @@
 mod chain;
 mod ik;
 mod model;
+mod palm_box;
 
 pub use chain::{ArmChain, ChainJoint, LinkGeometry, LinkShape};
 pub use ik::{IkError, IkOptions, IkSolution, IkSolver, wrap_into_limits};
 pub use model::{Arm, CHAIN_ORDER, RobotError, RobotModel, joints_from_slice};
+pub use palm_box::{FINGERS_UP_Z, PalmBox};
 
 /// Joints per arm.
 pub const DOF: usize = 7;

@@ -55,6 +55,8 @@ pub struct Environment {
     pub table: (SharedShape, Isometry3<f64>),
     /// The object's collision geometry (e.g. the convex hull of its cloud) and pose.
     pub object: Option<(SharedShape, Isometry3<f64>)>,
+    /// Height of the table top (m): nothing of the table is above it.
+    table_top_z: f64,
 }
 
 impl Environment {
@@ -69,6 +71,7 @@ impl Environment {
         Environment {
             table: (shape, pose),
             object: None,
+            table_top_z: 0.0,
         }
     }
 
@@ -92,15 +95,37 @@ struct LinkCollider {
     link: String,
     link_index: usize,
     local: Isometry3<f64>,
+    geometry: LinkShape,
     shape: SharedShape,
+    sphere: Sphere,
     is_palm: bool,
+}
+
+impl LinkCollider {
+    /// The height of the shape's lowest point at `pose` (its frame: capsules along z).
+    fn lowest_z(&self, pose: &Isometry3<f64>) -> f64 {
+        let r = pose.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        match self.geometry {
+            LinkShape::Capsule {
+                radius,
+                half_length,
+            } => pose.translation.z - (m[(2, 2)] * half_length).abs() - radius,
+            LinkShape::Cuboid { half_extents } => {
+                pose.translation.z
+                    - (0..3)
+                        .map(|k| (m[(2, k)] * half_extents[k]).abs())
+                        .sum::<f64>()
+            }
+        }
+    }
 }
 
 /// Checks robot configurations for collisions.
 pub struct CollisionChecker {
     right: Vec<LinkCollider>,
     left: Vec<LinkCollider>,
-    body: Vec<(Isometry3<f64>, SharedShape)>,
+    body: Vec<(Isometry3<f64>, SharedShape, Sphere)>,
     model: RobotModel,
     margin: f32,
 }
@@ -148,19 +173,32 @@ impl CollisionChecker {
                 .arm(arm)
                 .geometry
                 .iter()
-                .map(|g| LinkCollider {
-                    link: g.link.clone(),
-                    link_index: g.link_index,
-                    local: g.local,
-                    shape: to_shape(&g.shape),
-                    is_palm: g.is_palm,
+                .map(|g| {
+                    let shape = to_shape(&g.shape);
+                    LinkCollider {
+                        link: g.link.clone(),
+                        link_index: g.link_index,
+                        local: g.local,
+                        geometry: g.shape,
+                        sphere: sphere_of(&shape),
+                        shape,
+                        is_palm: g.is_palm,
+                    }
                 })
                 .collect()
         };
         CollisionChecker {
             right: colliders(Arm::Right),
             left: colliders(Arm::Left),
-            body: model.body.iter().map(|(p, s)| (*p, to_shape(s))).collect(),
+            body: model
+                .body
+                .iter()
+                .map(|(p, s)| {
+                    let shape = to_shape(s);
+                    let sphere = sphere_of(&shape);
+                    (*p, shape, sphere)
+                })
+                .collect(),
             model: model.clone(),
             margin: margin_m as f32,
         }
@@ -178,17 +216,24 @@ impl CollisionChecker {
             .collect()
     }
 
-    fn near(
-        &self,
-        a: &SharedShape,
-        pa: &Isometry3<f64>,
-        b: &SharedShape,
-        pb: &Isometry3<f64>,
-    ) -> bool {
-        self.near_s(a, &sphere_of(a), pa, b, &sphere_of(b), pb)
+    /// Whether link `c` at `pose` is within the margin of the table: exact, with the distance
+    /// query only for links whose lowest point is below the table top plus the margin.
+    fn near_table(&self, c: &LinkCollider, pose: &Isometry3<f64>, env: &Environment) -> bool {
+        if c.lowest_z(pose) > env.table_top_z + self.margin as f64 {
+            return false;
+        }
+        parry3d::query::distance(
+            &iso_to_pose(pose),
+            c.shape.as_ref(),
+            &iso_to_pose(&env.table.1),
+            env.table.0.as_ref(),
+        )
+        .map(|d| d.distance <= self.margin)
+        .unwrap_or(true)
     }
 
-    /// Like `near`, with the bounding spheres already known.
+    /// Whether shapes `a` and `b` (with their local bounding spheres) at `pa` and `pb` are
+    /// within the margin of each other.
     fn near_s(
         &self,
         a: &SharedShape,
@@ -212,7 +257,7 @@ impl CollisionChecker {
         self.posed(arm, q)
             .into_iter()
             .filter(|(c, _)| c.is_palm)
-            .any(|(c, pose)| self.near(&c.shape, &pose, &env.table.0, &env.table.1))
+            .any(|(c, pose)| self.near_table(c, &pose, env))
     }
 
     /// The first collision of both arms at (`q_right`, `q_left`), if any. The palms named in
@@ -224,8 +269,10 @@ impl CollisionChecker {
         env: &Environment,
         contact: PalmContact,
     ) -> Result<(), Collision> {
-        let table_sphere = sphere_of(&env.table.0);
-        let object_sphere = env.object.as_ref().map(|(shape, _)| sphere_of(shape));
+        let object = env
+            .object
+            .as_ref()
+            .map(|(shape, pose)| (shape, pose, sphere_of(shape)));
         let right = self.posed(Arm::Right, q_right);
         let left = self.posed(Arm::Left, q_left);
         for (arm, links, palm_ok) in [
@@ -239,33 +286,19 @@ impl CollisionChecker {
                     obstacle,
                     other_link: None,
                 };
-                if self.near_s(
-                    &c.shape,
-                    &sphere_of(&c.shape),
-                    pose,
-                    &env.table.0,
-                    &table_sphere,
-                    &env.table.1,
-                ) {
+                if self.near_table(c, pose, env) {
                     return Err(hit(Obstacle::Table));
                 }
-                if let Some((shape, opose)) = &env.object {
+                if let Some((shape, opose, osphere)) = &object {
                     if !(c.is_palm && palm_ok)
-                        && self.near_s(
-                            &c.shape,
-                            &sphere_of(&c.shape),
-                            pose,
-                            shape,
-                            object_sphere.as_ref().unwrap_or(&sphere_of(shape)),
-                            opose,
-                        )
+                        && self.near_s(&c.shape, &c.sphere, pose, shape, osphere, opose)
                     {
                         return Err(hit(Obstacle::Object));
                     }
                 }
                 if c.link_index >= BODY_ADJACENT_LINKS {
-                    for (bpose, bshape) in &self.body {
-                        if self.near(&c.shape, pose, bshape, bpose) {
+                    for (bpose, bshape, bsphere) in &self.body {
+                        if self.near_s(&c.shape, &c.sphere, pose, bshape, bsphere, bpose) {
                             return Err(hit(Obstacle::Body));
                         }
                     }
@@ -274,7 +307,7 @@ impl CollisionChecker {
         }
         for (rc, rpose) in &right {
             for (lc, lpose) in &left {
-                if self.near(&rc.shape, rpose, &lc.shape, lpose) {
+                if self.near_s(&rc.shape, &rc.sphere, rpose, &lc.shape, &lc.sphere, lpose) {
                     return Err(Collision {
                         arm: Arm::Right,
                         link: rc.link.clone(),
@@ -373,5 +406,61 @@ mod tests {
         assert_eq!(err.obstacle, Obstacle::Table, "{err}");
         assert!(checker.palm_hits_table(Arm::Right, &q, &env));
         assert!(!checker.palm_hits_table(Arm::Right, &r, &env));
+    }
+
+    #[test]
+    fn table_early_out_agrees_with_the_distance_query() {
+        use rand::{Rng, SeedableRng};
+        let model = RobotModel::bundled().unwrap();
+        let checker = CollisionChecker::new(&model, 0.005);
+        let env = Environment::with_table([0.5, 0.0], [1.0, 1.2], 0.05);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut near = 0;
+        for c in checker.right.iter().chain(&checker.left) {
+            for _ in 0..400 {
+                let axis = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                let pose = Isometry3::new(
+                    Vector3::new(
+                        rng.random_range(0.0..1.0),
+                        rng.random_range(-0.6..0.6),
+                        rng.random_range(-0.02..0.12),
+                    ),
+                    axis.normalize() * rng.random_range(0.0..3.1),
+                );
+                let exact = parry3d::query::distance(
+                    &iso_to_pose(&pose),
+                    c.shape.as_ref(),
+                    &iso_to_pose(&env.table.1),
+                    env.table.0.as_ref(),
+                )
+                .unwrap()
+                .distance
+                    <= checker.margin;
+                assert_eq!(
+                    checker.near_table(c, &pose, &env),
+                    exact,
+                    "{} at {pose}",
+                    c.link
+                );
+                near += exact as usize;
+                let lowest = c
+                    .shape
+                    .as_support_map()
+                    .unwrap()
+                    .support_point(&iso_to_pose(&pose), -Vector::Z);
+                assert!(
+                    (c.lowest_z(&pose) - lowest.z as f64).abs() < 1e-5,
+                    "{}: lowest z {} vs support point {}",
+                    c.link,
+                    c.lowest_z(&pose),
+                    lowest.z
+                );
+            }
+        }
+        assert!(near > 100, "only {near} poses near the table");
     }
 }

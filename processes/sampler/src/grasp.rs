@@ -38,6 +38,20 @@ const MASK_SLAB_M: f64 = 0.005;
 /// horizontal.
 const UNIFORM_FINGERS_RAD: f64 = PI / 3.0;
 
+/// A last-step subgoal tilting the object by less than this needs no particular grasp axis.
+const TILT_FREE_RAD: f64 = 15.0 * PI / 180.0;
+
+/// The horizontal axis a grasp must turn the object about to achieve `rotation` (which then
+/// only adds a yaw): `rotation = Rz(α) · R(h, θ)` with `h = u × z`, `u = rotation⁻¹ z`.
+/// `None` when the rotation tilts the object by less than [`TILT_FREE_RAD`].
+pub fn turn_axis(rotation: &UnitQuaternion<f64>) -> Option<Vector3<f64>> {
+    let u = rotation.inverse() * Vector3::z();
+    if u.z.clamp(-1.0, 1.0).acos() < TILT_FREE_RAD {
+        return None;
+    }
+    u.cross(&Vector3::z()).try_normalize(1e-9)
+}
+
 /// The subgoal that turns the outward `normal` of a face of the cloud to −z (the smallest
 /// rotation about the centroid) and puts the lowest point on z = 0: an estimate of what
 /// registering that face's points onto the table gives.
@@ -127,7 +141,8 @@ impl Sampler {
     /// mask (the points nearest its plane), fingers horizontal away from the robot tilted down
     /// by up to [`crate::SamplerOptions::grasp_max_tilt_rad`], the contact drawn where both palm
     /// boxes clear the table at the start and at the goal ([`face_down_transform`]) and the
-    /// pads stay on the faces. On a last step the given subgoal replaces the mask's.
+    /// pads stay on the faces. On a last step the given subgoal replaces the mask's; the
+    /// heuristic then takes the pair across the subgoal's tilt axis ([`turn_axis`]).
     pub(crate) fn grasp(
         &self,
         faces: &ObjectFaces,
@@ -143,9 +158,21 @@ impl Sampler {
         }
         let o = &self.options;
         let c = faces.centroid;
+        // The heuristic's pair: on a last step that tilts the object, the faces across the axis
+        // of the tilt (the palms turn the object about the line through them); else the pair
+        // across ±y, where both arms reach from their sides.
+        let axis = to_go
+            .as_ref()
+            .and_then(|t| turn_axis(&t.rotation))
+            .unwrap_or(Vector3::y());
         let best_pair = pairs
             .iter()
-            .max_by(|a, b| a.0.normal.y.abs().total_cmp(&b.0.normal.y.abs()))
+            .max_by(|a, b| {
+                a.0.normal
+                    .dot(&axis)
+                    .abs()
+                    .total_cmp(&b.0.normal.dot(&axis).abs())
+            })
             .copied();
         let heuristic = self.kind() == SamplerKind::Heuristic;
         for _ in 0..o.tries {

@@ -355,6 +355,47 @@ fn last_step_grasps_carry_the_transform_to_go_and_plan() {
     assert!(ok >= 4, "{ok} of 10");
 }
 
+/// A last step's tilt picks the heuristic's pair: the faces across the tilt axis.
+#[test]
+fn last_step_grasps_take_the_faces_across_the_tilt_axis() {
+    use nalgebra::{Translation3, UnitQuaternion};
+    let dims = [0.08, 0.06, 0.09];
+    let pose = resting_pose(&dims, 0.4, 0.0, 0.0);
+    let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, 5);
+    let about = |axis: nalgebra::Unit<Vector3<f64>>, angle: f64, z: f64| {
+        Translation3::new(0.4, 0.0, z)
+            * UnitQuaternion::from_axis_angle(&axis, angle)
+            * Translation3::new(-0.4, 0.0, -0.045)
+    };
+    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4);
+    for (to_go, axis) in [
+        // The far face (+x) down, then a yaw: about y.
+        (
+            yaw * about(Vector3::y_axis(), std::f64::consts::FRAC_PI_2, 0.04),
+            Vector3::y(),
+        ),
+        // A side face (−y) down: about x.
+        (
+            about(Vector3::x_axis(), -std::f64::consts::FRAC_PI_2, 0.03),
+            Vector3::x(),
+        ),
+        // A yaw only: the ±y pair.
+        (
+            Isometry3::from_parts(Translation3::identity(), yaw),
+            Vector3::y(),
+        ),
+    ] {
+        let mut j = job(SkillKind::Grasp, &cloud, 4);
+        j.n_candidates = 10;
+        j.transform_to_go = Some(to_go);
+        let out = sampler(SamplerKind::Heuristic).sample(&j).unwrap();
+        assert_eq!(out.len(), 10);
+        for c in &out {
+            assert!(normal(&c.palm_right).dot(&axis).abs() > 0.95, "{axis:?}");
+        }
+    }
+}
+
 /// Sequential RANSAC can hand a narrow face's points to a plane across an edge; the second
 /// pass finds all four side faces of a tall narrow cuboid anyway.
 #[test]

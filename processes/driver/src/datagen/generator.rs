@@ -1,7 +1,7 @@
-//! One worker's view of data generation: a start state is drawn and settled in a copy of the
-//! pristine physics world; then several skill parameter candidates are drawn from the privileged model, planned,
-//! and the feasible ones executed with physics (the object reset to the settled pose before
-//! each) and judged. The cameras capture the settled scene once, when the first candidate is
+//! One worker's view of data generation: a start state is drawn; several skill parameter
+//! candidates are drawn from the privileged model and planned on it; at the first feasible one
+//! the object is settled in a copy of the pristine physics world, and the feasible ones are
+//! executed with physics (the object reset to the settled pose before each) and judged. The cameras capture the settled scene once, when the first candidate is
 //! accepted. Everything about start state `i` is a
 //! pure function of `(seed, i)`, so datasets do not depend on how work is spread over threads.
 
@@ -24,6 +24,11 @@ use super::record::{MASK_HEIGHT_M, Record, table_mask};
 use super::split::{Split, sizes_of};
 use super::start_state::{SkillRegion, StartState};
 use crate::execution::{ExecutionOutcome, Tolerances, judge};
+
+/// Largest motion of a placed start state while it settles (m); more drops the start state.
+const SETTLE_MOVE_M: f64 = 0.001;
+/// Largest turn of a placed start state while it settles (rad).
+const SETTLE_TURN_RAD: f64 = 0.01;
 
 /// Tunables of generation (the CLI's flags).
 #[derive(Debug, Clone, PartialEq)]
@@ -312,32 +317,20 @@ impl Generator {
         if let Err(e) = room {
             return reject_start(episode, e.start_code(), times);
         }
-        // A copy of the pristine world per start state: nothing carries over between start
-        // states (a copy steps exactly like a freshly built world).
-        let clock = Instant::now();
-        let mut world = self.template.clone();
-        times.world += clock.elapsed();
-        let clock = Instant::now();
-        let settled = match world.reset(&start.shape, &start.pose, self.options.settle_s) {
-            Ok(r) => r.settled,
-            Err(_) => return reject_start(episode, "start_sim_error", times),
-        };
-        times.settle += clock.elapsed();
-
-        // The cameras see the settled object with the arms at home; the frame is rendered only
-        // once a candidate is accepted (most start states of some skills give none).
-        let mut scene = SceneState::default();
-        world.fill_scene_state(&mut scene);
-        let mut frame: Option<camera::serve::Frame> = None;
-        let Some(object) = ObjectGeometry::from_shape(&start.shape, settled) else {
+        let Some(object) = ObjectGeometry::from_shape(&start.shape, start.pose) else {
             return reject_start(episode, "start_degenerate_object", times);
         };
+        // Candidates are drawn and planned on the placed pose; the physics settles the object
+        // only once one is feasible (most start states of some skills give none). Settling
+        // moves a placed stable pose by micrometres; a start state it moves further is dropped.
+        let mut physics: Option<(SimWorld, Isometry3<f64>, SceneState)> = None;
+        let mut frame: Option<camera::serve::Frame> = None;
 
         for candidate in 0..self.options.candidates_per_start {
             let clock = Instant::now();
             let params = match self
                 .sampler
-                .sample(self.skill, &start.dims, &settled, &mut rng)
+                .sample(self.skill, &start.dims, &start.pose, &mut rng)
             {
                 Ok(p) => p,
                 Err(e) => {
@@ -355,8 +348,40 @@ impl Generator {
                     continue;
                 }
             };
+            if physics.is_none() {
+                // A copy of the pristine world per start state: nothing carries over between
+                // start states (a copy steps exactly like a freshly built world).
+                let clock = Instant::now();
+                let mut world = self.template.clone();
+                times.world += clock.elapsed();
+                let clock = Instant::now();
+                let settled = world.reset(&start.shape, &start.pose, self.options.settle_s);
+                times.settle += clock.elapsed();
+                let settled = match settled {
+                    Ok(r) if r.moved_m <= SETTLE_MOVE_M && r.rotated_rad <= SETTLE_TURN_RAD => {
+                        r.settled
+                    }
+                    Ok(_) => {
+                        episode.outcomes.clear();
+                        return reject_start(episode, "start_moved_settling", times);
+                    }
+                    Err(_) => {
+                        episode.outcomes.clear();
+                        return reject_start(episode, "start_sim_error", times);
+                    }
+                };
+                // The cameras see the settled object with the arms at home; the frame is
+                // rendered only once a candidate is accepted.
+                let mut scene = SceneState::default();
+                world.fill_scene_state(&mut scene);
+                physics = Some((world, settled, scene));
+            }
+            let Some((world, settled, scene)) = physics.as_mut() else {
+                continue;
+            };
+            let settled = *settled;
             let clock = Instant::now();
-            let executed = self.execute(&mut world, &start, &settled, &params, &plan.waypoints);
+            let executed = self.execute(world, &start, &settled, &params, &plan.waypoints);
             times.execute += clock.elapsed();
             let executed = match executed {
                 Ok((outcome, ori_one_minus_qw)) => {
@@ -383,7 +408,7 @@ impl Generator {
                 Some(f) => f,
                 None => {
                     let clock = Instant::now();
-                    let mut rendered = match camera::SceneView::from_scene_state(&scene) {
+                    let mut rendered = match camera::SceneView::from_scene_state(scene) {
                         Ok(view) => {
                             camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config)
                         }

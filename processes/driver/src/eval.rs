@@ -98,6 +98,8 @@ pub struct TimeBreakdown {
     pub sampler_jobs: u64,
     /// Transport of sampler jobs (job and result hops, see `PlanTimings`).
     pub sampler_transport_s: f64,
+    /// The part of the sampler transport the planner waited for (see `PlanTimings`).
+    pub sampler_waited_transport_s: f64,
     /// Sampler round trips (sent → read; includes the workers' queues and the time results
     /// waited while the planner checked feasibility).
     pub sampler_round_trip_s: f64,
@@ -107,6 +109,8 @@ pub struct TimeBreakdown {
     pub registration_jobs: u64,
     /// Transport of registration jobs.
     pub registration_transport_s: f64,
+    /// The part of the registration transport the planner waited for.
+    pub registration_waited_transport_s: f64,
     /// Registration round trips.
     pub registration_round_trip_s: f64,
     /// Registration compute.
@@ -304,10 +308,12 @@ pub fn judge_result(
         cloud_hop_s: s(t.cloud_hop_ns),
         sampler_jobs: t.sampler_jobs,
         sampler_transport_s: s(t.sampler_transport_ns),
+        sampler_waited_transport_s: s(t.sampler_waited_transport_ns),
         sampler_round_trip_s: s(t.sampler_round_trip_ns),
         sampler_compute_s: s(t.sampler_compute_ns),
         registration_jobs: t.registration_jobs,
         registration_transport_s: s(t.registration_transport_ns),
+        registration_waited_transport_s: s(t.registration_waited_transport_ns),
         registration_round_trip_s: s(t.registration_round_trip_ns),
         registration_compute_s: s(t.registration_compute_ns),
         feasibility_s: s(t.feasibility_ns),

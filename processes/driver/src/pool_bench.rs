@@ -266,38 +266,73 @@ pub fn print_task_breakdown(path: &Path) -> Result<()> {
         + sum("sampler_transport_s")
         + sum("registration_transport_s")
         + sum("execute_transport_s");
-    println!("\n| stage | compute s | transport s | share of wall time |");
-    println!("|---|---:|---:|---:|");
+    // The cloud and the execution are waited for whole; pool transport mostly overlaps the
+    // planner's own work. Results files from before the field have no waited-for figure.
+    let has_waited = tasks[0]["timings"]
+        .get("sampler_waited_transport_s")
+        .is_some();
+    let waited = sum("cloud_hop_s")
+        + sum("sampler_waited_transport_s")
+        + sum("registration_waited_transport_s")
+        + sum("execute_transport_s");
+    println!("\n| stage | compute s | transport s | transport waited for s | share of wall time |");
+    println!("|---|---:|---:|---:|---:|");
     let share = |s: f64| 100.0 * s / wall.max(1e-12);
-    for (stage, compute, transport) in [
-        ("camera → planner", 0.0, sum("cloud_hop_s")),
+    let shown = |s: f64| {
+        if has_waited {
+            format!("{s:.6}")
+        } else {
+            "-".into()
+        }
+    };
+    for (stage, compute, transport, waited) in [
+        (
+            "camera → planner",
+            0.0,
+            sum("cloud_hop_s"),
+            sum("cloud_hop_s"),
+        ),
         (
             "samplers",
             sum("sampler_compute_s"),
             sum("sampler_transport_s"),
+            sum("sampler_waited_transport_s"),
         ),
         (
             "registration",
             sum("registration_compute_s"),
             sum("registration_transport_s"),
+            sum("registration_waited_transport_s"),
         ),
-        ("planner feasibility checks", sum("feasibility_s"), 0.0),
+        ("planner feasibility checks", sum("feasibility_s"), 0.0, 0.0),
         (
             "simulator execution",
             sum("execute_compute_s"),
             sum("execute_transport_s"),
+            sum("execute_transport_s"),
         ),
     ] {
         println!(
-            "| {stage} | {compute:.3} | {transport:.6} | compute {:.2} %, transport {:.4} % |",
+            "| {stage} | {compute:.3} | {transport:.6} | {} | compute {:.2} %, transport {:.4} % |",
+            shown(waited),
             share(compute),
             share(transport)
         );
     }
     println!(
-        "\ntransport in all: {:.6} s = {:.4} % of the tasks' wall time",
+        "\ntransport of every hop: {:.6} s = {:.4} % of the tasks' wall time (most of it overlaps \
+         the planner's feasibility checks)",
         transport,
         share(transport)
     );
+    if has_waited {
+        println!(
+            "transport the planner waited for: {:.6} s = {:.4} % of the tasks' wall time",
+            waited,
+            share(waited)
+        );
+    } else {
+        println!("transport the planner waited for: not in this results file (an older planner)");
+    }
     Ok(())
 }

@@ -595,6 +595,8 @@ where
         out.nodes = search.nodes() as u64;
         out.timings.sampler_transport_ns = sampler_hops.total_ns();
         out.timings.registration_transport_ns = registration_hops.total_ns();
+        out.timings.sampler_waited_transport_ns = sampler_hops.waited_ns();
+        out.timings.registration_waited_transport_ns = registration_hops.waited_ns();
         out.timings.resent_jobs = samplers.resent() + registrations.resent() - resent_before;
         samplers.cancel_all();
         registrations.cancel_all();
@@ -655,26 +657,50 @@ where
 /// the planner waited for it (sent during the wait: hop = wake-up − send); results that arrived
 /// while the planner was busy checking feasibility waited for the planner, not for the
 /// transport. Jobs travel the same publish + notify path the other way, so a round trip's
-/// transport is taken as twice the mean measured hop.
+/// transport is taken as twice the mean measured hop ([`HopStats::total_ns`]); the part of it
+/// the planner waited for is, per wait, twice the hop of the result that ended it
+/// ([`HopStats::waited_ns`]).
 #[derive(Debug, Default)]
 struct HopStats {
     jobs: u64,
     measured_ns: u64,
     measured: u64,
+    /// Hops of the first fresh result of every finished wait, summed.
+    waited_hops_ns: u64,
+    /// The latest wait with a fresh result: (wait began, woke, earliest send in it).
+    wait: Option<(u64, u64, u64)>,
 }
 
 impl HopStats {
     fn add(&mut self, result_sent_ns: u64, wait_began_ns: u64, woke_ns: u64) {
         self.jobs += 1;
-        if (wait_began_ns..=woke_ns).contains(&result_sent_ns) {
-            self.measured_ns += woke_ns - result_sent_ns;
-            self.measured += 1;
+        if !(wait_began_ns..=woke_ns).contains(&result_sent_ns) {
+            return;
         }
+        self.measured_ns += woke_ns - result_sent_ns;
+        self.measured += 1;
+        match &mut self.wait {
+            Some((began, _, first)) if *began == wait_began_ns => {
+                *first = (*first).min(result_sent_ns)
+            }
+            _ => {
+                self.waited_hops_ns += self.pending_ns();
+                self.wait = Some((wait_began_ns, woke_ns, result_sent_ns));
+            }
+        }
+    }
+
+    fn pending_ns(&self) -> u64 {
+        self.wait.map_or(0, |(_, woke, first)| woke - first)
     }
 
     fn total_ns(&self) -> u64 {
         let mean = self.measured_ns.checked_div(self.measured).unwrap_or(0);
         2 * mean * self.jobs
+    }
+
+    fn waited_ns(&self) -> u64 {
+        2 * (self.waited_hops_ns + self.pending_ns())
     }
 }
 
@@ -727,4 +753,27 @@ fn top_rejections(
         })
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::HopStats;
+
+    #[test]
+    fn hops_count_fresh_results_and_each_wait_once() {
+        let mut h = HopStats::default();
+        // Wait 100..150: two results sent at 120 and 130 -> hops 30 and 20, the wait's 30.
+        h.add(120, 100, 150);
+        h.add(130, 100, 150);
+        // A result that waited for the busy planner (sent before the wait began): no hop.
+        h.add(90, 200, 260);
+        // Wait 300..310: one result sent at 305.
+        h.add(305, 300, 310);
+        assert_eq!(h.jobs, 4);
+        assert_eq!(h.measured, 3);
+        // Mean hop (30 + 20 + 5) / 3 = 18 (integer ns), for every job's round trip.
+        assert_eq!(h.total_ns(), 2 * 18 * 4);
+        // Waited for: the first hop of each wait, (30 + 5), doubled.
+        assert_eq!(h.waited_ns(), 2 * 35);
+    }
 }

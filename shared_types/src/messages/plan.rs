@@ -125,7 +125,7 @@ impl Default for PlanStep {
 /// Where a planning task's wall time went (ns, summed over the task).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("rpo::PlanTimings.v1")]
+#[type_name("rpo::PlanTimings.v2")]
 pub struct PlanTimings {
     /// Camera → planner: the cloud's one-way hop.
     pub cloud_hop_ns: u64,
@@ -138,6 +138,10 @@ pub struct PlanTimings {
     /// Sampler transport: jobs × 2 × the mean one-way hop of the results that arrived while
     /// the planner waited (send → wake-up).
     pub sampler_transport_ns: u64,
+    /// Sampler transport the planner waited for: over the waits that sampler results ended,
+    /// wake-up − the first result's send, doubled for the job's way out (an upper bound of the
+    /// transport on the task's critical path; the rest overlapped the planner's own work).
+    pub sampler_waited_transport_ns: u64,
     /// Registration jobs answered.
     pub registration_jobs: u64,
     /// Sum of registration round trips.
@@ -146,6 +150,8 @@ pub struct PlanTimings {
     pub registration_compute_ns: u64,
     /// Sum of registration transport (as for the samplers).
     pub registration_transport_ns: u64,
+    /// Registration transport the planner waited for (as for the samplers).
+    pub registration_waited_transport_ns: u64,
     /// Feasibility checks (motion planning) in the planner.
     pub feasibility_ns: u64,
     /// Planner → simulator → planner round trip of the execution.
@@ -161,7 +167,7 @@ pub struct PlanTimings {
 /// User header of a plan result; the payload is the execution's contact samples.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rpo::PlanResultHeader.v1")]
+#[type_name("rpo::PlanResultHeader.v2")]
 pub struct PlanResultHeader {
     /// Same trace id and seq as the request.
     pub header: MsgHeader,

@@ -146,6 +146,9 @@ pub(super) struct Segment {
     pub speed_mps: f64,
     /// Palm angular speed (rad/s).
     pub angular_speed_rps: f64,
+    /// The speeds are upper bounds: a waypoint whose joints would pass their velocity limits
+    /// takes longer instead of failing the check.
+    pub stretch_to_limits: bool,
 }
 
 /// Plans and checks skills for one robot on one table.
@@ -589,6 +592,7 @@ impl MotionPlanner {
             palms: PalmContact::default(),
             speed_mps: o.free_speed_mps,
             angular_speed_rps: o.angular_speed_rps,
+            stretch_to_limits: false,
         };
         let (xr, xl, nx) = fit(exit_path(&last.right)?, exit_path(&last.left)?);
         let exit = Segment {
@@ -599,6 +603,7 @@ impl MotionPlanner {
             palms: PalmContact::default(),
             speed_mps: o.free_speed_mps,
             angular_speed_rps: o.angular_speed_rps,
+            stretch_to_limits: false,
         };
         let all: Vec<&Segment> = std::iter::once(&entry)
             .chain(segments.iter())
@@ -677,9 +682,16 @@ impl MotionPlanner {
                 }
                 let env = self.env_with(object, &seg.object[k]);
                 self.check_collision(&next, &env, seg.palms, index)?;
-                let dt = (dist / seg.speed_mps)
+                let mut dt = (dist / seg.speed_mps)
                     .max(ang / seg.angular_speed_rps)
                     .max(0.02);
+                if seg.stretch_to_limits {
+                    for (a, b, vmax) in [(&q.0, &next.0, &vmax_r), (&q.1, &next.1, &vmax_l)] {
+                        for j in 0..DOF {
+                            dt = dt.max((b[j] - a[j]).abs() / vmax[j]);
+                        }
+                    }
+                }
                 for (arm, a, b, vmax) in [
                     (Arm::Right, &q.0, &next.0, &vmax_r),
                     (Arm::Left, &q.1, &next.1, &vmax_l),

@@ -96,10 +96,17 @@ impl Default for PortLimits {
 }
 
 fn open_err(what: &'static str, name: &str, e: impl Debug) -> IpcError {
+    let mut detail = format!("{e:?}");
+    if detail.contains("IncompatibleTypes") {
+        detail.push_str(
+            " (a process of another build uses this service: stop it, or pick another \
+             ipc.service_prefix)",
+        );
+    }
     IpcError::Open {
         what,
         name: name.to_string(),
-        detail: format!("{e:?}"),
+        detail,
     }
 }
 
@@ -516,6 +523,18 @@ pub fn scan_nodes<S: Service>(prefix: &str) -> (Vec<String>, usize) {
 mod tests {
     use super::*;
     use crate::messages::{CloudHeader, MsgHeader, Point3f};
+
+    #[test]
+    fn a_type_mismatch_names_its_likely_cause() {
+        #[derive(Debug)]
+        enum E {
+            IncompatibleTypes,
+        }
+        let e = open_err("pub/sub service", "p/planner/result", E::IncompatibleTypes);
+        assert!(e.to_string().contains("another build"), "{e}");
+        let e = open_err("pub/sub service", "p/x", "DoesNotExist");
+        assert!(!e.to_string().contains("another build"), "{e}");
+    }
 
     fn unique(tag: &str) -> String {
         format!(

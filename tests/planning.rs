@@ -306,3 +306,87 @@ fn a_sampler_killed_mid_run_loses_no_problem() {
         nodes_under(&s.prefix)
     );
 }
+
+/// SIGTERM to a running `rpo eval`: it keeps the results of the finished problems, stops the
+/// processes it launched and exits with an error naming the interruption.
+#[test]
+fn an_eval_stopped_with_sigterm_keeps_its_results_and_stops_what_it_launched() {
+    let s = Scratch::new("sigterm");
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([
+            pull_problem("pull-a", [0.32, -0.15], [0.38, -0.1], 0.4),
+            pull_problem("pull-b", [0.4, -0.05], [0.35, -0.15], -0.3),
+            pull_problem("pull-c", [0.32, -0.15], [0.38, -0.1], 0.4),
+            pull_problem("pull-d", [0.4, -0.05], [0.35, -0.15], -0.3),
+        ]),
+    );
+    let results_path = s.path("results.json");
+    let set = s.set();
+    let mut eval = Command::new(bin("rpo"))
+        .args([
+            "--set",
+            &set,
+            "--set",
+            "physics.settle_s=0.3",
+            "eval",
+            "--problems",
+            &problems,
+            "--sampler",
+            "heuristic",
+            "--budget-s",
+            "20",
+            "--out",
+            &results_path,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let done = || {
+        std::fs::read_to_string(&results_path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .map_or(0, |v| v["results"].as_array().map_or(0, |a| a.len()))
+    };
+    while done() < 1 {
+        assert!(start.elapsed() < T, "eval made no progress");
+        if let Some(status) = eval.try_wait().unwrap() {
+            panic!("eval ended early: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &eval.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let stopped = Instant::now();
+    let status = loop {
+        if let Some(status) = eval.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            stopped.elapsed() < Duration::from_secs(30),
+            "eval ignores SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(eval.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted by a signal"), "{stderr}");
+    let results = read_json(&results_path);
+    let n = results["results"].as_array().unwrap().len();
+    assert!((1..4).contains(&n), "{n} results: {results}");
+    assert_eq!(results["config"]["complete"], false);
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}

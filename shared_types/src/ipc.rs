@@ -400,6 +400,11 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
     ) -> Result<R, IpcError> {
         let start = Instant::now();
         loop {
+            if termination_requested() {
+                return Err(IpcError::Interrupted {
+                    name: self.name.clone(),
+                });
+            }
             while let Some(sample) = recv()? {
                 if let Some(r) = accept(&sample) {
                     return Ok(r);
@@ -426,6 +431,28 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
     pub fn drain_events(&self) {
         let _ = self.listener.try_wait(|_| {});
     }
+}
+
+/// Set once a termination signal has been seen (iceoryx2's own flag is cleared by each read).
+static TERMINATION: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether SIGINT or SIGTERM has arrived (it stays true once seen): iceoryx2 catches both so
+/// that event loops end cleanly, so long loops and waits must ask.
+pub fn termination_requested() -> bool {
+    use std::sync::atomic::Ordering;
+    if TERMINATION.load(Ordering::Relaxed) {
+        return true;
+    }
+    let seen = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+    if seen {
+        TERMINATION.store(true, Ordering::Relaxed);
+    }
+    seen
+}
+
+/// Records a termination request a WaitSet reported (it consumed the signal itself).
+pub fn note_termination() {
+    TERMINATION.store(true, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// A periodic wake-up of every event loop, so a lost notification delays work by at most this.
@@ -466,6 +493,9 @@ where
         .wait_and_process(|_| {
             for l in listeners {
                 let _ = l.try_wait(|_| {});
+            }
+            if termination_requested() {
+                return CallbackProgression::Stop;
             }
             match on_wake() {
                 Ok(()) => CallbackProgression::Continue,

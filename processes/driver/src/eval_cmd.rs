@@ -250,6 +250,25 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
                 invalid_result(entry).unwrap_or_else(|| unreachable!("invalid entry"))
             }
         };
+        if shared_types::ipc::termination_requested() {
+            // The interrupted problem has no result; the finished ones are kept.
+            progress.abandon();
+            write_results(
+                &args.out,
+                &settings,
+                &problems_path,
+                config,
+                &results,
+                &invalid,
+                false,
+            )?;
+            bail!(
+                "interrupted by a signal after {} of {} problems (their results are in {})",
+                results.len(),
+                entries.len(),
+                args.out.display()
+            );
+        }
         planned += result.planned as usize;
         if progress.is_hidden() {
             // No terminal (logs, CI): one line per problem instead of the bar.

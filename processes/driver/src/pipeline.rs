@@ -218,6 +218,25 @@ pub fn ensure_workers(
     Ok(())
 }
 
+/// Has the child sent SIGTERM when the spawning thread ends, so a killed `rpo` (whose `Drop`
+/// never runs) does not leave its launched processes behind.
+#[cfg(target_os = "linux")]
+fn stop_with_parent(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn stop_with_parent(_command: &mut Command) {}
+
 fn spawn_ready(
     process: &str,
     args: &[String],
@@ -238,17 +257,18 @@ fn spawn_ready(
         name: process.into(),
         source,
     })?;
-    let mut child = Command::new(&path)
+    let mut command = Command::new(&path);
+    command
         .args(args)
         .args(config_args.to_args())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::from(log_file))
-        .spawn()
-        .map_err(|source| PipelineError::Spawn {
-            name: process.into(),
-            source,
-        })?;
+        .stderr(Stdio::from(log_file));
+    stop_with_parent(&mut command);
+    let mut child = command.spawn().map_err(|source| PipelineError::Spawn {
+        name: process.into(),
+        source,
+    })?;
     let stdout = child.stdout.take();
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {

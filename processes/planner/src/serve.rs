@@ -234,6 +234,9 @@ where
             if let Some(c) = self.clouds.iter().rev().find(|c| c.trace_id == trace_id) {
                 return Ok((c.points.clone(), c.hop_ns));
             }
+            if shared_types::ipc::termination_requested() {
+                return Err("interrupted".into());
+            }
             let now = Instant::now();
             if now >= deadline {
                 return Err(format!(
@@ -444,7 +447,12 @@ where
                 remaining.min(TASK_TICK),
             );
             let woke_ns = monotonic_ns();
-            if matches!(woke, Ok(WaitSetRunResult::TerminationRequest)) {
+            if matches!(
+                woke,
+                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt)
+            ) || shared_types::ipc::termination_requested()
+            {
+                shared_types::ipc::note_termination();
                 break Err("interrupted".to_string());
             }
             let _ = candidates_rx.listener.try_wait(|_| {});

@@ -92,6 +92,53 @@ fn pull_problem(id: &str, start: [f64; 2], goal: [f64; 2], yaw: f64) -> Value {
     })
 }
 
+/// How many results the results file at `path` holds so far (0 while it is missing).
+fn results_written(path: &str) -> usize {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .map_or(0, |v| v["results"].as_array().map_or(0, |a| a.len()))
+}
+
+/// Waits until the running `eval` has written `n` results.
+fn wait_for_results(eval: &mut std::process::Child, path: &str, n: usize, start: Instant) {
+    while results_written(path) < n {
+        assert!(start.elapsed() < T, "eval made no progress");
+        if let Some(status) = eval.try_wait().unwrap() {
+            panic!("eval ended early: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Sends signal `sig` (e.g. `TERM`) to process `pid`.
+fn send_signal(sig: &str, pid: &str) {
+    let sent = Command::new("kill")
+        .args([&format!("-{sig}"), pid])
+        .status()
+        .unwrap();
+    assert!(sent.success(), "kill -{sig} {pid}");
+}
+
+/// Waits for `eval` to end (within `limit`) and returns its status and stderr.
+fn wait_for_exit(
+    eval: &mut std::process::Child,
+    limit: Duration,
+    what: &str,
+) -> (std::process::ExitStatus, String) {
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = eval.try_wait().unwrap() {
+            break status;
+        }
+        assert!(start.elapsed() < limit, "{what}");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(eval.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    (status, stderr)
+}
+
 fn assert_success(r: &Value) {
     assert_eq!(r["planned"], true, "{r}");
     assert_eq!(r["executed"], true, "{r}");
@@ -254,36 +301,10 @@ fn a_sampler_killed_mid_run_loses_no_problem() {
         .unwrap();
     // Kill one sampler once two problems are done.
     let start = Instant::now();
-    let done = |path: &str| {
-        std::fs::read_to_string(path)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-            .map_or(0, |v| v["results"].as_array().map_or(0, |a| a.len()))
-    };
-    while done(&results_path) < 2 {
-        assert!(start.elapsed() < T, "eval made no progress");
-        if let Some(status) = eval.try_wait().unwrap() {
-            panic!("eval ended early: {status}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_results(&mut eval, &results_path, 2, start);
     let pid = std::fs::read_to_string(run_dir.join("sampler-uniform-0.pid")).unwrap();
-    assert!(
-        Command::new("kill")
-            .args(["-KILL", pid.trim()])
-            .status()
-            .unwrap()
-            .success()
-    );
-    let status = loop {
-        if let Some(status) = eval.try_wait().unwrap() {
-            break status;
-        }
-        assert!(start.elapsed() < T, "eval hangs after the kill");
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let mut stderr = String::new();
-    std::io::Read::read_to_string(eval.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    send_signal("KILL", pid.trim());
+    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after the kill");
     assert!(status.success(), "{stderr}");
     let results = read_json(&results_path);
     let rs = results["results"].as_array().unwrap();
@@ -344,40 +365,10 @@ fn an_eval_stopped_with_sigterm_keeps_its_results_and_stops_what_it_launched() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    let done = || {
-        std::fs::read_to_string(&results_path)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-            .map_or(0, |v| v["results"].as_array().map_or(0, |a| a.len()))
-    };
-    while done() < 1 {
-        assert!(start.elapsed() < T, "eval made no progress");
-        if let Some(status) = eval.try_wait().unwrap() {
-            panic!("eval ended early: {status}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        Command::new("kill")
-            .args(["-TERM", &eval.id().to_string()])
-            .status()
-            .unwrap()
-            .success()
-    );
-    let stopped = Instant::now();
-    let status = loop {
-        if let Some(status) = eval.try_wait().unwrap() {
-            break status;
-        }
-        assert!(
-            stopped.elapsed() < Duration::from_secs(30),
-            "eval ignores SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let mut stderr = String::new();
-    std::io::Read::read_to_string(eval.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    wait_for_results(&mut eval, &results_path, 1, Instant::now());
+    send_signal("TERM", &eval.id().to_string());
+    let (status, stderr) =
+        wait_for_exit(&mut eval, Duration::from_secs(30), "eval ignores SIGTERM");
     assert_eq!(status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("interrupted by a signal"), "{stderr}");
     let results = read_json(&results_path);

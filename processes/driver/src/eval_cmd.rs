@@ -229,6 +229,17 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let problems_path = args.problems.display().to_string();
+    let save = |results: &[ProblemResult], invalid: &[String], complete: bool| {
+        write_results(
+            &args.out,
+            &settings,
+            &problems_path,
+            config,
+            results,
+            invalid,
+            complete,
+        )
+    };
     let mut results: Vec<ProblemResult> = Vec::new();
     let mut invalid: Vec<String> = Vec::new();
     let (mut planned, mut ran) = (0usize, 0usize);
@@ -253,15 +264,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         if shared_types::ipc::termination_requested() {
             // The interrupted problem has no result; the finished ones are kept.
             progress.abandon();
-            write_results(
-                &args.out,
-                &settings,
-                &problems_path,
-                config,
-                &results,
-                &invalid,
-                false,
-            )?;
+            save(&results, &invalid, false)?;
             bail!(
                 "interrupted by a signal after {} of {} problems (their results are in {})",
                 results.len(),
@@ -290,26 +293,10 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         results.push(result);
         progress.set_message(format!("planned {planned}/{ran}"));
         progress.inc(1);
-        write_results(
-            &args.out,
-            &settings,
-            &problems_path,
-            config,
-            &results,
-            &invalid,
-            false,
-        )?;
+        save(&results, &invalid, false)?;
     }
     progress.finish();
-    write_results(
-        &args.out,
-        &settings,
-        &problems_path,
-        config,
-        &results,
-        &invalid,
-        true,
-    )?;
+    save(&results, &invalid, true)?;
     print_summary(&results, &invalid);
     eprintln!("wrote {}", args.out.display());
     Ok(())

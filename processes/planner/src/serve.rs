@@ -43,6 +43,9 @@ const STEP_GAP_S: f64 = 0.1;
 const SETTLE_AFTER_S: f64 = 0.5;
 /// Clouds kept for tasks that arrive after their cloud.
 const CLOUD_CACHE: usize = 8;
+/// Sampler jobs kept in flight per worker.
+const JOBS_PER_WORKER: usize = 2;
+
 /// Longest single wait inside a task, so deadlines and budgets are checked often.
 const TASK_TICK: Duration = Duration::from_millis(20);
 
@@ -414,12 +417,13 @@ where
                 ));
                 break Ok(None);
             }
-            // Keep every worker of the wanted flavour busy with two jobs.
+            // Keep every worker of the wanted flavour busy with a queue of jobs, so results are
+            // waiting whenever the planner has checked the last ones.
             let workers = registry
                 .alive(WorkerKind::Sampler)
                 .filter(|w| flavour.is_none_or(|f| f == w.flavour))
                 .count();
-            while samplers.outstanding() < 2 * workers.max(1) {
+            while samplers.outstanding() < JOBS_PER_WORKER * workers.max(1) {
                 let Some(job) = search.next_job(&mut rng) else {
                     break;
                 };

@@ -138,7 +138,6 @@ pub fn handle_job(
         transform: Pose7::IDENTITY,
         fitness: 0.0,
         rmse_m: 0.0,
-        job_received_ns: shared_types::clock::monotonic_ns(),
         compute_ns: 0,
         reason: FixedText::default(),
     };

@@ -138,7 +138,6 @@ pub fn handle_job(
         worker_id,
         status: Status::Ok as u32,
         n_candidates: 0,
-        job_received_ns: shared_types::clock::monotonic_ns(),
         compute_ns: 0,
     };
     let outcome = validate(header, points).map(|skill| {

@@ -59,7 +59,7 @@ impl RegisterRequestHeader {
 /// table.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rpo::RegisterResult.v2")]
+#[type_name("rpo::RegisterResult.v3")]
 pub struct RegisterResult {
     /// Same trace id and seq as the job.
     pub header: MsgHeader,
@@ -75,8 +75,6 @@ pub struct RegisterResult {
     pub fitness: f64,
     /// RMS distance of the masked points to the table (m).
     pub rmse_m: f64,
-    /// When the worker took the job from its inbox (CLOCK_MONOTONIC ns).
-    pub job_received_ns: u64,
     /// Time the worker spent computing (ns).
     pub compute_ns: u64,
     /// Why it failed, if it did.

@@ -181,7 +181,7 @@ impl Candidate {
 /// User header of a `Candidates` reply; the payload is a slice of [`Candidate`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("rpo::CandidatesHeader.v2")]
+#[type_name("rpo::CandidatesHeader.v3")]
 pub struct CandidatesHeader {
     /// Same trace id and seq as the job.
     pub header: MsgHeader,
@@ -191,8 +191,6 @@ pub struct CandidatesHeader {
     pub status: u32,
     /// Candidates in the payload.
     pub n_candidates: u32,
-    /// When the worker took the job from its inbox (CLOCK_MONOTONIC ns).
-    pub job_received_ns: u64,
     /// Time the worker spent computing (ns).
     pub compute_ns: u64,
 }

@@ -1,9 +1,10 @@
 //! One worker's view of data generation: a start state is drawn; several skill parameter
 //! candidates are drawn from the privileged model and planned on it; at the first feasible one
 //! the object is settled in a copy of the pristine physics world, and the feasible ones are
-//! executed with physics (the object reset to the settled pose before each) and judged. The cameras capture the settled scene once, when the first candidate is
-//! accepted. Everything about start state `i` is a
-//! pure function of `(seed, i)`, so datasets do not depend on how work is spread over threads.
+//! executed with physics (the object reset to the settled pose before each) and judged. The
+//! cameras capture the settled scene once, when the first candidate is accepted. Everything
+//! about start state `i` is a pure function of `(seed, i)`, so datasets do not depend on how
+//! work is spread over threads.
 
 use std::time::{Duration, Instant};
 
@@ -348,36 +349,15 @@ impl Generator {
                     continue;
                 }
             };
-            if physics.is_none() {
-                // A copy of the pristine world per start state: nothing carries over between
-                // start states (a copy steps exactly like a freshly built world).
-                let clock = Instant::now();
-                let mut world = self.template.clone();
-                times.world += clock.elapsed();
-                let clock = Instant::now();
-                let settled = world.reset(&start.shape, &start.pose, self.options.settle_s);
-                times.settle += clock.elapsed();
-                let settled = match settled {
-                    Ok(r) if r.moved_m <= SETTLE_MOVE_M && r.rotated_rad <= SETTLE_TURN_RAD => {
-                        r.settled
-                    }
-                    Ok(_) => {
+            let (world, settled, scene) = match &mut physics {
+                Some(p) => p,
+                None => match self.settle(&start, &mut times) {
+                    Ok(p) => physics.insert(p),
+                    Err(code) => {
                         episode.outcomes.clear();
-                        return reject_start(episode, "start_moved_settling", times);
+                        return reject_start(episode, code, times);
                     }
-                    Err(_) => {
-                        episode.outcomes.clear();
-                        return reject_start(episode, "start_sim_error", times);
-                    }
-                };
-                // The cameras see the settled object with the arms at home; the frame is
-                // rendered only once a candidate is accepted.
-                let mut scene = SceneState::default();
-                world.fill_scene_state(&mut scene);
-                physics = Some((world, settled, scene));
-            }
-            let Some((world, settled, scene)) = physics.as_mut() else {
-                continue;
+                },
             };
             let settled = *settled;
             let clock = Instant::now();
@@ -442,6 +422,29 @@ impl Generator {
         }
         episode.times = times;
         episode
+    }
+
+    /// A copy of the pristine world with the start state placed and settled (nothing carries
+    /// over between start states: a copy steps exactly like a freshly built world), the settled
+    /// pose and the scene the cameras see (arms at home); `Err` carries the start rejection code.
+    fn settle(
+        &self,
+        start: &StartState,
+        times: &mut StageTimes,
+    ) -> Result<(SimWorld, Isometry3<f64>, SceneState), &'static str> {
+        let clock = Instant::now();
+        let mut world = self.template.clone();
+        times.world += clock.elapsed();
+        let clock = Instant::now();
+        let report = world.reset(&start.shape, &start.pose, self.options.settle_s);
+        times.settle += clock.elapsed();
+        let report = report.map_err(|_| "start_sim_error")?;
+        if report.moved_m > SETTLE_MOVE_M || report.rotated_rad > SETTLE_TURN_RAD {
+            return Err("start_moved_settling");
+        }
+        let mut scene = SceneState::default();
+        world.fill_scene_state(&mut scene);
+        Ok((world, report.settled, scene))
     }
 
     /// Executes a plan from the settled start and judges it: the outcome and the `1 − |q_w|` of

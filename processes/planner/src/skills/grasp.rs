@@ -8,6 +8,7 @@ use super::object::ObjectGeometry;
 use super::params::SkillParams;
 use super::pull::along_normal;
 use crate::collision::PalmContact;
+use shared_types::messages::SkillKind;
 
 fn both(
     right: Vec<Isometry3<f64>>,
@@ -80,7 +81,7 @@ pub(super) fn segments(
         return Err(Infeasible::BadParams("grasp needs both palm poses".into()));
     };
     let c = object.centroid();
-    if !(c.x > o.grasp_x_m.0 && c.x < o.grasp_x_m.1 && c.y > o.grasp_y_m.0 && c.y < o.grasp_y_m.1) {
+    if !mp.precondition_holds(SkillKind::Grasp, object) {
         return Err(Infeasible::Precondition(format!(
             "object centroid ({:.3}, {:.3}) outside the grasp region x {:?}, y {:?}",
             c.x, c.y, o.grasp_x_m, o.grasp_y_m

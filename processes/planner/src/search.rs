@@ -78,6 +78,10 @@ struct Node {
     parent: Option<usize>,
     /// The step that produced this node from its parent.
     via: Option<(SkillParams, SkillPlan)>,
+    /// Sampler jobs for this node that came back without a candidate.
+    failed_jobs: u32,
+    /// Whether a sampler job for this node ever came back with candidates.
+    answered: bool,
 }
 
 /// One step of a found plan.
@@ -101,6 +105,8 @@ pub struct Search<'a> {
     solution: Option<usize>,
     samples: u64,
     rejections: std::collections::BTreeMap<(usize, &'static str), u64>,
+    barren_after: u32,
+    barren: usize,
 }
 
 /// Why a search cannot start.
@@ -153,6 +159,8 @@ impl<'a> Search<'a> {
             total: Isometry3::identity(),
             parent: None,
             via: None,
+            failed_jobs: 0,
+            answered: false,
         };
         let mut buffers = vec![Vec::new(); skeleton.len()];
         buffers[0].push(0);
@@ -167,11 +175,22 @@ impl<'a> Search<'a> {
             solution: None,
             samples: 0,
             rejections: Default::default(),
+            barren_after: u32::MAX,
+            barren: 0,
         })
     }
 
+    /// Stops sampling a node once `n` sampler jobs for it came back empty and none with a
+    /// candidate (by default a node is sampled for as long as the search runs). Such a node's
+    /// jobs cost only transport, as each comes back at once, and take the budget from nodes
+    /// that can grow.
+    pub fn with_barren_after(mut self, n: u32) -> Self {
+        self.barren_after = n.max(1);
+        self
+    }
+
     /// The next node to expand: a uniformly chosen non-empty buffer, a uniformly chosen node in
-    /// it. `None` once the goal is reached.
+    /// it. `None` once the goal is reached or no node is left to sample ([`Search::exhausted`]).
     pub fn next_job(&self, rng: &mut ChaCha8Rng) -> Option<SampleJob> {
         if self.solution.is_some() {
             return None;
@@ -179,6 +198,9 @@ impl<'a> Search<'a> {
         let filled: Vec<usize> = (0..self.buffers.len())
             .filter(|&i| !self.buffers[i].is_empty())
             .collect();
+        if filled.is_empty() {
+            return None;
+        }
         let step = filled[rng.random_range(0..filled.len())];
         let buffer = &self.buffers[step];
         let node = buffer[rng.random_range(0..buffer.len())];
@@ -260,6 +282,8 @@ impl<'a> Search<'a> {
             total,
             parent: Some(job.node),
             via: Some((params, plan)),
+            failed_jobs: 0,
+            answered: false,
         });
         if step < self.skeleton.len() {
             self.buffers[step].push(id);
@@ -271,6 +295,37 @@ impl<'a> Search<'a> {
         } else {
             self.reject(job.step, "goal_missed")
         }
+    }
+
+    /// Notes that a sampler job for `node` came back with candidates.
+    pub fn sampler_answered(&mut self, node: usize) {
+        self.nodes[node].answered = true;
+    }
+
+    /// Notes that a sampler job for `node` came back without a candidate (counted as one
+    /// `sampler_failed` sample). A node that never got a candidate stops being sampled after
+    /// the configured number of such jobs; returns whether this made it barren.
+    pub fn sampler_failed(&mut self, node: usize) -> bool {
+        let step = self.nodes[node].step;
+        self.count_rejection(step, "sampler_failed");
+        let n = &mut self.nodes[node];
+        n.failed_jobs += 1;
+        if n.answered || n.failed_jobs != self.barren_after {
+            return false;
+        }
+        self.buffers[step].retain(|&id| id != node);
+        self.barren += 1;
+        true
+    }
+
+    /// Whether no node is left to sample: every node the tree grew is barren.
+    pub fn exhausted(&self) -> bool {
+        self.solution.is_none() && self.buffers.iter().all(Vec::is_empty)
+    }
+
+    /// Nodes no longer sampled because their sampler never found a candidate.
+    pub fn barren(&self) -> usize {
+        self.barren
     }
 
     /// Counts a rejection of a candidate for step `step` that happened outside
@@ -547,6 +602,72 @@ mod tests {
             Evaluation::Child(1)
         ));
         assert_eq!(search.samples(), 3);
+    }
+
+    #[test]
+    fn a_node_whose_sampler_never_finds_a_candidate_stops_being_sampled() {
+        let planner = planner();
+        let d = [0.06, 0.08, 0.05];
+        let cloud = box_cloud(0.4, -0.15, d);
+        let c = centroid(&cloud);
+        let skeleton = [SkillKind::PullRight, SkillKind::Grasp];
+        let mut search = Search::new(
+            &planner,
+            &skeleton,
+            cloud.clone(),
+            Isometry3::identity(),
+            tolerance(),
+        )
+        .unwrap()
+        .with_barren_after(2);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let job = search.next_job(&mut rng).unwrap();
+        search.sampler_answered(0);
+        let pull = CandidateIn {
+            palm_right: Some(top_palm(c, d[2])),
+            palm_left: None,
+            transform: Some(Isometry3::translation(0.0, 0.1, 0.0)),
+            mask: vec![],
+        };
+        assert!(matches!(
+            search.evaluate(&job, &pull, None),
+            Evaluation::Child(1)
+        ));
+        // The child's grasp sampler comes back empty twice: it leaves its buffer.
+        assert!(!search.sampler_failed(1));
+        assert_eq!(search.buffer_sizes(), "1/1");
+        assert!(search.sampler_failed(1));
+        assert_eq!(search.buffer_sizes(), "1/0");
+        assert_eq!(search.barren(), 1);
+        for _ in 0..20 {
+            assert_eq!(search.next_job(&mut rng).unwrap().node, 0);
+        }
+        // The root once had candidates: failures never make it barren.
+        for _ in 0..5 {
+            assert!(!search.sampler_failed(0));
+        }
+        assert!(!search.exhausted());
+        assert_eq!(search.rejections()[&(1, "sampler_failed")], 2);
+        assert_eq!(search.rejections()[&(0, "sampler_failed")], 5);
+        assert_eq!(search.samples(), 8, "1 pull + 7 failed jobs");
+
+        // A root that never gets a candidate exhausts the search.
+        let mut search = Search::new(
+            &planner,
+            &skeleton,
+            cloud,
+            Isometry3::identity(),
+            tolerance(),
+        )
+        .unwrap()
+        .with_barren_after(3);
+        for _ in 0..2 {
+            assert!(!search.sampler_failed(0));
+            assert!(!search.exhausted());
+        }
+        assert!(search.sampler_failed(0));
+        assert!(search.exhausted());
+        assert!(search.next_job(&mut rng).is_none());
     }
 
     #[test]

@@ -353,6 +353,7 @@ where
             p.max_samples as u64
         };
         let worker_wait = Duration::from_secs_f64(p.worker_wait_s);
+        let barren_after = p.barren_after_failed_jobs;
         let flavour = (request.sampler_flavour != 0).then_some(request.sampler_flavour);
         let flavour_name = flavour
             .and_then(SamplerFlavour::from_code)
@@ -378,7 +379,8 @@ where
             request.goal_transform.to_isometry(),
             tolerance,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())?
+        .with_barren_after(barren_after);
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<S>()
@@ -444,6 +446,18 @@ where
                 let seq = samplers.submit(node, registry, header, payload, flavour);
                 sample_jobs.insert(seq, job);
             }
+            if search.exhausted() && samplers.outstanding() == 0 && registrations.outstanding() == 0
+            {
+                out.reason = FixedText::new(&format!(
+                    "no node left to sample after {} samples: the sampler found no candidate \
+                     for {} node(s) in {barren_after} jobs each (nodes per step {}; {})",
+                    search.samples(),
+                    search.barren(),
+                    search.buffer_sizes(),
+                    top_rejections(search.rejections(), skeleton)
+                ));
+                break Ok(None);
+            }
             let remaining = budget.saturating_sub(started.elapsed());
             wait_began_ns = monotonic_ns();
             let woke = waitset.wait_and_process_once_with_timeout(
@@ -486,9 +500,10 @@ where
                 if h.status != Status::Ok as u32
                     || sample.payload().len() != h.n_candidates as usize
                 {
-                    search.count_rejection(job.step, "sampler_failed");
+                    search.sampler_failed(job.node);
                     continue;
                 }
+                search.sampler_answered(job.node);
                 let candidates: Vec<Candidate> = sample.payload().to_vec();
                 drop(sample);
                 for c in &candidates {

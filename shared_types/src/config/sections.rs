@@ -75,6 +75,9 @@ pub struct PlannerConfig {
     pub worker_wait_s: f64,
     /// A worker silent for this long is presumed dead (s).
     pub worker_timeout_s: f64,
+    /// A node whose sampler jobs all came back without a candidate is no longer sampled after
+    /// this many of them.
+    pub barren_after_failed_jobs: u32,
 }
 
 /// `[ipc]`: transport settings.
@@ -372,6 +375,12 @@ impl Config {
         positive("planner.job_deadline_s", p.job_deadline_s, 3600.0)?;
         positive("planner.worker_wait_s", p.worker_wait_s, 3600.0)?;
         positive("planner.worker_timeout_s", p.worker_timeout_s, 3600.0)?;
+        range(
+            "planner.barren_after_failed_jobs",
+            p.barren_after_failed_jobs,
+            1,
+            1_000_000,
+        )?;
         Ok(())
     }
 

@@ -393,9 +393,13 @@ where
             .map_err(|e| format!("waitset: {e:?}"))?;
         let trace = request.header.trace_id;
         let mut rng = ChaCha8Rng::seed_from_u64(request.seed);
-        let mut sample_jobs: HashMap<u64, SampleJob> = HashMap::new();
+        let mut queue = SampleQueue {
+            jobs: HashMap::new(),
+            trace,
+            n_candidates: p.candidates_per_job as u32,
+            flavour,
+        };
         let mut register_jobs: HashMap<u64, (SampleJob, CandidateIn)> = HashMap::new();
-        let n_candidates = p.candidates_per_job as u32;
         let resent_before = samplers.resent() + registrations.resent();
         let mut sampler_hops = HopStats::default();
         let mut registration_hops = HopStats::default();
@@ -419,33 +423,7 @@ where
                 ));
                 break Ok(None);
             }
-            // Keep every worker of the wanted flavour busy with a queue of jobs, so results are
-            // waiting whenever the planner has checked the last ones.
-            let workers = registry
-                .alive(WorkerKind::Sampler)
-                .filter(|w| flavour.is_none_or(|f| f == w.flavour))
-                .count();
-            while samplers.outstanding() < JOBS_PER_WORKER * workers.max(1) {
-                let Some(job) = search.next_job(&mut rng) else {
-                    break;
-                };
-                let header = SampleRequestHeader {
-                    header: MsgHeader::new(trace, 0),
-                    target_worker: 0,
-                    skill: job.skill as u32,
-                    n_candidates,
-                    n_points: job.cloud.len() as u32,
-                    has_transform_to_go: job.transform_to_go.is_some() as u32,
-                    transform_to_go: job
-                        .transform_to_go
-                        .as_ref()
-                        .map_or(Pose7::IDENTITY, Pose7::from_isometry),
-                    seed: rng.random(),
-                };
-                let payload = job.cloud.iter().map(to_point3f).collect();
-                let seq = samplers.submit(node, registry, header, payload, flavour);
-                sample_jobs.insert(seq, job);
-            }
+            queue.top_up(node, registry, samplers, &search, &mut rng);
             if search.exhausted() && samplers.outstanding() == 0 && registrations.outstanding() == 0
             {
                 out.reason = FixedText::new(&format!(
@@ -490,20 +468,26 @@ where
                 let Some(done) = samplers.complete(h.header.seq) else {
                     continue;
                 };
-                let Some(job) = sample_jobs.remove(&h.header.seq) else {
+                let Some(job) = queue.jobs.remove(&h.header.seq) else {
                     continue;
                 };
                 out.timings.sampler_jobs += 1;
                 out.timings.sampler_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
                 sampler_hops.add(h.header.t_send_ns, wait_began_ns, woke_ns);
                 out.timings.sampler_compute_ns += h.compute_ns;
-                if h.status != Status::Ok as u32
-                    || sample.payload().len() != h.n_candidates as usize
-                {
+                let failed = h.status != Status::Ok as u32
+                    || sample.payload().len() != h.n_candidates as usize;
+                if failed {
                     search.sampler_failed(job.node);
+                } else {
+                    search.sampler_answered(job.node);
+                }
+                // Hand the worker its next job before checking these candidates, so it samples
+                // while the planner checks.
+                queue.top_up(node, registry, samplers, &search, &mut rng);
+                if failed {
                     continue;
                 }
-                search.sampler_answered(job.node);
                 let candidates: Vec<Candidate> = sample.payload().to_vec();
                 drop(sample);
                 for c in &candidates {
@@ -677,6 +661,54 @@ where
         out.lowest_z_m = result.lowest_z_m;
         out.n_contacts = contacts.len() as u32;
         Ok(contacts)
+    }
+}
+
+/// The sampler jobs of one task in flight, by sequence number, and what every new one asks.
+struct SampleQueue {
+    jobs: HashMap<u64, SampleJob>,
+    trace: u64,
+    n_candidates: u32,
+    flavour: Option<u32>,
+}
+
+impl SampleQueue {
+    /// Sends jobs for the search's next nodes until every live sampler worker of the wanted
+    /// flavour has [`JOBS_PER_WORKER`] in hand (one worker's worth while none is known yet),
+    /// so a result is waiting whenever the planner has checked the last one.
+    fn top_up<S: Service>(
+        &mut self,
+        node: &Node<S>,
+        registry: &Registry<S>,
+        samplers: &mut Dispatcher<S, Point3f, SampleRequestHeader>,
+        search: &Search<'_>,
+        rng: &mut ChaCha8Rng,
+    ) {
+        let workers = registry
+            .alive(WorkerKind::Sampler)
+            .filter(|w| self.flavour.is_none_or(|f| f == w.flavour))
+            .count();
+        while samplers.outstanding() < JOBS_PER_WORKER * workers.max(1) {
+            let Some(job) = search.next_job(rng) else {
+                return;
+            };
+            let header = SampleRequestHeader {
+                header: MsgHeader::new(self.trace, 0),
+                target_worker: 0,
+                skill: job.skill as u32,
+                n_candidates: self.n_candidates,
+                n_points: job.cloud.len() as u32,
+                has_transform_to_go: job.transform_to_go.is_some() as u32,
+                transform_to_go: job
+                    .transform_to_go
+                    .as_ref()
+                    .map_or(Pose7::IDENTITY, Pose7::from_isometry),
+                seed: rng.random(),
+            };
+            let payload = job.cloud.iter().map(to_point3f).collect();
+            let seq = samplers.submit(node, registry, header, payload, self.flavour);
+            self.jobs.insert(seq, job);
+        }
     }
 }
 

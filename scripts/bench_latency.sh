@@ -6,8 +6,9 @@
 # 2. Candidate throughput of 1 and 2 sampler workers kept busy through the worker pool.
 # 3. Every hop of real planning tasks (camera -> planner, planner -> sampler -> planner,
 #    planner -> registration -> planner, planner -> simulator -> planner) and the breakdown of
-#    the tasks' wall time into transport vs compute per stage, from `rpo eval` on
-#    $RPO_BENCH_PROBLEMS generated pull -> grasp problems (default 6, budget 10 s each).
+#    the tasks' wall time into transport vs compute per stage, from `rpo eval` (heuristic
+#    sampler, budget 10 s each) on generated PG, GP and PGP problems for $RPO_BENCH_OBJECTS
+#    objects (default 4, so 12 problems).
 #
 #   scripts/bench_latency.sh [OUT_DIR] [extra args for `rpo bench latency`, e.g. --messages 20000]
 set -euo pipefail
@@ -25,8 +26,9 @@ echo "== candidate throughput through the worker pool ==" >&2
 "$rpo" --set "ipc.service_prefix=$prefix" bench samplers --kind heuristic --skill pull_right --workers 1,2 --seconds 5
 echo >&2
 echo "== hops of real planning tasks ==" >&2
-n=${RPO_BENCH_PROBLEMS:-6}
-"$rpo" problems --skeleton pg --objects "$n" --per-object 1 --seed 0 --out "$out/task_problems.json"
+n=${RPO_BENCH_OBJECTS:-4}
+"$rpo" problems --skeleton pg --skeleton gp --skeleton pgp --objects "$n" --per-object 1 \
+  --seed 0 --out "$out/task_problems.json"
 "$rpo" --set "ipc.service_prefix=$prefix" eval --problems "$out/task_problems.json" \
   --sampler heuristic --budget-s 10 --out "$out/task_results.json" >/dev/null
 "$rpo" bench task --results "$out/task_results.json"

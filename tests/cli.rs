@@ -156,6 +156,48 @@ fn bad_input_is_one_clean_line() {
 }
 
 #[test]
+fn problems_for_several_skeletons_share_objects_and_seed() {
+    let dir = std::env::temp_dir().join(unique_prefix("problems"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| dir.join(name).display().to_string();
+    let write = |out: &str, skeletons: &[&str]| {
+        let mut args = vec![
+            "problems",
+            "--objects",
+            "2",
+            "--per-object",
+            "2",
+            "--seed",
+            "3",
+        ];
+        for s in skeletons {
+            args.extend(["--skeleton", s]);
+        }
+        args.extend(["--out", out]);
+        rpo(&args, T)
+    };
+    let read = |out: &str| -> Vec<serde_json::Value> {
+        let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(out).unwrap()).unwrap();
+        doc["problems"].as_array().unwrap().clone()
+    };
+    let (both, pg, gp) = (path("both.json"), path("pg.json"), path("gp.json"));
+    for (out, skeletons) in [(&both, &["pg", "gp"][..]), (&pg, &["pg"]), (&gp, &["gp"])] {
+        let o = write(out, skeletons);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    // One file holds exactly what the separate runs write, in the order given.
+    let mut separate = read(&pg);
+    separate.extend(read(&gp));
+    assert_eq!(read(&both), separate);
+    assert_eq!(separate.len(), 8);
+    assert_eq!(separate[0]["object"], separate[4]["object"], "same objects");
+    // A skeleton given twice would repeat problem ids.
+    let o = write(&path("twice.json"), &["pg", "pull_right,grasp"]);
+    assert_clean_error(&o, "given twice");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn robot_fk_ik_round_trip_and_bad_input() {
     let home = [
         "0.413", "-1.325", "-1.040", "-0.053", "-0.484", "0.841", "-1.546",

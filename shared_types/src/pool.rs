@@ -52,6 +52,45 @@ pub fn worker_node_name(names: &ServiceNames, kind: WorkerKind, worker_id: u64) 
     names.node_name(&format!("{tag}-{worker_id:016x}"))
 }
 
+/// The time a worker sits idle while a job is on its way to it: from when the job was sent, or
+/// when the worker was free again (its last reply sent), whichever is later, until it took the
+/// job. A job already waiting when the worker became free costs only the taking; a job sent to
+/// an idle worker costs its whole hop. Workers report it with each reply, so the planner can
+/// tell the job's way out on its critical path from the part that overlapped the worker's work.
+#[derive(Debug, Clone, Copy)]
+pub struct IdleClock {
+    free_since_ns: u64,
+}
+
+impl Default for IdleClock {
+    fn default() -> Self {
+        IdleClock::new()
+    }
+}
+
+impl IdleClock {
+    /// A worker free from now on.
+    pub fn new() -> Self {
+        IdleClock {
+            free_since_ns: monotonic_ns(),
+        }
+    }
+
+    /// The idle time behind a job sent at `job_sent_ns` and taken now.
+    pub fn took(&self, job_sent_ns: u64) -> u64 {
+        self.took_at(job_sent_ns, monotonic_ns())
+    }
+
+    fn took_at(&self, job_sent_ns: u64, now_ns: u64) -> u64 {
+        now_ns.saturating_sub(job_sent_ns.max(self.free_since_ns))
+    }
+
+    /// The worker sent its reply and is free again.
+    pub fn replied(&mut self) {
+        self.free_since_ns = monotonic_ns();
+    }
+}
+
 /// The worker side: announces the worker and keeps its heartbeat.
 pub struct WorkerAnnouncer<S: Service> {
     hello_tx: Outbox<S, WorkerHello, ()>,
@@ -569,6 +608,19 @@ fn worker_kind(code: u32) -> Option<WorkerKind> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn idle_time_counts_only_the_hop_a_free_worker_waited_for() {
+        let clock = IdleClock {
+            free_since_ns: 1_000,
+        };
+        // Sent to an idle worker at 1 500, taken at 1 530: the 30 ns hop.
+        assert_eq!(clock.took_at(1_500, 1_530), 30);
+        // Sent at 400 while the worker was busy, taken at 1 004: only the taking.
+        assert_eq!(clock.took_at(400, 1_004), 4);
+        // Clocks never give a negative wait.
+        assert_eq!(clock.took_at(2_000, 1_990), 0);
+    }
 
     fn prefix(tag: &str) -> String {
         format!(

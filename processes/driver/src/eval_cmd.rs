@@ -33,9 +33,10 @@ fn input(msg: impl Into<String>) -> anyhow::Error {
 #[derive(Debug, Clone, clap::Args)]
 pub struct ProblemsArgs {
     /// Plan skeleton: pg, gp, pgp, or a comma list of skills (pull_right, pull_left, push_right,
-    /// push_left, grasp).
+    /// push_left, grasp). Repeat it for several skeletons in one file (each gets the same
+    /// objects and seed, as separate runs of this command would).
     #[arg(long, default_value = "pgp")]
-    pub skeleton: String,
+    pub skeleton: Vec<String>,
     /// Distinct cuboid sizes, drawn from the test split (sizes never used in training).
     #[arg(long, default_value_t = 20)]
     pub objects: usize,
@@ -98,19 +99,32 @@ pub struct DemoArgs {
 
 /// Writes generated problems.
 pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
-    let skills = problems::parse_skeleton(&args.skeleton).map_err(input)?;
     if args.objects == 0 || args.per_object == 0 {
         return Err(input("--objects and --per-object must be at least 1"));
     }
-    let settings = GenerateSettings {
-        skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
-        objects: args.objects,
-        per_object: args.per_object,
-        seed: args.seed,
-    };
-    let list = problems::generate(&settings, config).map_err(input)?;
+    let mut generators = Vec::new();
+    let mut list = Vec::new();
+    let mut names = Vec::new();
+    for skeleton in &args.skeleton {
+        let skills = problems::parse_skeleton(skeleton).map_err(input)?;
+        let name = problems::skeleton_name(&skills);
+        if names.contains(&name) {
+            return Err(input(format!(
+                "--skeleton {skeleton:?}: skeleton {name} is given twice (problem ids would clash)"
+            )));
+        }
+        let settings = GenerateSettings {
+            skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
+            objects: args.objects,
+            per_object: args.per_object,
+            seed: args.seed,
+        };
+        list.extend(problems::generate(&settings, config).map_err(input)?);
+        generators.push(settings);
+        names.push(name);
+    }
     let doc = serde_json::json!({
-        "generator": settings,
+        "generator": generators,
         "split_rule": crate::datagen::split::rule_description(),
         "problems": list,
     });
@@ -119,7 +133,7 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     eprintln!(
         "wrote {} {} problems on {} test-split sizes to {}",
         list.len(),
-        problems::skeleton_name(&skills),
+        names.join(" + "),
         args.objects,
         args.out.display()
     );

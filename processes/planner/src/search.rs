@@ -16,7 +16,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::messages::{JointWaypoint, SkillKind};
 
-use crate::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillParams, SkillPlan};
+use crate::skills::{
+    GraspStart, Infeasible, MotionPlanner, ObjectGeometry, SkillParams, SkillPlan,
+};
 
 /// Tolerances of the goal test.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,11 +64,19 @@ pub enum Evaluation {
     Child(usize),
     /// Feasible, and the child reaches the goal: the search is done.
     Goal(usize),
-    /// The subgoal must first come from registering the mask (send it to a registration worker
-    /// and call [`Search::evaluate`] with the result).
-    NeedsRegistration,
+    /// Feasible as far as it can be checked without its subgoal, which must first come from
+    /// registering the mask: send the mask to a registration worker and call
+    /// [`Search::evaluate_registered`] with this and the result.
+    NeedsRegistration(Pending),
     /// Rejected, with the reason's code.
     Rejected(&'static str),
+}
+
+/// A candidate waiting for its registered subgoal: for a grasp, its plan up to the squeeze.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pending {
+    params: SkillParams,
+    begun: Option<Box<GraspStart>>,
 }
 
 struct Node {
@@ -226,42 +236,91 @@ impl<'a> Search<'a> {
     }
 
     /// Checks a candidate for `job` and grows the tree. A candidate without a subgoal (a mask
-    /// to register) returns [`Evaluation::NeedsRegistration`]; call again with `registered`.
-    pub fn evaluate(
+    /// to register) is checked as far as it can be without one (a grasp up to its squeeze);
+    /// if that holds it returns [`Evaluation::NeedsRegistration`] for
+    /// [`Search::evaluate_registered`]. Every call counts one sample.
+    pub fn evaluate(&mut self, job: &SampleJob, candidate: &CandidateIn) -> Evaluation {
+        if self.solution.is_some() {
+            return Evaluation::Rejected("search_done");
+        }
+        self.samples += 1;
+        let mut params = SkillParams {
+            skill: job.skill,
+            palm_right: candidate.palm_right,
+            palm_left: candidate.palm_left,
+            transform: Isometry3::identity(),
+        };
+        match job.transform_to_go.or(candidate.transform) {
+            Some(t) => params.transform = t,
+            None if !candidate.mask.iter().any(|m| *m) => {
+                return self.reject(job.step, "no_subgoal");
+            }
+            None => {
+                let begun = match (job.skill, params.palm_right, params.palm_left) {
+                    (SkillKind::Grasp, Some(right), Some(left)) => {
+                        let parent = &self.nodes[job.node];
+                        match self.planner.begin_grasp(
+                            &right,
+                            &left,
+                            &parent.geometry,
+                            None,
+                            job.step as u32,
+                        ) {
+                            Ok(b) => Some(Box::new(b)),
+                            Err(e) => return self.reject(job.step, infeasible_code(&e)),
+                        }
+                    }
+                    _ => None,
+                };
+                return Evaluation::NeedsRegistration(Pending { params, begun });
+            }
+        }
+        let parent = &self.nodes[job.node];
+        match self
+            .planner
+            .plan(&params, &parent.geometry, None, job.step as u32)
+        {
+            Ok(plan) => self.grow(job, params, plan),
+            Err(e) => self.reject(job.step, infeasible_code(&e)),
+        }
+    }
+
+    /// Finishes the check of a candidate that waited for its subgoal, `registered` (the sample
+    /// was counted by [`Search::evaluate`]).
+    pub fn evaluate_registered(
         &mut self,
         job: &SampleJob,
-        candidate: &CandidateIn,
-        registered: Option<Isometry3<f64>>,
+        pending: Pending,
+        registered: Isometry3<f64>,
     ) -> Evaluation {
         if self.solution.is_some() {
             return Evaluation::Rejected("search_done");
         }
-        let transform = match (job.transform_to_go, candidate.transform, registered) {
-            (Some(t), _, _) => t,
-            (None, Some(t), _) => t,
-            (None, None, Some(t)) => t,
-            (None, None, None) => {
-                if candidate.mask.iter().any(|m| *m) {
-                    return Evaluation::NeedsRegistration;
-                }
-                return self.reject(job.step, "no_subgoal");
-            }
-        };
-        self.samples += 1;
-        let params = SkillParams {
-            skill: job.skill,
-            palm_right: candidate.palm_right,
-            palm_left: candidate.palm_left,
-            transform,
-        };
+        let Pending { mut params, begun } = pending;
+        params.transform = registered;
         let parent = &self.nodes[job.node];
-        let plan = match self
-            .planner
-            .plan(&params, &parent.geometry, None, job.step as u32)
-        {
-            Ok(p) => p,
-            Err(e) => return self.reject(job.step, infeasible_code(&e)),
+        let plan = match begun {
+            Some(b) => self.planner.finish_grasp(*b, registered, &parent.geometry),
+            None => self
+                .planner
+                .plan(&params, &parent.geometry, None, job.step as u32),
         };
+        match plan {
+            Ok(plan) => self.grow(job, params, plan),
+            Err(e) => self.reject(job.step, infeasible_code(&e)),
+        }
+    }
+
+    /// A candidate for `job` whose registration failed (the sample was counted by
+    /// [`Search::evaluate`]).
+    pub fn registration_failed(&mut self, job: &SampleJob) {
+        self.reject(job.step, "registration_failed");
+    }
+
+    /// Adds the child a feasible step makes, or ends the search if it reaches the goal.
+    fn grow(&mut self, job: &SampleJob, params: SkillParams, plan: SkillPlan) -> Evaluation {
+        let transform = params.transform;
+        let parent = &self.nodes[job.node];
         let total = transform * parent.total;
         let cloud: Vec<Point3<f64>> = parent.cloud.iter().map(|p| transform * p).collect();
         let geometry = parent.geometry.transformed(&transform);
@@ -532,7 +591,7 @@ mod tests {
             transform: None,
             mask: vec![],
         };
-        let e = search.evaluate(&job, &candidate, None);
+        let e = search.evaluate(&job, &candidate);
         assert!(matches!(e, Evaluation::Goal(_)), "{e:?}");
         let plan = search.solution().unwrap();
         assert_eq!(plan.len(), 1);
@@ -568,7 +627,7 @@ mod tests {
             transform: Some(Isometry3::translation(0.02, 0.0, 0.0)),
             mask: vec![],
         };
-        let e = search.evaluate(&job, &bad, None);
+        let e = search.evaluate(&job, &bad);
         assert!(matches!(e, Evaluation::Rejected(_)), "{e:?}");
         assert_eq!(search.nodes(), 1);
         // A mask-only candidate needs registration first.
@@ -578,10 +637,10 @@ mod tests {
             transform: None,
             mask: vec![true; 3],
         };
-        assert_eq!(
-            search.evaluate(&job, &masked, None),
-            Evaluation::NeedsRegistration
-        );
+        assert!(matches!(
+            search.evaluate(&job, &masked),
+            Evaluation::NeedsRegistration(_)
+        ));
         // A feasible pull that leaves the object outside the grasp region grows nothing.
         let short = CandidateIn {
             transform: Some(Isometry3::translation(0.03, 0.02, 0.0)),
@@ -589,7 +648,7 @@ mod tests {
             ..masked
         };
         assert_eq!(
-            search.evaluate(&job, &short, None),
+            search.evaluate(&job, &short),
             Evaluation::Rejected("next_precondition")
         );
         // A good pull into the grasp region becomes a child in the grasp buffer.
@@ -597,11 +656,78 @@ mod tests {
             transform: Some(Isometry3::translation(0.0, 0.1, 0.0)),
             ..short
         };
-        assert!(matches!(
-            search.evaluate(&job, &good, None),
+        assert!(matches!(search.evaluate(&job, &good), Evaluation::Child(1)));
+        assert_eq!(search.samples(), 4);
+    }
+
+    #[test]
+    fn a_masked_grasp_is_checked_up_to_its_squeeze_before_it_is_registered() {
+        let planner = planner();
+        let d = [0.08, 0.08, 0.12];
+        let cloud = box_cloud(0.4, 0.0, d);
+        let n = cloud.len();
+        let mut search = Search::new(
+            &planner,
+            &[SkillKind::Grasp, SkillKind::PullRight],
+            cloud,
+            Isometry3::identity(),
+            tolerance(),
+        )
+        .unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let job = search.next_job(&mut rng).unwrap();
+        assert!(job.transform_to_go.is_none());
+        // Palms on the ±y faces, fingers forward (+x).
+        let right = palm_from_axes(
+            [0.0, 0.0, 1.0],
+            [0.0, -1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.4, -0.04, 0.06],
+        );
+        let left = palm_from_axes(
+            [0.0, 0.0, -1.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.4, 0.04, 0.06],
+        );
+        let mut mask = vec![false; n];
+        mask[..10].fill(true);
+        // Palms sunk into the table fail before any registration.
+        let sunk = Isometry3::translation(0.0, 0.0, -0.07);
+        let low = CandidateIn {
+            palm_right: Some(sunk * right),
+            palm_left: Some(sunk * left),
+            transform: None,
+            mask: mask.clone(),
+        };
+        assert_eq!(
+            search.evaluate(&job, &low),
+            Evaluation::Rejected("palm_table")
+        );
+        // Good palms wait for their subgoal; a failed registration grows nothing.
+        let good = CandidateIn {
+            palm_right: Some(right),
+            palm_left: Some(left),
+            transform: None,
+            mask,
+        };
+        let Evaluation::NeedsRegistration(pending) = search.evaluate(&job, &good) else {
+            panic!("the grasp's start is feasible");
+        };
+        search.registration_failed(&job);
+        assert_eq!(search.rejections()[&(0, "registration_failed")], 1);
+        // Registered: tip the box forward onto its side, about the grasp axis.
+        let tip = transform_about(
+            [0.4, 0.0, 0.06],
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2),
+            [0.4, 0.0, 0.04],
+        );
+        assert_eq!(
+            search.evaluate_registered(&job, pending, tip),
             Evaluation::Child(1)
-        ));
-        assert_eq!(search.samples(), 3);
+        );
+        assert_eq!(search.buffer_sizes(), "1/1");
+        assert_eq!(search.samples(), 2, "one per candidate: registrations add none");
     }
 
     #[test]
@@ -629,10 +755,7 @@ mod tests {
             transform: Some(Isometry3::translation(0.0, 0.1, 0.0)),
             mask: vec![],
         };
-        assert!(matches!(
-            search.evaluate(&job, &pull, None),
-            Evaluation::Child(1)
-        ));
+        assert!(matches!(search.evaluate(&job, &pull), Evaluation::Child(1)));
         // The child's grasp sampler comes back empty twice: it leaves its buffer.
         assert!(!search.sampler_failed(1));
         assert_eq!(search.buffer_sizes(), "1/1");

@@ -26,7 +26,9 @@ use shared_types::pool::{Dispatcher, PoolEvent, Registry};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
-use crate::search::{CandidateIn, Evaluation, GoalTolerance, SampleJob, Search, concatenate};
+use crate::search::{
+    CandidateIn, Evaluation, GoalTolerance, Pending, SampleJob, Search, concatenate,
+};
 use crate::skills::MotionPlanner;
 
 /// Failures of the event loop itself (bad tasks are answered, not raised).
@@ -399,7 +401,7 @@ where
             n_candidates: p.candidates_per_job as u32,
             flavour,
         };
-        let mut register_jobs: HashMap<u64, (SampleJob, CandidateIn)> = HashMap::new();
+        let mut register_jobs: HashMap<u64, (SampleJob, Pending)> = HashMap::new();
         let resent_before = samplers.resent() + registrations.resent();
         let mut sampler_hops = HopStats::default();
         let mut registration_hops = HopStats::default();
@@ -473,7 +475,7 @@ where
                 };
                 out.timings.sampler_jobs += 1;
                 out.timings.sampler_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
-                sampler_hops.add(h.header.t_send_ns, wait_began_ns, woke_ns);
+                sampler_hops.add(h.header.t_send_ns, h.job_idle_ns, wait_began_ns, woke_ns);
                 out.timings.sampler_compute_ns += h.compute_ns;
                 let failed = h.status != Status::Ok as u32
                     || sample.payload().len() != h.n_candidates as usize;
@@ -500,11 +502,11 @@ where
                     }
                     let candidate = candidate_in(c, job.skill, job.cloud.len());
                     let clock = Instant::now();
-                    let e = search.evaluate(&job, &candidate, None);
+                    let e = search.evaluate(&job, &candidate);
                     out.timings.feasibility_ns += clock.elapsed().as_nanos() as u64;
                     match e {
                         Evaluation::Goal(_) => break 'search Ok(search.solution()),
-                        Evaluation::NeedsRegistration => {
+                        Evaluation::NeedsRegistration(pending) => {
                             let header = RegisterRequestHeader {
                                 header: MsgHeader::new(trace, 0),
                                 target_worker: 0,
@@ -521,7 +523,7 @@ where
                                 })
                                 .collect();
                             let seq = registrations.submit(node, registry, header, payload, None);
-                            register_jobs.insert(seq, (job.clone(), candidate));
+                            register_jobs.insert(seq, (job.clone(), pending));
                         }
                         Evaluation::Child(_) | Evaluation::Rejected(_) => {}
                     }
@@ -541,19 +543,19 @@ where
                 let Some(done) = registrations.complete(r.header.seq) else {
                     continue;
                 };
-                let Some((job, candidate)) = register_jobs.remove(&r.header.seq) else {
+                let Some((job, pending)) = register_jobs.remove(&r.header.seq) else {
                     continue;
                 };
                 out.timings.registration_jobs += 1;
                 out.timings.registration_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
-                registration_hops.add(r.header.t_send_ns, wait_began_ns, woke_ns);
+                registration_hops.add(r.header.t_send_ns, r.job_idle_ns, wait_began_ns, woke_ns);
                 out.timings.registration_compute_ns += r.compute_ns;
                 if r.status != Status::Ok as u32 || r.transform.validate("register").is_err() {
-                    search.count_rejection(job.step, "registration_failed");
+                    search.registration_failed(&job);
                     continue;
                 }
                 let clock = Instant::now();
-                let e = search.evaluate(&job, &candidate, Some(r.transform.to_isometry()));
+                let e = search.evaluate_registered(&job, pending, r.transform.to_isometry());
                 out.timings.feasibility_ns += clock.elapsed().as_nanos() as u64;
                 if let Evaluation::Goal(_) = e {
                     break 'search Ok(search.solution());
@@ -715,23 +717,26 @@ impl SampleQueue {
 /// Transport time of one pool's jobs. A result's one-way hop is measured when it arrived while
 /// the planner waited for it (sent during the wait: hop = wake-up − send); results that arrived
 /// while the planner was busy checking feasibility waited for the planner, not for the
-/// transport. Jobs travel the same publish + notify path the other way, so a round trip's
-/// transport is taken as twice the mean measured hop ([`HopStats::total_ns`]); the part of it
-/// the planner waited for is, per wait, twice the hop of the result that ended it
+/// transport. Jobs travel the same publish + notify path the other way, so every job's round
+/// trip is taken as twice the mean measured hop ([`HopStats::total_ns`]). The part the planner
+/// waited for is, per wait, the hop of the result that ended it plus the time its worker sat
+/// idle while that job was on its way ([`shared_types::pool::IdleClock`]): a job that was
+/// already queued when the worker got to it cost the wait nothing on the way out
 /// ([`HopStats::waited_ns`]).
 #[derive(Debug, Default)]
 struct HopStats {
     jobs: u64,
     measured_ns: u64,
     measured: u64,
-    /// Hops of the first fresh result of every finished wait, summed.
-    waited_hops_ns: u64,
-    /// The latest wait with a fresh result: (wait began, woke, earliest send in it).
-    wait: Option<(u64, u64, u64)>,
+    /// Waited-for transport of every finished wait, summed.
+    waited_ns: u64,
+    /// The latest wait with a fresh result: (wait began, woke, the first result's send and its
+    /// job's idle time).
+    wait: Option<(u64, u64, u64, u64)>,
 }
 
 impl HopStats {
-    fn add(&mut self, result_sent_ns: u64, wait_began_ns: u64, woke_ns: u64) {
+    fn add(&mut self, result_sent_ns: u64, job_idle_ns: u64, wait_began_ns: u64, woke_ns: u64) {
         self.jobs += 1;
         if !(wait_began_ns..=woke_ns).contains(&result_sent_ns) {
             return;
@@ -739,18 +744,21 @@ impl HopStats {
         self.measured_ns += woke_ns - result_sent_ns;
         self.measured += 1;
         match &mut self.wait {
-            Some((began, _, first)) if *began == wait_began_ns => {
-                *first = (*first).min(result_sent_ns)
+            Some((began, _, first, idle)) if *began == wait_began_ns => {
+                if result_sent_ns < *first {
+                    (*first, *idle) = (result_sent_ns, job_idle_ns);
+                }
             }
             _ => {
-                self.waited_hops_ns += self.pending_ns();
-                self.wait = Some((wait_began_ns, woke_ns, result_sent_ns));
+                self.waited_ns += self.pending_ns();
+                self.wait = Some((wait_began_ns, woke_ns, result_sent_ns, job_idle_ns));
             }
         }
     }
 
     fn pending_ns(&self) -> u64 {
-        self.wait.map_or(0, |(_, woke, first)| woke - first)
+        self.wait
+            .map_or(0, |(_, woke, first, idle)| woke - first + idle)
     }
 
     fn total_ns(&self) -> u64 {
@@ -759,7 +767,7 @@ impl HopStats {
     }
 
     fn waited_ns(&self) -> u64 {
-        2 * (self.waited_hops_ns + self.pending_ns())
+        self.waited_ns + self.pending_ns()
     }
 }
 
@@ -821,18 +829,19 @@ mod tests {
     #[test]
     fn hops_count_fresh_results_and_each_wait_once() {
         let mut h = HopStats::default();
-        // Wait 100..150: two results sent at 120 and 130 -> hops 30 and 20, the wait's 30.
-        h.add(120, 100, 150);
-        h.add(130, 100, 150);
+        // Wait 100..150: results sent at 130 (its worker idled 4 for the job) and 120 (idled
+        // 7) -> hops 20 and 30; the wait's first result is the one sent at 120: 30 + 7.
+        h.add(130, 4, 100, 150);
+        h.add(120, 7, 100, 150);
         // A result that waited for the busy planner (sent before the wait began): no hop.
-        h.add(90, 200, 260);
-        // Wait 300..310: one result sent at 305.
-        h.add(305, 300, 310);
+        h.add(90, 0, 200, 260);
+        // Wait 300..310: one result sent at 305, its job queued at the worker (idle 0).
+        h.add(305, 0, 300, 310);
         assert_eq!(h.jobs, 4);
         assert_eq!(h.measured, 3);
-        // Mean hop (30 + 20 + 5) / 3 = 18 (integer ns), for every job's round trip.
+        // Mean hop (20 + 30 + 5) / 3 = 18 (integer ns), twice for every job's round trip.
         assert_eq!(h.total_ns(), 2 * 18 * 4);
-        // Waited for: the first hop of each wait, (30 + 5), doubled.
-        assert_eq!(h.waited_ns(), 2 * 35);
+        // Waited for: each wait's first hop and its job's idle time.
+        assert_eq!(h.waited_ns(), (30 + 7) + 5);
     }
 }

@@ -12,7 +12,7 @@ use shared_types::ipc::{Inbox, IpcError, Outbox, PortLimits, event_loop};
 use shared_types::messages::{
     FixedText, MaskedPoint, MsgHeader, RegisterRequestHeader, RegisterResult, Status, WorkerKind,
 };
-use shared_types::pool::WorkerAnnouncer;
+use shared_types::pool::{IdleClock, WorkerAnnouncer};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
@@ -80,9 +80,10 @@ where
         results,
         announcer,
     } = ports;
+    let mut idle = IdleClock::new();
     let result = event_loop(&[&jobs.listener], || {
         announcer.beat()?;
-        serve_jobs(*worker_id, jobs, results, options).map(|_| ())
+        serve_jobs(*worker_id, jobs, results, options, &mut idle).map(|_| ())
     });
     announcer.leave();
     result
@@ -94,7 +95,13 @@ pub fn serve_pending<S: Service>(
     ports: &RegistrationPorts<S>,
     options: &TableOptions,
 ) -> Result<usize, ServeError> {
-    serve_jobs(ports.worker_id, &ports.jobs, &ports.results, options)
+    serve_jobs(
+        ports.worker_id,
+        &ports.jobs,
+        &ports.results,
+        options,
+        &mut IdleClock::new(),
+    )
 }
 
 fn serve_jobs<S: Service>(
@@ -102,6 +109,7 @@ fn serve_jobs<S: Service>(
     jobs: &Inbox<S, [MaskedPoint], RegisterRequestHeader>,
     results: &Outbox<S, RegisterResult, ()>,
     options: &TableOptions,
+    idle: &mut IdleClock,
 ) -> Result<usize, ServeError> {
     let mut served = 0;
     while let Some(sample) = jobs.try_receive()? {
@@ -109,12 +117,15 @@ fn serve_jobs<S: Service>(
         if header.target_worker != worker_id {
             continue;
         }
+        let job_idle_ns = idle.took(header.header.t_send_ns);
         let span = tracing::debug_span!("register", trace_id = header.header.trace_id);
         let _enter = span.enter();
         let mut reply = handle_job(worker_id, &header, sample.payload(), options);
         drop(sample);
+        reply.job_idle_ns = job_idle_ns;
         reply.header.stamp();
         results.send(reply)?;
+        idle.replied();
         served += 1;
     }
     Ok(served)
@@ -139,6 +150,7 @@ pub fn handle_job(
         fitness: 0.0,
         rmse_m: 0.0,
         compute_ns: 0,
+        job_idle_ns: 0,
         reason: FixedText::default(),
     };
     let outcome = header

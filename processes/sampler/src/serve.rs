@@ -12,7 +12,7 @@ use shared_types::messages::{
     Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SkillKind, Status,
     WorkerKind,
 };
-use shared_types::pool::WorkerAnnouncer;
+use shared_types::pool::{IdleClock, WorkerAnnouncer};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
@@ -81,9 +81,10 @@ where
         results,
         announcer,
     } = ports;
+    let mut idle = IdleClock::new();
     let result = event_loop(&[&jobs.listener], || {
         announcer.beat()?;
-        serve_jobs(*worker_id, jobs, results, sampler).map(|_| ())
+        serve_jobs(*worker_id, jobs, results, sampler, &mut idle).map(|_| ())
     });
     announcer.leave();
     result
@@ -94,7 +95,13 @@ pub fn serve_pending<S: Service>(
     ports: &SamplerPorts<S>,
     sampler: &Sampler,
 ) -> Result<usize, ServeError> {
-    serve_jobs(ports.worker_id, &ports.jobs, &ports.results, sampler)
+    serve_jobs(
+        ports.worker_id,
+        &ports.jobs,
+        &ports.results,
+        sampler,
+        &mut IdleClock::new(),
+    )
 }
 
 fn serve_jobs<S: Service>(
@@ -102,6 +109,7 @@ fn serve_jobs<S: Service>(
     jobs: &Inbox<S, [Point3f], SampleRequestHeader>,
     results: &Outbox<S, [Candidate], CandidatesHeader>,
     sampler: &Sampler,
+    idle: &mut IdleClock,
 ) -> Result<usize, ServeError> {
     let mut served = 0;
     while let Some(sample) = jobs.try_receive()? {
@@ -109,16 +117,19 @@ fn serve_jobs<S: Service>(
         if header.target_worker != worker_id {
             continue;
         }
+        let job_idle_ns = idle.took(header.header.t_send_ns);
         let span = tracing::debug_span!("sample", trace_id = header.header.trace_id);
         let _enter = span.enter();
-        let (reply, candidates) = handle_job(sampler, worker_id, &header, sample.payload());
+        let (mut reply, candidates) = handle_job(sampler, worker_id, &header, sample.payload());
         drop(sample);
+        reply.job_idle_ns = job_idle_ns;
         results.send_with(
             candidates.len(),
             reply,
             |h| h.header.stamp(),
             |i| candidates[i],
         )?;
+        idle.replied();
         served += 1;
     }
     Ok(served)
@@ -139,6 +150,7 @@ pub fn handle_job(
         status: Status::Ok as u32,
         n_candidates: 0,
         compute_ns: 0,
+        job_idle_ns: 0,
     };
     let outcome = validate(header, points).map(|skill| {
         let transform_to_go: Option<Isometry3<f64>> =

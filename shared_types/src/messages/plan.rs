@@ -139,8 +139,9 @@ pub struct PlanTimings {
     /// the planner waited (send → wake-up).
     pub sampler_transport_ns: u64,
     /// Sampler transport the planner waited for: over the waits that sampler results ended,
-    /// wake-up − the first result's send, doubled for the job's way out (an upper bound of the
-    /// transport on the task's critical path; the rest overlapped the planner's own work).
+    /// wake-up − the first result's send, plus the time its worker sat idle while that job
+    /// was on its way (the transport on the task's critical path; the rest overlapped the
+    /// planner's or the workers' own work).
     pub sampler_waited_transport_ns: u64,
     /// Registration jobs answered.
     pub registration_jobs: u64,

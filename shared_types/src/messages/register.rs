@@ -59,7 +59,7 @@ impl RegisterRequestHeader {
 /// table.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rpo::RegisterResult.v3")]
+#[type_name("rpo::RegisterResult.v4")]
 pub struct RegisterResult {
     /// Same trace id and seq as the job.
     pub header: MsgHeader,
@@ -77,6 +77,8 @@ pub struct RegisterResult {
     pub rmse_m: f64,
     /// Time the worker spent computing (ns).
     pub compute_ns: u64,
+    /// Time the worker sat idle while the job was on its way ([`crate::pool::IdleClock`], ns).
+    pub job_idle_ns: u64,
     /// Why it failed, if it did.
     pub reason: FixedText,
 }

@@ -181,7 +181,7 @@ impl Candidate {
 /// User header of a `Candidates` reply; the payload is a slice of [`Candidate`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("rpo::CandidatesHeader.v3")]
+#[type_name("rpo::CandidatesHeader.v4")]
 pub struct CandidatesHeader {
     /// Same trace id and seq as the job.
     pub header: MsgHeader,
@@ -193,6 +193,8 @@ pub struct CandidatesHeader {
     pub n_candidates: u32,
     /// Time the worker spent computing (ns).
     pub compute_ns: u64,
+    /// Time the worker sat idle while the job was on its way ([`crate::pool::IdleClock`], ns).
+    pub job_idle_ns: u64,
 }
 
 #[cfg(test)]

@@ -5,7 +5,6 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 
 use super::motion::{Infeasible, MotionPlanner, Segment, interpolate};
 use super::object::ObjectGeometry;
-use super::params::SkillParams;
 use super::pull::along_normal;
 use crate::collision::PalmContact;
 use shared_types::messages::SkillKind;
@@ -71,15 +70,16 @@ fn object_path(
         .collect()
 }
 
-pub(super) fn segments(
+/// The approach of a grasp, which does not depend on its subgoal: both palms from their
+/// pre-poses onto the faces and into the squeeze, after the checks of the grasp region, the
+/// antipodal normals and the palms' clearance of the table at the start.
+pub(super) fn approach(
     mp: &MotionPlanner,
-    params: &SkillParams,
+    right: &Isometry3<f64>,
+    left: &Isometry3<f64>,
     object: &ObjectGeometry,
-) -> Result<Vec<Segment>, Infeasible> {
+) -> Result<Segment, Infeasible> {
     let o = &mp.options;
-    let (Some(right), Some(left)) = (params.palm_right, params.palm_left) else {
-        return Err(Infeasible::BadParams("grasp needs both palm poses".into()));
-    };
     let c = object.centroid();
     if !mp.precondition_holds(SkillKind::Grasp, object) {
         return Err(Infeasible::Precondition(format!(
@@ -95,23 +95,14 @@ pub(super) fn segments(
             nr.dot(&nl)
         )));
     }
-    let t = params.transform;
-    for (arm, palm) in [
-        (crate::robot::Arm::Right, &right),
-        (crate::robot::Arm::Left, &left),
-    ] {
-        mp.palm_table_free(arm, palm, "start")?;
-        mp.palm_table_free(arm, &(t * palm), "goal")?;
-    }
-    let half = o.squeeze_m / 2.0;
-    let (rp, lp) = (along_normal(&right, -half), along_normal(&left, -half));
+    mp.palm_table_free(crate::robot::Arm::Right, right, "start")?;
+    mp.palm_table_free(crate::robot::Arm::Left, left, "start")?;
+    let (rp, lp) = squeezed(mp, right, left);
     let (rpre, lpre) = (
-        along_normal(&right, o.pre_pose_m),
-        along_normal(&left, o.pre_pose_m),
+        along_normal(right, o.pre_pose_m),
+        along_normal(left, o.pre_pose_m),
     );
     let (lin, ang) = (o.cart_step_m, o.ang_step_rad);
-
-    // Approach both palms together.
     let mut ar = vec![rpre];
     ar.extend(interpolate(&rpre, &rp, lin, ang));
     let mut al = vec![lpre];
@@ -119,15 +110,42 @@ pub(super) fn segments(
     let n = ar.len().max(al.len());
     ar.resize(n, rp);
     al.resize(n, lp);
-    let approach = both(
+    Ok(both(
         ar,
         al,
         vec![Isometry3::identity(); n],
         false,
         o.contact_speed_mps,
         o.angular_speed_rps,
-    );
+    ))
+}
 
+/// The palm poses of the squeeze: each palm pushed into its face by half the squeeze.
+fn squeezed(
+    mp: &MotionPlanner,
+    right: &Isometry3<f64>,
+    left: &Isometry3<f64>,
+) -> (Isometry3<f64>, Isometry3<f64>) {
+    let half = mp.options.squeeze_m / 2.0;
+    (along_normal(right, -half), along_normal(left, -half))
+}
+
+/// The rest of a grasp by the subgoal `t`: lift, move and turn by `t`, put down, release back
+/// to the pre-poses; after the check of the palms' clearance of the table at the goal.
+pub(super) fn carry(
+    mp: &MotionPlanner,
+    right: &Isometry3<f64>,
+    left: &Isometry3<f64>,
+    object: &ObjectGeometry,
+    t: &Isometry3<f64>,
+) -> Result<Vec<Segment>, Infeasible> {
+    let o = &mp.options;
+    let t = *t;
+    mp.palm_table_free(crate::robot::Arm::Right, &(t * right), "goal")?;
+    mp.palm_table_free(crate::robot::Arm::Left, &(t * left), "goal")?;
+    let c = object.centroid();
+    let (rp, lp) = squeezed(mp, right, left);
+    let (lin, ang) = (o.cart_step_m, o.ang_step_rad);
     let lift = Isometry3::translation(0.0, 0.0, o.lift_m);
     let carry_ang = o.carry_ang_step_rad;
     let up = object_path(&Isometry3::identity(), &lift, &c, lin, carry_ang);
@@ -164,5 +182,5 @@ pub(super) fn segments(
         o.contact_speed_mps,
         o.angular_speed_rps,
     );
-    Ok(vec![approach, hold, release])
+    Ok(vec![hold, release])
 }

@@ -242,7 +242,13 @@ impl MotionPlanner {
             SkillKind::PushRight | SkillKind::PushLeft => {
                 super::push::segments(self, params, object)?
             }
-            SkillKind::Grasp => super::grasp::segments(self, params, object)?,
+            SkillKind::Grasp => {
+                let (Some(right), Some(left)) = (params.palm_right, params.palm_left) else {
+                    return Err(Infeasible::BadParams("grasp needs both palm poses".into()));
+                };
+                let begun = self.begin_grasp(&right, &left, object, start, step)?;
+                return self.finish_grasp(begun, *t, object);
+            }
         };
         self.solve(
             &segments,
@@ -251,6 +257,55 @@ impl MotionPlanner {
             step,
             params.transform,
         )
+    }
+
+    /// The part of a grasp with palms `right`, `left` that does not depend on its subgoal:
+    /// the grasp region, the palms' clearance of the table at the start, and the arms' way onto
+    /// the faces. [`MotionPlanner::finish_grasp`] completes it once the subgoal is known (e.g.
+    /// registered from a mask), with the verdict [`MotionPlanner::plan`] gives the whole grasp.
+    pub fn begin_grasp(
+        &self,
+        right: &Isometry3<f64>,
+        left: &Isometry3<f64>,
+        object: &ObjectGeometry,
+        start: Option<(Joints, Joints)>,
+        step: u32,
+    ) -> Result<GraspStart, Infeasible> {
+        let approach = super::grasp::approach(self, right, left, object)?;
+        let mut plan = self.enter(&approach, object, start.unwrap_or(self.home), step)?;
+        self.follow(&mut plan, std::slice::from_ref(&approach), object)?;
+        Ok(GraspStart {
+            right: *right,
+            left: *left,
+            plan,
+        })
+    }
+
+    /// The rest of a begun grasp by the subgoal `transform`: carry, release, the way home.
+    pub fn finish_grasp(
+        &self,
+        begun: GraspStart,
+        transform: Isometry3<f64>,
+        object: &ObjectGeometry,
+    ) -> Result<SkillPlan, Infeasible> {
+        let t = &transform;
+        if !t
+            .translation
+            .vector
+            .iter()
+            .chain(t.rotation.coords.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(Infeasible::BadParams("transform is not finite".into()));
+        }
+        let GraspStart {
+            right,
+            left,
+            mut plan,
+        } = begun;
+        let rest = super::grasp::carry(self, &right, &left, object, t)?;
+        self.follow(&mut plan, &rest, object)?;
+        self.leave(plan, object, transform)
     }
 
     /// Whether `skill`'s precondition on the object's position holds (the grasp region for a
@@ -543,19 +598,33 @@ impl MotionPlanner {
         step: u32,
         transform: Isometry3<f64>,
     ) -> Result<SkillPlan, Infeasible> {
-        let mut out = vec![waypoint(0.0, &start, step, false)];
-        let mut t = 0.0;
-        let mut q = start;
-        let o = &self.options;
-        let vmax_r = self.model.right.velocity_limits() * o.velocity_fraction;
-        let vmax_l = self.model.left.velocity_limits() * o.velocity_fraction;
         let first = segments
             .first()
             .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
-        let last = segments
-            .last()
-            .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
-        // Enter from above the pre-pose and leave above the post-pose, palms clear of the object.
+        let mut plan = self.enter(first, object, start, step)?;
+        self.follow(&mut plan, segments, object)?;
+        self.leave(plan, object, transform)
+    }
+
+    /// The start of a plan: a free-space transfer from `start` to above the first segment's
+    /// first palm poses, then down to them (palms clear of the object).
+    pub(super) fn enter(
+        &self,
+        first: &Segment,
+        object: &ObjectGeometry,
+        start: (Joints, Joints),
+        step: u32,
+    ) -> Result<PartialPlan, Infeasible> {
+        let o = &self.options;
+        let mut plan = PartialPlan {
+            out: vec![waypoint(0.0, &start, step, false)],
+            t: 0.0,
+            q: start,
+            palm_prev: (None, None),
+            last: None,
+            step,
+        };
+        // Enter from above the pre-pose, palms clear of the object.
         let raise = |p: &Isometry3<f64>| nalgebra::Translation3::new(0.0, 0.0, o.depart_m) * p;
         let entry_path = |path: &Option<Vec<Isometry3<f64>>>| -> Result<Option<Vec<Isometry3<f64>>>, Infeasible> {
             let Some(path) = path else { return Ok(None) };
@@ -564,55 +633,16 @@ impl MotionPlanner {
             v.extend(interpolate(&raise(pre), pre, o.cart_step_m, o.ang_step_rad));
             Ok(Some(v))
         };
-        let exit_path = |path: &Option<Vec<Isometry3<f64>>>| -> Result<Option<Vec<Isometry3<f64>>>, Infeasible> {
-            let Some(path) = path else { return Ok(None) };
-            let post = path.last().ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
-            Ok(Some(interpolate(post, &raise(post), o.cart_step_m, o.ang_step_rad)))
-        };
-        let fit = |a: Option<Vec<Isometry3<f64>>>, b: Option<Vec<Isometry3<f64>>>| {
-            let n = a
-                .as_ref()
-                .map_or(0, Vec::len)
-                .max(b.as_ref().map_or(0, Vec::len));
-            let pad = |v: Option<Vec<Isometry3<f64>>>| {
-                v.map(|mut v| {
-                    let end = *v.last().unwrap_or(&Isometry3::identity());
-                    v.resize(n, end);
-                    v
-                })
-            };
-            (pad(a), pad(b), n)
-        };
         let (er, el, ne) = fit(entry_path(&first.right)?, entry_path(&first.left)?);
-        let entry = Segment {
-            right: er,
-            left: el,
-            object: vec![first.object[0]; ne],
-            contact: false,
-            palms: PalmContact::default(),
-            speed_mps: o.free_speed_mps,
-            angular_speed_rps: o.angular_speed_rps,
-            stretch_to_limits: false,
-        };
-        let (xr, xl, nx) = fit(exit_path(&last.right)?, exit_path(&last.left)?);
-        let exit = Segment {
-            right: xr,
-            left: xl,
-            object: vec![*last.object.last().unwrap_or(&transform); nx],
-            contact: false,
-            palms: PalmContact::default(),
-            speed_mps: o.free_speed_mps,
-            angular_speed_rps: o.angular_speed_rps,
-            stretch_to_limits: false,
-        };
-        let all: Vec<&Segment> = std::iter::once(&entry)
-            .chain(segments.iter())
-            .chain(std::iter::once(&exit))
-            .collect();
-        let first = &entry;
+        let object_at = *first
+            .object
+            .first()
+            .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
+        let entry = self.free_segment(er, el, vec![object_at; ne]);
         // Free-space transfer to the first (raised pre-)pose.
+        let q = plan.q;
         let mut pre = q;
-        for (arm, path) in [(Arm::Right, &first.right), (Arm::Left, &first.left)] {
+        for (arm, path) in [(Arm::Right, &entry.right), (Arm::Left, &entry.left)] {
             if let Some(path) = path {
                 let target = path
                     .first()
@@ -627,19 +657,61 @@ impl MotionPlanner {
                 }
             }
         }
-        let env0 = self.env_with(object, &first.object[0]);
-        self.check_collision(&pre, &env0, first.palms, out.len())?;
-        self.transfer(q, pre, &env0, &mut out, &mut t, step)?;
-        q = pre;
-        let mut palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>) = (
-            first.right.as_ref().map(|p| p[0]),
-            first.left.as_ref().map(|p| p[0]),
+        let env0 = self.env_with(object, &object_at);
+        self.check_collision(&pre, &env0, entry.palms, plan.out.len())?;
+        self.transfer(q, pre, &env0, &mut plan.out, &mut plan.t, step)?;
+        plan.q = pre;
+        plan.palm_prev = (
+            entry.right.as_ref().map(|p| p[0]),
+            entry.left.as_ref().map(|p| p[0]),
         );
-        for seg in all {
+        self.follow(&mut plan, std::slice::from_ref(&entry), object)?;
+        Ok(plan)
+    }
+
+    /// A segment of free motion (no contact) at the free speeds.
+    fn free_segment(
+        &self,
+        right: Option<Vec<Isometry3<f64>>>,
+        left: Option<Vec<Isometry3<f64>>>,
+        object: Vec<Isometry3<f64>>,
+    ) -> Segment {
+        Segment {
+            right,
+            left,
+            object,
+            contact: false,
+            palms: PalmContact::default(),
+            speed_mps: self.options.free_speed_mps,
+            angular_speed_rps: self.options.angular_speed_rps,
+            stretch_to_limits: false,
+        }
+    }
+
+    /// Follows the palm paths of `segments` from where `plan` stands: IK at every waypoint
+    /// (seeded by the previous one), jump, singularity, collision and joint speed checks.
+    pub(super) fn follow(
+        &self,
+        plan: &mut PartialPlan,
+        segments: &[Segment],
+        object: &ObjectGeometry,
+    ) -> Result<(), Infeasible> {
+        let o = &self.options;
+        let vmax_r = self.model.right.velocity_limits() * o.velocity_fraction;
+        let vmax_l = self.model.left.velocity_limits() * o.velocity_fraction;
+        let PartialPlan {
+            out,
+            t,
+            q,
+            palm_prev,
+            last,
+            step,
+        } = plan;
+        for seg in segments {
             let n = seg.object.len();
             for k in 0..n {
                 let index = out.len();
-                let mut next = q;
+                let mut next = *q;
                 let mut dist: f64 = 0.0;
                 let mut ang: f64 = 0.0;
                 for (arm, path) in [(Arm::Right, &seg.right), (Arm::Left, &seg.left)] {
@@ -708,13 +780,48 @@ impl MotionPlanner {
                         }
                     }
                 }
-                t += dt;
-                q = next;
-                out.push(waypoint(t, &q, step, seg.contact));
+                *t += dt;
+                *q = next;
+                out.push(waypoint(*t, q, *step, seg.contact));
             }
+            *last = Some(LastPalms {
+                right: seg.right.as_ref().and_then(|p| p.last().copied()),
+                left: seg.left.as_ref().and_then(|p| p.last().copied()),
+                object: seg.object.last().copied(),
+            });
         }
+        Ok(())
+    }
+
+    /// The end of a plan: up from the last palm poses, then a free-space transfer home, clear
+    /// of the object at its goal `transform`.
+    pub(super) fn leave(
+        &self,
+        mut plan: PartialPlan,
+        object: &ObjectGeometry,
+        transform: Isometry3<f64>,
+    ) -> Result<SkillPlan, Infeasible> {
+        let o = &self.options;
+        let last = plan
+            .last
+            .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
+        // Leave above the post-pose, palms clear of the object.
+        let raise = |p: &Isometry3<f64>| nalgebra::Translation3::new(0.0, 0.0, o.depart_m) * p;
+        let exit_path = |post: Option<Isometry3<f64>>| {
+            post.map(|post| interpolate(&post, &raise(&post), o.cart_step_m, o.ang_step_rad))
+        };
+        let (xr, xl, nx) = fit(exit_path(last.right), exit_path(last.left));
+        let exit = self.free_segment(xr, xl, vec![last.object.unwrap_or(transform); nx]);
+        self.follow(&mut plan, std::slice::from_ref(&exit), object)?;
         // Back home, clear of the object at its goal.
         let env_end = self.env_with(object, &transform);
+        let PartialPlan {
+            mut out,
+            mut t,
+            q,
+            step,
+            ..
+        } = plan;
         self.transfer(q, self.home, &env_end, &mut out, &mut t, step)?;
         Ok(SkillPlan {
             waypoints: out,
@@ -722,6 +829,56 @@ impl MotionPlanner {
             transform,
         })
     }
+}
+
+/// Pads two palm paths to the same length with their last poses.
+fn fit(
+    a: Option<Vec<Isometry3<f64>>>,
+    b: Option<Vec<Isometry3<f64>>>,
+) -> (
+    Option<Vec<Isometry3<f64>>>,
+    Option<Vec<Isometry3<f64>>>,
+    usize,
+) {
+    let n = a
+        .as_ref()
+        .map_or(0, Vec::len)
+        .max(b.as_ref().map_or(0, Vec::len));
+    let pad = |v: Option<Vec<Isometry3<f64>>>| {
+        v.map(|mut v| {
+            let end = *v.last().unwrap_or(&Isometry3::identity());
+            v.resize(n, end);
+            v
+        })
+    };
+    (pad(a), pad(b), n)
+}
+
+/// The palm and object poses at the end of the last followed segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LastPalms {
+    right: Option<Isometry3<f64>>,
+    left: Option<Isometry3<f64>>,
+    object: Option<Isometry3<f64>>,
+}
+
+/// A grasp checked and planned up to its squeeze (see [`MotionPlanner::begin_grasp`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspStart {
+    right: Isometry3<f64>,
+    left: Isometry3<f64>,
+    plan: PartialPlan,
+}
+
+/// A plan under way: its waypoints so far, where the arms and palms stand, and the step tag.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct PartialPlan {
+    out: Vec<JointWaypoint>,
+    t: f64,
+    q: (Joints, Joints),
+    palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>),
+    last: Option<LastPalms>,
+    step: u32,
 }
 
 fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWaypoint {

@@ -239,3 +239,55 @@ fn grasp_feasible_and_outside_its_region() {
         "precondition"
     );
 }
+
+#[test]
+fn a_grasp_begun_before_its_subgoal_is_known_ends_as_the_whole_plan() {
+    let mp = planner();
+    let c = [0.4, 0.0, 0.06];
+    let obj = cuboid([0.08, 0.08, 0.12], c);
+    let right = palm(
+        [0.0, 0.0, 1.0],
+        [0.0, -1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.4, -0.04, 0.06],
+    );
+    let left = palm(
+        [0.0, 0.0, -1.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.4, 0.04, 0.06],
+    );
+    let tip = |angle: f64, z: f64| {
+        about(
+            c,
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle),
+            [0.4, 0.0, z],
+        )
+    };
+    let whole = |r: Isometry3<f64>, l: Isometry3<f64>, t: Isometry3<f64>| {
+        let params = SkillParams {
+            skill: SkillKind::Grasp,
+            palm_right: Some(r),
+            palm_left: Some(l),
+            transform: t,
+        };
+        mp.plan(&params, &obj, None, 3)
+    };
+    // Feasible: the same trajectory either way.
+    let t = tip(std::f64::consts::FRAC_PI_2, 0.04);
+    let begun = mp.begin_grasp(&right, &left, &obj, None, 3).unwrap();
+    let split = mp.finish_grasp(begun.clone(), t, &obj).unwrap();
+    assert_eq!(split.waypoints, whole(right, left, t).unwrap().waypoints);
+    // A subgoal that puts the palms into the table: the same verdict either way.
+    let buried = tip(std::f64::consts::FRAC_PI_2, -0.05);
+    let e = mp.finish_grasp(begun, buried, &obj).unwrap_err();
+    assert_eq!(e, whole(right, left, buried).unwrap_err());
+    assert_eq!(e.code(), "palm_table");
+    // Palms that start in the table fail before any subgoal is known, as the whole plan does.
+    let sunk = Isometry3::translation(0.0, 0.0, -0.07);
+    let e = mp
+        .begin_grasp(&(sunk * right), &(sunk * left), &obj, None, 3)
+        .unwrap_err();
+    assert_eq!(e, whole(sunk * right, sunk * left, t).unwrap_err());
+    assert_eq!(e.code(), "palm_table");
+}

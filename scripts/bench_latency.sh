@@ -29,6 +29,14 @@ echo "== hops of real planning tasks ==" >&2
 n=${RPO_BENCH_OBJECTS:-4}
 "$rpo" problems --skeleton pg --skeleton gp --skeleton pgp --objects "$n" --per-object 1 \
   --seed 0 --out "$out/task_problems.json"
+# CPU time the host took from this machine (steal) inflates every wake-up; report it beside the
+# figures it distorts.
+steal() { awk '/^cpu /{s=0; for(i=2;i<=NF;i++) s+=$i; print $9, s}' /proc/stat 2>/dev/null; }
+before=$(steal)
 "$rpo" --set "ipc.service_prefix=$prefix" eval --problems "$out/task_problems.json" \
   --sampler heuristic --budget-s 10 --out "$out/task_results.json" >/dev/null
+after=$(steal)
 "$rpo" bench task --results "$out/task_results.json"
+if [ -n "$before" ] && [ -n "$after" ]; then
+  echo "$before $after" | awk '{ d = $4 - $2; if (d > 0) printf "\nhost steal during the tasks: %.1f %% of CPU time\n", 100 * ($3 - $1) / d }'
+fi

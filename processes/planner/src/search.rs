@@ -727,7 +727,11 @@ mod tests {
             Evaluation::Child(1)
         );
         assert_eq!(search.buffer_sizes(), "1/1");
-        assert_eq!(search.samples(), 2, "one per candidate: registrations add none");
+        assert_eq!(
+            search.samples(),
+            2,
+            "one per candidate: registrations add none"
+        );
     }
 
     #[test]

@@ -406,6 +406,7 @@ where
         let mut sampler_hops = HopStats::default();
         let mut registration_hops = HopStats::default();
         let mut wait_began_ns;
+        let mut more = false;
         let result = 'search: loop {
             if started.elapsed() >= budget {
                 out.reason = FixedText::new(&format!(
@@ -438,16 +439,21 @@ where
                 ));
                 break Ok(None);
             }
+            // Wait unless the last round left results unread (their wake-ups were consumed).
             let remaining = budget.saturating_sub(started.elapsed());
             wait_began_ns = monotonic_ns();
-            let woke = waitset.wait_and_process_once_with_timeout(
-                |_| CallbackProgression::Continue,
-                remaining.min(TASK_TICK),
-            );
+            let woke = (!more).then(|| {
+                waitset.wait_and_process_once_with_timeout(
+                    |_| CallbackProgression::Continue,
+                    remaining.min(TASK_TICK),
+                )
+            });
             let woke_ns = monotonic_ns();
             if matches!(
                 woke,
-                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt)
+                Some(Ok(
+                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+                ))
             ) || shared_types::ipc::termination_requested()
             {
                 shared_types::ipc::note_termination();
@@ -456,8 +462,10 @@ where
             let _ = candidates_rx.listener.try_wait(|_| {});
             let _ = registered_rx.listener.try_wait(|_| {});
 
-            // Candidates.
-            loop {
+            // Candidates: one sampler result a round, so registrations, pool upkeep and the
+            // budget are seen to between batches however fast the samplers answer.
+            more = false;
+            while !more {
                 let sample = match candidates_rx.try_receive() {
                     Ok(Some(s)) => s,
                     Ok(None) => break,
@@ -477,6 +485,7 @@ where
                 out.timings.sampler_round_trip_ns += done.sent_at.elapsed().as_nanos() as u64;
                 sampler_hops.add(h.header.t_send_ns, h.job_idle_ns, wait_began_ns, woke_ns);
                 out.timings.sampler_compute_ns += h.compute_ns;
+                more = true;
                 let failed = h.status != Status::Ok as u32
                     || sample.payload().len() != h.n_candidates as usize;
                 if failed {
@@ -532,6 +541,9 @@ where
 
             // Registered subgoals.
             loop {
+                if started.elapsed() >= budget {
+                    break;
+                }
                 let r = match registered_rx.try_receive() {
                     Ok(Some(s)) => *s,
                     Ok(None) => break,

@@ -149,7 +149,7 @@ fn assert_success(r: &Value) {
 }
 
 #[test]
-fn a_pull_problem_is_planned_and_executed_and_a_bad_problem_gets_its_reason() {
+fn pull_problems_are_planned_and_executed_and_bad_or_unsampleable_ones_get_their_reason() {
     let s = Scratch::new("plan1");
     let bad = pull_problem("off-table", [0.3, -0.15], [2.0, 0.0], 0.0);
     let problems = write_problems(
@@ -159,6 +159,15 @@ fn a_pull_problem_is_planned_and_executed_and_a_bad_problem_gets_its_reason() {
             pull_problem("pull-a", [0.32, -0.15], [0.38, -0.1], 0.4),
             bad,
             pull_problem("pull-b", [0.4, -0.05], [0.35, -0.15], -0.3),
+            // Standing on its 3 × 7 cm end: no palm fits on the top face, so every sampler job
+            // comes back empty and the task ends long before its budget.
+            {
+                "id": "no-top-face",
+                "object": {"shape": "cuboid", "dims": [0.03, 0.07, 0.135]},
+                "start": {"pos": [0.41, 0.04, 0.0675], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+                "goal": {"pos": [0.45, 0.0, 0.0675], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+                "skeleton": ["pull_right"],
+            },
         ]),
     );
     let (out, results) = eval(
@@ -172,7 +181,7 @@ fn a_pull_problem_is_planned_and_executed_and_a_bad_problem_gets_its_reason() {
         String::from_utf8_lossy(&out.stderr)
     );
     let rs = results["results"].as_array().unwrap();
-    assert_eq!(rs.len(), 3);
+    assert_eq!(rs.len(), 4);
     assert_eq!(rs[1]["id"], "off-table");
     assert_eq!(rs[1]["planned"], false);
     assert!(
@@ -182,8 +191,29 @@ fn a_pull_problem_is_planned_and_executed_and_a_bad_problem_gets_its_reason() {
     );
     assert_success(&rs[0]);
     assert_success(&rs[2]);
-    assert_eq!(results["summary"]["p"]["valid"], 2);
-    assert_eq!(results["summary"]["p"]["planning_success"], 1.0);
+    assert_eq!(rs[3]["planned"], false);
+    assert!(
+        rs[3]["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("no node left to sample"),
+        "{}",
+        rs[3]
+    );
+    assert!(
+        rs[3]["planning_time_s"].as_f64().unwrap() < 10.0,
+        "{}",
+        rs[3]
+    );
+    assert_eq!(results["summary"]["p"]["valid"], 3);
+    assert!(
+        (results["summary"]["p"]["planning_success"]
+            .as_f64()
+            .unwrap()
+            - 2.0 / 3.0)
+            .abs()
+            < 1e-9
+    );
     assert_eq!(results["config"]["complete"], true);
     // Everything the run started is gone again.
     assert!(

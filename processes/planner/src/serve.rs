@@ -430,8 +430,9 @@ where
             if search.exhausted() && samplers.outstanding() == 0 && registrations.outstanding() == 0
             {
                 out.reason = FixedText::new(&format!(
-                    "no node left to sample after {} samples: the sampler found no candidate \
-                     for {} node(s) in {barren_after} jobs each (nodes per step {}; {})",
+                    "no node left to sample after {} samples: {} node(s) dropped after \
+                     {barren_after} sampler jobs each came back without a candidate (nodes per \
+                     step {}; {})",
                     search.samples(),
                     search.barren(),
                     search.buffer_sizes(),

@@ -241,24 +241,32 @@ pub fn print_task_breakdown(path: &Path) -> Result<()> {
     );
     println!("\n| hop | messages | mean transport µs |");
     println!("|---|---:|---:|");
-    let per = |s: f64, n: u64| if n == 0 { 0.0 } else { s * 1e6 / n as f64 };
+    // A hop is measured only on messages that arrived while the planner waited for them; a
+    // hop none of whose messages did has no figure ("–"), not a zero.
+    let per = |s: f64, n: u64| {
+        if n == 0 || s <= 0.0 {
+            "–".to_string()
+        } else {
+            format!("{:.1}", s * 1e6 / n as f64)
+        }
+    };
     println!(
-        "| camera → planner (cloud) | {} | {:.1} |",
+        "| camera → planner (cloud) | {} | {} |",
         tasks.len(),
         per(sum("cloud_hop_s"), tasks.len() as u64)
     );
     println!(
-        "| planner → sampler → planner (job + candidates) | {} | {:.1} |",
+        "| planner → sampler → planner (job + candidates) | {} | {} |",
         sj,
         per(sum("sampler_transport_s"), sj)
     );
     println!(
-        "| planner → registration → planner (mask + subgoal) | {} | {:.1} |",
+        "| planner → registration → planner (mask + subgoal) | {} | {} |",
         rj,
         per(sum("registration_transport_s"), rj)
     );
     println!(
-        "| planner → simulator → planner (plan + outcome) | {} | {:.1} |",
+        "| planner → simulator → planner (plan + outcome) | {} | {} |",
         executed,
         per(sum("execute_transport_s"), executed as u64)
     );

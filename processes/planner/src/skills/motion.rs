@@ -226,15 +226,7 @@ impl MotionPlanner {
         step: u32,
     ) -> Result<SkillPlan, Infeasible> {
         let t = &params.transform;
-        if !t
-            .translation
-            .vector
-            .iter()
-            .chain(t.rotation.coords.iter())
-            .all(|v| v.is_finite())
-        {
-            return Err(Infeasible::BadParams("transform is not finite".into()));
-        }
+        check_finite(t)?;
         let segments = match params.skill {
             SkillKind::PullRight | SkillKind::PullLeft => {
                 super::pull::segments(self, params, object)?
@@ -289,15 +281,7 @@ impl MotionPlanner {
         object: &ObjectGeometry,
     ) -> Result<SkillPlan, Infeasible> {
         let t = &transform;
-        if !t
-            .translation
-            .vector
-            .iter()
-            .chain(t.rotation.coords.iter())
-            .all(|v| v.is_finite())
-        {
-            return Err(Infeasible::BadParams("transform is not finite".into()));
-        }
+        check_finite(t)?;
         let GraspStart {
             right,
             left,
@@ -625,7 +609,7 @@ impl MotionPlanner {
             step,
         };
         // Enter from above the pre-pose, palms clear of the object.
-        let raise = |p: &Isometry3<f64>| nalgebra::Translation3::new(0.0, 0.0, o.depart_m) * p;
+        let raise = |p: &Isometry3<f64>| self.raised(p);
         let entry_path = |path: &Option<Vec<Isometry3<f64>>>| -> Result<Option<Vec<Isometry3<f64>>>, Infeasible> {
             let Some(path) = path else { return Ok(None) };
             let pre = path.first().ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
@@ -667,6 +651,11 @@ impl MotionPlanner {
         );
         self.follow(&mut plan, std::slice::from_ref(&entry), object)?;
         Ok(plan)
+    }
+
+    /// `p` lifted by the entry / exit height above its pre- or post-pose.
+    fn raised(&self, p: &Isometry3<f64>) -> Isometry3<f64> {
+        nalgebra::Translation3::new(0.0, 0.0, self.options.depart_m) * p
     }
 
     /// A segment of free motion (no contact) at the free speeds.
@@ -806,7 +795,7 @@ impl MotionPlanner {
             .last
             .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
         // Leave above the post-pose, palms clear of the object.
-        let raise = |p: &Isometry3<f64>| nalgebra::Translation3::new(0.0, 0.0, o.depart_m) * p;
+        let raise = |p: &Isometry3<f64>| self.raised(p);
         let exit_path = |post: Option<Isometry3<f64>>| {
             post.map(|post| interpolate(&post, &raise(&post), o.cart_step_m, o.ang_step_rad))
         };
@@ -828,6 +817,20 @@ impl MotionPlanner {
             end_q: self.home,
             transform,
         })
+    }
+}
+
+/// A subgoal with a NaN or infinite component is malformed.
+fn check_finite(t: &Isometry3<f64>) -> Result<(), Infeasible> {
+    if t.translation
+        .vector
+        .iter()
+        .chain(t.rotation.coords.iter())
+        .all(|v| v.is_finite())
+    {
+        Ok(())
+    } else {
+        Err(Infeasible::BadParams("transform is not finite".into()))
     }
 }
 

@@ -188,12 +188,9 @@ fn push_feasible_and_infeasible() {
     assert_eq!(e.code(), "palm_table", "{e}");
 }
 
-#[test]
-fn grasp_feasible_and_outside_its_region() {
-    let mp = planner();
-    let c = [0.4, 0.0, 0.06];
-    let obj = cuboid([0.08, 0.08, 0.12], c);
-    // Palms on the ±y faces, fingers pointing forward (+x).
+/// Grasp palms on the ±y faces of an 8 cm box centred at (0.4, 0, 0.06), fingers pointing
+/// forward (+x).
+fn side_palms() -> (Isometry3<f64>, Isometry3<f64>) {
     let right = palm(
         [0.0, 0.0, 1.0],
         [0.0, -1.0, 0.0],
@@ -206,6 +203,15 @@ fn grasp_feasible_and_outside_its_region() {
         [1.0, 0.0, 0.0],
         [0.4, 0.04, 0.06],
     );
+    (right, left)
+}
+
+#[test]
+fn grasp_feasible_and_outside_its_region() {
+    let mp = planner();
+    let c = [0.4, 0.0, 0.06];
+    let obj = cuboid([0.08, 0.08, 0.12], c);
+    let (right, left) = side_palms();
     // Tip the box forward onto its side: 90° about the grasp axis (world y).
     let t = about(
         c,
@@ -245,18 +251,7 @@ fn a_grasp_begun_before_its_subgoal_is_known_ends_as_the_whole_plan() {
     let mp = planner();
     let c = [0.4, 0.0, 0.06];
     let obj = cuboid([0.08, 0.08, 0.12], c);
-    let right = palm(
-        [0.0, 0.0, 1.0],
-        [0.0, -1.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [0.4, -0.04, 0.06],
-    );
-    let left = palm(
-        [0.0, 0.0, -1.0],
-        [0.0, 1.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [0.4, 0.04, 0.06],
-    );
+    let (right, left) = side_palms();
     let tip = |angle: f64, z: f64| {
         about(
             c,

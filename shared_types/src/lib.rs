@@ -5,7 +5,6 @@
 pub mod cli;
 pub mod clock;
 pub mod config;
-pub mod convert;
 pub mod ipc;
 pub mod messages;
 pub mod pool;

@@ -1,13 +1,11 @@
-//! Object shapes: the runtime type (serde, for files and config) and its conversion to parry.
+//! Object shapes: the runtime type (serde, for files and config). Their parry form lives in
+//! `cloud::shape`.
 //!
 //! Conventions: the object frame has its origin at the centroid; a cuboid's `dims` are its full
 //! extents along x, y, z; a cylinder's axis is its z axis (URDF convention; parry's cylinder runs
-//! along y, converted here and nowhere else).
+//! along y, converted in `cloud::shape` and nowhere else).
 
 use nalgebra::{Point3, Vector3};
-use parry3d::glamx::Quat;
-use parry3d::math::{Pose, Vector};
-use parry3d::shape::SharedShape;
 use serde::{Deserialize, Serialize};
 
 use crate::validate::MessageError;
@@ -81,7 +79,7 @@ impl ObjectShape {
                         field: "object.vertices",
                     });
                 }
-                if self.parry_shape().is_none() {
+                if !spans_volume(&self.hull_vertices()) {
                     return Err(MessageError::OutOfRange {
                         field: "object.vertices",
                         detail: "vertices span no volume".into(),
@@ -90,33 +88,6 @@ impl ObjectShape {
             }
         }
         Ok(())
-    }
-
-    /// The parry shape and its pose in the object frame (non-identity only for cylinders).
-    /// `None` for a degenerate convex mesh.
-    pub fn parry_shape(&self) -> Option<(SharedShape, Pose)> {
-        match self {
-            ObjectShape::Cuboid { dims } => Some((
-                SharedShape::cuboid(
-                    dims[0] as f32 / 2.0,
-                    dims[1] as f32 / 2.0,
-                    dims[2] as f32 / 2.0,
-                ),
-                Pose::identity(),
-            )),
-            ObjectShape::Cylinder { radius, height } => Some((
-                SharedShape::cylinder(*height as f32 / 2.0, *radius as f32),
-                // parry's cylinder axis is y; rotate it onto the object's z axis.
-                Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)),
-            )),
-            ObjectShape::ConvexMesh { vertices } => {
-                let pts: Vec<Vector> = vertices
-                    .iter()
-                    .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-                    .collect();
-                SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
-            }
-        }
     }
 
     /// Vertices of the shape (cylinders polygonised with [`CYLINDER_SEGMENTS`]), object frame.
@@ -165,38 +136,37 @@ impl ObjectShape {
                 .fold(0.0, f64::max),
         }
     }
+}
 
-    /// Volume (m³).
-    pub fn volume(&self) -> f64 {
-        match self {
-            ObjectShape::Cuboid { dims } => dims[0] * dims[1] * dims[2],
-            ObjectShape::Cylinder { radius, height } => {
-                std::f64::consts::PI * radius * radius * height
-            }
-            ObjectShape::ConvexMesh { .. } => self
-                .parry_shape()
-                .map(|(s, _)| s.mass_properties(1.0).mass() as f64)
-                .unwrap_or(0.0),
-        }
+/// Whether the points span a volume: some four of them are not coplanar (1 µm tolerance).
+fn spans_volume(points: &[Point3<f64>]) -> bool {
+    let Some(a) = points.first() else {
+        return false;
+    };
+    let farthest = |score: &dyn Fn(&Point3<f64>) -> f64| {
+        points
+            .iter()
+            .map(|p| (score(p), *p))
+            .fold((0.0, *a), |best, x| if x.0 > best.0 { x } else { best })
+    };
+    let (d, b) = farthest(&|p| (p - a).norm());
+    if d < 1e-6 {
+        return false;
     }
+    let u = (b - a) / d;
+    let (d, c) = farthest(&|p| (p - a).cross(&u).norm());
+    if d < 1e-6 {
+        return false;
+    }
+    let Some(n) = (b - a).cross(&(c - a)).try_normalize(1e-12) else {
+        return false;
+    };
+    farthest(&|p| (p - a).dot(&n).abs()).0 >= 1e-6
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn cylinder_axis_is_object_z() {
-        let shape = ObjectShape::Cylinder {
-            radius: 0.03,
-            height: 0.2,
-        };
-        let (s, local) = shape.parry_shape().unwrap();
-        let aabb = s.compute_aabb(&local);
-        let ext = aabb.maxs - aabb.mins;
-        assert!((ext.z - 0.2).abs() < 1e-5, "{ext:?}");
-        assert!((ext.x - 0.06).abs() < 1e-5);
-    }
 
     #[test]
     fn rejects_bad_sizes() {
@@ -229,6 +199,11 @@ mod tests {
             .validate()
             .is_err()
         );
+        // Four points in a plane span no volume; a tetrahedron does.
+        let flat = vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]];
+        assert!(ObjectShape::ConvexMesh { vertices: flat }.validate().is_err());
+        let tetra = vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]];
+        assert!(ObjectShape::ConvexMesh { vertices: tetra }.validate().is_ok());
         assert!(
             ObjectShape::Cuboid {
                 dims: [0.05, 0.1, 0.15]

@@ -41,7 +41,7 @@ impl ObjectCaster {
                 half_height: height / 2.0,
             }),
             ObjectShape::ConvexMesh { .. } => {
-                let (hull, _) = shape.parry_shape()?;
+                let (hull, _) = cloud::shape::parry_shape(shape)?;
                 planes_of(&hull).map(ObjectCaster::Planes)
             }
         }
@@ -213,7 +213,7 @@ mod tests {
             }
         }
         let mesh = ObjectShape::ConvexMesh { vertices };
-        let (reference, _) = cuboid.parry_shape().unwrap();
+        let (reference, _) = cloud::shape::parry_shape(&cuboid).unwrap();
         let casters = [
             ObjectCaster::new(&cuboid).unwrap(),
             ObjectCaster::new(&mesh).unwrap(),

@@ -5,7 +5,7 @@ use parry3d::bounding_volume::{Aabb, BoundingSphere};
 use parry3d::math::Pose;
 use parry3d::shape::SharedShape;
 use shared_types::ObjectShape;
-use shared_types::convert::iso_to_pose;
+use cloud::convert::iso_to_pose;
 use shared_types::messages::{BodyShapeKind, SceneState};
 
 use crate::error::CameraError;
@@ -94,8 +94,7 @@ impl SceneView {
         others: Vec<(u32, SharedShape, Pose)>,
     ) -> SceneView {
         let geometry =
-            object
-                .parry_shape()
+            cloud::shape::parry_shape(&object)
                 .zip(ObjectCaster::new(&object))
                 .map(|((shape, local), caster)| {
                     let world = iso_to_pose(&pose) * local;
@@ -125,7 +124,7 @@ impl SceneView {
     pub fn from_scene_state(s: &SceneState) -> Result<SceneView, CameraError> {
         s.validate()?;
         let object = s.object_shape.to_shape()?;
-        if object.parry_shape().is_none() || ObjectCaster::new(&object).is_none() {
+        if cloud::shape::parry_shape(&object).is_none() || ObjectCaster::new(&object).is_none() {
             return Err(CameraError::DegenerateObject);
         }
         let mut others = Vec::with_capacity(s.bodies().len());

@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Vector3};
 use parry3d::math::Vector;
 use parry3d::shape::{Capsule, SharedShape};
-use shared_types::convert::iso_to_pose;
+use cloud::convert::iso_to_pose;
 
 use crate::robot::{Arm, Joints, LinkShape, RobotModel};
 
@@ -157,7 +157,7 @@ struct Sphere {
 fn sphere_of(shape: &SharedShape) -> Sphere {
     let s = shape.compute_local_bounding_sphere();
     Sphere {
-        center: nalgebra::Point3::from(shared_types::convert::glam_to_vec(s.center)),
+        center: nalgebra::Point3::from(cloud::convert::glam_to_vec(s.center)),
         radius: s.radius as f64,
     }
 }

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use iceoryx2::prelude::ipc;
 use registration::serve::{RegistrationPorts, run};
-use registration::table::TableOptions;
+use cloud::table::TableOptions;
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::messages::WorkerKind;

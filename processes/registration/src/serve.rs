@@ -16,7 +16,7 @@ use shared_types::pool::{IdleClock, WorkerAnnouncer};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
-use crate::table::{TableOptions, register_to_table};
+use cloud::table::{TableOptions, register_to_table};
 
 /// Failures of the event loop itself (bad jobs are answered, not raised).
 #[derive(Debug, Error)]
@@ -194,7 +194,7 @@ mod tests {
     use std::time::Duration;
 
     use super::*;
-    use crate::synthetic::cuboid_surface;
+    use cloud::synthetic::cuboid_surface;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use shared_types::clock::monotonic_ns;

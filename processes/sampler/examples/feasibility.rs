@@ -15,7 +15,7 @@ use nalgebra::Isometry3;
 use planner::collision::Environment;
 use planner::robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, SkillOptions};
-use registration::table::TableOptions;
+use cloud::table::TableOptions;
 use sampler::quality::{Measurement, StartRegion, start_region};
 use sampler::{Sampler, SamplerKind, SamplerOptions};
 use shared_types::ObjectShape;

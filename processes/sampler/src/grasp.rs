@@ -17,7 +17,7 @@ use planner::skills::transform_about;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use registration::normals::pca_normal;
+use cloud::normals::pca_normal;
 
 use crate::candidate::Draw;
 use crate::object_faces::{Face, ObjectFaces};

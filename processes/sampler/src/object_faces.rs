@@ -3,9 +3,9 @@
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
 
-use registration::kdtree::PointTree;
-use registration::normals::estimate_normals;
-use registration::plane::{Plane, segment_planes};
+use cloud::kdtree::PointTree;
+use cloud::normals::estimate_normals;
+use cloud::plane::{Plane, segment_planes};
 
 /// A face normal within this of vertical (|n_z| above it) is a top face.
 pub const TOP_NORMAL_Z: f64 = 0.9;

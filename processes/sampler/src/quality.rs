@@ -13,7 +13,7 @@ use planner::robot::{Arm, IkOptions, IkSolver, Joints};
 use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use registration::table::{TableOptions, register_to_table};
+use cloud::table::{TableOptions, register_to_table};
 use shared_types::messages::{Point3f, SkillKind};
 
 use crate::synthetic::{camera_like_cloud, resting_pose};

@@ -213,8 +213,8 @@ fn motion_planner() -> planner::skills::MotionPlanner {
     )
 }
 
-fn registration() -> registration::table::TableOptions {
-    registration::table::TableOptions::from_config(
+fn registration() -> cloud::table::TableOptions {
+    cloud::table::TableOptions::from_config(
         &shared_types::config::Config::default_config().registration,
     )
 }
@@ -246,7 +246,7 @@ fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
         .iter()
         .filter(|c| {
             let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
-            let fit = registration::table::register_to_table(&points, &mask, &registration());
+            let fit = cloud::table::register_to_table(&points, &mask, &registration());
             let t = fit.unwrap().transform;
             mp.plan(
                 &crate::skill_params(SkillKind::Grasp, c, t),
@@ -296,7 +296,7 @@ fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
                 .unwrap()
             {
                 let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
-                let fit = registration::table::register_to_table(&points, &mask, &registration())
+                let fit = cloud::table::register_to_table(&points, &mask, &registration())
                     .unwrap();
                 let (axis, angle) = fit.transform.rotation.axis_angle().unwrap();
                 assert!(

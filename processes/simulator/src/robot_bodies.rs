@@ -7,7 +7,7 @@ use rapier3d::prelude::{
     RigidBodyHandle,
 };
 use shared_types::Pose7;
-use shared_types::convert::iso_to_pose;
+use cloud::convert::iso_to_pose;
 use shared_types::messages::{BodyDesc, BodyShapeKind};
 
 use crate::robot_model::{Arm, CollisionShape, RobotModel};

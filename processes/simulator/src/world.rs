@@ -8,7 +8,7 @@ use rapier3d::prelude::{
     SharedShape, SpringCoefficients, Vector,
 };
 use shared_types::config::Config;
-use shared_types::convert::{iso_to_pose, pose_to_iso};
+use cloud::convert::{iso_to_pose, pose_to_iso};
 use shared_types::messages::{
     BodyDesc, BodyShapeKind, ContactSample, JointWaypoint, MAX_SCENE_BODIES, SceneState, ShapeDesc,
 };
@@ -464,7 +464,7 @@ pub fn cylinder_collider_segments(radius: f64) -> usize {
 pub fn object_collider_shape(shape: &ObjectShape) -> Option<(SharedShape, rapier3d::math::Pose)> {
     match shape {
         ObjectShape::Cylinder { radius, height } => {
-            let (cylinder, local) = shape.parry_shape()?;
+            let (cylinder, local) = cloud::shape::parry_shape(shape)?;
             let n = cylinder_collider_segments(*radius);
             // Circumscribed: facet centres touch the cylinder; the ends are recessed so that only
             // the round caps carry a cylinder standing upright.
@@ -490,7 +490,7 @@ pub fn object_collider_shape(shape: &ObjectShape) -> Option<(SharedShape, rapier
                 rapier3d::math::Pose::identity(),
             ))
         }
-        _ => shape.parry_shape(),
+        _ => cloud::shape::parry_shape(shape),
     }
 }
 

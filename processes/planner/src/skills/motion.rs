@@ -352,9 +352,9 @@ impl MotionPlanner {
             } => parry3d::shape::SharedShape::capsule_z(half_length as f32, radius as f32),
         };
         let d = parry3d::query::distance(
-            &shared_types::convert::iso_to_pose(&palm_box),
+            &cloud::convert::iso_to_pose(&palm_box),
             shape.as_ref(),
-            &shared_types::convert::iso_to_pose(&env.table.1),
+            &cloud::convert::iso_to_pose(&env.table.1),
             env.table.0.as_ref(),
         )
         .map(|d| d.distance as f64)

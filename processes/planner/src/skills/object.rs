@@ -37,8 +37,8 @@ impl ObjectGeometry {
         shape: &shared_types::ObjectShape,
         pose: Isometry3<f64>,
     ) -> Option<ObjectGeometry> {
-        let (s, local) = shape.parry_shape()?;
-        let local = shared_types::convert::pose_to_iso(&local);
+        let (s, local) = cloud::shape::parry_shape(shape)?;
+        let local = cloud::convert::pose_to_iso(&local);
         let shape = if local == Isometry3::identity() {
             s
         } else {

@@ -91,7 +91,7 @@ fn least_squares(points: &[Point3<f64>], indices: &[usize]) -> (Unit<Vector3<f64
 ///     .map(|i| Point3::new((i % 10) as f64 * 0.01, (i / 10) as f64 * 0.01, 0.2))
 ///     .collect();
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-/// let plane = registration::plane::fit_plane(&points, 0.005, &mut rng).unwrap();
+/// let plane = cloud::plane::fit_plane(&points, 0.005, &mut rng).unwrap();
 /// assert_eq!(plane.inliers.len(), 100);
 /// assert!((plane.normal.z.abs() - 1.0).abs() < 1e-9);
 /// ```

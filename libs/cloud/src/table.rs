@@ -198,8 +198,8 @@ pub struct TableFit {
 /// ```
 /// use nalgebra::Point3;
 /// use rand::SeedableRng;
-/// use registration::synthetic::cuboid_surface;
-/// use registration::table::{TableOptions, register_to_table};
+/// use cloud::synthetic::cuboid_surface;
+/// use cloud::table::{TableOptions, register_to_table};
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
 /// // A 6 cm cube resting on the table; mask its +x face.
 /// let cloud: Vec<Point3<f64>> = cuboid_surface([0.06; 3], 100, &mut rng)

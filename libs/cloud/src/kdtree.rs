@@ -44,7 +44,7 @@ pub struct Neighbour {
 ///
 /// ```
 /// use nalgebra::Point3;
-/// use registration::kdtree::PointTree;
+/// use cloud::kdtree::PointTree;
 /// let cloud = [Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0)];
 /// let tree = PointTree::new(&cloud).unwrap();
 /// assert_eq!(tree.nearest(&Point3::new(0.9, 0.1, 0.0)).unwrap().index, 1);

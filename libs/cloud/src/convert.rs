@@ -44,7 +44,7 @@ pub fn glam_to_vec(v: Vector) -> Vector3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pose::pose_error;
+    use shared_types::pose::pose_error;
 
     #[test]
     fn pose_round_trip_is_f32_exact() {

@@ -1,0 +1,72 @@
+//! Object shapes as parry shapes: the one place where an object's frame convention (a
+//! cylinder's axis is its z axis) meets parry's (a cylinder runs along y).
+
+use parry3d::glamx::Quat;
+use parry3d::math::{Pose, Vector};
+use parry3d::shape::SharedShape;
+use shared_types::ObjectShape;
+
+/// The parry shape of `shape` and its pose in the object frame (non-identity only for
+/// cylinders). `None` for a convex mesh that spans no volume.
+pub fn parry_shape(shape: &ObjectShape) -> Option<(SharedShape, Pose)> {
+    match shape {
+        ObjectShape::Cuboid { dims } => Some((
+            SharedShape::cuboid(
+                dims[0] as f32 / 2.0,
+                dims[1] as f32 / 2.0,
+                dims[2] as f32 / 2.0,
+            ),
+            Pose::identity(),
+        )),
+        ObjectShape::Cylinder { radius, height } => Some((
+            SharedShape::cylinder(*height as f32 / 2.0, *radius as f32),
+            // parry's cylinder axis is y; rotate it onto the object's z axis.
+            Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)),
+        )),
+        ObjectShape::ConvexMesh { vertices } => {
+            let pts: Vec<Vector> = vertices
+                .iter()
+                .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+                .collect();
+            SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cylinder_axis_is_object_z() {
+        let shape = ObjectShape::Cylinder {
+            radius: 0.03,
+            height: 0.2,
+        };
+        let (s, local) = parry_shape(&shape).unwrap();
+        let aabb = s.compute_aabb(&local);
+        let ext = aabb.maxs - aabb.mins;
+        assert!((ext.z - 0.2).abs() < 1e-5, "{ext:?}");
+        assert!((ext.x - 0.06).abs() < 1e-5);
+    }
+
+    #[test]
+    fn every_valid_shape_has_a_parry_form() {
+        let shapes = [
+            ObjectShape::Cuboid {
+                dims: [0.05, 0.1, 0.15],
+            },
+            ObjectShape::Cylinder {
+                radius: 0.03,
+                height: 0.1,
+            },
+            ObjectShape::ConvexMesh {
+                vertices: vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]],
+            },
+        ];
+        for s in &shapes {
+            s.validate().unwrap();
+            assert!(parry_shape(s).is_some(), "{s:?}");
+        }
+    }
+}

@@ -1,0 +1,215 @@
+//! Decoder-only inference: K latent draws for one cloud as one batch, and the helpers that turn a
+//! draw into skill parameters (top-k mask, best-ranked palms as world-frame poses).
+
+use candle_core::{Device, Tensor};
+use rand_chacha::ChaCha8Rng;
+
+use crate::batch::cloud_geometry;
+use crate::cvae::{Cvae, ModelError, standard_normal};
+use crate::graph::KnnGraph;
+use crate::layers::GraphContext;
+use crate::sample::{Pose7, Sample, SampleError};
+
+/// One latent draw's outputs for the query cloud.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Draw {
+    /// Per point, the logit of ending on the table (`mask` subgoal mode).
+    pub mask_logits: Option<Vec<f32>>,
+    /// Per point, contact-ranking logits for the right and the left palm.
+    pub existence_logits: Vec<[f32; 2]>,
+    /// Per point, the proposed right and left palm: position relative to the centroid (m), raw quaternion.
+    pub palms: Vec<[Pose7; 2]>,
+    /// The directly regressed subgoal T, world frame, unit quaternion (`direct_t` mode).
+    pub transform: Option<Pose7>,
+}
+
+/// A palm taken from the best-ranked point's proposal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PalmProposal {
+    /// World-frame pose: centroid added back, unit quaternion.
+    pub pose: Pose7,
+    /// Index of the point whose proposal it is.
+    pub point: usize,
+    /// That point's existence logit.
+    pub logit: f32,
+}
+
+/// The K draws for one cloud.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inference {
+    /// Centroid of the query cloud, world frame.
+    pub centroid: [f32; 3],
+    /// One entry per latent draw.
+    pub draws: Vec<Draw>,
+}
+
+impl Draw {
+    /// The `k` points with the largest mask logits as a mask (`None` without a mask head).
+    pub fn top_k_mask(&self, k: usize) -> Option<Vec<bool>> {
+        let logits = self.mask_logits.as_ref()?;
+        let mut mask = vec![false; logits.len()];
+        for i in top_k_indices(logits, k) {
+            mask[i] = true;
+        }
+        Some(mask)
+    }
+
+    /// Right and left palm from the proposals of the points ranked best for each.
+    pub fn best_palms(&self, centroid: [f32; 3]) -> [Option<PalmProposal>; 2] {
+        [0, 1].map(|side| {
+            let (point, logit) = self
+                .existence_logits
+                .iter()
+                .enumerate()
+                .map(|(i, l)| (i, l[side]))
+                .fold(None, |best: Option<(usize, f32)>, (i, l)| match best {
+                    Some((_, b)) if b >= l => best,
+                    _ if l.is_nan() => best,
+                    _ => Some((i, l)),
+                })?;
+            let p = self.palms.get(point)?[side];
+            Some(PalmProposal { pose: world_pose(&p, centroid)?, point, logit })
+        })
+    }
+}
+
+/// Indices of the `k` largest values, largest first (ties to the lower index; NaN ranks last).
+pub fn top_k_indices(values: &[f32], k: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    let key = |i: usize| if values[i].is_nan() { f32::NEG_INFINITY } else { values[i] };
+    order.sort_by(|&a, &b| key(b).total_cmp(&key(a)).then(a.cmp(&b)));
+    order.truncate(k);
+    order
+}
+
+/// Pose relative to the centroid → world frame, quaternion normalised (`None` for a zero quaternion).
+fn world_pose(relative: &Pose7, centroid: [f32; 3]) -> Option<Pose7> {
+    let norm = relative[3..].iter().map(|v| v * v).sum::<f32>().sqrt();
+    if !norm.is_finite() || norm < 1e-9 {
+        return None;
+    }
+    let mut p = *relative;
+    for a in 0..3 {
+        p[a] += centroid[a];
+    }
+    for v in &mut p[3..] {
+        *v /= norm;
+    }
+    Some(p)
+}
+
+impl Cvae {
+    /// Runs the decoder for `draws` latents from the prior, drawn from `rng`.
+    pub fn infer(&self, points: &[[f32; 3]], draws: usize, rng: &mut ChaCha8Rng) -> Result<Inference, ModelError> {
+        let width = self.latent_width();
+        let z = standard_normal(rng, draws * width);
+        self.infer_with_latents(points, &z)
+    }
+
+    /// Runs the decoder for the given latents (`draws × latent_width` values, row-major).
+    ///
+    /// The graph and the cloud's own features are computed once; the draws run as one batch.
+    pub fn infer_with_latents(&self, points: &[[f32; 3]], latents: &[f32]) -> Result<Inference, ModelError> {
+        let config = self.config();
+        let n = config.num_points;
+        let width = self.latent_width();
+        check_cloud(points, n)?;
+        if latents.is_empty() {
+            return Err(ModelError::EmptyBatch);
+        }
+        if latents.len() % width != 0 {
+            return Err(ModelError::LatentWidth { found: latents.len(), expected: width });
+        }
+        let draws = latents.len() / width;
+        let scale = config.length_scale_m;
+        let (centroid, geometry) = cloud_geometry(points, scale);
+        let dev = Device::Cpu;
+        let relative: Vec<f32> = geometry.chunks(6).flat_map(|c| c[..3].to_vec()).collect();
+        let geometry = Tensor::from_vec(geometry, (n, 6), &dev)?;
+        let base = self.decoder_base(&geometry, 1, n)?;
+        let graph = KnnGraph::of_cloud(points, config.knn_k).repeated(draws, n);
+        let relative = Tensor::from_vec(relative, (n, 3), &dev)?.repeat((draws, 1))?;
+        let graph = GraphContext::new(&graph, config.heads, relative)?;
+        let z = Tensor::from_slice(latents, (draws, width), &dev)?;
+        let per_branch = (0..width / config.latent_dim)
+            .map(|b| z.narrow(1, b * config.latent_dim, config.latent_dim))
+            .collect::<candle_core::Result<Vec<_>>>()?;
+        let decoded = self.decode_with(&base, &per_branch, &graph, draws, n, None)?;
+
+        let mask = decoded.mask_logits.as_ref().map(|m| m.to_vec2::<f32>()).transpose()?;
+        let transform = decoded.transform.as_ref().map(|t| t.to_vec2::<f32>()).transpose()?;
+        let existence = decoded.existence_logits.flatten_all()?.to_vec1::<f32>()?;
+        let palms = decoded.palms.flatten_all()?.to_vec1::<f32>()?;
+        let draws = (0..draws)
+            .map(|k| Draw {
+                mask_logits: mask.as_ref().map(|m| m[k].clone()),
+                existence_logits: (0..n).map(|i| [existence[(k * n + i) * 2], existence[(k * n + i) * 2 + 1]]).collect(),
+                palms: (0..n)
+                    .map(|i| {
+                        [0, 1].map(|side| {
+                            let at = ((k * n + i) * 2 + side) * 7;
+                            let mut p = [0.0; 7];
+                            p.copy_from_slice(&palms[at..at + 7]);
+                            for v in &mut p[..3] {
+                                *v *= scale;
+                            }
+                            p
+                        })
+                    })
+                    .collect(),
+                transform: transform.as_ref().and_then(|t| {
+                    let mut p = [0.0; 7];
+                    p.copy_from_slice(&t[k][..7]);
+                    for v in &mut p[..3] {
+                        *v *= scale;
+                    }
+                    world_pose(&p, [0.0; 3])
+                }),
+            })
+            .collect();
+        Ok(Inference { centroid, draws })
+    }
+}
+
+fn check_cloud(points: &[[f32; 3]], n: usize) -> Result<(), ModelError> {
+    let probe = Sample { points: points.to_vec(), mask: vec![false; points.len()], ..Default::default() };
+    probe.validate(n).map_err(|source: SampleError| ModelError::Sample { index: 0, source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn top_k_takes_the_largest_and_breaks_ties_low() {
+        assert_eq!(top_k_indices(&[0.1, 3.0, -1.0, 3.0, f32::NAN, 2.0], 3), vec![1, 3, 5]);
+        let d = Draw {
+            mask_logits: Some(vec![0.0, 5.0, 1.0, 4.0]),
+            existence_logits: vec![],
+            palms: vec![],
+            transform: None,
+        };
+        assert_eq!(d.top_k_mask(2), Some(vec![false, true, false, true]));
+        assert_eq!(d.top_k_mask(10).map(|m| m.iter().filter(|b| **b).count()), Some(4));
+    }
+
+    #[test]
+    fn best_palms_take_the_best_ranked_points_proposal_in_the_world_frame() {
+        let palm = |x: f32| [x, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0];
+        let d = Draw {
+            mask_logits: None,
+            existence_logits: vec![[0.0, 9.0], [5.0, 1.0], [2.0, f32::NAN]],
+            palms: vec![[palm(0.1), palm(0.2)], [palm(0.3), palm(0.4)], [palm(0.5), palm(0.6)]],
+            transform: None,
+        };
+        let [right, left] = d.best_palms([1.0, 2.0, 3.0]);
+        let right = right.unwrap();
+        assert_eq!(right.point, 1);
+        assert_eq!(right.logit, 5.0);
+        assert!((right.pose[0] - 1.3).abs() < 1e-6 && right.pose[1] == 2.0 && right.pose[2] == 3.0);
+        assert_eq!(&right.pose[3..], &[0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(left.unwrap().point, 0);
+        let empty = Draw { mask_logits: None, existence_logits: vec![], palms: vec![], transform: None };
+        assert_eq!(empty.best_palms([0.0; 3]), [None, None]);
+    }
+}

@@ -1,0 +1,370 @@
+//! The weights file (`NAME.safetensors`) and its description (`NAME.json`): save and checked load.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use candle_core::{Device, Tensor};
+use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::config::{ConfigError, EncoderKind, LatentMode, ModelConfig, SubgoalMode};
+use crate::cvae::{Cvae, ModelError};
+
+/// Version of the `NAME.json` layout.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The description saved beside the weights: architecture, variant and provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelInfo {
+    /// Layout version, [`FORMAT_VERSION`].
+    pub format: u32,
+    /// Skill the model samples for (e.g. `grasp`, `pull`).
+    pub skill: String,
+    /// Architecture and variant.
+    pub config: ModelConfig,
+    /// Seed of the weight initialisation (and of the training run).
+    pub seed: u64,
+    /// Epochs trained.
+    pub epochs: usize,
+    /// Scalar parameters in the weights file.
+    pub parameters: usize,
+    /// Final metrics, by name.
+    #[serde(default)]
+    pub metrics: BTreeMap<String, f64>,
+    /// Anything else the trainer records (dataset, timings, …).
+    #[serde(default)]
+    pub extra: BTreeMap<String, serde_json::Value>,
+}
+
+impl ModelInfo {
+    /// A description of `model` for `skill`, untrained.
+    pub fn new(model: &Cvae, skill: &str, seed: u64) -> Self {
+        Self {
+            format: FORMAT_VERSION,
+            skill: skill.to_owned(),
+            config: model.config().clone(),
+            seed,
+            epochs: 0,
+            parameters: model.params().count(),
+            metrics: BTreeMap::new(),
+            extra: BTreeMap::new(),
+        }
+    }
+}
+
+/// What the caller requires of a model it loads; `None` accepts anything.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Expect {
+    /// The skill name.
+    pub skill: Option<String>,
+    /// Points per cloud.
+    pub num_points: Option<usize>,
+    /// Latent split.
+    pub latent: Option<LatentMode>,
+    /// Subgoal representation.
+    pub subgoal: Option<SubgoalMode>,
+    /// Per-point network.
+    pub encoder: Option<EncoderKind>,
+}
+
+/// Errors of writing a model.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    /// The file could not be written.
+    #[error("{}: cannot write: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The weights could not be serialised.
+    #[error("{}: cannot encode the weights: {source}", path.display())]
+    Encode {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: safetensors::SafeTensorError,
+    },
+    /// The description could not be serialised.
+    #[error("{}: cannot encode the description: {source}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A weight could not be read back from the model.
+    #[error("{}: cannot read weight `{name}`: {source}", path.display())]
+    Tensor {
+        /// The file.
+        path: PathBuf,
+        /// The weight.
+        name: String,
+        /// The cause.
+        #[source]
+        source: candle_core::Error,
+    },
+}
+
+/// Errors of loading a model; each names the file and the problem on one line.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The file is missing or unreadable.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The description is not valid JSON of the expected layout.
+    #[error("{}: not a model description: {source}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The description's layout version is not this crate's.
+    #[error("{}: format {found}, this build reads format {FORMAT_VERSION}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// Version found.
+        found: u32,
+    },
+    /// The described architecture is invalid.
+    #[error("{}: {source}", path.display())]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: ConfigError,
+    },
+    /// The description does not match what the caller expects.
+    #[error("{}: {key} is {found}, expected {expected}", path.display())]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// What differs.
+        key: &'static str,
+        /// Value in the file.
+        found: String,
+        /// Value expected.
+        expected: String,
+    },
+    /// The weights file is truncated or not a safetensors file.
+    #[error("{}: not a readable safetensors file: {source}", path.display())]
+    Safetensors {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: safetensors::SafeTensorError,
+    },
+    /// A weight the architecture needs is absent.
+    #[error("{}: tensor `{name}` is missing", path.display())]
+    MissingTensor {
+        /// The file.
+        path: PathBuf,
+        /// The weight.
+        name: String,
+    },
+    /// The file holds a tensor the architecture does not have.
+    #[error("{}: tensor `{name}` is not part of a {variant} model", path.display())]
+    UnexpectedTensor {
+        /// The file.
+        path: PathBuf,
+        /// The tensor.
+        name: String,
+        /// The variant described.
+        variant: String,
+    },
+    /// A weight has the wrong shape.
+    #[error("{}: tensor `{name}` has shape {found:?}, expected {expected:?}", path.display())]
+    Shape {
+        /// The file.
+        path: PathBuf,
+        /// The weight.
+        name: String,
+        /// Shape in the file.
+        found: Vec<usize>,
+        /// Shape the architecture needs.
+        expected: Vec<usize>,
+    },
+    /// A weight is not f32.
+    #[error("{}: tensor `{name}` is {found}, expected F32", path.display())]
+    Dtype {
+        /// The file.
+        path: PathBuf,
+        /// The weight.
+        name: String,
+        /// Its dtype.
+        found: String,
+    },
+    /// A weight holds NaN or infinity.
+    #[error("{}: tensor `{name}` holds a NaN or infinite value", path.display())]
+    NotFinite {
+        /// The file.
+        path: PathBuf,
+        /// The weight.
+        name: String,
+    },
+    /// The model could not be built from the description.
+    #[error("{}: cannot build the model: {source}", path.display())]
+    Build {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: ModelError,
+    },
+}
+
+/// `stem.safetensors` and `stem.json` (the extension of `stem`, if any, is replaced).
+pub fn paths(stem: &Path) -> (PathBuf, PathBuf) {
+    (stem.with_extension("safetensors"), stem.with_extension("json"))
+}
+
+/// Encodes named f32 tensors as a safetensors buffer.
+pub(crate) fn encode_tensors(
+    tensors: &BTreeMap<String, Tensor>,
+    path: &Path,
+) -> Result<Vec<u8>, SaveError> {
+    let mut bytes: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::with_capacity(tensors.len());
+    for (name, t) in tensors {
+        let values = t
+            .flatten_all()
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(|source| SaveError::Tensor { path: path.to_owned(), name: name.clone(), source })?;
+        bytes.push((name.clone(), t.dims().to_vec(), values.iter().flat_map(|v| v.to_le_bytes()).collect()));
+    }
+    let views = bytes
+        .iter()
+        .map(|(name, shape, data)| Ok((name.as_str(), TensorView::new(Dtype::F32, shape.clone(), data)?)))
+        .collect::<Result<Vec<_>, safetensors::SafeTensorError>>()
+        .map_err(|source| SaveError::Encode { path: path.to_owned(), source })?;
+    safetensors::serialize(views, None).map_err(|source| SaveError::Encode { path: path.to_owned(), source })
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SaveError> {
+    let tmp = path.with_extension("partial");
+    let err = |source| SaveError::Write { path: path.to_owned(), source };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(err)?;
+    }
+    std::fs::write(&tmp, bytes).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
+}
+
+/// Saves the weights to `stem.safetensors` and `info` to `stem.json`.
+pub fn save(model: &Cvae, info: &ModelInfo, stem: &Path) -> Result<(), SaveError> {
+    let (weights, json) = paths(stem);
+    let tensors = model.params().vars().iter().map(|(k, v)| (k.clone(), v.as_tensor().clone())).collect();
+    write_atomic(&weights, &encode_tensors(&tensors, &weights)?)?;
+    let text = serde_json::to_string_pretty(info).map_err(|source| SaveError::Json { path: json.clone(), source })?;
+    write_atomic(&json, text.as_bytes())
+}
+
+/// Decodes a safetensors buffer into f32 tensors by name, refusing other dtypes.
+pub(crate) fn decode_tensors(bytes: &[u8], path: &Path) -> Result<HashMap<String, Tensor>, LoadError> {
+    let st = SafeTensors::deserialize(bytes)
+        .map_err(|source| LoadError::Safetensors { path: path.to_owned(), source })?;
+    let mut out = HashMap::new();
+    for (name, view) in st.tensors() {
+        if view.dtype() != Dtype::F32 {
+            return Err(LoadError::Dtype { path: path.to_owned(), name, found: view.dtype().to_string() });
+        }
+        let values: Vec<f32> =
+            view.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(LoadError::NotFinite { path: path.to_owned(), name });
+        }
+        let t = Tensor::from_vec(values, view.shape(), &Device::Cpu)
+            .map_err(|e| LoadError::Build { path: path.to_owned(), source: e.into() })?;
+        out.insert(name, t);
+    }
+    Ok(out)
+}
+
+/// Copies `tensors` into `model`'s variables, requiring every variable, its shape and nothing more.
+pub(crate) fn assign(model: &Cvae, tensors: &HashMap<String, Tensor>, path: &Path) -> Result<(), LoadError> {
+    for (name, var) in model.params().vars() {
+        let Some(t) = tensors.get(name) else {
+            return Err(LoadError::MissingTensor { path: path.to_owned(), name: name.clone() });
+        };
+        if t.dims() != var.dims() {
+            return Err(LoadError::Shape {
+                path: path.to_owned(),
+                name: name.clone(),
+                found: t.dims().to_vec(),
+                expected: var.dims().to_vec(),
+            });
+        }
+        var.set(t).map_err(|e| LoadError::Build { path: path.to_owned(), source: e.into() })?;
+    }
+    if let Some(name) = tensors.keys().filter(|k| !model.params().vars().contains_key(*k)).min() {
+        return Err(LoadError::UnexpectedTensor {
+            path: path.to_owned(),
+            name: name.clone(),
+            variant: model.config().variant_name(),
+        });
+    }
+    Ok(())
+}
+
+fn check<T: PartialEq + std::fmt::Debug>(
+    path: &Path,
+    key: &'static str,
+    found: &T,
+    expected: &Option<T>,
+) -> Result<(), LoadError> {
+    match expected {
+        Some(e) if e != found => Err(LoadError::Mismatch {
+            path: path.to_owned(),
+            key,
+            found: format!("{found:?}"),
+            expected: format!("{e:?}"),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Reads and checks `stem.json` against `expect`.
+pub fn load_info(stem: &Path, expect: &Expect) -> Result<ModelInfo, LoadError> {
+    let (_, json) = paths(stem);
+    let text = std::fs::read_to_string(&json).map_err(|source| LoadError::Read { path: json.clone(), source })?;
+    let info: ModelInfo =
+        serde_json::from_str(&text).map_err(|source| LoadError::Json { path: json.clone(), source })?;
+    if info.format != FORMAT_VERSION {
+        return Err(LoadError::Format { path: json, found: info.format });
+    }
+    info.config.validate().map_err(|source| LoadError::Config { path: json.clone(), source })?;
+    check(&json, "skill", &info.skill, &expect.skill)?;
+    check(&json, "num_points", &info.config.num_points, &expect.num_points)?;
+    check(&json, "latent", &info.config.latent, &expect.latent)?;
+    check(&json, "subgoal", &info.config.subgoal, &expect.subgoal)?;
+    check(&json, "encoder", &info.config.encoder, &expect.encoder)?;
+    Ok(info)
+}
+
+/// Loads `stem.json` and `stem.safetensors`, checking the description against `expect` and every
+/// weight against the architecture it describes.
+pub fn load(stem: &Path, expect: &Expect) -> Result<(Cvae, ModelInfo), LoadError> {
+    let info = load_info(stem, expect)?;
+    let (weights, _) = paths(stem);
+    let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read { path: weights.clone(), source })?;
+    let tensors = decode_tensors(&bytes, &weights)?;
+    let model = Cvae::new(&info.config, info.seed).map_err(|source| LoadError::Build { path: weights.clone(), source })?;
+    assign(&model, &tensors, &weights)?;
+    Ok((model, info))
+}

@@ -1,0 +1,105 @@
+//! The per-point message-passing stacks: GAT layers or PointNet++ set abstraction, with residuals.
+
+use std::sync::Arc;
+
+use candle_core::{Result, Tensor};
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::EncoderKind;
+use crate::gat_op::{ATTENTION_SLOPE, GatAttention, gat_attention};
+use crate::graph::KnnGraph;
+use crate::params::{Linear, ParamSet};
+
+/// A batch's graph in the forms the layers use.
+#[derive(Debug, Clone)]
+pub struct GraphContext {
+    /// The fused attention op, carrying the neighbour lists.
+    pub(crate) attention: GatAttention,
+    /// The neighbour lists as a tensor (for the set-abstraction gather).
+    pub(crate) index: Tensor,
+    /// Per node: its position relative to the cloud centroid, in model units [nodes, 3].
+    pub(crate) relative: Tensor,
+}
+
+impl GraphContext {
+    /// Builds the context for `graph` with per-node relative positions `relative` [nodes, 3].
+    pub(crate) fn new(graph: &KnnGraph, heads: usize, relative: Tensor) -> Result<Self> {
+        let index = Tensor::from_slice(&graph.neighbours, graph.neighbours.len(), relative.device())?;
+        let attention = GatAttention {
+            neighbours: Arc::from(graph.neighbours.as_slice()),
+            k: graph.k,
+            heads,
+            slope: ATTENTION_SLOPE,
+        };
+        Ok(Self { attention, index, relative })
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Layer {
+    Gat { project: Linear, score_src: Tensor, score_dst: Tensor, bias: Tensor },
+    SetAbstraction { features: Linear, positions: Linear },
+}
+
+/// `layers` residual message-passing layers of width `hidden`.
+#[derive(Debug, Clone)]
+pub struct Stack {
+    layers: Vec<Layer>,
+}
+
+impl Stack {
+    /// Creates the stack's parameters under `name`.
+    pub(crate) fn new(
+        params: &mut ParamSet,
+        name: &str,
+        kind: EncoderKind,
+        hidden: usize,
+        layers: usize,
+        heads: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self> {
+        let bound = 1.0 / (hidden as f32).sqrt();
+        let layers = (0..layers)
+            .map(|l| {
+                let name = format!("{name}.{l}");
+                Ok(match kind {
+                    EncoderKind::Gat => Layer::Gat {
+                        project: params.linear(&format!("{name}.project"), hidden, hidden, false, rng)?,
+                        score_src: params.uniform(format!("{name}.score_src"), &[hidden, heads], bound, rng)?,
+                        score_dst: params.uniform(format!("{name}.score_dst"), &[hidden, heads], bound, rng)?,
+                        bias: params.uniform(format!("{name}.bias"), &[hidden], 0.0, rng)?,
+                    },
+                    EncoderKind::Pointnet2 => Layer::SetAbstraction {
+                        features: params.linear(&format!("{name}.features"), hidden, hidden, true, rng)?,
+                        positions: params.linear(&format!("{name}.positions"), 3, hidden, false, rng)?,
+                    },
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self { layers })
+    }
+
+    /// Runs the stack on node features `h` [nodes, hidden].
+    pub(crate) fn forward(&self, mut h: Tensor, graph: &GraphContext) -> Result<Tensor> {
+        for layer in &self.layers {
+            let update = match layer {
+                Layer::Gat { project, score_src, score_dst, bias } => {
+                    let x = project.forward(&h)?;
+                    let s = x.matmul(score_src)?;
+                    let d = x.matmul(score_dst)?;
+                    gat_attention(&x, &s, &d, &graph.attention)?.broadcast_add(bias)?
+                }
+                Layer::SetAbstraction { features, positions } => {
+                    // max_j (W h_j + P (p_j − p_i)) = max_j (W h_j + P p_j) − P p_i
+                    let (nodes, hidden) = h.dims2()?;
+                    let own = positions.forward(&graph.relative)?;
+                    let u = (features.forward(&h)? + &own)?;
+                    let grouped = u.index_select(&graph.index, 0)?.reshape((nodes, graph.attention.k, hidden))?;
+                    (grouped.max(1)? - own)?
+                }
+            };
+            h = (h + update.relu()?)?;
+        }
+        Ok(h)
+    }
+}

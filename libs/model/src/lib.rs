@@ -1,0 +1,31 @@
+//! Learned samplers of skill parameters from segmented object pointclouds (DESIGN §8).
+//!
+//! A conditional VAE over the cloud's kNN graph maps a cloud and latent draws to a per-point
+//! subgoal mask (or a direct subgoal transform), per-point contact rankings and per-point palm
+//! proposals. The crate holds the model ([`Cvae`]), its loss, decoder-only inference
+//! ([`Cvae::infer`]), the weights files ([`io`]) and a seeded, resumable training loop
+//! ([`train`]). No IPC: a worker process wraps it.
+
+#![warn(missing_docs)]
+
+pub mod batch;
+pub mod config;
+pub mod cvae;
+pub mod gat_op;
+pub mod graph;
+pub mod infer;
+pub mod io;
+pub mod layers;
+pub mod loss;
+pub mod params;
+pub mod sample;
+pub mod synthetic;
+pub mod train;
+
+pub use batch::Batch;
+pub use config::{ConfigError, EncoderKind, LatentMode, ModelConfig, SubgoalMode};
+pub use cvae::{Cvae, Decoded, Forward, ModelError, Noise};
+pub use infer::{Draw, Inference, PalmProposal, top_k_indices};
+pub use io::{LoadError, ModelInfo, SaveError};
+pub use loss::{LossTerms, loss};
+pub use sample::{Pose7, Sample, SampleError, contact_labels, palm_present};

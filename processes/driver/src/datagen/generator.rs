@@ -21,8 +21,8 @@ use simulator::SimWorld;
 use thiserror::Error;
 
 use super::param_sampler::{ParamSampler, SamplerOptions};
-use super::record::{MASK_HEIGHT_M, Record, table_mask};
-use super::split::{Split, sizes_of};
+use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
+use dataset::split::{Split, sizes_of};
 use super::start_state::{SkillRegion, StartState};
 use crate::execution::{ExecutionOutcome, Tolerances, judge};
 

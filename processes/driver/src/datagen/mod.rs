@@ -15,12 +15,8 @@
 //! counts, rejection reasons, timing, split rule). Read it back with [`Dataset::load`], or with
 //! NumPy: `d = np.load("DIR/data.npz"); d["points"].shape == (N, 100, 3)`.
 
-pub mod dataset;
 pub mod generator;
-pub mod npy;
 pub mod param_sampler;
-pub mod record;
-pub mod split;
 pub mod start_state;
 pub mod tally;
 
@@ -38,10 +34,8 @@ use serde_json::json;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 
-pub use dataset::Dataset;
+pub use dataset::{Dataset, Record, Split, npy, record, split};
 pub use generator::{Episode, Executed, GenOptions, Generator, Outcome};
-pub use record::Record;
-pub use split::Split;
 pub use tally::Tally;
 
 use param_sampler::SamplerOptions;
@@ -372,7 +366,7 @@ fn manifest(
         .collect();
     let elapsed = done.elapsed.as_secs_f64();
     Ok(json!({
-        "format": "rpo-datagen/1",
+        "format": dataset::FORMAT,
         "data_file": dataset::DATA_FILE,
         "skill": generator.skill().name(),
         "skill_code": generator.skill() as i32,

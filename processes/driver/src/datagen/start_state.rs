@@ -7,7 +7,7 @@ use shared_types::ObjectShape;
 use shared_types::config::ObjectConfig;
 use shared_types::messages::SkillKind;
 
-use super::split::{Split, sample_size};
+use dataset::split::{Split, sample_size};
 
 /// Where a skill's start states lie: centroid x, y ranges and the yaw range (rad, ±).
 #[derive(Debug, Clone, Copy, PartialEq)]

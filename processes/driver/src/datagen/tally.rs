@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::generator::{Episode, Outcome, StageTimes};
-use super::record::Record;
+use dataset::record::Record;
 
 /// What a run has consumed so far, in start-state order.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]

@@ -22,8 +22,8 @@ use std::path::Path;
 use shared_types::messages::{Point3f, SkillKind};
 use thiserror::Error;
 
-use super::npy::{NpyArray, NpyError, read_npz, write_npz};
-use super::record::{Record, palm_from_7, palm_to_7, pose_from_7, pose_to_7};
+use crate::npy::{NpyArray, NpyError, read_npz, write_npz};
+use crate::record::{Record, palm_from_7, palm_to_7, pose_from_7, pose_to_7};
 
 /// The arrays file inside a dataset directory.
 pub const DATA_FILE: &str = "data.npz";

@@ -290,7 +290,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn robot_command(cmd: RobotCommand, config: &shared_types::config::Config) -> Result<()> {
-    use planner::robot::{Arm, IkOptions, IkSolver, RobotModel, joints_from_slice};
+    use robot::{Arm, IkOptions, IkSolver, RobotModel, joints_from_slice};
     use rand::SeedableRng;
     let urdf = config.robot_urdf().map_err(|e| input(e.to_string()))?;
     let model = RobotModel::from_urdf(&urdf).map_err(|e| input(e.to_string()))?;

@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use anyhow::Result;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use planner::collision::{CollisionChecker, Environment, PalmContact};
-use planner::robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
+use robot::collision::{CollisionChecker, Environment, PalmContact};
+use robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
 use planner::skills::{
     MotionPlanner, ObjectGeometry, SkillOptions, SkillParams, palm_from_axes as palm,
 };
@@ -95,7 +95,7 @@ pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
     let checker = CollisionChecker::new(&model, 0.003);
     let t = &config.table;
     let env = Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m).with_object(
-        planner::collision::box_object(Vector3::new(0.04, 0.03, 0.025)),
+        robot::collision::box_object(Vector3::new(0.04, 0.03, 0.025)),
         Isometry3::translation(0.4, -0.15, 0.025),
     );
     let left = Joints::from_column_slice(&config.robot.home_left);

@@ -6,8 +6,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use iceoryx2::prelude::ipc;
-use planner::collision::Environment;
-use planner::robot::{Joints, RobotModel};
+use robot::collision::Environment;
+use robot::{Joints, RobotModel};
 use planner::serve::{Planner, Tasks};
 use planner::skills::{MotionPlanner, SkillOptions};
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};

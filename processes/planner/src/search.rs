@@ -509,8 +509,8 @@ pub fn concatenate(steps: &[PlannedStep], gap_s: f64) -> Vec<JointWaypoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::collision::Environment;
-    use crate::robot::{Joints, RobotModel};
+    use robot::collision::Environment;
+    use robot::{Joints, RobotModel};
     use crate::skills::{SkillOptions, palm_from_axes, transform_about};
     use rand::SeedableRng;
     use shared_types::config::Config;

@@ -1,7 +1,7 @@
 //! Candidates per second of each sampler kind and skill (16 per job, 100-point cuboid cloud).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use planner::robot::RobotModel;
+use robot::RobotModel;
 use sampler::synthetic::{cuboid_cloud, resting_pose};
 use sampler::{SampleJob, Sampler, SamplerKind, SamplerOptions};
 use shared_types::messages::SkillKind;

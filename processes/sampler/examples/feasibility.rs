@@ -12,8 +12,8 @@
 use camera::serve::render_frame;
 use camera::{CameraRig, SceneView};
 use nalgebra::Isometry3;
-use planner::collision::Environment;
-use planner::robot::{Joints, RobotModel};
+use robot::collision::Environment;
+use robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, SkillOptions};
 use cloud::table::TableOptions;
 use sampler::quality::{Measurement, StartRegion, start_region};

@@ -16,7 +16,7 @@
 //! use sampler::{SampleJob, Sampler, SamplerKind, SamplerOptions};
 //! use shared_types::messages::{Point3f, SkillKind};
 //!
-//! let model = planner::robot::RobotModel::bundled().unwrap();
+//! let model = robot::RobotModel::bundled().unwrap();
 //! let sampler = Sampler::new(SamplerKind::Heuristic, &model, SamplerOptions::default()).unwrap();
 //! let cloud: Vec<Point3f> = Vec::new(); // the object's ~100 points, world frame
 //! let job = SampleJob {

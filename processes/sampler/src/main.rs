@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, ValueEnum};
 use iceoryx2::prelude::ipc;
-use planner::robot::RobotModel;
+use robot::RobotModel;
 use sampler::serve::{SamplerPorts, run};
 use sampler::{Sampler, SamplerKind, SamplerOptions};
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};

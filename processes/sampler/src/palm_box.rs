@@ -1,10 +1,10 @@
 //! The palms' collision boxes, for the table clearance of sampled contact poses.
 
 use nalgebra::{Isometry3, Point3, Vector3};
-use planner::robot::RobotModel;
+use robot::RobotModel;
 use planner::skills::palm_from_axes;
 
-pub use planner::robot::PalmBox;
+pub use robot::PalmBox;
 
 /// How far `palm` must rise so that its box clears the table by `clearance_m` (0 if it does).
 pub fn rise_to_clear(boxed: &PalmBox, palm: &Isometry3<f64>, clearance_m: f64) -> f64 {

@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
 
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
-use planner::collision::Obstacle;
-use planner::robot::{Arm, IkOptions, IkSolver, Joints};
+use robot::collision::Obstacle;
+use robot::{Arm, IkOptions, IkSolver, Joints};
 use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,7 +1,7 @@
 //! The sampler: a job (cloud, skill, count, seed) in, validated candidates out.
 
 use nalgebra::{Isometry3, Point3};
-use planner::robot::RobotModel;
+use robot::RobotModel;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::config::SamplerConfig;

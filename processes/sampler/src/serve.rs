@@ -208,7 +208,7 @@ fn validate(header: &SampleRequestHeader, points: &[Point3f]) -> Result<SkillKin
 mod tests {
     use std::time::Duration;
 
-    use planner::robot::RobotModel;
+    use robot::RobotModel;
     use shared_types::clock::monotonic_ns;
     use shared_types::messages::SamplerFlavour;
     use shared_types::pool::{PoolEvent, Registry};

@@ -1,7 +1,7 @@
 //! Candidates of every skill and kind on synthetic cuboid clouds.
 
 use nalgebra::{Isometry3, Vector3};
-use planner::robot::RobotModel;
+use robot::RobotModel;
 use shared_types::messages::{Candidate, Point3f, SkillKind};
 
 use crate::synthetic::{cuboid_cloud, resting_pose};
@@ -173,8 +173,8 @@ fn bad_clouds_are_errors() {
 
 #[test]
 fn heuristic_candidates_are_often_feasible() {
-    use planner::collision::Environment;
-    use planner::robot::Joints;
+    use robot::collision::Environment;
+    use robot::Joints;
     use planner::skills::{MotionPlanner, SkillOptions};
     let config = shared_types::config::Config::default_config();
     let t = &config.table;
@@ -197,8 +197,8 @@ fn heuristic_candidates_are_often_feasible() {
 }
 
 fn motion_planner() -> planner::skills::MotionPlanner {
-    use planner::collision::Environment;
-    use planner::robot::Joints;
+    use robot::collision::Environment;
+    use robot::Joints;
     use planner::skills::{MotionPlanner, SkillOptions};
     let config = shared_types::config::Config::default_config();
     let t = &config.table;

@@ -15,35 +15,9 @@ pub enum SimError {
         #[source]
         source: ConfigError,
     },
-    /// The robot description is not well-formed URDF.
-    #[error("cannot parse the robot URDF: {source}")]
-    UrdfParse {
-        /// urdf-rs's error.
-        #[source]
-        source: urdf_rs::UrdfError,
-    },
-    /// The URDF parses but does not describe the robot the simulator expects.
-    #[error("bad robot URDF: {reason}")]
-    UrdfStructure {
-        /// What is wrong, naming the joint or link.
-        reason: String,
-    },
-    /// A joint the simulator needs is missing from the URDF.
-    #[error("robot URDF has no joint named {name:?}")]
-    MissingJoint {
-        /// The joint looked for.
-        name: String,
-    },
-    /// A link's collision geometry has a kind the simulator cannot represent.
-    #[error(
-        "robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)"
-    )]
-    UnsupportedGeometry {
-        /// The link.
-        link: String,
-        /// The geometry kind found.
-        kind: &'static str,
-    },
+    /// The robot description does not describe the robot.
+    #[error(transparent)]
+    Robot(#[from] robot::RobotError),
     /// The scene would hold more bodies than a `SceneState` message carries.
     #[error("scene has {count} bodies, a SceneState carries at most {max}")]
     TooManyBodies {

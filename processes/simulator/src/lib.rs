@@ -4,7 +4,7 @@
 //!   bodies driven by joint trajectories, and one object; resets, settles, executes trajectories
 //!   and measures palm–object contact forces.
 //! - [`stable_poses()`]: the resting poses of an object shape and their probabilities.
-//! - [`RobotModel`]: the simulator's own kinematic model of the robot, read from URDF.
+//! The robot comes from the `robot` library's one model of the URDF (its link tree).
 //!
 //! Nothing here touches IPC; `main.rs` wraps it in services.
 #![warn(missing_docs)]
@@ -12,14 +12,12 @@
 mod error;
 pub mod hull;
 pub mod robot_bodies;
-pub mod robot_model;
 pub mod serve;
 pub mod stable_poses;
 pub mod trajectory;
 pub mod world;
 
 pub use error::SimError;
-pub use robot_model::{Arm, ArmJoints, RobotModel};
 pub use stable_poses::{StablePose, stable_poses};
 pub use trajectory::Trajectory;
 pub use world::{ExecutionReport, SettleReport, SimWorld};

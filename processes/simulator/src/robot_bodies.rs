@@ -10,7 +10,7 @@ use shared_types::Pose7;
 use cloud::convert::iso_to_pose;
 use shared_types::messages::{BodyDesc, BodyShapeKind};
 
-use crate::robot_model::{Arm, CollisionShape, RobotModel};
+use robot::{Arm, LinkShape, LinkTree};
 
 /// Surface material of the robot's colliders.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,10 +38,10 @@ pub struct RobotBodySet {
 }
 
 impl RobotBodySet {
-    /// Inserts the robot into `world`, posed by `link_poses` (from [`RobotModel::link_poses`]).
+    /// Inserts the robot into `world`, posed by `link_poses` (from [`LinkTree::link_poses`]).
     pub fn insert(
         world: &mut PhysicsWorld,
-        model: &RobotModel,
+        model: &LinkTree,
         link_poses: &[Isometry3<f64>],
         material: RobotMaterial,
     ) -> RobotBodySet {
@@ -66,11 +66,11 @@ impl RobotBodySet {
             };
             for c in &link.collisions {
                 let builder = match c.shape {
-                    CollisionShape::Capsule {
+                    LinkShape::Capsule {
                         radius,
-                        half_height,
-                    } => ColliderBuilder::capsule_z(half_height as f32, radius as f32),
-                    CollisionShape::Cuboid { half_extents: h } => {
+                        half_length,
+                    } => ColliderBuilder::capsule_z(half_length as f32, radius as f32),
+                    LinkShape::Cuboid { half_extents: h } => {
                         ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
                     }
                 };
@@ -135,7 +135,7 @@ impl RobotBodySet {
     /// in the model's link order.
     pub fn body_descs(
         &self,
-        model: &RobotModel,
+        model: &LinkTree,
         link_poses: &[Isometry3<f64>],
         first_id: u32,
     ) -> Vec<BodyDesc> {
@@ -143,14 +143,14 @@ impl RobotBodySet {
         for b in &self.bodies {
             for c in &model.links()[b.link].collisions {
                 let (kind, params) = match c.shape {
-                    CollisionShape::Capsule {
+                    LinkShape::Capsule {
                         radius,
-                        half_height,
+                        half_length,
                     } => (
                         BodyShapeKind::Capsule,
-                        Vector3::new(radius, half_height, 0.0),
+                        Vector3::new(radius, half_length, 0.0),
                     ),
-                    CollisionShape::Cuboid { half_extents } => {
+                    LinkShape::Cuboid { half_extents } => {
                         (BodyShapeKind::Cuboid, half_extents)
                     }
                 };

@@ -3,7 +3,7 @@
 use shared_types::messages::JointWaypoint;
 
 use crate::SimError;
-use crate::robot_model::ArmJoints;
+use robot::ArmJoints;
 
 /// Longest trajectory accepted (s), as in `ExecuteHeader::validate`.
 pub const MAX_TRAJECTORY_S: f64 = 600.0;

@@ -18,7 +18,7 @@ use shared_types::{ObjectShape, Pose7};
 
 use crate::SimError;
 use crate::robot_bodies::{RobotBodySet, RobotMaterial};
-use crate::robot_model::{Arm, ArmJoints, RobotModel};
+use robot::{Arm, ArmJoints, LinkTree, RobotModel};
 use crate::trajectory::Trajectory;
 
 /// Natural frequency of contacts with fixed bodies (the table), Hz; see [`SimWorld::new`].
@@ -76,7 +76,7 @@ struct ObjectMaterial {
 /// The simulated scene: table, robot, object.
 pub struct SimWorld {
     physics: PhysicsWorld,
-    model: RobotModel,
+    model: LinkTree,
     robot: RobotBodySet,
     home: (ArmJoints, ArmJoints),
     q: (ArmJoints, ArmJoints),
@@ -139,7 +139,7 @@ impl SimWorld {
         let urdf = config
             .robot_urdf()
             .map_err(|source| SimError::UrdfRead { source })?;
-        let model = RobotModel::from_urdf_str(&urdf)?;
+        let model = RobotModel::from_urdf(&urdf)?.tree().clone();
         let home = (config.robot.home_right, config.robot.home_left);
         check_joints("robot home configuration", &home.0, &home.1)?;
 
@@ -355,8 +355,8 @@ impl SimWorld {
         self.q
     }
 
-    /// The robot's kinematic model.
-    pub fn robot_model(&self) -> &RobotModel {
+    /// The robot's link tree (what its physics bodies follow).
+    pub fn link_tree(&self) -> &LinkTree {
         &self.model
     }
 

@@ -9,8 +9,8 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::Isometry3;
-use planner::collision::Environment;
-use planner::robot::{Joints, RobotModel};
+use robot::collision::Environment;
+use robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

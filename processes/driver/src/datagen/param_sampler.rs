@@ -20,14 +20,14 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use planner::robot::RobotModel;
+use robot::RobotModel;
 use planner::skills::SkillParams;
 use rand::Rng;
 use shared_types::messages::SkillKind;
 
 use super::start_state::SkillRegion;
 
-pub use planner::robot::PalmBox;
+pub use robot::PalmBox;
 
 /// Tunables of parameter sampling.
 #[derive(Debug, Clone, Copy, PartialEq)]

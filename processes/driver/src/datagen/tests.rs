@@ -50,7 +50,7 @@ fn box_distance(dims: &[f64; 3], pose: &Isometry3<f64>, p: &Point3<f64>) -> f64 
 #[test]
 fn sampled_palms_sit_on_the_faces_with_the_normal_out_and_clear_the_table() {
     let config = Config::default_config();
-    let model = planner::robot::RobotModel::bundled().unwrap();
+    let model = robot::RobotModel::bundled().unwrap();
     let sampler = ParamSampler::new(&model, SamplerOptions::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for skill in SkillKind::ALL {

@@ -2,8 +2,8 @@
 //! simulator library: the object must reach the subgoal.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use planner::collision::Environment;
-use planner::robot::{Joints, RobotModel};
+use robot::collision::Environment;
+use robot::{Joints, RobotModel};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
 use shared_types::ObjectShape;
 use shared_types::config::Config;

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use super::motion::{Infeasible, MotionPlanner, Segment, interpolate};
 use super::object::ObjectGeometry;
 use super::pull::along_normal;
-use crate::collision::PalmContact;
+use robot::collision::PalmContact;
 use shared_types::messages::SkillKind;
 
 fn both(
@@ -95,8 +95,8 @@ pub(super) fn approach(
             nr.dot(&nl)
         )));
     }
-    mp.palm_table_free(crate::robot::Arm::Right, right, "start")?;
-    mp.palm_table_free(crate::robot::Arm::Left, left, "start")?;
+    mp.palm_table_free(robot::Arm::Right, right, "start")?;
+    mp.palm_table_free(robot::Arm::Left, left, "start")?;
     let (rp, lp) = squeezed(mp, right, left);
     let (rpre, lpre) = (
         along_normal(right, o.pre_pose_m),
@@ -141,8 +141,8 @@ pub(super) fn carry(
 ) -> Result<Vec<Segment>, Infeasible> {
     let o = &mp.options;
     let t = *t;
-    mp.palm_table_free(crate::robot::Arm::Right, &(t * right), "goal")?;
-    mp.palm_table_free(crate::robot::Arm::Left, &(t * left), "goal")?;
+    mp.palm_table_free(robot::Arm::Right, &(t * right), "goal")?;
+    mp.palm_table_free(robot::Arm::Left, &(t * left), "goal")?;
     let c = object.centroid();
     let (rp, lp) = squeezed(mp, right, left);
     let (lin, ang) = (o.cart_step_m, o.ang_step_rad);

@@ -10,8 +10,8 @@ use thiserror::Error;
 
 use super::object::ObjectGeometry;
 use super::params::{SkillOptions, SkillParams};
-use crate::collision::{Collision, CollisionChecker, Environment, PalmContact};
-use crate::robot::{Arm, DOF, IkError, IkOptions, IkSolver, Joints, RobotModel};
+use robot::collision::{Collision, CollisionChecker, Environment, PalmContact};
+use robot::{Arm, DOF, IkError, IkOptions, IkSolver, Joints, RobotModel};
 
 /// Why a skill instance is infeasible: the first failed check.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -343,10 +343,10 @@ impl MotionPlanner {
         let palm_box = palm * tip_in_link.inverse() * g.local;
         let env = &self.table;
         let shape = match g.shape {
-            crate::robot::LinkShape::Cuboid { half_extents } => {
-                crate::collision::box_object(half_extents)
+            robot::LinkShape::Cuboid { half_extents } => {
+                robot::collision::box_object(half_extents)
             }
-            crate::robot::LinkShape::Capsule {
+            robot::LinkShape::Capsule {
                 radius,
                 half_length,
             } => parry3d::shape::SharedShape::capsule_z(half_length as f32, radius as f32),

@@ -6,8 +6,8 @@ use shared_types::messages::SkillKind;
 use super::palm_from_axes as palm;
 use super::transform_about as about;
 use super::*;
-use crate::collision::Environment;
-use crate::robot::{Arm, Joints, RobotModel};
+use robot::collision::Environment;
+use robot::{Arm, Joints, RobotModel};
 
 fn planner() -> MotionPlanner {
     let home = (

@@ -161,11 +161,11 @@ fn holding_at_home_leaves_the_object_alone() {
 fn palm_pressing_on_the_object_reports_a_force() {
     let mut w = world();
     let (qr, ql) = w.arm_joints();
-    let model = w.robot_model().clone();
+    let model = w.link_tree().clone();
     let poses = model.link_poses(&qr, &ql);
     let palm = model.palm_link(Arm::Right);
     let collision = &model.links()[palm].collisions[0];
-    let crate::robot_model::CollisionShape::Cuboid { half_extents: h } = collision.shape else {
+    let robot::LinkShape::Cuboid { half_extents: h } = collision.shape else {
         panic!("palm is a box")
     };
     // Lowest corner of the right palm box at home.
@@ -248,7 +248,7 @@ fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
     // The scene reports the arm where it ended.
     let mut s = SceneState::default();
     w.fill_scene_state(&mut s);
-    let model = w.robot_model();
+    let model = w.link_tree();
     let palm = model.palm_link(Arm::Right);
     let expected = model.link_poses(&qr_end, &ql)[palm] * model.links()[palm].collisions[0].origin;
     let found = s

@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::{ArmChain, LinkShape};
+use crate::{ArmChain, LinkShape};
 
 /// A palm whose finger axis has a z component above this points up (never sampled).
 pub const FINGERS_UP_Z: f64 = 0.05;
@@ -49,4 +49,18 @@ impl PalmBox {
     pub fn clear(&self, palm: &Isometry3<f64>, clearance_m: f64) -> bool {
         (palm.rotation * Vector3::z()).z <= FINGERS_UP_Z && self.lowest_z(palm) >= clearance_m
     }
+}
+
+/// A palm pose from its axes in the world frame (columns x, y = face normal, z = fingers) and
+/// the contact point; the axes must be orthonormal and right-handed.
+pub fn palm_from_axes(
+    x: [f64; 3],
+    y: [f64; 3],
+    z: [f64; 3],
+    pos: [f64; 3],
+) -> nalgebra::Isometry3<f64> {
+    use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
+    let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
+    Isometry3::from_parts(Translation3::new(pos[0], pos[1], pos[2]), rot)
 }

@@ -5,8 +5,8 @@ use nalgebra::{Isometry3, SMatrix, Vector6};
 use rand::Rng;
 use thiserror::Error;
 
-use super::Joints;
-use super::chain::ArmChain;
+use crate::Joints;
+use crate::chain::ArmChain;
 
 /// Tuning of the IK solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -223,7 +223,7 @@ pub fn wrap_into_limits(chain: &ArmChain, q: &Joints) -> Joints {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::{Arm, RobotModel};
+    use crate::{Arm, RobotModel};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

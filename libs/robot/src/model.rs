@@ -5,19 +5,28 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use thiserror::Error;
 
-use super::chain::{ArmChain, ChainJoint, LinkGeometry, LinkShape};
-use super::{DOF, Joints};
+use crate::chain::{ArmChain, ChainJoint, LinkGeometry, LinkShape};
+use crate::link_tree::LinkTree;
+use crate::{DOF, Joints};
 
 /// Which arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Arm {
-    /// The right arm (y < 0 side).
-    Right,
-    /// The left arm (y > 0 side).
-    Left,
+    /// The right arm (y < 0 side, URDF suffix `_r`).
+    Right = 0,
+    /// The left arm (y > 0 side, URDF suffix `_l`).
+    Left = 1,
 }
 
 impl Arm {
+    /// Both arms, right first.
+    pub const BOTH: [Arm; 2] = [Arm::Right, Arm::Left];
+
+    /// URDF name of the `k`-th joint of the chain (0-based chain position).
+    pub fn joint_name(self, k: usize) -> String {
+        format!("yumi_joint_{}_{}", CHAIN_ORDER[k], self.suffix())
+    }
+
     /// The URDF name suffix.
     pub fn suffix(self) -> &'static str {
         match self {
@@ -66,12 +75,27 @@ pub enum RobotError {
         /// What is wrong.
         reason: String,
     },
+    /// The URDF parses but its links and joints do not form the robot expected.
+    #[error("bad robot URDF: {reason}")]
+    Structure {
+        /// What is wrong, naming the joint or link.
+        reason: String,
+    },
+    /// A link's collision geometry is of a kind the model cannot represent.
+    #[error("robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)")]
+    UnsupportedGeometry {
+        /// The link.
+        link: String,
+        /// The geometry kind.
+        kind: &'static str,
+    },
 }
 
 /// The joint names of one arm in chain order.
 pub const CHAIN_ORDER: [&str; DOF] = ["1", "2", "7", "3", "4", "5", "6"];
 
-/// Both arms of the robot and the body's collision geometry.
+/// The robot from its URDF: both arms as kinematic chains (FK, Jacobian, IK, collision
+/// checking) and the whole link tree (the simulator's physics bodies), from one parse.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotModel {
     /// Right arm.
@@ -80,6 +104,7 @@ pub struct RobotModel {
     pub left: ArmChain,
     /// Collision primitives fixed to the body (world frame).
     pub body: Vec<(Isometry3<f64>, LinkShape)>,
+    tree: LinkTree,
 }
 
 fn origin_iso(o: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -124,6 +149,7 @@ impl RobotModel {
     /// Builds the model from URDF text.
     pub fn from_urdf(text: &str) -> Result<RobotModel, RobotError> {
         let robot = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf(e.to_string()))?;
+        let tree = LinkTree::from_urdf(&robot)?;
         let joints: HashMap<&str, &urdf_rs::Joint> =
             robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
         let links: HashMap<&str, &urdf_rs::Link> =
@@ -216,12 +242,18 @@ impl RobotModel {
             right: chain(Arm::Right)?,
             left: chain(Arm::Left)?,
             body,
+            tree,
         })
     }
 
     /// The bundled robot.
     pub fn bundled() -> Result<RobotModel, RobotError> {
         RobotModel::from_urdf(shared_types::config::DEFAULT_URDF)
+    }
+
+    /// The whole link tree (every link posed from both arms' joints).
+    pub fn tree(&self) -> &LinkTree {
+        &self.tree
     }
 
     /// One arm's chain.

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Matrix6x1, SMatrix, Translation3, Unit, UnitQuaternion, Vector3};
 
-use super::{DOF, Joints};
+use crate::{DOF, Joints};
 
 /// A revolute joint of the chain.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,66 +1,22 @@
-//! The simulator's own kinematic model of the dual-arm robot, read from the URDF: a tree of links
-//! with fixed joint origins, the two 7-joint arm chains, and each link's collision primitives.
+//! The robot as a tree of links, every link posed from both arms' joints: what the simulator
+//! turns into physics bodies. Built from the same URDF parse as the arm chains
+//! ([`crate::RobotModel`]); a test pins that both give the same link and tip poses.
 //!
-//! Forward kinematics follows the URDF convention: a child link's frame is
-//! `parent · origin(xyz, rpy) · rot(axis, q)`, with `R(rpy) = Rz(yaw) · Ry(pitch) · Rx(roll)`.
+//! Poses follow the URDF convention: a child link's frame is `parent · (origin(xyz, rpy) ·
+//! rot(axis, q))`, with `R(rpy) = Rz(yaw) · Ry(pitch) · Rx(roll)`. The tree keeps this exact
+//! arithmetic (not the chain's) so that physics replays the same trajectories bit for bit.
 
 use std::collections::HashMap;
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
-use shared_types::messages::ARM_DOF;
 use urdf_rs::{Geometry, JointType};
 
-use crate::SimError;
+use crate::chain::LinkShape;
+use crate::model::{Arm, RobotError};
+use crate::DOF;
 
-/// Joint number of each chain position, in URDF chain order (j1, j2, j7, j3, j4, j5, j6).
-pub const ARM_JOINT_NUMBERS: [u32; ARM_DOF] = [1, 2, 7, 3, 4, 5, 6];
-
-/// Joint values of one arm (rad), in chain order.
-pub type ArmJoints = [f64; ARM_DOF];
-
-/// One of the two arms.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Arm {
-    /// The right arm (suffix `_r`).
-    Right = 0,
-    /// The left arm (suffix `_l`).
-    Left = 1,
-}
-
-impl Arm {
-    /// Both arms, right first.
-    pub const BOTH: [Arm; 2] = [Arm::Right, Arm::Left];
-
-    /// The URDF name suffix of this arm's joints and links.
-    pub fn suffix(self) -> &'static str {
-        match self {
-            Arm::Right => "r",
-            Arm::Left => "l",
-        }
-    }
-
-    /// Name of the `k`-th joint of the chain (0-based chain position).
-    pub fn joint_name(self, k: usize) -> String {
-        format!("yumi_joint_{}_{}", ARM_JOINT_NUMBERS[k], self.suffix())
-    }
-}
-
-/// A collision primitive of a link, in the link's frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CollisionShape {
-    /// A capsule along its local z axis.
-    Capsule {
-        /// Radius (m).
-        radius: f64,
-        /// Half length of the segment between the two sphere centres (m).
-        half_height: f64,
-    },
-    /// A box.
-    Cuboid {
-        /// Half extents (m).
-        half_extents: Vector3<f64>,
-    },
-}
+/// Joint values of one arm (rad), in chain order, as plain numbers (the wire form).
+pub type ArmJoints = [f64; DOF];
 
 /// One collision primitive attached to a link.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,12 +24,12 @@ pub struct LinkCollision {
     /// Pose of the primitive's centre in the link frame.
     pub origin: Isometry3<f64>,
     /// The primitive.
-    pub shape: CollisionShape,
+    pub shape: LinkShape,
 }
 
 /// A link of the model with the joint that attaches it to its parent.
 #[derive(Debug, Clone, PartialEq)]
-pub struct RobotLink {
+pub struct TreeLink {
     /// URDF link name.
     pub name: String,
     /// Index of the parent link (links are stored parents first); `None` for the root.
@@ -92,18 +48,16 @@ pub struct RobotLink {
 
 /// The robot's kinematic tree, parsed from URDF.
 #[derive(Debug, Clone, PartialEq)]
-pub struct RobotModel {
-    links: Vec<RobotLink>,
+pub struct LinkTree {
+    links: Vec<TreeLink>,
     palm: [usize; 2],
     tip: [usize; 2],
 }
 
-impl RobotModel {
-    /// Parses a URDF text. Joints other than the 14 arm joints are held at zero.
-    pub fn from_urdf_str(text: &str) -> Result<RobotModel, SimError> {
-        let robot =
-            urdf_rs::read_from_string(text).map_err(|source| SimError::UrdfParse { source })?;
-        let structure = |reason: String| SimError::UrdfStructure { reason };
+impl LinkTree {
+    /// The tree of a parsed URDF. Joints other than the 14 arm joints are held at zero.
+    pub fn from_urdf(robot: &urdf_rs::Robot) -> Result<LinkTree, RobotError> {
+        let structure = |reason: String| RobotError::Structure { reason };
 
         let joint_by_name: HashMap<&str, &urdf_rs::Joint> =
             robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
@@ -126,11 +80,14 @@ impl RobotModel {
         let mut tip_names = [String::new(), String::new()];
         for arm in Arm::BOTH {
             let mut prev_child: Option<&str> = None;
-            for k in 0..ARM_DOF {
+            for k in 0..DOF {
                 let name = arm.joint_name(k);
                 let j = joint_by_name
                     .get(name.as_str())
-                    .ok_or(SimError::MissingJoint { name: name.clone() })?;
+                    .ok_or(RobotError::Missing {
+                        kind: "joint",
+                        name: name.clone(),
+                    })?;
                 if !matches!(j.joint_type, JointType::Revolute | JointType::Continuous) {
                     return Err(structure(format!(
                         "arm joint {name:?} is {:?}, expected revolute",
@@ -145,7 +102,10 @@ impl RobotModel {
                 let name = format!("yumi_{fixed}_joint_{}", arm.suffix());
                 let j = joint_by_name
                     .get(name.as_str())
-                    .ok_or(SimError::MissingJoint { name: name.clone() })?;
+                    .ok_or(RobotError::Missing {
+                        kind: "joint",
+                        name: name.clone(),
+                    })?;
                 check_chain(&name, &j.parent.link, prev_child)?;
                 prev_child = Some(j.child.link.as_str());
                 out[arm as usize] = j.child.link.clone();
@@ -175,7 +135,7 @@ impl RobotModel {
         };
 
         // Breadth-first from the root, so parents come before children.
-        let mut links: Vec<RobotLink> = Vec::with_capacity(robot.links.len());
+        let mut links: Vec<TreeLink> = Vec::with_capacity(robot.links.len());
         let mut index: HashMap<String, usize> = HashMap::new();
         let mut queue = std::collections::VecDeque::from([root]);
         while let Some(name) = queue.pop_front() {
@@ -205,9 +165,9 @@ impl RobotModel {
                         shape: collision_shape(name, &c.geometry)?,
                     })
                 })
-                .collect::<Result<Vec<_>, SimError>>()?;
+                .collect::<Result<Vec<_>, RobotError>>()?;
             index.insert(name.to_string(), links.len());
-            links.push(RobotLink {
+            links.push(TreeLink {
                 name: name.to_string(),
                 parent,
                 joint_origin,
@@ -233,11 +193,11 @@ impl RobotModel {
         }
         let palm = [index[&palm_names[0]], index[&palm_names[1]]];
         let tip = [index[&tip_names[0]], index[&tip_names[1]]];
-        Ok(RobotModel { links, palm, tip })
+        Ok(LinkTree { links, palm, tip })
     }
 
     /// The links, parents before children.
-    pub fn links(&self) -> &[RobotLink] {
+    pub fn links(&self) -> &[TreeLink] {
         &self.links
     }
 
@@ -277,9 +237,9 @@ impl RobotModel {
     }
 }
 
-fn check_chain(joint: &str, parent: &str, expected: Option<&str>) -> Result<(), SimError> {
+fn check_chain(joint: &str, parent: &str, expected: Option<&str>) -> Result<(), RobotError> {
     match expected {
-        Some(e) if e != parent => Err(SimError::UrdfStructure {
+        Some(e) if e != parent => Err(RobotError::Structure {
             reason: format!(
                 "joint {joint:?} hangs from link {parent:?}, expected the previous joint's child {e:?}"
             ),
@@ -298,40 +258,40 @@ fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(x, y, z), r)
 }
 
-fn collision_shape(link: &str, g: &Geometry) -> Result<CollisionShape, SimError> {
-    let unsupported = |kind| SimError::UnsupportedGeometry {
+fn collision_shape(link: &str, g: &Geometry) -> Result<LinkShape, RobotError> {
+    let unsupported = |kind| RobotError::UnsupportedGeometry {
         link: link.to_string(),
         kind,
     };
     let shape = match g {
         Geometry::Box { size } => {
             let [x, y, z] = size.0;
-            CollisionShape::Cuboid {
+            LinkShape::Cuboid {
                 half_extents: Vector3::new(x, y, z) / 2.0,
             }
         }
-        Geometry::Capsule { radius, length } => CollisionShape::Capsule {
+        Geometry::Capsule { radius, length } => LinkShape::Capsule {
             radius: *radius,
-            half_height: length / 2.0,
+            half_length: length / 2.0,
         },
-        Geometry::Sphere { radius } => CollisionShape::Capsule {
+        Geometry::Sphere { radius } => LinkShape::Capsule {
             radius: *radius,
-            half_height: 0.0,
+            half_length: 0.0,
         },
         Geometry::Cylinder { .. } => return Err(unsupported("cylinder")),
         Geometry::Mesh { .. } => return Err(unsupported("mesh")),
     };
     let ok = match shape {
-        CollisionShape::Cuboid { half_extents } => {
+        LinkShape::Cuboid { half_extents } => {
             half_extents.iter().all(|v| v.is_finite() && *v > 0.0)
         }
-        CollisionShape::Capsule {
+        LinkShape::Capsule {
             radius,
-            half_height,
-        } => radius.is_finite() && radius > 0.0 && half_height.is_finite() && half_height >= 0.0,
+            half_length,
+        } => radius.is_finite() && radius > 0.0 && half_length.is_finite() && half_length >= 0.0,
     };
     if !ok {
-        return Err(SimError::UrdfStructure {
+        return Err(RobotError::Structure {
             reason: format!("link {link:?} has a collision primitive of non-positive size"),
         });
     }
@@ -343,12 +303,47 @@ mod tests {
     use super::*;
     use shared_types::config::Config;
 
-    fn model() -> (RobotModel, Config) {
+    fn model() -> (LinkTree, Config) {
         let config = Config::default_config();
-        (
-            RobotModel::from_urdf_str(&config.robot_urdf().unwrap()).unwrap(),
-            config,
-        )
+        let model = crate::RobotModel::from_urdf(&config.robot_urdf().unwrap()).unwrap();
+        (model.tree().clone(), config)
+    }
+
+    #[test]
+    fn the_tree_and_the_chains_agree_on_every_link_and_tip() {
+        use rand::{Rng, SeedableRng};
+        let model = crate::RobotModel::bundled().unwrap();
+        let tree = model.tree();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..200 {
+            let mut q = [[0.0; DOF]; 2];
+            for (arm, q) in Arm::BOTH.into_iter().zip(q.iter_mut()) {
+                let chain = model.arm(arm);
+                for (k, v) in q.iter_mut().enumerate() {
+                    *v = rng.random_range(chain.joints[k].lower..=chain.joints[k].upper);
+                }
+            }
+            let poses = tree.link_poses(&q[0], &q[1]);
+            for (arm, qa) in Arm::BOTH.into_iter().zip(q.iter()) {
+                let chain = model.arm(arm);
+                let joints = crate::Joints::from_column_slice(qa);
+                let near = |a: &Isometry3<f64>, b: &Isometry3<f64>| {
+                    (a.translation.vector - b.translation.vector).norm() < 1e-12
+                        && a.rotation.angle_to(&b.rotation) < 1e-12
+                };
+                let tip = tree.tip_pose(arm, &q[0], &q[1]);
+                assert!(near(&tip, &chain.fk(&joints)), "{arm:?} tip");
+                let frames = chain.link_frames(&joints);
+                for (k, frame) in frames.iter().enumerate() {
+                    let link = tree
+                        .links()
+                        .iter()
+                        .position(|l| l.dof == Some((arm, k)))
+                        .unwrap();
+                    assert!(near(&poses[link], frame), "{arm:?} link {k}");
+                }
+            }
+        }
     }
 
     #[test]
@@ -382,7 +377,7 @@ mod tests {
         assert!(matches!(
             palm.collisions[..],
             [LinkCollision {
-                shape: CollisionShape::Cuboid { .. },
+                shape: LinkShape::Cuboid { .. },
                 ..
             }]
         ));
@@ -455,19 +450,19 @@ mod tests {
 
     #[test]
     fn bad_urdf_is_reported() {
-        let e = RobotModel::from_urdf_str("<robot name='x'><link name=").unwrap_err();
-        assert!(matches!(e, SimError::UrdfParse { .. }), "{e}");
+        let e = crate::RobotModel::from_urdf("<robot name='x'><link name=").unwrap_err();
+        assert!(matches!(e, RobotError::Urdf(_)), "{e}");
         let text =
             shared_types::config::DEFAULT_URDF.replace("yumi_joint_5_l", "yumi_joint_five_l");
-        let e = RobotModel::from_urdf_str(&text).unwrap_err();
+        let e = crate::RobotModel::from_urdf(&text).unwrap_err();
         assert!(e.to_string().contains("yumi_joint_5_l"), "{e}");
         let text = shared_types::config::DEFAULT_URDF.replacen(
             "<geometry><box size=\"0.2 0.3 0.38\"/></geometry>",
             "<geometry><mesh filename=\"body.stl\"/></geometry>",
             1,
         );
-        let e = RobotModel::from_urdf_str(&text).unwrap_err();
-        assert!(matches!(e, SimError::UnsupportedGeometry { .. }), "{e}");
+        let e = crate::RobotModel::from_urdf(&text).unwrap_err();
+        assert!(matches!(e, RobotError::UnsupportedGeometry { .. }), "{e}");
         assert!(!e.to_string().contains('\n'));
     }
 }

@@ -6,7 +6,7 @@ use parry3d::math::Vector;
 use parry3d::shape::{Capsule, SharedShape};
 use cloud::convert::iso_to_pose;
 
-use crate::robot::{Arm, Joints, LinkShape, RobotModel};
+use crate::{Arm, Joints, LinkShape, RobotModel};
 
 /// What a link hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -380,7 +380,7 @@ mod tests {
 
     #[test]
     fn arm_through_the_table_is_reported() {
-        use crate::robot::{IkOptions, IkSolver};
+        use crate::{IkOptions, IkSolver};
         use rand::SeedableRng;
         let model = RobotModel::bundled().unwrap();
         let checker = CollisionChecker::new(&model, 0.005);

@@ -86,7 +86,7 @@ impl Default for ModelConfig {
             knn_k: 16,
             hidden: 64,
             layers: 3,
-            heads: 4,
+            heads: 2,
             latent_dim: 16,
             latent: LatentMode::Joint,
             subgoal: SubgoalMode::Mask,

@@ -344,3 +344,55 @@ pub(crate) fn top_k_bits(logits: &Tensor, k: usize) -> candle_core::Result<Tenso
     }
     Tensor::from_vec(bits, (rows, points), logits.device())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::cuboid_dataset;
+    use crate::test_support::{all_variants, tiny_config};
+    use rand::SeedableRng;
+
+    #[test]
+    fn every_variant_decodes_outputs_of_the_documented_shapes() {
+        let data = cuboid_dataset(3, 32, 1);
+        let refs: Vec<&crate::Sample> = data.iter().collect();
+        for config in all_variants() {
+            let model = Cvae::new(&config, 0).unwrap();
+            let batch = Batch::new(&refs, &config).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            let out = model.forward(&batch, Noise::Sample(&mut rng)).unwrap();
+            let d = &out.decoded;
+            let name = config.variant_name();
+            assert_eq!(d.existence_logits.dims(), &[3, 32, 2], "{name}");
+            assert_eq!(d.palms.dims(), &[3, 32, 2, 7], "{name}");
+            assert_eq!(d.mask_logits.is_some(), config.subgoal == SubgoalMode::Mask, "{name}");
+            assert_eq!(d.transform.is_some(), config.subgoal == SubgoalMode::DirectT, "{name}");
+            let branches = if config.latent == LatentMode::Joint { 1 } else { 2 };
+            assert_eq!(out.posteriors.len(), branches, "{name}");
+            assert_eq!(model.latent_width(), branches * config.latent_dim);
+        }
+    }
+
+    #[test]
+    fn the_same_seed_builds_the_same_weights() {
+        let a = Cvae::new(&tiny_config(), 9).unwrap();
+        let b = Cvae::new(&tiny_config(), 9).unwrap();
+        let c = Cvae::new(&tiny_config(), 10).unwrap();
+        let flat = |m: &Cvae| -> Vec<f32> {
+            m.params().vars().values().flat_map(|v| v.flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect()
+        };
+        assert_eq!(flat(&a), flat(&b));
+        assert_ne!(flat(&a), flat(&c));
+    }
+
+    #[test]
+    fn a_record_of_the_wrong_size_is_refused_with_its_index() {
+        let config = tiny_config();
+        let mut data = cuboid_dataset(2, 32, 1);
+        data[1].points.pop();
+        let refs: Vec<&crate::Sample> = data.iter().collect();
+        let err = Batch::new(&refs, &config).unwrap_err();
+        assert!(matches!(err, ModelError::Sample { index: 1, .. }), "{err}");
+        assert!(matches!(Batch::new(&[], &config), Err(ModelError::EmptyBatch)));
+    }
+}

@@ -15,14 +15,10 @@ pub const ATTENTION_SLOPE: f32 = 0.2;
 /// The fused attention op; the neighbour lists travel with it.
 #[derive(Debug, Clone)]
 pub struct GatAttention {
-    /// `nodes × k` neighbour indices.
-    pub neighbours: Arc<[u32]>,
-    /// Neighbours per node.
-    pub k: usize,
-    /// Attention heads.
-    pub heads: usize,
-    /// LeakyReLU slope.
-    pub slope: f32,
+    neighbours: Arc<[u32]>,
+    k: usize,
+    heads: usize,
+    slope: f32,
 }
 
 struct Dims {
@@ -47,137 +43,153 @@ fn exp_nonpositive(x: f32) -> f32 {
     f32::from_bits((p.to_bits() as i32).wrapping_add(i << 23) as u32)
 }
 
+/// `y += a x`, in blocks of 8 so that it compiles to whole vector registers.
+#[inline(always)]
+fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
+    let mut xs = x.chunks_exact(8);
+    let mut ys = y.chunks_exact_mut(8);
+    for (yb, xb) in (&mut ys).zip(&mut xs) {
+        for t in 0..8 {
+            yb[t] += a * xb[t];
+        }
+    }
+    for (yc, xc) in ys.into_remainder().iter_mut().zip(xs.remainder()) {
+        *yc += a * xc;
+    }
+}
+
+/// Calls `self.kernel(args)` through its AVX2 build where the CPU has AVX2.
+macro_rules! with_best_isa {
+    ($self:ident . $kernel:ident ( $($arg:expr),* )) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                unsafe { avx2::$kernel($self, $($arg),*) }
+            } else {
+                $self.$kernel($($arg),*)
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $self.$kernel($($arg),*)
+        }
+    }};
+}
+
 impl GatAttention {
+    /// The op over `nodes × k` neighbour indices (each below `neighbours.len() / k`).
+    pub fn new(neighbours: &[u32], k: usize, heads: usize, slope: f32) -> Result<Self> {
+        if k == 0 || heads == 0 || neighbours.len() % k != 0 {
+            candle_core::bail!("gat-attention: {} neighbour entries for k = {k}, {heads} heads", neighbours.len())
+        }
+        let nodes = neighbours.len() / k;
+        if neighbours.iter().any(|&n| n as usize >= nodes) {
+            candle_core::bail!("gat-attention: a neighbour index is out of range for {nodes} nodes")
+        }
+        Ok(Self { neighbours: Arc::from(neighbours), k, heads, slope })
+    }
+
+    /// Neighbours per node.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// The neighbour lists, `k` per node.
+    pub fn neighbours(&self) -> &[u32] {
+        &self.neighbours
+    }
+
     fn dims(&self, x: &Shape, s_src: &Shape, s_dst: &Shape) -> Result<Dims> {
         let (nodes, hidden) = x.dims2()?;
         if s_src.dims2()? != (nodes, self.heads) || s_dst.dims2()? != (nodes, self.heads) {
             candle_core::bail!("gat-attention: scores {s_src:?} / {s_dst:?} do not match {x:?}, {} heads", self.heads)
         }
-        if self.heads == 0 || self.k == 0 || hidden % self.heads != 0 || self.neighbours.len() != nodes * self.k {
+        // Every index is below `neighbours.len() / k` (checked in `new`), so below `nodes`.
+        if hidden % self.heads != 0 || self.neighbours.len() != nodes * self.k {
             candle_core::bail!("gat-attention: {nodes} nodes, hidden {hidden}, {} heads, {} neighbour entries for k = {}", self.heads, self.neighbours.len(), self.k)
-        }
-        if self.neighbours.iter().any(|&n| n as usize >= nodes) {
-            candle_core::bail!("gat-attention: a neighbour index is out of range for {nodes} nodes")
         }
         Ok(Dims { nodes, hidden, d: hidden / self.heads })
     }
 
-    /// Attention weights of node `i` into `alpha` [k × heads]; the pre-activation scores into `e`.
-    fn weights(&self, i: usize, s_src: &[f32], s_dst: &[f32], e: &mut [f32], alpha: &mut [f32], max: &mut [f32]) {
-        let heads = self.heads;
+    /// Attention weights of node `i` into `alpha`, head-major [heads × k]; the pre-activation
+    /// scores into `e` (same layout); `sums` is scratch of `heads` values.
+    #[inline(always)]
+    fn weights(&self, i: usize, s_src: &[f32], s_dst: &[f32], e: &mut [f32], alpha: &mut [f32], sums: &mut [f32]) {
+        let (heads, k) = (self.heads, self.k);
         let src = &s_src[i * heads..(i + 1) * heads];
-        for (&n, ej) in self.neighbours[i * self.k..(i + 1) * self.k].iter().zip(e.chunks_exact_mut(heads)) {
+        for (j, &n) in self.neighbours[i * k..(i + 1) * k].iter().enumerate() {
             let dst = &s_dst[n as usize * heads..(n as usize + 1) * heads];
-            for ((o, a), b) in ej.iter_mut().zip(src).zip(dst) {
-                *o = a + b;
+            for h in 0..heads {
+                e[h * k + j] = src[h] + dst[h];
             }
         }
         let slope = self.slope;
         for (a, &x) in alpha.iter_mut().zip(e.iter()) {
             *a = if x > 0.0 { x } else { slope * x };
         }
-        max.fill(f32::NEG_INFINITY);
-        for aj in alpha.chunks_exact(heads) {
-            for (m, &a) in max.iter_mut().zip(aj) {
-                *m = m.max(a);
+        for (ah, sum) in alpha.chunks_exact_mut(k).zip(sums.iter_mut()) {
+            let max = ah.iter().fold(f32::NEG_INFINITY, |m, &a| if a > m { a } else { m });
+            for a in ah.iter_mut() {
+                *a -= max;
             }
-        }
-        for aj in alpha.chunks_exact_mut(heads) {
-            for (a, &m) in aj.iter_mut().zip(max.iter()) {
-                *a = exp_nonpositive(*a - m);
+            for a in ah.iter_mut() {
+                *a = exp_nonpositive(*a);
             }
-        }
-        // `max` now holds the sums.
-        max.fill(0.0);
-        for aj in alpha.chunks_exact(heads) {
-            for (m, &a) in max.iter_mut().zip(aj) {
-                *m += a;
-            }
-        }
-        for m in max.iter_mut() {
-            *m = 1.0 / *m;
-        }
-        for aj in alpha.chunks_exact_mut(heads) {
-            for (a, &m) in aj.iter_mut().zip(max.iter()) {
-                *a *= m;
+            *sum = 1.0 / ah.iter().sum::<f32>();
+            for a in ah.iter_mut() {
+                *a *= *sum;
             }
         }
     }
 
     fn forward(&self, x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) -> Vec<f32> {
         use rayon::prelude::*;
-        let Dims { nodes, hidden, d } = *dims;
-        let (k, heads) = (self.k, self.heads);
-        let mut out = vec![0.0f32; nodes * hidden];
-        out.par_chunks_mut(CHUNK * hidden).enumerate().for_each(|(c, rows)| {
-            let (mut e, mut alpha, mut max) = (vec![0.0; k * heads], vec![0.0; k * heads], vec![0.0; heads]);
-            for (r, o) in rows.chunks_exact_mut(hidden).enumerate() {
-                let i = c * CHUNK + r;
-                self.weights(i, s_src, s_dst, &mut e, &mut alpha, &mut max);
-                for (&n, aj) in self.neighbours[i * k..(i + 1) * k].iter().zip(alpha.chunks_exact(heads)) {
-                    let xr = &x[n as usize * hidden..(n as usize + 1) * hidden];
-                    for ((oh, xh), &a) in o.chunks_exact_mut(d).zip(xr.chunks_exact(d)).zip(aj) {
-                        for (oc, xc) in oh.iter_mut().zip(xh) {
-                            *oc += a * xc;
-                        }
-                    }
-                }
-            }
+        let mut out = vec![0.0f32; dims.nodes * dims.hidden];
+        out.par_chunks_mut(CHUNK * dims.hidden).enumerate().for_each(|(c, rows)| {
+            with_best_isa!(self.forward_rows(c * CHUNK, rows, x, s_src, s_dst, dims))
         });
         out
+    }
+
+    /// Output rows of nodes `first..` into `rows`.
+    #[inline(always)]
+    fn forward_rows(&self, first: usize, rows: &mut [f32], x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) {
+        let Dims { hidden, d, .. } = *dims;
+        let (k, heads) = (self.k, self.heads);
+        let (mut e, mut alpha, mut sums) = (vec![0.0; k * heads], vec![0.0; k * heads], vec![0.0; heads]);
+        for (r, o) in rows.chunks_exact_mut(hidden).enumerate() {
+            let i = first + r;
+            self.weights(i, s_src, s_dst, &mut e, &mut alpha, &mut sums);
+            for (j, &n) in self.neighbours[i * k..(i + 1) * k].iter().enumerate() {
+                let xr = &x[n as usize * hidden..(n as usize + 1) * hidden];
+                for (h, (oh, xh)) in o.chunks_exact_mut(d).zip(xr.chunks_exact(d)).enumerate() {
+                    axpy(alpha[h * k + j], xh, oh);
+                }
+            }
+        }
     }
 
     /// Gradients with respect to `x`, `s_src` and `s_dst` given the output's gradient `g`.
     ///
     /// Per node (in parallel): the weights, ∂L/∂s_src and each edge's ∂L/∂e; then per target node
-    /// (in parallel, over the reversed edges in a fixed order): ∂L/∂x and ∂L/∂s_dst. No step
-    /// accumulates across threads, so the result does not depend on the thread count.
+    /// (in parallel, over the reversed edges in a fixed order): ∂L/∂x and ∂L/∂s_dst. No sum runs
+    /// across threads, so the result does not depend on the thread count.
     fn backward(&self, x: &[f32], s_src: &[f32], s_dst: &[f32], g: &[f32], dims: &Dims) -> [Vec<f32>; 3] {
         use rayon::prelude::*;
-        let Dims { nodes, hidden, d } = *dims;
+        let Dims { nodes, hidden, .. } = *dims;
         let (k, heads) = (self.k, self.heads);
         let edge = k * heads;
-        let mut alpha_all = vec![0.0f32; nodes * edge];
-        let mut de_all = vec![0.0f32; nodes * edge];
+        let mut alpha = vec![0.0f32; nodes * edge];
+        let mut de = vec![0.0f32; nodes * edge];
         let mut gs = vec![0.0f32; nodes * heads];
-        alpha_all
+        alpha
             .par_chunks_mut(CHUNK * edge)
-            .zip(de_all.par_chunks_mut(CHUNK * edge))
+            .zip(de.par_chunks_mut(CHUNK * edge))
             .zip(gs.par_chunks_mut(CHUNK * heads))
             .enumerate()
-            .for_each(|(c, ((alphas, des), gss))| {
-                let (mut e, mut dalpha, mut max) = (vec![0.0; edge], vec![0.0; edge], vec![0.0; heads]);
-                let mut weighted = vec![0.0f32; heads];
-                for (r, ((alpha, de), gsi)) in
-                    alphas.chunks_exact_mut(edge).zip(des.chunks_exact_mut(edge)).zip(gss.chunks_exact_mut(heads)).enumerate()
-                {
-                    let i = c * CHUNK + r;
-                    self.weights(i, s_src, s_dst, &mut e, alpha, &mut max);
-                    let gi = &g[i * hidden..(i + 1) * hidden];
-                    for (&n, daj) in self.neighbours[i * k..(i + 1) * k].iter().zip(dalpha.chunks_exact_mut(heads)) {
-                        let xr = &x[n as usize * hidden..(n as usize + 1) * hidden];
-                        for ((da, xh), gh) in daj.iter_mut().zip(xr.chunks_exact(d)).zip(gi.chunks_exact(d)) {
-                            *da = xh.iter().zip(gh).map(|(a, b)| a * b).sum();
-                        }
-                    }
-                    weighted.fill(0.0);
-                    for (aj, daj) in alpha.chunks_exact(heads).zip(dalpha.chunks_exact(heads)) {
-                        for ((w, a), da) in weighted.iter_mut().zip(aj).zip(daj) {
-                            *w += a * da;
-                        }
-                    }
-                    gsi.fill(0.0);
-                    for (((dej, aj), daj), ej) in
-                        de.chunks_exact_mut(heads).zip(alpha.chunks_exact(heads)).zip(dalpha.chunks_exact(heads)).zip(e.chunks_exact(heads))
-                    {
-                        for h in 0..heads {
-                            let dl = aj[h] * (daj[h] - weighted[h]);
-                            let v = if ej[h] > 0.0 { dl } else { self.slope * dl };
-                            dej[h] = v;
-                            gsi[h] += v;
-                        }
-                    }
-                }
+            .for_each(|(c, ((alpha, de), gs))| {
+                with_best_isa!(self.backward_sources(c * CHUNK, alpha, de, gs, x, s_src, s_dst, g, dims))
             });
         // Reverse edges: for each target node, its incoming edges (i·k + j) in increasing order.
         let mut offsets = vec![0usize; nodes + 1];
@@ -193,29 +205,118 @@ impl GatAttention {
             incoming[fill[n as usize]] = edge_index as u32;
             fill[n as usize] += 1;
         }
+        let reverse = Reverse { offsets: &offsets, incoming: &incoming, alpha: &alpha, de: &de };
         let mut gx = vec![0.0f32; nodes * hidden];
         let mut gd = vec![0.0f32; nodes * heads];
-        gx.par_chunks_mut(CHUNK * hidden).zip(gd.par_chunks_mut(CHUNK * heads)).enumerate().for_each(|(c, (gxs, gds))| {
-            for (r, (gxt, gdt)) in gxs.chunks_exact_mut(hidden).zip(gds.chunks_exact_mut(heads)).enumerate() {
-                let t = c * CHUNK + r;
-                for &edge_index in &incoming[offsets[t]..offsets[t + 1]] {
-                    let (i, j) = (edge_index as usize / k, edge_index as usize % k);
-                    let at = i * edge + j * heads;
-                    let aj = &alpha_all[at..at + heads];
-                    let dej = &de_all[at..at + heads];
-                    let gi = &g[i * hidden..(i + 1) * hidden];
-                    for ((gxh, gh), &a) in gxt.chunks_exact_mut(d).zip(gi.chunks_exact(d)).zip(aj) {
-                        for (o, v) in gxh.iter_mut().zip(gh) {
-                            *o += a * v;
-                        }
-                    }
-                    for (o, v) in gdt.iter_mut().zip(dej) {
-                        *o += v;
-                    }
-                }
-            }
+        gx.par_chunks_mut(CHUNK * hidden).zip(gd.par_chunks_mut(CHUNK * heads)).enumerate().for_each(|(c, (gx, gd))| {
+            with_best_isa!(self.backward_targets(c * CHUNK, gx, gd, &reverse, g, dims))
         });
         [gx, gs, gd]
+    }
+
+    /// Weights, ∂L/∂e per edge and ∂L/∂s_src of nodes `first..`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn backward_sources(
+        &self,
+        first: usize,
+        alpha_rows: &mut [f32],
+        de_rows: &mut [f32],
+        gs_rows: &mut [f32],
+        x: &[f32],
+        s_src: &[f32],
+        s_dst: &[f32],
+        g: &[f32],
+        dims: &Dims,
+    ) {
+        let Dims { hidden, d, .. } = *dims;
+        let (k, heads) = (self.k, self.heads);
+        let edge = k * heads;
+        let (mut e, mut dalpha, mut sums) = (vec![0.0; edge], vec![0.0; edge], vec![0.0; heads]);
+        for (r, ((alpha, de), gsi)) in
+            alpha_rows.chunks_exact_mut(edge).zip(de_rows.chunks_exact_mut(edge)).zip(gs_rows.chunks_exact_mut(heads)).enumerate()
+        {
+            let i = first + r;
+            self.weights(i, s_src, s_dst, &mut e, alpha, &mut sums);
+            let gi = &g[i * hidden..(i + 1) * hidden];
+            for (j, &n) in self.neighbours[i * k..(i + 1) * k].iter().enumerate() {
+                let xr = &x[n as usize * hidden..(n as usize + 1) * hidden];
+                for (h, (xh, gh)) in xr.chunks_exact(d).zip(gi.chunks_exact(d)).enumerate() {
+                    dalpha[h * k + j] = xh.iter().zip(gh).map(|(a, b)| a * b).sum();
+                }
+            }
+            for h in 0..heads {
+                let (ah, dah, eh) = (&alpha[h * k..(h + 1) * k], &dalpha[h * k..(h + 1) * k], &e[h * k..(h + 1) * k]);
+                let weighted: f32 = ah.iter().zip(dah).map(|(a, da)| a * da).sum();
+                let mut total = 0.0;
+                for (((o, a), da), ej) in de[h * k..(h + 1) * k].iter_mut().zip(ah).zip(dah).zip(eh) {
+                    let dl = a * (da - weighted);
+                    *o = if *ej > 0.0 { dl } else { self.slope * dl };
+                    total += *o;
+                }
+                gsi[h] = total;
+            }
+        }
+    }
+
+    /// ∂L/∂x and ∂L/∂s_dst of target nodes `first..`, summed over their incoming edges.
+    #[inline(always)]
+    fn backward_targets(&self, first: usize, gx_rows: &mut [f32], gd_rows: &mut [f32], reverse: &Reverse<'_>, g: &[f32], dims: &Dims) {
+        let Dims { hidden, d, .. } = *dims;
+        let (k, heads) = (self.k, self.heads);
+        for (r, (gxt, gdt)) in gx_rows.chunks_exact_mut(hidden).zip(gd_rows.chunks_exact_mut(heads)).enumerate() {
+            let t = first + r;
+            for &edge_index in &reverse.incoming[reverse.offsets[t]..reverse.offsets[t + 1]] {
+                let (i, j) = (edge_index as usize / k, edge_index as usize % k);
+                let base = i * k * heads + j;
+                let gi = &g[i * hidden..(i + 1) * hidden];
+                for (h, (gxh, gh)) in gxt.chunks_exact_mut(d).zip(gi.chunks_exact(d)).enumerate() {
+                    axpy(reverse.alpha[base + h * k], gh, gxh);
+                    gdt[h] += reverse.de[base + h * k];
+                }
+            }
+        }
+    }
+}
+
+/// The reversed edge lists and the per-edge values the target pass reads.
+struct Reverse<'a> {
+    offsets: &'a [usize],
+    incoming: &'a [u32],
+    alpha: &'a [f32],
+    de: &'a [f32],
+}
+
+/// AVX2 builds of the row kernels (the same arithmetic in the same order, wider registers).
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn forward_rows(op: &GatAttention, first: usize, rows: &mut [f32], x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) {
+        op.forward_rows(first, rows, x, s_src, s_dst, dims)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn backward_sources(
+        op: &GatAttention,
+        first: usize,
+        alpha: &mut [f32],
+        de: &mut [f32],
+        gs: &mut [f32],
+        x: &[f32],
+        s_src: &[f32],
+        s_dst: &[f32],
+        g: &[f32],
+        dims: &Dims,
+    ) {
+        op.backward_sources(first, alpha, de, gs, x, s_src, s_dst, g, dims)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn backward_targets(op: &GatAttention, first: usize, gx: &mut [f32], gd: &mut [f32], reverse: &Reverse<'_>, g: &[f32], dims: &Dims) {
+        op.backward_targets(first, gx, gd, reverse, g, dims)
     }
 }
 
@@ -284,7 +385,7 @@ pub fn gat_attention_reference(
 ) -> Result<Tensor> {
     let (nodes, hidden) = x.dims2()?;
     let (k, heads) = (op.k, op.heads);
-    let idx = Tensor::from_slice(&op.neighbours, nodes * k, x.device())?;
+    let idx = Tensor::from_slice(op.neighbours(), nodes * k, x.device())?;
     let xg = x.index_select(&idx, 0)?.reshape((nodes, k, heads, hidden / heads))?;
     let sd = s_dst.index_select(&idx, 0)?.reshape((nodes, k, heads))?;
     let e = sd.broadcast_add(&s_src.unsqueeze(1)?)?;
@@ -310,7 +411,7 @@ mod tests {
         let x = Var::from_vec(rand(n * hidden), (n, hidden), &dev).unwrap();
         let s = Var::from_vec(rand(n * heads), (n, heads), &dev).unwrap();
         let d = Var::from_vec(rand(n * heads), (n, heads), &dev).unwrap();
-        let op = GatAttention { neighbours: g.neighbours.into(), k, heads, slope: ATTENTION_SLOPE };
+        let op = GatAttention::new(&g.neighbours, k, heads, ATTENTION_SLOPE).unwrap();
         (x, s, d, op)
     }
 

@@ -213,3 +213,63 @@ mod tests {
         assert_eq!(empty.best_palms([0.0; 3]), [None, None]);
     }
 }
+
+#[cfg(test)]
+mod model_tests {
+    use crate::Cvae;
+    use crate::synthetic::cuboid_dataset;
+    use crate::test_support::{all_variants, tiny_config};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn inference_returns_one_draw_per_latent_with_world_frame_palms() {
+        let cloud = cuboid_dataset(1, 32, 3).remove(0).points;
+        for config in all_variants() {
+            let model = Cvae::new(&config, 1).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(2);
+            let out = model.infer(&cloud, 5, &mut rng).unwrap();
+            assert_eq!(out.draws.len(), 5);
+            for d in &out.draws {
+                assert_eq!(d.existence_logits.len(), 32);
+                assert_eq!(d.palms.len(), 32);
+                assert_eq!(d.top_k_mask(6).map(|m| m.iter().filter(|b| **b).count()), d.mask_logits.as_ref().map(|_| 6));
+                for palm in d.best_palms(out.centroid).into_iter().flatten() {
+                    let norm: f32 = palm.pose[3..].iter().map(|v| v * v).sum();
+                    assert!((norm - 1.0).abs() < 1e-5);
+                }
+                if let Some(t) = d.transform {
+                    let norm: f32 = t[3..].iter().map(|v| v * v).sum();
+                    assert!((norm - 1.0).abs() < 1e-5);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn draws_in_one_batch_equal_draws_run_one_by_one() {
+        let cloud = cuboid_dataset(1, 32, 3).remove(0).points;
+        let model = Cvae::new(&tiny_config(), 1).unwrap();
+        let z: Vec<f32> = (0..3 * model.latent_width()).map(|i| (i as f32 * 0.37).sin()).collect();
+        let together = model.infer_with_latents(&cloud, &z).unwrap();
+        for (k, draw) in together.draws.iter().enumerate() {
+            let w = model.latent_width();
+            let alone = model.infer_with_latents(&cloud, &z[k * w..(k + 1) * w]).unwrap();
+            let (a, b) = (draw.mask_logits.as_ref().unwrap(), alone.draws[0].mask_logits.as_ref().unwrap());
+            assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5));
+        }
+    }
+
+    #[test]
+    fn inference_refuses_a_cloud_of_the_wrong_size_and_bad_latents() {
+        let model = Cvae::new(&tiny_config(), 1).unwrap();
+        let cloud = cuboid_dataset(1, 31, 3).remove(0).points;
+        assert!(model.infer_with_latents(&cloud, &[0.0; 4]).is_err());
+        let cloud = cuboid_dataset(1, 32, 3).remove(0).points;
+        assert!(model.infer_with_latents(&cloud, &[0.0; 5]).is_err());
+        assert!(model.infer_with_latents(&cloud, &[]).is_err());
+        let mut bad = cloud.clone();
+        bad[3][1] = f32::INFINITY;
+        assert!(model.infer_with_latents(&bad, &[0.0; 4]).is_err());
+    }
+}

@@ -368,3 +368,165 @@ pub fn load(stem: &Path, expect: &Expect) -> Result<(Cvae, ModelInfo), LoadError
     assign(&model, &tensors, &weights)?;
     Ok((model, info))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::cuboid_dataset;
+    use crate::test_support::tiny_config;
+
+    fn saved(dir: &Path) -> (Cvae, PathBuf) {
+        let model = Cvae::new(&tiny_config(), 4).unwrap();
+        let stem = dir.join("grasp");
+        save(&model, &ModelInfo::new(&model, "grasp", 4), &stem).unwrap();
+        (model, stem)
+    }
+
+    fn one_line_naming(err: &LoadError, file: &str) -> String {
+        let text = err.to_string();
+        assert!(!text.contains('\n'), "not one line: {text}");
+        assert!(text.contains(file), "does not name {file}: {text}");
+        text
+    }
+
+    /// Rewrites the weights file with `edit` applied to its tensors.
+    fn rewrite(stem: &Path, edit: impl FnOnce(&mut BTreeMap<String, Tensor>)) {
+        let (weights, _) = paths(stem);
+        let mut tensors: BTreeMap<String, Tensor> =
+            decode_tensors(&std::fs::read(&weights).unwrap(), &weights).unwrap().into_iter().collect();
+        edit(&mut tensors);
+        std::fs::write(&weights, encode_tensors(&tensors, &weights).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn a_saved_model_loads_with_identical_outputs() {
+        let dir = tempfile::tempdir().unwrap();
+        let (model, stem) = saved(dir.path());
+        let (loaded, info) = load(&stem, &Expect { skill: Some("grasp".into()), num_points: Some(32), ..Default::default() }).unwrap();
+        assert_eq!(info.skill, "grasp");
+        assert_eq!(info.parameters, model.params().count());
+        let cloud = cuboid_dataset(1, 32, 5).remove(0).points;
+        let z: Vec<f32> = (0..4 * model.latent_width()).map(|i| (i as f32).cos()).collect();
+        assert_eq!(model.infer_with_latents(&cloud, &z).unwrap(), loaded.infer_with_latents(&cloud, &z).unwrap());
+        assert!(dir.path().join("grasp.safetensors").exists() && dir.path().join("grasp.json").exists());
+    }
+
+    #[test]
+    fn missing_files_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = load(&dir.path().join("none"), &Expect::default()).unwrap_err();
+        assert!(matches!(err, LoadError::Read { .. }));
+        one_line_naming(&err, "none.json");
+        let (_, stem) = saved(dir.path());
+        std::fs::remove_file(dir.path().join("grasp.safetensors")).unwrap();
+        one_line_naming(&load(&stem, &Expect::default()).unwrap_err(), "grasp.safetensors");
+    }
+
+    #[test]
+    fn truncated_and_foreign_weights_files_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, stem) = saved(dir.path());
+        let weights = dir.path().join("grasp.safetensors");
+        let bytes = std::fs::read(&weights).unwrap();
+        for cut in [0, 5, 9, bytes.len() / 2, bytes.len() - 1] {
+            std::fs::write(&weights, &bytes[..cut]).unwrap();
+            let err = load(&stem, &Expect::default()).unwrap_err();
+            assert!(matches!(err, LoadError::Safetensors { .. }), "cut at {cut}: {err}");
+            one_line_naming(&err, "grasp.safetensors");
+        }
+        std::fs::write(&weights, b"PK\x03\x04 this is a zip, not weights").unwrap();
+        one_line_naming(&load(&stem, &Expect::default()).unwrap_err(), "grasp.safetensors");
+        // A valid safetensors file of some other model.
+        let mut other = BTreeMap::new();
+        other.insert("encoder.conv1.weight".to_string(), Tensor::zeros((3, 3), candle_core::DType::F32, &Device::Cpu).unwrap());
+        std::fs::write(&weights, encode_tensors(&other, &weights).unwrap()).unwrap();
+        let err = load(&stem, &Expect::default()).unwrap_err();
+        assert!(matches!(err, LoadError::MissingTensor { .. }), "{err}");
+        one_line_naming(&err, "grasp.safetensors");
+    }
+
+    #[test]
+    fn a_tensor_missing_extra_or_of_the_wrong_shape_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, stem) = saved(dir.path());
+        rewrite(&stem, |t| {
+            t.insert("joint.head.mask.bias".into(), Tensor::zeros(2, candle_core::DType::F32, &Device::Cpu).unwrap());
+        });
+        let err = load(&stem, &Expect::default()).unwrap_err();
+        assert!(matches!(err, LoadError::Shape { .. }), "{err}");
+        assert!(one_line_naming(&err, "grasp.safetensors").contains("joint.head.mask.bias"));
+
+        let (_, stem) = saved(dir.path());
+        rewrite(&stem, |t| {
+            t.remove("joint.decoder.latent.weight");
+        });
+        let err = load(&stem, &Expect::default()).unwrap_err();
+        assert!(one_line_naming(&err, "grasp.safetensors").contains("joint.decoder.latent.weight"));
+
+        let (_, stem) = saved(dir.path());
+        rewrite(&stem, |t| {
+            t.insert("palms.head.palms.bias".into(), Tensor::zeros(14, candle_core::DType::F32, &Device::Cpu).unwrap());
+        });
+        let err = load(&stem, &Expect::default()).unwrap_err();
+        assert!(matches!(err, LoadError::UnexpectedTensor { .. }), "{err}");
+    }
+
+    #[test]
+    fn nan_or_infinite_weights_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        for bad in [f32::NAN, f32::INFINITY] {
+            let (_, stem) = saved(dir.path());
+            rewrite(&stem, |t| {
+                let w = t["joint.encoder.input.bias"].clone();
+                let mut v = w.to_vec1::<f32>().unwrap();
+                v[3] = bad;
+                t.insert("joint.encoder.input.bias".into(), Tensor::from_vec(v, w.shape(), &Device::Cpu).unwrap());
+            });
+            let err = load(&stem, &Expect::default()).unwrap_err();
+            assert!(matches!(err, LoadError::NotFinite { .. }), "{err}");
+            assert!(one_line_naming(&err, "grasp.safetensors").contains("joint.encoder.input.bias"));
+        }
+    }
+
+    #[test]
+    fn a_description_that_does_not_match_the_callers_expectation_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, stem) = saved(dir.path());
+        let cases = [
+            (Expect { skill: Some("pull".into()), ..Default::default() }, "skill"),
+            (Expect { num_points: Some(100), ..Default::default() }, "num_points"),
+            (Expect { latent: Some(LatentMode::Conditional), ..Default::default() }, "latent"),
+            (Expect { subgoal: Some(SubgoalMode::DirectT), ..Default::default() }, "subgoal"),
+            (Expect { encoder: Some(EncoderKind::Pointnet2), ..Default::default() }, "encoder"),
+        ];
+        for (expect, key) in cases {
+            let err = load(&stem, &expect).unwrap_err();
+            assert!(matches!(err, LoadError::Mismatch { .. }), "{err}");
+            assert!(one_line_naming(&err, "grasp.json").contains(key));
+        }
+    }
+
+    #[test]
+    fn a_broken_or_inconsistent_description_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, stem) = saved(dir.path());
+        let json = dir.path().join("grasp.json");
+        let text = std::fs::read_to_string(&json).unwrap();
+        for broken in [
+            String::new(),
+            "{".to_string(),
+            text.replace("\"skill\"", "\"skil\""),
+            text.replace("\"hidden\": 16", "\"hidden\": 17"),
+            text.replace("\"format\": 1", "\"format\": 99"),
+            text.replace("\"latent\": \"joint\"", "\"latent\": \"jointly\""),
+        ] {
+            std::fs::write(&json, &broken).unwrap();
+            let err = load(&stem, &Expect::default()).unwrap_err();
+            one_line_naming(&err, "grasp.json");
+        }
+        // The architecture in the file differs from the weights: a shape error on the weights.
+        std::fs::write(&json, text.replace("\"hidden\": 16", "\"hidden\": 8")).unwrap();
+        let err = load(&stem, &Expect::default()).unwrap_err();
+        assert!(matches!(err, LoadError::Shape { .. }), "{err}");
+    }
+}

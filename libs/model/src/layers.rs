@@ -1,7 +1,5 @@
 //! The per-point message-passing stacks: GAT layers or PointNet++ set abstraction, with residuals.
 
-use std::sync::Arc;
-
 use candle_core::{Result, Tensor};
 use rand_chacha::ChaCha8Rng;
 
@@ -25,12 +23,7 @@ impl GraphContext {
     /// Builds the context for `graph` with per-node relative positions `relative` [nodes, 3].
     pub(crate) fn new(graph: &KnnGraph, heads: usize, relative: Tensor) -> Result<Self> {
         let index = Tensor::from_slice(&graph.neighbours, graph.neighbours.len(), relative.device())?;
-        let attention = GatAttention {
-            neighbours: Arc::from(graph.neighbours.as_slice()),
-            k: graph.k,
-            heads,
-            slope: ATTENTION_SLOPE,
-        };
+        let attention = GatAttention::new(&graph.neighbours, graph.k, heads, ATTENTION_SLOPE)?;
         Ok(Self { attention, index, relative })
     }
 }
@@ -94,7 +87,7 @@ impl Stack {
                     let (nodes, hidden) = h.dims2()?;
                     let own = positions.forward(&graph.relative)?;
                     let u = (features.forward(&h)? + &own)?;
-                    let grouped = u.index_select(&graph.index, 0)?.reshape((nodes, graph.attention.k, hidden))?;
+                    let grouped = u.index_select(&graph.index, 0)?.reshape((nodes, graph.attention.k(), hidden))?;
                     (grouped.max(1)? - own)?
                 }
             };

@@ -29,3 +29,37 @@ pub use infer::{Draw, Inference, PalmProposal, top_k_indices};
 pub use io::{LoadError, ModelInfo, SaveError};
 pub use loss::{LossTerms, loss};
 pub use sample::{Pose7, Sample, SampleError, contact_labels, palm_present};
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use crate::config::ModelConfig;
+
+    /// A model small enough for unit tests: hidden 16, one layer, 32 points.
+    pub(crate) fn tiny_config() -> ModelConfig {
+        ModelConfig {
+            num_points: 32,
+            knn_k: 8,
+            hidden: 16,
+            layers: 1,
+            heads: 2,
+            latent_dim: 4,
+            contact_points: 5,
+            mask_top_k: 6,
+            ..ModelConfig::default()
+        }
+    }
+
+    /// Every (latent, subgoal, encoder) combination.
+    pub(crate) fn all_variants() -> Vec<ModelConfig> {
+        use crate::config::{EncoderKind, LatentMode, SubgoalMode};
+        let mut out = Vec::new();
+        for latent in [LatentMode::Joint, LatentMode::Conditional, LatentMode::Independent] {
+            for subgoal in [SubgoalMode::Mask, SubgoalMode::DirectT] {
+                for encoder in [EncoderKind::Gat, EncoderKind::Pointnet2] {
+                    out.push(ModelConfig { latent, subgoal, encoder, ..tiny_config() });
+                }
+            }
+        }
+        out
+    }
+}

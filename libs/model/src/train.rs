@@ -670,3 +670,136 @@ fn accumulate(d: &Decoded, batch: &Batch, config: &ModelConfig, scale: f64, m: &
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{Expect, load, save};
+    use crate::synthetic::cuboid_dataset;
+    use crate::test_support::{all_variants, tiny_config};
+
+    fn weights(model: &Cvae) -> Vec<f32> {
+        model.params().vars().values().flat_map(|v| v.flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect()
+    }
+
+    fn tiny_train() -> TrainConfig {
+        TrainConfig { epochs: 2, batch_size: 16, beta_ramp_epochs: 2, seed: 3, ..TrainConfig::default() }
+    }
+
+    #[test]
+    fn a_short_run_lowers_the_loss_and_writes_a_loadable_model() {
+        let config = tiny_config();
+        let train = cuboid_dataset(200, 32, 11);
+        let validation = cuboid_dataset(40, 32, 12);
+        let mut trainer = Trainer::new(&config, &tiny_train()).unwrap();
+        let before = evaluate(trainer.model(), &train, 64, 0.0).unwrap().loss.reconstruction;
+        let (mut steps, mut epochs) = (0, 0);
+        let outcome = trainer
+            .run(&train, &validation, None, |e| match e {
+                Event::Step { .. } => steps += 1,
+                Event::Epoch(report) => {
+                    epochs += 1;
+                    assert!(report.validation.as_ref().unwrap().mask_precision.is_some());
+                }
+            })
+            .unwrap();
+        assert_eq!((steps, epochs), (2 * 13, 2));
+        assert_eq!(outcome.epochs, 2);
+        let after = evaluate(trainer.model(), &train, 64, 0.0).unwrap().loss.reconstruction;
+        assert!(after < 0.8 * before, "loss {before} → {after}");
+
+        let dir = tempfile::tempdir().unwrap();
+        let stem = dir.path().join("grasp");
+        save(trainer.model(), &trainer.model_info("grasp"), &stem).unwrap();
+        let (loaded, info) = load(&stem, &Expect { skill: Some("grasp".into()), ..Default::default() }).unwrap();
+        assert_eq!(info.epochs, 2);
+        assert!(info.metrics.contains_key("mask_precision"));
+        assert_eq!(weights(&loaded), weights(trainer.model()));
+    }
+
+    #[test]
+    fn every_variant_trains_a_step_saves_and_loads() {
+        let data = cuboid_dataset(6, 32, 2);
+        let dir = tempfile::tempdir().unwrap();
+        for config in all_variants() {
+            let train = TrainConfig { epochs: 1, batch_size: 4, ..tiny_train() };
+            let mut trainer = Trainer::new(&config, &train).unwrap();
+            let initial = weights(trainer.model());
+            trainer.run(&data, &data[..2], None, |_| {}).unwrap();
+            let name = config.variant_name();
+            assert_ne!(weights(trainer.model()), initial, "{name} did not change");
+            let stem = dir.path().join(name.replace('/', "_"));
+            save(trainer.model(), &trainer.model_info("grasp"), &stem).unwrap();
+            let expect = Expect {
+                latent: Some(config.latent),
+                subgoal: Some(config.subgoal),
+                encoder: Some(config.encoder),
+                ..Default::default()
+            };
+            let (loaded, _) = load(&stem, &expect).unwrap();
+            let z = vec![0.3; 2 * loaded.latent_width()];
+            assert_eq!(
+                loaded.infer_with_latents(&data[0].points, &z).unwrap(),
+                trainer.model().infer_with_latents(&data[0].points, &z).unwrap(),
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_same_seed_trains_to_the_same_weights() {
+        let data = cuboid_dataset(40, 32, 2);
+        let run = || {
+            let mut t = Trainer::new(&tiny_config(), &tiny_train()).unwrap();
+            t.run(&data, &data[..8], None, |_| {}).unwrap();
+            weights(t.model())
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn a_resumed_run_continues_exactly() {
+        let data = cuboid_dataset(40, 32, 2);
+        let validation = cuboid_dataset(8, 32, 3);
+        let config = TrainConfig { epochs: 3, ..tiny_train() };
+        let mut straight = Trainer::new(&tiny_config(), &config).unwrap();
+        straight.run(&data, &validation, None, |_| {}).unwrap();
+
+        let dir = tempfile::tempdir().unwrap();
+        let stem = dir.path().join("checkpoint");
+        let mut first = Trainer::new(&tiny_config(), &TrainConfig { epochs: 1, ..config.clone() }).unwrap();
+        first.run(&data, &validation, Some(&stem), |_| {}).unwrap();
+        drop(first);
+        let mut resumed = Trainer::resume(&stem).unwrap();
+        assert_eq!(resumed.epoch(), 1);
+        resumed.set_epochs(3);
+        resumed.run(&data, &validation, Some(&stem), |_| {}).unwrap();
+        assert_eq!(weights(resumed.model()), weights(straight.model()));
+        let timeless = |h: &[EpochReport]| h.iter().map(|r| EpochReport { seconds: 0.0, ..r.clone() }).collect::<Vec<_>>();
+        assert_eq!(timeless(resumed.history()), timeless(straight.history()));
+    }
+
+    #[test]
+    fn a_stalled_validation_loss_stops_the_run() {
+        let data = cuboid_dataset(16, 32, 2);
+        // A step size below every weight's resolution: the weights, and so the loss, never change.
+        let config = TrainConfig { epochs: 20, patience: 2, learning_rate: 1e-30, ..tiny_train() };
+        let mut trainer = Trainer::new(&tiny_config(), &config).unwrap();
+        let outcome = trainer.run(&data, &data[..4], None, |_| {}).unwrap();
+        assert_eq!(outcome.stop, StopReason::Stalled);
+        assert_eq!(outcome.epochs, 3);
+        assert_eq!(outcome.best_epoch, Some(0));
+    }
+
+    #[test]
+    fn beta_ramps_from_zero_and_bad_keys_are_named() {
+        let c = TrainConfig { beta_max: 0.5, beta_ramp_epochs: 4, ..TrainConfig::default() };
+        assert_eq!(c.beta(0), 0.0);
+        assert_eq!(c.beta(2), 0.25);
+        assert_eq!(c.beta(9), 0.5);
+        let err = TrainConfig { batch_size: 0, ..TrainConfig::default() }.validate().unwrap_err();
+        assert!(err.to_string().contains("`batch_size`"));
+        assert!(serde_json::from_str::<TrainConfig>(r#"{"epoch": 3}"#).is_err());
+        assert!(Trainer::resume(Path::new("/nonexistent/checkpoint")).is_err());
+    }
+}

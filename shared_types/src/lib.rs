@@ -8,6 +8,7 @@ pub mod config;
 pub mod ipc;
 pub mod messages;
 pub mod pool;
+pub mod pool_worker;
 pub mod pose;
 pub mod services;
 pub mod shape;

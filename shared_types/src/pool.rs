@@ -303,6 +303,10 @@ pub trait PoolJob: Debug + Copy + Default + ZeroCopySend + 'static {
     fn set_seq(&mut self, seq: u64);
     /// Addresses the job to a worker.
     fn set_target(&mut self, worker_id: u64);
+    /// The worker the job is addressed to.
+    fn target(&self) -> u64;
+    /// The trace and timing header.
+    fn msg_header(&self) -> &MsgHeader;
     /// Stamps the send time.
     fn stamp(&mut self);
 }
@@ -316,6 +320,12 @@ impl PoolJob for SampleRequestHeader {
     }
     fn set_target(&mut self, worker_id: u64) {
         self.target_worker = worker_id;
+    }
+    fn target(&self) -> u64 {
+        self.target_worker
+    }
+    fn msg_header(&self) -> &MsgHeader {
+        &self.header
     }
     fn stamp(&mut self) {
         self.header.stamp();
@@ -331,6 +341,12 @@ impl PoolJob for RegisterRequestHeader {
     }
     fn set_target(&mut self, worker_id: u64) {
         self.target_worker = worker_id;
+    }
+    fn target(&self) -> u64 {
+        self.target_worker
+    }
+    fn msg_header(&self) -> &MsgHeader {
+        &self.header
     }
     fn stamp(&mut self) {
         self.header.stamp();

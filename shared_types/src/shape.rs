@@ -200,10 +200,28 @@ mod tests {
             .is_err()
         );
         // Four points in a plane span no volume; a tetrahedron does.
-        let flat = vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]];
-        assert!(ObjectShape::ConvexMesh { vertices: flat }.validate().is_err());
-        let tetra = vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]];
-        assert!(ObjectShape::ConvexMesh { vertices: tetra }.validate().is_ok());
+        let flat = vec![
+            [0.0, 0.0, 0.0],
+            [0.1, 0.0, 0.0],
+            [0.0, 0.1, 0.0],
+            [0.1, 0.1, 0.0],
+        ];
+        assert!(
+            ObjectShape::ConvexMesh { vertices: flat }
+                .validate()
+                .is_err()
+        );
+        let tetra = vec![
+            [0.0, 0.0, 0.0],
+            [0.1, 0.0, 0.0],
+            [0.0, 0.1, 0.0],
+            [0.0, 0.0, 0.1],
+        ];
+        assert!(
+            ObjectShape::ConvexMesh { vertices: tetra }
+                .validate()
+                .is_ok()
+        );
         assert!(
             ObjectShape::Cuboid {
                 dims: [0.05, 0.1, 0.15]

@@ -4,14 +4,14 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use cloud::icp::{IcpOptions, IcpTarget, icp_point_to_plane, icp_point_to_point};
 use cloud::kdtree::PointTree;
 use cloud::synthetic::cuboid_surface;
 use cloud::table::{TableOptions, register_to_table};
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 const DIMS: [f64; 3] = [0.12, 0.08, 0.05];
 

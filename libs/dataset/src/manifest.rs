@@ -127,7 +127,10 @@ mod tests {
         let text = r#"{"format":"rpo-datagen/1","skill":"grasp","split":"train","seed":3,"x":1}"#;
         let dir = dir_with("ok", text);
         let m = Manifest::read(&dir).unwrap();
-        assert_eq!((m.skill, m.split.as_str(), m.seed), (SkillKind::Grasp, "train", 3));
+        assert_eq!(
+            (m.skill, m.split.as_str(), m.seed),
+            (SkillKind::Grasp, "train", 3)
+        );
         assert_eq!(m.hash, format!("{:016x}", fnv1a(text.as_bytes())));
         assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
         std::fs::remove_dir_all(dir).unwrap();
@@ -140,16 +143,28 @@ mod tests {
             r#"{"format":"rpo-datagen/0","skill":"grasp","split":"train","seed":3}"#,
         );
         let e = Manifest::read(&other).unwrap_err().to_string();
-        assert!(e.contains("rpo-datagen/0") && e.contains("manifest.json"), "{e}");
+        assert!(
+            e.contains("rpo-datagen/0") && e.contains("manifest.json"),
+            "{e}"
+        );
         let skill = dir_with(
             "skill",
             r#"{"format":"rpo-datagen/1","skill":"fly","split":"train","seed":3}"#,
         );
-        assert!(matches!(Manifest::read(&skill), Err(ManifestError::Skill { .. })));
+        assert!(matches!(
+            Manifest::read(&skill),
+            Err(ManifestError::Skill { .. })
+        ));
         let junk = dir_with("junk", "not json");
-        assert!(matches!(Manifest::read(&junk), Err(ManifestError::Json { .. })));
+        assert!(matches!(
+            Manifest::read(&junk),
+            Err(ManifestError::Json { .. })
+        ));
         let missing = std::env::temp_dir().join("rpo_manifest_none_here");
-        assert!(matches!(Manifest::read(&missing), Err(ManifestError::Io { .. })));
+        assert!(matches!(
+            Manifest::read(&missing),
+            Err(ManifestError::Io { .. })
+        ));
         for d in [other, skill, junk] {
             std::fs::remove_dir_all(d).unwrap();
         }

@@ -269,4 +269,3 @@ fn mask_marks_the_points_that_end_on_the_table() {
     r.mask[0] = !r.mask[0];
     assert_ne!(r.recomputed_mask(), r.mask);
 }
-

@@ -1,10 +1,10 @@
 //! Collision checking of the robot against the table, the object, its body and between the arms,
 //! with a safety margin, reporting which pair collided.
 
+use cloud::convert::iso_to_pose;
 use nalgebra::{Isometry3, Vector3};
 use parry3d::math::Vector;
 use parry3d::shape::{Capsule, SharedShape};
-use cloud::convert::iso_to_pose;
 
 use crate::{Arm, Joints, LinkShape, RobotModel};
 

@@ -11,9 +11,9 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use urdf_rs::{Geometry, JointType};
 
+use crate::DOF;
 use crate::chain::LinkShape;
 use crate::model::{Arm, RobotError};
-use crate::DOF;
 
 /// Joint values of one arm (rad), in chain order, as plain numbers (the wire form).
 pub type ArmJoints = [f64; DOF];

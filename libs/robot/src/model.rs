@@ -82,7 +82,9 @@ pub enum RobotError {
         reason: String,
     },
     /// A link's collision geometry is of a kind the model cannot represent.
-    #[error("robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)")]
+    #[error(
+        "robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)"
+    )]
     UnsupportedGeometry {
         /// The link.
         link: String,

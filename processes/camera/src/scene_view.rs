@@ -1,11 +1,11 @@
 //! What the cameras see: the object and the other bodies, as parry shapes at world poses.
 
+use cloud::convert::iso_to_pose;
 use nalgebra::Isometry3;
 use parry3d::bounding_volume::{Aabb, BoundingSphere};
 use parry3d::math::Pose;
 use parry3d::shape::SharedShape;
 use shared_types::ObjectShape;
-use cloud::convert::iso_to_pose;
 use shared_types::messages::{BodyShapeKind, SceneState};
 
 use crate::error::CameraError;
@@ -93,20 +93,19 @@ impl SceneView {
         pose: Isometry3<f64>,
         others: Vec<(u32, SharedShape, Pose)>,
     ) -> SceneView {
-        let geometry =
-            cloud::shape::parry_shape(&object)
-                .zip(ObjectCaster::new(&object))
-                .map(|((shape, local), caster)| {
-                    let world = iso_to_pose(&pose) * local;
-                    let sphere = shape.compute_bounding_sphere(&world);
-                    let aabb = shape.compute_aabb(&world);
-                    ObjectGeometry {
-                        caster,
-                        pose,
-                        sphere,
-                        aabb,
-                    }
-                });
+        let geometry = cloud::shape::parry_shape(&object)
+            .zip(ObjectCaster::new(&object))
+            .map(|((shape, local), caster)| {
+                let world = iso_to_pose(&pose) * local;
+                let sphere = shape.compute_bounding_sphere(&world);
+                let aabb = shape.compute_aabb(&world);
+                ObjectGeometry {
+                    caster,
+                    pose,
+                    sphere,
+                    aabb,
+                }
+            });
         let others = others
             .into_iter()
             .map(|(id, shape, pose)| SceneBody::new(id, shape, pose))

@@ -8,10 +8,9 @@ use std::time::{Duration, Instant};
 use driver::datagen::Split;
 use driver::datagen::generator::episode_rng;
 use driver::datagen::param_sampler::{ParamSampler, SamplerOptions};
-use driver::datagen::start_state::{SkillRegion, StartState};
-use robot::collision::Environment;
-use robot::{Joints, RobotModel};
-use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillOptions};
+use driver::datagen::start_state::StartState;
+use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry};
+use robot::RobotModel;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 
@@ -22,22 +21,12 @@ fn main() {
     let config = Config::default_config();
     let model = RobotModel::from_urdf(&config.robot_urdf().unwrap()).unwrap();
     let sampler = ParamSampler::new(&model, SamplerOptions::default()).unwrap();
-    let options = SkillOptions::default();
-    let mut region = SkillRegion::of(skill);
+    let mut region = config.regions.start(skill);
     if skill == SkillKind::Grasp {
-        region = region.within(options.grasp_x_m, options.grasp_y_m).unwrap();
+        let grasp = config.regions.grasp();
+        region = region.within(grasp.x_m, grasp.y_m).unwrap();
     }
-    let t = &config.table;
-    let home = (
-        Joints::from_column_slice(&config.robot.home_right),
-        Joints::from_column_slice(&config.robot.home_left),
-    );
-    let mp = MotionPlanner::new(
-        model,
-        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-        home,
-        options,
-    );
+    let mp = MotionPlanner::with_model(model, &config);
     let mut tally: BTreeMap<String, (usize, Duration)> = BTreeMap::new();
     let mut at: BTreeMap<String, usize> = BTreeMap::new();
     let mut done = 0;

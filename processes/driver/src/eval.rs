@@ -14,7 +14,7 @@ use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    ContactSample, MsgHeader, PlanRequest, PlanResultHeader, SamplerFlavour, SkillKind, Status,
+    ContactSample, MsgHeader, PlanRequest, PlanResultHeader, SamplerKind, SkillKind, Status,
 };
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
@@ -63,7 +63,7 @@ impl<S: Service> PlanClient<S> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EvalSettings {
     /// The sampler kind.
-    pub sampler: String,
+    pub sampler: SamplerKind,
     /// Planning budget per problem (s).
     pub budget_s: f64,
     /// Candidates per problem at most (0: the planner's configured cap).
@@ -266,7 +266,7 @@ pub fn run_problem<S: Service>(
     };
     let goal = p.goal.to_isometry();
     let goal_transform = goal * captured.settled.inverse();
-    let flavour = SamplerFlavour::from_name(&settings.sampler).map_or(0, |f| f as u32);
+    let flavour = settings.sampler as u32;
     let mut request = PlanRequest {
         header: MsgHeader::new(captured.trace_id, 0),
         n_steps: problem.skills.len() as u32,

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
 use shared_types::ipc::create_node;
-use shared_types::messages::{SamplerFlavour, WorkerKind};
+use shared_types::messages::{SamplerKind, WorkerKind};
 use shared_types::services::ServiceNames;
 
 use crate::eval::{
@@ -57,9 +57,9 @@ pub struct EvalArgs {
     /// Problem file (from `rpo problems`, or your own in the same format).
     #[arg(long)]
     pub problems: PathBuf,
-    /// Sampler kind: uniform or heuristic.
-    #[arg(long, default_value = "uniform")]
-    pub sampler: String,
+    /// Sampler kind.
+    #[arg(long, value_enum, default_value_t = SamplerKind::Uniform)]
+    pub sampler: SamplerKind,
     /// Planning budget per problem (s).
     #[arg(long, default_value_t = 30.0)]
     pub budget_s: f64,
@@ -83,9 +83,9 @@ pub struct EvalArgs {
 /// `rpo demo`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct DemoArgs {
-    /// Sampler kind: uniform or heuristic.
-    #[arg(long, default_value = "heuristic")]
-    pub sampler: String,
+    /// Sampler kind.
+    #[arg(long, value_enum, default_value_t = SamplerKind::Heuristic)]
+    pub sampler: SamplerKind,
     /// Planning budget (s).
     #[arg(long, default_value_t = 30.0)]
     pub budget_s: f64,
@@ -140,22 +140,13 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     Ok(())
 }
 
-fn check_sampler(kind: &str) -> Result<SamplerFlavour> {
-    match SamplerFlavour::from_name(kind) {
-        Some(f @ (SamplerFlavour::Uniform | SamplerFlavour::Heuristic)) => Ok(f),
-        _ => Err(input(format!(
-            "--sampler {kind:?}: the available samplers are uniform and heuristic"
-        ))),
-    }
-}
-
 /// The processes and workers a run needs; starts the missing ones (stopped again on drop).
 fn bring_up(
     node: &iceoryx2::node::Node<ipc::Service>,
     names: &ServiceNames,
     config_args: &ConfigArgs,
     config: &Config,
-    flavour: SamplerFlavour,
+    flavour: SamplerKind,
     samplers: usize,
 ) -> Result<Launched> {
     let timeout = Duration::from_secs(60);
@@ -205,7 +196,7 @@ fn bring_up(
 
 /// Runs a problem file.
 pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
-    let flavour = check_sampler(&args.sampler)?;
+    let flavour = args.sampler;
     if !args.budget_s.is_finite() || args.budget_s <= 0.0 || args.budget_s > 86_400.0 {
         return Err(input("--budget-s must be in (0, 86400]"));
     }
@@ -229,7 +220,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     let mut world = WorldClient::open(&node, &names, config)?;
     let mut planner = PlanClient::open(&node, &names, config)?;
     let settings = EvalSettings {
-        sampler: flavour.name().into(),
+        sampler: flavour,
         budget_s: args.budget_s,
         max_samples: args.max_samples,
         seed: args.seed,
@@ -364,7 +355,7 @@ pub const DEMO_DIMS: [f64; 3] = [0.075, 0.065, 0.08];
 
 /// Plans and executes the default PGP problem, printing each step.
 pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
-    let flavour = check_sampler(&args.sampler)?;
+    let flavour = args.sampler;
     let problem = demo_problem(config)?;
     let p = &problem.problem;
     println!(
@@ -390,7 +381,7 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
     let mut world = WorldClient::open(&node, &names, config)?;
     let mut planner = PlanClient::open(&node, &names, config)?;
     let settings = EvalSettings {
-        sampler: flavour.name().into(),
+        sampler: flavour,
         budget_s: args.budget_s,
         max_samples: 0,
         seed: args.seed,

@@ -1,5 +1,5 @@
-//! The user-facing driver `rpo`: scene tools, cloud capture through the real processes, latency
-//! benchmarks, and (later) data generation, planning problems and evaluation.
+//! The user-facing driver `rpo`: scene tools, cloud capture through the real processes, data
+//! generation, planning problems, evaluation, and benchmarks of every stage.
 #![warn(missing_docs)]
 
 pub mod datagen;
@@ -12,5 +12,6 @@ pub mod pipeline;
 pub mod pool_bench;
 pub mod problems;
 pub mod robot_bench;
+pub mod sampler_quality;
 pub mod shape_args;
 pub mod world_client;

@@ -158,9 +158,9 @@ enum BenchCommand {
     },
     /// Candidate throughput of 1, 2, ... sampler workers kept busy through the worker pool.
     Samplers {
-        /// Sampler kind: uniform or heuristic.
-        #[arg(long, default_value = "uniform")]
-        kind: String,
+        /// Sampler kind.
+        #[arg(long, value_enum, default_value_t = shared_types::messages::SamplerKind::Uniform)]
+        kind: shared_types::messages::SamplerKind,
         /// Skill asked for.
         #[arg(long, default_value = "grasp")]
         skill: String,
@@ -290,8 +290,8 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn robot_command(cmd: RobotCommand, config: &shared_types::config::Config) -> Result<()> {
-    use robot::{Arm, IkOptions, IkSolver, RobotModel, joints_from_slice};
     use rand::SeedableRng;
+    use robot::{Arm, IkOptions, IkSolver, RobotModel, joints_from_slice};
     let urdf = config.robot_urdf().map_err(|e| input(e.to_string()))?;
     let model = RobotModel::from_urdf(&urdf).map_err(|e| input(e.to_string()))?;
     let arm_of = |name: &str| {
@@ -457,9 +457,6 @@ fn run_with_config(
             workers,
             seconds,
         }) => {
-            let kind = shared_types::messages::SamplerFlavour::from_name(&kind)
-                .filter(|k| *k != shared_types::messages::SamplerFlavour::Learned)
-                .ok_or_else(|| input(format!("--kind {kind:?}: uniform or heuristic")))?;
             let skill = shared_types::messages::SkillKind::from_name(&skill)
                 .ok_or_else(|| input(format!("--skill {skill:?}: unknown skill")))?;
             if workers.is_empty() || workers.iter().any(|w| *w == 0 || *w > 16) {

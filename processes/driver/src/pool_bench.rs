@@ -16,8 +16,8 @@ use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
 use shared_types::ipc::{Inbox, create_node};
 use shared_types::messages::{
-    Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SamplerFlavour,
-    SkillKind, WorkerKind,
+    Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SamplerKind, SkillKind,
+    WorkerKind,
 };
 use shared_types::pool::{Dispatcher, Registry};
 use shared_types::services::ServiceNames;
@@ -71,7 +71,7 @@ pub fn bench_cloud() -> Vec<Point3f> {
 pub fn sampler_throughput(
     config_args: &ConfigArgs,
     config: &Config,
-    kind: SamplerFlavour,
+    kind: SamplerKind,
     skill: SkillKind,
     workers: usize,
     seconds: f64,

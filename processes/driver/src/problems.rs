@@ -19,7 +19,8 @@ use shared_types::messages::{MAX_PLAN_STEPS, SkillKind};
 use shared_types::{ObjectShape, Pose7};
 
 use crate::datagen::split::{Split, sizes_of};
-use crate::datagen::start_state::SkillRegion;
+use crate::datagen::start_state::{SkillRegion, sample_xy};
+use shared_types::config::RegionsConfig;
 
 /// Largest tilt between a pose and the nearest stable pose for it to count as resting (rad).
 pub const STABLE_ANGLE_RAD: f64 = 0.05;
@@ -303,8 +304,8 @@ pub struct GenerateSettings {
 }
 
 /// Where the object may be when skill `skill` starts (or, for the goal, after the skeleton).
-fn region(skill: SkillKind) -> SkillRegion {
-    let r = SkillRegion::of(skill);
+fn region(regions: &RegionsConfig, skill: SkillKind) -> SkillRegion {
+    let r = regions.start(skill);
     match skill {
         // Each arm pulls on its own side of the table and a little beyond the middle.
         SkillKind::PullRight => SkillRegion {
@@ -315,7 +316,10 @@ fn region(skill: SkillKind) -> SkillRegion {
             y_m: (-0.1, r.y_m.1),
             ..r
         },
-        SkillKind::Grasp => r.within((0.35, 0.45), (-0.1, 0.1)).unwrap_or(r),
+        SkillKind::Grasp => {
+            let g = regions.grasp();
+            r.within(g.x_m, g.y_m).unwrap_or(r)
+        }
         _ => r,
     }
 }
@@ -384,16 +388,16 @@ pub fn generate(settings: &GenerateSettings, config: &Config) -> Result<Vec<Prob
                 })
                 .collect();
             let goal_face = goal_faces.choose(&mut rng).copied().unwrap_or(start_face);
-            let r0 = region(*first);
+            let r0 = region(&config.regions, *first);
             let start = resting(
                 &start_face.pose,
-                r0.sample_xy(&mut rng),
+                sample_xy(&r0, &mut rng),
                 rng.random_range(-PI..PI),
             );
-            let r1 = region(*last);
+            let r1 = region(&config.regions, *last);
             let goal = resting(
                 &goal_face.pose,
-                r1.sample_xy(&mut rng),
+                sample_xy(&r1, &mut rng),
                 rng.random_range(-PI..PI),
             );
             problems.push(Problem {

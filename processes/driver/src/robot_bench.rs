@@ -6,13 +6,11 @@ use std::time::Instant;
 
 use anyhow::Result;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use robot::collision::{CollisionChecker, Environment, PalmContact};
-use robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
-use planner::skills::{
-    MotionPlanner, ObjectGeometry, SkillOptions, SkillParams, palm_from_axes as palm,
-};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams, palm_from_axes as palm};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use robot::collision::{CollisionChecker, Environment, PalmContact};
+use robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
 use serde::Serialize;
 use shared_types::ObjectShape;
 use shared_types::config::Config;
@@ -107,13 +105,7 @@ pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
     free.name += " [success = collision-free]";
     rows.push(free);
 
-    let home = (Joints::from_column_slice(&config.robot.home_right), left);
-    let mp = MotionPlanner::new(
-        model.clone(),
-        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-        home,
-        SkillOptions::default(),
-    );
+    let mp = MotionPlanner::with_model(model.clone(), config);
     let shape = ObjectShape::Cuboid {
         dims: [0.08, 0.06, 0.05],
     };

@@ -6,10 +6,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use iceoryx2::prelude::ipc;
-use robot::collision::Environment;
-use robot::{Joints, RobotModel};
 use planner::serve::{Planner, Tasks};
-use planner::skills::{MotionPlanner, SkillOptions};
+use planner::skills::MotionPlanner;
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::services::ServiceNames;
@@ -29,18 +27,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     process_main("planner", &args.config, |config| {
         let names = ServiceNames::new(&config.ipc.service_prefix);
-        let urdf = config.robot_urdf()?;
-        let model = RobotModel::from_urdf(&urdf)?;
-        let t = &config.table;
-        let motion = MotionPlanner::new(
-            model,
-            Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-            (
-                Joints::from_column_slice(&config.robot.home_right),
-                Joints::from_column_slice(&config.robot.home_left),
-            ),
-            SkillOptions::default(),
-        );
+        let motion = MotionPlanner::from_config(&config)?;
         let node = create_node::<ipc::Service>(&names.node_name("planner"))?;
         let tasks = Tasks::open(&node, &config)?;
         let mut planner = Planner::open(&node, &config, motion)?;

@@ -509,25 +509,13 @@ pub fn concatenate(steps: &[PlannedStep], gap_s: f64) -> Vec<JointWaypoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use robot::collision::Environment;
-    use robot::{Joints, RobotModel};
-    use crate::skills::{SkillOptions, palm_from_axes, transform_about};
+
+    use crate::skills::{palm_from_axes, transform_about};
     use rand::SeedableRng;
     use shared_types::config::Config;
 
     fn planner() -> MotionPlanner {
-        let config = Config::default_config();
-        let model = RobotModel::bundled().unwrap();
-        let t = &config.table;
-        MotionPlanner::new(
-            model,
-            Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-            (
-                Joints::from_column_slice(&config.robot.home_right),
-                Joints::from_column_slice(&config.robot.home_left),
-            ),
-            SkillOptions::default(),
-        )
+        MotionPlanner::from_config(&Config::default_config()).unwrap()
     }
 
     /// Surface points of an axis-aligned box resting on the table at (x, y).

@@ -20,7 +20,7 @@ use shared_types::messages::{
     Candidate, CandidatesHeader, CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader,
     FixedText, JointWaypoint, MAX_MODEL_POINTS, MaskedPoint, MsgHeader, PlanRequest,
     PlanResultHeader, PlanStep, Point3f, RegisterRequestHeader, RegisterResult,
-    SampleRequestHeader, SamplerFlavour, SkillKind, Status, WorkerKind,
+    SampleRequestHeader, SamplerKind, SkillKind, Status, WorkerKind,
 };
 use shared_types::pool::{Dispatcher, PoolEvent, Registry};
 use shared_types::services::ServiceNames;
@@ -358,7 +358,7 @@ where
         let barren_after = p.barren_after_failed_jobs;
         let flavour = (request.sampler_flavour != 0).then_some(request.sampler_flavour);
         let flavour_name = flavour
-            .and_then(SamplerFlavour::from_code)
+            .and_then(SamplerKind::from_code)
             .map_or("any".to_string(), |f| f.name().to_string());
         let tolerance = GoalTolerance {
             pos_m: p.goal_pos_tol_m,
@@ -791,11 +791,7 @@ fn to_point3f(p: &Point3<f64>) -> Point3f {
 /// A wire candidate as the search consumes it: the palms the skill uses, the subgoal if given,
 /// else the mask.
 fn candidate_in(c: &Candidate, skill: SkillKind, n_points: usize) -> CandidateIn {
-    let (right, left) = match skill {
-        SkillKind::PullRight | SkillKind::PushRight => (true, false),
-        SkillKind::PullLeft | SkillKind::PushLeft => (false, true),
-        SkillKind::Grasp => (true, true),
-    };
+    let (right, left) = skill.palms();
     CandidateIn {
         palm_right: right.then(|| c.palm_right.to_isometry()),
         palm_left: left.then(|| c.palm_left.to_isometry()),
@@ -809,7 +805,7 @@ fn kind_name(kind: WorkerKind, flavour: u32) -> String {
         WorkerKind::Registration => "registration".into(),
         WorkerKind::Sampler => format!(
             "{} sampler",
-            SamplerFlavour::from_code(flavour).map_or("unknown", |f| f.name())
+            SamplerKind::from_code(flavour).map_or("unknown", |f| f.name())
         ),
     }
 }

@@ -4,13 +4,14 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use iceoryx2::prelude::ipc;
-use registration::serve::{RegistrationPorts, run};
 use cloud::table::TableOptions;
+use iceoryx2::prelude::ipc;
+use registration::serve::{RegistrationPorts, RegistrationWorker};
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::messages::WorkerKind;
 use shared_types::pool::{new_worker_id, worker_node_name};
+use shared_types::pool_worker::run_worker;
 use shared_types::services::ServiceNames;
 
 /// Registration worker: answers jobs addressed to its worker id (an object cloud with a
@@ -37,10 +38,11 @@ fn main() -> ExitCode {
         let id = new_worker_id();
         let node =
             create_node::<ipc::Service>(&worker_node_name(&names, WorkerKind::Registration, id))?;
-        let mut ports = RegistrationPorts::open(&node, &names, &config.port_limits(), id)?;
+        let worker = RegistrationWorker { options };
+        let mut ports = RegistrationPorts::open(&node, &names, &config.port_limits(), id, &worker)?;
         announce_ready("registration", names.prefix());
         tracing::info!("registration worker {id:016x} serving");
-        run(&mut ports, &options)?;
+        run_worker(&mut ports, &worker)?;
         Ok(())
     })
 }

@@ -1,6 +1,6 @@
-//! The registration worker's ports and event loop: jobs addressed to this worker in, results out
-//! on the shared result service (DESIGN §4). Generic over the iceoryx2 service kind so tests run
-//! it in-process.
+//! The registration worker: jobs addressed to this worker in, results out on the shared result
+//! service (DESIGN §4), in the pool's one worker loop (`shared_types::pool_worker`). Generic over
+//! the iceoryx2 service kind so tests run it in-process.
 
 use std::time::Instant;
 
@@ -8,128 +8,67 @@ use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use nalgebra::Point3;
 use shared_types::Pose7;
-use shared_types::ipc::{Inbox, IpcError, Outbox, PortLimits, event_loop};
+use shared_types::ipc::{IpcError, Outbox, PortLimits};
 use shared_types::messages::{
     FixedText, MaskedPoint, MsgHeader, RegisterRequestHeader, RegisterResult, Status, WorkerKind,
 };
-use shared_types::pool::{IdleClock, WorkerAnnouncer};
+use shared_types::pool_worker::{PoolWorker, WorkerPorts};
 use shared_types::services::ServiceNames;
-use thiserror::Error;
 
 use cloud::table::{TableOptions, register_to_table};
 
-/// Failures of the event loop itself (bad jobs are answered, not raised).
-#[derive(Debug, Error)]
-pub enum ServeError {
-    /// Transport failure.
-    #[error(transparent)]
-    Ipc(#[from] IpcError),
+/// The registration worker: mask-to-table registration behind the pool's job and result
+/// services.
+pub struct RegistrationWorker {
+    /// Registration settings.
+    pub options: TableOptions,
 }
 
-/// One registration worker's ports.
-pub struct RegistrationPorts<S: Service> {
-    worker_id: u64,
-    /// Jobs addressed to this worker.
-    pub jobs: Inbox<S, [MaskedPoint], RegisterRequestHeader>,
-    /// Results of all registration workers.
-    pub results: Outbox<S, RegisterResult, ()>,
-    /// The worker's hello and heartbeat.
-    pub announcer: WorkerAnnouncer<S>,
-}
+impl<S: Service> PoolWorker<S> for RegistrationWorker {
+    const KIND: WorkerKind = WorkerKind::Registration;
+    type Header = RegisterRequestHeader;
+    type Item = MaskedPoint;
+    type Reply = RegisterResult;
+    type Results = Outbox<S, RegisterResult, ()>;
 
-impl<S: Service> RegistrationPorts<S> {
-    /// Opens the job inbox and the result outbox, then announces the worker (so no job sent
-    /// after the hello is missed).
-    pub fn open(
+    fn jobs_service(names: &ServiceNames, worker_id: u64) -> String {
+        names.registration_jobs(worker_id)
+    }
+
+    fn open_results(
         node: &Node<S>,
         names: &ServiceNames,
         limits: &PortLimits,
+    ) -> Result<Self::Results, IpcError> {
+        Outbox::fixed(node, &names.registration_results(), limits)
+    }
+
+    fn flavour(&self) -> u32 {
+        0
+    }
+
+    fn handle(
+        &self,
         worker_id: u64,
-    ) -> Result<Self, IpcError> {
-        let pool = shared_types::pool::pool_limits(limits);
-        let jobs = Inbox::slice(node, &names.registration_jobs(worker_id), &pool)?;
-        let results = Outbox::fixed(node, &names.registration_results(), &pool)?;
-        let mut announcer =
-            WorkerAnnouncer::open(node, names, limits, worker_id, WorkerKind::Registration, 0)?;
-        announcer.announce()?;
-        Ok(RegistrationPorts {
-            worker_id,
-            jobs,
-            results,
-            announcer,
-        })
+        header: &RegisterRequestHeader,
+        items: &[MaskedPoint],
+    ) -> RegisterResult {
+        handle_job(worker_id, header, items, &self.options)
     }
 
-    /// The worker's id.
-    pub fn worker_id(&self) -> u64 {
-        self.worker_id
-    }
-}
-
-/// Serves jobs until the process is asked to stop (SIGINT / SIGTERM), then says goodbye.
-pub fn run<S: Service>(
-    ports: &mut RegistrationPorts<S>,
-    options: &TableOptions,
-) -> Result<(), ServeError>
-where
-    iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
-{
-    let RegistrationPorts {
-        worker_id,
-        jobs,
-        results,
-        announcer,
-    } = ports;
-    let mut idle = IdleClock::new();
-    let result = event_loop(&[&jobs.listener], || {
-        announcer.beat()?;
-        serve_jobs(*worker_id, jobs, results, options, &mut idle).map(|_| ())
-    });
-    announcer.leave();
-    result
-}
-
-/// Answers every pending job addressed to this worker; returns how many were answered (jobs for
-/// other workers are dropped unanswered).
-pub fn serve_pending<S: Service>(
-    ports: &RegistrationPorts<S>,
-    options: &TableOptions,
-) -> Result<usize, ServeError> {
-    serve_jobs(
-        ports.worker_id,
-        &ports.jobs,
-        &ports.results,
-        options,
-        &mut IdleClock::new(),
-    )
-}
-
-fn serve_jobs<S: Service>(
-    worker_id: u64,
-    jobs: &Inbox<S, [MaskedPoint], RegisterRequestHeader>,
-    results: &Outbox<S, RegisterResult, ()>,
-    options: &TableOptions,
-    idle: &mut IdleClock,
-) -> Result<usize, ServeError> {
-    let mut served = 0;
-    while let Some(sample) = jobs.try_receive()? {
-        let header = *sample.user_header();
-        if header.target_worker != worker_id {
-            continue;
-        }
-        let job_idle_ns = idle.took(header.header.t_send_ns);
-        let span = tracing::debug_span!("register", trace_id = header.header.trace_id);
-        let _enter = span.enter();
-        let mut reply = handle_job(worker_id, &header, sample.payload(), options);
-        drop(sample);
+    fn send(
+        results: &Self::Results,
+        mut reply: RegisterResult,
+        job_idle_ns: u64,
+    ) -> Result<(), IpcError> {
         reply.job_idle_ns = job_idle_ns;
         reply.header.stamp();
-        results.send(reply)?;
-        idle.replied();
-        served += 1;
+        results.send(reply)
     }
-    Ok(served)
 }
+
+/// One registration worker's ports.
+pub type RegistrationPorts<S> = WorkerPorts<S, RegistrationWorker>;
 
 /// The reply to one job: validated, registered, timed. A malformed job (lengths, non-finite
 /// points, no or too few masked points) is `Rejected` with a one-line reason; a registration
@@ -198,8 +137,10 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use shared_types::clock::monotonic_ns;
+    use shared_types::ipc::{Inbox, Outbox};
     use shared_types::messages::Point3f;
     use shared_types::pool::{PoolEvent, Registry};
+    use shared_types::pool_worker::{run_worker, serve_pending};
 
     fn names(tag: &str) -> ServiceNames {
         ServiceNames::new(&format!(
@@ -261,7 +202,11 @@ mod tests {
         )
         .unwrap();
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
-        let ports = RegistrationPorts::<local::Service>::open(&node, &names, &limits, 9).unwrap();
+        let worker = RegistrationWorker {
+            options: TableOptions::default(),
+        };
+        let ports =
+            RegistrationPorts::<local::Service>::open(&node, &names, &limits, 9, &worker).unwrap();
         let events = registry.refresh().unwrap();
         assert!(
             matches!(&events[..], [PoolEvent::Joined(w)] if w.id == 9 && w.kind == WorkerKind::Registration)
@@ -274,8 +219,6 @@ mod tests {
         )
         .unwrap();
         let points = job_points();
-        let options = TableOptions::default();
-
         jobs_tx
             .send_slice(job(9, 1, points.len()), |h| h.header.stamp(), &points)
             .unwrap();
@@ -293,7 +236,7 @@ mod tests {
         jobs_tx
             .send_slice(job(9, 4, 100), |h| h.header.stamp(), &unmasked)
             .unwrap();
-        assert_eq!(serve_pending(&ports, &options).unwrap(), 3);
+        assert_eq!(serve_pending(&ports, &worker).unwrap(), 3);
 
         let mut replies = Vec::new();
         while let Some(s) = results.try_receive().unwrap() {
@@ -335,10 +278,18 @@ mod tests {
         // The worker thread runs until the test process ends (the loop stops only on a signal).
         std::thread::spawn(move || {
             let node = NodeBuilder::new().create::<local::Service>().unwrap();
-            let mut ports =
-                RegistrationPorts::<local::Service>::open(&node, &worker_names, &limits, 21)
-                    .unwrap();
-            let _ = run(&mut ports, &TableOptions::default());
+            let worker = RegistrationWorker {
+                options: TableOptions::default(),
+            };
+            let mut ports = RegistrationPorts::<local::Service>::open(
+                &node,
+                &worker_names,
+                &limits,
+                21,
+                &worker,
+            )
+            .unwrap();
+            let _ = run_worker(&mut ports, &worker);
         });
         let deadline = Instant::now() + Duration::from_secs(10);
         while registry.alive(WorkerKind::Registration).count() == 0 {

@@ -3,7 +3,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use robot::RobotModel;
 use sampler::synthetic::{cuboid_cloud, resting_pose};
-use sampler::{SampleJob, Sampler, SamplerKind, SamplerOptions};
+use sampler::{SampleJob, SamplerOptions, new_sampler};
+use shared_types::messages::SamplerKind;
 use shared_types::messages::SkillKind;
 
 const PER_JOB: usize = 16;
@@ -15,7 +16,7 @@ fn bench_sampling(c: &mut Criterion) {
     let mut group = c.benchmark_group("sample");
     group.throughput(Throughput::Elements(PER_JOB as u64));
     for kind in SamplerKind::ALL {
-        let sampler = Sampler::new(kind, &model, SamplerOptions::default()).expect("palm boxes");
+        let sampler = new_sampler(kind, &model, SamplerOptions::default()).expect("palm boxes");
         for skill in SkillKind::ALL {
             let mut seed = 0u64;
             group.bench_function(format!("{}/{}", kind.name(), skill.name()), |b| {

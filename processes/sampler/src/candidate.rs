@@ -1,7 +1,6 @@
 //! Drawn skill parameters and their wire form, [`Candidate`].
 
 use nalgebra::Isometry3;
-use planner::skills::SkillParams;
 use shared_types::Pose7;
 use shared_types::messages::{Candidate, MAX_MODEL_POINTS, SkillKind};
 
@@ -29,7 +28,7 @@ impl Draw {
     }
 
     /// The wire form for a cloud of `n_points`; an unused palm is the identity pose.
-    pub fn to_candidate(&self, _skill: SkillKind, n_points: usize) -> Candidate {
+    pub fn to_candidate(&self, n_points: usize) -> Candidate {
         let pose =
             |p: &Option<Isometry3<f64>>| p.as_ref().map_or(Pose7::IDENTITY, Pose7::from_isometry);
         let mut c = Candidate {
@@ -53,25 +52,5 @@ impl Draw {
             }
         }
         c
-    }
-}
-
-/// The skill parameters of `candidate` with subgoal `transform` (the candidate's own when it has
-/// one, else the registered mask's): the palms `skill` uses, the others `None`.
-pub fn skill_params(
-    skill: SkillKind,
-    candidate: &Candidate,
-    transform: Isometry3<f64>,
-) -> SkillParams {
-    let (right, left) = match skill {
-        SkillKind::PullRight | SkillKind::PushRight => (true, false),
-        SkillKind::PullLeft | SkillKind::PushLeft => (false, true),
-        SkillKind::Grasp => (true, true),
-    };
-    SkillParams {
-        skill,
-        palm_right: right.then(|| candidate.palm_right.to_isometry()),
-        palm_left: left.then(|| candidate.palm_left.to_isometry()),
-        transform,
     }
 }

@@ -10,33 +10,29 @@
 //! two bounds (the box's lowest point moves linearly with the contact) instead of hoping for a
 //! random point to clear.
 
-use std::f64::consts::{FRAC_PI_2, PI};
-
-use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
-use planner::skills::transform_about;
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
 
 use cloud::normals::pca_normal;
+use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use robot::transform_about;
 
+use crate::baseline::{Baseline, Rules};
 use crate::candidate::Draw;
+use crate::job::SampleError;
 use crate::object_faces::{Face, ObjectFaces};
 use crate::palm_box::palm_pose;
-use crate::pull_push::CONTACT_EDGE_M;
-use crate::sampler::{SampleError, Sampler, SamplerKind};
 
 /// A mask face whose normal is within this of perpendicular to the grasp axis (|cos| below it)
 /// is a face the grasp can turn onto the table with a quarter turn about that axis.
-const MASK_AXIS_COS: f64 = 0.3;
+pub(crate) const MASK_AXIS_COS: f64 = 0.3;
 /// A face normal within this of the horizontal direction away from (or towards) the robot in
 /// the palms' face plane (cos above it) is the far (near) face.
-const FAR_FACE_COS: f64 = 0.8;
+pub(crate) const FAR_FACE_COS: f64 = 0.8;
 /// Points of the cloud within this of its extreme along a direction make a mask when RANSAC
 /// found no face there (m).
 const MASK_SLAB_M: f64 = 0.005;
-/// Uniform grasps: the fingers' smallest angle from straight down (rad); draws between it and
-/// horizontal.
-const UNIFORM_FINGERS_RAD: f64 = PI / 3.0;
 
 /// A last-step subgoal tilting the object by less than this needs no particular grasp axis.
 const TILT_FREE_RAD: f64 = 15.0 * PI / 180.0;
@@ -95,11 +91,11 @@ pub fn mask_transform(faces: &ObjectFaces, mask: &[usize]) -> Option<Isometry3<f
 
 /// An interval `[lo, hi]`; empty when `lo > hi`.
 #[derive(Debug, Clone, Copy)]
-struct Span(f64, f64);
+pub(crate) struct Span(pub f64, pub f64);
 
 impl Span {
     /// Points `x` with `slope · x + offset ≥ 0` kept.
-    fn at_least(self, slope: f64, offset: f64) -> Span {
+    pub(crate) fn at_least(self, slope: f64, offset: f64) -> Span {
         if slope.abs() < 1e-9 {
             return if offset >= 0.0 { self } else { Span(1.0, 0.0) };
         }
@@ -111,7 +107,7 @@ impl Span {
         }
     }
 
-    fn draw(self, rng: &mut ChaCha8Rng) -> Option<f64> {
+    pub(crate) fn draw(self, rng: &mut ChaCha8Rng) -> Option<f64> {
         (self.0 <= self.1).then(|| {
             if self.1 - self.0 < 1e-9 {
                 self.0
@@ -123,28 +119,66 @@ impl Span {
 }
 
 /// Where a mask turns the object: the face (if RANSAC found it) and the estimated subgoal.
-struct MaskChoice<'a> {
-    face: Option<&'a Face>,
+pub(crate) struct MaskChoice<'a> {
+    /// The face, if RANSAC found one on the masked side.
+    pub face: Option<&'a Face>,
     /// The outward direction of the masked side.
-    normal: Vector3<f64>,
+    pub normal: Vector3<f64>,
 }
 
-impl Sampler {
+/// Where the contacts of a grasp may lie: the cloud's extent along `away` and up, and the
+/// reference contact on the right face (at the centroid's height and position along `away`).
+pub(crate) struct ContactFrame<'a> {
+    /// The right palm's face.
+    pub rf: &'a Face,
+    /// The left palm's face.
+    pub lf: &'a Face,
+    /// The horizontal direction in the faces' plane pointing away from the robot.
+    pub away: Vector3<f64>,
+    /// The fingers' direction.
+    pub fingers: Vector3<f64>,
+    /// Extent of the cloud along `away` about the centroid (m).
+    pub u: (f64, f64),
+    /// Height range of the contacts (m).
+    pub z: (f64, f64),
+    /// The reference contact.
+    pub p0: Point3<f64>,
+}
+
+impl ContactFrame<'_> {
+    /// Both palms for a right contact at `at_r`: through the object along the right face's
+    /// normal onto the left face.
+    pub fn pair(&self, at_r: Point3<f64>) -> Option<(Isometry3<f64>, Isometry3<f64>)> {
+        let (rf, lf) = (self.rf, self.lf);
+        let cos = lf.normal.dot(&rf.normal);
+        let at_l = at_r - rf.normal * ((lf.normal.dot(&at_r.coords) - lf.offset) / cos);
+        Some((
+            palm_pose(&rf.normal, &self.fingers, &at_r)?,
+            palm_pose(&lf.normal, &self.fingers, &at_l)?,
+        ))
+    }
+
+    /// The right contact shifted by `ds` along `away` and `dd` up from the reference one.
+    pub fn at(&self, ds: f64, dd: f64) -> Point3<f64> {
+        self.rf
+            .project(&(self.p0 + self.away * ds + Vector3::z() * dd))
+    }
+}
+
+impl Baseline {
     /// Grasp palms (right palm on the face towards −y) and a mask or the given subgoal.
     ///
     /// The mask is a side face perpendicular to the grasp axis (registration turns it down
-    /// with a quarter turn about that axis). Uniform: a random antipodal pair of side faces, a
-    /// random such face as the mask (all its points), a random contact on the faces and fingers
-    /// at a random angle between 30° towards the robot from straight down and horizontal away
-    /// from it, redrawn until the palms clear the table at the start and the estimated goal.
-    /// Heuristic: the pair whose normals lie closest to ±y, the face away from the robot as the
-    /// mask (the points nearest its plane), fingers horizontal away from the robot tilted down
-    /// by up to [`crate::SamplerOptions::grasp_max_tilt_rad`], the contact drawn where both palm
-    /// boxes clear the table at the start and at the goal ([`face_down_transform`]) and the
-    /// pads stay on the faces. On a last step the given subgoal replaces the mask's; the
-    /// heuristic then takes the pair across the subgoal's tilt axis ([`turn_axis`]).
-    pub(crate) fn grasp(
+    /// with a quarter turn about that axis): [`Rules::grasp_mask`]. The pair of faces
+    /// ([`Rules::grasp_pair`]) on a last step that tilts the object is the one across the axis
+    /// of the tilt ([`turn_axis`]), else the one across ±y. Fingers point between straight down
+    /// and horizontal away from the robot ([`Rules::grasp_fingers_angle`]); the contact
+    /// ([`Rules::grasp_shift`]) keeps both palm boxes clear of the table at the start and at
+    /// the goal (the mask's estimated subgoal, [`face_down_transform`], or the given one) and
+    /// the pads on the faces.
+    pub(crate) fn grasp<R: Rules>(
         &self,
+        rules: &R,
         faces: &ObjectFaces,
         to_go: Option<Isometry3<f64>>,
         rng: &mut ChaCha8Rng,
@@ -158,9 +192,6 @@ impl Sampler {
         }
         let o = &self.options;
         let c = faces.centroid;
-        // The heuristic's pair: on a last step that tilts the object, the faces across the axis
-        // of the tilt (the palms turn the object about the line through them); else the pair
-        // across ±y, where both arms reach from their sides.
         let axis = to_go
             .as_ref()
             .and_then(|t| turn_axis(&t.rotation))
@@ -174,12 +205,8 @@ impl Sampler {
                     .total_cmp(&b.0.normal.dot(&axis).abs())
             })
             .copied();
-        let heuristic = self.kind() == SamplerKind::Heuristic;
         for _ in 0..o.tries {
-            let (rf, lf) = match best_pair {
-                Some(pair) if heuristic => pair,
-                _ => pairs[rng.random_range(0..pairs.len())],
-            };
+            let (rf, lf) = rules.grasp_pair(&pairs, best_pair, rng);
             // The horizontal direction in the palms' face plane pointing away from the robot.
             let mut away = rf.normal.cross(&Vector3::z());
             if away.dot(&Vector3::new(c.x, c.y, 0.0)) < 0.0 {
@@ -188,57 +215,8 @@ impl Sampler {
             let Some(away) = away.try_normalize(1e-9) else {
                 continue;
             };
-            // Fingers f(φ) = cos φ · down + sin φ · away; φ = π/2 is horizontal away from the
-            // robot. Fingers that start lower end pointing at the robot after the quarter turn
-            // and, like a near face turned down (fingers about down at the start), all but
-            // never plan; the heuristic keeps the far face and fingers within a few degrees of
-            // horizontal, where the arms stay clear of the body through the turn.
-            let tilt = o.grasp_max_tilt_rad;
-            let families = [heuristic || rng.random_bool(0.5)];
-            for far in families {
-                let mask = match to_go {
-                    Some(_) => None,
-                    None => match self.grasp_mask(faces, &rf.normal, &away, far, rng) {
-                        Some(m) => Some(m),
-                        None => continue,
-                    },
-                };
-                let t = match (&to_go, &mask) {
-                    (Some(t), _) => *t,
-                    (None, Some(m)) => face_down_transform(faces, &m.normal),
-                    (None, None) => continue,
-                };
-                let phi = if heuristic {
-                    rng.random_range(FRAC_PI_2 - tilt..=FRAC_PI_2)
-                } else {
-                    rng.random_range(UNIFORM_FINGERS_RAD..=FRAC_PI_2)
-                };
-                let fingers = -Vector3::z() * phi.cos() + away * phi.sin();
-                let Some((right, left)) =
-                    self.grasp_contacts(faces, rf, lf, &away, &fingers, &t, rng)
-                else {
-                    continue;
-                };
-                let mut out = Draw {
-                    palm_right: Some(right),
-                    palm_left: Some(left),
-                    transform: None,
-                    mask: Vec::new(),
-                    score: 0.0,
-                };
-                match (to_go, mask) {
-                    (Some(t), _) => out.transform = Some(t),
-                    (None, Some(m)) => {
-                        out.mask = match (m.face, heuristic) {
-                            (Some(face), true) => faces.nearest_to_plane(face, o.mask_points),
-                            (Some(face), false) => face.inliers.clone(),
-                            (None, _) => slab(faces, &m.normal),
-                        };
-                        out.score = out.mask.len() as f32 / faces.points.len() as f32;
-                    }
-                    (None, None) => continue,
-                }
-                return Ok(out);
+            if let Some(draw) = self.grasp_draw(rules, faces, (rf, lf), &away, to_go, rng) {
+                return Ok(draw);
             }
         }
         Err(SampleError::NoClearance {
@@ -247,72 +225,65 @@ impl Sampler {
         })
     }
 
-    /// The mask side for palms on faces of normal ±`axis`: heuristic: the far face (`far`) or
-    /// the near one, a RANSAC face if there is one there, else the cloud's extreme slab;
-    /// uniform: a random face perpendicular to the axis with a horizontal normal.
-    fn grasp_mask<'a>(
+    /// One grasp draw on the pair `(rf, lf)`: the mask (unless the subgoal is given), the
+    /// fingers and the contacts; `None` when the draw fails.
+    fn grasp_draw<R: Rules>(
         &self,
-        faces: &'a ObjectFaces,
-        axis: &Vector3<f64>,
+        rules: &R,
+        faces: &ObjectFaces,
+        (rf, lf): (&Face, &Face),
         away: &Vector3<f64>,
-        far: bool,
+        to_go: Option<Isometry3<f64>>,
         rng: &mut ChaCha8Rng,
-    ) -> Option<MaskChoice<'a>> {
-        if self.kind() == SamplerKind::Uniform {
-            let options: Vec<&Face> = faces
-                .sides()
-                .into_iter()
-                .filter(|f| f.normal.dot(axis).abs() < MASK_AXIS_COS)
-                .collect();
-            if options.is_empty() {
-                return None;
+    ) -> Option<Draw> {
+        // Fingers f(φ) = cos φ · down + sin φ · away; φ = π/2 is horizontal away from the
+        // robot. Fingers that start lower end pointing at the robot after the quarter turn and,
+        // like a near face turned down (fingers about down at the start), all but never plan.
+        let far = rules.grasp_far(rng);
+        let mask = match to_go {
+            Some(_) => None,
+            None => Some(rules.grasp_mask(faces, &rf.normal, away, far, rng)?),
+        };
+        let t = match (&to_go, &mask) {
+            (Some(t), _) => *t,
+            (None, Some(m)) => face_down_transform(faces, &m.normal),
+            (None, None) => return None,
+        };
+        let phi = rules.grasp_fingers_angle(&self.options, rng);
+        let fingers = -Vector3::z() * phi.cos() + away * phi.sin();
+        let frame = self.contact_frame(faces, rf, lf, away, &fingers);
+        let (right, left) = self.grasp_contacts(rules, &frame, &t, rng)?;
+        let mut out = Draw {
+            palm_right: Some(right),
+            palm_left: Some(left),
+            transform: None,
+            mask: Vec::new(),
+            score: 0.0,
+        };
+        match (to_go, mask) {
+            (Some(t), _) => out.transform = Some(t),
+            (None, Some(m)) => {
+                out.mask = rules.grasp_mask_points(&self.options, faces, &m);
+                out.score = out.mask.len() as f32 / faces.points.len() as f32;
             }
-            let face = options[rng.random_range(0..options.len())];
-            return Some(MaskChoice {
-                face: Some(face),
-                normal: face.normal,
-            });
+            (None, None) => return None,
         }
-        let dir = if far { *away } else { -away };
-        let face = faces
-            .sides()
-            .into_iter()
-            .filter(|f| f.normal.dot(&dir) > FAR_FACE_COS)
-            .max_by(|a, b| a.normal.dot(&dir).total_cmp(&b.normal.dot(&dir)));
-        match face {
-            Some(f) => Some(MaskChoice {
-                face: Some(f),
-                normal: f.normal,
-            }),
-            None => (slab(faces, &dir).len() >= 3).then_some(MaskChoice {
-                face: None,
-                normal: dir,
-            }),
-        }
+        Some(out)
     }
 
-    /// Contact poses of both palms with `fingers`, on the faces `rf` (right) and `lf` (left):
-    /// uniform: a random point of the right face's extent; heuristic: drawn within the region
-    /// where both palm boxes clear the table at the start and with subgoal `t`. Both kinds keep
-    /// the contact on the faces (pads inside the cloud's extent) and reject draws that do not
-    /// clear.
-    #[allow(clippy::too_many_arguments)]
-    fn grasp_contacts(
+    /// The contact frame of palms on `rf` (right) and `lf` (left) with `fingers`.
+    fn contact_frame<'a>(
         &self,
         faces: &ObjectFaces,
-        rf: &Face,
-        lf: &Face,
+        rf: &'a Face,
+        lf: &'a Face,
         away: &Vector3<f64>,
         fingers: &Vector3<f64>,
-        t: &Isometry3<f64>,
-        rng: &mut ChaCha8Rng,
-    ) -> Option<(Isometry3<f64>, Isometry3<f64>)> {
-        let (rb, lb) = (&self.palms.right, &self.palms.left);
-        let cl = self.options.clearance_m;
+    ) -> ContactFrame<'a> {
         let c = faces.centroid;
         // The cloud's extent along `away` and up (the object rests on the table).
         let along = |p: &Point3<f64>| away.dot(&(p - c));
-        let (u_lo, u_hi) = faces
+        let u = faces
             .points
             .iter()
             .map(along)
@@ -325,50 +296,39 @@ impl Sampler {
             .map(|p| p.z)
             .fold(f64::NEG_INFINITY, f64::max);
         let z_lo = faces.min_z.max(0.0);
-        let e = CONTACT_EDGE_M;
-        let pair = |at_r: Point3<f64>| {
-            // Through the object along the right face's normal onto the left face.
-            let cos = lf.normal.dot(&rf.normal);
-            let at_l = at_r - rf.normal * ((lf.normal.dot(&at_r.coords) - lf.offset) / cos);
-            Some((
-                palm_pose(&rf.normal, fingers, &at_r)?,
-                palm_pose(&lf.normal, fingers, &at_l)?,
-            ))
-        };
-        // The reference contact: the right face's plane at the centroid's height and position
-        // along `away`.
         let p0 = rf.project(&Point3::new(c.x, c.y, (z_lo + z_hi) / 2.0));
         let p0 = p0 - away * along(&p0);
-        let up = Vector3::z();
-        let at = |ds: f64, dd: f64| rf.project(&(p0 + away * ds + up * dd));
-        let (ds, dd) = if self.kind() == SamplerKind::Uniform {
-            (
-                rng.random_range(u_lo + e..=(u_hi - e).max(u_lo + e)),
-                rng.random_range(z_lo + e - p0.z..=(z_hi - e - p0.z).max(z_lo + e - p0.z)),
-            )
-        } else {
-            let (r0, l0) = pair(p0)?;
-            // Lowest box points, linear in the contact's shift (ds along away, dd up).
-            let start = rb.lowest_z(&r0).min(lb.lowest_z(&l0)) - cl - 1e-4;
-            let goal = rb.lowest_z(&(t * r0)).min(lb.lowest_z(&(t * l0))) - cl - 1e-4;
-            let (gs, gd) = ((t.rotation * away).z, (t.rotation * up).z);
-            let d_span = Span(z_lo + e - p0.z, z_hi - e - p0.z).at_least(1.0, start);
-            // The goal bound couples both shifts; the span of dd that leaves some ds.
-            let s_full = Span(u_lo + e, u_hi - e);
-            let best_s = gs.max(0.0) * s_full.1 + gs.min(0.0) * s_full.0;
-            let d_span = d_span.at_least(gd, goal + best_s);
-            let dd = d_span.draw(rng)?;
-            let ds = s_full.at_least(gs, goal + gd * dd).draw(rng)?;
-            (ds, dd)
-        };
-        let (right, left) = pair(at(ds, dd))?;
+        ContactFrame {
+            rf,
+            lf,
+            away: *away,
+            fingers: *fingers,
+            u,
+            z: (z_lo, z_hi),
+            p0,
+        }
+    }
+
+    /// Contact poses of both palms: the shift drawn by [`Rules::grasp_shift`]; draws whose
+    /// palm boxes do not clear the table at the start and with subgoal `t` are rejected.
+    fn grasp_contacts<R: Rules>(
+        &self,
+        rules: &R,
+        frame: &ContactFrame,
+        t: &Isometry3<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(Isometry3<f64>, Isometry3<f64>)> {
+        let (rb, lb) = (&self.palms.right, &self.palms.left);
+        let cl = self.options.clearance_m;
+        let (ds, dd) = rules.grasp_shift(frame, &self.palms, &self.options, t, rng)?;
+        let (right, left) = frame.pair(frame.at(ds, dd))?;
         let clear = |r: &Isometry3<f64>, l: &Isometry3<f64>| rb.clear(r, cl) && lb.clear(l, cl);
         (clear(&right, &left) && clear(&(t * right), &(t * left))).then_some((right, left))
     }
 }
 
 /// The cloud points within [`MASK_SLAB_M`] of the cloud's extreme along `dir`.
-fn slab(faces: &ObjectFaces, dir: &Vector3<f64>) -> Vec<usize> {
+pub(crate) fn slab(faces: &ObjectFaces, dir: &Vector3<f64>) -> Vec<usize> {
     let top = faces
         .points
         .iter()

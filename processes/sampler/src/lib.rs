@@ -1,7 +1,9 @@
-//! Baseline samplers (uniform, heuristic; DESIGN §11): skill candidates from the object
-//! pointcloud alone.
+//! Samplers of skill candidates from the object pointcloud alone (DESIGN §11 in
+//! `docs/architecture.md`), behind one trait, [`CandidateSampler`], and the sampler worker that
+//! serves any of them over iceoryx2 ([`serve`]).
 //!
-//! Every sampler finds the cloud's planar faces (RANSAC) and draws, per skill:
+//! The baselines ([`Uniform`], [`Heuristic`]) find the cloud's planar faces (RANSAC) and draw,
+//! per skill:
 //! - pull: a palm on the top face and an SE(2) subgoal T;
 //! - push: a palm on a side face and an SE(2) subgoal T;
 //! - grasp: two palms on antipodal side faces and a table-contact mask (registration turns it
@@ -12,12 +14,15 @@
 //! normal, its z axis the fingers. Every candidate keeps the palm boxes above the table at the
 //! start and, where T is known, at the goal.
 //!
+//! Adding a sampler kind is one type implementing [`CandidateSampler`] and one
+//! `shared_types::messages::SamplerKind` variant, matched in [`new_sampler`].
+//!
 //! ```no_run
-//! use sampler::{SampleJob, Sampler, SamplerKind, SamplerOptions};
-//! use shared_types::messages::{Point3f, SkillKind};
+//! use sampler::{SampleJob, SamplerOptions, new_sampler};
+//! use shared_types::messages::{Point3f, SamplerKind, SkillKind};
 //!
 //! let model = robot::RobotModel::bundled().unwrap();
-//! let sampler = Sampler::new(SamplerKind::Heuristic, &model, SamplerOptions::default()).unwrap();
+//! let sampler = new_sampler(SamplerKind::Heuristic, &model, SamplerOptions::default()).unwrap();
 //! let cloud: Vec<Point3f> = Vec::new(); // the object's ~100 points, world frame
 //! let job = SampleJob {
 //!     skill: SkillKind::PullRight,
@@ -30,21 +35,52 @@
 //! ```
 #![warn(missing_docs)]
 
+mod baseline;
 mod candidate;
 mod grasp;
+mod heuristic;
+mod job;
 mod object_faces;
+mod options;
 mod palm_box;
 mod pull_push;
-pub mod quality;
-mod sampler;
 pub mod serve;
 pub mod synthetic;
+mod uniform;
 
-pub use candidate::skill_params;
-pub use grasp::{face_down_transform, mask_transform};
+use robot::RobotModel;
+use shared_types::messages::{Candidate, SamplerKind};
+
+pub use grasp::{face_down_transform, mask_transform, turn_axis};
+pub use heuristic::Heuristic;
+pub use job::{SampleError, SampleJob};
 pub use object_faces::{Face, FaceOptions, ObjectFaces};
+pub use options::SamplerOptions;
 pub use palm_box::{PalmBox, PalmBoxes, palm_pose};
-pub use sampler::{SampleError, SampleJob, Sampler, SamplerKind, SamplerOptions};
+pub use uniform::Uniform;
+
+/// A sampler of skill candidates: a job (cloud, skill, count, seed) in, candidates or a typed
+/// error out. The same job and seed give the same candidates.
+pub trait CandidateSampler: Send {
+    /// Which kind this is (announced in the worker's hello).
+    fn kind(&self) -> SamplerKind;
+
+    /// Up to `job.n_candidates` candidates, each passing [`Candidate::validate`]; an error when
+    /// the cloud gives none.
+    fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError>;
+}
+
+/// The sampler of `kind` for the palms of `model`.
+pub fn new_sampler(
+    kind: SamplerKind,
+    model: &RobotModel,
+    options: SamplerOptions,
+) -> Result<Box<dyn CandidateSampler>, SampleError> {
+    Ok(match kind {
+        SamplerKind::Uniform => Box::new(Uniform::new(model, options)?),
+        SamplerKind::Heuristic => Box::new(Heuristic::new(model, options)?),
+    })
+}
 
 #[cfg(test)]
 mod tests;

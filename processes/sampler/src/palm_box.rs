@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use robot::RobotModel;
-use planner::skills::palm_from_axes;
+use robot::palm_from_axes;
 
 pub use robot::PalmBox;
 

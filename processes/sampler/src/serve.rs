@@ -1,144 +1,85 @@
-//! The sampler worker's ports and event loop: jobs addressed to this worker in, candidates out
-//! on the shared result service. Generic over the iceoryx2 service kind so tests run it
-//! in-process.
+//! The sampler worker: jobs addressed to this worker in, candidates out on the shared result
+//! service, in the pool's one worker loop (`shared_types::pool_worker`). Generic over the
+//! iceoryx2 service kind so tests run it in-process.
 
 use std::time::Instant;
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use nalgebra::Isometry3;
-use shared_types::ipc::{Inbox, IpcError, Outbox, PortLimits, event_loop};
+use shared_types::ipc::{IpcError, Outbox, PortLimits};
 use shared_types::messages::{
     Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SkillKind, Status,
     WorkerKind,
 };
-use shared_types::pool::{IdleClock, WorkerAnnouncer};
+use shared_types::pool_worker::{PoolWorker, WorkerPorts};
 use shared_types::services::ServiceNames;
-use thiserror::Error;
 
-use crate::{SampleJob, Sampler};
+use crate::{CandidateSampler, SampleJob};
 
 /// Initial room of the result publisher's slices (candidates).
 const RESULT_INITIAL_LEN: usize = 64;
 
-/// Failures of the event loop itself (bad jobs are answered, not raised).
-#[derive(Debug, Error)]
-pub enum ServeError {
-    /// Transport failure.
-    #[error(transparent)]
-    Ipc(#[from] IpcError),
+/// The sampler worker: a [`CandidateSampler`] behind the pool's job and result services.
+pub struct SamplerWorker<'a> {
+    /// The sampler that answers the jobs.
+    pub sampler: &'a dyn CandidateSampler,
 }
 
-/// One sampler worker's ports.
-pub struct SamplerPorts<S: Service> {
-    worker_id: u64,
-    /// Jobs addressed to this worker.
-    pub jobs: Inbox<S, [Point3f], SampleRequestHeader>,
-    /// Candidates of all sampler workers.
-    pub results: Outbox<S, [Candidate], CandidatesHeader>,
-    /// The worker's hello and heartbeat.
-    pub announcer: WorkerAnnouncer<S>,
-}
+impl<S: Service> PoolWorker<S> for SamplerWorker<'_> {
+    const KIND: WorkerKind = WorkerKind::Sampler;
+    type Header = SampleRequestHeader;
+    type Item = Point3f;
+    type Reply = (CandidatesHeader, Vec<Candidate>);
+    type Results = Outbox<S, [Candidate], CandidatesHeader>;
 
-impl<S: Service> SamplerPorts<S> {
-    /// Opens the job inbox and the result outbox, then announces the worker (so no job sent
-    /// after the hello is missed).
-    pub fn open(
+    fn jobs_service(names: &ServiceNames, worker_id: u64) -> String {
+        names.sampler_jobs(worker_id)
+    }
+
+    fn open_results(
         node: &Node<S>,
         names: &ServiceNames,
         limits: &PortLimits,
+    ) -> Result<Self::Results, IpcError> {
+        Outbox::slice(node, &names.sampler_results(), limits, RESULT_INITIAL_LEN)
+    }
+
+    fn flavour(&self) -> u32 {
+        self.sampler.kind() as u32
+    }
+
+    fn handle(
+        &self,
         worker_id: u64,
-        flavour: u32,
-    ) -> Result<Self, IpcError> {
-        let pool = shared_types::pool::pool_limits(limits);
-        let jobs = Inbox::slice(node, &names.sampler_jobs(worker_id), &pool)?;
-        let results = Outbox::slice(node, &names.sampler_results(), &pool, RESULT_INITIAL_LEN)?;
-        let mut announcer =
-            WorkerAnnouncer::open(node, names, limits, worker_id, WorkerKind::Sampler, flavour)?;
-        announcer.announce()?;
-        Ok(SamplerPorts {
-            worker_id,
-            jobs,
-            results,
-            announcer,
-        })
+        header: &SampleRequestHeader,
+        items: &[Point3f],
+    ) -> Self::Reply {
+        handle_job(self.sampler, worker_id, header, items)
     }
 
-    /// The worker's id.
-    pub fn worker_id(&self) -> u64 {
-        self.worker_id
-    }
-}
-
-/// Serves jobs until the process is asked to stop (SIGINT / SIGTERM), then says goodbye.
-pub fn run<S: Service>(ports: &mut SamplerPorts<S>, sampler: &Sampler) -> Result<(), ServeError>
-where
-    iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
-{
-    let SamplerPorts {
-        worker_id,
-        jobs,
-        results,
-        announcer,
-    } = ports;
-    let mut idle = IdleClock::new();
-    let result = event_loop(&[&jobs.listener], || {
-        announcer.beat()?;
-        serve_jobs(*worker_id, jobs, results, sampler, &mut idle).map(|_| ())
-    });
-    announcer.leave();
-    result
-}
-
-/// Answers every pending job addressed to this worker; returns how many were answered.
-pub fn serve_pending<S: Service>(
-    ports: &SamplerPorts<S>,
-    sampler: &Sampler,
-) -> Result<usize, ServeError> {
-    serve_jobs(
-        ports.worker_id,
-        &ports.jobs,
-        &ports.results,
-        sampler,
-        &mut IdleClock::new(),
-    )
-}
-
-fn serve_jobs<S: Service>(
-    worker_id: u64,
-    jobs: &Inbox<S, [Point3f], SampleRequestHeader>,
-    results: &Outbox<S, [Candidate], CandidatesHeader>,
-    sampler: &Sampler,
-    idle: &mut IdleClock,
-) -> Result<usize, ServeError> {
-    let mut served = 0;
-    while let Some(sample) = jobs.try_receive()? {
-        let header = *sample.user_header();
-        if header.target_worker != worker_id {
-            continue;
-        }
-        let job_idle_ns = idle.took(header.header.t_send_ns);
-        let span = tracing::debug_span!("sample", trace_id = header.header.trace_id);
-        let _enter = span.enter();
-        let (mut reply, candidates) = handle_job(sampler, worker_id, &header, sample.payload());
-        drop(sample);
+    fn send(
+        results: &Self::Results,
+        (mut reply, candidates): Self::Reply,
+        job_idle_ns: u64,
+    ) -> Result<(), IpcError> {
         reply.job_idle_ns = job_idle_ns;
         results.send_with(
             candidates.len(),
             reply,
             |h| h.header.stamp(),
             |i| candidates[i],
-        )?;
-        idle.replied();
-        served += 1;
+        )
     }
-    Ok(served)
 }
+
+/// One sampler worker's ports.
+pub type SamplerPorts<'a, S> = WorkerPorts<S, SamplerWorker<'a>>;
 
 /// The reply to one job: validated, sampled, timed. A malformed job is `Rejected`, a job whose
 /// cloud shows nothing to sample on `Failed`; both with no candidates.
 pub fn handle_job(
-    sampler: &Sampler,
+    sampler: &dyn CandidateSampler,
     worker_id: u64,
     header: &SampleRequestHeader,
     points: &[Point3f],
@@ -210,12 +151,14 @@ mod tests {
 
     use robot::RobotModel;
     use shared_types::clock::monotonic_ns;
-    use shared_types::messages::SamplerFlavour;
+    use shared_types::messages::SamplerKind;
     use shared_types::pool::{PoolEvent, Registry};
 
     use super::*;
+    use crate::SamplerOptions;
     use crate::synthetic::{cuboid_cloud, resting_pose};
-    use crate::{SamplerKind, SamplerOptions};
+    use shared_types::ipc::Inbox;
+    use shared_types::pool_worker::serve_pending;
 
     type Client = (
         Outbox<local::Service, [Point3f], SampleRequestHeader>,
@@ -271,17 +214,19 @@ mod tests {
     fn a_job_is_answered_and_a_bad_one_rejected() {
         let (node, names, limits) = setup("serve");
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
-        let sampler = Sampler::new(
+        let sampler = crate::new_sampler(
             SamplerKind::Heuristic,
             &RobotModel::bundled().unwrap(),
             SamplerOptions::default(),
         )
         .unwrap();
-        let flavour = SamplerKind::Heuristic.flavour() as u32;
-        let ports = SamplerPorts::open(&node, &names, &limits, 42, flavour).unwrap();
+        let worker = SamplerWorker {
+            sampler: sampler.as_ref(),
+        };
+        let ports = SamplerPorts::open(&node, &names, &limits, 42, &worker).unwrap();
         let events = registry.refresh().unwrap();
         assert!(matches!(&events[..], [PoolEvent::Joined(w)] if w.id == 42
-                && w.flavour == SamplerFlavour::Heuristic as u32));
+                && w.flavour == SamplerKind::Heuristic as u32));
         let (jobs_tx, results_rx) = client(&node, &names, &limits, 42);
         let dims = [0.08, 0.1, 0.09];
         let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.3, -0.2, 0.2), 100, 0.001, 1);
@@ -298,7 +243,7 @@ mod tests {
         jobs_tx
             .send_slice(bad, |h| h.header.stamp(), &cloud)
             .unwrap();
-        assert_eq!(serve_pending(&ports, &sampler).unwrap(), 2);
+        assert_eq!(serve_pending(&ports, &worker).unwrap(), 2);
 
         let (reply, candidates) = results_rx
             .wait_for(Duration::from_secs(1), |s| {
@@ -318,7 +263,7 @@ mod tests {
             assert_eq!(c.has_transform, 1);
         }
         // The same job and seed, served directly, gives the same candidates.
-        let (_, again) = handle_job(&sampler, 42, &request(42, 1, &cloud), &cloud);
+        let (_, again) = handle_job(sampler.as_ref(), 42, &request(42, 1, &cloud), &cloud);
         assert_eq!(again, candidates);
 
         let (reply, n) = results_rx
@@ -337,12 +282,13 @@ mod tests {
 
     #[test]
     fn malformed_headers_are_rejected_not_panicked_on() {
-        let sampler = Sampler::new(
+        let sampler = crate::new_sampler(
             SamplerKind::Uniform,
             &RobotModel::bundled().unwrap(),
             SamplerOptions::default(),
         )
         .unwrap();
+        let sampler = sampler.as_ref();
         let dims = [0.08, 0.1, 0.09];
         let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.4, 0.0, 0.0), 100, 0.0, 1);
         let good = request(1, 1, &cloud);
@@ -378,7 +324,7 @@ mod tests {
         to_go.transform_to_go.quat_xyzw = [0.0, 0.0, 0.0, 3.0];
         cases.push((to_go, cloud.clone()));
         for (header, points) in cases {
-            let (reply, candidates) = handle_job(&sampler, 1, &header, &points);
+            let (reply, candidates) = handle_job(sampler, 1, &header, &points);
             assert_eq!(reply.status, Status::Rejected as u32, "{header:?}");
             assert!(candidates.is_empty());
         }
@@ -391,7 +337,7 @@ mod tests {
             n_points: flat.len() as u32,
             ..good
         };
-        let (reply, candidates) = handle_job(&sampler, 1, &header, &flat);
+        let (reply, candidates) = handle_job(sampler, 1, &header, &flat);
         assert_eq!(reply.status, Status::Failed as u32);
         assert!(candidates.is_empty());
     }

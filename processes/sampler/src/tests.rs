@@ -5,10 +5,11 @@ use robot::RobotModel;
 use shared_types::messages::{Candidate, Point3f, SkillKind};
 
 use crate::synthetic::{cuboid_cloud, resting_pose};
-use crate::{PalmBoxes, SampleError, SampleJob, Sampler, SamplerKind, SamplerOptions};
+use crate::{CandidateSampler, PalmBoxes, SampleError, SampleJob, SamplerOptions};
+use shared_types::messages::SamplerKind;
 
-fn sampler(kind: SamplerKind) -> Sampler {
-    Sampler::new(
+fn sampler(kind: SamplerKind) -> Box<dyn CandidateSampler> {
+    crate::new_sampler(
         kind,
         &RobotModel::bundled().unwrap(),
         SamplerOptions::default(),
@@ -171,110 +172,10 @@ fn bad_clouds_are_errors() {
     ));
 }
 
-#[test]
-fn heuristic_candidates_are_often_feasible() {
-    use robot::collision::Environment;
-    use robot::Joints;
-    use planner::skills::{MotionPlanner, SkillOptions};
-    let config = shared_types::config::Config::default_config();
-    let t = &config.table;
-    let planner = MotionPlanner::new(
-        RobotModel::bundled().unwrap(),
-        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-        (
-            Joints::from_column_slice(&config.robot.home_right),
-            Joints::from_column_slice(&config.robot.home_left),
-        ),
-        SkillOptions::default(),
-    );
-    let s = sampler(SamplerKind::Heuristic);
-    for skill in [SkillKind::PullRight, SkillKind::PushRight] {
-        let m = crate::quality::Measurement::new(&planner, Default::default());
-        let region = crate::quality::start_region(skill);
-        let r = m.run(&s, skill, &region, 4, 6, false, 11);
-        assert!(r.feasible > 0, "{skill:?}: {r:?}");
-    }
-}
-
-fn motion_planner() -> planner::skills::MotionPlanner {
-    use robot::collision::Environment;
-    use robot::Joints;
-    use planner::skills::{MotionPlanner, SkillOptions};
-    let config = shared_types::config::Config::default_config();
-    let t = &config.table;
-    MotionPlanner::new(
-        RobotModel::bundled().unwrap(),
-        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-        (
-            Joints::from_column_slice(&config.robot.home_right),
-            Joints::from_column_slice(&config.robot.home_left),
-        ),
-        SkillOptions::default(),
-    )
-}
-
 fn registration() -> cloud::table::TableOptions {
     cloud::table::TableOptions::from_config(
         &shared_types::config::Config::default_config().registration,
     )
-}
-
-/// Feasible grasps of `kind` out of `n` on an 8 × 6 × 9 cm cuboid at (0.4, 0), subgoals
-/// registered from the masks.
-fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
-    use nalgebra::Point3;
-    use planner::skills::ObjectGeometry;
-    let dims = [0.08, 0.06, 0.09];
-    let cloud = crate::synthetic::camera_like_cloud(
-        &dims,
-        &resting_pose(&dims, 0.4, 0.0, yaw),
-        100,
-        0.001,
-        5,
-    );
-    let points: Vec<Point3<f64>> = cloud
-        .iter()
-        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-        .collect();
-    let geometry = ObjectGeometry::from_cloud(&points).unwrap();
-    let mp = motion_planner();
-    let mut j = job(SkillKind::Grasp, &cloud, seed);
-    j.n_candidates = n;
-    sampler(kind)
-        .sample(&j)
-        .unwrap()
-        .iter()
-        .filter(|c| {
-            let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
-            let fit = cloud::table::register_to_table(&points, &mask, &registration());
-            let t = fit.unwrap().transform;
-            mp.plan(
-                &crate::skill_params(SkillKind::Grasp, c, t),
-                &geometry,
-                None,
-                0,
-            )
-            .is_ok()
-        })
-        .count()
-}
-
-/// Guards the grasp contacts solved for table clearance with fingers near horizontal (before,
-/// about 1 in 50 heuristic grasps planned).
-#[test]
-fn heuristic_grasps_on_a_graspable_cuboid_mostly_plan() {
-    // Measured with these seeds: 17, 11 and 8 of 20 (yaws near ±0.3 plan far less often: the
-    // elbows meet the body).
-    for (yaw, least) in [(0.0, 12), (0.15, 6), (-0.5, 4)] {
-        let ok = feasible_grasps(SamplerKind::Heuristic, yaw, 20, 3);
-        assert!(ok >= least, "yaw {yaw}: {ok} of 20");
-    }
-}
-
-#[test]
-fn uniform_grasps_on_a_graspable_cuboid_sometimes_plan() {
-    let ok = feasible_grasps(SamplerKind::Uniform, 0.0, 20, 3);
-    assert!(ok >= 2, "{ok} of 20");
 }
 
 /// Every grasp mask registers to a quarter turn about the grasp axis (the palms' normal), never
@@ -296,8 +197,7 @@ fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
                 .unwrap()
             {
                 let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
-                let fit = cloud::table::register_to_table(&points, &mask, &registration())
-                    .unwrap();
+                let fit = cloud::table::register_to_table(&points, &mask, &registration()).unwrap();
                 let (axis, angle) = fit.transform.rotation.axis_angle().unwrap();
                 assert!(
                     (angle - std::f64::consts::FRAC_PI_2).abs() < 0.15,
@@ -314,45 +214,6 @@ fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
             }
         }
     }
-}
-
-/// On a last step with a quarter turn onto the far face to go, the heuristic's palms plan.
-#[test]
-fn last_step_grasps_carry_the_transform_to_go_and_plan() {
-    use nalgebra::{Point3, Translation3, UnitQuaternion};
-    use planner::skills::ObjectGeometry;
-    let dims = [0.08, 0.06, 0.09];
-    let pose = resting_pose(&dims, 0.4, 0.0, 0.0);
-    let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, 5);
-    let points: Vec<Point3<f64>> = cloud
-        .iter()
-        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-        .collect();
-    // +x (the far face) down: a quarter turn about +y; the object then stands 8 cm tall.
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
-    let to_go = Translation3::new(0.4, 0.0, 0.04) * rot * Translation3::new(-0.4, 0.0, -0.045);
-    let mut j = job(SkillKind::Grasp, &cloud, 4);
-    j.n_candidates = 10;
-    j.transform_to_go = Some(to_go);
-    let out = sampler(SamplerKind::Heuristic).sample(&j).unwrap();
-    assert_eq!(out.len(), 10);
-    let geometry = ObjectGeometry::from_cloud(&points).unwrap();
-    let mp = motion_planner();
-    let ok = out
-        .iter()
-        .filter(|c| {
-            c.has_transform == 1
-                && mp
-                    .plan(
-                        &crate::skill_params(SkillKind::Grasp, c, to_go),
-                        &geometry,
-                        None,
-                        0,
-                    )
-                    .is_ok()
-        })
-        .count();
-    assert!(ok >= 4, "{ok} of 10");
 }
 
 /// A last step's tilt picks the heuristic's pair: the faces across the tilt axis.

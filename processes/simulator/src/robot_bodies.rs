@@ -1,13 +1,13 @@
 //! The robot's links as rapier bodies: one kinematic position-based body per moving link with
 //! collision geometry (a fixed body for links that never move), posed from forward kinematics.
 
+use cloud::convert::iso_to_pose;
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, PhysicsWorld, RigidBodyBuilder,
     RigidBodyHandle,
 };
 use shared_types::Pose7;
-use cloud::convert::iso_to_pose;
 use shared_types::messages::{BodyDesc, BodyShapeKind};
 
 use robot::{Arm, LinkShape, LinkTree};
@@ -150,9 +150,7 @@ impl RobotBodySet {
                         BodyShapeKind::Capsule,
                         Vector3::new(radius, half_length, 0.0),
                     ),
-                    LinkShape::Cuboid { half_extents } => {
-                        (BodyShapeKind::Cuboid, half_extents)
-                    }
+                    LinkShape::Cuboid { half_extents } => (BodyShapeKind::Cuboid, half_extents),
                 };
                 out.push(BodyDesc {
                     body_id: first_id + out.len() as u32,

@@ -1,6 +1,7 @@
 //! The physical truth: a rapier world with the table, the robot (kinematic links driven by joint
 //! trajectories) and at most one object.
 
+use cloud::convert::{iso_to_pose, pose_to_iso};
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, CollisionPipeline, FrictionModel,
@@ -8,7 +9,6 @@ use rapier3d::prelude::{
     SharedShape, SpringCoefficients, Vector,
 };
 use shared_types::config::Config;
-use cloud::convert::{iso_to_pose, pose_to_iso};
 use shared_types::messages::{
     BodyDesc, BodyShapeKind, ContactSample, JointWaypoint, MAX_SCENE_BODIES, SceneState, ShapeDesc,
 };
@@ -18,8 +18,8 @@ use shared_types::{ObjectShape, Pose7};
 
 use crate::SimError;
 use crate::robot_bodies::{RobotBodySet, RobotMaterial};
-use robot::{Arm, ArmJoints, LinkTree, RobotModel};
 use crate::trajectory::Trajectory;
+use robot::{Arm, ArmJoints, LinkTree, RobotModel};
 
 /// Natural frequency of contacts with fixed bodies (the table), Hz; see [`SimWorld::new`].
 pub const TABLE_CONTACT_HZ: f32 = 120.0;

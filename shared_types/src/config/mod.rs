@@ -6,12 +6,14 @@
 //! ever see a validated `Config`.
 
 mod sections;
+mod skills;
 
 use std::path::Path;
 
 use thiserror::Error;
 
 pub use sections::*;
+pub use skills::*;
 
 /// The bundled default configuration.
 pub const DEFAULT_TOML: &str = include_str!("../../../config/default.toml");

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
+use super::skills::{RegionsConfig, SkillsConfig};
 use crate::ipc::PortLimits;
 
 /// The whole configuration of the pipeline.
@@ -27,6 +28,10 @@ pub struct Config {
     pub sampler: SamplerConfig,
     /// The multi-step planner.
     pub planner: PlannerConfig,
+    /// Motion generation and feasibility of the skills.
+    pub skills: SkillsConfig,
+    /// The workspace regions of the skills.
+    pub regions: RegionsConfig,
 }
 
 /// `[registration]`: the workers that turn a table-contact mask into a subgoal transform.
@@ -43,16 +48,40 @@ pub struct RegistrationConfig {
     pub fitness_tolerance_m: f64,
 }
 
-/// `[sampler]`: the baseline / learned sampler workers.
+/// `[sampler]`: the sampler workers and the baselines' tunables.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SamplerConfig {
-    /// Kinds the launch script starts (`uniform`, `heuristic`), one entry per worker.
-    pub workers: Vec<String>,
+    /// Kinds the launch script starts, one entry per worker.
+    pub workers: Vec<crate::messages::SamplerKind>,
     /// Inlier distance of the RANSAC plane fits (m).
     pub ransac_threshold_m: f64,
+    /// RANSAC tries per plane.
+    pub ransac_iterations: usize,
+    /// Fewest points of a face.
+    pub min_face_points: usize,
+    /// Most faces segmented.
+    pub max_faces: usize,
+    /// Neighbours of a point's normal estimate.
+    pub normal_neighbours: usize,
+    /// A point joins a face only if its normal is within `acos` of this of the face's.
+    pub normal_min_cos: f64,
     /// Points of a candidate's table-contact mask.
     pub mask_points: usize,
+    /// Least height of a palm box above the table at the start and the goal (m).
+    pub clearance_m: f64,
+    /// Draws per candidate before it is given up.
+    pub tries: usize,
+    /// Heuristic pull: largest centroid travel (m).
+    pub pull_max_travel_m: f64,
+    /// Heuristic pull: largest yaw change (deg).
+    pub pull_max_yaw_deg: f64,
+    /// Heuristic push: arc length range (m).
+    pub push_length_m: [f64; 2],
+    /// Heuristic push: largest yaw change (rad).
+    pub push_max_yaw_rad: f64,
+    /// Heuristic grasp: largest tilt of the fingers below horizontal (deg).
+    pub grasp_max_tilt_deg: f64,
 }
 
 /// `[planner]`: the tree search over a plan skeleton.
@@ -203,7 +232,7 @@ pub struct CameraConfig {
     pub views: Vec<CameraView>,
 }
 
-fn range<T: PartialOrd + std::fmt::Display + Copy>(
+pub(super) fn range<T: PartialOrd + std::fmt::Display + Copy>(
     key: &str,
     v: T,
     lo: T,
@@ -220,7 +249,7 @@ fn range<T: PartialOrd + std::fmt::Display + Copy>(
     }
 }
 
-fn positive(key: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
+pub(super) fn positive(key: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 && v <= hi {
         Ok(())
     } else {
@@ -232,7 +261,7 @@ fn positive(key: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn finite(key: &str, vs: &[f64]) -> Result<(), ConfigError> {
+pub(super) fn finite(key: &str, vs: &[f64]) -> Result<(), ConfigError> {
     match vs.iter().find(|v| !v.is_finite()) {
         None => Ok(()),
         Some(v) => Err(ConfigError::Range {
@@ -345,26 +374,9 @@ impl Config {
             1.0,
         )?;
 
-        let s = &self.sampler;
-        range("sampler.workers (count)", s.workers.len(), 0, 64)?;
-        if let Some(k) = s
-            .workers
-            .iter()
-            .find(|k| !["uniform", "heuristic"].contains(&k.as_str()))
-        {
-            return Err(ConfigError::Range {
-                key: "sampler.workers".into(),
-                value: format!("{k:?}"),
-                allowed: "\"uniform\" or \"heuristic\"".into(),
-            });
-        }
-        positive("sampler.ransac_threshold_m", s.ransac_threshold_m, 1.0)?;
-        range(
-            "sampler.mask_points",
-            s.mask_points,
-            1,
-            crate::messages::MAX_MODEL_POINTS,
-        )?;
+        self.sampler.validate()?;
+        self.skills.validate()?;
+        self.regions.validate()?;
 
         let p = &self.planner;
         positive("planner.budget_s", p.budget_s, 86_400.0)?;

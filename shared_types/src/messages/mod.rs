@@ -22,7 +22,7 @@ pub use reset::{ResetRequest, ResetResult};
 pub use sample::{Candidate, CandidatesHeader, MAX_MODEL_POINTS, SampleRequestHeader, SkillKind};
 pub use scene::{BodyDesc, BodyShapeKind, MAX_SCENE_BODIES, SceneState, ShapeDesc};
 pub use text::FixedText;
-pub use worker::{SamplerFlavour, WorkerHello, WorkerKind};
+pub use worker::{SamplerKind, WorkerHello, WorkerKind};
 
 /// Outcome code carried by every reply.
 #[repr(u32)]

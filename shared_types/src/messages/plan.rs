@@ -1,6 +1,6 @@
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{FixedText, MsgHeader, SamplerFlavour, SkillKind};
+use super::{FixedText, MsgHeader, SamplerKind, SkillKind};
 use crate::pose::Pose7;
 use crate::validate::MessageError;
 
@@ -19,7 +19,7 @@ pub struct PlanRequest {
     pub n_steps: u32,
     /// [`SkillKind`] codes of the skeleton, in order.
     pub skeleton: [u32; MAX_PLAN_STEPS],
-    /// [`SamplerFlavour`] code of the sampler workers to use; 0 for any.
+    /// [`SamplerKind`] code of the sampler workers to use; 0 for any.
     pub sampler_flavour: u32,
     /// 1: execute the plan found in the simulator.
     pub execute: u32,
@@ -76,7 +76,7 @@ impl PlanRequest {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), MessageError> {
         self.skills()?;
-        if self.sampler_flavour != 0 && SamplerFlavour::from_code(self.sampler_flavour).is_none() {
+        if self.sampler_flavour != 0 && SamplerKind::from_code(self.sampler_flavour).is_none() {
             return Err(MessageError::UnknownCode {
                 field: "plan.sampler_flavour",
                 code: self.sampler_flavour,

@@ -38,6 +38,15 @@ impl SkillKind {
         SkillKind::ALL.into_iter().find(|s| *s as u32 == code)
     }
 
+    /// Which palms the skill uses: `(right, left)`.
+    pub fn palms(self) -> (bool, bool) {
+        match self {
+            SkillKind::PullRight | SkillKind::PushRight => (true, false),
+            SkillKind::PullLeft | SkillKind::PushLeft => (false, true),
+            SkillKind::Grasp => (true, true),
+        }
+    }
+
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {

@@ -31,42 +31,83 @@ pub struct WorkerHello {
     pub leaving: u32,
 }
 
-/// What kind of sampler a sampler worker is (its `WorkerHello::flavour`).
+/// What kind of sampler a sampler worker runs: the one list of kinds, used on command lines
+/// (`--kind`, `--sampler`), in config (`sampler.workers`), on the wire (`WorkerHello::flavour`,
+/// `PlanRequest::sampler_flavour`) and by the launch tools. Adding a kind is one variant here
+/// and one type implementing the sampler crate's `CandidateSampler`.
 #[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SamplerFlavour {
-    /// Uniform baseline (DESIGN §11).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplerKind {
+    /// Uniform baseline: palms at random points of the cloud's faces (top face for pull, side
+    /// faces for push, a random antipodal side pair for grasp), pull/push subgoals uniform over
+    /// the workspace with any yaw, a random face of the cloud as the grasp's table mask.
     Uniform = 1,
-    /// Heuristic baseline: RANSAC planes, antipodal pairs (DESIGN §11).
+    /// Heuristic baseline: RANSAC faces, the antipodal pair facing the arms, palms snapped onto
+    /// cloud points near face centres, short pull moves and push arcs, the grasp mask the points
+    /// nearest a face the grasp can turn onto the table.
     Heuristic = 2,
-    /// A learned model.
-    Learned = 3,
 }
 
-impl SamplerFlavour {
-    /// All flavours.
-    pub const ALL: [SamplerFlavour; 3] = [
-        SamplerFlavour::Uniform,
-        SamplerFlavour::Heuristic,
-        SamplerFlavour::Learned,
-    ];
+impl SamplerKind {
+    /// Every kind.
+    pub const ALL: [SamplerKind; 2] = [SamplerKind::Uniform, SamplerKind::Heuristic];
 
     /// Decodes a wire code.
-    pub fn from_code(code: u32) -> Option<SamplerFlavour> {
-        SamplerFlavour::ALL.into_iter().find(|f| *f as u32 == code)
+    pub fn from_code(code: u32) -> Option<SamplerKind> {
+        SamplerKind::ALL.into_iter().find(|f| *f as u32 == code)
     }
 
     /// The name used on command lines and in files.
     pub fn name(self) -> &'static str {
         match self {
-            SamplerFlavour::Uniform => "uniform",
-            SamplerFlavour::Heuristic => "heuristic",
-            SamplerFlavour::Learned => "learned",
+            SamplerKind::Uniform => "uniform",
+            SamplerKind::Heuristic => "heuristic",
         }
     }
 
     /// Parses a name.
-    pub fn from_name(name: &str) -> Option<SamplerFlavour> {
-        SamplerFlavour::ALL.into_iter().find(|f| f.name() == name)
+    pub fn from_name(name: &str) -> Option<SamplerKind> {
+        SamplerKind::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// The names of every kind, for messages: `uniform, heuristic`.
+    pub fn names() -> String {
+        SamplerKind::ALL.map(SamplerKind::name).join(", ")
+    }
+}
+
+impl std::fmt::Display for SamplerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_round_trips_through_its_name_code_and_serde_form() {
+        for k in SamplerKind::ALL {
+            assert_eq!(SamplerKind::from_name(k.name()), Some(k));
+            assert_eq!(SamplerKind::from_code(k as u32), Some(k));
+            let v = <SamplerKind as clap::ValueEnum>::from_str(k.name(), false).unwrap();
+            assert_eq!(v, k);
+        }
+        assert_eq!(SamplerKind::from_code(0), None);
+        assert_eq!(SamplerKind::from_name("learnt"), None);
     }
 }

@@ -9,11 +9,10 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::Isometry3;
-use robot::collision::Environment;
-use robot::{Joints, RobotModel};
-use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use robot::RobotModel;
 use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::messages::{JointWaypoint, SceneState, SkillKind};
@@ -21,10 +20,10 @@ use simulator::SimWorld;
 use thiserror::Error;
 
 use super::param_sampler::{ParamSampler, SamplerOptions};
-use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
-use dataset::split::{Split, sizes_of};
 use super::start_state::{SkillRegion, StartState};
 use crate::execution::{ExecutionOutcome, Tolerances, judge};
+use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
+use dataset::split::{Split, sizes_of};
 
 /// Largest motion of a placed start state while it settles (m); more drops the start state.
 const SETTLE_MOVE_M: f64 = 0.001;
@@ -217,26 +216,16 @@ impl Generator {
             RobotModel::from_urdf(&urdf).map_err(|e| GeneratorError::Robot(e.to_string()))?;
         let sampler = ParamSampler::new(&model, options.sampler)
             .ok_or_else(|| GeneratorError::Robot("an arm has no box palm".into()))?;
-        let t = &config.table;
-        let home = (
-            Joints::from_column_slice(&config.robot.home_right),
-            Joints::from_column_slice(&config.robot.home_left),
-        );
-        let skill_options = SkillOptions::default();
-        let mut region = SkillRegion::of(skill);
+        let mut region = config.regions.start(skill);
         if skill == SkillKind::Grasp {
             // Starts outside the grasp precondition can never give a record: drawing only
             // inside it keeps the distribution of accepted records and saves the work.
+            let grasp = config.regions.grasp();
             region = region
-                .within(skill_options.grasp_x_m, skill_options.grasp_y_m)
+                .within(grasp.x_m, grasp.y_m)
                 .ok_or(GeneratorError::NoRegion(skill.name()))?;
         }
-        let planner = MotionPlanner::new(
-            model,
-            Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-            home,
-            skill_options,
-        );
+        let planner = MotionPlanner::with_model(model, config);
         let rig = camera::CameraRig::new(&config.camera)?;
         let template = SimWorld::new(config)?;
         let o = &config.object;

@@ -193,7 +193,7 @@ pub fn generate(
 }
 
 /// The options of a generator from the command line.
-pub fn options_of(args: &DatagenArgs) -> GenOptions {
+pub fn options_of(args: &DatagenArgs, config: &Config) -> GenOptions {
     GenOptions {
         candidates_per_start: args.candidates_per_start,
         settle_s: args.settle_s,
@@ -201,7 +201,7 @@ pub fn options_of(args: &DatagenArgs) -> GenOptions {
         pos_tol_m: args.pos_tol_m,
         ori_tol: args.ori_tol,
         trim: !args.full_execution,
-        sampler: SamplerOptions::default(),
+        sampler: SamplerOptions::from_config(config),
         full_points_max: args.full_points_max,
         ..GenOptions::default()
     }
@@ -281,7 +281,7 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
             .map(|n| n.get())
             .unwrap_or(1)
     });
-    let generator = Generator::new(config, skill, args.split, options_of(args))
+    let generator = Generator::new(config, skill, args.split, options_of(args, config))
         .context("setting up data generation")?;
     let max_starts = args
         .max_start_states

@@ -20,12 +20,13 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use robot::RobotModel;
 use planner::skills::SkillParams;
 use rand::Rng;
+use robot::RobotModel;
 use shared_types::messages::SkillKind;
 
-use super::start_state::SkillRegion;
+use super::start_state::sample_xy;
+use shared_types::config::{Config, RegionsConfig};
 
 pub use robot::PalmBox;
 
@@ -38,15 +39,27 @@ pub struct SamplerOptions {
     pub tries: usize,
     /// Turning radius of push arcs (the planner's Dubins radius, m).
     pub push_radius_m: f64,
+    /// Where pull and push subgoals may take the object.
+    pub regions: RegionsConfig,
+}
+
+impl SamplerOptions {
+    /// The configured palm clearance and tries (`[sampler]`), Dubins radius (`[skills]`) and
+    /// regions.
+    pub fn from_config(config: &Config) -> SamplerOptions {
+        SamplerOptions {
+            clearance_m: config.sampler.clearance_m,
+            tries: config.sampler.tries,
+            push_radius_m: config.skills.dubins_radius_m,
+            regions: config.regions,
+        }
+    }
 }
 
 impl Default for SamplerOptions {
+    /// The bundled configuration's.
     fn default() -> Self {
-        SamplerOptions {
-            clearance_m: 0.006,
-            tries: 64,
-            push_radius_m: 0.125,
-        }
+        SamplerOptions::from_config(&Config::default_config())
     }
 }
 
@@ -213,14 +226,14 @@ impl ParamSampler {
             .iter()
             .max_by(|a, b| a.normal.z.total_cmp(&b.normal.z))
             .ok_or(SampleFailure::NoFace)?;
-        let region = SkillRegion::of(skill);
+        let region = self.options.regions.start(skill);
         let c = Point3::from(pose.translation.vector);
         let boxed = self.palm_box(skill);
         for _ in 0..self.options.tries {
             let at = face_point(top, 0.5, rng);
             let yaw = rng.random_range(-PI..PI);
             let palm = palm_pose(&top.normal, &Vector3::new(yaw.cos(), yaw.sin(), 0.0), &at);
-            let (x, y) = region.sample_xy(rng);
+            let (x, y) = sample_xy(&region, rng);
             let dyaw = rng.random_range(-FRAC_PI_2..=FRAC_PI_2);
             let t = about(
                 &c,

@@ -8,9 +8,9 @@ use shared_types::messages::{JointWaypoint, SkillKind};
 
 use super::generator::{random_subset, trim_to_contact};
 use super::param_sampler::{ParamSampler, SamplerOptions};
+use super::start_state::StartState;
 use dataset::record::Record;
 use dataset::split::Split;
-use super::start_state::{SkillRegion, StartState};
 
 #[test]
 fn trimming_keeps_the_contact_part_with_lead_and_tail() {
@@ -56,7 +56,7 @@ fn sampled_palms_sit_on_the_faces_with_the_normal_out_and_clear_the_table() {
     for skill in SkillKind::ALL {
         let mut drawn = 0;
         for _ in 0..200 {
-            let region = SkillRegion::of(skill);
+            let region = config.regions.start(skill);
             let s = StartState::sample(&region, Split::Train, &config.object, &mut rng).unwrap();
             let Ok(p) = sampler.sample(skill, &s.dims, &s.pose, &mut rng) else {
                 continue;

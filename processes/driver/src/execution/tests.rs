@@ -2,9 +2,7 @@
 //! simulator library: the object must reach the subgoal.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use robot::collision::Environment;
-use robot::{Joints, RobotModel};
-use planner::skills::{MotionPlanner, ObjectGeometry, SkillOptions, SkillParams};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
 use shared_types::ObjectShape;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
@@ -16,17 +14,7 @@ use planner::skills::transform_about as about;
 
 fn run(dims: [f64; 3], c: [f64; 3], params: SkillParams) -> ExecutionOutcome {
     let config = Config::default_config();
-    let home = (
-        Joints::from_column_slice(&config.robot.home_right),
-        Joints::from_column_slice(&config.robot.home_left),
-    );
-    let t = &config.table;
-    let mp = MotionPlanner::new(
-        RobotModel::bundled().unwrap(),
-        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-        home,
-        SkillOptions::default(),
-    );
+    let mp = MotionPlanner::from_config(&config).unwrap();
     let shape = ObjectShape::Cuboid { dims };
     let start = Isometry3::translation(c[0], c[1], c[2]);
     let object = ObjectGeometry::from_shape(&shape, start).unwrap();

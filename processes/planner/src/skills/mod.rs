@@ -15,7 +15,7 @@ mod pull;
 mod push;
 
 pub use dubins::{DubinsPath, dubins_path};
-pub use motion::{GraspStart, Infeasible, MotionPlanner, SkillPlan};
+pub use motion::{GraspStart, Infeasible, MotionPlanner, MotionSetupError, SkillPlan};
 pub use object::ObjectGeometry;
 pub use params::{SkillOptions, SkillParams};
 

@@ -5,6 +5,7 @@
 use nalgebra::{Isometry3, UnitQuaternion};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use shared_types::config::Config;
 use shared_types::messages::{ARM_DOF, JointWaypoint, SkillKind};
 use thiserror::Error;
 
@@ -183,6 +184,17 @@ pub(super) fn interpolate(
         .collect()
 }
 
+/// Why a motion planner could not be set up from a configuration.
+#[derive(Debug, Error)]
+pub enum MotionSetupError {
+    /// The robot description could not be read.
+    #[error(transparent)]
+    Config(#[from] shared_types::config::ConfigError),
+    /// The robot description is not the robot.
+    #[error(transparent)]
+    Robot(#[from] robot::RobotError),
+}
+
 impl MotionPlanner {
     /// A planner for `model` on the configured table, arms starting from `home`.
     pub fn new(
@@ -204,6 +216,27 @@ impl MotionPlanner {
             home,
             ik,
         }
+    }
+
+    /// The planner of a configuration: the robot of `robot.urdf_path` (or the bundled one), the
+    /// configured table and home poses, the skills of `[skills]` and `[regions]`.
+    pub fn from_config(config: &Config) -> Result<MotionPlanner, MotionSetupError> {
+        let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
+        Ok(MotionPlanner::with_model(model, config))
+    }
+
+    /// [`MotionPlanner::from_config`] with an already-built robot model.
+    pub fn with_model(model: RobotModel, config: &Config) -> MotionPlanner {
+        let t = &config.table;
+        MotionPlanner::new(
+            model,
+            Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
+            (
+                Joints::from_column_slice(&config.robot.home_right),
+                Joints::from_column_slice(&config.robot.home_left),
+            ),
+            SkillOptions::from_config(config),
+        )
     }
 
     /// The robot model.
@@ -343,9 +376,7 @@ impl MotionPlanner {
         let palm_box = palm * tip_in_link.inverse() * g.local;
         let env = &self.table;
         let shape = match g.shape {
-            robot::LinkShape::Cuboid { half_extents } => {
-                robot::collision::box_object(half_extents)
-            }
+            robot::LinkShape::Cuboid { half_extents } => robot::collision::box_object(half_extents),
             robot::LinkShape::Capsule {
                 radius,
                 half_length,

@@ -1,7 +1,8 @@
 //! Skill parameters and the tunables of motion generation.
 
 use nalgebra::Isometry3;
-use shared_types::messages::SkillKind;
+use shared_types::config::Config;
+use shared_types::messages::{Candidate, SkillKind};
 
 /// The continuous parameters of one skill instance (world frame).
 #[derive(Debug, Clone, PartialEq)]
@@ -71,32 +72,60 @@ pub struct SkillOptions {
     pub grasp_y_m: (f64, f64),
 }
 
-impl Default for SkillOptions {
-    fn default() -> Self {
+impl SkillOptions {
+    /// The configured skills (`[skills]`) with the grasp precondition of `[regions]`.
+    pub fn from_config(config: &Config) -> SkillOptions {
+        let k = &config.skills;
+        let grasp = config.regions.grasp();
         SkillOptions {
-            pre_pose_m: 0.05,
-            cart_step_m: 0.01,
-            ang_step_rad: 0.1,
-            jump_threshold_rad: 0.5,
-            min_singular_value: 0.01,
-            collision_margin_m: 0.003,
-            depart_m: 0.08,
-            press_m: 0.0015,
-            squeeze_m: 0.007,
-            lift_m: 0.075,
-            carry_ang_step_rad: 0.025,
-            max_tilt_rad: 20f64.to_radians(),
-            max_dz_m: 0.005,
-            free_speed_mps: 0.15,
-            contact_speed_mps: 0.05,
-            angular_speed_rps: 0.6,
-            carry_speed_mps: 0.15,
-            carry_angular_speed_rps: 0.9,
-            velocity_fraction: 0.5,
-            dubins_radius_m: 0.125,
-            dubins_step_m: 0.015,
-            grasp_x_m: (0.35, 0.45),
-            grasp_y_m: (-0.1, 0.1),
+            pre_pose_m: k.pre_pose_m,
+            cart_step_m: k.cart_step_m,
+            ang_step_rad: k.ang_step_rad,
+            jump_threshold_rad: k.jump_threshold_rad,
+            min_singular_value: k.min_singular_value,
+            collision_margin_m: k.collision_margin_m,
+            depart_m: k.depart_m,
+            press_m: k.press_m,
+            squeeze_m: k.squeeze_m,
+            lift_m: k.lift_m,
+            carry_ang_step_rad: k.carry_ang_step_rad,
+            max_tilt_rad: k.max_tilt_deg.to_radians(),
+            max_dz_m: k.max_dz_m,
+            free_speed_mps: k.free_speed_mps,
+            contact_speed_mps: k.contact_speed_mps,
+            angular_speed_rps: k.angular_speed_rps,
+            carry_speed_mps: k.carry_speed_mps,
+            carry_angular_speed_rps: k.carry_angular_speed_rps,
+            velocity_fraction: k.velocity_fraction,
+            dubins_radius_m: k.dubins_radius_m,
+            dubins_step_m: k.dubins_step_m,
+            grasp_x_m: grasp.x_m,
+            grasp_y_m: grasp.y_m,
+        }
+    }
+}
+
+impl Default for SkillOptions {
+    /// The bundled configuration's skills.
+    fn default() -> Self {
+        SkillOptions::from_config(&Config::default_config())
+    }
+}
+
+impl SkillParams {
+    /// The parameters of a wire candidate with subgoal `transform` (the candidate's own when it
+    /// has one, else its registered mask's): the palms `skill` uses, the others `None`.
+    pub fn from_candidate(
+        skill: SkillKind,
+        candidate: &Candidate,
+        transform: Isometry3<f64>,
+    ) -> SkillParams {
+        let (right, left) = skill.palms();
+        SkillParams {
+            skill,
+            palm_right: right.then(|| candidate.palm_right.to_isometry()),
+            palm_left: left.then(|| candidate.palm_left.to_isometry()),
+            transform,
         }
     }
 }

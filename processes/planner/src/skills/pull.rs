@@ -6,8 +6,8 @@ use super::motion::{Infeasible, MotionPlanner, Segment, interpolate};
 use super::object::ObjectGeometry;
 use super::params::SkillParams;
 use super::skill_arm;
-use robot::collision::PalmContact;
 use robot::Arm;
+use robot::collision::PalmContact;
 
 /// The palm pose moved `d` metres along its own y axis (the face normal).
 pub(super) fn along_normal(palm: &Isometry3<f64>, d: f64) -> Isometry3<f64> {

@@ -6,20 +6,10 @@ use shared_types::messages::SkillKind;
 use super::palm_from_axes as palm;
 use super::transform_about as about;
 use super::*;
-use robot::collision::Environment;
-use robot::{Arm, Joints, RobotModel};
+use robot::{Arm, Joints};
 
 fn planner() -> MotionPlanner {
-    let home = (
-        Joints::from_column_slice(&[0.413, -1.325, -1.040, -0.053, -0.484, 0.841, -1.546]),
-        Joints::from_column_slice(&[-0.473, -1.450, 1.091, 0.031, 0.513, 0.77, -1.669]),
-    );
-    MotionPlanner::new(
-        RobotModel::bundled().unwrap(),
-        Environment::with_table([0.5, 0.0], [1.0, 1.2], 0.05),
-        home,
-        SkillOptions::default(),
-    )
+    MotionPlanner::from_config(&shared_types::config::Config::default_config()).unwrap()
 }
 
 fn cuboid(dims: [f64; 3], pos: [f64; 3]) -> ObjectGeometry {

@@ -3,7 +3,7 @@
 //! the planner does; prints the first failed check of the others (for grasps with the phase
 //! and the colliding pair).
 //!
-//! `cargo run --release -p sampler --example feasibility -- [OBJECTS] [CANDIDATES_PER_OBJECT]
+//! `cargo run --release -p driver --example sampler_feasibility -- [OBJECTS] [CANDIDATES_PER_OBJECT]
 //! [SEED] [--synthetic] [--details]`
 //!
 //! Rows: every skill from its start region; `grasp*` grasps at any yaw (after a pull);
@@ -11,15 +11,15 @@
 
 use camera::serve::render_frame;
 use camera::{CameraRig, SceneView};
-use nalgebra::Isometry3;
-use robot::collision::Environment;
-use robot::{Joints, RobotModel};
-use planner::skills::{MotionPlanner, SkillOptions};
 use cloud::table::TableOptions;
-use sampler::quality::{Measurement, StartRegion, start_region};
-use sampler::{Sampler, SamplerKind, SamplerOptions};
+use driver::sampler_quality::{Measurement, StartRegion};
+use nalgebra::Isometry3;
+use planner::skills::MotionPlanner;
+use robot::RobotModel;
+use sampler::{SamplerOptions, new_sampler};
 use shared_types::ObjectShape;
 use shared_types::config::Config;
+use shared_types::messages::SamplerKind;
 use shared_types::messages::{Point3f, SkillKind};
 
 fn main() -> anyhow::Result<()> {
@@ -39,16 +39,7 @@ fn main() -> anyhow::Result<()> {
     let seed = args.get(2).copied().unwrap_or(1);
     let config = Config::default_config();
     let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
-    let t = &config.table;
-    let planner = MotionPlanner::new(
-        model.clone(),
-        Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m),
-        (
-            Joints::from_column_slice(&config.robot.home_right),
-            Joints::from_column_slice(&config.robot.home_left),
-        ),
-        SkillOptions::default(),
-    );
+    let planner = MotionPlanner::with_model(model.clone(), &config);
     let mut measurement =
         Measurement::new(&planner, TableOptions::from_config(&config.registration));
     if !synthetic {
@@ -70,24 +61,27 @@ fn main() -> anyhow::Result<()> {
     );
     let mut rows: Vec<(&str, SkillKind, StartRegion, bool)> = SkillKind::ALL
         .into_iter()
-        .map(|s| (s.name(), s, start_region(s), false))
+        .map(|s| (s.name(), s, config.regions.start(s), false))
         .collect();
-    rows.push((
-        "grasp*",
-        SkillKind::Grasp,
-        StartRegion::GRASP_AFTER_PULL,
-        false,
-    ));
+    rows.push(("grasp*", SkillKind::Grasp, config.regions.grasp(), false));
     rows.push((
         "grasp_last",
         SkillKind::Grasp,
-        start_region(SkillKind::Grasp),
+        config.regions.start(SkillKind::Grasp),
         true,
     ));
     for kind in SamplerKind::ALL {
-        let sampler = Sampler::new(kind, &model, SamplerOptions::from_config(&config.sampler))?;
+        let sampler = new_sampler(kind, &model, SamplerOptions::from_config(&config))?;
         for (name, skill, region, last) in &rows {
-            let r = measurement.run(&sampler, *skill, region, objects, per_object, *last, seed);
+            let r = measurement.run(
+                sampler.as_ref(),
+                *skill,
+                region,
+                objects,
+                per_object,
+                *last,
+                seed,
+            );
             let fails: Vec<String> = r.failures.iter().map(|(k, v)| format!("{k}:{v}")).collect();
             println!(
                 "{:<10} {:<11} {:>9} {:>8.1}%  {}",

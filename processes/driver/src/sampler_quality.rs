@@ -5,51 +5,22 @@
 //! hit what).
 
 use std::collections::BTreeMap;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_6};
 
+use cloud::table::{TableOptions, register_to_table};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
-use robot::collision::Obstacle;
-use robot::{Arm, IkOptions, IkSolver, Joints};
 use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use cloud::table::{TableOptions, register_to_table};
+use robot::collision::Obstacle;
+use robot::{Arm, IkOptions, IkSolver, Joints};
 use shared_types::messages::{Point3f, SkillKind};
 
-use crate::synthetic::{camera_like_cloud, resting_pose};
-use crate::{SampleJob, Sampler, skill_params};
+use sampler::synthetic::{camera_like_cloud, resting_pose};
+use sampler::{CandidateSampler, SampleJob};
 
-/// Where the measured objects start: centroid x, y ranges and the yaw bound.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StartRegion {
-    /// Centroid x range (m).
-    pub x_m: (f64, f64),
-    /// Centroid y range (m).
-    pub y_m: (f64, f64),
-    /// Yaw drawn in ±this (rad).
-    pub yaw_rad: f64,
-}
-
-impl StartRegion {
-    /// Grasp starts after a pull: anywhere in the grasp precondition at any yaw (a pull turns
-    /// the object by up to ±π/2 from a start yaw of up to ±π/2).
-    pub const GRASP_AFTER_PULL: StartRegion = StartRegion {
-        x_m: (0.35, 0.45),
-        y_m: (-0.1, 0.1),
-        yaw_rad: PI,
-    };
-}
-
-/// Start region of `skill` (DESIGN §5; grasp starts: the grasp precondition, yaw ±π/6).
-pub fn start_region(skill: SkillKind) -> StartRegion {
-    let (x_m, y_m, yaw_rad) = match skill {
-        SkillKind::PullRight | SkillKind::PullLeft => ((0.2, 0.55), (-0.4, 0.4), FRAC_PI_2),
-        SkillKind::PushRight => ((0.2, 0.4), (-0.4, 0.0), FRAC_PI_2),
-        SkillKind::PushLeft => ((0.2, 0.4), (0.0, 0.4), FRAC_PI_2),
-        SkillKind::Grasp => ((0.35, 0.45), (-0.1, 0.1), FRAC_PI_6),
-    };
-    StartRegion { x_m, y_m, yaw_rad }
-}
+/// Where the measured objects start (`[regions]` of the config).
+pub type StartRegion = shared_types::config::Region;
 
 /// What a feasibility measurement found.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -113,7 +84,7 @@ impl<'a> Measurement<'a> {
     /// are sampled. Seeded.
     pub fn run(
         &self,
-        sampler: &Sampler,
+        sampler: &dyn CandidateSampler,
         skill: SkillKind,
         region: &StartRegion,
         objects: usize,
@@ -176,7 +147,7 @@ impl<'a> Measurement<'a> {
                         }
                     }
                 };
-                let params = skill_params(skill, c, t);
+                let params = SkillParams::from_candidate(skill, c, t);
                 match self.planner.plan(&params, &geometry, None, 0) {
                     Ok(_) => report.feasible += 1,
                     Err(e) => {
@@ -377,3 +348,6 @@ pub fn to_go(
         .fold(f64::INFINITY, f64::min);
     about(rot, Vector3::new(c.x, c.y, -lowest))
 }
+
+#[cfg(test)]
+mod tests;

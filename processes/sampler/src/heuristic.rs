@@ -1,0 +1,217 @@
+//! The heuristic baseline (DESIGN §11): RANSAC faces, the antipodal pair facing the arms, palms
+//! snapped onto cloud points near face centres, short pull moves and push arcs, the grasp mask
+//! the points nearest the face the grasp turns onto the table.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use robot::{PalmBox, RobotModel};
+use shared_types::messages::{Candidate, SamplerKind, SkillKind};
+
+use crate::CandidateSampler;
+use crate::baseline::{Baseline, Rules};
+use crate::grasp::{ContactFrame, FAR_FACE_COS, MaskChoice, Span, slab};
+use crate::job::{SampleError, SampleJob};
+use crate::object_faces::{Face, ObjectFaces};
+use crate::options::SamplerOptions;
+use crate::palm_box::{PalmBoxes, palm_pose, rise_to_clear};
+use crate::pull_push::{CONTACT_EDGE_M, planar};
+
+/// The heuristic baseline sampler.
+#[derive(Debug, Clone)]
+pub struct Heuristic {
+    base: Baseline,
+}
+
+impl Heuristic {
+    /// A heuristic sampler for the palms of `model`.
+    pub fn new(model: &RobotModel, options: SamplerOptions) -> Result<Heuristic, SampleError> {
+        Ok(Heuristic {
+            base: Baseline::new(model, options)?,
+        })
+    }
+}
+
+impl CandidateSampler for Heuristic {
+    fn kind(&self) -> SamplerKind {
+        SamplerKind::Heuristic
+    }
+
+    fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError> {
+        self.base.sample(&HeuristicRules, job)
+    }
+}
+
+/// The heuristic baseline's decisions.
+struct HeuristicRules;
+
+impl Rules for HeuristicRules {
+    /// A cloud point near the middle of the top face.
+    fn pull_contact(&self, faces: &ObjectFaces, top: &Face, rng: &mut ChaCha8Rng) -> Point3<f64> {
+        faces.snap(top, &top.random_point(0.5, rng))
+    }
+
+    /// At most [`SamplerOptions::pull_max_travel_m`] away (uniform in that disc, kept inside
+    /// the pull region), yaw within ±[`SamplerOptions::pull_max_yaw_rad`].
+    fn pull_subgoal(
+        &self,
+        o: &SamplerOptions,
+        c: &Point3<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Isometry3<f64> {
+        let region = o.regions.start(SkillKind::PullRight);
+        let dyaw = rng.random_range(-o.pull_max_yaw_rad..=o.pull_max_yaw_rad);
+        for _ in 0..32 {
+            let r = o.pull_max_travel_m * rng.random_range(0.0f64..=1.0).sqrt();
+            let a = rng.random_range(-PI..PI);
+            let (x, y) = (c.x + r * a.cos(), c.y + r * a.sin());
+            if region.contains(x, y) {
+                return planar(c, dyaw, x, y);
+            }
+        }
+        let x = rng.random_range(region.x_m.0..=region.x_m.1);
+        let y = rng.random_range(region.y_m.0..=region.y_m.1);
+        planar(c, dyaw, x, y)
+    }
+
+    /// A cloud point of the face, fingers down; on a low object the contact rises until the
+    /// palm box clears the table, if the face reaches that high.
+    fn push_palm(
+        &self,
+        o: &SamplerOptions,
+        faces: &ObjectFaces,
+        face: &Face,
+        boxed: &PalmBox,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<Isometry3<f64>> {
+        let at = faces.snap(face, &face.random_point(0.4, rng));
+        let mut palm = palm_pose(&face.normal, &-Vector3::z(), &at)?;
+        let rise = rise_to_clear(boxed, &palm, o.clearance_m);
+        if rise > 0.0 && at.z + rise > face.top_z - CONTACT_EDGE_M {
+            return None;
+        }
+        palm.translation.vector.z += rise;
+        Some(palm)
+    }
+
+    /// A constant-curvature arc heading along the push direction −n, no tighter than the
+    /// Dubins radius.
+    fn push_subgoal(
+        &self,
+        o: &SamplerOptions,
+        _: SkillKind,
+        c: &Point3<f64>,
+        normal: &Vector3<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Isometry3<f64> {
+        let heading = (-normal.y).atan2(-normal.x);
+        let length = rng.random_range(o.push_length_m.0..=o.push_length_m.1);
+        let max_turn = (length / o.dubins_radius_m).min(o.push_max_yaw_rad);
+        let dyaw = rng.random_range(-max_turn..=max_turn);
+        let (dx, dy) = if dyaw.abs() < 1e-9 {
+            (length * heading.cos(), length * heading.sin())
+        } else {
+            let rho = length / dyaw;
+            (
+                rho * ((heading + dyaw).sin() - heading.sin()),
+                rho * (heading.cos() - (heading + dyaw).cos()),
+            )
+        };
+        planar(c, dyaw, c.x + dx, c.y + dy)
+    }
+
+    /// The pair across the wanted axis (±y, or a last step's tilt axis).
+    fn grasp_pair<'a>(
+        &self,
+        pairs: &[(&'a Face, &'a Face)],
+        best: Option<(&'a Face, &'a Face)>,
+        rng: &mut ChaCha8Rng,
+    ) -> (&'a Face, &'a Face) {
+        best.unwrap_or_else(|| pairs[rng.random_range(0..pairs.len())])
+    }
+
+    /// Always the face away from the robot: with it turned down the arms stay clear of the
+    /// body through the turn.
+    fn grasp_far(&self, _: &mut ChaCha8Rng) -> bool {
+        true
+    }
+
+    /// The far (or near) face, a RANSAC face if there is one there, else the cloud's extreme
+    /// slab.
+    fn grasp_mask<'a>(
+        &self,
+        faces: &'a ObjectFaces,
+        _: &Vector3<f64>,
+        away: &Vector3<f64>,
+        far: bool,
+        _: &mut ChaCha8Rng,
+    ) -> Option<MaskChoice<'a>> {
+        let dir = if far { *away } else { -away };
+        let face = faces
+            .sides()
+            .into_iter()
+            .filter(|f| f.normal.dot(&dir) > FAR_FACE_COS)
+            .max_by(|a, b| a.normal.dot(&dir).total_cmp(&b.normal.dot(&dir)));
+        match face {
+            Some(f) => Some(MaskChoice {
+                face: Some(f),
+                normal: f.normal,
+            }),
+            None => (slab(faces, &dir).len() >= 3).then_some(MaskChoice {
+                face: None,
+                normal: dir,
+            }),
+        }
+    }
+
+    /// Horizontal away from the robot, tilted down by up to
+    /// [`SamplerOptions::grasp_max_tilt_rad`]: beyond about 10° the elbows and wrists run into
+    /// the body and their limits during the turn.
+    fn grasp_fingers_angle(&self, o: &SamplerOptions, rng: &mut ChaCha8Rng) -> f64 {
+        rng.random_range(FRAC_PI_2 - o.grasp_max_tilt_rad..=FRAC_PI_2)
+    }
+
+    /// The [`SamplerOptions::mask_points`] points nearest the face's plane.
+    fn grasp_mask_points(
+        &self,
+        o: &SamplerOptions,
+        faces: &ObjectFaces,
+        choice: &MaskChoice,
+    ) -> Vec<usize> {
+        match choice.face {
+            Some(face) => faces.nearest_to_plane(face, o.mask_points),
+            None => slab(faces, &choice.normal),
+        }
+    }
+
+    /// Drawn within the region where both palm boxes clear the table at the start and with
+    /// subgoal `t`: the boxes' lowest points move linearly with the contact's shift (ds along
+    /// `away`, dd up), so both bounds are solved instead of hoping for a random point to clear.
+    fn grasp_shift(
+        &self,
+        frame: &ContactFrame,
+        palms: &PalmBoxes,
+        o: &SamplerOptions,
+        t: &Isometry3<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(f64, f64)> {
+        let (rb, lb) = (&palms.right, &palms.left);
+        let cl = o.clearance_m;
+        let e = CONTACT_EDGE_M;
+        let ((u_lo, u_hi), (z_lo, z_hi), p0) = (frame.u, frame.z, frame.p0);
+        let (r0, l0) = frame.pair(p0)?;
+        let start = rb.lowest_z(&r0).min(lb.lowest_z(&l0)) - cl - 1e-4;
+        let goal = rb.lowest_z(&(t * r0)).min(lb.lowest_z(&(t * l0))) - cl - 1e-4;
+        let (gs, gd) = ((t.rotation * frame.away).z, (t.rotation * Vector3::z()).z);
+        let d_span = Span(z_lo + e - p0.z, z_hi - e - p0.z).at_least(1.0, start);
+        // The goal bound couples both shifts; the span of dd that leaves some ds.
+        let s_full = Span(u_lo + e, u_hi - e);
+        let best_s = gs.max(0.0) * s_full.1 + gs.min(0.0) * s_full.0;
+        let d_span = d_span.at_least(gd, goal + best_s);
+        let dd = d_span.draw(rng)?;
+        let ds = s_full.at_least(gs, goal + gd * dd).draw(rng)?;
+        Some((ds, dd))
+    }
+}

@@ -7,3 +7,4 @@ pub mod robot;
 pub mod search;
 pub mod serve;
 pub mod skills;
+pub mod task;

@@ -1,0 +1,200 @@
+//! The sampler side of a task run: keeping the sampler workers busy with jobs for the search's
+//! next nodes, and checking the candidates they send back.
+
+use std::collections::HashMap;
+
+use iceoryx2::prelude::*;
+use nalgebra::Point3;
+use rand::Rng;
+use shared_types::Pose7;
+use shared_types::messages::{
+    Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SkillKind, Status,
+    WorkerKind,
+};
+
+use super::{TaskError, TaskRun, TaskSettings, Wake};
+use crate::search::{CandidateIn, Evaluation, PlannedStep, SampleJob};
+
+/// Sampler jobs kept in flight per worker.
+const JOBS_PER_WORKER: usize = 2;
+
+/// What a handler made of the results it was given.
+#[derive(Debug)]
+pub enum Handled {
+    /// Nothing of this task's (a stale or duplicate answer, or none at all).
+    Nothing,
+    /// A result was checked; the search goes on.
+    Read,
+    /// A result completed a plan reaching the goal.
+    Solved(Vec<PlannedStep>),
+}
+
+/// The sampler jobs of one task in flight, by sequence number, and what every new one asks.
+pub(super) struct SampleQueue {
+    pub(super) jobs: HashMap<u64, SampleJob>,
+    trace: u64,
+    n_candidates: u32,
+    flavour: Option<u32>,
+}
+
+impl SampleQueue {
+    pub(super) fn new(settings: &TaskSettings) -> Self {
+        SampleQueue {
+            jobs: HashMap::new(),
+            trace: settings.trace_id,
+            n_candidates: settings.candidates_per_job,
+            flavour: settings.flavour,
+        }
+    }
+}
+
+impl<S: Service> TaskRun<'_, S>
+where
+    iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
+{
+    /// Sends jobs for the search's next nodes until every live sampler worker of the wanted
+    /// flavour has [`JOBS_PER_WORKER`] in hand (one worker's worth while none is known yet),
+    /// so a result is waiting whenever the planner has checked the last one.
+    pub(super) fn top_up(&mut self) {
+        let flavour = self.queue.flavour;
+        let workers = self
+            .pools
+            .registry
+            .alive(WorkerKind::Sampler)
+            .filter(|w| flavour.is_none_or(|f| f == w.flavour))
+            .count();
+        while self.pools.samplers.outstanding() < JOBS_PER_WORKER * workers.max(1) {
+            let Some(job) = self.search.next_job(&mut self.rng) else {
+                return;
+            };
+            let header = SampleRequestHeader {
+                header: MsgHeader::new(self.queue.trace, 0),
+                target_worker: 0,
+                skill: job.skill as u32,
+                n_candidates: self.queue.n_candidates,
+                n_points: job.cloud.len() as u32,
+                has_transform_to_go: job.transform_to_go.is_some() as u32,
+                transform_to_go: job
+                    .transform_to_go
+                    .as_ref()
+                    .map_or(Pose7::IDENTITY, Pose7::from_isometry),
+                seed: self.rng.random(),
+            };
+            let payload = job.cloud.iter().map(to_point3f).collect();
+            let seq = self.pools.samplers.submit(
+                self.node,
+                &self.pools.registry,
+                header,
+                payload,
+                flavour,
+            );
+            self.queue.jobs.insert(seq, job);
+        }
+    }
+
+    /// Reads sampler results until one of this task's is handled.
+    pub(super) fn read_sampler_result(&mut self, wake: Wake) -> Result<Handled, TaskError> {
+        let results = self.results;
+        while let Some(sample) = results.candidates.try_receive()? {
+            let header = *sample.user_header();
+            let candidates = sample.payload().to_vec();
+            drop(sample);
+            match self.on_sampler_result(&header, &candidates, wake) {
+                Handled::Nothing => continue,
+                handled => return Ok(handled),
+            }
+        }
+        Ok(Handled::Nothing)
+    }
+
+    /// Handles one sampler result read after `wake`: counts it, notes whether its node got
+    /// candidates, hands the workers their next jobs, then checks the candidates (sending
+    /// masks to registration). Another task's result, or one already answered, is
+    /// [`Handled::Nothing`].
+    pub fn on_sampler_result(
+        &mut self,
+        h: &CandidatesHeader,
+        candidates: &[Candidate],
+        wake: Wake,
+    ) -> Handled {
+        if h.header.trace_id != self.settings.trace_id {
+            return Handled::Nothing;
+        }
+        let Some(done) = self.pools.samplers.complete(h.header.seq) else {
+            return Handled::Nothing;
+        };
+        let Some(job) = self.queue.jobs.remove(&h.header.seq) else {
+            return Handled::Nothing;
+        };
+        self.counters
+            .sampler
+            .record(&done, h.header.t_send_ns, h.job_idle_ns, h.compute_ns, wake);
+        let failed = h.status != Status::Ok as u32 || candidates.len() != h.n_candidates as usize;
+        if failed {
+            self.search.sampler_failed(job.node);
+        } else {
+            self.search.sampler_answered(job.node);
+        }
+        // Hand the worker its next job before checking these candidates, so it samples while
+        // the planner checks.
+        self.top_up();
+        if failed {
+            return Handled::Read;
+        }
+        match self.check_candidates(&job, candidates) {
+            Some(steps) => Handled::Solved(steps),
+            None => Handled::Read,
+        }
+    }
+
+    /// Checks the candidates of `job` until the budget is spent; the plan if one reaches the
+    /// goal.
+    fn check_candidates(
+        &mut self,
+        job: &SampleJob,
+        candidates: &[Candidate],
+    ) -> Option<Vec<PlannedStep>> {
+        for c in candidates {
+            if self.budget_spent() {
+                break;
+            }
+            if c.validate(job.cloud.len()).is_err() {
+                self.search.count_rejection(job.step, "bad_candidate");
+                continue;
+            }
+            let candidate = candidate_in(c, job.skill, job.cloud.len());
+            let search = &mut self.search;
+            match self
+                .counters
+                .feasibility(|| search.evaluate(job, &candidate))
+            {
+                Evaluation::Goal(_) => return self.search.solution(),
+                Evaluation::NeedsRegistration(pending) => {
+                    self.submit_registration(job, &candidate, pending);
+                }
+                Evaluation::Child(_) | Evaluation::Rejected(_) => {}
+            }
+        }
+        None
+    }
+}
+
+pub(super) fn to_point3f(p: &Point3<f64>) -> Point3f {
+    Point3f::new(p.x as f32, p.y as f32, p.z as f32)
+}
+
+/// A wire candidate as the search consumes it: the palms the skill uses, the subgoal if given,
+/// else the mask.
+fn candidate_in(c: &Candidate, skill: SkillKind, n_points: usize) -> CandidateIn {
+    let (right, left) = match skill {
+        SkillKind::PullRight | SkillKind::PushRight => (true, false),
+        SkillKind::PullLeft | SkillKind::PushLeft => (false, true),
+        SkillKind::Grasp => (true, true),
+    };
+    CandidateIn {
+        palm_right: right.then(|| c.palm_right.to_isometry()),
+        palm_left: left.then(|| c.palm_left.to_isometry()),
+        transform: (c.has_transform == 1).then(|| c.transform.to_isometry()),
+        mask: c.mask[..n_points].iter().map(|m| *m != 0).collect(),
+    }
+}

@@ -35,7 +35,6 @@ use thiserror::Error;
 
 pub use counters::{HopStats, PoolCounters, TaskCounters, Wake};
 pub use pools::{ResultInboxes, WorkerPools};
-pub use sampling::Handled;
 pub use stop::{RejectionCount, StopReason, TreeSummary, WantedWorker};
 
 use crate::search::{GoalTolerance, Pending, PlannedStep, SampleJob, Search, SearchError};
@@ -138,6 +137,17 @@ impl TaskSettings {
             },
         }
     }
+}
+
+/// What a handler made of the results it was given.
+#[derive(Debug)]
+pub enum Handled {
+    /// Nothing of this task's (a stale or duplicate answer, or none at all).
+    Nothing,
+    /// A result was checked; the search goes on.
+    Read,
+    /// A result completed a plan reaching the goal.
+    Solved(Vec<PlannedStep>),
 }
 
 /// How a task run ended.

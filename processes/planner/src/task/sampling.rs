@@ -12,22 +12,11 @@ use shared_types::messages::{
     WorkerKind,
 };
 
-use super::{TaskError, TaskRun, TaskSettings, Wake};
+use super::{Handled, TaskError, TaskRun, TaskSettings, Wake};
 use crate::search::{CandidateIn, Evaluation, PlannedStep, SampleJob};
 
 /// Sampler jobs kept in flight per worker.
 const JOBS_PER_WORKER: usize = 2;
-
-/// What a handler made of the results it was given.
-#[derive(Debug)]
-pub enum Handled {
-    /// Nothing of this task's (a stale or duplicate answer, or none at all).
-    Nothing,
-    /// A result was checked; the search goes on.
-    Read,
-    /// A result completed a plan reaching the goal.
-    Solved(Vec<PlannedStep>),
-}
 
 /// The sampler jobs of one task in flight, by sequence number, and what every new one asks.
 pub(super) struct SampleQueue {

@@ -53,7 +53,8 @@ impl Harness {
         let p = &mut config.planner;
         p.budget_s = 5.0;
         p.worker_wait_s = 0.2;
-        p.worker_timeout_s = 0.2;
+        // Workers here leave with a goodbye; a stalled test thread is never taken for dead.
+        p.worker_timeout_s = 5.0;
         p.job_deadline_s = 30.0;
         p.candidates_per_job = 2;
         p.barren_after_failed_jobs = 3;
@@ -312,6 +313,27 @@ fn a_task_whose_sampler_finds_nothing_feasible_ends_when_its_budget_is_spent() {
     assert!(report.samples > 0);
     assert!(report.counters.sampler.jobs > 0);
     assert_eq!(report.nodes, 1, "nothing grew");
+}
+
+#[test]
+fn a_task_stops_at_its_sample_cap() {
+    let mut h = Harness::new("cap", |p| p.max_samples = 3);
+    let _w = h.worker(
+        1,
+        answer_all(1, |job| (Status::Ok, vec![top_palm(job, 1.5, 0.0)])),
+    );
+    let (report, took) = h.run();
+    match &report.end {
+        Ok(TaskEnd::Stopped(stop @ StopReason::SampleCap { max_samples: 3, .. })) => {
+            assert!(
+                stop.to_string()
+                    .starts_with("sample cap of 3 reached (nodes per step 1; ")
+            );
+        }
+        other => panic!("not the sample cap: {other:?}"),
+    }
+    assert!(report.samples >= 3);
+    assert!(took < Duration::from_secs(20), "the run ends, {took:?}");
 }
 
 #[test]

@@ -20,6 +20,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if args.get(4).map(String::as_str) == Some("pointnet2") {
         config.encoder = EncoderKind::Pointnet2;
     }
+    if std::env::var("KEEP_FREED").is_ok() {
+        model::alloc::keep_freed_memory();
+    }
     let model = Cvae::new(&config, 0)?;
     println!(
         "hidden {} layers {} k {} heads {} {}: {} parameters ({:.2} MB f32)",

@@ -165,7 +165,7 @@ impl Batch {
             mask: Tensor::from_vec(mask, (nodes, 1), &dev)?,
             palms: Tensor::from_vec(palms, (nodes, PALMS), &dev)?,
             transform: Tensor::from_vec(transform, (nodes, TRANSFORM), &dev)?,
-            graph: GraphContext::new(&graph, config.heads, relative)?,
+            graph: GraphContext::new(&graph, n, config.heads, relative)?,
             targets: Targets {
                 mask: Tensor::from_vec(t_mask, (b, n), &dev)?,
                 existence: Tensor::from_vec(t_exist, (b, n, 2), &dev)?,

@@ -85,7 +85,7 @@ impl Default for ModelConfig {
             num_points: 100,
             knn_k: 16,
             hidden: 64,
-            layers: 3,
+            layers: 2,
             heads: 2,
             latent_dim: 16,
             latent: LatentMode::Joint,

@@ -80,6 +80,8 @@ struct Branch {
     encoder_out: Linear,
     decoder_geometry: Linear,
     decoder_latent: Linear,
+    /// Per-channel gain from the latent: the geometry features are scaled by `1 + gain(z)`.
+    decoder_gain: Linear,
     /// The subgoal fed to a conditional palm decoder (mask bit or T per node).
     decoder_subgoal: Option<(SubgoalMode, Linear)>,
     decoder: Stack,
@@ -240,7 +242,8 @@ impl Cvae {
         let mut palms_out = None;
         for ((branch, geometry), z) in self.branches.iter().zip(&base.per_branch).zip(latents) {
             let zl = branch.decoder_latent.forward(z)?.reshape((draws, 1, hidden))?;
-            let mut h0 = geometry.broadcast_add(&zl)?.reshape((nodes, hidden))?;
+            let gain = (branch.decoder_gain.forward(z)? + 1.0)?.reshape((draws, 1, hidden))?;
+            let mut h0 = geometry.broadcast_mul(&gain)?.broadcast_add(&zl)?.reshape((nodes, hidden))?;
             if let Some((mode, layer)) = &branch.decoder_subgoal {
                 let given = match (teacher, mode) {
                     (Some(batch), SubgoalMode::Mask) => batch.mask.clone(),
@@ -295,6 +298,7 @@ impl Branch {
         let encoder_out = params.linear(&format!("{name}.encoder.output"), h, 2 * config.latent_dim, true, rng)?;
         let decoder_geometry = params.linear(&format!("{name}.decoder.geometry"), GEOMETRY, h, true, rng)?;
         let decoder_latent = params.linear(&format!("{name}.decoder.latent"), config.latent_dim, h, false, rng)?;
+        let decoder_gain = params.linear(&format!("{name}.decoder.gain"), config.latent_dim, h, false, rng)?;
         let decoder_subgoal = match given {
             Some(mode) => {
                 let width = if mode == SubgoalMode::Mask { 1 } else { TRANSFORM };
@@ -303,7 +307,7 @@ impl Branch {
             None => None,
         };
         let decoder = Stack::new(params, &format!("{name}.decoder.layer"), kind, h, l, config.heads, rng)?;
-        Ok(Self { inputs, encoder_in, encoder, encoder_out, decoder_geometry, decoder_latent, decoder_subgoal, decoder, heads })
+        Ok(Self { inputs, encoder_in, encoder, encoder_out, decoder_geometry, decoder_latent, decoder_gain, decoder_subgoal, decoder, heads })
     }
 
     /// μ and log σ² of the posterior, [clouds, latent_dim] each.

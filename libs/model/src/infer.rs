@@ -129,7 +129,7 @@ impl Cvae {
         let base = self.decoder_base(&geometry, 1, n)?;
         let graph = KnnGraph::of_cloud(points, config.knn_k).repeated(draws, n);
         let relative = Tensor::from_vec(relative, (n, 3), &dev)?.repeat((draws, 1))?;
-        let graph = GraphContext::new(&graph, config.heads, relative)?;
+        let graph = GraphContext::new(&graph, n, config.heads, relative)?;
         let z = Tensor::from_slice(latents, (draws, width), &dev)?;
         let per_branch = (0..width / config.latent_dim)
             .map(|b| z.narrow(1, b * config.latent_dim, config.latent_dim))

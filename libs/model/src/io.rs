@@ -229,9 +229,14 @@ pub enum LoadError {
     },
 }
 
-/// `stem.safetensors` and `stem.json` (the extension of `stem`, if any, is replaced).
+/// `stem.safetensors` and `stem.json` (appended: `run/grasp.ckpt` → `run/grasp.ckpt.json`).
 pub fn paths(stem: &Path) -> (PathBuf, PathBuf) {
-    (stem.with_extension("safetensors"), stem.with_extension("json"))
+    let with = |ext: &str| {
+        let mut name = stem.as_os_str().to_owned();
+        name.push(ext);
+        PathBuf::from(name)
+    };
+    (with(".safetensors"), with(".json"))
 }
 
 /// Encodes named f32 tensors as a safetensors buffer.
@@ -257,7 +262,9 @@ pub(crate) fn encode_tensors(
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SaveError> {
-    let tmp = path.with_extension("partial");
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
     let err = |source| SaveError::Write { path: path.to_owned(), source };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(err)?;

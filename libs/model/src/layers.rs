@@ -17,19 +17,28 @@ pub struct GraphContext {
     pub(crate) index: Tensor,
     /// Per node: its position relative to the cloud centroid, in model units [nodes, 3].
     pub(crate) relative: Tensor,
+    /// Points per cloud (the nodes are whole clouds one after another).
+    pub(crate) points: usize,
 }
 
 impl GraphContext {
     /// Builds the context for `graph` with per-node relative positions `relative` [nodes, 3].
-    pub(crate) fn new(graph: &KnnGraph, heads: usize, relative: Tensor) -> Result<Self> {
+    pub(crate) fn new(graph: &KnnGraph, points: usize, heads: usize, relative: Tensor) -> Result<Self> {
         let index = Tensor::from_slice(&graph.neighbours, graph.neighbours.len(), relative.device())?;
         let attention = GatAttention::new(&graph.neighbours, graph.k, heads, ATTENTION_SLOPE)?;
-        Ok(Self { attention, index, relative })
+        Ok(Self { attention, index, relative, points })
     }
 }
 
+/// One residual layer: `h + relu(local(h) + global(max over the cloud of h))`.
 #[derive(Debug, Clone)]
-enum Layer {
+struct Layer {
+    local: Local,
+    global: Linear,
+}
+
+#[derive(Debug, Clone)]
+enum Local {
     Gat { project: Linear, score_src: Tensor, score_dst: Tensor, bias: Tensor },
     SetAbstraction { features: Linear, positions: Linear },
 }
@@ -55,18 +64,20 @@ impl Stack {
         let layers = (0..layers)
             .map(|l| {
                 let name = format!("{name}.{l}");
-                Ok(match kind {
-                    EncoderKind::Gat => Layer::Gat {
+                let local = match kind {
+                    EncoderKind::Gat => Local::Gat {
                         project: params.linear(&format!("{name}.project"), hidden, hidden, false, rng)?,
                         score_src: params.uniform(format!("{name}.score_src"), &[hidden, heads], bound, rng)?,
                         score_dst: params.uniform(format!("{name}.score_dst"), &[hidden, heads], bound, rng)?,
                         bias: params.uniform(format!("{name}.bias"), &[hidden], 0.0, rng)?,
                     },
-                    EncoderKind::Pointnet2 => Layer::SetAbstraction {
+                    EncoderKind::Pointnet2 => Local::SetAbstraction {
                         features: params.linear(&format!("{name}.features"), hidden, hidden, true, rng)?,
                         positions: params.linear(&format!("{name}.positions"), 3, hidden, false, rng)?,
                     },
-                })
+                };
+                let global = params.linear(&format!("{name}.global"), hidden, hidden, false, rng)?;
+                Ok(Layer { local, global })
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self { layers })
@@ -75,23 +86,27 @@ impl Stack {
     /// Runs the stack on node features `h` [nodes, hidden].
     pub(crate) fn forward(&self, mut h: Tensor, graph: &GraphContext) -> Result<Tensor> {
         for layer in &self.layers {
-            let update = match layer {
-                Layer::Gat { project, score_src, score_dst, bias } => {
+            let (nodes, hidden) = h.dims2()?;
+            let clouds = nodes / graph.points.max(1);
+            let pooled = h.reshape((clouds, graph.points, hidden))?.max(1)?;
+            let global = layer.global.forward(&pooled)?.unsqueeze(1)?;
+            let local = match &layer.local {
+                Local::Gat { project, score_src, score_dst, bias } => {
                     let x = project.forward(&h)?;
                     let s = x.matmul(score_src)?;
                     let d = x.matmul(score_dst)?;
                     gat_attention(&x, &s, &d, &graph.attention)?.broadcast_add(bias)?
                 }
-                Layer::SetAbstraction { features, positions } => {
+                Local::SetAbstraction { features, positions } => {
                     // max_j (W h_j + P (p_j − p_i)) = max_j (W h_j + P p_j) − P p_i
-                    let (nodes, hidden) = h.dims2()?;
                     let own = positions.forward(&graph.relative)?;
                     let u = (features.forward(&h)? + &own)?;
                     let grouped = u.index_select(&graph.index, 0)?.reshape((nodes, graph.attention.k(), hidden))?;
                     (grouped.max(1)? - own)?
                 }
             };
-            h = (h + update.relu()?)?;
+            let update = local.reshape((clouds, graph.points, hidden))?.broadcast_add(&global)?;
+            h = (h + update.relu()?.reshape((nodes, hidden))?)?;
         }
         Ok(h)
     }

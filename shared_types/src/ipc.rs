@@ -71,7 +71,7 @@ pub enum IpcError {
     },
 }
 
-/// Port limits raised above iceoryx2's defaults (DESIGN §3).
+/// Port limits raised above iceoryx2's defaults (`docs/architecture.md` §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PortLimits {
     /// Publishers per service.

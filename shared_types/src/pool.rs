@@ -1,4 +1,4 @@
-//! The worker-pool protocol (DESIGN §4).
+//! The worker-pool protocol (`docs/architecture.md` §4).
 //!
 //! iceoryx2 does not load-balance, so every worker owns a job service named after its id
 //! (`ServiceNames::sampler_jobs(id)`, `registration_jobs(id)`) and all workers of a kind publish
@@ -182,7 +182,35 @@ pub enum PoolEvent {
     /// A worker announced itself for the first time.
     Joined(WorkerInfo),
     /// A worker left cleanly, died, or went silent.
-    Gone(WorkerInfo, &'static str),
+    Gone(WorkerInfo, Departure),
+}
+
+/// Why a worker left the pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Departure {
+    /// It said goodbye (clean shutdown): nothing of it is left to clean up.
+    Left,
+    /// Its process is gone: its iceoryx2 resources are stale.
+    ProcessGone,
+    /// Its heartbeat stopped; its next hello brings it back.
+    Silent,
+}
+
+impl Departure {
+    /// Whether the worker may have left stale iceoryx2 resources behind.
+    pub fn needs_cleanup(self) -> bool {
+        self != Departure::Left
+    }
+}
+
+impl std::fmt::Display for Departure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Departure::Left => "left",
+            Departure::ProcessGone => "process gone",
+            Departure::Silent => "silent",
+        })
+    }
 }
 
 /// The dispatcher side: the set of live workers, learnt from their hellos.
@@ -230,7 +258,7 @@ impl<S: Service> Registry<S> {
             if hello.leaving == 1 {
                 if let Some(info) = self.workers.remove(&hello.worker_id) {
                     self.gone.insert(info.id);
-                    events.push(PoolEvent::Gone(info, "left"));
+                    events.push(PoolEvent::Gone(info, Departure::Left));
                 }
                 continue;
             }
@@ -253,14 +281,14 @@ impl<S: Service> Registry<S> {
                 }
             }
         }
-        let dead: Vec<(u64, &'static str)> = self
+        let dead: Vec<(u64, Departure)> = self
             .workers
             .values()
             .filter_map(|w| {
                 if !process_alive(w.pid) {
-                    Some((w.id, "process gone"))
+                    Some((w.id, Departure::ProcessGone))
                 } else if w.last_seen.elapsed() > self.silence {
-                    Some((w.id, "silent"))
+                    Some((w.id, Departure::Silent))
                 } else {
                     None
                 }
@@ -269,7 +297,7 @@ impl<S: Service> Registry<S> {
         for (id, why) in dead {
             if let Some(info) = self.workers.remove(&id) {
                 // A silent worker may only have been stalled: its next hello brings it back.
-                if why != "silent" {
+                if why != Departure::Silent {
                     self.gone.insert(id);
                 }
                 events.push(PoolEvent::Gone(info, why));
@@ -667,7 +695,7 @@ mod tests {
         );
         worker.leave();
         let events = registry.refresh().unwrap();
-        assert!(matches!(&events[..], [PoolEvent::Gone(w, "left")] if w.id == 42));
+        assert!(matches!(&events[..], [PoolEvent::Gone(w, Departure::Left)] if w.id == 42));
         assert_eq!(registry.alive(WorkerKind::Sampler).count(), 0);
     }
 
@@ -684,7 +712,7 @@ mod tests {
         assert_eq!(registry.refresh().unwrap().len(), 1);
         std::thread::sleep(HEARTBEAT * 2 + Duration::from_millis(50));
         let events = registry.refresh().unwrap();
-        assert!(matches!(&events[..], [PoolEvent::Gone(w, "silent")] if w.id == 7));
+        assert!(matches!(&events[..], [PoolEvent::Gone(w, Departure::Silent)] if w.id == 7));
         // A stalled worker that speaks again rejoins; an evicted one does not.
         worker.announce().unwrap();
         assert!(matches!(&registry.refresh().unwrap()[..], [PoolEvent::Joined(w)] if w.id == 7));

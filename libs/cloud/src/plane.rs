@@ -1,5 +1,5 @@
 //! Planes in a point cloud: RANSAC with least-squares refinement, and sequential segmentation of
-//! several planes (the heuristic and uniform samplers' face finder, DESIGN §11).
+//! several planes (the heuristic and uniform samplers' face finder, `docs/architecture.md` §11).
 //!
 //! Indices in a [`Plane`]'s inliers always refer to the slice passed in. Non-finite points are
 //! never inliers.

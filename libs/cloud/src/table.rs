@@ -1,4 +1,4 @@
-//! Mask-to-table registration (DESIGN §9): the subgoal transform that puts an object's masked
+//! Mask-to-table registration (`docs/architecture.md` §9): the subgoal transform that puts an object's masked
 //! points (those that must touch the table after the move) on the table plane `z = 0`.
 //!
 //! Input: the object cloud in the world frame and a per-point mask. Output: the world-frame

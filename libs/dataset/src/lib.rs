@@ -1,4 +1,4 @@
-//! The dataset of successful skill executions (DESIGN §7 in `docs/architecture.md`): one
+//! The dataset of successful skill executions (`docs/architecture.md` §7): one
 //! [`Record`] per execution, stored as numpy-readable `data.npz` with a `manifest.json` beside
 //! it, and the rule that splits object sizes into train and test ([`split`]). Depends on
 //! `shared_types` only, so a training tool reads data without the world, the camera or the

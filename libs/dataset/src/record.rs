@@ -7,7 +7,7 @@ use shared_types::messages::{Point3f, SkillKind};
 /// Height below which a point counts as touching the table after the subgoal (m).
 pub const MASK_HEIGHT_M: f64 = 0.01;
 
-/// One record (DESIGN §7), every pose in the world frame.
+/// One record (`docs/architecture.md` §7), every pose in the world frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
     /// The skill.

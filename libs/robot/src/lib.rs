@@ -1,4 +1,4 @@
-//! The robot (DESIGN §5 in `docs/architecture.md`): one model from the URDF for every process.
+//! The robot (`docs/architecture.md` §5): one model from the URDF for every process.
 //! Two 7-DOF arm chains ending in palm tip frames with forward kinematics, the Jacobian, a
 //! singularity measure and damped-least-squares IK ([`ArmChain`], [`IkSolver`]); the whole link
 //! tree for the simulator's physics bodies ([`LinkTree`]); the palms' collision boxes for

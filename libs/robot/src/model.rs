@@ -308,7 +308,7 @@ mod tests {
     #[test]
     fn fk_at_home_matches_hand_composition() {
         // Hand-composed: base origin, then each joint origin and rotation about z, then the palm
-        // tip offset, written out from the DESIGN numbers independently of the URDF parser.
+        // tip offset, written out from the published kinematic numbers independently of the URDF parser.
         let m = RobotModel::bundled().unwrap();
         let q = home(Arm::Right);
         let e = |x: f64, y: f64, z: f64, r: f64, p: f64, yaw: f64| {

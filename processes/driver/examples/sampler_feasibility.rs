@@ -12,7 +12,7 @@
 use camera::serve::render_frame;
 use camera::{CameraRig, SceneView};
 use cloud::table::TableOptions;
-use driver::sampler_quality::{Measurement, StartRegion};
+use driver::bench::sampler_quality::{Measurement, StartRegion};
 use nalgebra::Isometry3;
 use planner::skills::MotionPlanner;
 use robot::RobotModel;

@@ -1,17 +1,14 @@
-//! The user-facing driver `rpo`: scene tools, cloud capture through the real processes, data
-//! generation, planning problems, evaluation, and benchmarks of every stage.
+//! The user-facing driver `rpo`, by job: data generation (`datagen`), evaluation (problems,
+//! runs through the real processes, judging executions: `evaluation`), benchmarks of every
+//! stage (`bench`), and launching and talking to the process set (`pipeline`, `world_client`).
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod datagen;
-pub mod eval;
-pub mod eval_cmd;
-pub mod execution;
-pub mod fidelity;
-pub mod latency;
+pub mod evaluation;
+mod input_error;
 pub mod pipeline;
-pub mod pool_bench;
-pub mod problems;
-pub mod robot_bench;
-pub mod sampler_quality;
 pub mod shape_args;
 pub mod world_client;
+
+pub use input_error::{InputError, input, is_input};

@@ -1,4 +1,4 @@
-//! The multi-step tree search over a plan skeleton (DESIGN §10, the original `PointCloudTree`),
+//! The multi-step tree search over a plan skeleton (`docs/architecture.md` §10, the original `PointCloudTree`),
 //! free of any transport: the caller asks it which node to sample next, feeds it the candidates
 //! (and the registered subgoals of mask-only candidates) that come back, and it checks each for
 //! feasibility, grows the tree, and reports a plan once a leaf reaches the goal.
@@ -490,19 +490,13 @@ pub fn centroid(points: &[Point3<f64>]) -> Point3<f64> {
 /// after the previous step ended (every step runs home → home).
 pub fn concatenate(steps: &[PlannedStep], gap_s: f64) -> Vec<JointWaypoint> {
     let mut out: Vec<JointWaypoint> = Vec::new();
-    let mut offset = 0.0;
     for s in steps {
-        let shift = match out.last() {
-            Some(last) => last.t_s + gap_s,
-            None => 0.0,
-        };
-        offset = shift;
+        let shift = out.last().map_or(0.0, |last| last.t_s + gap_s);
         out.extend(s.plan.waypoints.iter().map(|w| JointWaypoint {
-            t_s: w.t_s + offset,
+            t_s: w.t_s + shift,
             ..*w
         }));
     }
-    let _ = offset;
     out
 }
 

@@ -1,5 +1,5 @@
 //! The registration worker: jobs addressed to this worker in, results out on the shared result
-//! service (DESIGN §4), in the pool's one worker loop (`shared_types::pool_worker`). Generic over
+//! service (`docs/architecture.md` §4), in the pool's one worker loop (`shared_types::pool_worker`). Generic over
 //! the iceoryx2 service kind so tests run it in-process.
 
 use std::time::Instant;

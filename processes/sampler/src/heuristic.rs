@@ -1,4 +1,4 @@
-//! The heuristic baseline (DESIGN §11): RANSAC faces, the antipodal pair facing the arms, palms
+//! The heuristic baseline (`docs/architecture.md` §11): RANSAC faces, the antipodal pair facing the arms, palms
 //! snapped onto cloud points near face centres, short pull moves and push arcs, the grasp mask
 //! the points nearest the face the grasp turns onto the table.
 

@@ -1,4 +1,4 @@
-//! Samplers of skill candidates from the object pointcloud alone (DESIGN §11 in
+//! Samplers of skill candidates from the object pointcloud alone (`docs/architecture.md` §11 in
 //! `docs/architecture.md`), behind one trait, [`CandidateSampler`], and the sampler worker that
 //! serves any of them over iceoryx2 ([`serve`]).
 //!

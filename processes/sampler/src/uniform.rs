@@ -1,4 +1,4 @@
-//! The uniform baseline (DESIGN §11): palms at random points of the cloud's faces, subgoals
+//! The uniform baseline (`docs/architecture.md` §11): palms at random points of the cloud's faces, subgoals
 //! uniform over the workspace with any yaw, a random face as the grasp's table mask.
 
 use std::f64::consts::{FRAC_PI_2, PI};

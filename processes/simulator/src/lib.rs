@@ -1,4 +1,4 @@
-//! The simulator's library: the physical truth of the pipeline (DESIGN §2, §5).
+//! The simulator's library: the physical truth of the pipeline (`docs/architecture.md` §2, §5).
 //!
 //! - [`SimWorld`]: a rapier world with the table (top at z = 0), the dual-arm robot as kinematic
 //!   bodies driven by joint trajectories, and one object; resets, settles, executes trajectories

@@ -1,4 +1,4 @@
-//! Stable resting poses of an object on the table, with their probabilities (DESIGN §5).
+//! Stable resting poses of an object on the table, with their probabilities (`docs/architecture.md` §5).
 //!
 //! A facet of the convex hull is stable when the centre of mass projects strictly inside it; the
 //! probability of landing on it is the solid angle it subtends from the centre of mass (the

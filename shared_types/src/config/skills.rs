@@ -124,7 +124,7 @@ impl Region {
     }
 }
 
-/// `[regions]`: where each skill starts (DESIGN §5), and the grasp precondition. The left arm's
+/// `[regions]`: where each skill starts (`docs/architecture.md` §5), and the grasp precondition. The left arm's
 /// push region is the right arm's mirrored in y.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! The zero-copy messages of the pipeline (DESIGN §3). All are `#[repr(C)]`, self-contained
+//! The zero-copy messages of the pipeline (`docs/architecture.md` §3). All are `#[repr(C)]`, self-contained
 //! (no pointers), with an explicit versioned type name. Variable-size data travels as a slice
 //! payload beside a fixed-size user header.
 

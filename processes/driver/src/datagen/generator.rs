@@ -21,7 +21,7 @@ use thiserror::Error;
 
 use super::param_sampler::{ParamSampler, SamplerOptions};
 use super::start_state::{SkillRegion, StartState};
-use crate::execution::{ExecutionOutcome, Tolerances, judge};
+use crate::evaluation::execution::{ExecutionOutcome, Tolerances, judge};
 use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
 use dataset::split::{Split, sizes_of};
 

@@ -1,4 +1,4 @@
-//! Data generation by rejection sampling with privileged object knowledge (DESIGN §7):
+//! Data generation by rejection sampling with privileged object knowledge (`docs/architecture.md` §7):
 //! `rpo datagen --skill S --records N --out DIR`.
 //!
 //! Start states are drawn (a cuboid of the split's sizes, a stable pose by probability, a random
@@ -89,14 +89,9 @@ pub struct DatagenArgs {
     pub max_start_states: Option<u64>,
 }
 
-/// A bad argument of `rpo datagen` or `rpo bench fidelity`: the caller's fault (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct ArgError(pub String);
-
-/// An [`ArgError`] as an `anyhow` error.
+/// A bad argument of `rpo datagen` as an `anyhow` error (exit code 2).
 fn bad(msg: String) -> anyhow::Error {
-    ArgError(msg).into()
+    crate::input(msg)
 }
 
 /// A finished generation: the records (in start-state order) and the counts behind them.
@@ -207,7 +202,7 @@ pub fn options_of(args: &DatagenArgs, config: &Config) -> GenOptions {
     }
 }
 
-/// The skill of `args`, or an [`ArgError`] naming the first bad argument.
+/// The skill of `args`, or an input error naming the first bad argument.
 fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
     let skill = SkillKind::from_name(&args.skill).ok_or_else(|| {
         bad(format!(

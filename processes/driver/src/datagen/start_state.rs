@@ -1,4 +1,4 @@
-//! Start states of data generation (DESIGN §5): a cuboid of a split's size in one of its stable
+//! Start states of data generation (`docs/architecture.md` §5): a cuboid of a split's size in one of its stable
 //! poses (drawn by probability), at a random yaw and xy in the skill's region.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};

@@ -1,4 +1,4 @@
-//! The primitive skills (DESIGN §6): typed parameters → palm Cartesian paths → joint
+//! The primitive skills (`docs/architecture.md` §6): typed parameters → palm Cartesian paths → joint
 //! trajectories for both arms, with a feasibility verdict naming the first failed check.
 //!
 //! Palm convention: the palm tip frame sits at the centre of the contact face; its **y axis is

@@ -195,6 +195,13 @@ pub enum MotionSetupError {
     Robot(#[from] robot::RobotError),
 }
 
+/// The joint that changes most between `a` and `b`, and by how much (rad).
+fn largest_change(a: &Joints, b: &Joints) -> (usize, f64) {
+    (0..DOF)
+        .map(|k| (k, (b[k] - a[k]).abs()))
+        .fold((0, 0.0), |best, x| if x.1 > best.1 { x } else { best })
+}
+
 impl MotionPlanner {
     /// A planner for `model` on the configured table, arms starting from `home`.
     pub fn new(
@@ -587,12 +594,12 @@ impl MotionPlanner {
                 next.1 = self.ik(Arm::Left, &tl, &q.1, index, false)?;
             }
             for (arm, a, b) in [(Arm::Right, &q.0, &next.0), (Arm::Left, &q.1, &next.1)] {
-                let jump = (b - a).amax();
+                let (joint, jump) = largest_change(a, b);
                 if jump > o.jump_threshold_rad {
                     return Err(Infeasible::JointJump {
                         arm,
                         waypoint: index,
-                        joint: 0,
+                        joint,
                         jump_rad: jump,
                     });
                 }
@@ -932,4 +939,22 @@ fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWayp
 /// The rotation about world z by `yaw`.
 pub(super) fn yaw_rotation(yaw: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw)
+}
+
+#[cfg(test)]
+mod jump_tests {
+    use super::*;
+
+    /// A joint jump names the joint that jumped (Cartesian lines once reported joint 0 always).
+    #[test]
+    fn the_largest_change_names_its_joint() {
+        let a = Joints::from_column_slice(&[0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
+        let mut b = a;
+        b[4] -= 0.9;
+        b[1] += 0.2;
+        let (joint, jump) = largest_change(&a, &b);
+        assert_eq!(joint, 4);
+        assert!((jump - 0.9).abs() < 1e-12);
+        assert_eq!(largest_change(&a, &a), (0, 0.0));
+    }
 }

@@ -1,4 +1,4 @@
-//! The planner's side of the worker pools (DESIGN §4): the registry of live workers, one
+//! The planner's side of the worker pools (`docs/architecture.md` §4): the registry of live workers, one
 //! dispatcher per kind of job, and the shared result inboxes. The event loop and every task
 //! run keep them up to date through the one [`WorkerPools::refresh`].
 
@@ -103,7 +103,7 @@ impl<S: Service> WorkerPools<S> {
                     );
                     self.samplers.worker_gone(node, &self.registry, w.id);
                     self.registrations.worker_gone(node, &self.registry, w.id);
-                    cleanup |= why != "left";
+                    cleanup |= why.needs_cleanup();
                 }
             }
         }

@@ -1,5 +1,5 @@
 //! Sampling quality: the fraction of candidates the planner's motion check finds feasible, on
-//! cuboid clouds in each skill's start region (DESIGN §5), with grasp subgoals registered from
+//! cuboid clouds in each skill's start region (`docs/architecture.md` §5), with grasp subgoals registered from
 //! their masks the way the planner gets them ([`register_to_table`]), and the first failed check
 //! of every infeasible candidate (for a grasp: in which phase, and for a collision: which link
 //! hit what).

@@ -12,22 +12,15 @@ use shared_types::ipc::create_node;
 use shared_types::messages::{SamplerKind, WorkerKind};
 use shared_types::services::ServiceNames;
 
-use crate::eval::{
+use crate::evaluation::problems::{self, Entry, GenerateSettings};
+use crate::evaluation::runner::{
     EvalSettings, PlanClient, ProblemResult, describe_object, invalid_result, run_problem,
     summarize, write_results,
 };
 use crate::pipeline::{Launched, WorkerSpec, ensure_running, ensure_workers};
-use crate::problems::{self, Entry, GenerateSettings};
 use crate::world_client::WorldClient;
 
-/// A user-input error (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct EvalInputError(pub String);
-
-fn input(msg: impl Into<String>) -> anyhow::Error {
-    EvalInputError(msg.into()).into()
-}
+use crate::input;
 
 /// `rpo problems`.
 #[derive(Debug, Clone, clap::Args)]

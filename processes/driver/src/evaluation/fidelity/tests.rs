@@ -3,7 +3,7 @@
 use nalgebra::Isometry3;
 
 use super::*;
-use crate::execution::ExecutionOutcome;
+use crate::evaluation::execution::ExecutionOutcome;
 
 fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
     Executed {

@@ -505,9 +505,9 @@ mod tests {
 
     #[test]
     fn the_demo_problem_is_valid_on_a_test_size() {
-        let demo = crate::eval_cmd::demo_problem(&config()).unwrap();
+        let demo = crate::evaluation::commands::demo_problem(&config()).unwrap();
         assert!(crate::datagen::split::is_test_size(
-            &crate::eval_cmd::DEMO_DIMS
+            &crate::evaluation::commands::DEMO_DIMS
         ));
         assert_eq!(demo.skeleton_name, "pgp");
     }

@@ -19,7 +19,8 @@ use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 
-use crate::datagen::{ArgError, Executed, GenOptions, Generator, Split};
+use crate::InputError;
+use crate::datagen::{Executed, GenOptions, Generator, Split};
 
 /// Arguments of `rpo bench fidelity`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -313,7 +314,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
         SkillKind::ALL.to_vec()
     } else {
         vec![SkillKind::from_name(&args.skill).ok_or_else(|| {
-            ArgError(format!(
+            InputError(format!(
                 "unknown skill {:?}: expected all or one of {}",
                 args.skill,
                 SkillKind::ALL.map(|s| s.name()).join(", ")
@@ -321,10 +322,10 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
         })?]
     };
     if args.samples == 0 {
-        return Err(ArgError("--samples must be at least 1".into()).into());
+        return Err(InputError("--samples must be at least 1".into()).into());
     }
     if args.workers == Some(0) {
-        return Err(ArgError("--workers must be at least 1".into()).into());
+        return Err(InputError("--workers must be at least 1".into()).into());
     }
     let workers = args.workers.unwrap_or_else(|| {
         std::thread::available_parallelism()
@@ -336,7 +337,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     let mut dump = match &args.dump {
         Some(path) => Some(std::io::BufWriter::new(
             std::fs::File::create(path)
-                .map_err(|e| ArgError(format!("cannot create {}: {e}", path.display())))?,
+                .map_err(|e| InputError(format!("cannot create {}: {e}", path.display())))?,
         )),
         None => None,
     };

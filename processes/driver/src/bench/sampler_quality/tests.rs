@@ -37,7 +37,7 @@ fn heuristic_candidates_are_often_feasible() {
     let planner = motion_planner();
     let s = sampler(SamplerKind::Heuristic);
     for skill in [SkillKind::PullRight, SkillKind::PushRight] {
-        let m = crate::sampler_quality::Measurement::new(&planner, Default::default());
+        let m = crate::bench::sampler_quality::Measurement::new(&planner, Default::default());
         let region = Config::default_config().regions.start(skill);
         let r = m.run(s.as_ref(), skill, &region, 4, 6, false, 11);
         assert!(r.feasible > 0, "{skill:?}: {r:?}");

@@ -19,8 +19,8 @@ use shared_types::messages::{
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
 
-use crate::execution::{Tolerances, judge};
-use crate::problems::{Entry, ValidProblem};
+use crate::evaluation::execution::{Tolerances, judge};
+use crate::evaluation::problems::{Entry, ValidProblem};
 use crate::world_client::{WorldClient, WorldError};
 
 /// Client side of the planner: sends a task, waits for its result (matched by trace and seq).

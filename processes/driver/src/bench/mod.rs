@@ -1,0 +1,8 @@
+//! Benchmarks of every stage: one transport hop (`latency`), the worker pool and a task's time
+//! split (`pool`), kinematics, collision and skill planning (`robot`), and how often the
+//! samplers' candidates are feasible (`sampler_quality`).
+
+pub mod latency;
+pub mod pool;
+pub mod robot;
+pub mod sampler_quality;

@@ -1,0 +1,7 @@
+//! One module per `rpo` command group.
+
+pub mod bench;
+pub mod camera;
+pub mod robot;
+pub mod scene;
+pub mod status;

@@ -1,0 +1,10 @@
+//! Evaluation: planning problems (`problems`), running them through the real processes and
+//! summarising (`runner`, `commands` for `rpo problems / eval / demo`), judging a physics
+//! execution against its plan (`execution`), and the fidelity of accepted plans in physics
+//! (`fidelity`).
+
+pub mod commands;
+pub mod execution;
+pub mod fidelity;
+pub mod problems;
+pub mod runner;

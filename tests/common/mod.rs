@@ -157,10 +157,10 @@ pub fn nodes_under(prefix: &str) -> Vec<String> {
             NodeState::Dead(v) => v.details().as_ref().map(|d| d.name().to_string()),
             _ => None,
         };
-        if let Some(n) = name {
-            if n.starts_with(prefix) {
-                names.push(n);
-            }
+        if let Some(n) = name
+            && n.starts_with(prefix)
+        {
+            names.push(n);
         }
         CallbackProgression::Continue
     });

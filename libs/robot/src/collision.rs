@@ -289,12 +289,11 @@ impl CollisionChecker {
                 if self.near_table(c, pose, env) {
                     return Err(hit(Obstacle::Table));
                 }
-                if let Some((shape, opose, osphere)) = &object {
-                    if !(c.is_palm && palm_ok)
-                        && self.near_s(&c.shape, &c.sphere, pose, shape, osphere, opose)
-                    {
-                        return Err(hit(Obstacle::Object));
-                    }
+                if let Some((shape, opose, osphere)) = &object
+                    && !(c.is_palm && palm_ok)
+                    && self.near_s(&c.shape, &c.sphere, pose, shape, osphere, opose)
+                {
+                    return Err(hit(Obstacle::Object));
                 }
                 if c.link_index >= BODY_ADJACENT_LINKS {
                     for (bpose, bshape, bsphere) in &self.body {

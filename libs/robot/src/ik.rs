@@ -189,12 +189,13 @@ impl<'a> IkSolver<'a> {
             let mut dq = jac.transpose() * chol.solve(&e);
             // The null-space pull shapes the posture on the way; near the target it is switched
             // off so it cannot stall the final convergence against clamped joints.
-            if o.nullspace_gain > 0.0 && (ep > 1e-3 || er > 1e-2) {
-                if let Some(p) = preferred {
-                    let pull = (p - q) * o.nullspace_gain;
-                    let proj = jac.transpose() * chol.solve(&(jac * pull));
-                    dq += pull - proj;
-                }
+            if o.nullspace_gain > 0.0
+                && (ep > 1e-3 || er > 1e-2)
+                && let Some(p) = preferred
+            {
+                let pull = (p - q) * o.nullspace_gain;
+                let proj = jac.transpose() * chol.solve(&(jac * pull));
+                dq += pull - proj;
             }
             let step = dq.amax();
             if step > o.max_step_rad {

@@ -182,7 +182,9 @@ impl RobotModel {
                     name: j.name.clone(),
                     reason: "zero axis".into(),
                 })?;
-                if !(j.limit.lower < j.limit.upper) || j.limit.velocity <= 0.0 {
+                let ordered =
+                    j.limit.lower.partial_cmp(&j.limit.upper) == Some(std::cmp::Ordering::Less);
+                if !ordered || j.limit.velocity.is_nan() || j.limit.velocity <= 0.0 {
                     return Err(RobotError::BadJoint {
                         name: j.name.clone(),
                         reason: "bad limits".into(),

@@ -212,7 +212,7 @@ impl ObjectFaces {
             .iter()
             .map(|p| Face::from_plane(p, &points, &centroid))
             .collect();
-        faces.sort_by(|a, b| b.inliers.len().cmp(&a.inliers.len()));
+        faces.sort_by_key(|f| std::cmp::Reverse(f.inliers.len()));
         let min_z = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
         if !faces.iter().any(Face::is_top) {
             // A face too small for RANSAC to find first: the highest points whose normals look

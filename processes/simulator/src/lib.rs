@@ -4,6 +4,7 @@
 //!   bodies driven by joint trajectories, and one object; resets, settles, executes trajectories
 //!   and measures palm–object contact forces.
 //! - [`stable_poses()`]: the resting poses of an object shape and their probabilities.
+//!
 //! The robot comes from the `robot` library's one model of the URDF (its link tree).
 //!
 //! Nothing here touches IPC; `main.rs` wraps it in services.

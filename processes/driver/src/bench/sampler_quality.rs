@@ -82,6 +82,7 @@ impl<'a> Measurement<'a> {
     /// transformation to go (for a grasp: a quarter turn about the grasp axis onto a
     /// neighbouring face and a yaw within ±π/6; otherwise a short SE(2) move), so only palms
     /// are sampled. Seeded.
+    #[allow(clippy::too_many_arguments)] // the measurement's knobs, all named at the call
     pub fn run(
         &self,
         sampler: &dyn CandidateSampler,

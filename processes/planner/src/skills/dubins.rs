@@ -42,7 +42,8 @@ pub fn dubins_path(
     goal: (f64, f64, f64),
     radius: f64,
 ) -> Option<DubinsPath> {
-    if !(radius > 0.0)
+    if radius.is_nan()
+        || radius <= 0.0
         || [start.0, start.1, start.2, goal.0, goal.1, goal.2]
             .iter()
             .any(|v| !v.is_finite())

@@ -534,6 +534,7 @@ impl MotionPlanner {
         }
     }
 
+    #[allow(clippy::too_many_arguments)] // a private step of `follow`, its state passed along
     fn joint_line(
         &self,
         from: (Joints, Joints),
@@ -872,15 +873,15 @@ fn check_finite(t: &Isometry3<f64>) -> Result<(), Infeasible> {
     }
 }
 
-/// Pads two palm paths to the same length with their last poses.
-fn fit(
-    a: Option<Vec<Isometry3<f64>>>,
-    b: Option<Vec<Isometry3<f64>>>,
-) -> (
+/// A palm path of each arm (`None`: that arm does not move) and their common length.
+type PalmPaths = (
     Option<Vec<Isometry3<f64>>>,
     Option<Vec<Isometry3<f64>>>,
     usize,
-) {
+);
+
+/// Pads two palm paths to the same length with their last poses.
+fn fit(a: Option<Vec<Isometry3<f64>>>, b: Option<Vec<Isometry3<f64>>>) -> PalmPaths {
     let n = a
         .as_ref()
         .map_or(0, Vec::len)

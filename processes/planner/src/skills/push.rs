@@ -43,7 +43,6 @@ pub(super) fn segments(
     let moved: Vec<Isometry3<f64>> = samples
         .iter()
         .map(|&(x, y, th)| Translation3::new(x, y, 0.0) * yaw_rotation(th - heading) * to_origin)
-        .map(Isometry3::from)
         .collect();
     // The Dubins end equals the subgoal up to numerical error; end exactly on it.
     let mut moved = moved;

@@ -20,8 +20,6 @@ fn cuboid(dims: [f64; 3], pos: [f64; 3]) -> ObjectGeometry {
     .unwrap()
 }
 
-/// The world transform rotating by `rot` about `c` and then moving `c` to `c_new`.
-
 fn check_plan(mp: &MotionPlanner, plan: &SkillPlan, arm: Arm, palm_goal: &Isometry3<f64>) {
     let w = &plan.waypoints;
     assert!(w.windows(2).all(|p| p[1].t_s > p[0].t_s), "times increase");

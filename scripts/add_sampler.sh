@@ -4,7 +4,7 @@
 #
 #   scripts/add_sampler.sh KIND [N] [--config FILE] [--set key=value ...]
 #
-# KIND: uniform or heuristic. N: how many (default 1). They run detached, with their logs and
+# KIND: a sampler kind (`sampler --help` lists them). N: how many (default 1). They run detached, with their logs and
 # pids next to the set's ($RPO_RUN_DIR, default /tmp/rpo-run-<prefix>); `scripts/launch.sh stop`
 # stops them with the rest. Binaries: $RPO_BIN_DIR (default target/release).
 set -euo pipefail
@@ -18,10 +18,6 @@ if [ $# -lt 1 ] || [ "$1" = -h ] || [ "$1" = --help ]; then
   [ $# -ge 1 ] && exit 0 || exit 2
 fi
 kind=$1; shift
-case "$kind" in
-  uniform|heuristic) ;;
-  *) echo "error: unknown sampler kind '$kind' (uniform or heuristic)" >&2; exit 2 ;;
-esac
 count=1
 if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]+$ ]]; then count=$1; shift; fi
 if [ "$count" -lt 1 ]; then echo "error: N must be at least 1" >&2; exit 2; fi
@@ -30,6 +26,11 @@ args=("$@")
 for b in sampler rpo; do
   [ -x "$bin_dir/$b" ] || { echo "error: $bin_dir/$b missing (cargo build --release --bins)" >&2; exit 1; }
 done
+# The sampler binary knows the kinds: an unknown one is refused here, before anything starts.
+if ! why=$("$bin_dir/sampler" --kind "$kind" --version 2>&1 >/dev/null); then
+  echo "error: unknown sampler kind '$kind' ($(printf '%s' "$why" | sed -n 's/.*possible values: \([^]]*\)\].*/\1/p'))" >&2
+  exit 2
+fi
 status=$("$bin_dir/rpo" "${args[@]+"${args[@]}"}" status) || exit 2
 prefix=$(printf '%s' "$status" | sed -n 's/.*"prefix":"\([^"]*\)".*/\1/p')
 planners=$(printf '%s' "$status" | sed -n 's/.*"planner":\([0-9]*\).*/\1/p')

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job on the bundled defaults: builds the release binaries, captures the camera's cloud
-# of the demo scene (out/cloud.ply, out/cloud_full.ply), then runs `rpo demo`: plans a
+# of the demo's start scene (out/cloud.ply, out/cloud_full.ply), then runs `rpo demo`: plans a
 # pull -> grasp-reorient -> pull of a box onto another face from the cloud alone, executes the
 # plan in the simulator and prints each step. Uses a running process set (scripts/launch.sh) or
 # starts the missing processes itself.
@@ -21,8 +21,7 @@ done
 mkdir -p "$out"
 (cd "$root" && cargo build --release --bins --quiet)
 rpo="$root/target/release/rpo"
-"$rpo" "${config[@]+"${config[@]}"}" camera capture --shape cuboid --dims 0.065 0.085 0.05 \
-  --pose-json '{"pos":[0.3,-0.15,0.025],"quat_xyzw":[0,0,0,1]}' \
+"$rpo" "${config[@]+"${config[@]}"}" camera capture-demo \
   --out "$out/cloud.ply" --out-full "$out/cloud_full.ply" >/dev/null
 echo "wrote $out/cloud.ply and $out/cloud_full.ply" >&2
 "$rpo" "${config[@]+"${config[@]}"}" demo --out "$out/demo.json" "${demo[@]+"${demo[@]}"}"

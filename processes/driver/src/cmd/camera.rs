@@ -42,31 +42,85 @@ pub enum CameraCommand {
         #[arg(long)]
         settle_s: Option<f64>,
     },
+    /// Capture the start scene of `rpo demo` (its object at its start pose): the cloud the
+    /// demo plans on.
+    CaptureDemo {
+        /// Output PLY file (the downsampled cloud).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Also write the full fused cloud to this file.
+        #[arg(long, value_name = "FILE")]
+        out_full: Option<PathBuf>,
+    },
+}
+
+/// What to capture and where to write it.
+struct Capture {
+    shape: shared_types::ObjectShape,
+    pose: Pose7,
+    settle_s: f64,
+    out: PathBuf,
+    full: bool,
+    out_full: Option<PathBuf>,
 }
 
 /// Runs a camera command.
 pub fn run(cmd: CameraCommand, config_args: &ConfigArgs, config: &Config) -> Result<()> {
-    let CameraCommand::Capture {
+    let capture = match cmd {
+        CameraCommand::Capture {
+            shape,
+            pose_json,
+            out,
+            full,
+            out_full,
+            settle_s,
+        } => {
+            let shape = shape.to_shape().map_err(input)?;
+            let pose = match pose_json {
+                Some(text) => {
+                    let pose: Pose7 = serde_json::from_str(&text)
+                        .map_err(|e| input(format!("--pose-json: {e}")))?;
+                    pose.validate("--pose-json")
+                        .map_err(|e| input(e.to_string()))?;
+                    pose
+                }
+                None => default_pose(&shape, config),
+            };
+            Capture {
+                shape,
+                pose,
+                settle_s: settle_s.unwrap_or(config.physics.settle_s),
+                out,
+                full,
+                out_full,
+            }
+        }
+        CameraCommand::CaptureDemo { out, out_full } => {
+            let demo = driver::evaluation::commands::demo_problem(config)?.problem;
+            Capture {
+                shape: demo.object,
+                pose: demo.start,
+                settle_s: config.physics.settle_s,
+                out,
+                full: false,
+                out_full,
+            }
+        }
+    };
+    capture_to_ply(capture, config_args, config)
+}
+
+/// Resets the scene, lets the object settle, captures and writes the clouds, prints a summary.
+fn capture_to_ply(c: Capture, config_args: &ConfigArgs, config: &Config) -> Result<()> {
+    let Capture {
         shape,
-        pose_json,
+        pose,
+        settle_s,
         out,
         full,
         out_full,
-        settle_s,
-    } = cmd;
+    } = c;
     let names = ServiceNames::new(&config.ipc.service_prefix);
-    let shape = shape.to_shape().map_err(input)?;
-    let pose = match pose_json {
-        Some(text) => {
-            let pose: Pose7 =
-                serde_json::from_str(&text).map_err(|e| input(format!("--pose-json: {e}")))?;
-            pose.validate("--pose-json")
-                .map_err(|e| input(e.to_string()))?;
-            pose
-        }
-        None => default_pose(&shape, config),
-    };
-    let settle_s = settle_s.unwrap_or(config.physics.settle_s);
     if !(0.0..=10.0).contains(&settle_s) {
         return Err(input("--settle-s must be within [0, 10]"));
     }

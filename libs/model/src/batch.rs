@@ -102,14 +102,11 @@ impl Batch {
         let mut geometry = Vec::new();
         let mut relative = Vec::new();
         let (mut mask, mut palms, mut transform): (Vec<f32>, Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut t_mask, mut t_exist, mut t_presence, mut t_palms, mut t_transform): (
-            Vec<f32>,
-            Vec<f32>,
-            Vec<f32>,
-            Vec<f32>,
-            Vec<f32>,
-        ) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut t_mask: Vec<f32> = Vec::new();
+        let mut t_exist: Vec<f32> = Vec::new();
+        let mut t_presence: Vec<f32> = Vec::new();
+        let mut t_palms: Vec<f32> = Vec::new();
+        let mut t_transform: Vec<f32> = Vec::new();
         let mut graphs = Vec::with_capacity(samples.len());
         let mut host = Vec::with_capacity(samples.len());
         for (index, sample) in samples.iter().enumerate() {

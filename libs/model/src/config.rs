@@ -123,7 +123,7 @@ impl ModelConfig {
         check((1..=4096).contains(&self.hidden), "hidden", self.hidden, "1..=4096")?;
         check(self.layers <= 64, "layers", self.layers, "0..=64")?;
         check(
-            self.heads >= 1 && self.hidden % self.heads == 0,
+            self.heads >= 1 && self.hidden.is_multiple_of(self.heads),
             "heads",
             self.heads,
             "1.. and a divisor of hidden",

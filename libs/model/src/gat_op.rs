@@ -80,7 +80,7 @@ macro_rules! with_best_isa {
 impl GatAttention {
     /// The op over `nodes × k` neighbour indices (each below `neighbours.len() / k`).
     pub fn new(neighbours: &[u32], k: usize, heads: usize, slope: f32) -> Result<Self> {
-        if k == 0 || heads == 0 || neighbours.len() % k != 0 {
+        if k == 0 || heads == 0 || !neighbours.len().is_multiple_of(k) {
             candle_core::bail!("gat-attention: {} neighbour entries for k = {k}, {heads} heads", neighbours.len())
         }
         let nodes = neighbours.len() / k;
@@ -106,7 +106,7 @@ impl GatAttention {
             candle_core::bail!("gat-attention: scores {s_src:?} / {s_dst:?} do not match {x:?}, {} heads", self.heads)
         }
         // Every index is below `neighbours.len() / k` (checked in `new`), so below `nodes`.
-        if hidden % self.heads != 0 || self.neighbours.len() != nodes * self.k {
+        if !hidden.is_multiple_of(self.heads) || self.neighbours.len() != nodes * self.k {
             candle_core::bail!("gat-attention: {nodes} nodes, hidden {hidden}, {} heads, {} neighbour entries for k = {}", self.heads, self.neighbours.len(), self.k)
         }
         Ok(Dims { nodes, hidden, d: hidden / self.heads })

@@ -52,7 +52,7 @@ impl KnnGraph {
 
     /// Number of nodes.
     pub fn nodes(&self) -> usize {
-        if self.k == 0 { 0 } else { self.neighbours.len() / self.k }
+        self.neighbours.len().checked_div(self.k).unwrap_or(0)
     }
 }
 

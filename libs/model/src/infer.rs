@@ -117,7 +117,7 @@ impl Cvae {
         if latents.is_empty() {
             return Err(ModelError::EmptyBatch);
         }
-        if latents.len() % width != 0 {
+        if !latents.len().is_multiple_of(width) {
             return Err(ModelError::LatentWidth { found: latents.len(), expected: width });
         }
         let draws = latents.len() / width;

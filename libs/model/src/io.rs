@@ -107,7 +107,7 @@ pub enum SaveError {
         name: String,
         /// The cause.
         #[source]
-        source: candle_core::Error,
+        source: Box<candle_core::Error>,
     },
 }
 
@@ -249,7 +249,7 @@ pub(crate) fn encode_tensors(
         let values = t
             .flatten_all()
             .and_then(|t| t.to_vec1::<f32>())
-            .map_err(|source| SaveError::Tensor { path: path.to_owned(), name: name.clone(), source })?;
+            .map_err(|source| SaveError::Tensor { path: path.to_owned(), name: name.clone(), source: Box::new(source) })?;
         bytes.push((name.clone(), t.dims().to_vec(), values.iter().flat_map(|v| v.to_le_bytes()).collect()));
     }
     let views = bytes

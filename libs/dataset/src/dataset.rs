@@ -17,8 +17,10 @@
 //! | `start_pose` | f64 | [N, 7] | settled object pose at the start |
 //! | `start_id` | i64 | [N] | start-state index; records with the same one share their clouds |
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
+use shared_types::Pose7;
 use shared_types::messages::{Point3f, SkillKind};
 use thiserror::Error;
 
@@ -215,26 +217,64 @@ impl Dataset {
 
     /// Reads and validates the records of one `.npz`.
     pub fn load_npz(path: &Path) -> Result<Vec<Record>, DatasetError> {
-        let mut arrays = read_npz(path)?;
+        let arrays = NpzArrays::take(read_npz(path)?)?;
+        let (n, p, m) = arrays.shapes()?;
+        let columns = NpzColumns::read(&arrays)?;
+        if columns.offsets.first() != Some(&0) || columns.offsets.last() != Some(&(m as i64)) {
+            return Err(DatasetError::Invalid {
+                record: 0,
+                name: "full_offsets",
+                detail: format!("must run from 0 to {m}, got {:?}", columns.offsets),
+            });
+        }
+        (0..n).map(|i| columns.record(i, p)).collect()
+    }
+}
+
+/// The arrays of a `data.npz`, one per field (shapes not yet checked).
+struct NpzArrays {
+    points: NpyArray,
+    full_points: NpyArray,
+    full_offsets: NpyArray,
+    mask: NpyArray,
+    palm_right: NpyArray,
+    palm_left: NpyArray,
+    transform: NpyArray,
+    skill: NpyArray,
+    dims: NpyArray,
+    start_pose: NpyArray,
+    start_id: NpyArray,
+}
+
+impl NpzArrays {
+    /// Takes every field's array out of `arrays`; the first missing one is the error.
+    fn take(mut arrays: BTreeMap<String, NpyArray>) -> Result<NpzArrays, DatasetError> {
         let mut take = |name: &'static str| {
             arrays
                 .remove(name)
                 .ok_or_else(|| DatasetError::Npy(NpyError::Missing(name.into())))
         };
-        let points = take("points")?;
-        let full_points = take("full_points")?;
-        let full_offsets = take("full_offsets")?;
-        let mask = take("mask")?;
-        let palm_right = take("palm_right")?;
-        let palm_left = take("palm_left")?;
-        let transform = take("transform")?;
-        let skill = take("skill")?;
-        let dims = take("dims")?;
-        let start_pose = take("start_pose")?;
-        let start_id = take("start_id")?;
+        Ok(NpzArrays {
+            points: take("points")?,
+            full_points: take("full_points")?,
+            full_offsets: take("full_offsets")?,
+            mask: take("mask")?,
+            palm_right: take("palm_right")?,
+            palm_left: take("palm_left")?,
+            transform: take("transform")?,
+            skill: take("skill")?,
+            dims: take("dims")?,
+            start_pose: take("start_pose")?,
+            start_id: take("start_id")?,
+        })
+    }
 
+    /// Checks the shapes agree: `(N, P, M)` (records, points per downsampled cloud, full
+    /// points in all).
+    fn shapes(&self) -> Result<(usize, usize, usize), DatasetError> {
+        let points = &self.points;
         if points.shape.len() != 3 || points.shape[2] != 3 {
-            return Err(shape_err("points", &points, "[N, P, 3]".into()));
+            return Err(shape_err("points", points, "[N, P, 3]".into()));
         }
         let (n, p) = (points.shape[0], points.shape[1]);
         let expect = |name: &'static str, a: &NpyArray, shape: &[usize]| {
@@ -244,121 +284,166 @@ impl Dataset {
                 Ok(())
             }
         };
-        expect("mask", &mask, &[n, p])?;
+        expect("mask", &self.mask, &[n, p])?;
         for (name, a) in [
-            ("palm_right", &palm_right),
-            ("palm_left", &palm_left),
-            ("transform", &transform),
-            ("start_pose", &start_pose),
+            ("palm_right", &self.palm_right),
+            ("palm_left", &self.palm_left),
+            ("transform", &self.transform),
+            ("start_pose", &self.start_pose),
         ] {
             expect(name, a, &[n, 7])?;
         }
-        expect("skill", &skill, &[n])?;
-        expect("dims", &dims, &[n, 3])?;
-        expect("start_id", &start_id, &[n])?;
-        expect("full_offsets", &full_offsets, &[n + 1])?;
+        expect("skill", &self.skill, &[n])?;
+        expect("dims", &self.dims, &[n, 3])?;
+        expect("start_id", &self.start_id, &[n])?;
+        expect("full_offsets", &self.full_offsets, &[n + 1])?;
+        let full_points = &self.full_points;
         if full_points.shape.len() != 2 || full_points.shape[1] != 3 {
-            return Err(shape_err("full_points", &full_points, "[M, 3]".into()));
+            return Err(shape_err("full_points", full_points, "[M, 3]".into()));
         }
-        let m = full_points.shape[0];
+        Ok((n, p, full_points.shape[0]))
+    }
+}
 
-        let points = points.values::<f32>("points")?;
-        let full_points = full_points.values::<f32>("full_points")?;
-        let offsets = full_offsets.values::<i64>("full_offsets")?;
-        let mask = mask.values::<u8>("mask")?;
-        let palm_right = palm_right.values::<f64>("palm_right")?;
-        let palm_left = palm_left.values::<f64>("palm_left")?;
-        let transform = transform.values::<f64>("transform")?;
-        let skill = skill.values::<i32>("skill")?;
-        let dims = dims.values::<f64>("dims")?;
-        let start_pose = start_pose.values::<f64>("start_pose")?;
-        let start_id = start_id.values::<i64>("start_id")?;
+/// The values of a `data.npz`'s arrays, flat, each of its field's element type.
+struct NpzColumns {
+    points: Vec<f32>,
+    full_points: Vec<f32>,
+    offsets: Vec<i64>,
+    mask: Vec<u8>,
+    palm_right: Vec<f64>,
+    palm_left: Vec<f64>,
+    transform: Vec<f64>,
+    skill: Vec<i32>,
+    dims: Vec<f64>,
+    start_pose: Vec<f64>,
+    start_id: Vec<i64>,
+}
 
-        if offsets.first() != Some(&0) || offsets.last() != Some(&(m as i64)) {
-            return Err(DatasetError::Invalid {
-                record: 0,
-                name: "full_offsets",
-                detail: format!("must run from 0 to {m}, got {offsets:?}"),
-            });
+impl NpzColumns {
+    /// The values of `a`'s arrays; the first of the wrong element type is the error.
+    fn read(a: &NpzArrays) -> Result<NpzColumns, DatasetError> {
+        Ok(NpzColumns {
+            points: a.points.values::<f32>("points")?,
+            full_points: a.full_points.values::<f32>("full_points")?,
+            offsets: a.full_offsets.values::<i64>("full_offsets")?,
+            mask: a.mask.values::<u8>("mask")?,
+            palm_right: a.palm_right.values::<f64>("palm_right")?,
+            palm_left: a.palm_left.values::<f64>("palm_left")?,
+            transform: a.transform.values::<f64>("transform")?,
+            skill: a.skill.values::<i32>("skill")?,
+            dims: a.dims.values::<f64>("dims")?,
+            start_pose: a.start_pose.values::<f64>("start_pose")?,
+            start_id: a.start_id.values::<i64>("start_id")?,
+        })
+    }
+
+    /// Record `i` (of `p` points per downsampled cloud), validated.
+    fn record(&self, i: usize, p: usize) -> Result<Record, DatasetError> {
+        let (a, b) = (self.offsets[i], self.offsets[i + 1]);
+        if a > b {
+            return Err(invalid(i, "full_offsets", format!("decreases ({a} > {b})")));
         }
-        let cloud = |v: &[f32]| -> Vec<Point3f> {
-            v.chunks_exact(3)
-                .map(|c| Point3f::new(c[0], c[1], c[2]))
-                .collect()
-        };
-        let mut records = Vec::with_capacity(n);
-        for i in 0..n {
-            let invalid = |name: &'static str, detail: String| DatasetError::Invalid {
-                record: i,
-                name,
-                detail,
-            };
-            let (a, b) = (offsets[i], offsets[i + 1]);
-            if a > b {
-                return Err(invalid("full_offsets", format!("decreases ({a} > {b})")));
+        let full = &self.full_points[a as usize * 3..b as usize * 3];
+        let pts = &self.points[i * p * 3..(i + 1) * p * 3];
+        for (name, v) in [("points", pts), ("full_points", full)] {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(i, name, "non-finite coordinate".into()));
             }
-            let full = &full_points[a as usize * 3..b as usize * 3];
-            let pts = &points[i * p * 3..(i + 1) * p * 3];
-            for (name, v) in [("points", pts), ("full_points", full)] {
-                if v.iter().any(|x| !x.is_finite()) {
-                    return Err(invalid(name, "non-finite coordinate".into()));
-                }
-            }
-            let kind = SkillKind::from_code(skill[i] as u32)
-                .filter(|_| skill[i] > 0)
-                .ok_or_else(|| invalid("skill", format!("unknown code {}", skill[i])))?;
-            let mk = &mask[i * p..(i + 1) * p];
-            if let Some(v) = mk.iter().find(|v| **v > 1) {
-                return Err(invalid("mask", format!("value {v} is not 0 or 1")));
-            }
-            let d = [dims[i * 3], dims[i * 3 + 1], dims[i * 3 + 2]];
-            if d.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-                return Err(invalid(
-                    "dims",
-                    format!("{d:?} must be finite and positive"),
-                ));
-            }
-            let seven = |v: &[f64]| -> [f64; 7] {
-                let mut out = [0.0; 7];
-                out.copy_from_slice(&v[i * 7..(i + 1) * 7]);
-                out
-            };
-            let pose = |name: &'static str, v: &[f64; 7]| {
-                let pose = pose_from_7(v);
-                pose.validate(name)
-                    .map(|_| pose)
-                    .map_err(|e| invalid(name, e.to_string()))
-            };
-            let t = pose("transform", &seven(&transform))?;
-            let start = pose("start_pose", &seven(&start_pose))?;
-            let (uses_r, uses_l) = Record::expected_palms(kind);
-            let palm = |name: &'static str, v: [f64; 7], used: bool| match palm_from_7(&v) {
-                None if !used => Ok(None),
-                None => Err(invalid(name, format!("{} needs this palm", kind.name()))),
-                Some(_) if !used => Err(invalid(
-                    name,
-                    format!("{} does not use this palm; expected zeros", kind.name()),
-                )),
-                Some(_) => pose(name, &v).map(Some),
-            };
-            let pr = palm("palm_right", seven(&palm_right), uses_r)?;
-            let pl = palm("palm_left", seven(&palm_left), uses_l)?;
-            if start_id[i] < 0 {
-                return Err(invalid("start_id", format!("{} is negative", start_id[i])));
-            }
-            records.push(Record {
-                skill: kind,
-                points: cloud(pts),
-                full_points: cloud(full),
-                mask: mk.iter().map(|v| *v == 1).collect(),
-                palm_right: pr,
-                palm_left: pl,
-                transform: t,
-                dims: d,
-                start_pose: start,
-                start_id: start_id[i] as u64,
-            });
         }
-        Ok(records)
+        let kind = SkillKind::from_code(self.skill[i] as u32)
+            .filter(|_| self.skill[i] > 0)
+            .ok_or_else(|| invalid(i, "skill", format!("unknown code {}", self.skill[i])))?;
+        let mk = &self.mask[i * p..(i + 1) * p];
+        if let Some(v) = mk.iter().find(|v| **v > 1) {
+            return Err(invalid(i, "mask", format!("value {v} is not 0 or 1")));
+        }
+        let d = [self.dims[i * 3], self.dims[i * 3 + 1], self.dims[i * 3 + 2]];
+        if d.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err(invalid(
+                i,
+                "dims",
+                format!("{d:?} must be finite and positive"),
+            ));
+        }
+        let t = valid_pose(i, "transform", &seven(&self.transform, i))?;
+        let start = valid_pose(i, "start_pose", &seven(&self.start_pose, i))?;
+        let (uses_r, uses_l) = Record::expected_palms(kind);
+        let pr = valid_palm(i, kind, "palm_right", seven(&self.palm_right, i), uses_r)?;
+        let pl = valid_palm(i, kind, "palm_left", seven(&self.palm_left, i), uses_l)?;
+        if self.start_id[i] < 0 {
+            return Err(invalid(
+                i,
+                "start_id",
+                format!("{} is negative", self.start_id[i]),
+            ));
+        }
+        Ok(Record {
+            skill: kind,
+            points: cloud(pts),
+            full_points: cloud(full),
+            mask: mk.iter().map(|v| *v == 1).collect(),
+            palm_right: pr,
+            palm_left: pl,
+            transform: t,
+            dims: d,
+            start_pose: start,
+            start_id: self.start_id[i] as u64,
+        })
+    }
+}
+
+/// Record `record`'s field `name` is invalid.
+fn invalid(record: usize, name: &'static str, detail: String) -> DatasetError {
+    DatasetError::Invalid {
+        record,
+        name,
+        detail,
+    }
+}
+
+/// Record `i`'s row of an `[N, 7]` array.
+fn seven(v: &[f64], i: usize) -> [f64; 7] {
+    let mut out = [0.0; 7];
+    out.copy_from_slice(&v[i * 7..(i + 1) * 7]);
+    out
+}
+
+/// A cloud from flat `x y z` coordinates.
+fn cloud(v: &[f32]) -> Vec<Point3f> {
+    v.chunks_exact(3)
+        .map(|c| Point3f::new(c[0], c[1], c[2]))
+        .collect()
+}
+
+/// Record `record`'s pose `name`, validated.
+fn valid_pose(record: usize, name: &'static str, v: &[f64; 7]) -> Result<Pose7, DatasetError> {
+    let pose = pose_from_7(v);
+    pose.validate(name)
+        .map(|_| pose)
+        .map_err(|e| invalid(record, name, e.to_string()))
+}
+
+/// Record `record`'s palm `name`: zeros exactly when the skill `kind` does not use it (`used`).
+fn valid_palm(
+    record: usize,
+    kind: SkillKind,
+    name: &'static str,
+    v: [f64; 7],
+    used: bool,
+) -> Result<Option<Pose7>, DatasetError> {
+    match palm_from_7(&v) {
+        None if !used => Ok(None),
+        None => Err(invalid(
+            record,
+            name,
+            format!("{} needs this palm", kind.name()),
+        )),
+        Some(_) if !used => Err(invalid(
+            record,
+            name,
+            format!("{} does not use this palm; expected zeros", kind.name()),
+        )),
+        Some(_) => valid_pose(record, name, &v).map(Some),
     }
 }

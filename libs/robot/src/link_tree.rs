@@ -57,8 +57,6 @@ pub struct LinkTree {
 impl LinkTree {
     /// The tree of a parsed URDF. Joints other than the 14 arm joints are held at zero.
     pub fn from_urdf(robot: &urdf_rs::Robot) -> Result<LinkTree, RobotError> {
-        let structure = |reason: String| RobotError::Structure { reason };
-
         let joint_by_name: HashMap<&str, &urdf_rs::Joint> =
             robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
         let link_by_name: HashMap<&str, &urdf_rs::Link> =
@@ -73,109 +71,24 @@ impl LinkTree {
                 }
             }
         }
-
-        // Arm joints: exist, revolute, and chained child → parent in order.
-        let mut dof_of_joint: HashMap<&str, (Arm, usize)> = HashMap::new();
-        let mut palm_names = [String::new(), String::new()];
-        let mut tip_names = [String::new(), String::new()];
-        for arm in Arm::BOTH {
-            let mut prev_child: Option<&str> = None;
-            for k in 0..DOF {
-                let name = arm.joint_name(k);
-                let j = joint_by_name
-                    .get(name.as_str())
-                    .ok_or(RobotError::Missing {
-                        kind: "joint",
-                        name: name.clone(),
-                    })?;
-                if !matches!(j.joint_type, JointType::Revolute | JointType::Continuous) {
-                    return Err(structure(format!(
-                        "arm joint {name:?} is {:?}, expected revolute",
-                        j.joint_type
-                    )));
-                }
-                check_chain(&name, &j.parent.link, prev_child)?;
-                prev_child = Some(j.child.link.as_str());
-                dof_of_joint.insert(j.name.as_str(), (arm, k));
-            }
-            for (fixed, out) in [("palm", &mut palm_names), ("tip", &mut tip_names)] {
-                let name = format!("yumi_{fixed}_joint_{}", arm.suffix());
-                let j = joint_by_name
-                    .get(name.as_str())
-                    .ok_or(RobotError::Missing {
-                        kind: "joint",
-                        name: name.clone(),
-                    })?;
-                check_chain(&name, &j.parent.link, prev_child)?;
-                prev_child = Some(j.child.link.as_str());
-                out[arm as usize] = j.child.link.clone();
-            }
-        }
-
-        // Root: the one link no joint has as its child.
-        let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
-        for j in &robot.joints {
-            if parent_joint.insert(j.child.link.as_str(), j).is_some() {
-                return Err(structure(format!(
-                    "link {:?} is the child of two joints",
-                    j.child.link
-                )));
-            }
-        }
-        let roots: Vec<&str> = robot
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .filter(|n| !parent_joint.contains_key(n))
-            .collect();
-        let [root] = roots[..] else {
-            return Err(structure(format!(
-                "expected one root link, found {roots:?}"
-            )));
-        };
+        let arms = ArmJointNames::find(&joint_by_name)?;
+        let (parent_joint, root) = parent_joints(robot)?;
 
         // Breadth-first from the root, so parents come before children.
         let mut links: Vec<TreeLink> = Vec::with_capacity(robot.links.len());
         let mut index: HashMap<String, usize> = HashMap::new();
         let mut queue = std::collections::VecDeque::from([root]);
         while let Some(name) = queue.pop_front() {
-            let (parent, joint_origin, joint_axis, dof, parent_moves) = match parent_joint.get(name)
-            {
-                None => (None, Isometry3::identity(), Vector3::z_axis(), None, false),
-                Some(j) => {
-                    let p = index[j.parent.link.as_str()];
-                    let [ax, ay, az] = j.axis.xyz.0;
-                    let axis = Unit::try_new(Vector3::new(ax, ay, az), 1e-9)
-                        .ok_or_else(|| structure(format!("joint {:?} has a zero axis", j.name)))?;
-                    (
-                        Some(p),
-                        urdf_pose(&j.origin),
-                        axis,
-                        dof_of_joint.get(j.name.as_str()).copied(),
-                        links[p].moves,
-                    )
-                }
-            };
-            let collisions = link_by_name[name]
-                .collision
-                .iter()
-                .map(|c| {
-                    Ok(LinkCollision {
-                        origin: urdf_pose(&c.origin),
-                        shape: collision_shape(name, &c.geometry)?,
-                    })
-                })
-                .collect::<Result<Vec<_>, RobotError>>()?;
+            let link = tree_link(
+                name,
+                parent_joint.get(name).copied(),
+                link_by_name[name],
+                &arms.dof_of_joint,
+                &links,
+                &index,
+            )?;
             index.insert(name.to_string(), links.len());
-            links.push(TreeLink {
-                name: name.to_string(),
-                parent,
-                joint_origin,
-                joint_axis,
-                dof,
-                moves: parent_moves || dof.is_some(),
-                collisions,
-            });
+            links.push(link);
             queue.extend(
                 robot
                     .joints
@@ -191,8 +104,8 @@ impl LinkTree {
                 robot.links.len() - links.len()
             )));
         }
-        let palm = [index[&palm_names[0]], index[&palm_names[1]]];
-        let tip = [index[&tip_names[0]], index[&tip_names[1]]];
+        let palm = [index[&arms.palm[0]], index[&arms.palm[1]]];
+        let tip = [index[&arms.tip[0]], index[&arms.tip[1]]];
         Ok(LinkTree { links, palm, tip })
     }
 
@@ -235,6 +148,143 @@ impl LinkTree {
     pub fn tip_pose(&self, arm: Arm, right: &ArmJoints, left: &ArmJoints) -> Isometry3<f64> {
         self.link_poses(right, left)[self.tip_link(arm)]
     }
+}
+
+/// A structural error of the URDF.
+fn structure(reason: String) -> RobotError {
+    RobotError::Structure { reason }
+}
+
+/// The arms' joints found in a URDF: which arm joint each driving joint is, and the palm and
+/// tip link of each arm.
+struct ArmJointNames<'a> {
+    dof_of_joint: HashMap<&'a str, (Arm, usize)>,
+    palm: [String; 2],
+    tip: [String; 2],
+}
+
+impl<'a> ArmJointNames<'a> {
+    /// Checks the arm joints exist, are revolute, and are chained child → parent in order,
+    /// ending in the palm and the tip joint.
+    fn find(
+        joint_by_name: &HashMap<&str, &'a urdf_rs::Joint>,
+    ) -> Result<ArmJointNames<'a>, RobotError> {
+        let mut dof_of_joint: HashMap<&str, (Arm, usize)> = HashMap::new();
+        let mut palm_names = [String::new(), String::new()];
+        let mut tip_names = [String::new(), String::new()];
+        for arm in Arm::BOTH {
+            let mut prev_child: Option<&str> = None;
+            for k in 0..DOF {
+                let name = arm.joint_name(k);
+                let j = joint_by_name
+                    .get(name.as_str())
+                    .ok_or(RobotError::Missing {
+                        kind: "joint",
+                        name: name.clone(),
+                    })?;
+                if !matches!(j.joint_type, JointType::Revolute | JointType::Continuous) {
+                    return Err(structure(format!(
+                        "arm joint {name:?} is {:?}, expected revolute",
+                        j.joint_type
+                    )));
+                }
+                check_chain(&name, &j.parent.link, prev_child)?;
+                prev_child = Some(j.child.link.as_str());
+                dof_of_joint.insert(j.name.as_str(), (arm, k));
+            }
+            for (fixed, out) in [("palm", &mut palm_names), ("tip", &mut tip_names)] {
+                let name = format!("yumi_{fixed}_joint_{}", arm.suffix());
+                let j = joint_by_name
+                    .get(name.as_str())
+                    .ok_or(RobotError::Missing {
+                        kind: "joint",
+                        name: name.clone(),
+                    })?;
+                check_chain(&name, &j.parent.link, prev_child)?;
+                prev_child = Some(j.child.link.as_str());
+                out[arm as usize] = j.child.link.clone();
+            }
+        }
+        Ok(ArmJointNames {
+            dof_of_joint,
+            palm: palm_names,
+            tip: tip_names,
+        })
+    }
+}
+
+/// Each link's parent joint, and the root: the one link no joint has as its child.
+fn parent_joints(
+    robot: &urdf_rs::Robot,
+) -> Result<(HashMap<&str, &urdf_rs::Joint>, &str), RobotError> {
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        if parent_joint.insert(j.child.link.as_str(), j).is_some() {
+            return Err(structure(format!(
+                "link {:?} is the child of two joints",
+                j.child.link
+            )));
+        }
+    }
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_joint.contains_key(n))
+        .collect();
+    let [root] = roots[..] else {
+        return Err(structure(format!(
+            "expected one root link, found {roots:?}"
+        )));
+    };
+    Ok((parent_joint, root))
+}
+
+/// The tree link `name` (the URDF `link`) attached by `joint` (`None` for the root) to a parent
+/// already in `links` at its place in `index`.
+fn tree_link(
+    name: &str,
+    joint: Option<&urdf_rs::Joint>,
+    link: &urdf_rs::Link,
+    dof_of_joint: &HashMap<&str, (Arm, usize)>,
+    links: &[TreeLink],
+    index: &HashMap<String, usize>,
+) -> Result<TreeLink, RobotError> {
+    let (parent, joint_origin, joint_axis, dof, parent_moves) = match joint {
+        None => (None, Isometry3::identity(), Vector3::z_axis(), None, false),
+        Some(j) => {
+            let p = index[j.parent.link.as_str()];
+            let [ax, ay, az] = j.axis.xyz.0;
+            let axis = Unit::try_new(Vector3::new(ax, ay, az), 1e-9)
+                .ok_or_else(|| structure(format!("joint {:?} has a zero axis", j.name)))?;
+            (
+                Some(p),
+                urdf_pose(&j.origin),
+                axis,
+                dof_of_joint.get(j.name.as_str()).copied(),
+                links[p].moves,
+            )
+        }
+    };
+    let collisions = link
+        .collision
+        .iter()
+        .map(|c| {
+            Ok(LinkCollision {
+                origin: urdf_pose(&c.origin),
+                shape: collision_shape(name, &c.geometry)?,
+            })
+        })
+        .collect::<Result<Vec<_>, RobotError>>()?;
+    Ok(TreeLink {
+        name: name.to_string(),
+        parent,
+        joint_origin,
+        joint_axis,
+        dof,
+        moves: parent_moves || dof.is_some(),
+        collisions,
+    })
 }
 
 fn check_chain(joint: &str, parent: &str, expected: Option<&str>) -> Result<(), RobotError> {

@@ -147,104 +147,129 @@ fn shapes(link: &urdf_rs::Link) -> Vec<(Isometry3<f64>, LinkShape)> {
         .collect()
 }
 
+/// A parsed URDF's joints and links by name.
+struct UrdfParts<'a> {
+    joints: HashMap<&'a str, &'a urdf_rs::Joint>,
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+}
+
+impl<'a> UrdfParts<'a> {
+    /// Indexes `robot`'s joints and links.
+    fn new(robot: &'a urdf_rs::Robot) -> UrdfParts<'a> {
+        UrdfParts {
+            joints: robot.joints.iter().map(|j| (j.name.as_str(), j)).collect(),
+            links: robot.links.iter().map(|l| (l.name.as_str(), l)).collect(),
+        }
+    }
+
+    /// The joint `name`.
+    fn joint(&self, name: String) -> Result<&'a urdf_rs::Joint, RobotError> {
+        self.joints
+            .get(name.as_str())
+            .copied()
+            .ok_or(RobotError::Missing {
+                kind: "joint",
+                name,
+            })
+    }
+
+    /// The child link of `joint`.
+    fn child(&self, joint: &urdf_rs::Joint) -> Result<&'a urdf_rs::Link, RobotError> {
+        self.links
+            .get(joint.child.link.as_str())
+            .copied()
+            .ok_or(RobotError::Missing {
+                kind: "link",
+                name: joint.child.link.clone(),
+            })
+    }
+
+    /// The chain of `arm`: its joints in chain order, the tip and the links' geometry (the
+    /// palm's posed in the last link's frame).
+    fn arm_chain(&self, arm: Arm) -> Result<ArmChain, RobotError> {
+        let s = arm.suffix();
+        let mut chain_joints = Vec::with_capacity(DOF);
+        let mut geometry = Vec::new();
+        for (k, id) in CHAIN_ORDER.iter().enumerate() {
+            let j = self.joint(format!("yumi_joint_{id}_{s}"))?;
+            chain_joints.push(chain_joint(j)?);
+            let link = self.child(j)?;
+            for (local, shape) in shapes(link) {
+                geometry.push(LinkGeometry {
+                    link: link.name.clone(),
+                    link_index: k,
+                    local,
+                    shape,
+                    is_palm: false,
+                });
+            }
+        }
+        let palm_joint = self.joint(format!("yumi_palm_joint_{s}"))?;
+        let tip_joint = self.joint(format!("yumi_tip_joint_{s}"))?;
+        let palm_origin = origin_iso(&palm_joint.origin);
+        let palm = self.child(palm_joint)?;
+        for (local, shape) in shapes(palm) {
+            geometry.push(LinkGeometry {
+                link: palm.name.clone(),
+                link_index: DOF - 1,
+                local: palm_origin * local,
+                shape,
+                is_palm: true,
+            });
+        }
+        Ok(ArmChain {
+            joints: chain_joints,
+            tip: palm_origin * origin_iso(&tip_joint.origin),
+            geometry,
+        })
+    }
+}
+
+/// The chain joint of URDF joint `j`, which must be revolute with a non-zero axis, ordered
+/// limits and a positive velocity limit.
+fn chain_joint(j: &urdf_rs::Joint) -> Result<ChainJoint, RobotError> {
+    if !matches!(j.joint_type, urdf_rs::JointType::Revolute) {
+        return Err(RobotError::BadJoint {
+            name: j.name.clone(),
+            reason: "expected revolute".into(),
+        });
+    }
+    let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| RobotError::BadJoint {
+        name: j.name.clone(),
+        reason: "zero axis".into(),
+    })?;
+    let ordered = j.limit.lower.partial_cmp(&j.limit.upper) == Some(std::cmp::Ordering::Less);
+    if !ordered || j.limit.velocity.is_nan() || j.limit.velocity <= 0.0 {
+        return Err(RobotError::BadJoint {
+            name: j.name.clone(),
+            reason: "bad limits".into(),
+        });
+    }
+    Ok(ChainJoint {
+        name: j.name.clone(),
+        origin: origin_iso(&j.origin),
+        axis,
+        lower: j.limit.lower,
+        upper: j.limit.upper,
+        velocity: j.limit.velocity,
+    })
+}
+
 impl RobotModel {
     /// Builds the model from URDF text.
     pub fn from_urdf(text: &str) -> Result<RobotModel, RobotError> {
         let robot = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf(e.to_string()))?;
         let tree = LinkTree::from_urdf(&robot)?;
-        let joints: HashMap<&str, &urdf_rs::Joint> =
-            robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
-        let links: HashMap<&str, &urdf_rs::Link> =
-            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-        let find_joint = |name: String| {
-            joints
-                .get(name.as_str())
-                .copied()
-                .ok_or(RobotError::Missing {
-                    kind: "joint",
-                    name,
-                })
-        };
-        let chain = |arm: Arm| -> Result<ArmChain, RobotError> {
-            let s = arm.suffix();
-            let mut chain_joints = Vec::with_capacity(DOF);
-            let mut geometry = Vec::new();
-            for (k, id) in CHAIN_ORDER.iter().enumerate() {
-                let j = find_joint(format!("yumi_joint_{id}_{s}"))?;
-                if !matches!(j.joint_type, urdf_rs::JointType::Revolute) {
-                    return Err(RobotError::BadJoint {
-                        name: j.name.clone(),
-                        reason: "expected revolute".into(),
-                    });
-                }
-                let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-                let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| RobotError::BadJoint {
-                    name: j.name.clone(),
-                    reason: "zero axis".into(),
-                })?;
-                let ordered =
-                    j.limit.lower.partial_cmp(&j.limit.upper) == Some(std::cmp::Ordering::Less);
-                if !ordered || j.limit.velocity.is_nan() || j.limit.velocity <= 0.0 {
-                    return Err(RobotError::BadJoint {
-                        name: j.name.clone(),
-                        reason: "bad limits".into(),
-                    });
-                }
-                chain_joints.push(ChainJoint {
-                    name: j.name.clone(),
-                    origin: origin_iso(&j.origin),
-                    axis,
-                    lower: j.limit.lower,
-                    upper: j.limit.upper,
-                    velocity: j.limit.velocity,
-                });
-                let link = links
-                    .get(j.child.link.as_str())
-                    .ok_or(RobotError::Missing {
-                        kind: "link",
-                        name: j.child.link.clone(),
-                    })?;
-                for (local, shape) in shapes(link) {
-                    geometry.push(LinkGeometry {
-                        link: link.name.clone(),
-                        link_index: k,
-                        local,
-                        shape,
-                        is_palm: false,
-                    });
-                }
-            }
-            let palm_joint = find_joint(format!("yumi_palm_joint_{s}"))?;
-            let tip_joint = find_joint(format!("yumi_tip_joint_{s}"))?;
-            let palm_origin = origin_iso(&palm_joint.origin);
-            let palm = links
-                .get(palm_joint.child.link.as_str())
-                .ok_or(RobotError::Missing {
-                    kind: "link",
-                    name: palm_joint.child.link.clone(),
-                })?;
-            for (local, shape) in shapes(palm) {
-                geometry.push(LinkGeometry {
-                    link: palm.name.clone(),
-                    link_index: DOF - 1,
-                    local: palm_origin * local,
-                    shape,
-                    is_palm: true,
-                });
-            }
-            Ok(ArmChain {
-                joints: chain_joints,
-                tip: palm_origin * origin_iso(&tip_joint.origin),
-                geometry,
-            })
-        };
-        let body = links
+        let parts = UrdfParts::new(&robot);
+        let body = parts
+            .links
             .get("yumi_body")
             .map(|l| shapes(l))
             .unwrap_or_default();
         Ok(RobotModel {
-            right: chain(Arm::Right)?,
-            left: chain(Arm::Left)?,
+            right: parts.arm_chain(Arm::Right)?,
+            left: parts.arm_chain(Arm::Left)?,
             body,
             tree,
         })

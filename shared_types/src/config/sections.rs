@@ -273,127 +273,20 @@ pub(super) fn finite(key: &str, vs: &[f64]) -> Result<(), ConfigError> {
 }
 
 impl Config {
-    /// Checks every value against its allowed range; the error names the key.
+    /// Checks every value against its allowed range, section by section; the error names the
+    /// key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let i = &self.ipc;
-        if i.service_prefix.is_empty()
-            || !i
-                .service_prefix
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "_-/".contains(c))
-        {
-            return Err(ConfigError::Range {
-                key: "ipc.service_prefix".into(),
-                value: format!("{:?}", i.service_prefix),
-                allowed: "non-empty, letters, digits, '_', '-', '/'".into(),
-            });
-        }
-        range("ipc.max_publishers", i.max_publishers, 1, 64)?;
-        range("ipc.max_subscribers", i.max_subscribers, 1, 64)?;
-        range("ipc.subscriber_buffer", i.subscriber_buffer, 1, 1024)?;
-        range("ipc.max_nodes", i.max_nodes, 2, 256)?;
-        positive("ipc.request_timeout_s", i.request_timeout_s, 3600.0)?;
-        range("ipc.max_cloud_points", i.max_cloud_points, 16, 1 << 20)?;
-
-        let t = &self.table;
-        finite("table.center_xy_m", &t.center_xy_m)?;
-        positive("table.size_xy_m[0]", t.size_xy_m[0], 10.0)?;
-        positive("table.size_xy_m[1]", t.size_xy_m[1], 10.0)?;
-        positive("table.thickness_m", t.thickness_m, 1.0)?;
-        range("table.friction", t.friction, 0.0, 5.0)?;
-
-        let o = &self.object;
-        positive("object.mass_kg", o.mass_kg, 100.0)?;
-        range("object.friction", o.friction, 0.0, 5.0)?;
-        range("object.restitution", o.restitution, 0.0, 1.0)?;
-        positive("object.min_edge_m", o.min_edge_m, 0.3)?;
-        positive("object.max_edge_m", o.max_edge_m, 0.3)?;
-        if o.min_edge_m > o.max_edge_m {
-            return Err(ConfigError::Range {
-                key: "object.min_edge_m".into(),
-                value: o.min_edge_m.to_string(),
-                allowed: format!("allowed (0, object.max_edge_m = {}]", o.max_edge_m),
-            });
-        }
-
-        let p = &self.physics;
-        positive("physics.dt_s", p.dt_s, 0.05)?;
-        range("physics.gravity_mps2", p.gravity_mps2, 0.0, 100.0)?;
-        range("physics.solver_iterations", p.solver_iterations, 1, 100)?;
-        range("physics.settle_s", p.settle_s, 0.0, 10.0)?;
-        positive(
-            "physics.max_object_speed_mps",
-            p.max_object_speed_mps,
-            100.0,
-        )?;
-
-        let r = &self.robot;
-        range("robot.palm_friction", r.palm_friction, 0.0, 5.0)?;
-        range(
-            "robot.contact_force_threshold_n",
-            r.contact_force_threshold_n,
-            0.0,
-            1000.0,
-        )?;
-        finite("robot.home_right", &r.home_right)?;
-        finite("robot.home_left", &r.home_left)?;
-
-        let c = &self.camera;
-        range("camera.width_px", c.width_px, 8, 4096)?;
-        range("camera.height_px", c.height_px, 8, 4096)?;
-        range("camera.vfov_deg", c.vfov_deg, 1.0, 170.0)?;
-        finite("camera.target_m", &c.target_m)?;
-        positive("camera.distance_m", c.distance_m, 10.0)?;
-        positive("camera.depth_max_m", c.depth_max_m, 20.0)?;
-        range("camera.noise_base_m", c.noise_base_m, 0.0, 0.1)?;
-        range("camera.noise_quad_per_m2", c.noise_quad_per_m2, 0.0, 0.1)?;
-        range(
-            "camera.downsample_points",
-            c.downsample_points,
-            1,
-            crate::messages::MAX_MODEL_POINTS,
-        )?;
-        range("camera.views (count)", c.views.len(), 1, 16)?;
-        for v in &c.views {
-            finite("camera.views.yaw_deg", &[v.yaw_deg])?;
-            range("camera.views.pitch_deg", v.pitch_deg, -89.9, 89.9)?;
-        }
-
-        let g = &self.registration;
-        range("registration.workers", g.workers, 0, 64)?;
-        range(
-            "registration.icp_max_iterations",
-            g.icp_max_iterations,
-            1,
-            10_000,
-        )?;
-        positive("registration.icp_tolerance_m", g.icp_tolerance_m, 1.0)?;
-        positive(
-            "registration.fitness_tolerance_m",
-            g.fitness_tolerance_m,
-            1.0,
-        )?;
-
+        self.ipc.validate()?;
+        self.table.validate()?;
+        self.object.validate()?;
+        self.physics.validate()?;
+        self.robot.validate()?;
+        self.camera.validate()?;
+        self.registration.validate()?;
         self.sampler.validate()?;
         self.skills.validate()?;
         self.regions.validate()?;
-
-        let p = &self.planner;
-        positive("planner.budget_s", p.budget_s, 86_400.0)?;
-        range("planner.max_samples", p.max_samples, 1, 100_000_000)?;
-        range("planner.candidates_per_job", p.candidates_per_job, 1, 1024)?;
-        positive("planner.goal_pos_tol_m", p.goal_pos_tol_m, 10.0)?;
-        positive("planner.goal_ori_tol_deg", p.goal_ori_tol_deg, 180.0)?;
-        positive("planner.job_deadline_s", p.job_deadline_s, 3600.0)?;
-        positive("planner.worker_wait_s", p.worker_wait_s, 3600.0)?;
-        positive("planner.worker_timeout_s", p.worker_timeout_s, 3600.0)?;
-        range(
-            "planner.barren_after_failed_jobs",
-            p.barren_after_failed_jobs,
-            1,
-            1_000_000,
-        )?;
-        Ok(())
+        self.planner.validate()
     }
 
     /// Port limits for every channel.
@@ -409,5 +302,165 @@ impl Config {
     /// The request deadline.
     pub fn request_timeout(&self) -> std::time::Duration {
         std::time::Duration::from_secs_f64(self.ipc.request_timeout_s)
+    }
+}
+
+impl IpcConfig {
+    /// Checks every value of `[ipc]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.service_prefix.is_empty()
+            || !self
+                .service_prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-/".contains(c))
+        {
+            return Err(ConfigError::Range {
+                key: "ipc.service_prefix".into(),
+                value: format!("{:?}", self.service_prefix),
+                allowed: "non-empty, letters, digits, '_', '-', '/'".into(),
+            });
+        }
+        range("ipc.max_publishers", self.max_publishers, 1, 64)?;
+        range("ipc.max_subscribers", self.max_subscribers, 1, 64)?;
+        range("ipc.subscriber_buffer", self.subscriber_buffer, 1, 1024)?;
+        range("ipc.max_nodes", self.max_nodes, 2, 256)?;
+        positive("ipc.request_timeout_s", self.request_timeout_s, 3600.0)?;
+        range("ipc.max_cloud_points", self.max_cloud_points, 16, 1 << 20)?;
+        Ok(())
+    }
+}
+
+impl TableConfig {
+    /// Checks every value of `[table]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        finite("table.center_xy_m", &self.center_xy_m)?;
+        positive("table.size_xy_m[0]", self.size_xy_m[0], 10.0)?;
+        positive("table.size_xy_m[1]", self.size_xy_m[1], 10.0)?;
+        positive("table.thickness_m", self.thickness_m, 1.0)?;
+        range("table.friction", self.friction, 0.0, 5.0)?;
+        Ok(())
+    }
+}
+
+impl ObjectConfig {
+    /// Checks every value of `[object]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("object.mass_kg", self.mass_kg, 100.0)?;
+        range("object.friction", self.friction, 0.0, 5.0)?;
+        range("object.restitution", self.restitution, 0.0, 1.0)?;
+        positive("object.min_edge_m", self.min_edge_m, 0.3)?;
+        positive("object.max_edge_m", self.max_edge_m, 0.3)?;
+        if self.min_edge_m > self.max_edge_m {
+            return Err(ConfigError::Range {
+                key: "object.min_edge_m".into(),
+                value: self.min_edge_m.to_string(),
+                allowed: format!("allowed (0, object.max_edge_m = {}]", self.max_edge_m),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl PhysicsConfig {
+    /// Checks every value of `[physics]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("physics.dt_s", self.dt_s, 0.05)?;
+        range("physics.gravity_mps2", self.gravity_mps2, 0.0, 100.0)?;
+        range("physics.solver_iterations", self.solver_iterations, 1, 100)?;
+        range("physics.settle_s", self.settle_s, 0.0, 10.0)?;
+        positive(
+            "physics.max_object_speed_mps",
+            self.max_object_speed_mps,
+            100.0,
+        )?;
+        Ok(())
+    }
+}
+
+impl RobotConfig {
+    /// Checks every value of `[robot]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        range("robot.palm_friction", self.palm_friction, 0.0, 5.0)?;
+        range(
+            "robot.contact_force_threshold_n",
+            self.contact_force_threshold_n,
+            0.0,
+            1000.0,
+        )?;
+        finite("robot.home_right", &self.home_right)?;
+        finite("robot.home_left", &self.home_left)?;
+        Ok(())
+    }
+}
+
+impl CameraConfig {
+    /// Checks every value of `[camera]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        range("camera.width_px", self.width_px, 8, 4096)?;
+        range("camera.height_px", self.height_px, 8, 4096)?;
+        range("camera.vfov_deg", self.vfov_deg, 1.0, 170.0)?;
+        finite("camera.target_m", &self.target_m)?;
+        positive("camera.distance_m", self.distance_m, 10.0)?;
+        positive("camera.depth_max_m", self.depth_max_m, 20.0)?;
+        range("camera.noise_base_m", self.noise_base_m, 0.0, 0.1)?;
+        range("camera.noise_quad_per_m2", self.noise_quad_per_m2, 0.0, 0.1)?;
+        range(
+            "camera.downsample_points",
+            self.downsample_points,
+            1,
+            crate::messages::MAX_MODEL_POINTS,
+        )?;
+        range("camera.views (count)", self.views.len(), 1, 16)?;
+        for v in &self.views {
+            finite("camera.views.yaw_deg", &[v.yaw_deg])?;
+            range("camera.views.pitch_deg", v.pitch_deg, -89.9, 89.9)?;
+        }
+        Ok(())
+    }
+}
+
+impl RegistrationConfig {
+    /// Checks every value of `[registration]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        range("registration.workers", self.workers, 0, 64)?;
+        range(
+            "registration.icp_max_iterations",
+            self.icp_max_iterations,
+            1,
+            10_000,
+        )?;
+        positive("registration.icp_tolerance_m", self.icp_tolerance_m, 1.0)?;
+        positive(
+            "registration.fitness_tolerance_m",
+            self.fitness_tolerance_m,
+            1.0,
+        )?;
+        Ok(())
+    }
+}
+
+impl PlannerConfig {
+    /// Checks every value of `[planner]` against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("planner.budget_s", self.budget_s, 86_400.0)?;
+        range("planner.max_samples", self.max_samples, 1, 100_000_000)?;
+        range(
+            "planner.candidates_per_job",
+            self.candidates_per_job,
+            1,
+            1024,
+        )?;
+        positive("planner.goal_pos_tol_m", self.goal_pos_tol_m, 10.0)?;
+        positive("planner.goal_ori_tol_deg", self.goal_ori_tol_deg, 180.0)?;
+        positive("planner.job_deadline_s", self.job_deadline_s, 3600.0)?;
+        positive("planner.worker_wait_s", self.worker_wait_s, 3600.0)?;
+        positive("planner.worker_timeout_s", self.worker_timeout_s, 3600.0)?;
+        range(
+            "planner.barren_after_failed_jobs",
+            self.barren_after_failed_jobs,
+            1,
+            1_000_000,
+        )?;
+        Ok(())
     }
 }

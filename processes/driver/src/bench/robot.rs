@@ -10,7 +10,7 @@ use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams, palm_from_axes
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robot::collision::{CollisionChecker, Environment, PalmContact};
-use robot::{Arm, IkOptions, IkSolver, Joints, RobotModel};
+use robot::{Arm, ArmChain, IkOptions, IkSolver, Joints, RobotModel};
 use serde::Serialize;
 use shared_types::ObjectShape;
 use shared_types::config::Config;
@@ -52,12 +52,35 @@ pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
     let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
     let chain = model.arm(Arm::Right);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (lo, hi) = (chain.lower(), chain.upper());
-    let random_q = |rng: &mut ChaCha8Rng| Joints::from_fn(|k, _| rng.random_range(lo[k]..hi[k]));
-    let qs: Vec<Joints> = (0..n).map(|_| random_q(&mut rng)).collect();
-    let targets: Vec<Isometry3<f64>> = qs.iter().map(|q| chain.fk(q)).collect();
+    let qs: Vec<Joints> = (0..n).map(|_| random_joints(chain, &mut rng)).collect();
     let mut rows = Vec::new();
+    let sink = kinematics_rows(chain, &qs, &mut rng, seed, &mut rows);
+    rows.push(collision_row(config, &model, &qs));
+    rows.extend(pull_rows(config, &model, n)?);
+    if sink.is_nan() {
+        eprintln!("(ignore) {sink}");
+    }
+    Ok(rows)
+}
 
+/// Joint values drawn uniformly within `chain`'s limits.
+fn random_joints(chain: &ArmChain, rng: &mut ChaCha8Rng) -> Joints {
+    let (lo, hi) = (chain.lower(), chain.upper());
+    Joints::from_fn(|k, _| rng.random_range(lo[k]..hi[k]))
+}
+
+/// Times FK, FK with the Jacobian, and IK from random and from near seeds, to the tips at
+/// `qs`; more joint values are drawn from `rng`. Returns a sum of the results, so that the
+/// timed work cannot be optimised away.
+fn kinematics_rows(
+    chain: &ArmChain,
+    qs: &[Joints],
+    rng: &mut ChaCha8Rng,
+    seed: u64,
+    rows: &mut Vec<Row>,
+) -> f64 {
+    let n = qs.len();
+    let targets: Vec<Isometry3<f64>> = qs.iter().map(|q| chain.fk(q)).collect();
     let mut sink = 0.0;
     let mut fk = time("FK (palm tip)", n * 10, |i| {
         sink += chain.fk(&qs[i % n]).translation.x;
@@ -73,7 +96,7 @@ pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
     rows.push(jac);
 
     let solver = IkSolver::new(chain, IkOptions::default());
-    let seeds: Vec<Joints> = (0..n).map(|_| random_q(&mut rng)).collect();
+    let seeds: Vec<Joints> = (0..n).map(|_| random_joints(chain, rng)).collect();
     let mut ik_rng = ChaCha8Rng::seed_from_u64(seed ^ 1);
     rows.push(time("IK, random seed (reachable targets)", n, |i| {
         solver
@@ -89,22 +112,34 @@ pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
             .solve(&targets[i], &near[i], None, &mut ik_rng)
             .is_ok()
     }));
+    sink
+}
 
-    let checker = CollisionChecker::new(&model, 0.003);
+/// Times the collision check of the right arm at `qs` (the left at home) against the table
+/// and an object.
+fn collision_row(config: &Config, model: &RobotModel, qs: &[Joints]) -> Row {
+    let checker = CollisionChecker::new(model, 0.003);
     let t = &config.table;
     let env = Environment::with_table(t.center_xy_m, t.size_xy_m, t.thickness_m).with_object(
         robot::collision::box_object(Vector3::new(0.04, 0.03, 0.025)),
         Isometry3::translation(0.4, -0.15, 0.025),
     );
     let left = Joints::from_column_slice(&config.robot.home_left);
-    let mut free = time("collision check (both arms, table, object)", n, |i| {
-        checker
-            .check(&qs[i], &left, &env, PalmContact::default())
-            .is_ok()
-    });
+    let mut free = time(
+        "collision check (both arms, table, object)",
+        qs.len(),
+        |i| {
+            checker
+                .check(&qs[i], &left, &env, PalmContact::default())
+                .is_ok()
+        },
+    );
     free.name += " [success = collision-free]";
-    rows.push(free);
+    free
+}
 
+/// Times planning one pull (`n / 100` times, at least 10) and executing its plan with physics.
+fn pull_rows(config: &Config, model: &RobotModel, n: usize) -> Result<Vec<Row>> {
     let mp = MotionPlanner::with_model(model.clone(), config);
     let shape = ObjectShape::Cuboid {
         dims: [0.08, 0.06, 0.05],
@@ -128,27 +163,20 @@ pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
         transform: tr,
     };
     let reps = (n / 100).max(10);
-    rows.push(time(
-        "pull: full feasibility check + trajectory",
-        reps,
-        |_| mp.plan(&params, &object, None, 0).is_ok(),
-    ));
+    let planning = time("pull: full feasibility check + trajectory", reps, |_| {
+        mp.plan(&params, &object, None, 0).is_ok()
+    });
     let plan = mp
         .plan(&params, &object, None, 0)
         .map_err(|e| anyhow::anyhow!("benchmark pull infeasible: {e}"))?;
     let mut world = SimWorld::new(config)?;
     let duration = plan.waypoints.last().map(|w| w.t_s).unwrap_or(0.0);
-    let mut exec = time(
+    let exec = time(
         &format!("pull: physics execution ({duration:.1} s simulated)"),
         10,
         |_| world.reset(&shape, &start, 0.0).is_ok() && world.execute(&plan.waypoints, 0.5).is_ok(),
     );
-    exec.name += "";
-    rows.push(exec);
-    if sink.is_nan() {
-        eprintln!("(ignore) {sink}");
-    }
-    Ok(rows)
+    Ok(vec![planning, exec])
 }
 
 /// Prints the rows as a table.

@@ -9,7 +9,7 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::Isometry3;
-use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams, SkillPlan};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robot::RobotModel;
@@ -194,6 +194,35 @@ pub struct Generator {
     template: SimWorld,
 }
 
+/// A drawn start state: the placement, the seed of its camera noise and the object's geometry.
+struct DrawnStart {
+    start: StartState,
+    frame_seed: u64,
+    object: ObjectGeometry,
+}
+
+/// What a start state's candidates share, each built when first needed: the settled physics
+/// world (with the settled pose and the scene the cameras see) and the cameras' frame.
+#[derive(Default)]
+struct StartScene {
+    physics: Option<(SimWorld, Isometry3<f64>, SceneState)>,
+    frame: Option<camera::serve::Frame>,
+}
+
+/// How one candidate ended: with an outcome of its own, or dropping its whole start state.
+enum CandidateEnd {
+    /// The candidate's outcome.
+    Judged(Outcome),
+    /// The start state is unusable, with the start rejection code.
+    DropStart(&'static str),
+}
+
+/// `episode` with its start state rejected for `code`.
+fn rejected(mut episode: Episode, code: &'static str) -> Episode {
+    episode.start_rejection = Some(code);
+    episode
+}
+
 /// The random stream of start state `start_id` under `seed`.
 pub fn episode_rng(seed: u64, start_id: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -277,140 +306,189 @@ impl Generator {
 
     /// Runs start state `start_id` of the dataset seeded `seed`.
     pub fn episode(&self, seed: u64, start_id: u64) -> Episode {
-        let mut times = StageTimes::default();
         let mut episode = Episode {
             start_id,
             start_rejection: None,
             outcomes: Vec::new(),
             executions: Vec::new(),
-            times,
-        };
-        let reject_start = |mut e: Episode, code: &'static str, times: StageTimes| {
-            e.start_rejection = Some(code);
-            e.times = times;
-            e
+            times: StageTimes::default(),
         };
         let mut rng = episode_rng(seed, start_id);
-        let clock = Instant::now();
-        let Some(start) =
-            StartState::sample(&self.region, self.split, &self.config.object, &mut rng)
-        else {
-            return reject_start(episode, "start_no_size", times);
-        };
-        let frame_seed: u64 = rng.random();
-        // A start state the palms cannot be put on (checked on the placement; settling moves
-        // the object by micrometres) is dropped before any physics.
-        let room = self
-            .sampler
-            .sample(self.skill, &start.dims, &start.pose, &mut rng);
-        times.draw += clock.elapsed();
-        if let Err(e) = room {
-            return reject_start(episode, e.start_code(), times);
-        }
-        let Some(object) = ObjectGeometry::from_shape(&start.shape, start.pose) else {
-            return reject_start(episode, "start_degenerate_object", times);
+        let drawn = match self.draw_start(&mut rng, &mut episode.times) {
+            Ok(drawn) => drawn,
+            Err(code) => return rejected(episode, code),
         };
         // Candidates are drawn and planned on the placed pose; the physics settles the object
         // only once one is feasible (most start states of some skills give none). Settling
         // moves a placed stable pose by micrometres; a start state it moves further is dropped.
-        let mut physics: Option<(SimWorld, Isometry3<f64>, SceneState)> = None;
-        let mut frame: Option<camera::serve::Frame> = None;
-
+        let mut scene = StartScene::default();
         for candidate in 0..self.options.candidates_per_start {
-            let clock = Instant::now();
-            let params = match self
-                .sampler
-                .sample(self.skill, &start.dims, &start.pose, &mut rng)
-            {
-                Ok(p) => p,
-                Err(e) => {
-                    times.plan += clock.elapsed();
-                    episode.outcomes.push(Outcome::Rejected(e.code()));
-                    continue;
-                }
-            };
-            let plan = self.planner.plan(&params, &object, None, 0);
-            times.plan += clock.elapsed();
-            let plan = match plan {
-                Ok(plan) => plan,
-                Err(e) => {
-                    episode.outcomes.push(Outcome::Rejected(e.code()));
-                    continue;
-                }
-            };
-            let (world, settled, scene) = match &mut physics {
-                Some(p) => p,
-                None => match self.settle(&start, &mut times) {
-                    Ok(p) => physics.insert(p),
-                    Err(code) => {
-                        episode.outcomes.clear();
-                        return reject_start(episode, code, times);
-                    }
-                },
-            };
-            let settled = *settled;
-            let clock = Instant::now();
-            let executed = self.execute(world, &start, &settled, &params, &plan.waypoints);
-            times.execute += clock.elapsed();
-            let executed = match executed {
-                Ok((outcome, ori_one_minus_qw)) => {
-                    let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
-                    episode.executions.push(Executed {
-                        start_id,
-                        candidate,
-                        dims: start.dims,
-                        start_pose: settled,
-                        params: params.clone(),
-                        outcome,
-                        ori_one_minus_qw,
-                        rejection,
-                    });
-                    rejection
-                }
-                Err(code) => Some(code),
-            };
-            if let Some(code) = executed {
-                episode.outcomes.push(Outcome::Rejected(code));
-                continue;
+            match self.candidate(&drawn, candidate, &mut rng, &mut scene, &mut episode) {
+                CandidateEnd::Judged(outcome) => episode.outcomes.push(outcome),
+                CandidateEnd::DropStart(code) => return rejected(episode, code),
             }
-            let frame = match &frame {
-                Some(f) => f,
-                None => {
-                    let clock = Instant::now();
-                    let mut rendered = match camera::SceneView::from_scene_state(scene) {
-                        Ok(view) => {
-                            camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config)
-                        }
-                        Err(_) => return reject_start(episode, "start_scene_error", times),
-                    };
-                    times.capture += clock.elapsed();
-                    if rendered.sampled.len() < self.config.camera.downsample_points {
-                        // Too few points for the model's cloud: the start state is dropped.
-                        episode.outcomes.clear();
-                        return reject_start(episode, "start_cloud_too_small", times);
-                    }
-                    if let Some(max) = self.options.full_points_max {
-                        rendered.full = random_subset(&rendered.full, max, frame_seed);
-                    }
-                    frame.insert(rendered)
-                }
-            };
-            let outcome = Outcome::Accepted(Box::new(Record {
-                skill: self.skill,
-                mask: table_mask(&frame.sampled, &params.transform, MASK_HEIGHT_M),
-                points: frame.sampled.clone(),
-                full_points: frame.full.clone(),
-                palm_right: params.palm_right.as_ref().map(Pose7::from_isometry),
-                palm_left: params.palm_left.as_ref().map(Pose7::from_isometry),
-                transform: Pose7::from_isometry(&params.transform),
-                dims: start.dims,
-                start_pose: Pose7::from_isometry(&settled),
-                start_id,
-            }));
-            episode.outcomes.push(outcome);
         }
-        episode.times = times;
         episode
+    }
+
+    /// Draws the start state, the camera noise seed and checks the palms can be put on the
+    /// placement (settling moves the object by micrometres), all before any physics; `Err`
+    /// carries the start rejection code.
+    fn draw_start(
+        &self,
+        rng: &mut ChaCha8Rng,
+        times: &mut StageTimes,
+    ) -> Result<DrawnStart, &'static str> {
+        let clock = Instant::now();
+        let start = StartState::sample(&self.region, self.split, &self.config.object, rng)
+            .ok_or("start_no_size")?;
+        let frame_seed: u64 = rng.random();
+        let room = self
+            .sampler
+            .sample(self.skill, &start.dims, &start.pose, rng);
+        times.draw += clock.elapsed();
+        room.map_err(|e| e.start_code())?;
+        let object = ObjectGeometry::from_shape(&start.shape, start.pose)
+            .ok_or("start_degenerate_object")?;
+        Ok(DrawnStart {
+            start,
+            frame_seed,
+            object,
+        })
+    }
+
+    /// Draws, plans and (when feasible) executes and judges candidate `candidate`, settling the
+    /// object and capturing the scene the first time either is needed; executions are logged
+    /// in `episode`.
+    fn candidate(
+        &self,
+        drawn: &DrawnStart,
+        candidate: usize,
+        rng: &mut ChaCha8Rng,
+        scene: &mut StartScene,
+        episode: &mut Episode,
+    ) -> CandidateEnd {
+        let (params, plan) = match self.plan_candidate(drawn, rng, &mut episode.times) {
+            Ok(planned) => planned,
+            Err(code) => return CandidateEnd::Judged(Outcome::Rejected(code)),
+        };
+        let (world, settled, scene_state) = match &mut scene.physics {
+            Some(p) => p,
+            None => match self.settle(&drawn.start, &mut episode.times) {
+                Ok(p) => scene.physics.insert(p),
+                Err(code) => {
+                    episode.outcomes.clear();
+                    return CandidateEnd::DropStart(code);
+                }
+            },
+        };
+        let settled = *settled;
+        let clock = Instant::now();
+        let executed = self.execute(world, &drawn.start, &settled, &params, &plan.waypoints);
+        episode.times.execute += clock.elapsed();
+        let rejection = match executed {
+            Ok((outcome, ori_one_minus_qw)) => {
+                let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
+                episode.executions.push(Executed {
+                    start_id: episode.start_id,
+                    candidate,
+                    dims: drawn.start.dims,
+                    start_pose: settled,
+                    params: params.clone(),
+                    outcome,
+                    ori_one_minus_qw,
+                    rejection,
+                });
+                rejection
+            }
+            Err(code) => Some(code),
+        };
+        if let Some(code) = rejection {
+            return CandidateEnd::Judged(Outcome::Rejected(code));
+        }
+        let frame = match &scene.frame {
+            Some(f) => f,
+            None => match self.capture(scene_state, drawn.frame_seed, episode) {
+                Ok(rendered) => scene.frame.insert(rendered),
+                Err(code) => return CandidateEnd::DropStart(code),
+            },
+        };
+        CandidateEnd::Judged(self.accepted(drawn, &settled, &params, frame, episode.start_id))
+    }
+
+    /// Draws a candidate's parameters and plans them on the placed pose (both timed as
+    /// planning); `Err` carries the sampling or planning rejection code.
+    fn plan_candidate(
+        &self,
+        drawn: &DrawnStart,
+        rng: &mut ChaCha8Rng,
+        times: &mut StageTimes,
+    ) -> Result<(SkillParams, SkillPlan), &'static str> {
+        let start = &drawn.start;
+        let clock = Instant::now();
+        let params = match self
+            .sampler
+            .sample(self.skill, &start.dims, &start.pose, rng)
+        {
+            Ok(p) => p,
+            Err(e) => {
+                times.plan += clock.elapsed();
+                return Err(e.code());
+            }
+        };
+        let plan = self.planner.plan(&params, &drawn.object, None, 0);
+        times.plan += clock.elapsed();
+        let plan = plan.map_err(|e| e.code())?;
+        Ok((params, plan))
+    }
+
+    /// The cameras' frame of the settled scene, its full cloud subsampled as the options ask;
+    /// `Err` carries the start rejection code (a cloud too small for the model also clears the
+    /// episode's outcomes).
+    fn capture(
+        &self,
+        scene_state: &SceneState,
+        frame_seed: u64,
+        episode: &mut Episode,
+    ) -> Result<camera::serve::Frame, &'static str> {
+        let clock = Instant::now();
+        let mut rendered = match camera::SceneView::from_scene_state(scene_state) {
+            Ok(view) => camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config),
+            Err(_) => return Err("start_scene_error"),
+        };
+        episode.times.capture += clock.elapsed();
+        if rendered.sampled.len() < self.config.camera.downsample_points {
+            // Too few points for the model's cloud: the start state is dropped.
+            episode.outcomes.clear();
+            return Err("start_cloud_too_small");
+        }
+        if let Some(max) = self.options.full_points_max {
+            rendered.full = random_subset(&rendered.full, max, frame_seed);
+        }
+        Ok(rendered)
+    }
+
+    /// The record of an accepted candidate.
+    fn accepted(
+        &self,
+        drawn: &DrawnStart,
+        settled: &Isometry3<f64>,
+        params: &SkillParams,
+        frame: &camera::serve::Frame,
+        start_id: u64,
+    ) -> Outcome {
+        Outcome::Accepted(Box::new(Record {
+            skill: self.skill,
+            mask: table_mask(&frame.sampled, &params.transform, MASK_HEIGHT_M),
+            points: frame.sampled.clone(),
+            full_points: frame.full.clone(),
+            palm_right: params.palm_right.as_ref().map(Pose7::from_isometry),
+            palm_left: params.palm_left.as_ref().map(Pose7::from_isometry),
+            transform: Pose7::from_isometry(&params.transform),
+            dims: drawn.start.dims,
+            start_pose: Pose7::from_isometry(settled),
+            start_id,
+        }))
     }
 
     /// A copy of the pristine world with the start state placed and settled (nothing carries

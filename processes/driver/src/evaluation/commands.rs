@@ -193,19 +193,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     if !args.budget_s.is_finite() || args.budget_s <= 0.0 || args.budget_s > 86_400.0 {
         return Err(input("--budget-s must be in (0, 86400]"));
     }
-    let text = std::fs::read_to_string(&args.problems)
-        .map_err(|e| input(format!("cannot read {}: {e}", args.problems.display())))?;
-    let mut entries = problems::load(&text, config)
-        .map_err(|e| input(format!("{}: {e}", args.problems.display())))?;
-    if let Some(n) = args.limit {
-        entries.truncate(n);
-    }
-    if entries.is_empty() {
-        return Err(input(format!(
-            "{} holds no problem",
-            args.problems.display()
-        )));
-    }
+    let entries = load_entries(args, config)?;
     let names = ServiceNames::new(&config.ipc.service_prefix);
     let node =
         create_node::<ipc::Service>(&names.node_name(&format!("rpo-eval-{}", std::process::id())))?;
@@ -219,13 +207,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         seed: args.seed,
         settle_s: config.physics.settle_s,
     };
-    let progress = ProgressBar::new(entries.len() as u64);
-    progress.set_style(
-        ProgressStyle::with_template(
-            "eval [{elapsed_precise}] {bar:30} {pos}/{len} problems (eta {eta}) {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let progress = eval_progress(entries.len());
     let problems_path = args.problems.display().to_string();
     let save = |results: &[ProblemResult], invalid: &[String], complete: bool| {
         write_results(
@@ -273,20 +255,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         planned += result.planned as usize;
         if progress.is_hidden() {
             // No terminal (logs, CI): one line per problem instead of the bar.
-            eprintln!(
-                "[{}/{}] {} {}: planned {} in {:.1} s, {} samples{}",
-                i + 1,
-                entries.len(),
-                result.id,
-                result.skeleton,
-                result.planned,
-                result.planning_time_s,
-                result.samples,
-                result
-                    .reason
-                    .as_ref()
-                    .map_or(String::new(), |r| format!(" ({r})"))
-            );
+            print_problem_line(i, entries.len(), &result);
         }
         results.push(result);
         progress.set_message(format!("planned {planned}/{ran}"));
@@ -298,6 +267,54 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     print_summary(&results, &invalid);
     eprintln!("wrote {}", args.out.display());
     Ok(())
+}
+
+/// The problems of `--problems`, the first `--limit` of them; at least one.
+fn load_entries(args: &EvalArgs, config: &Config) -> Result<Vec<Entry>> {
+    let text = std::fs::read_to_string(&args.problems)
+        .map_err(|e| input(format!("cannot read {}: {e}", args.problems.display())))?;
+    let mut entries = problems::load(&text, config)
+        .map_err(|e| input(format!("{}: {e}", args.problems.display())))?;
+    if let Some(n) = args.limit {
+        entries.truncate(n);
+    }
+    if entries.is_empty() {
+        return Err(input(format!(
+            "{} holds no problem",
+            args.problems.display()
+        )));
+    }
+    Ok(entries)
+}
+
+/// The progress bar over `problems` problems.
+fn eval_progress(problems: usize) -> ProgressBar {
+    let progress = ProgressBar::new(problems as u64);
+    progress.set_style(
+        ProgressStyle::with_template(
+            "eval [{elapsed_precise}] {bar:30} {pos}/{len} problems (eta {eta}) {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    progress
+}
+
+/// The line of problem `i` of `total` (on stderr), when no progress bar is shown.
+fn print_problem_line(i: usize, total: usize, result: &ProblemResult) {
+    eprintln!(
+        "[{}/{}] {} {}: planned {} in {:.1} s, {} samples{}",
+        i + 1,
+        total,
+        result.id,
+        result.skeleton,
+        result.planned,
+        result.planning_time_s,
+        result.samples,
+        result
+            .reason
+            .as_ref()
+            .map_or(String::new(), |r| format!(" ({r})"))
+    );
 }
 
 fn print_summary(results: &[ProblemResult], invalid: &[String]) {
@@ -397,8 +414,27 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
             result.timings.registration_jobs
         );
     }
-    // Each step's subgoal moves the object's centroid (from the nominal start on).
-    let mut centroid = nalgebra::Point3::from(nalgebra::Vector3::from(p.start.pos));
+    print_demo_steps(p.start.pos, &result);
+    if result.executed {
+        print_demo_execution(&result);
+    }
+    if let Some(out) = &args.out {
+        std::fs::write(out, serde_json::to_string_pretty(&result)?)
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
+    match &result.reason {
+        None => {
+            println!("demo succeeded");
+            Ok(())
+        }
+        Some(r) => bail!("demo failed: {r}"),
+    }
+}
+
+/// Prints each planned step of the demo with how its subgoal moves the object's centroid
+/// (from the nominal start position `start_pos` on).
+fn print_demo_steps(start_pos: [f64; 3], result: &ProblemResult) {
+    let mut centroid = nalgebra::Point3::from(nalgebra::Vector3::from(start_pos));
     for (i, s) in result.steps.iter().enumerate() {
         let t = s.transform.to_isometry();
         let (_, _, yaw) = t.rotation.euler_angles();
@@ -421,27 +457,18 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
             })
         );
     }
-    if result.executed {
-        println!(
-            "executed: object ended {:.1} mm / {:.1} deg from the goal; sticking contact {}",
-            result.pos_error_m.unwrap_or(f64::NAN) * 1e3,
-            result.ori_error_rad.unwrap_or(f64::NAN).to_degrees(),
-            if result.sticking_contact {
-                "held in every step"
-            } else {
-                "lost"
-            }
-        );
-    }
-    if let Some(out) = &args.out {
-        std::fs::write(out, serde_json::to_string_pretty(&result)?)
-            .with_context(|| format!("writing {}", out.display()))?;
-    }
-    match &result.reason {
-        None => {
-            println!("demo succeeded");
-            Ok(())
+}
+
+/// Prints how far from the goal the executed demo left the object.
+fn print_demo_execution(result: &ProblemResult) {
+    println!(
+        "executed: object ended {:.1} mm / {:.1} deg from the goal; sticking contact {}",
+        result.pos_error_m.unwrap_or(f64::NAN) * 1e3,
+        result.ori_error_rad.unwrap_or(f64::NAN).to_degrees(),
+        if result.sticking_contact {
+            "held in every step"
+        } else {
+            "lost"
         }
-        Some(r) => bail!("demo failed: {r}"),
-    }
+    );
 }

@@ -14,12 +14,13 @@ use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    ContactSample, MsgHeader, PlanRequest, PlanResultHeader, SamplerKind, SkillKind, Status,
+    ContactSample, MsgHeader, PlanRequest, PlanResultHeader, PlanTimings, SamplerKind, SkillKind,
+    Status,
 };
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
 
-use crate::evaluation::execution::{Tolerances, judge};
+use crate::evaluation::execution::{ExecutionOutcome, Tolerances, judge};
 use crate::evaluation::problems::{Entry, ValidProblem};
 use crate::world_client::{WorldClient, WorldError};
 
@@ -302,29 +303,10 @@ pub fn judge_result(
     config: &Config,
 ) -> ProblemResult {
     let p = &problem.problem;
-    let t = &result.timings;
-    let s = |ns: u64| ns as f64 * 1e-9;
-    let timings = TimeBreakdown {
-        cloud_hop_s: s(t.cloud_hop_ns),
-        sampler_jobs: t.sampler_jobs,
-        sampler_transport_s: s(t.sampler_transport_ns),
-        sampler_waited_transport_s: s(t.sampler_waited_transport_ns),
-        sampler_round_trip_s: s(t.sampler_round_trip_ns),
-        sampler_compute_s: s(t.sampler_compute_ns),
-        registration_jobs: t.registration_jobs,
-        registration_transport_s: s(t.registration_transport_ns),
-        registration_waited_transport_s: s(t.registration_waited_transport_ns),
-        registration_round_trip_s: s(t.registration_round_trip_ns),
-        registration_compute_s: s(t.registration_compute_ns),
-        feasibility_s: s(t.feasibility_ns),
-        execute_transport_s: s(t.execute_round_trip_ns.saturating_sub(t.execute_compute_ns)),
-        execute_compute_s: s(t.execute_compute_ns),
-        resent_jobs: t.resent_jobs,
-    };
     let mut out = ProblemResult {
-        planning_time_s: s(t.planning_ns),
+        planning_time_s: seconds(result.timings.planning_ns),
         samples: result.samples,
-        timings,
+        timings: time_breakdown(&result.timings),
         ..ProblemResult::failed(&p.id, &problem.skeleton_name, String::new())
     };
     let reason = result.reason.as_str();
@@ -336,28 +318,7 @@ pub fn judge_result(
         return out;
     }
     out.planned = result.planned == 1;
-    let n = (result.n_steps as usize).min(result.steps.len());
-    let skills: Vec<SkillKind> = result.steps[..n]
-        .iter()
-        .filter_map(|s| SkillKind::from_code(s.skill))
-        .collect();
-    let mut intended = Isometry3::identity();
-    for step in &result.steps[..n] {
-        let skill = SkillKind::from_code(step.skill);
-        let (right, left) = match skill {
-            Some(SkillKind::Grasp) => (true, true),
-            Some(SkillKind::PullRight | SkillKind::PushRight) => (true, false),
-            _ => (false, true),
-        };
-        intended = step.transform.to_isometry() * intended;
-        out.steps.push(StepReport {
-            skill: skill.map_or("?", |s| s.name()).to_string(),
-            transform: step.transform,
-            palm_right: right.then_some(step.palm_right),
-            palm_left: left.then_some(step.palm_left),
-            sticking: None,
-        });
-    }
+    let (skills, intended) = step_reports(result, &mut out.steps);
     if result.executed != 1 {
         return out;
     }
@@ -387,19 +348,89 @@ pub fn judge_result(
     out.goal_reached =
         pos < config.planner.goal_pos_tol_m && ori < config.planner.goal_ori_tol_deg.to_radians();
     if out.reason.is_none() {
-        if !outcome.sane {
-            out.reason = Some("execution: the object flew off or sank into the table".into());
-        } else if !outcome.sticking {
-            out.reason = Some("execution: sticking contact lost".into());
-        } else if !out.goal_reached {
-            out.reason = Some(format!(
-                "execution: ended {:.1} mm / {:.1} deg from the goal",
-                pos * 1e3,
-                ori.to_degrees()
-            ));
-        }
+        out.reason = execution_failure(&outcome, out.goal_reached, pos, ori);
     }
     out
+}
+
+/// Nanoseconds in seconds.
+fn seconds(ns: u64) -> f64 {
+    ns as f64 * 1e-9
+}
+
+/// The planner's timings in seconds.
+fn time_breakdown(t: &PlanTimings) -> TimeBreakdown {
+    let s = seconds;
+    TimeBreakdown {
+        cloud_hop_s: s(t.cloud_hop_ns),
+        sampler_jobs: t.sampler_jobs,
+        sampler_transport_s: s(t.sampler_transport_ns),
+        sampler_waited_transport_s: s(t.sampler_waited_transport_ns),
+        sampler_round_trip_s: s(t.sampler_round_trip_ns),
+        sampler_compute_s: s(t.sampler_compute_ns),
+        registration_jobs: t.registration_jobs,
+        registration_transport_s: s(t.registration_transport_ns),
+        registration_waited_transport_s: s(t.registration_waited_transport_ns),
+        registration_round_trip_s: s(t.registration_round_trip_ns),
+        registration_compute_s: s(t.registration_compute_ns),
+        feasibility_s: s(t.feasibility_ns),
+        execute_transport_s: s(t.execute_round_trip_ns.saturating_sub(t.execute_compute_ns)),
+        execute_compute_s: s(t.execute_compute_ns),
+        resent_jobs: t.resent_jobs,
+    }
+}
+
+/// Reports the planned steps into `steps`; the skills of the steps (those known) and the
+/// subgoal of the whole plan (the steps' transforms composed).
+fn step_reports(
+    result: &PlanResultHeader,
+    steps: &mut Vec<StepReport>,
+) -> (Vec<SkillKind>, Isometry3<f64>) {
+    let n = (result.n_steps as usize).min(result.steps.len());
+    let skills: Vec<SkillKind> = result.steps[..n]
+        .iter()
+        .filter_map(|s| SkillKind::from_code(s.skill))
+        .collect();
+    let mut intended = Isometry3::identity();
+    for step in &result.steps[..n] {
+        let skill = SkillKind::from_code(step.skill);
+        let (right, left) = match skill {
+            Some(SkillKind::Grasp) => (true, true),
+            Some(SkillKind::PullRight | SkillKind::PushRight) => (true, false),
+            _ => (false, true),
+        };
+        intended = step.transform.to_isometry() * intended;
+        steps.push(StepReport {
+            skill: skill.map_or("?", |s| s.name()).to_string(),
+            transform: step.transform,
+            palm_right: right.then_some(step.palm_right),
+            palm_left: left.then_some(step.palm_left),
+            sticking: None,
+        });
+    }
+    (skills, intended)
+}
+
+/// Why a judged execution failed, if it did: it ended `pos` m / `ori` rad from the goal.
+fn execution_failure(
+    outcome: &ExecutionOutcome,
+    goal_reached: bool,
+    pos: f64,
+    ori: f64,
+) -> Option<String> {
+    if !outcome.sane {
+        Some("execution: the object flew off or sank into the table".into())
+    } else if !outcome.sticking {
+        Some("execution: sticking contact lost".into())
+    } else if !goal_reached {
+        Some(format!(
+            "execution: ended {:.1} mm / {:.1} deg from the goal",
+            pos * 1e3,
+            ori.to_degrees()
+        ))
+    } else {
+        None
+    }
 }
 
 /// The results file: settings, results in problem order, summary per skeleton.

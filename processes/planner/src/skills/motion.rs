@@ -725,8 +725,10 @@ impl MotionPlanner {
         object: &ObjectGeometry,
     ) -> Result<(), Infeasible> {
         let o = &self.options;
-        let vmax_r = self.model.right.velocity_limits() * o.velocity_fraction;
-        let vmax_l = self.model.left.velocity_limits() * o.velocity_fraction;
+        let vmax = (
+            self.model.right.velocity_limits() * o.velocity_fraction,
+            self.model.left.velocity_limits() * o.velocity_fraction,
+        );
         let PartialPlan {
             out,
             t,
@@ -756,24 +758,7 @@ impl MotionPlanner {
                     }
                     *prev = Some(*target);
                     let seed = if arm == Arm::Right { q.0 } else { q.1 };
-                    let sol = self.ik(arm, target, &seed, index, false)?;
-                    let delta = sol - seed;
-                    let (joint, jump) =
-                        delta
-                            .iter()
-                            .enumerate()
-                            .fold((0, 0.0f64), |(bj, bv), (j, v)| {
-                                if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
-                            });
-                    if jump > o.jump_threshold_rad {
-                        return Err(Infeasible::JointJump {
-                            arm,
-                            waypoint: index,
-                            joint,
-                            jump_rad: jump,
-                        });
-                    }
-                    self.check_singularity(arm, &sol, index)?;
+                    let sol = self.follow_ik(arm, target, &seed, index)?;
                     if arm == Arm::Right {
                         next.0 = sol
                     } else {
@@ -786,28 +771,13 @@ impl MotionPlanner {
                     .max(ang / seg.angular_speed_rps)
                     .max(0.02);
                 if seg.stretch_to_limits {
-                    for (a, b, vmax) in [(&q.0, &next.0, &vmax_r), (&q.1, &next.1, &vmax_l)] {
+                    for (a, b, vmax) in [(&q.0, &next.0, &vmax.0), (&q.1, &next.1, &vmax.1)] {
                         for j in 0..DOF {
                             dt = dt.max((b[j] - a[j]).abs() / vmax[j]);
                         }
                     }
                 }
-                for (arm, a, b, vmax) in [
-                    (Arm::Right, &q.0, &next.0, &vmax_r),
-                    (Arm::Left, &q.1, &next.1, &vmax_l),
-                ] {
-                    for j in 0..DOF {
-                        let speed = (b[j] - a[j]).abs() / dt;
-                        if speed > vmax[j] {
-                            return Err(Infeasible::JointVelocity {
-                                arm,
-                                waypoint: index,
-                                joint: j,
-                                speed_rps: speed,
-                            });
-                        }
-                    }
-                }
+                check_joint_speeds(q, &next, dt, &vmax, index)?;
                 *t += dt;
                 *q = next;
                 out.push(waypoint(*t, q, *step, seg.contact));
@@ -819,6 +789,36 @@ impl MotionPlanner {
             });
         }
         Ok(())
+    }
+
+    /// IK of `arm` at waypoint `index` of a followed path, seeded by the previous waypoint's
+    /// joints `seed`: no joint may jump more than the threshold, and the solution must keep
+    /// clear of singularities.
+    fn follow_ik(
+        &self,
+        arm: Arm,
+        target: &Isometry3<f64>,
+        seed: &Joints,
+        index: usize,
+    ) -> Result<Joints, Infeasible> {
+        let sol = self.ik(arm, target, seed, index, false)?;
+        let delta = sol - seed;
+        let (joint, jump) = delta
+            .iter()
+            .enumerate()
+            .fold((0, 0.0f64), |(bj, bv), (j, v)| {
+                if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
+            });
+        if jump > self.options.jump_threshold_rad {
+            return Err(Infeasible::JointJump {
+                arm,
+                waypoint: index,
+                joint,
+                jump_rad: jump,
+            });
+        }
+        self.check_singularity(arm, &sol, index)?;
+        Ok(sol)
     }
 
     /// The end of a plan: up from the last palm poses, then a free-space transfer home, clear
@@ -921,6 +921,34 @@ pub(super) struct PartialPlan {
     palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>),
     last: Option<LastPalms>,
     step: u32,
+}
+
+/// Checks no joint moves from `q` to `next` (waypoint `index`) in `dt` faster than its limit in
+/// `vmax` (right arm, left arm).
+fn check_joint_speeds(
+    q: &(Joints, Joints),
+    next: &(Joints, Joints),
+    dt: f64,
+    vmax: &(Joints, Joints),
+    index: usize,
+) -> Result<(), Infeasible> {
+    for (arm, a, b, vmax) in [
+        (Arm::Right, &q.0, &next.0, &vmax.0),
+        (Arm::Left, &q.1, &next.1, &vmax.1),
+    ] {
+        for j in 0..DOF {
+            let speed = (b[j] - a[j]).abs() / dt;
+            if speed > vmax[j] {
+                return Err(Infeasible::JointVelocity {
+                    arm,
+                    waypoint: index,
+                    joint: j,
+                    speed_rps: speed,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWaypoint {

@@ -133,20 +133,20 @@ pub struct RegionsConfig {
     pub pull_x_m: [f64; 2],
     /// Pull region: centroid y range (m).
     pub pull_y_m: [f64; 2],
-    /// Pull starts: yaw drawn in ±this (deg).
-    pub pull_yaw_deg: f64,
+    /// Pull starts: yaw drawn in ±this (rad).
+    pub pull_yaw_rad: f64,
     /// Right-arm push start (and subgoal) region: centroid x range (m).
     pub push_x_m: [f64; 2],
     /// Right-arm push region: centroid y range (m).
     pub push_y_m: [f64; 2],
-    /// Push starts: yaw drawn in ±this (deg).
-    pub push_yaw_deg: f64,
+    /// Push starts: yaw drawn in ±this (rad).
+    pub push_yaw_rad: f64,
     /// Grasp starts: centroid x range (m), inside the precondition.
     pub grasp_start_x_m: [f64; 2],
     /// Grasp starts: centroid y range (m).
     pub grasp_start_y_m: [f64; 2],
-    /// Grasp starts: yaw drawn in ±this (deg).
-    pub grasp_yaw_deg: f64,
+    /// Grasp starts: yaw drawn in ±this (rad).
+    pub grasp_yaw_rad: f64,
     /// Grasp precondition: object centroid x range (m).
     pub grasp_x_m: [f64; 2],
     /// Grasp precondition: object centroid y range (m).
@@ -161,22 +161,22 @@ impl RegionsConfig {
             SkillKind::PullRight | SkillKind::PullLeft => Region {
                 x_m: pair(self.pull_x_m),
                 y_m: pair(self.pull_y_m),
-                yaw_rad: self.pull_yaw_deg.to_radians(),
+                yaw_rad: self.pull_yaw_rad,
             },
             SkillKind::PushRight => Region {
                 x_m: pair(self.push_x_m),
                 y_m: pair(self.push_y_m),
-                yaw_rad: self.push_yaw_deg.to_radians(),
+                yaw_rad: self.push_yaw_rad,
             },
             SkillKind::PushLeft => Region {
                 x_m: pair(self.push_x_m),
                 y_m: (-self.push_y_m[1], -self.push_y_m[0]),
-                yaw_rad: self.push_yaw_deg.to_radians(),
+                yaw_rad: self.push_yaw_rad,
             },
             SkillKind::Grasp => Region {
                 x_m: pair(self.grasp_start_x_m),
                 y_m: pair(self.grasp_start_y_m),
-                yaw_rad: self.grasp_yaw_deg.to_radians(),
+                yaw_rad: self.grasp_yaw_rad,
             },
         }
     }
@@ -190,7 +190,7 @@ impl RegionsConfig {
         }
     }
 
-    /// Checks every range is finite, ordered and on a 2 m table, and the yaws in [0, 180]°.
+    /// Checks every range is finite, ordered and on a 2 m table, and the yaws in [0, π].
     pub fn validate(&self) -> Result<(), ConfigError> {
         let ranges = [
             ("regions.pull_x_m", self.pull_x_m),
@@ -213,12 +213,12 @@ impl RegionsConfig {
             }
         }
         for (key, v) in [
-            ("regions.pull_yaw_deg", self.pull_yaw_deg),
-            ("regions.push_yaw_deg", self.push_yaw_deg),
-            ("regions.grasp_yaw_deg", self.grasp_yaw_deg),
+            ("regions.pull_yaw_rad", self.pull_yaw_rad),
+            ("regions.push_yaw_rad", self.push_yaw_rad),
+            ("regions.grasp_yaw_rad", self.grasp_yaw_rad),
         ] {
             finite(key, &[v])?;
-            range(key, v, 0.0, 180.0)?;
+            range(key, v, 0.0, std::f64::consts::PI)?;
         }
         Ok(())
     }
@@ -261,5 +261,33 @@ impl SamplerConfig {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_6};
+
+    /// Start yaws are kept in radians: `30f64.to_radians()` is one ulp below `FRAC_PI_6`, and
+    /// that ulp changed every grasp dataset when the regions moved into the config.
+    #[test]
+    fn the_bundled_regions_keep_the_exact_start_yaws() {
+        let r = Config::default_config().regions;
+        assert_eq!(r.start(SkillKind::Grasp).yaw_rad.to_bits(), FRAC_PI_6.to_bits());
+        assert_eq!(r.start(SkillKind::PullLeft).yaw_rad.to_bits(), FRAC_PI_2.to_bits());
+        assert_eq!(r.start(SkillKind::PushRight).yaw_rad.to_bits(), FRAC_PI_2.to_bits());
+        assert_ne!(30f64.to_radians().to_bits(), FRAC_PI_6.to_bits());
+    }
+
+    #[test]
+    fn the_left_push_region_mirrors_the_right_one_and_bad_ranges_are_refused() {
+        let mut r = Config::default_config().regions;
+        let (right, left) = (r.start(SkillKind::PushRight), r.start(SkillKind::PushLeft));
+        assert_eq!(left.y_m, (-right.y_m.1, -right.y_m.0));
+        r.pull_x_m = [0.5, 0.2];
+        let e = r.validate().unwrap_err().to_string();
+        assert!(e.contains("regions.pull_x_m"), "{e}");
     }
 }

@@ -45,5 +45,30 @@ fn training_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, inference, training_step);
+fn attention(c: &mut Criterion) {
+    use candle_core::{Device, Tensor, Var};
+    use model::gat_op::{ATTENTION_SLOPE, GatAttention, gat_attention, gat_attention_reference};
+    use model::graph::KnnGraph;
+    // A training batch of 64 default clouds: 6 400 nodes, hidden 64, 2 heads, k = 16.
+    let clouds = synthetic::cuboid_dataset(64, 100, 3);
+    let graphs: Vec<KnnGraph> = clouds.iter().map(|s| KnnGraph::of_cloud(&s.points, 16)).collect();
+    let graph = KnnGraph::batch(&graphs.iter().collect::<Vec<_>>(), 100);
+    let op = GatAttention::new(&graph.neighbours, 16, 2, ATTENTION_SLOPE).expect("valid graph");
+    let nodes = 6400;
+    let var = |cols: usize| Var::from_tensor(&Tensor::randn(0f32, 1.0, (nodes, cols), &Device::Cpu).expect("randn")).expect("var");
+    let (x, s, d) = (var(64), var(2), var(2));
+    let mut group = c.benchmark_group("gat attention forward + backward (6400 nodes, hidden 64, k 16)");
+    group.sample_size(10);
+    group.bench_function("fused op", |b| {
+        b.iter(|| gat_attention(&x, &s, &d, &op).and_then(|y| y.sum_all()).and_then(|l| l.backward()).expect("runs"))
+    });
+    group.bench_function("op by op", |b| {
+        b.iter(|| {
+            gat_attention_reference(&x, &s, &d, &op).and_then(|y| y.sum_all()).and_then(|l| l.backward()).expect("runs")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, inference, training_step, attention);
 criterion_main!(benches);

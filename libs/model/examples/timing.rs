@@ -9,6 +9,14 @@ use model::train::{TrainConfig, Trainer};
 use model::{Cvae, EncoderKind, ModelConfig, synthetic};
 use rand::SeedableRng;
 
+/// CPU time of the process, s (all threads; time they were descheduled excluded).
+fn process_cpu_s() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `t` is a valid timespec for the call to fill.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let arg = |i: usize, default: usize| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(default);
@@ -40,11 +48,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         model.infer(&cloud, 32, &mut rng)?;
     }
     let reps = if args.get(5).map(String::as_str) == Some("infer") { 500 } else { 50 };
-    let t = Instant::now();
+    let (t, cpu) = (Instant::now(), process_cpu_s());
     for _ in 0..reps {
         model.infer(&cloud, 32, &mut rng)?;
     }
-    println!("inference K=32: {:.2} ms", t.elapsed().as_secs_f64() * 1e3 / reps as f64);
+    println!(
+        "inference K=32: {:.2} ms wall, {:.2} ms process CPU (one core with RAYON_NUM_THREADS=1)",
+        t.elapsed().as_secs_f64() * 1e3 / reps as f64,
+        (process_cpu_s() - cpu) * 1e3 / reps as f64
+    );
     if reps == 500 {
         return Ok(());
     }

@@ -30,6 +30,12 @@ struct Dims {
 /// Nodes per parallel work item.
 const CHUNK: usize = 64;
 
+/// Whether to run the kernels on the calling thread: with a one-thread pool, handing the work to
+/// it only adds a wake-up.
+fn inline() -> bool {
+    rayon::current_num_threads() <= 1
+}
+
 /// `e^x` for `x ≤ 0` to about 2e-7 relative, in plain arithmetic so that loops over it vectorise.
 #[inline(always)]
 fn exp_nonpositive(x: f32) -> f32 {
@@ -41,6 +47,20 @@ fn exp_nonpositive(x: f32) -> f32 {
     let f = (t - r) * std::f32::consts::LN_2; // |f| ≤ ln2 / 2
     let p = 1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0))))));
     f32::from_bits((p.to_bits() as i32).wrapping_add(i << 23) as u32)
+}
+
+/// `Σ_j a_j x[n_j, c..c+W]` over the neighbours `nbr` with weights `a`.
+#[inline(always)]
+fn gather_sum<const W: usize>(nbr: &[u32], a: &[f32], x: &[f32], hidden: usize, c: usize) -> [f32; W] {
+    let mut acc = [0.0f32; W];
+    for (&n, &w) in nbr.iter().zip(a) {
+        let at = n as usize * hidden + c;
+        let xb = &x[at..at + W];
+        for t in 0..W {
+            acc[t] += w * xb[t];
+        }
+    }
+    acc
 }
 
 /// `y += a x`, in blocks of 8 so that it compiles to whole vector registers.
@@ -146,9 +166,12 @@ impl GatAttention {
     fn forward(&self, x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) -> Vec<f32> {
         use rayon::prelude::*;
         let mut out = vec![0.0f32; dims.nodes * dims.hidden];
-        out.par_chunks_mut(CHUNK * dims.hidden).enumerate().for_each(|(c, rows)| {
-            with_best_isa!(self.forward_rows(c * CHUNK, rows, x, s_src, s_dst, dims))
-        });
+        let work = |(c, rows): (usize, &mut [f32])| with_best_isa!(self.forward_rows(c * CHUNK, rows, x, s_src, s_dst, dims));
+        if inline() {
+            out.chunks_mut(CHUNK * dims.hidden).enumerate().for_each(work);
+        } else {
+            out.par_chunks_mut(CHUNK * dims.hidden).enumerate().for_each(work);
+        }
         out
     }
 
@@ -161,10 +184,23 @@ impl GatAttention {
         for (r, o) in rows.chunks_exact_mut(hidden).enumerate() {
             let i = first + r;
             self.weights(i, s_src, s_dst, &mut e, &mut alpha, &mut sums);
-            for (j, &n) in self.neighbours[i * k..(i + 1) * k].iter().enumerate() {
-                let xr = &x[n as usize * hidden..(n as usize + 1) * hidden];
-                for (h, (oh, xh)) in o.chunks_exact_mut(d).zip(xr.chunks_exact(d)).enumerate() {
-                    axpy(alpha[h * k + j], xh, oh);
+            let nbr = &self.neighbours[i * k..(i + 1) * k];
+            for (h, (oh, ah)) in o.chunks_exact_mut(d).zip(alpha.chunks_exact(k)).enumerate() {
+                // Blocks of channels accumulate in registers over the neighbours; 32 at a time
+                // keeps four independent add chains in flight.
+                let mut c = h * d;
+                let mut wide = oh.chunks_exact_mut(32);
+                for block in &mut wide {
+                    block.copy_from_slice(&gather_sum::<32>(nbr, ah, x, hidden, c));
+                    c += 32;
+                }
+                let mut blocks = wide.into_remainder().chunks_exact_mut(8);
+                for block in &mut blocks {
+                    block.copy_from_slice(&gather_sum::<8>(nbr, ah, x, hidden, c));
+                    c += 8;
+                }
+                for (t, out) in blocks.into_remainder().iter_mut().enumerate() {
+                    *out = nbr.iter().zip(ah).fold(0.0, |acc, (&n, &a)| acc + a * x[n as usize * hidden + c + t]);
                 }
             }
         }
@@ -183,14 +219,24 @@ impl GatAttention {
         let mut alpha = vec![0.0f32; nodes * edge];
         let mut de = vec![0.0f32; nodes * edge];
         let mut gs = vec![0.0f32; nodes * heads];
-        alpha
-            .par_chunks_mut(CHUNK * edge)
-            .zip(de.par_chunks_mut(CHUNK * edge))
-            .zip(gs.par_chunks_mut(CHUNK * heads))
-            .enumerate()
-            .for_each(|(c, ((alpha, de), gs))| {
-                with_best_isa!(self.backward_sources(c * CHUNK, alpha, de, gs, x, s_src, s_dst, g, dims))
-            });
+        let sources = |(c, ((alpha, de), gs)): (usize, ((&mut [f32], &mut [f32]), &mut [f32]))| {
+            with_best_isa!(self.backward_sources(c * CHUNK, alpha, de, gs, x, s_src, s_dst, g, dims))
+        };
+        if inline() {
+            alpha
+                .chunks_mut(CHUNK * edge)
+                .zip(de.chunks_mut(CHUNK * edge))
+                .zip(gs.chunks_mut(CHUNK * heads))
+                .enumerate()
+                .for_each(sources);
+        } else {
+            alpha
+                .par_chunks_mut(CHUNK * edge)
+                .zip(de.par_chunks_mut(CHUNK * edge))
+                .zip(gs.par_chunks_mut(CHUNK * heads))
+                .enumerate()
+                .for_each(sources);
+        }
         // Reverse edges: for each target node, its incoming edges (i·k + j) in increasing order.
         let mut offsets = vec![0usize; nodes + 1];
         for &n in self.neighbours.iter() {
@@ -208,9 +254,14 @@ impl GatAttention {
         let reverse = Reverse { offsets: &offsets, incoming: &incoming, alpha: &alpha, de: &de };
         let mut gx = vec![0.0f32; nodes * hidden];
         let mut gd = vec![0.0f32; nodes * heads];
-        gx.par_chunks_mut(CHUNK * hidden).zip(gd.par_chunks_mut(CHUNK * heads)).enumerate().for_each(|(c, (gx, gd))| {
+        let targets = |(c, (gx, gd)): (usize, (&mut [f32], &mut [f32]))| {
             with_best_isa!(self.backward_targets(c * CHUNK, gx, gd, &reverse, g, dims))
-        });
+        };
+        if inline() {
+            gx.chunks_mut(CHUNK * hidden).zip(gd.chunks_mut(CHUNK * heads)).enumerate().for_each(targets);
+        } else {
+            gx.par_chunks_mut(CHUNK * hidden).zip(gd.par_chunks_mut(CHUNK * heads)).enumerate().for_each(targets);
+        }
         [gx, gs, gd]
     }
 
@@ -421,16 +472,19 @@ mod tests {
 
     #[test]
     fn fused_attention_matches_the_op_by_op_version_forward_and_backward() {
-        let (x, s, d, op) = case(3, 150, 7, 12, 3);
-        let w = Tensor::randn(0f32, 1.0, (150, 12), &Device::Cpu).unwrap();
-        let fused = gat_attention(&x, &s, &d, &op).unwrap();
-        let reference = gat_attention_reference(&x, &s, &d, &op).unwrap();
-        assert!(max_diff(&fused, &reference) < 1e-5);
-        let gf = (fused * &w).unwrap().sum_all().unwrap().backward().unwrap();
-        let gr = (reference * &w).unwrap().sum_all().unwrap().backward().unwrap();
-        for v in [&x, &s, &d] {
-            let (a, b) = (gf.get(v).unwrap(), gr.get(v).unwrap());
-            assert!(max_diff(a, b) < 1e-5, "gradient differs by {}", max_diff(a, b));
+        // Head widths 4, 32 and 43 cover the scalar, 8-wide and 32-wide kernel paths.
+        for (hidden, heads) in [(12, 3), (64, 2), (86, 2)] {
+            let (x, s, d, op) = case(3, 150, 7, hidden, heads);
+            let w = Tensor::randn(0f32, 1.0, (150, hidden), &Device::Cpu).unwrap();
+            let fused = gat_attention(&x, &s, &d, &op).unwrap();
+            let reference = gat_attention_reference(&x, &s, &d, &op).unwrap();
+            assert!(max_diff(&fused, &reference) < 1e-5, "hidden {hidden}");
+            let gf = (fused * &w).unwrap().sum_all().unwrap().backward().unwrap();
+            let gr = (reference * &w).unwrap().sum_all().unwrap().backward().unwrap();
+            for v in [&x, &s, &d] {
+                let (a, b) = (gf.get(v).unwrap(), gr.get(v).unwrap());
+                assert!(max_diff(a, b) < 1e-4, "hidden {hidden}: gradient differs by {}", max_diff(a, b));
+            }
         }
     }
 

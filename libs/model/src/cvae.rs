@@ -126,10 +126,18 @@ pub(crate) struct DecoderBase {
 impl Cvae {
     /// Builds the model with weights drawn from `seed`.
     pub fn new(config: &ModelConfig, seed: u64) -> Result<Self, ModelError> {
+        Self::build(config, seed, ParamSet::default())
+    }
+
+    /// Names and shapes of the parameters `config` describes, computed without allocating them.
+    pub fn parameter_shapes(config: &ModelConfig) -> Result<std::collections::BTreeMap<String, Vec<usize>>, ModelError> {
+        Ok(Self::build(config, 0, ParamSet::dry())?.params.shapes().clone())
+    }
+
+    fn build(config: &ModelConfig, seed: u64, mut params: ParamSet) -> Result<Self, ModelError> {
         use rand::SeedableRng;
         config.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut params = ParamSet::default();
         let subgoal_heads = |params: &mut ParamSet, name: &str, rng: &mut ChaCha8Rng| -> candle_core::Result<Heads> {
             let h = config.hidden;
             Ok(Heads {
@@ -374,6 +382,16 @@ mod tests {
             let branches = if config.latent == LatentMode::Joint { 1 } else { 2 };
             assert_eq!(out.posteriors.len(), branches, "{name}");
             assert_eq!(model.latent_width(), branches * config.latent_dim);
+        }
+    }
+
+    #[test]
+    fn parameter_shapes_match_the_built_model() {
+        for config in all_variants() {
+            let model = Cvae::new(&config, 0).unwrap();
+            let built: std::collections::BTreeMap<String, Vec<usize>> =
+                model.params().vars().iter().map(|(k, v)| (k.clone(), v.dims().to_vec())).collect();
+            assert_eq!(Cvae::parameter_shapes(&config).unwrap(), built, "{}", config.variant_name());
         }
     }
 

@@ -303,6 +303,32 @@ pub(crate) fn decode_tensors(bytes: &[u8], path: &Path) -> Result<HashMap<String
     Ok(out)
 }
 
+/// Requires every described tensor, with its shape, and nothing more.
+pub(crate) fn check_shapes(
+    shapes: &BTreeMap<String, Vec<usize>>,
+    tensors: &HashMap<String, Tensor>,
+    path: &Path,
+    config: &ModelConfig,
+) -> Result<(), LoadError> {
+    for (name, shape) in shapes {
+        let Some(t) = tensors.get(name) else {
+            return Err(LoadError::MissingTensor { path: path.to_owned(), name: name.clone() });
+        };
+        if t.dims() != shape.as_slice() {
+            return Err(LoadError::Shape {
+                path: path.to_owned(),
+                name: name.clone(),
+                found: t.dims().to_vec(),
+                expected: shape.clone(),
+            });
+        }
+    }
+    if let Some(name) = tensors.keys().filter(|k| !shapes.contains_key(*k)).min() {
+        return Err(LoadError::UnexpectedTensor { path: path.to_owned(), name: name.clone(), variant: config.variant_name() });
+    }
+    Ok(())
+}
+
 /// Copies `tensors` into `model`'s variables, requiring every variable, its shape and nothing more.
 pub(crate) fn assign(model: &Cvae, tensors: &HashMap<String, Tensor>, path: &Path) -> Result<(), LoadError> {
     for (name, var) in model.params().vars() {
@@ -371,6 +397,10 @@ pub fn load(stem: &Path, expect: &Expect) -> Result<(Cvae, ModelInfo), LoadError
     let (weights, _) = paths(stem);
     let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read { path: weights.clone(), source })?;
     let tensors = decode_tensors(&bytes, &weights)?;
+    // Every tensor is checked against the described shapes before the model is built, so that a
+    // description cannot make the loader allocate more than the weights file holds.
+    let shapes = Cvae::parameter_shapes(&info.config).map_err(|source| LoadError::Build { path: weights.clone(), source })?;
+    check_shapes(&shapes, &tensors, &weights, &info.config)?;
     let model = Cvae::new(&info.config, info.seed).map_err(|source| LoadError::Build { path: weights.clone(), source })?;
     assign(&model, &tensors, &weights)?;
     Ok((model, info))
@@ -535,5 +565,11 @@ mod tests {
         std::fs::write(&json, text.replace("\"hidden\": 16", "\"hidden\": 8")).unwrap();
         let err = load(&stem, &Expect::default()).unwrap_err();
         assert!(matches!(err, LoadError::Shape { .. }), "{err}");
+        // A description of a far larger model than the weights file holds is refused unbuilt.
+        let huge = text.replace("\"hidden\": 16", "\"hidden\": 4096").replace("\"layers\": 1", "\"layers\": 64");
+        std::fs::write(&json, huge).unwrap();
+        let err = load(&stem, &Expect::default()).unwrap_err();
+        assert!(matches!(err, LoadError::Shape { .. }), "{err}");
+        one_line_naming(&err, "grasp.safetensors");
     }
 }

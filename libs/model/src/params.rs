@@ -10,6 +10,9 @@ use rand_chacha::ChaCha8Rng;
 #[derive(Debug, Default)]
 pub struct ParamSet {
     vars: BTreeMap<String, Var>,
+    shapes: BTreeMap<String, Vec<usize>>,
+    /// Record names and shapes only: no storage, no random draws.
+    dry: bool,
 }
 
 impl ParamSet {
@@ -21,6 +24,12 @@ impl ParamSet {
         bound: f32,
         rng: &mut ChaCha8Rng,
     ) -> Result<Tensor> {
+        if self.shapes.insert(name.clone(), shape.to_vec()).is_some() {
+            candle_core::bail!("parameter `{name}` defined twice")
+        }
+        if self.dry {
+            return Tensor::zeros(0, candle_core::DType::F32, &Device::Cpu);
+        }
         let len = shape.iter().product();
         let data: Vec<f32> = if bound > 0.0 {
             (0..len).map(|_| rng.random_range(-bound..bound)).collect()
@@ -29,9 +38,7 @@ impl ParamSet {
         };
         let var = Var::from_vec(data, shape, &Device::Cpu)?;
         let t = var.as_tensor().clone();
-        if self.vars.insert(name.clone(), var).is_some() {
-            candle_core::bail!("parameter `{name}` defined twice")
-        }
+        self.vars.insert(name, var);
         Ok(t)
     }
 
@@ -50,6 +57,16 @@ impl ParamSet {
         Ok(Linear { weight, bias })
     }
 
+    /// A set that records the names and shapes of what a model would create, allocating nothing.
+    pub(crate) fn dry() -> Self {
+        Self { dry: true, ..Self::default() }
+    }
+
+    /// Shapes of the parameters by name.
+    pub fn shapes(&self) -> &BTreeMap<String, Vec<usize>> {
+        &self.shapes
+    }
+
     /// The variables by name.
     pub fn vars(&self) -> &BTreeMap<String, Var> {
         &self.vars
@@ -57,7 +74,7 @@ impl ParamSet {
 
     /// Number of scalar parameters.
     pub fn count(&self) -> usize {
-        self.vars.values().map(|v| v.elem_count()).sum()
+        self.shapes.values().map(|s| s.iter().product::<usize>()).sum()
     }
 }
 

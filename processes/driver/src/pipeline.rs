@@ -67,6 +67,19 @@ impl Launched {
         self.children.iter().map(|(n, _)| n.as_str()).collect()
     }
 
+    /// Tells the user on stderr what was started and where its logs are (nothing if nothing).
+    pub fn report(&self) {
+        if !self.children.is_empty() {
+            eprintln!(
+                "started {} (logs in {})",
+                self.names().join(", "),
+                self.log_dir
+                    .as_ref()
+                    .map_or("-".into(), |d| d.display().to_string())
+            );
+        }
+    }
+
     /// Stops every process started here and waits for it.
     pub fn stop(&mut self) {
         for (_, child) in &mut self.children {

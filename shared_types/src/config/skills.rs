@@ -275,9 +275,18 @@ mod tests {
     #[test]
     fn the_bundled_regions_keep_the_exact_start_yaws() {
         let r = Config::default_config().regions;
-        assert_eq!(r.start(SkillKind::Grasp).yaw_rad.to_bits(), FRAC_PI_6.to_bits());
-        assert_eq!(r.start(SkillKind::PullLeft).yaw_rad.to_bits(), FRAC_PI_2.to_bits());
-        assert_eq!(r.start(SkillKind::PushRight).yaw_rad.to_bits(), FRAC_PI_2.to_bits());
+        assert_eq!(
+            r.start(SkillKind::Grasp).yaw_rad.to_bits(),
+            FRAC_PI_6.to_bits()
+        );
+        assert_eq!(
+            r.start(SkillKind::PullLeft).yaw_rad.to_bits(),
+            FRAC_PI_2.to_bits()
+        );
+        assert_eq!(
+            r.start(SkillKind::PushRight).yaw_rad.to_bits(),
+            FRAC_PI_2.to_bits()
+        );
         assert_ne!(30f64.to_radians().to_bits(), FRAC_PI_6.to_bits());
     }
 

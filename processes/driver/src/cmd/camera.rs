@@ -130,17 +130,7 @@ fn capture_to_ply(c: Capture, config_args: &ConfigArgs, config: &Config) -> Resu
         &["simulator", "camera"],
         Duration::from_secs(60),
     )?;
-    if !launched.names().is_empty() {
-        eprintln!(
-            "started {} (logs in {})",
-            launched.names().join(", "),
-            launched
-                .log_dir
-                .as_ref()
-                .map(|d| d.display().to_string())
-                .unwrap_or_default()
-        );
-    }
+    launched.report();
     let node =
         create_node::<ipc::Service>(&names.node_name(&format!("rpo-{}", std::process::id())))?;
     let mut client = WorldClient::open(&node, &names, config)?;

@@ -174,16 +174,7 @@ fn bring_up(
         timeout,
         &mut launched,
     )?;
-    if !launched.names().is_empty() {
-        eprintln!(
-            "started {} (logs in {})",
-            launched.names().join(", "),
-            launched
-                .log_dir
-                .as_ref()
-                .map_or("-".into(), |d| d.display().to_string())
-        );
-    }
+    launched.report();
     Ok(launched)
 }
 

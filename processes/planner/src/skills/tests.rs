@@ -274,3 +274,42 @@ fn a_grasp_begun_before_its_subgoal_is_known_ends_as_the_whole_plan() {
     assert_eq!(e, whole(sunk * right, sunk * left, t).unwrap_err());
     assert_eq!(e.code(), "palm_table");
 }
+
+/// `--set skills.lift_m=…` reaches the planner: the same grasp lifts the palms to a different
+/// height (and a grasp precondition set by `regions.grasp_x_m` moves with it).
+#[test]
+fn configured_skills_and_regions_change_what_the_planner_does() {
+    use shared_types::config::Config;
+    let c = [0.4, 0.0, 0.06];
+    let obj = cuboid([0.08, 0.08, 0.12], c);
+    let (right, left) = side_palms();
+    let params = SkillParams {
+        skill: SkillKind::Grasp,
+        palm_right: Some(right),
+        palm_left: Some(left),
+        transform: about(
+            c,
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2),
+            [0.4, 0.0, 0.04],
+        ),
+    };
+    let highest_tip = |overrides: &[&str]| {
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let config = Config::load(None, &overrides).unwrap();
+        let mp = MotionPlanner::from_config(&config).unwrap();
+        mp.plan(&params, &obj, None, 0).map(|plan| {
+            plan.waypoints
+                .iter()
+                .map(|w| {
+                    let q = Joints::from_column_slice(&w.q_right);
+                    mp.model().right.fk(&q).translation.z
+                })
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+    };
+    let default = highest_tip(&[]).unwrap();
+    let lower = highest_tip(&["skills.lift_m=0.04", "skills.depart_m=0.04"]).unwrap();
+    assert!(default - lower > 0.02, "{default} vs {lower}");
+    let region = highest_tip(&["regions.grasp_x_m=[0.45, 0.5]"]).unwrap_err();
+    assert_eq!(region.code(), "precondition");
+}

@@ -10,7 +10,7 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
-bin_dir=${RPO_BIN_DIR:-$root/target/release}
+bin_dir=${RPO_BIN_DIR:-${CARGO_TARGET_DIR:-$root/target}/release}
 ready_timeout_s=${RPO_READY_TIMEOUT_S:-60}
 
 if [ $# -lt 1 ] || [ "$1" = -h ] || [ "$1" = --help ]; then

@@ -12,4 +12,4 @@ out=${1:-$root/target/bench/fidelity.json}
 [ $# -gt 0 ] && shift
 mkdir -p "$(dirname "$out")"
 (cd "$root" && cargo build --release --bin rpo --quiet)
-"$root/target/release/rpo" bench fidelity --out "$out" --dump "${out%.json}.samples.jsonl" "$@"
+"${CARGO_TARGET_DIR:-$root/target}/release/rpo" bench fidelity --out "$out" --dump "${out%.json}.samples.jsonl" "$@"

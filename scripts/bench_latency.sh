@@ -17,7 +17,7 @@ out=${1:-$root/target/bench}
 [ $# -gt 0 ] && shift
 mkdir -p "$out"
 (cd "$root" && cargo build --release --bins --quiet)
-rpo="$root/target/release/rpo"
+rpo="${CARGO_TARGET_DIR:-$root/target}/release/rpo"
 prefix="bench_latency_$$"
 echo "== transport: one PointCloud hop ==" >&2
 "$rpo" bench latency --out "$out/latency.json" "$@"

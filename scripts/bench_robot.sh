@@ -10,4 +10,4 @@ out=${1:-$root/target/bench/robot.json}
 [ $# -gt 0 ] && shift
 mkdir -p "$(dirname "$out")"
 (cd "$root" && cargo build --release --bin rpo --quiet)
-"$root/target/release/rpo" bench robot --out "$out" "$@"
+"${CARGO_TARGET_DIR:-$root/target}/release/rpo" bench robot --out "$out" "$@"

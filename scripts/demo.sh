@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
 done
 mkdir -p "$out"
 (cd "$root" && cargo build --release --bins --quiet)
-rpo="$root/target/release/rpo"
+rpo="${CARGO_TARGET_DIR:-$root/target}/release/rpo"
 "$rpo" "${config[@]+"${config[@]}"}" camera capture-demo \
   --out "$out/cloud.ply" --out-full "$out/cloud_full.ply" >/dev/null
 echo "wrote $out/cloud.ply and $out/cloud_full.ply" >&2

@@ -11,7 +11,7 @@ n=${1:-50}
 out=${2:-$root/target/kill_test}
 mkdir -p "$out"
 (cd "$root" && cargo build --release --bins --quiet)
-rpo="$root/target/release/rpo"
+rpo="${CARGO_TARGET_DIR:-$root/target}/release/rpo"
 prefix="kill_test_$$"
 workers='sampler.workers=["uniform","uniform"]'
 export RPO_RUN_DIR="$out/run"

@@ -14,7 +14,7 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
-bin_dir=${RPO_BIN_DIR:-$root/target/release}
+bin_dir=${RPO_BIN_DIR:-${CARGO_TARGET_DIR:-$root/target}/release}
 processes=${RPO_PROCESSES:-}
 ready_timeout_s=${RPO_READY_TIMEOUT_S:-60}
 

@@ -5,6 +5,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::EncoderKind;
 use crate::gat_op::{ATTENTION_SLOPE, GatAttention, gat_attention};
+use crate::max_op::{NeighbourMax, neighbour_max};
 use crate::graph::KnnGraph;
 use crate::params::{Linear, ParamSet};
 
@@ -13,8 +14,8 @@ use crate::params::{Linear, ParamSet};
 pub struct GraphContext {
     /// The fused attention op, carrying the neighbour lists.
     pub(crate) attention: GatAttention,
-    /// The neighbour lists as a tensor (for the set-abstraction gather).
-    pub(crate) index: Tensor,
+    /// The fused neighbourhood max of the set-abstraction layers.
+    pub(crate) max: NeighbourMax,
     /// Per node: its position relative to the cloud centroid, in model units [nodes, 3].
     pub(crate) relative: Tensor,
     /// Points per cloud (the nodes are whole clouds one after another).
@@ -24,9 +25,9 @@ pub struct GraphContext {
 impl GraphContext {
     /// Builds the context for `graph` with per-node relative positions `relative` [nodes, 3].
     pub(crate) fn new(graph: &KnnGraph, points: usize, heads: usize, relative: Tensor) -> Result<Self> {
-        let index = Tensor::from_slice(&graph.neighbours, graph.neighbours.len(), relative.device())?;
+        let max = NeighbourMax::new(&graph.neighbours, graph.k)?;
         let attention = GatAttention::new(&graph.neighbours, graph.k, heads, ATTENTION_SLOPE)?;
-        Ok(Self { attention, index, relative, points })
+        Ok(Self { attention, max, relative, points })
     }
 }
 
@@ -101,8 +102,7 @@ impl Stack {
                     // max_j (W h_j + P (p_j − p_i)) = max_j (W h_j + P p_j) − P p_i
                     let own = positions.forward(&graph.relative)?;
                     let u = (features.forward(&h)? + &own)?;
-                    let grouped = u.index_select(&graph.index, 0)?.reshape((nodes, graph.attention.k(), hidden))?;
-                    (grouped.max(1)? - own)?
+                    (neighbour_max(&u, &graph.max)? - own)?
                 }
             };
             let update = local.reshape((clouds, graph.points, hidden))?.broadcast_add(&global)?;

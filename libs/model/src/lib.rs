@@ -18,6 +18,7 @@ pub mod infer;
 pub mod io;
 pub mod layers;
 pub mod loss;
+pub mod max_op;
 pub mod params;
 pub mod sample;
 pub mod synthetic;

@@ -219,7 +219,7 @@ impl GatAttention {
         let mut alpha = vec![0.0f32; nodes * edge];
         let mut de = vec![0.0f32; nodes * edge];
         let mut gs = vec![0.0f32; nodes * heads];
-        let sources = |(c, ((alpha, de), gs)): (usize, ((&mut [f32], &mut [f32]), &mut [f32]))| {
+        let sources = |(c, ((alpha, de), gs)): SourceChunk<'_>| {
             with_best_isa!(self.backward_sources(c * CHUNK, alpha, de, gs, x, s_src, s_dst, g, dims))
         };
         if inline() {
@@ -329,6 +329,9 @@ impl GatAttention {
         }
     }
 }
+
+/// A parallel work item of the source pass: chunk index, then its α, ∂L/∂e and ∂L/∂s_src rows.
+type SourceChunk<'a> = (usize, ((&'a mut [f32], &'a mut [f32]), &'a mut [f32]));
 
 /// The reversed edge lists and the per-edge values the target pass reads.
 struct Reverse<'a> {

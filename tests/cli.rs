@@ -323,3 +323,48 @@ fn capture_launches_the_world_when_none_is_running() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Numbers out of range end with exit 2 and one line before any work starts (they panicked on
+/// a negative duration, or ran out of memory reserving records or problems).
+#[test]
+fn out_of_range_numbers_are_refused_before_any_work() {
+    let dir = std::env::temp_dir().join(unique_prefix("numbers"));
+    let out_dir = dir.join("data");
+    let out_dir = out_dir.to_str().unwrap();
+    let problems = dir.join("p.json");
+    let problems = problems.to_str().unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (&["demo", "--budget-s=-1"], "--budget-s"),
+        (&["demo", "--budget-s", "NaN"], "--budget-s"),
+        (
+            &[
+                "datagen",
+                "--skill",
+                "grasp",
+                "--records",
+                "100000000000000000",
+                "--out",
+                out_dir,
+            ],
+            "--records",
+        ),
+        (
+            &[
+                "problems",
+                "--objects",
+                "100000",
+                "--per-object",
+                "100000",
+                "--out",
+                problems,
+            ],
+            "--per-object",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = rpo(args, T);
+        assert_clean_error(&out, needle);
+    }
+    assert!(!std::path::Path::new(problems).exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -89,6 +89,10 @@ pub struct DatagenArgs {
     pub max_start_states: Option<u64>,
 }
 
+/// Most records one `rpo datagen` run makes (each keeps its full cloud in memory until the end:
+/// tens of kilobytes).
+pub const MAX_RECORDS: usize = 100_000;
+
 /// A bad argument of `rpo datagen` as an `anyhow` error (exit code 2).
 fn bad(msg: String) -> anyhow::Error {
     crate::input(msg)
@@ -211,8 +215,11 @@ fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
             SkillKind::ALL.map(|s| s.name()).join(", ")
         ))
     })?;
-    if args.records == 0 {
-        return Err(bad("--records must be at least 1".into()));
+    if args.records == 0 || args.records > MAX_RECORDS {
+        return Err(bad(format!(
+            "--records {}: allowed 1..={MAX_RECORDS}",
+            args.records
+        )));
     }
     if args.workers == Some(0) {
         return Err(bad("--workers must be at least 1".into()));

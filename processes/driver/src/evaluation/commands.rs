@@ -95,6 +95,16 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     if args.objects == 0 || args.per_object == 0 {
         return Err(input("--objects and --per-object must be at least 1"));
     }
+    let total = args
+        .skeleton
+        .len()
+        .saturating_mul(args.objects)
+        .saturating_mul(args.per_object);
+    if total > MAX_PROBLEMS {
+        return Err(input(format!(
+            "--skeleton x --objects x --per-object = {total} problems, allowed at most {MAX_PROBLEMS}"
+        )));
+    }
     let mut generators = Vec::new();
     let mut list = Vec::new();
     let mut names = Vec::new();
@@ -178,12 +188,22 @@ fn bring_up(
     Ok(launched)
 }
 
+/// A planning budget of `--budget-s`, checked before anything starts.
+fn check_budget(budget_s: f64) -> Result<()> {
+    if budget_s.is_finite() && budget_s > 0.0 && budget_s <= 86_400.0 {
+        Ok(())
+    } else {
+        Err(input(format!("--budget-s {budget_s}: allowed (0, 86400]")))
+    }
+}
+
+/// Most problems one `rpo problems` run writes (skeletons × objects × per object).
+pub const MAX_PROBLEMS: usize = 100_000;
+
 /// Runs a problem file.
 pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
     let flavour = args.sampler;
-    if !args.budget_s.is_finite() || args.budget_s <= 0.0 || args.budget_s > 86_400.0 {
-        return Err(input("--budget-s must be in (0, 86400]"));
-    }
+    check_budget(args.budget_s)?;
     let entries = load_entries(args, config)?;
     let names = ServiceNames::new(&config.ipc.service_prefix);
     let node =
@@ -357,6 +377,7 @@ pub const DEMO_DIMS: [f64; 3] = [0.075, 0.065, 0.08];
 /// Plans and executes the default PGP problem, printing each step.
 pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
     let flavour = args.sampler;
+    check_budget(args.budget_s)?;
     let problem = demo_problem(config)?;
     let p = &problem.problem;
     println!(

@@ -220,19 +220,17 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     };
     let progress = eval_progress(entries.len());
     let problems_path = args.problems.display().to_string();
-    let save = |results: &[ProblemResult], invalid: &[String], complete: bool| {
+    let save = |results: &[ProblemResult], complete: bool| {
         write_results(
             &args.out,
             &settings,
             &problems_path,
             config,
             results,
-            invalid,
             complete,
         )
     };
     let mut results: Vec<ProblemResult> = Vec::new();
-    let mut invalid: Vec<String> = Vec::new();
     let (mut planned, mut ran) = (0usize, 0usize);
     for (i, entry) in entries.iter().enumerate() {
         let result = match entry {
@@ -247,15 +245,15 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
                     config,
                 )
             }
-            Entry::Invalid { .. } => {
-                invalid.push(entry.id().to_string());
-                invalid_result(entry).unwrap_or_else(|| unreachable!("invalid entry"))
-            }
+            Entry::Invalid { .. } => match invalid_result(entry) {
+                Some(r) => r,
+                None => continue,
+            },
         };
         if shared_types::ipc::termination_requested() {
             // The interrupted problem has no result; the finished ones are kept.
             progress.abandon();
-            save(&results, &invalid, false)?;
+            save(&results, false)?;
             bail!(
                 "interrupted by a signal after {} of {} problems (their results are in {})",
                 results.len(),
@@ -271,11 +269,11 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         results.push(result);
         progress.set_message(format!("planned {planned}/{ran}"));
         progress.inc(1);
-        save(&results, &invalid, false)?;
+        save(&results, false)?;
     }
     progress.finish();
-    save(&results, &invalid, true)?;
-    print_summary(&results, &invalid);
+    save(&results, true)?;
+    print_summary(&results);
     eprintln!("wrote {}", args.out.display());
     Ok(())
 }
@@ -328,12 +326,12 @@ fn print_problem_line(i: usize, total: usize, result: &ProblemResult) {
     );
 }
 
-fn print_summary(results: &[ProblemResult], invalid: &[String]) {
+fn print_summary(results: &[ProblemResult]) {
     println!(
         "| skeleton | problems | valid | planning success | sticking contact | goal reached | median time s | median samples |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|");
-    for (name, s) in summarize(results, invalid) {
+    for (name, s) in summarize(results) {
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
         println!(
             "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} |",

@@ -131,6 +131,9 @@ pub struct TimeBreakdown {
 pub struct ProblemResult {
     /// Problem id.
     pub id: String,
+    /// Whether the problem could run (an invalid one, e.g. a second problem with the same id,
+    /// counts in no rate; its reason says why).
+    pub valid: bool,
     /// Skeleton short name.
     pub skeleton: String,
     /// Whether a plan reaching the goal was found within the budget.
@@ -161,6 +164,7 @@ impl ProblemResult {
     fn failed(id: &str, skeleton: &str, reason: String) -> ProblemResult {
         ProblemResult {
             id: id.to_string(),
+            valid: true,
             skeleton: skeleton.to_string(),
             planned: false,
             planning_time_s: 0.0,
@@ -212,10 +216,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 }
 
 /// Summaries per skeleton (and `all`).
-pub fn summarize(
-    results: &[ProblemResult],
-    invalid: &[String],
-) -> BTreeMap<String, SkeletonSummary> {
+pub fn summarize(results: &[ProblemResult]) -> BTreeMap<String, SkeletonSummary> {
     let mut groups: BTreeMap<String, Vec<&ProblemResult>> = BTreeMap::new();
     for r in results {
         groups.entry(r.skeleton.clone()).or_default().push(r);
@@ -224,8 +225,7 @@ pub fn summarize(
     groups
         .into_iter()
         .map(|(name, rs)| {
-            let valid: Vec<&&ProblemResult> =
-                rs.iter().filter(|r| !invalid.contains(&r.id)).collect();
+            let valid: Vec<&&ProblemResult> = rs.iter().filter(|r| r.valid).collect();
             let planned: Vec<&&&ProblemResult> = valid.iter().filter(|r| r.planned).collect();
             let executed: Vec<&&&ProblemResult> = valid.iter().filter(|r| r.executed).collect();
             let rate = |n: usize, d: usize| if d == 0 { 0.0 } else { n as f64 / d as f64 };
@@ -440,7 +440,6 @@ pub fn write_results(
     problems_path: &str,
     config: &Config,
     results: &[ProblemResult],
-    invalid: &[String],
     complete: bool,
 ) -> Result<()> {
     let doc = serde_json::json!({
@@ -451,7 +450,7 @@ pub fn write_results(
             "pipeline": config,
         },
         "results": results,
-        "summary": summarize(results, invalid),
+        "summary": summarize(results),
     });
     let tmp = path.with_extension("json.partial");
     std::fs::write(&tmp, serde_json::to_string_pretty(&doc)?)
@@ -468,11 +467,10 @@ pub fn invalid_result(entry: &Entry) -> Option<ProblemResult> {
             id,
             skeleton_name,
             reason,
-        } => Some(ProblemResult::failed(
-            id,
-            skeleton_name,
-            format!("invalid problem: {reason}"),
-        )),
+        } => Some(ProblemResult {
+            valid: false,
+            ..ProblemResult::failed(id, skeleton_name, format!("invalid problem: {reason}"))
+        }),
     }
 }
 
@@ -523,9 +521,12 @@ mod tests {
             result("b", "pg", true, false, 30),
             result("c", "pg", false, false, 100),
             result("d", "gp", false, false, 50),
-            result("bad", "gp", false, false, 0),
+            ProblemResult {
+                valid: false,
+                ..result("bad", "gp", false, false, 0)
+            },
         ];
-        let s = summarize(&results, &["bad".to_string()]);
+        let s = summarize(&results);
         let pg = &s["pg"];
         assert_eq!((pg.problems, pg.valid), (3, 3));
         assert!((pg.planning_success - 2.0 / 3.0).abs() < 1e-12);
@@ -537,5 +538,21 @@ mod tests {
         assert_eq!(gp.planning_success, 0.0);
         assert_eq!(gp.median_planning_time_s, None);
         assert_eq!(s["all"].problems, 5);
+    }
+
+    /// A file with the same id twice: the second copy is invalid, the first still counts (both
+    /// were filtered out by id, and the summary read `| all | 2 | 0 | 0.00 |`).
+    #[test]
+    fn a_duplicate_id_leaves_the_first_copy_counted() {
+        let first = result("p1", "pull", true, true, 10);
+        let second = ProblemResult {
+            valid: false,
+            ..result("p1", "pull", false, false, 0)
+        };
+        let s = summarize(&[first, second]);
+        let all = &s["all"];
+        assert_eq!((all.problems, all.valid), (2, 1));
+        assert_eq!(all.planning_success, 1.0);
+        assert_eq!(all.sticking_contact_success, 1.0);
     }
 }

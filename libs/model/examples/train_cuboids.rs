@@ -25,7 +25,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let validation =
         if overfit { train.clone() } else { synthetic::cuboid_dataset(records / 10, config.num_points, 2) };
     let batch_size = std::env::var("BATCH").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
-    let tc = TrainConfig { epochs, batch_size, patience: 1000, ..TrainConfig::default() };
+    let beta_max = std::env::var("BETA").ok().and_then(|s| s.parse().ok()).unwrap_or(TrainConfig::default().beta_max);
+    let tc = TrainConfig { epochs, batch_size, beta_max, patience: 1000, ..TrainConfig::default() };
     let mut trainer = Trainer::new(&config, &tc)?;
     println!("{} parameters, {} records, batch {}", trainer.model().params().count(), records, tc.batch_size);
     let started = Instant::now();

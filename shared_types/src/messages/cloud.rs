@@ -45,8 +45,17 @@ pub struct CloudHeader {
 }
 
 impl CloudHeader {
-    /// Checks the header against its payload: lengths agree and every point is finite.
+    /// Checks the header against its payload: lengths agree, the sampled cloud fits the
+    /// models (1..=[`MAX_MODEL_POINTS`](super::MAX_MODEL_POINTS) points) and every point is
+    /// finite.
     pub fn validate(&self, points: &[Point3f]) -> Result<(), MessageError> {
+        let n = self.n_sampled as usize;
+        if n == 0 || n > super::MAX_MODEL_POINTS {
+            return Err(MessageError::OutOfRange {
+                field: "cloud.n_sampled",
+                detail: format!("{n} points, allowed 1..={}", super::MAX_MODEL_POINTS),
+            });
+        }
         let expected = self.n_sampled as usize + self.n_full as usize;
         if points.len() != expected {
             return Err(MessageError::Length {
@@ -61,5 +70,30 @@ impl CloudHeader {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sampled cloud larger than a candidate's mask is refused on receipt (the planner sliced
+    /// `mask[..n_sampled]` and panicked on one).
+    #[test]
+    fn a_sampled_cloud_must_fit_the_models() {
+        let header = |n_sampled: u32, n_full: u32| CloudHeader {
+            n_sampled,
+            n_full,
+            ..Default::default()
+        };
+        let points = vec![Point3f::new(0.4, 0.0, 0.05); 300];
+        assert!(header(100, 200).validate(&points).is_ok());
+        let big = header(200, 100).validate(&points).unwrap_err().to_string();
+        assert!(big.contains("cloud.n_sampled"), "{big}");
+        assert!(header(0, 300).validate(&points).is_err());
+        assert!(header(100, 100).validate(&points).is_err());
+        let mut nan = points.clone();
+        nan[7].z = f32::NAN;
+        assert!(header(100, 200).validate(&nan).is_err());
     }
 }

@@ -180,6 +180,6 @@ fn candidate_in(c: &Candidate, skill: SkillKind, n_points: usize) -> CandidateIn
         palm_right: right.then(|| c.palm_right.to_isometry()),
         palm_left: left.then(|| c.palm_left.to_isometry()),
         transform: (c.has_transform == 1).then(|| c.transform.to_isometry()),
-        mask: c.mask[..n_points].iter().map(|m| *m != 0).collect(),
+        mask: c.mask.iter().take(n_points).map(|m| *m != 0).collect(),
     }
 }

@@ -218,4 +218,28 @@ mod tests {
         ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// Values that parsed but made processes misbehave are refused: a 1 ns physics step ran
+    /// 1e9 steps and ignored SIGTERM, a 1 ns job deadline re-sent every job, `//` became the
+    /// empty prefix.
+    #[test]
+    fn values_without_sane_bounds_are_refused() {
+        let long = format!("ipc.service_prefix={}", "a".repeat(MAX_PREFIX_LEN + 1));
+        for (set, key) in [
+            ("physics.dt_s=1e-9", "physics.dt_s"),
+            ("planner.job_deadline_s=1e-9", "planner.job_deadline_s"),
+            ("planner.worker_timeout_s=1e-9", "planner.worker_timeout_s"),
+            ("ipc.service_prefix=\"//\"", "ipc.service_prefix"),
+            ("ipc.service_prefix=\"a//b\"", "ipc.service_prefix"),
+            ("ipc.service_prefix=\"a/\"", "ipc.service_prefix"),
+            (long.as_str(), "ipc.service_prefix"),
+        ] {
+            let e = Config::load(None, &[set.to_string()])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(key), "{set}: {e}");
+        }
+        let ok = Config::load(None, &["ipc.service_prefix=\"lab/run-1\"".into()]).unwrap();
+        assert_eq!(ok.ipc.service_prefix, "lab/run-1");
+    }
 }

@@ -6,6 +6,10 @@ use super::ConfigError;
 use super::skills::{RegionsConfig, SkillsConfig};
 use crate::ipc::PortLimits;
 
+/// Longest `ipc.service_prefix`: service names (prefix plus up to ~40 characters) must stay well
+/// inside iceoryx2's name limits.
+pub const MAX_PREFIX_LEN: usize = 64;
+
 /// The whole configuration of the pipeline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -308,16 +312,20 @@ impl Config {
 impl IpcConfig {
     /// Checks every value of `[ipc]` against its allowed range; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if self.service_prefix.is_empty()
-            || !self
-                .service_prefix
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "_-/".contains(c))
-        {
+        let p = &self.service_prefix;
+        let well_formed = p.split('/').all(|part| {
+            !part.is_empty()
+                && part
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+        });
+        if p.is_empty() || p.len() > MAX_PREFIX_LEN || !well_formed {
             return Err(ConfigError::Range {
                 key: "ipc.service_prefix".into(),
-                value: format!("{:?}", self.service_prefix),
-                allowed: "non-empty, letters, digits, '_', '-', '/'".into(),
+                value: format!("{p:?}"),
+                allowed: format!(
+                    "1 to {MAX_PREFIX_LEN} characters: letters, digits, '_', '-', and '/' between non-empty parts"
+                ),
             });
         }
         range("ipc.max_publishers", self.max_publishers, 1, 64)?;
@@ -364,7 +372,7 @@ impl ObjectConfig {
 impl PhysicsConfig {
     /// Checks every value of `[physics]` against its allowed range; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("physics.dt_s", self.dt_s, 0.05)?;
+        range("physics.dt_s", self.dt_s, 1e-4, 0.05)?;
         range("physics.gravity_mps2", self.gravity_mps2, 0.0, 100.0)?;
         range("physics.solver_iterations", self.solver_iterations, 1, 100)?;
         range("physics.settle_s", self.settle_s, 0.0, 10.0)?;
@@ -452,9 +460,14 @@ impl PlannerConfig {
         )?;
         positive("planner.goal_pos_tol_m", self.goal_pos_tol_m, 10.0)?;
         positive("planner.goal_ori_tol_deg", self.goal_ori_tol_deg, 180.0)?;
-        positive("planner.job_deadline_s", self.job_deadline_s, 3600.0)?;
-        positive("planner.worker_wait_s", self.worker_wait_s, 3600.0)?;
-        positive("planner.worker_timeout_s", self.worker_timeout_s, 3600.0)?;
+        range("planner.job_deadline_s", self.job_deadline_s, 0.05, 3600.0)?;
+        range("planner.worker_wait_s", self.worker_wait_s, 0.01, 3600.0)?;
+        range(
+            "planner.worker_timeout_s",
+            self.worker_timeout_s,
+            0.05,
+            3600.0,
+        )?;
         range(
             "planner.barren_after_failed_jobs",
             self.barren_after_failed_jobs,

@@ -333,8 +333,12 @@ fn out_of_range_numbers_are_refused_before_any_work() {
     let out_dir = out_dir.to_str().unwrap();
     let problems = dir.join("p.json");
     let problems = problems.to_str().unwrap();
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 5] = [
         (&["demo", "--budget-s=-1"], "--budget-s"),
+        (
+            &["eval", "--problems", problems, "--samplers", "40"],
+            "--samplers",
+        ),
         (&["demo", "--budget-s", "NaN"], "--budget-s"),
         (
             &[

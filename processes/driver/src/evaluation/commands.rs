@@ -197,6 +197,24 @@ fn check_budget(budget_s: f64) -> Result<()> {
     }
 }
 
+/// `--samplers` workers fit the pool: every worker publishes hellos on one service, which takes
+/// at most `ipc.max_publishers`.
+fn check_pool_size(samplers: usize, config: &Config) -> Result<()> {
+    let room = config
+        .ipc
+        .max_publishers
+        .saturating_sub(config.registration.workers.max(1));
+    if (1..=room).contains(&samplers) {
+        Ok(())
+    } else {
+        Err(input(format!(
+            "--samplers {samplers}: allowed 1..={room} (ipc.max_publishers {} less {} registration worker(s))",
+            config.ipc.max_publishers,
+            config.registration.workers.max(1)
+        )))
+    }
+}
+
 /// Most problems one `rpo problems` run writes (skeletons × objects × per object).
 pub const MAX_PROBLEMS: usize = 100_000;
 
@@ -204,6 +222,7 @@ pub const MAX_PROBLEMS: usize = 100_000;
 pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
     let flavour = args.sampler;
     check_budget(args.budget_s)?;
+    check_pool_size(args.samplers, config)?;
     let entries = load_entries(args, config)?;
     let names = ServiceNames::new(&config.ipc.service_prefix);
     let node =

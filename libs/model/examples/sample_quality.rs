@@ -35,6 +35,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         mean += precisions.iter().sum::<f64>() / precisions.len().max(1) as f64;
     }
     let n = records.len() as f64;
-    println!("top-{k} mask precision from the prior, 32 draws: best of 32 {:.3}, mean {:.3}", best / n, mean / n);
+    println!(
+        "top-{k} mask precision from the prior, 32 draws: best of 32 {:.3}, mean {:.3}",
+        best / n,
+        mean / n
+    );
     Ok(())
 }

@@ -11,7 +11,10 @@ use rand::SeedableRng;
 
 /// CPU time of the process, s (all threads; time they were descheduled excluded).
 fn process_cpu_s() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `t` is a valid timespec for the call to fill.
     unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
     t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
@@ -19,7 +22,8 @@ fn process_cpu_s() -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let arg = |i: usize, default: usize| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(default);
+    let arg =
+        |i: usize, default: usize| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(default);
     let mut config = ModelConfig::default();
     config.hidden = arg(0, config.hidden);
     config.layers = arg(1, config.layers);
@@ -42,12 +46,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         model.params().count(),
         model.params().count() as f64 * 4.0 / 1e6
     );
-    let cloud = synthetic::cuboid_dataset(1, config.num_points, 1).remove(0).points;
+    let cloud = synthetic::cuboid_dataset(1, config.num_points, 1)
+        .remove(0)
+        .points;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for _ in 0..5 {
         model.infer(&cloud, 32, &mut rng)?;
     }
-    let reps = if args.get(5).map(String::as_str) == Some("infer") { 500 } else { 50 };
+    let reps = if args.get(5).map(String::as_str) == Some("infer") {
+        500
+    } else {
+        50
+    };
     let (t, cpu) = (Instant::now(), process_cpu_s());
     for _ in 0..reps {
         model.infer(&cloud, 32, &mut rng)?;
@@ -62,11 +72,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     for batch in [32, 128] {
         let data = synthetic::cuboid_dataset(batch * 4, config.num_points, 2);
-        let train = TrainConfig { epochs: 1, batch_size: batch, ..TrainConfig::default() };
+        let train = TrainConfig {
+            epochs: 1,
+            batch_size: batch,
+            ..TrainConfig::default()
+        };
         let mut trainer = Trainer::new(&config, &train)?;
         let t = Instant::now();
         trainer.run(&data, &[], None, |_| {})?;
-        println!("train step batch {batch}: {:.3} s", t.elapsed().as_secs_f64() / 4.0);
+        println!(
+            "train step batch {batch}: {:.3} s",
+            t.elapsed().as_secs_f64() / 4.0
+        );
     }
     Ok(())
 }

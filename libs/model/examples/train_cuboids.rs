@@ -15,20 +15,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let records: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(5000);
     let epochs: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
-    let stem = args.get(2).cloned().unwrap_or_else(|| "/tmp/cuboids".into());
+    let stem = args
+        .get(2)
+        .cloned()
+        .unwrap_or_else(|| "/tmp/cuboids".into());
     let config: ModelConfig = match args.get(3) {
         Some(path) => serde_json::from_str(&std::fs::read_to_string(path)?)?,
         None => ModelConfig::default(),
     };
     let train = synthetic::cuboid_dataset(records, config.num_points, 1);
     let overfit = std::env::var("OVERFIT").is_ok();
-    let validation =
-        if overfit { train.clone() } else { synthetic::cuboid_dataset(records / 10, config.num_points, 2) };
-    let batch_size = std::env::var("BATCH").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
-    let beta_max = std::env::var("BETA").ok().and_then(|s| s.parse().ok()).unwrap_or(TrainConfig::default().beta_max);
-    let tc = TrainConfig { epochs, batch_size, beta_max, patience: 1000, ..TrainConfig::default() };
+    let validation = if overfit {
+        train.clone()
+    } else {
+        synthetic::cuboid_dataset(records / 10, config.num_points, 2)
+    };
+    let batch_size = std::env::var("BATCH")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(128);
+    let beta_max = std::env::var("BETA")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(TrainConfig::default().beta_max);
+    let tc = TrainConfig {
+        epochs,
+        batch_size,
+        beta_max,
+        patience: 1000,
+        ..TrainConfig::default()
+    };
     let mut trainer = Trainer::new(&config, &tc)?;
-    println!("{} parameters, {} records, batch {}", trainer.model().params().count(), records, tc.batch_size);
+    println!(
+        "{} parameters, {} records, batch {}",
+        trainer.model().params().count(),
+        records,
+        tc.batch_size
+    );
     let started = Instant::now();
     let checkpoint = std::path::PathBuf::from(format!("{stem}.checkpoint"));
     let outcome = trainer.run(&train, &validation, Some(&checkpoint), |e| {
@@ -58,6 +81,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     })?;
     println!("{outcome:?} in {:.1} s", started.elapsed().as_secs_f64());
-    save(trainer.model(), &trainer.model_info("grasp"), std::path::Path::new(&stem))?;
+    save(
+        trainer.model(),
+        &trainer.model_info("grasp"),
+        std::path::Path::new(&stem),
+    )?;
     Ok(())
 }

@@ -16,7 +16,10 @@ pub fn keep_freed_memory() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         // SAFETY: mallopt only changes allocator parameters; any value is accepted or refused.
-        unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, KEEP_BYTES) == 1 && libc::mallopt(libc::M_TRIM_THRESHOLD, KEEP_BYTES) == 1 }
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, KEEP_BYTES) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, KEEP_BYTES) == 1
+        }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {

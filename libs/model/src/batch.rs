@@ -101,7 +101,8 @@ impl Batch {
         let dev = Device::Cpu;
         let mut geometry = Vec::new();
         let mut relative = Vec::new();
-        let (mut mask, mut palms, mut transform): (Vec<f32>, Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut mask, mut palms, mut transform): (Vec<f32>, Vec<f32>, Vec<f32>) =
+            (Vec::new(), Vec::new(), Vec::new());
         let mut t_mask: Vec<f32> = Vec::new();
         let mut t_exist: Vec<f32> = Vec::new();
         let mut t_presence: Vec<f32> = Vec::new();
@@ -110,13 +111,19 @@ impl Batch {
         let mut graphs = Vec::with_capacity(samples.len());
         let mut host = Vec::with_capacity(samples.len());
         for (index, sample) in samples.iter().enumerate() {
-            sample.validate(n).map_err(|source| ModelError::Sample { index, source })?;
+            sample
+                .validate(n)
+                .map_err(|source| ModelError::Sample { index, source })?;
             let (c, g) = cloud_geometry(&sample.points, s);
             for chunk in g.chunks(GEOMETRY) {
                 relative.extend_from_slice(&chunk[..3]);
             }
             geometry.extend(g);
-            let pf: Vec<[f32; 7]> = sample.palms().iter().map(|p| palm_feature(p, &c, s)).collect();
+            let pf: Vec<[f32; 7]> = sample
+                .palms()
+                .iter()
+                .map(|p| palm_feature(p, &c, s))
+                .collect();
             let tf = transform_feature(&sample.transform, s);
             let labels: Vec<Vec<bool>> = sample
                 .palms()
@@ -137,7 +144,12 @@ impl Batch {
                 transform.extend(tf);
                 t_exist.extend(labels.iter().map(|l| if l[i] { 1.0f32 } else { 0.0 }));
             }
-            t_presence.extend(sample.palms().iter().map(|p| if palm_present(p) { 1.0f32 } else { 0.0 }));
+            t_presence.extend(
+                sample
+                    .palms()
+                    .iter()
+                    .map(|p| if palm_present(p) { 1.0f32 } else { 0.0 }),
+            );
             t_palms.extend(pf.iter().flatten());
             t_transform.extend(tf);
             graphs.push(KnnGraph::of_cloud(&sample.points, config.knn_k));

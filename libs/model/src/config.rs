@@ -110,17 +110,31 @@ impl ModelConfig {
             if ok {
                 Ok(())
             } else {
-                Err(ConfigError::OutOfRange { key, value: value.to_string(), allowed })
+                Err(ConfigError::OutOfRange {
+                    key,
+                    value: value.to_string(),
+                    allowed,
+                })
             }
         }
-        check((2..=100_000).contains(&self.num_points), "num_points", self.num_points, "2..=100000")?;
+        check(
+            (2..=100_000).contains(&self.num_points),
+            "num_points",
+            self.num_points,
+            "2..=100000",
+        )?;
         check(
             self.knn_k >= 1 && self.knn_k <= self.num_points,
             "knn_k",
             self.knn_k,
             "1..=num_points",
         )?;
-        check((1..=4096).contains(&self.hidden), "hidden", self.hidden, "1..=4096")?;
+        check(
+            (1..=4096).contains(&self.hidden),
+            "hidden",
+            self.hidden,
+            "1..=4096",
+        )?;
         check(self.layers <= 64, "layers", self.layers, "0..=64")?;
         check(
             self.heads >= 1 && self.hidden.is_multiple_of(self.heads),
@@ -128,7 +142,12 @@ impl ModelConfig {
             self.heads,
             "1.. and a divisor of hidden",
         )?;
-        check((1..=1024).contains(&self.latent_dim), "latent_dim", self.latent_dim, "1..=1024")?;
+        check(
+            (1..=1024).contains(&self.latent_dim),
+            "latent_dim",
+            self.latent_dim,
+            "1..=1024",
+        )?;
         check(
             self.contact_points >= 1 && self.contact_points <= self.num_points,
             "contact_points",
@@ -158,7 +177,12 @@ impl ModelConfig {
                 .and_then(|v| v.as_str().map(str::to_owned))
                 .unwrap_or_default()
         }
-        format!("{}/{}/{}", name(&self.latent), name(&self.subgoal), name(&self.encoder))
+        format!(
+            "{}/{}/{}",
+            name(&self.latent),
+            name(&self.subgoal),
+            name(&self.encoder)
+        )
     }
 }
 
@@ -179,9 +203,10 @@ mod tests {
         let c: ModelConfig = serde_json::from_str(r#"{"hidden": 30, "heads": 4}"#).unwrap();
         let e = c.validate().unwrap_err().to_string();
         assert!(e.contains("`heads`"), "{e}");
-        let c: ModelConfig =
-            serde_json::from_str(r#"{"latent": "independent", "encoder": "pointnet2", "subgoal": "direct_t"}"#)
-                .unwrap();
+        let c: ModelConfig = serde_json::from_str(
+            r#"{"latent": "independent", "encoder": "pointnet2", "subgoal": "direct_t"}"#,
+        )
+        .unwrap();
         assert_eq!(c.variant_name(), "independent/direct_t/pointnet2");
     }
 }

@@ -60,7 +60,10 @@ struct Inputs {
 
 impl Inputs {
     fn width(self) -> usize {
-        GEOMETRY + usize::from(self.mask) + PALMS * usize::from(self.palms) + TRANSFORM * usize::from(self.transform)
+        GEOMETRY
+            + usize::from(self.mask)
+            + PALMS * usize::from(self.palms)
+            + TRANSFORM * usize::from(self.transform)
     }
 }
 
@@ -110,7 +113,7 @@ pub struct Forward {
     pub posteriors: Vec<(Tensor, Tensor)>,
 }
 
-/// The conditional VAE of DESIGN §8 in the configured variant.
+/// The conditional VAE of `docs/architecture.md` §8 in the configured variant.
 #[derive(Debug)]
 pub struct Cvae {
     config: ModelConfig,
@@ -130,56 +133,124 @@ impl Cvae {
     }
 
     /// Names and shapes of the parameters `config` describes, computed without allocating them.
-    pub fn parameter_shapes(config: &ModelConfig) -> Result<std::collections::BTreeMap<String, Vec<usize>>, ModelError> {
-        Ok(Self::build(config, 0, ParamSet::dry())?.params.shapes().clone())
+    pub fn parameter_shapes(
+        config: &ModelConfig,
+    ) -> Result<std::collections::BTreeMap<String, Vec<usize>>, ModelError> {
+        Ok(Self::build(config, 0, ParamSet::dry())?
+            .params
+            .shapes()
+            .clone())
     }
 
     fn build(config: &ModelConfig, seed: u64, mut params: ParamSet) -> Result<Self, ModelError> {
         use rand::SeedableRng;
         config.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let subgoal_heads = |params: &mut ParamSet, name: &str, rng: &mut ChaCha8Rng| -> candle_core::Result<Heads> {
+        let subgoal_heads = |params: &mut ParamSet,
+                             name: &str,
+                             rng: &mut ChaCha8Rng|
+         -> candle_core::Result<Heads> {
             let h = config.hidden;
             Ok(Heads {
                 mask: match config.subgoal {
-                    SubgoalMode::Mask => Some(params.linear(&format!("{name}.head.mask"), h, 1, true, rng)?),
+                    SubgoalMode::Mask => {
+                        Some(params.linear(&format!("{name}.head.mask"), h, 1, true, rng)?)
+                    }
                     SubgoalMode::DirectT => None,
                 },
                 transform: match config.subgoal {
-                    SubgoalMode::DirectT => Some(params.linear(&format!("{name}.head.transform"), h, 7, true, rng)?),
+                    SubgoalMode::DirectT => {
+                        Some(params.linear(&format!("{name}.head.transform"), h, 7, true, rng)?)
+                    }
                     SubgoalMode::Mask => None,
                 },
                 palms: None,
             })
         };
-        let palm_heads = |params: &mut ParamSet, name: &str, rng: &mut ChaCha8Rng| -> candle_core::Result<(Linear, Linear)> {
+        let palm_heads = |params: &mut ParamSet,
+                          name: &str,
+                          rng: &mut ChaCha8Rng|
+         -> candle_core::Result<(Linear, Linear)> {
             Ok((
-                params.linear(&format!("{name}.head.existence"), config.hidden, 2, true, rng)?,
+                params.linear(
+                    &format!("{name}.head.existence"),
+                    config.hidden,
+                    2,
+                    true,
+                    rng,
+                )?,
                 params.linear(&format!("{name}.head.palms"), config.hidden, 14, true, rng)?,
             ))
         };
-        let all = Inputs { mask: true, palms: true, transform: true };
-        let subgoal_only = Inputs { mask: true, palms: false, transform: true };
+        let all = Inputs {
+            mask: true,
+            palms: true,
+            transform: true,
+        };
+        let subgoal_only = Inputs {
+            mask: true,
+            palms: false,
+            transform: true,
+        };
         let mut branches = Vec::new();
         match config.latent {
             LatentMode::Joint => {
                 let mut heads = subgoal_heads(&mut params, "joint", &mut rng)?;
                 heads.palms = Some(palm_heads(&mut params, "joint", &mut rng)?);
-                branches.push(Branch::new(&mut params, "joint", config, all, None, heads, &mut rng)?);
+                branches.push(Branch::new(
+                    &mut params,
+                    "joint",
+                    config,
+                    all,
+                    None,
+                    heads,
+                    &mut rng,
+                )?);
             }
             LatentMode::Conditional | LatentMode::Independent => {
                 let heads = subgoal_heads(&mut params, "subgoal", &mut rng)?;
-                branches.push(Branch::new(&mut params, "subgoal", config, subgoal_only, None, heads, &mut rng)?);
+                branches.push(Branch::new(
+                    &mut params,
+                    "subgoal",
+                    config,
+                    subgoal_only,
+                    None,
+                    heads,
+                    &mut rng,
+                )?);
                 let (inputs, given) = if config.latent == LatentMode::Conditional {
                     (all, Some(config.subgoal))
                 } else {
-                    (Inputs { mask: false, palms: true, transform: false }, None)
+                    (
+                        Inputs {
+                            mask: false,
+                            palms: true,
+                            transform: false,
+                        },
+                        None,
+                    )
                 };
-                let heads = Heads { mask: None, transform: None, palms: Some(palm_heads(&mut params, "palms", &mut rng)?) };
-                branches.push(Branch::new(&mut params, "palms", config, inputs, given, heads, &mut rng)?);
+                let heads = Heads {
+                    mask: None,
+                    transform: None,
+                    palms: Some(palm_heads(&mut params, "palms", &mut rng)?),
+                };
+                branches.push(Branch::new(
+                    &mut params,
+                    "palms",
+                    config,
+                    inputs,
+                    given,
+                    heads,
+                    &mut rng,
+                )?);
             }
         }
-        Ok(Self { config: config.clone(), params, branches })
+        Ok(Self {
+            config: config.clone(),
+            params,
+            branches,
+        })
     }
 
     /// The architecture and variant.
@@ -217,15 +288,27 @@ impl Cvae {
             latents.push(z);
         }
         let decoded = self.decode_with(&base, &latents, &batch.graph, b, n, Some(batch))?;
-        Ok(Forward { decoded, posteriors })
+        Ok(Forward {
+            decoded,
+            posteriors,
+        })
     }
 
     /// The decoder's latent-free features of `clouds` clouds: geometry [clouds·points, 6] projected.
-    pub(crate) fn decoder_base(&self, geometry: &Tensor, clouds: usize, points: usize) -> Result<DecoderBase, ModelError> {
+    pub(crate) fn decoder_base(
+        &self,
+        geometry: &Tensor,
+        clouds: usize,
+        points: usize,
+    ) -> Result<DecoderBase, ModelError> {
         let per_branch = self
             .branches
             .iter()
-            .map(|br| br.decoder_geometry.forward(geometry)?.reshape((clouds, points, self.config.hidden)))
+            .map(|br| {
+                br.decoder_geometry
+                    .forward(geometry)?
+                    .reshape((clouds, points, self.config.hidden))
+            })
             .collect::<candle_core::Result<Vec<_>>>()?;
         Ok(DecoderBase { per_branch })
     }
@@ -249,21 +332,41 @@ impl Cvae {
         let mut transform: Option<Tensor> = None;
         let mut palms_out = None;
         for ((branch, geometry), z) in self.branches.iter().zip(&base.per_branch).zip(latents) {
-            let zl = branch.decoder_latent.forward(z)?.reshape((draws, 1, hidden))?;
+            let zl = branch
+                .decoder_latent
+                .forward(z)?
+                .reshape((draws, 1, hidden))?;
             let gain = (branch.decoder_gain.forward(z)? + 1.0)?.reshape((draws, 1, hidden))?;
-            let mut h0 = geometry.broadcast_mul(&gain)?.broadcast_add(&zl)?.reshape((nodes, hidden))?;
+            let mut h0 = geometry
+                .broadcast_mul(&gain)?
+                .broadcast_add(&zl)?
+                .reshape((nodes, hidden))?;
             if let Some((mode, layer)) = &branch.decoder_subgoal {
                 let given = match (teacher, mode) {
                     (Some(batch), SubgoalMode::Mask) => batch.mask.clone(),
                     (Some(batch), SubgoalMode::DirectT) => batch.transform.clone(),
                     (None, SubgoalMode::Mask) => match &mask_logits {
-                        Some(logits) => top_k_bits(logits, self.config.mask_top_k)?.reshape((nodes, 1))?,
-                        None => return Err(candle_core::Error::Msg("conditional decoder without a mask head".into()).into()),
+                        Some(logits) => {
+                            top_k_bits(logits, self.config.mask_top_k)?.reshape((nodes, 1))?
+                        }
+                        None => {
+                            return Err(candle_core::Error::Msg(
+                                "conditional decoder without a mask head".into(),
+                            )
+                            .into());
+                        }
                     },
                     (None, SubgoalMode::DirectT) => match &transform {
-                        Some(t) => Tensor::broadcast_as(&t.unsqueeze(1)?, (draws, points, TRANSFORM))?
-                            .reshape((nodes, TRANSFORM))?,
-                        None => return Err(candle_core::Error::Msg("conditional decoder without a transform head".into()).into()),
+                        Some(t) => {
+                            Tensor::broadcast_as(&t.unsqueeze(1)?, (draws, points, TRANSFORM))?
+                                .reshape((nodes, TRANSFORM))?
+                        }
+                        None => {
+                            return Err(candle_core::Error::Msg(
+                                "conditional decoder without a transform head".into(),
+                            )
+                            .into());
+                        }
                     },
                 };
                 h0 = (h0 + layer.forward(&given.detach())?)?;
@@ -286,7 +389,12 @@ impl Cvae {
         let Some((existence_logits, palms)) = palms_out else {
             return Err(candle_core::Error::Msg("model has no palm head".into()).into());
         };
-        Ok(Decoded { mask_logits, transform, existence_logits, palms })
+        Ok(Decoded {
+            mask_logits,
+            transform,
+            existence_logits,
+            palms,
+        })
     }
 }
 
@@ -301,21 +409,80 @@ impl Branch {
         rng: &mut ChaCha8Rng,
     ) -> candle_core::Result<Self> {
         let (h, l, kind) = (config.hidden, config.layers, config.encoder);
-        let encoder_in = params.linear(&format!("{name}.encoder.input"), inputs.width(), h, true, rng)?;
-        let encoder = Stack::new(params, &format!("{name}.encoder.layer"), kind, h, l, config.heads, rng)?;
-        let encoder_out = params.linear(&format!("{name}.encoder.output"), h, 2 * config.latent_dim, true, rng)?;
-        let decoder_geometry = params.linear(&format!("{name}.decoder.geometry"), GEOMETRY, h, true, rng)?;
-        let decoder_latent = params.linear(&format!("{name}.decoder.latent"), config.latent_dim, h, false, rng)?;
-        let decoder_gain = params.linear(&format!("{name}.decoder.gain"), config.latent_dim, h, false, rng)?;
+        let encoder_in = params.linear(
+            &format!("{name}.encoder.input"),
+            inputs.width(),
+            h,
+            true,
+            rng,
+        )?;
+        let encoder = Stack::new(
+            params,
+            &format!("{name}.encoder.layer"),
+            kind,
+            h,
+            l,
+            config.heads,
+            rng,
+        )?;
+        let encoder_out = params.linear(
+            &format!("{name}.encoder.output"),
+            h,
+            2 * config.latent_dim,
+            true,
+            rng,
+        )?;
+        let decoder_geometry =
+            params.linear(&format!("{name}.decoder.geometry"), GEOMETRY, h, true, rng)?;
+        let decoder_latent = params.linear(
+            &format!("{name}.decoder.latent"),
+            config.latent_dim,
+            h,
+            false,
+            rng,
+        )?;
+        let decoder_gain = params.linear(
+            &format!("{name}.decoder.gain"),
+            config.latent_dim,
+            h,
+            false,
+            rng,
+        )?;
         let decoder_subgoal = match given {
             Some(mode) => {
-                let width = if mode == SubgoalMode::Mask { 1 } else { TRANSFORM };
-                Some((mode, params.linear(&format!("{name}.decoder.subgoal"), width, h, false, rng)?))
+                let width = if mode == SubgoalMode::Mask {
+                    1
+                } else {
+                    TRANSFORM
+                };
+                Some((
+                    mode,
+                    params.linear(&format!("{name}.decoder.subgoal"), width, h, false, rng)?,
+                ))
             }
             None => None,
         };
-        let decoder = Stack::new(params, &format!("{name}.decoder.layer"), kind, h, l, config.heads, rng)?;
-        Ok(Self { inputs, encoder_in, encoder, encoder_out, decoder_geometry, decoder_latent, decoder_gain, decoder_subgoal, decoder, heads })
+        let decoder = Stack::new(
+            params,
+            &format!("{name}.decoder.layer"),
+            kind,
+            h,
+            l,
+            config.heads,
+            rng,
+        )?;
+        Ok(Self {
+            inputs,
+            encoder_in,
+            encoder,
+            encoder_out,
+            decoder_geometry,
+            decoder_latent,
+            decoder_gain,
+            decoder_subgoal,
+            decoder,
+            heads,
+        })
     }
 
     /// μ and log σ² of the posterior, [clouds, latent_dim] each.
@@ -331,17 +498,24 @@ impl Branch {
             parts.push(&batch.transform);
         }
         let x = Tensor::cat(&parts, 1)?;
-        let h = self.encoder.forward(self.encoder_in.forward(&x)?.relu()?, &batch.graph)?;
+        let h = self
+            .encoder
+            .forward(self.encoder_in.forward(&x)?.relu()?, &batch.graph)?;
         let hidden = h.dim(1)?;
         let pooled = h.reshape((batch.clouds, batch.points, hidden))?.mean(1)?;
         let stats = self.encoder_out.forward(&pooled)?;
-        Ok((stats.narrow(1, 0, latent_dim)?, stats.narrow(1, latent_dim, latent_dim)?))
+        Ok((
+            stats.narrow(1, 0, latent_dim)?,
+            stats.narrow(1, latent_dim, latent_dim)?,
+        ))
     }
 }
 
 /// ε ~ N(0, 1), `len` values.
 pub(crate) fn standard_normal(rng: &mut ChaCha8Rng, len: usize) -> Vec<f32> {
-    (0..len).map(|_| rng.sample::<f32, _>(StandardNormal)).collect()
+    (0..len)
+        .map(|_| rng.sample::<f32, _>(StandardNormal))
+        .collect()
 }
 
 /// Per row of `logits` [rows, points]: 1 for its `k` largest entries, else 0 (ties to the lower index).
@@ -377,9 +551,21 @@ mod tests {
             let name = config.variant_name();
             assert_eq!(d.existence_logits.dims(), &[3, 32, 2], "{name}");
             assert_eq!(d.palms.dims(), &[3, 32, 2, 7], "{name}");
-            assert_eq!(d.mask_logits.is_some(), config.subgoal == SubgoalMode::Mask, "{name}");
-            assert_eq!(d.transform.is_some(), config.subgoal == SubgoalMode::DirectT, "{name}");
-            let branches = if config.latent == LatentMode::Joint { 1 } else { 2 };
+            assert_eq!(
+                d.mask_logits.is_some(),
+                config.subgoal == SubgoalMode::Mask,
+                "{name}"
+            );
+            assert_eq!(
+                d.transform.is_some(),
+                config.subgoal == SubgoalMode::DirectT,
+                "{name}"
+            );
+            let branches = if config.latent == LatentMode::Joint {
+                1
+            } else {
+                2
+            };
             assert_eq!(out.posteriors.len(), branches, "{name}");
             assert_eq!(model.latent_width(), branches * config.latent_dim);
         }
@@ -389,9 +575,18 @@ mod tests {
     fn parameter_shapes_match_the_built_model() {
         for config in all_variants() {
             let model = Cvae::new(&config, 0).unwrap();
-            let built: std::collections::BTreeMap<String, Vec<usize>> =
-                model.params().vars().iter().map(|(k, v)| (k.clone(), v.dims().to_vec())).collect();
-            assert_eq!(Cvae::parameter_shapes(&config).unwrap(), built, "{}", config.variant_name());
+            let built: std::collections::BTreeMap<String, Vec<usize>> = model
+                .params()
+                .vars()
+                .iter()
+                .map(|(k, v)| (k.clone(), v.dims().to_vec()))
+                .collect();
+            assert_eq!(
+                Cvae::parameter_shapes(&config).unwrap(),
+                built,
+                "{}",
+                config.variant_name()
+            );
         }
     }
 
@@ -401,7 +596,11 @@ mod tests {
         let b = Cvae::new(&tiny_config(), 9).unwrap();
         let c = Cvae::new(&tiny_config(), 10).unwrap();
         let flat = |m: &Cvae| -> Vec<f32> {
-            m.params().vars().values().flat_map(|v| v.flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect()
+            m.params()
+                .vars()
+                .values()
+                .flat_map(|v| v.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+                .collect()
         };
         assert_eq!(flat(&a), flat(&b));
         assert_ne!(flat(&a), flat(&c));
@@ -415,6 +614,9 @@ mod tests {
         let refs: Vec<&crate::Sample> = data.iter().collect();
         let err = Batch::new(&refs, &config).unwrap_err();
         assert!(matches!(err, ModelError::Sample { index: 1, .. }), "{err}");
-        assert!(matches!(Batch::new(&[], &config), Err(ModelError::EmptyBatch)));
+        assert!(matches!(
+            Batch::new(&[], &config),
+            Err(ModelError::EmptyBatch)
+        ));
     }
 }

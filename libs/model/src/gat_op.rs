@@ -45,13 +45,22 @@ fn exp_nonpositive(x: f32) -> f32 {
     let r = shifted - MAGIC;
     let i = (shifted.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
     let f = (t - r) * std::f32::consts::LN_2; // |f| ≤ ln2 / 2
-    let p = 1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0))))));
+    let p = 1.0
+        + f * (1.0
+            + f * (0.5
+                + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0))))));
     f32::from_bits((p.to_bits() as i32).wrapping_add(i << 23) as u32)
 }
 
 /// `Σ_j a_j x[n_j, c..c+W]` over the neighbours `nbr` with weights `a`.
 #[inline(always)]
-fn gather_sum<const W: usize>(nbr: &[u32], a: &[f32], x: &[f32], hidden: usize, c: usize) -> [f32; W] {
+fn gather_sum<const W: usize>(
+    nbr: &[u32],
+    a: &[f32],
+    x: &[f32],
+    hidden: usize,
+    c: usize,
+) -> [f32; W] {
     let mut acc = [0.0f32; W];
     for (&n, &w) in nbr.iter().zip(a) {
         let at = n as usize * hidden + c;
@@ -101,13 +110,21 @@ impl GatAttention {
     /// The op over `nodes × k` neighbour indices (each below `neighbours.len() / k`).
     pub fn new(neighbours: &[u32], k: usize, heads: usize, slope: f32) -> Result<Self> {
         if k == 0 || heads == 0 || !neighbours.len().is_multiple_of(k) {
-            candle_core::bail!("gat-attention: {} neighbour entries for k = {k}, {heads} heads", neighbours.len())
+            candle_core::bail!(
+                "gat-attention: {} neighbour entries for k = {k}, {heads} heads",
+                neighbours.len()
+            )
         }
         let nodes = neighbours.len() / k;
         if neighbours.iter().any(|&n| n as usize >= nodes) {
             candle_core::bail!("gat-attention: a neighbour index is out of range for {nodes} nodes")
         }
-        Ok(Self { neighbours: Arc::from(neighbours), k, heads, slope })
+        Ok(Self {
+            neighbours: Arc::from(neighbours),
+            k,
+            heads,
+            slope,
+        })
     }
 
     /// Neighbours per node.
@@ -123,19 +140,39 @@ impl GatAttention {
     fn dims(&self, x: &Shape, s_src: &Shape, s_dst: &Shape) -> Result<Dims> {
         let (nodes, hidden) = x.dims2()?;
         if s_src.dims2()? != (nodes, self.heads) || s_dst.dims2()? != (nodes, self.heads) {
-            candle_core::bail!("gat-attention: scores {s_src:?} / {s_dst:?} do not match {x:?}, {} heads", self.heads)
+            candle_core::bail!(
+                "gat-attention: scores {s_src:?} / {s_dst:?} do not match {x:?}, {} heads",
+                self.heads
+            )
         }
         // Every index is below `neighbours.len() / k` (checked in `new`), so below `nodes`.
         if !hidden.is_multiple_of(self.heads) || self.neighbours.len() != nodes * self.k {
-            candle_core::bail!("gat-attention: {nodes} nodes, hidden {hidden}, {} heads, {} neighbour entries for k = {}", self.heads, self.neighbours.len(), self.k)
+            candle_core::bail!(
+                "gat-attention: {nodes} nodes, hidden {hidden}, {} heads, {} neighbour entries for k = {}",
+                self.heads,
+                self.neighbours.len(),
+                self.k
+            )
         }
-        Ok(Dims { nodes, hidden, d: hidden / self.heads })
+        Ok(Dims {
+            nodes,
+            hidden,
+            d: hidden / self.heads,
+        })
     }
 
     /// Attention weights of node `i` into `alpha`, head-major [heads × k]; the pre-activation
     /// scores into `e` (same layout); `sums` is scratch of `heads` values.
     #[inline(always)]
-    fn weights(&self, i: usize, s_src: &[f32], s_dst: &[f32], e: &mut [f32], alpha: &mut [f32], sums: &mut [f32]) {
+    fn weights(
+        &self,
+        i: usize,
+        s_src: &[f32],
+        s_dst: &[f32],
+        e: &mut [f32],
+        alpha: &mut [f32],
+        sums: &mut [f32],
+    ) {
         let (heads, k) = (self.heads, self.k);
         let src = &s_src[i * heads..(i + 1) * heads];
         for (j, &n) in self.neighbours[i * k..(i + 1) * k].iter().enumerate() {
@@ -149,7 +186,9 @@ impl GatAttention {
             *a = if x > 0.0 { x } else { slope * x };
         }
         for (ah, sum) in alpha.chunks_exact_mut(k).zip(sums.iter_mut()) {
-            let max = ah.iter().fold(f32::NEG_INFINITY, |m, &a| if a > m { a } else { m });
+            let max = ah
+                .iter()
+                .fold(f32::NEG_INFINITY, |m, &a| if a > m { a } else { m });
             for a in ah.iter_mut() {
                 *a -= max;
             }
@@ -166,21 +205,36 @@ impl GatAttention {
     fn forward(&self, x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) -> Vec<f32> {
         use rayon::prelude::*;
         let mut out = vec![0.0f32; dims.nodes * dims.hidden];
-        let work = |(c, rows): (usize, &mut [f32])| with_best_isa!(self.forward_rows(c * CHUNK, rows, x, s_src, s_dst, dims));
+        let work = |(c, rows): (usize, &mut [f32])| {
+            with_best_isa!(self.forward_rows(c * CHUNK, rows, x, s_src, s_dst, dims))
+        };
         if inline() {
-            out.chunks_mut(CHUNK * dims.hidden).enumerate().for_each(work);
+            out.chunks_mut(CHUNK * dims.hidden)
+                .enumerate()
+                .for_each(work);
         } else {
-            out.par_chunks_mut(CHUNK * dims.hidden).enumerate().for_each(work);
+            out.par_chunks_mut(CHUNK * dims.hidden)
+                .enumerate()
+                .for_each(work);
         }
         out
     }
 
     /// Output rows of nodes `first..` into `rows`.
     #[inline(always)]
-    fn forward_rows(&self, first: usize, rows: &mut [f32], x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) {
+    fn forward_rows(
+        &self,
+        first: usize,
+        rows: &mut [f32],
+        x: &[f32],
+        s_src: &[f32],
+        s_dst: &[f32],
+        dims: &Dims,
+    ) {
         let Dims { hidden, d, .. } = *dims;
         let (k, heads) = (self.k, self.heads);
-        let (mut e, mut alpha, mut sums) = (vec![0.0; k * heads], vec![0.0; k * heads], vec![0.0; heads]);
+        let (mut e, mut alpha, mut sums) =
+            (vec![0.0; k * heads], vec![0.0; k * heads], vec![0.0; heads]);
         for (r, o) in rows.chunks_exact_mut(hidden).enumerate() {
             let i = first + r;
             self.weights(i, s_src, s_dst, &mut e, &mut alpha, &mut sums);
@@ -200,7 +254,9 @@ impl GatAttention {
                     c += 8;
                 }
                 for (t, out) in blocks.into_remainder().iter_mut().enumerate() {
-                    *out = nbr.iter().zip(ah).fold(0.0, |acc, (&n, &a)| acc + a * x[n as usize * hidden + c + t]);
+                    *out = nbr.iter().zip(ah).fold(0.0, |acc, (&n, &a)| {
+                        acc + a * x[n as usize * hidden + c + t]
+                    });
                 }
             }
         }
@@ -211,7 +267,14 @@ impl GatAttention {
     /// Per node (in parallel): the weights, ∂L/∂s_src and each edge's ∂L/∂e; then per target node
     /// (in parallel, over the reversed edges in a fixed order): ∂L/∂x and ∂L/∂s_dst. No sum runs
     /// across threads, so the result does not depend on the thread count.
-    fn backward(&self, x: &[f32], s_src: &[f32], s_dst: &[f32], g: &[f32], dims: &Dims) -> [Vec<f32>; 3] {
+    fn backward(
+        &self,
+        x: &[f32],
+        s_src: &[f32],
+        s_dst: &[f32],
+        g: &[f32],
+        dims: &Dims,
+    ) -> [Vec<f32>; 3] {
         use rayon::prelude::*;
         let Dims { nodes, hidden, .. } = *dims;
         let (k, heads) = (self.k, self.heads);
@@ -220,7 +283,17 @@ impl GatAttention {
         let mut de = vec![0.0f32; nodes * edge];
         let mut gs = vec![0.0f32; nodes * heads];
         let sources = |(c, ((alpha, de), gs)): SourceChunk<'_>| {
-            with_best_isa!(self.backward_sources(c * CHUNK, alpha, de, gs, x, s_src, s_dst, g, dims))
+            with_best_isa!(self.backward_sources(
+                c * CHUNK,
+                alpha,
+                de,
+                gs,
+                x,
+                s_src,
+                s_dst,
+                g,
+                dims
+            ))
         };
         if inline() {
             alpha
@@ -251,16 +324,27 @@ impl GatAttention {
             incoming[fill[n as usize]] = edge_index as u32;
             fill[n as usize] += 1;
         }
-        let reverse = Reverse { offsets: &offsets, incoming: &incoming, alpha: &alpha, de: &de };
+        let reverse = Reverse {
+            offsets: &offsets,
+            incoming: &incoming,
+            alpha: &alpha,
+            de: &de,
+        };
         let mut gx = vec![0.0f32; nodes * hidden];
         let mut gd = vec![0.0f32; nodes * heads];
         let targets = |(c, (gx, gd)): (usize, (&mut [f32], &mut [f32]))| {
             with_best_isa!(self.backward_targets(c * CHUNK, gx, gd, &reverse, g, dims))
         };
         if inline() {
-            gx.chunks_mut(CHUNK * hidden).zip(gd.chunks_mut(CHUNK * heads)).enumerate().for_each(targets);
+            gx.chunks_mut(CHUNK * hidden)
+                .zip(gd.chunks_mut(CHUNK * heads))
+                .enumerate()
+                .for_each(targets);
         } else {
-            gx.par_chunks_mut(CHUNK * hidden).zip(gd.par_chunks_mut(CHUNK * heads)).enumerate().for_each(targets);
+            gx.par_chunks_mut(CHUNK * hidden)
+                .zip(gd.par_chunks_mut(CHUNK * heads))
+                .enumerate()
+                .for_each(targets);
         }
         [gx, gs, gd]
     }
@@ -284,8 +368,11 @@ impl GatAttention {
         let (k, heads) = (self.k, self.heads);
         let edge = k * heads;
         let (mut e, mut dalpha, mut sums) = (vec![0.0; edge], vec![0.0; edge], vec![0.0; heads]);
-        for (r, ((alpha, de), gsi)) in
-            alpha_rows.chunks_exact_mut(edge).zip(de_rows.chunks_exact_mut(edge)).zip(gs_rows.chunks_exact_mut(heads)).enumerate()
+        for (r, ((alpha, de), gsi)) in alpha_rows
+            .chunks_exact_mut(edge)
+            .zip(de_rows.chunks_exact_mut(edge))
+            .zip(gs_rows.chunks_exact_mut(heads))
+            .enumerate()
         {
             let i = first + r;
             self.weights(i, s_src, s_dst, &mut e, alpha, &mut sums);
@@ -297,10 +384,15 @@ impl GatAttention {
                 }
             }
             for h in 0..heads {
-                let (ah, dah, eh) = (&alpha[h * k..(h + 1) * k], &dalpha[h * k..(h + 1) * k], &e[h * k..(h + 1) * k]);
+                let (ah, dah, eh) = (
+                    &alpha[h * k..(h + 1) * k],
+                    &dalpha[h * k..(h + 1) * k],
+                    &e[h * k..(h + 1) * k],
+                );
                 let weighted: f32 = ah.iter().zip(dah).map(|(a, da)| a * da).sum();
                 let mut total = 0.0;
-                for (((o, a), da), ej) in de[h * k..(h + 1) * k].iter_mut().zip(ah).zip(dah).zip(eh) {
+                for (((o, a), da), ej) in de[h * k..(h + 1) * k].iter_mut().zip(ah).zip(dah).zip(eh)
+                {
                     let dl = a * (da - weighted);
                     *o = if *ej > 0.0 { dl } else { self.slope * dl };
                     total += *o;
@@ -312,10 +404,22 @@ impl GatAttention {
 
     /// ∂L/∂x and ∂L/∂s_dst of target nodes `first..`, summed over their incoming edges.
     #[inline(always)]
-    fn backward_targets(&self, first: usize, gx_rows: &mut [f32], gd_rows: &mut [f32], reverse: &Reverse<'_>, g: &[f32], dims: &Dims) {
+    fn backward_targets(
+        &self,
+        first: usize,
+        gx_rows: &mut [f32],
+        gd_rows: &mut [f32],
+        reverse: &Reverse<'_>,
+        g: &[f32],
+        dims: &Dims,
+    ) {
         let Dims { hidden, d, .. } = *dims;
         let (k, heads) = (self.k, self.heads);
-        for (r, (gxt, gdt)) in gx_rows.chunks_exact_mut(hidden).zip(gd_rows.chunks_exact_mut(heads)).enumerate() {
+        for (r, (gxt, gdt)) in gx_rows
+            .chunks_exact_mut(hidden)
+            .zip(gd_rows.chunks_exact_mut(heads))
+            .enumerate()
+        {
             let t = first + r;
             for &edge_index in &reverse.incoming[reverse.offsets[t]..reverse.offsets[t + 1]] {
                 let (i, j) = (edge_index as usize / k, edge_index as usize % k);
@@ -347,7 +451,15 @@ mod avx2 {
     use super::*;
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn forward_rows(op: &GatAttention, first: usize, rows: &mut [f32], x: &[f32], s_src: &[f32], s_dst: &[f32], dims: &Dims) {
+    pub(super) fn forward_rows(
+        op: &GatAttention,
+        first: usize,
+        rows: &mut [f32],
+        x: &[f32],
+        s_src: &[f32],
+        s_dst: &[f32],
+        dims: &Dims,
+    ) {
         op.forward_rows(first, rows, x, s_src, s_dst, dims)
     }
 
@@ -369,7 +481,15 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn backward_targets(op: &GatAttention, first: usize, gx: &mut [f32], gd: &mut [f32], reverse: &Reverse<'_>, g: &[f32], dims: &Dims) {
+    pub(super) fn backward_targets(
+        op: &GatAttention,
+        first: usize,
+        gx: &mut [f32],
+        gd: &mut [f32],
+        reverse: &Reverse<'_>,
+        g: &[f32],
+        dims: &Dims,
+    ) {
         op.backward_targets(first, gx, gd, reverse, g, dims)
     }
 }
@@ -422,7 +542,12 @@ impl CustomOp3 for GatAttention {
 }
 
 /// Fused neighbour attention: `x` [nodes, hidden], `s_src` / `s_dst` [nodes, heads] → [nodes, hidden].
-pub fn gat_attention(x: &Tensor, s_src: &Tensor, s_dst: &Tensor, op: &GatAttention) -> Result<Tensor> {
+pub fn gat_attention(
+    x: &Tensor,
+    s_src: &Tensor,
+    s_dst: &Tensor,
+    op: &GatAttention,
+) -> Result<Tensor> {
     x.contiguous()?.apply_op3_arc(
         &s_src.contiguous()?,
         &s_dst.contiguous()?,
@@ -440,7 +565,9 @@ pub fn gat_attention_reference(
     let (nodes, hidden) = x.dims2()?;
     let (k, heads) = (op.k, op.heads);
     let idx = Tensor::from_slice(op.neighbours(), nodes * k, x.device())?;
-    let xg = x.index_select(&idx, 0)?.reshape((nodes, k, heads, hidden / heads))?;
+    let xg = x
+        .index_select(&idx, 0)?
+        .reshape((nodes, k, heads, hidden / heads))?;
     let sd = s_dst.index_select(&idx, 0)?.reshape((nodes, k, heads))?;
     let e = sd.broadcast_add(&s_src.unsqueeze(1)?)?;
     let e = candle_nn::ops::leaky_relu(&e, f64::from(op.slope))?;
@@ -456,11 +583,20 @@ mod tests {
     use candle_core::{Device, Var};
     use rand::{Rng, SeedableRng};
 
-    fn case(seed: u64, n: usize, k: usize, hidden: usize, heads: usize) -> (Var, Var, Var, GatAttention) {
+    fn case(
+        seed: u64,
+        n: usize,
+        k: usize,
+        hidden: usize,
+        heads: usize,
+    ) -> (Var, Var, Var, GatAttention) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let points: Vec<[f32; 3]> = (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect();
+        let points: Vec<[f32; 3]> = (0..n)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect();
         let g = KnnGraph::of_cloud(&points, k);
-        let mut rand = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random_range(-1.0..1.0)).collect() };
+        let mut rand =
+            |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random_range(-1.0..1.0)).collect() };
         let dev = Device::Cpu;
         let x = Var::from_vec(rand(n * hidden), (n, hidden), &dev).unwrap();
         let s = Var::from_vec(rand(n * heads), (n, heads), &dev).unwrap();
@@ -470,7 +606,16 @@ mod tests {
     }
 
     fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
-        (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap()
+        (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap()
     }
 
     #[test]
@@ -483,10 +628,19 @@ mod tests {
             let reference = gat_attention_reference(&x, &s, &d, &op).unwrap();
             assert!(max_diff(&fused, &reference) < 1e-5, "hidden {hidden}");
             let gf = (fused * &w).unwrap().sum_all().unwrap().backward().unwrap();
-            let gr = (reference * &w).unwrap().sum_all().unwrap().backward().unwrap();
+            let gr = (reference * &w)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
             for v in [&x, &s, &d] {
                 let (a, b) = (gf.get(v).unwrap(), gr.get(v).unwrap());
-                assert!(max_diff(a, b) < 1e-4, "hidden {hidden}: gradient differs by {}", max_diff(a, b));
+                assert!(
+                    max_diff(a, b) < 1e-4,
+                    "hidden {hidden}: gradient differs by {}",
+                    max_diff(a, b)
+                );
             }
         }
     }
@@ -512,25 +666,48 @@ mod tests {
             let out = gat_attention(x, s, d, &op).unwrap();
             let out = out.to_dtype(candle_core::DType::F64).unwrap();
             let w = w.to_dtype(candle_core::DType::F64).unwrap();
-            (out * w).unwrap().sum_all().unwrap().to_scalar::<f64>().unwrap()
+            (out * w)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar::<f64>()
+                .unwrap()
         };
-        let grads = (gat_attention(&x, &s, &d, &op).unwrap() * &w).unwrap().sum_all().unwrap().backward().unwrap();
+        let grads = (gat_attention(&x, &s, &d, &op).unwrap() * &w)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
         for which in 0..3 {
             let var = [&x, &s, &d][which];
             let base = var.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            let analytic = grads.get(var).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let analytic = grads
+                .get(var)
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
             for idx in (0..base.len()).step_by(3) {
                 let eval = |delta: f32| {
                     let mut v = base.clone();
                     v[idx] += delta;
                     let t = Tensor::from_vec(v, var.shape(), &Device::Cpu).unwrap();
-                    let mut args = [x.as_tensor().clone(), s.as_tensor().clone(), d.as_tensor().clone()];
+                    let mut args = [
+                        x.as_tensor().clone(),
+                        s.as_tensor().clone(),
+                        d.as_tensor().clone(),
+                    ];
                     args[which] = t;
                     loss(&args[0], &args[1], &args[2])
                 };
                 let numeric = (eval(eps) - eval(-eps)) / (2.0 * f64::from(eps));
                 let a = f64::from(analytic[idx]);
-                assert!((numeric - a).abs() < 2e-3 * (1.0 + a.abs()), "input {which}[{idx}]: {a} vs {numeric}");
+                assert!(
+                    (numeric - a).abs() < 2e-3 * (1.0 + a.abs()),
+                    "input {which}[{idx}]: {a} vs {numeric}"
+                );
             }
         }
     }
@@ -540,7 +717,10 @@ mod tests {
         for i in 0..=20_000 {
             let x = -(i as f32) * 0.005;
             let (fast, exact) = (exp_nonpositive(x), x.exp());
-            assert!((fast - exact).abs() <= (1e-6 + 1e-7 * x.abs()) * exact + 1e-30, "exp({x}) = {fast}, not {exact}");
+            assert!(
+                (fast - exact).abs() <= (1e-6 + 1e-7 * x.abs()) * exact + 1e-30,
+                "exp({x}) = {fast}, not {exact}"
+            );
         }
         assert!(exp_nonpositive(-200.0) >= 0.0 && exp_nonpositive(-200.0) < 1e-37);
     }

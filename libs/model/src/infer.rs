@@ -68,7 +68,11 @@ impl Draw {
                     _ => Some((i, l)),
                 })?;
             let p = self.palms.get(point)?[side];
-            Some(PalmProposal { pose: world_pose(&p, centroid)?, point, logit })
+            Some(PalmProposal {
+                pose: world_pose(&p, centroid)?,
+                point,
+                logit,
+            })
         })
     }
 }
@@ -76,7 +80,13 @@ impl Draw {
 /// Indices of the `k` largest values, largest first (ties to the lower index; NaN ranks last).
 pub fn top_k_indices(values: &[f32], k: usize) -> Vec<usize> {
     let mut order: Vec<usize> = (0..values.len()).collect();
-    let key = |i: usize| if values[i].is_nan() { f32::NEG_INFINITY } else { values[i] };
+    let key = |i: usize| {
+        if values[i].is_nan() {
+            f32::NEG_INFINITY
+        } else {
+            values[i]
+        }
+    };
     order.sort_by(|&a, &b| key(b).total_cmp(&key(a)).then(a.cmp(&b)));
     order.truncate(k);
     order
@@ -100,7 +110,12 @@ fn world_pose(relative: &Pose7, centroid: [f32; 3]) -> Option<Pose7> {
 
 impl Cvae {
     /// Runs the decoder for `draws` latents from the prior, drawn from `rng`.
-    pub fn infer(&self, points: &[[f32; 3]], draws: usize, rng: &mut ChaCha8Rng) -> Result<Inference, ModelError> {
+    pub fn infer(
+        &self,
+        points: &[[f32; 3]],
+        draws: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Inference, ModelError> {
         let width = self.latent_width();
         let z = standard_normal(rng, draws * width);
         self.infer_with_latents(points, &z)
@@ -109,7 +124,11 @@ impl Cvae {
     /// Runs the decoder for the given latents (`draws × latent_width` values, row-major).
     ///
     /// The graph and the cloud's own features are computed once; the draws run as one batch.
-    pub fn infer_with_latents(&self, points: &[[f32; 3]], latents: &[f32]) -> Result<Inference, ModelError> {
+    pub fn infer_with_latents(
+        &self,
+        points: &[[f32; 3]],
+        latents: &[f32],
+    ) -> Result<Inference, ModelError> {
         let config = self.config();
         let n = config.num_points;
         let width = self.latent_width();
@@ -118,7 +137,10 @@ impl Cvae {
             return Err(ModelError::EmptyBatch);
         }
         if !latents.len().is_multiple_of(width) {
-            return Err(ModelError::LatentWidth { found: latents.len(), expected: width });
+            return Err(ModelError::LatentWidth {
+                found: latents.len(),
+                expected: width,
+            });
         }
         let draws = latents.len() / width;
         let scale = config.length_scale_m;
@@ -136,14 +158,24 @@ impl Cvae {
             .collect::<candle_core::Result<Vec<_>>>()?;
         let decoded = self.decode_with(&base, &per_branch, &graph, draws, n, None)?;
 
-        let mask = decoded.mask_logits.as_ref().map(|m| m.to_vec2::<f32>()).transpose()?;
-        let transform = decoded.transform.as_ref().map(|t| t.to_vec2::<f32>()).transpose()?;
+        let mask = decoded
+            .mask_logits
+            .as_ref()
+            .map(|m| m.to_vec2::<f32>())
+            .transpose()?;
+        let transform = decoded
+            .transform
+            .as_ref()
+            .map(|t| t.to_vec2::<f32>())
+            .transpose()?;
         let existence = decoded.existence_logits.flatten_all()?.to_vec1::<f32>()?;
         let palms = decoded.palms.flatten_all()?.to_vec1::<f32>()?;
         let draws = (0..draws)
             .map(|k| Draw {
                 mask_logits: mask.as_ref().map(|m| m[k].clone()),
-                existence_logits: (0..n).map(|i| [existence[(k * n + i) * 2], existence[(k * n + i) * 2 + 1]]).collect(),
+                existence_logits: (0..n)
+                    .map(|i| [existence[(k * n + i) * 2], existence[(k * n + i) * 2 + 1]])
+                    .collect(),
                 palms: (0..n)
                     .map(|i| {
                         [0, 1].map(|side| {
@@ -172,8 +204,14 @@ impl Cvae {
 }
 
 fn check_cloud(points: &[[f32; 3]], n: usize) -> Result<(), ModelError> {
-    let probe = Sample { points: points.to_vec(), mask: vec![false; points.len()], ..Default::default() };
-    probe.validate(n).map_err(|source: SampleError| ModelError::Sample { index: 0, source })
+    let probe = Sample {
+        points: points.to_vec(),
+        mask: vec![false; points.len()],
+        ..Default::default()
+    };
+    probe
+        .validate(n)
+        .map_err(|source: SampleError| ModelError::Sample { index: 0, source })
 }
 
 #[cfg(test)]
@@ -182,7 +220,10 @@ mod tests {
 
     #[test]
     fn top_k_takes_the_largest_and_breaks_ties_low() {
-        assert_eq!(top_k_indices(&[0.1, 3.0, -1.0, 3.0, f32::NAN, 2.0], 3), vec![1, 3, 5]);
+        assert_eq!(
+            top_k_indices(&[0.1, 3.0, -1.0, 3.0, f32::NAN, 2.0], 3),
+            vec![1, 3, 5]
+        );
         let d = Draw {
             mask_logits: Some(vec![0.0, 5.0, 1.0, 4.0]),
             existence_logits: vec![],
@@ -190,7 +231,10 @@ mod tests {
             transform: None,
         };
         assert_eq!(d.top_k_mask(2), Some(vec![false, true, false, true]));
-        assert_eq!(d.top_k_mask(10).map(|m| m.iter().filter(|b| **b).count()), Some(4));
+        assert_eq!(
+            d.top_k_mask(10).map(|m| m.iter().filter(|b| **b).count()),
+            Some(4)
+        );
     }
 
     #[test]
@@ -199,7 +243,11 @@ mod tests {
         let d = Draw {
             mask_logits: None,
             existence_logits: vec![[0.0, 9.0], [5.0, 1.0], [2.0, f32::NAN]],
-            palms: vec![[palm(0.1), palm(0.2)], [palm(0.3), palm(0.4)], [palm(0.5), palm(0.6)]],
+            palms: vec![
+                [palm(0.1), palm(0.2)],
+                [palm(0.3), palm(0.4)],
+                [palm(0.5), palm(0.6)],
+            ],
             transform: None,
         };
         let [right, left] = d.best_palms([1.0, 2.0, 3.0]);
@@ -209,7 +257,12 @@ mod tests {
         assert!((right.pose[0] - 1.3).abs() < 1e-6 && right.pose[1] == 2.0 && right.pose[2] == 3.0);
         assert_eq!(&right.pose[3..], &[0.0, 0.0, 0.0, 1.0]);
         assert_eq!(left.unwrap().point, 0);
-        let empty = Draw { mask_logits: None, existence_logits: vec![], palms: vec![], transform: None };
+        let empty = Draw {
+            mask_logits: None,
+            existence_logits: vec![],
+            palms: vec![],
+            transform: None,
+        };
         assert_eq!(empty.best_palms([0.0; 3]), [None, None]);
     }
 }
@@ -233,7 +286,10 @@ mod model_tests {
             for d in &out.draws {
                 assert_eq!(d.existence_logits.len(), 32);
                 assert_eq!(d.palms.len(), 32);
-                assert_eq!(d.top_k_mask(6).map(|m| m.iter().filter(|b| **b).count()), d.mask_logits.as_ref().map(|_| 6));
+                assert_eq!(
+                    d.top_k_mask(6).map(|m| m.iter().filter(|b| **b).count()),
+                    d.mask_logits.as_ref().map(|_| 6)
+                );
                 for palm in d.best_palms(out.centroid).into_iter().flatten() {
                     let norm: f32 = palm.pose[3..].iter().map(|v| v * v).sum();
                     assert!((norm - 1.0).abs() < 1e-5);
@@ -250,12 +306,19 @@ mod model_tests {
     fn draws_in_one_batch_equal_draws_run_one_by_one() {
         let cloud = cuboid_dataset(1, 32, 3).remove(0).points;
         let model = Cvae::new(&tiny_config(), 1).unwrap();
-        let z: Vec<f32> = (0..3 * model.latent_width()).map(|i| (i as f32 * 0.37).sin()).collect();
+        let z: Vec<f32> = (0..3 * model.latent_width())
+            .map(|i| (i as f32 * 0.37).sin())
+            .collect();
         let together = model.infer_with_latents(&cloud, &z).unwrap();
         for (k, draw) in together.draws.iter().enumerate() {
             let w = model.latent_width();
-            let alone = model.infer_with_latents(&cloud, &z[k * w..(k + 1) * w]).unwrap();
-            let (a, b) = (draw.mask_logits.as_ref().unwrap(), alone.draws[0].mask_logits.as_ref().unwrap());
+            let alone = model
+                .infer_with_latents(&cloud, &z[k * w..(k + 1) * w])
+                .unwrap();
+            let (a, b) = (
+                draw.mask_logits.as_ref().unwrap(),
+                alone.draws[0].mask_logits.as_ref().unwrap(),
+            );
             assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5));
         }
     }

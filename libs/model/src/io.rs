@@ -249,15 +249,34 @@ pub(crate) fn encode_tensors(
         let values = t
             .flatten_all()
             .and_then(|t| t.to_vec1::<f32>())
-            .map_err(|source| SaveError::Tensor { path: path.to_owned(), name: name.clone(), source: Box::new(source) })?;
-        bytes.push((name.clone(), t.dims().to_vec(), values.iter().flat_map(|v| v.to_le_bytes()).collect()));
+            .map_err(|source| SaveError::Tensor {
+                path: path.to_owned(),
+                name: name.clone(),
+                source: Box::new(source),
+            })?;
+        bytes.push((
+            name.clone(),
+            t.dims().to_vec(),
+            values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        ));
     }
     let views = bytes
         .iter()
-        .map(|(name, shape, data)| Ok((name.as_str(), TensorView::new(Dtype::F32, shape.clone(), data)?)))
+        .map(|(name, shape, data)| {
+            Ok((
+                name.as_str(),
+                TensorView::new(Dtype::F32, shape.clone(), data)?,
+            ))
+        })
         .collect::<Result<Vec<_>, safetensors::SafeTensorError>>()
-        .map_err(|source| SaveError::Encode { path: path.to_owned(), source })?;
-    safetensors::serialize(views, None).map_err(|source| SaveError::Encode { path: path.to_owned(), source })
+        .map_err(|source| SaveError::Encode {
+            path: path.to_owned(),
+            source,
+        })?;
+    safetensors::serialize(views, None).map_err(|source| SaveError::Encode {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
@@ -265,7 +284,10 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SaveError> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".partial");
     let tmp = PathBuf::from(tmp);
-    let err = |source| SaveError::Write { path: path.to_owned(), source };
+    let err = |source| SaveError::Write {
+        path: path.to_owned(),
+        source,
+    };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(err)?;
     }
@@ -276,28 +298,54 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SaveError> {
 /// Saves the weights to `stem.safetensors` and `info` to `stem.json`.
 pub fn save(model: &Cvae, info: &ModelInfo, stem: &Path) -> Result<(), SaveError> {
     let (weights, json) = paths(stem);
-    let tensors = model.params().vars().iter().map(|(k, v)| (k.clone(), v.as_tensor().clone())).collect();
+    let tensors = model
+        .params()
+        .vars()
+        .iter()
+        .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
+        .collect();
     write_atomic(&weights, &encode_tensors(&tensors, &weights)?)?;
-    let text = serde_json::to_string_pretty(info).map_err(|source| SaveError::Json { path: json.clone(), source })?;
+    let text = serde_json::to_string_pretty(info).map_err(|source| SaveError::Json {
+        path: json.clone(),
+        source,
+    })?;
     write_atomic(&json, text.as_bytes())
 }
 
 /// Decodes a safetensors buffer into f32 tensors by name, refusing other dtypes.
-pub(crate) fn decode_tensors(bytes: &[u8], path: &Path) -> Result<HashMap<String, Tensor>, LoadError> {
-    let st = SafeTensors::deserialize(bytes)
-        .map_err(|source| LoadError::Safetensors { path: path.to_owned(), source })?;
+pub(crate) fn decode_tensors(
+    bytes: &[u8],
+    path: &Path,
+) -> Result<HashMap<String, Tensor>, LoadError> {
+    let st = SafeTensors::deserialize(bytes).map_err(|source| LoadError::Safetensors {
+        path: path.to_owned(),
+        source,
+    })?;
     let mut out = HashMap::new();
     for (name, view) in st.tensors() {
         if view.dtype() != Dtype::F32 {
-            return Err(LoadError::Dtype { path: path.to_owned(), name, found: view.dtype().to_string() });
+            return Err(LoadError::Dtype {
+                path: path.to_owned(),
+                name,
+                found: view.dtype().to_string(),
+            });
         }
-        let values: Vec<f32> =
-            view.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        let values: Vec<f32> = view
+            .data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(LoadError::NotFinite { path: path.to_owned(), name });
+            return Err(LoadError::NotFinite {
+                path: path.to_owned(),
+                name,
+            });
         }
-        let t = Tensor::from_vec(values, view.shape(), &Device::Cpu)
-            .map_err(|e| LoadError::Build { path: path.to_owned(), source: e.into() })?;
+        let t =
+            Tensor::from_vec(values, view.shape(), &Device::Cpu).map_err(|e| LoadError::Build {
+                path: path.to_owned(),
+                source: e.into(),
+            })?;
         out.insert(name, t);
     }
     Ok(out)
@@ -312,7 +360,10 @@ pub(crate) fn check_shapes(
 ) -> Result<(), LoadError> {
     for (name, shape) in shapes {
         let Some(t) = tensors.get(name) else {
-            return Err(LoadError::MissingTensor { path: path.to_owned(), name: name.clone() });
+            return Err(LoadError::MissingTensor {
+                path: path.to_owned(),
+                name: name.clone(),
+            });
         };
         if t.dims() != shape.as_slice() {
             return Err(LoadError::Shape {
@@ -324,16 +375,27 @@ pub(crate) fn check_shapes(
         }
     }
     if let Some(name) = tensors.keys().filter(|k| !shapes.contains_key(*k)).min() {
-        return Err(LoadError::UnexpectedTensor { path: path.to_owned(), name: name.clone(), variant: config.variant_name() });
+        return Err(LoadError::UnexpectedTensor {
+            path: path.to_owned(),
+            name: name.clone(),
+            variant: config.variant_name(),
+        });
     }
     Ok(())
 }
 
 /// Copies `tensors` into `model`'s variables, requiring every variable, its shape and nothing more.
-pub(crate) fn assign(model: &Cvae, tensors: &HashMap<String, Tensor>, path: &Path) -> Result<(), LoadError> {
+pub(crate) fn assign(
+    model: &Cvae,
+    tensors: &HashMap<String, Tensor>,
+    path: &Path,
+) -> Result<(), LoadError> {
     for (name, var) in model.params().vars() {
         let Some(t) = tensors.get(name) else {
-            return Err(LoadError::MissingTensor { path: path.to_owned(), name: name.clone() });
+            return Err(LoadError::MissingTensor {
+                path: path.to_owned(),
+                name: name.clone(),
+            });
         };
         if t.dims() != var.dims() {
             return Err(LoadError::Shape {
@@ -343,9 +405,16 @@ pub(crate) fn assign(model: &Cvae, tensors: &HashMap<String, Tensor>, path: &Pat
                 expected: var.dims().to_vec(),
             });
         }
-        var.set(t).map_err(|e| LoadError::Build { path: path.to_owned(), source: e.into() })?;
+        var.set(t).map_err(|e| LoadError::Build {
+            path: path.to_owned(),
+            source: e.into(),
+        })?;
     }
-    if let Some(name) = tensors.keys().filter(|k| !model.params().vars().contains_key(*k)).min() {
+    if let Some(name) = tensors
+        .keys()
+        .filter(|k| !model.params().vars().contains_key(*k))
+        .min()
+    {
         return Err(LoadError::UnexpectedTensor {
             path: path.to_owned(),
             name: name.clone(),
@@ -375,15 +444,31 @@ fn check<T: PartialEq + std::fmt::Debug>(
 /// Reads and checks `stem.json` against `expect`.
 pub fn load_info(stem: &Path, expect: &Expect) -> Result<ModelInfo, LoadError> {
     let (_, json) = paths(stem);
-    let text = std::fs::read_to_string(&json).map_err(|source| LoadError::Read { path: json.clone(), source })?;
-    let info: ModelInfo =
-        serde_json::from_str(&text).map_err(|source| LoadError::Json { path: json.clone(), source })?;
+    let text = std::fs::read_to_string(&json).map_err(|source| LoadError::Read {
+        path: json.clone(),
+        source,
+    })?;
+    let info: ModelInfo = serde_json::from_str(&text).map_err(|source| LoadError::Json {
+        path: json.clone(),
+        source,
+    })?;
     if info.format != FORMAT_VERSION {
-        return Err(LoadError::Format { path: json, found: info.format });
+        return Err(LoadError::Format {
+            path: json,
+            found: info.format,
+        });
     }
-    info.config.validate().map_err(|source| LoadError::Config { path: json.clone(), source })?;
+    info.config.validate().map_err(|source| LoadError::Config {
+        path: json.clone(),
+        source,
+    })?;
     check(&json, "skill", &info.skill, &expect.skill)?;
-    check(&json, "num_points", &info.config.num_points, &expect.num_points)?;
+    check(
+        &json,
+        "num_points",
+        &info.config.num_points,
+        &expect.num_points,
+    )?;
     check(&json, "latent", &info.config.latent, &expect.latent)?;
     check(&json, "subgoal", &info.config.subgoal, &expect.subgoal)?;
     check(&json, "encoder", &info.config.encoder, &expect.encoder)?;
@@ -395,13 +480,22 @@ pub fn load_info(stem: &Path, expect: &Expect) -> Result<ModelInfo, LoadError> {
 pub fn load(stem: &Path, expect: &Expect) -> Result<(Cvae, ModelInfo), LoadError> {
     let info = load_info(stem, expect)?;
     let (weights, _) = paths(stem);
-    let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read { path: weights.clone(), source })?;
+    let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read {
+        path: weights.clone(),
+        source,
+    })?;
     let tensors = decode_tensors(&bytes, &weights)?;
     // Every tensor is checked against the described shapes before the model is built, so that a
     // description cannot make the loader allocate more than the weights file holds.
-    let shapes = Cvae::parameter_shapes(&info.config).map_err(|source| LoadError::Build { path: weights.clone(), source })?;
+    let shapes = Cvae::parameter_shapes(&info.config).map_err(|source| LoadError::Build {
+        path: weights.clone(),
+        source,
+    })?;
     check_shapes(&shapes, &tensors, &weights, &info.config)?;
-    let model = Cvae::new(&info.config, info.seed).map_err(|source| LoadError::Build { path: weights.clone(), source })?;
+    let model = Cvae::new(&info.config, info.seed).map_err(|source| LoadError::Build {
+        path: weights.clone(),
+        source,
+    })?;
     assign(&model, &tensors, &weights)?;
     Ok((model, info))
 }
@@ -430,7 +524,10 @@ mod tests {
     fn rewrite(stem: &Path, edit: impl FnOnce(&mut BTreeMap<String, Tensor>)) {
         let (weights, _) = paths(stem);
         let mut tensors: BTreeMap<String, Tensor> =
-            decode_tensors(&std::fs::read(&weights).unwrap(), &weights).unwrap().into_iter().collect();
+            decode_tensors(&std::fs::read(&weights).unwrap(), &weights)
+                .unwrap()
+                .into_iter()
+                .collect();
         edit(&mut tensors);
         std::fs::write(&weights, encode_tensors(&tensors, &weights).unwrap()).unwrap();
     }
@@ -439,13 +536,28 @@ mod tests {
     fn a_saved_model_loads_with_identical_outputs() {
         let dir = tempfile::tempdir().unwrap();
         let (model, stem) = saved(dir.path());
-        let (loaded, info) = load(&stem, &Expect { skill: Some("grasp".into()), num_points: Some(32), ..Default::default() }).unwrap();
+        let (loaded, info) = load(
+            &stem,
+            &Expect {
+                skill: Some("grasp".into()),
+                num_points: Some(32),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(info.skill, "grasp");
         assert_eq!(info.parameters, model.params().count());
         let cloud = cuboid_dataset(1, 32, 5).remove(0).points;
-        let z: Vec<f32> = (0..4 * model.latent_width()).map(|i| (i as f32).cos()).collect();
-        assert_eq!(model.infer_with_latents(&cloud, &z).unwrap(), loaded.infer_with_latents(&cloud, &z).unwrap());
-        assert!(dir.path().join("grasp.safetensors").exists() && dir.path().join("grasp.json").exists());
+        let z: Vec<f32> = (0..4 * model.latent_width())
+            .map(|i| (i as f32).cos())
+            .collect();
+        assert_eq!(
+            model.infer_with_latents(&cloud, &z).unwrap(),
+            loaded.infer_with_latents(&cloud, &z).unwrap()
+        );
+        assert!(
+            dir.path().join("grasp.safetensors").exists() && dir.path().join("grasp.json").exists()
+        );
     }
 
     #[test]
@@ -456,7 +568,10 @@ mod tests {
         one_line_naming(&err, "none.json");
         let (_, stem) = saved(dir.path());
         std::fs::remove_file(dir.path().join("grasp.safetensors")).unwrap();
-        one_line_naming(&load(&stem, &Expect::default()).unwrap_err(), "grasp.safetensors");
+        one_line_naming(
+            &load(&stem, &Expect::default()).unwrap_err(),
+            "grasp.safetensors",
+        );
     }
 
     #[test]
@@ -468,14 +583,23 @@ mod tests {
         for cut in [0, 5, 9, bytes.len() / 2, bytes.len() - 1] {
             std::fs::write(&weights, &bytes[..cut]).unwrap();
             let err = load(&stem, &Expect::default()).unwrap_err();
-            assert!(matches!(err, LoadError::Safetensors { .. }), "cut at {cut}: {err}");
+            assert!(
+                matches!(err, LoadError::Safetensors { .. }),
+                "cut at {cut}: {err}"
+            );
             one_line_naming(&err, "grasp.safetensors");
         }
         std::fs::write(&weights, b"PK\x03\x04 this is a zip, not weights").unwrap();
-        one_line_naming(&load(&stem, &Expect::default()).unwrap_err(), "grasp.safetensors");
+        one_line_naming(
+            &load(&stem, &Expect::default()).unwrap_err(),
+            "grasp.safetensors",
+        );
         // A valid safetensors file of some other model.
         let mut other = BTreeMap::new();
-        other.insert("encoder.conv1.weight".to_string(), Tensor::zeros((3, 3), candle_core::DType::F32, &Device::Cpu).unwrap());
+        other.insert(
+            "encoder.conv1.weight".to_string(),
+            Tensor::zeros((3, 3), candle_core::DType::F32, &Device::Cpu).unwrap(),
+        );
         std::fs::write(&weights, encode_tensors(&other, &weights).unwrap()).unwrap();
         let err = load(&stem, &Expect::default()).unwrap_err();
         assert!(matches!(err, LoadError::MissingTensor { .. }), "{err}");
@@ -487,7 +611,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (_, stem) = saved(dir.path());
         rewrite(&stem, |t| {
-            t.insert("joint.head.mask.bias".into(), Tensor::zeros(2, candle_core::DType::F32, &Device::Cpu).unwrap());
+            t.insert(
+                "joint.head.mask.bias".into(),
+                Tensor::zeros(2, candle_core::DType::F32, &Device::Cpu).unwrap(),
+            );
         });
         let err = load(&stem, &Expect::default()).unwrap_err();
         assert!(matches!(err, LoadError::Shape { .. }), "{err}");
@@ -502,7 +629,10 @@ mod tests {
 
         let (_, stem) = saved(dir.path());
         rewrite(&stem, |t| {
-            t.insert("palms.head.palms.bias".into(), Tensor::zeros(14, candle_core::DType::F32, &Device::Cpu).unwrap());
+            t.insert(
+                "palms.head.palms.bias".into(),
+                Tensor::zeros(14, candle_core::DType::F32, &Device::Cpu).unwrap(),
+            );
         });
         let err = load(&stem, &Expect::default()).unwrap_err();
         assert!(matches!(err, LoadError::UnexpectedTensor { .. }), "{err}");
@@ -517,11 +647,16 @@ mod tests {
                 let w = t["joint.encoder.input.bias"].clone();
                 let mut v = w.to_vec1::<f32>().unwrap();
                 v[3] = bad;
-                t.insert("joint.encoder.input.bias".into(), Tensor::from_vec(v, w.shape(), &Device::Cpu).unwrap());
+                t.insert(
+                    "joint.encoder.input.bias".into(),
+                    Tensor::from_vec(v, w.shape(), &Device::Cpu).unwrap(),
+                );
             });
             let err = load(&stem, &Expect::default()).unwrap_err();
             assert!(matches!(err, LoadError::NotFinite { .. }), "{err}");
-            assert!(one_line_naming(&err, "grasp.safetensors").contains("joint.encoder.input.bias"));
+            assert!(
+                one_line_naming(&err, "grasp.safetensors").contains("joint.encoder.input.bias")
+            );
         }
     }
 
@@ -530,11 +665,41 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (_, stem) = saved(dir.path());
         let cases = [
-            (Expect { skill: Some("pull".into()), ..Default::default() }, "skill"),
-            (Expect { num_points: Some(100), ..Default::default() }, "num_points"),
-            (Expect { latent: Some(LatentMode::Conditional), ..Default::default() }, "latent"),
-            (Expect { subgoal: Some(SubgoalMode::DirectT), ..Default::default() }, "subgoal"),
-            (Expect { encoder: Some(EncoderKind::Pointnet2), ..Default::default() }, "encoder"),
+            (
+                Expect {
+                    skill: Some("pull".into()),
+                    ..Default::default()
+                },
+                "skill",
+            ),
+            (
+                Expect {
+                    num_points: Some(100),
+                    ..Default::default()
+                },
+                "num_points",
+            ),
+            (
+                Expect {
+                    latent: Some(LatentMode::Conditional),
+                    ..Default::default()
+                },
+                "latent",
+            ),
+            (
+                Expect {
+                    subgoal: Some(SubgoalMode::DirectT),
+                    ..Default::default()
+                },
+                "subgoal",
+            ),
+            (
+                Expect {
+                    encoder: Some(EncoderKind::Pointnet2),
+                    ..Default::default()
+                },
+                "encoder",
+            ),
         ];
         for (expect, key) in cases {
             let err = load(&stem, &expect).unwrap_err();
@@ -566,7 +731,9 @@ mod tests {
         let err = load(&stem, &Expect::default()).unwrap_err();
         assert!(matches!(err, LoadError::Shape { .. }), "{err}");
         // A description of a far larger model than the weights file holds is refused unbuilt.
-        let huge = text.replace("\"hidden\": 16", "\"hidden\": 4096").replace("\"layers\": 1", "\"layers\": 64");
+        let huge = text
+            .replace("\"hidden\": 16", "\"hidden\": 4096")
+            .replace("\"layers\": 1", "\"layers\": 64");
         std::fs::write(&json, huge).unwrap();
         let err = load(&stem, &Expect::default()).unwrap_err();
         assert!(matches!(err, LoadError::Shape { .. }), "{err}");

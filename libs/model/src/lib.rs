@@ -1,4 +1,4 @@
-//! Learned samplers of skill parameters from segmented object pointclouds (DESIGN §8).
+//! Learned samplers of skill parameters from segmented object pointclouds (`docs/architecture.md` §8).
 //!
 //! A conditional VAE over the cloud's kNN graph maps a cloud and latent draws to a per-point
 //! subgoal mask (or a direct subgoal transform), per-point contact rankings and per-point palm
@@ -55,10 +55,19 @@ pub(crate) mod test_support {
     pub(crate) fn all_variants() -> Vec<ModelConfig> {
         use crate::config::{EncoderKind, LatentMode, SubgoalMode};
         let mut out = Vec::new();
-        for latent in [LatentMode::Joint, LatentMode::Conditional, LatentMode::Independent] {
+        for latent in [
+            LatentMode::Joint,
+            LatentMode::Conditional,
+            LatentMode::Independent,
+        ] {
             for subgoal in [SubgoalMode::Mask, SubgoalMode::DirectT] {
                 for encoder in [EncoderKind::Gat, EncoderKind::Pointnet2] {
-                    out.push(ModelConfig { latent, subgoal, encoder, ..tiny_config() });
+                    out.push(ModelConfig {
+                        latent,
+                        subgoal,
+                        encoder,
+                        ..tiny_config()
+                    });
                 }
             }
         }

@@ -41,14 +41,21 @@ fn bce_with_logits(x: &Tensor, y: &Tensor) -> candle_core::Result<Tensor> {
 /// Rotation term of predicted quaternions `q` against unit targets `t` along the last dim.
 fn rotation_term(q: &Tensor, t: &Tensor) -> candle_core::Result<Tensor> {
     let norm = (q.sqr()?.sum_keepdim(D::Minus1)? + 1e-12)?.sqrt()?;
-    let dot = q.broadcast_mul(t)?.sum_keepdim(D::Minus1)?.broadcast_div(&norm)?;
+    let dot = q
+        .broadcast_mul(t)?
+        .sum_keepdim(D::Minus1)?
+        .broadcast_div(&norm)?;
     let align = (dot.sqr()?.neg()? + 1.0)?;
     let penalty = (norm.neg()? + 1.0)?.sqr()?;
     (align + (penalty * QUATERNION_NORM_WEIGHT)?)?.squeeze(D::Minus1)
 }
 
 /// The loss of a forward pass on `batch` with KL weight `beta`: the differentiable total and its terms.
-pub fn loss(forward: &Forward, batch: &Batch, beta: f64) -> Result<(Tensor, LossTerms), ModelError> {
+pub fn loss(
+    forward: &Forward,
+    batch: &Batch,
+    beta: f64,
+) -> Result<(Tensor, LossTerms), ModelError> {
     let d = &forward.decoded;
     let t = &batch.targets;
     let zero = || Tensor::zeros((), candle_core::DType::F32, &candle_core::Device::Cpu);
@@ -64,7 +71,9 @@ pub fn loss(forward: &Forward, batch: &Batch, beta: f64) -> Result<(Tensor, Loss
     };
     let transform = match &d.transform {
         Some(pred) => {
-            let pos = (pred.narrow(1, 0, 3)? - t.transform.narrow(1, 0, 3)?)?.sqr()?.mean(1)?;
+            let pos = (pred.narrow(1, 0, 3)? - t.transform.narrow(1, 0, 3)?)?
+                .sqr()?
+                .mean(1)?;
             let rot = rotation_term(&pred.narrow(1, 3, 4)?, &t.transform.narrow(1, 3, 4)?)?;
             (pos + rot)?.mean(0)?
         }
@@ -77,12 +86,17 @@ pub fn loss(forward: &Forward, batch: &Batch, beta: f64) -> Result<(Tensor, Loss
         x.broadcast_mul(&t.presence)?.sum_all()? / (points * presence_sum)
     };
     let palms = &d.palms;
-    let position = palms.narrow(3, 0, 3)?.broadcast_sub(&t.palms.narrow(3, 0, 3)?)?.sqr()?.mean(D::Minus1)?;
+    let position = palms
+        .narrow(3, 0, 3)?
+        .broadcast_sub(&t.palms.narrow(3, 0, 3)?)?
+        .sqr()?
+        .mean(D::Minus1)?;
     let palm_position = weighted_mean(&position)?;
     let target_q = t.palms.narrow(3, 3, 4)?;
     let palm_rotation = weighted_mean(&rotation_term(&palms.narrow(3, 3, 4)?, &target_q)?)?;
     let existence = weighted_mean(&bce_with_logits(&d.existence_logits, &t.existence)?)?;
-    let reconstruction = ((((&mask + &palm_position)? + &palm_rotation)? + &transform)? * RECONSTRUCTION_WEIGHT)?;
+    let reconstruction =
+        ((((&mask + &palm_position)? + &palm_rotation)? + &transform)? * RECONSTRUCTION_WEIGHT)?;
     let reconstruction = (reconstruction + &existence)?;
     let total = (&reconstruction + (&kl * beta)?)?;
     let value = |t: &Tensor| t.to_scalar::<f32>();

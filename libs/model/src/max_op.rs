@@ -18,20 +18,30 @@ impl NeighbourMax {
     /// The op over `nodes × k` neighbour indices (each below `neighbours.len() / k`).
     pub fn new(neighbours: &[u32], k: usize) -> Result<Self> {
         if k == 0 || !neighbours.len().is_multiple_of(k) {
-            candle_core::bail!("neighbour-max: {} neighbour entries for k = {k}", neighbours.len())
+            candle_core::bail!(
+                "neighbour-max: {} neighbour entries for k = {k}",
+                neighbours.len()
+            )
         }
         let nodes = neighbours.len() / k;
         if neighbours.iter().any(|&n| n as usize >= nodes) {
             candle_core::bail!("neighbour-max: a neighbour index is out of range for {nodes} nodes")
         }
-        Ok(Self { neighbours: Arc::from(neighbours), k })
+        Ok(Self {
+            neighbours: Arc::from(neighbours),
+            k,
+        })
     }
 
     fn dims(&self, shape: &Shape) -> Result<(usize, usize)> {
         let (nodes, hidden) = shape.dims2()?;
         // Every index is below `neighbours.len() / k` (checked in `new`), so below `nodes`.
         if self.neighbours.len() != nodes * self.k {
-            candle_core::bail!("neighbour-max: {nodes} nodes, {} neighbour entries for k = {}", self.neighbours.len(), self.k)
+            candle_core::bail!(
+                "neighbour-max: {nodes} nodes, {} neighbour entries for k = {}",
+                self.neighbours.len(),
+                self.k
+            )
         }
         Ok((nodes, hidden))
     }
@@ -97,14 +107,17 @@ impl CustomOp1 for NeighbourMax {
 
 /// Fused neighbourhood max: `u` [nodes, hidden] → [nodes, hidden].
 pub fn neighbour_max(u: &Tensor, op: &NeighbourMax) -> Result<Tensor> {
-    u.contiguous()?.apply_op1_arc(Arc::new(Box::new(op.clone())))
+    u.contiguous()?
+        .apply_op1_arc(Arc::new(Box::new(op.clone())))
 }
 
 /// The same max composed of candle ops (gather, max): the reference.
 pub fn neighbour_max_reference(u: &Tensor, op: &NeighbourMax) -> Result<Tensor> {
     let (nodes, hidden) = u.dims2()?;
     let idx = Tensor::from_slice(&op.neighbours, op.neighbours.len(), u.device())?;
-    u.index_select(&idx, 0)?.reshape((nodes, op.k, hidden))?.max(1)
+    u.index_select(&idx, 0)?
+        .reshape((nodes, op.k, hidden))?
+        .max(1)
 }
 
 #[cfg(test)]
@@ -116,10 +129,17 @@ mod tests {
 
     fn case(seed: u64, n: usize, k: usize, hidden: usize) -> (Var, NeighbourMax) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let points: Vec<[f32; 3]> = (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect();
+        let points: Vec<[f32; 3]> = (0..n)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect();
         let g = KnnGraph::of_cloud(&points, k);
-        let u: Vec<f32> = (0..n * hidden).map(|_| rng.random_range(-1.0..1.0)).collect();
-        (Var::from_vec(u, (n, hidden), &Device::Cpu).unwrap(), NeighbourMax::new(&g.neighbours, k).unwrap())
+        let u: Vec<f32> = (0..n * hidden)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        (
+            Var::from_vec(u, (n, hidden), &Device::Cpu).unwrap(),
+            NeighbourMax::new(&g.neighbours, k).unwrap(),
+        )
     }
 
     #[test]
@@ -128,11 +148,28 @@ mod tests {
         let w = Tensor::randn(0f32, 1.0, (120, 20), &Device::Cpu).unwrap();
         let fused = neighbour_max(&u, &op).unwrap();
         let reference = neighbour_max_reference(&u, &op).unwrap();
-        assert_eq!(fused.to_vec2::<f32>().unwrap(), reference.to_vec2::<f32>().unwrap());
+        assert_eq!(
+            fused.to_vec2::<f32>().unwrap(),
+            reference.to_vec2::<f32>().unwrap()
+        );
         let gf = (fused * &w).unwrap().sum_all().unwrap().backward().unwrap();
-        let gr = (reference * &w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gr = (reference * &w)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
         let (a, b) = (gf.get(&u).unwrap(), gr.get(&u).unwrap());
-        let diff = (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
+        let diff = (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
         assert!(diff < 1e-5, "gradient differs by {diff}");
     }
 
@@ -142,10 +179,26 @@ mod tests {
         let w = Tensor::randn(0f32, 1.0, (16, 5), &Device::Cpu).unwrap();
         let loss = |u: &Tensor| -> f64 {
             let out = neighbour_max(u, &op).unwrap().to_dtype(DType::F64).unwrap();
-            (out * w.to_dtype(DType::F64).unwrap()).unwrap().sum_all().unwrap().to_scalar::<f64>().unwrap()
+            (out * w.to_dtype(DType::F64).unwrap())
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar::<f64>()
+                .unwrap()
         };
-        let grads = (neighbour_max(&u, &op).unwrap() * &w).unwrap().sum_all().unwrap().backward().unwrap();
-        let analytic = grads.get(&u).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let grads = (neighbour_max(&u, &op).unwrap() * &w)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        let analytic = grads
+            .get(&u)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         let base = u.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         // ε far below the gaps between the random values, so no perturbation changes a winner.
         let eps = 1e-4f32;
@@ -157,7 +210,10 @@ mod tests {
             };
             let numeric = (eval(eps) - eval(-eps)) / (2.0 * f64::from(eps));
             let a = f64::from(analytic[idx]);
-            assert!((numeric - a).abs() < 1e-2 * (1.0 + a.abs()), "u[{idx}]: {a} vs {numeric}");
+            assert!(
+                (numeric - a).abs() < 1e-2 * (1.0 + a.abs()),
+                "u[{idx}]: {a} vs {numeric}"
+            );
         }
     }
 }

@@ -53,13 +53,20 @@ impl ParamSet {
     ) -> Result<Linear> {
         let bound = 1.0 / (inputs.max(1) as f32).sqrt();
         let weight = self.uniform(format!("{name}.weight"), &[inputs, outputs], bound, rng)?;
-        let bias = if bias { Some(self.uniform(format!("{name}.bias"), &[outputs], 0.0, rng)?) } else { None };
+        let bias = if bias {
+            Some(self.uniform(format!("{name}.bias"), &[outputs], 0.0, rng)?)
+        } else {
+            None
+        };
         Ok(Linear { weight, bias })
     }
 
     /// A set that records the names and shapes of what a model would create, allocating nothing.
     pub(crate) fn dry() -> Self {
-        Self { dry: true, ..Self::default() }
+        Self {
+            dry: true,
+            ..Self::default()
+        }
     }
 
     /// Shapes of the parameters by name.
@@ -74,7 +81,10 @@ impl ParamSet {
 
     /// Number of scalar parameters.
     pub fn count(&self) -> usize {
-        self.shapes.values().map(|s| s.iter().product::<usize>()).sum()
+        self.shapes
+            .values()
+            .map(|s| s.iter().product::<usize>())
+            .sum()
     }
 }
 

@@ -49,17 +49,25 @@ impl Sample {
     /// Checks the record against the model's point count and for non-finite values.
     pub fn validate(&self, num_points: usize) -> Result<(), SampleError> {
         if self.points.len() != num_points {
-            return Err(SampleError::PointCount { found: self.points.len(), expected: num_points });
+            return Err(SampleError::PointCount {
+                found: self.points.len(),
+                expected: num_points,
+            });
         }
         if self.mask.len() != self.points.len() {
-            return Err(SampleError::MaskLength { found: self.mask.len(), points: self.points.len() });
+            return Err(SampleError::MaskLength {
+                found: self.mask.len(),
+                points: self.points.len(),
+            });
         }
         if !self.points.iter().flatten().all(|v| v.is_finite()) {
             return Err(SampleError::NotFinite { field: "points" });
         }
-        for (field, pose) in
-            [("palm_right", &self.palm_right), ("palm_left", &self.palm_left), ("transform", &self.transform)]
-        {
+        for (field, pose) in [
+            ("palm_right", &self.palm_right),
+            ("palm_left", &self.palm_left),
+            ("transform", &self.transform),
+        ] {
             if !pose.iter().all(|v| v.is_finite()) {
                 return Err(SampleError::NotFinite { field });
             }
@@ -104,8 +112,11 @@ pub fn centroid(points: &[[f32; 3]]) -> [f32; 3] {
 /// assert_eq!(model::contact_labels(&points, [0.0; 3], 2), vec![true, false, true]);
 /// ```
 pub fn contact_labels(points: &[[f32; 3]], contact: [f32; 3], count: usize) -> Vec<bool> {
-    let mut order: Vec<(f32, usize)> =
-        points.iter().enumerate().map(|(i, p)| (dist2(p, &contact), i)).collect();
+    let mut order: Vec<(f32, usize)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (dist2(p, &contact), i))
+        .collect();
     order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let mut label = vec![false; points.len()];
     for &(_, i) in order.iter().take(count) {
@@ -128,14 +139,23 @@ mod tests {
         let label = contact_labels(&points, [0.105, 0.0, 0.0], 4);
         let marked: Vec<usize> = (0..50).filter(|&i| label[i]).collect();
         assert_eq!(marked, vec![9, 10, 11, 12]);
-        assert_eq!(contact_labels(&points, [0.0; 3], 100).iter().filter(|b| **b).count(), 50);
+        assert_eq!(
+            contact_labels(&points, [0.0; 3], 100)
+                .iter()
+                .filter(|b| **b)
+                .count(),
+            50
+        );
         assert!(contact_labels(&[], [0.0; 3], 20).is_empty());
     }
 
     #[test]
     fn contact_label_ties_go_to_the_lower_index() {
         let points = [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
-        assert_eq!(contact_labels(&points, [0.0; 3], 1), vec![true, false, false]);
+        assert_eq!(
+            contact_labels(&points, [0.0; 3], 1),
+            vec![true, false, false]
+        );
     }
 
     #[test]
@@ -146,7 +166,13 @@ mod tests {
             ..Default::default()
         };
         s.validate(4).unwrap();
-        assert!(matches!(s.validate(5), Err(SampleError::PointCount { found: 4, expected: 5 })));
+        assert!(matches!(
+            s.validate(5),
+            Err(SampleError::PointCount {
+                found: 4,
+                expected: 5
+            })
+        ));
         s.palm_left[2] = f32::NAN;
         assert!(s.validate(4).unwrap_err().to_string().contains("palm_left"));
         s.palm_left[2] = 0.0;

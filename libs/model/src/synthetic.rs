@@ -12,7 +12,11 @@ use crate::sample::{Pose7, Sample};
 type V3 = [f32; 3];
 
 fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn scaled(a: V3, s: f32) -> V3 {
@@ -29,18 +33,42 @@ pub fn quat_from_axes(x: V3, y: V3, z: V3) -> [f32; 4] {
     let trace = m00 + m11 + m22;
     let q = if trace > 0.0 {
         let s = (trace + 1.0).sqrt() * 2.0;
-        [(y[2] - z[1]) / s, (z[0] - x[2]) / s, (x[1] - y[0]) / s, 0.25 * s]
+        [
+            (y[2] - z[1]) / s,
+            (z[0] - x[2]) / s,
+            (x[1] - y[0]) / s,
+            0.25 * s,
+        ]
     } else if m00 > m11 && m00 > m22 {
         let s = (1.0 + m00 - m11 - m22).sqrt() * 2.0;
-        [0.25 * s, (y[0] + x[1]) / s, (z[0] + x[2]) / s, (y[2] - z[1]) / s]
+        [
+            0.25 * s,
+            (y[0] + x[1]) / s,
+            (z[0] + x[2]) / s,
+            (y[2] - z[1]) / s,
+        ]
     } else if m11 > m22 {
         let s = (1.0 + m11 - m00 - m22).sqrt() * 2.0;
-        [(y[0] + x[1]) / s, 0.25 * s, (z[1] + y[2]) / s, (z[0] - x[2]) / s]
+        [
+            (y[0] + x[1]) / s,
+            0.25 * s,
+            (z[1] + y[2]) / s,
+            (z[0] - x[2]) / s,
+        ]
     } else {
         let s = (1.0 + m22 - m00 - m11).sqrt() * 2.0;
-        [(z[0] + x[2]) / s, (z[1] + y[2]) / s, 0.25 * s, (x[1] - y[0]) / s]
+        [
+            (z[0] + x[2]) / s,
+            (z[1] + y[2]) / s,
+            0.25 * s,
+            (x[1] - y[0]) / s,
+        ]
     };
-    if q[3] < 0.0 { [-q[0], -q[1], -q[2], -q[3]] } else { q }
+    if q[3] < 0.0 {
+        [-q[0], -q[1], -q[2], -q[3]]
+    } else {
+        q
+    }
 }
 
 /// Rotates `v` by the unit quaternion `q` (xyzw).
@@ -52,10 +80,22 @@ pub fn rotate(q: [f32; 4], v: V3) -> V3 {
 
 /// One record on a random cuboid of `num_points` surface points.
 pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
-    let dims: V3 = [rng.random_range(0.03..0.15), rng.random_range(0.03..0.15), rng.random_range(0.03..0.15)];
+    let dims: V3 = [
+        rng.random_range(0.03..0.15),
+        rng.random_range(0.03..0.15),
+        rng.random_range(0.03..0.15),
+    ];
     let yaw: f32 = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-    let centre: V3 = [rng.random_range(0.35..0.45), rng.random_range(-0.1..0.1), dims[2] / 2.0];
-    let axes: [V3; 3] = [[yaw.cos(), yaw.sin(), 0.0], [-yaw.sin(), yaw.cos(), 0.0], [0.0, 0.0, 1.0]];
+    let centre: V3 = [
+        rng.random_range(0.35..0.45),
+        rng.random_range(-0.1..0.1),
+        dims[2] / 2.0,
+    ];
+    let axes: [V3; 3] = [
+        [yaw.cos(), yaw.sin(), 0.0],
+        [-yaw.sin(), yaw.cos(), 0.0],
+        [0.0, 0.0, 1.0],
+    ];
     let world = |local: V3| -> V3 {
         let mut p = centre;
         for a in 0..3 {
@@ -69,10 +109,12 @@ pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
     let s: f32 = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
 
     // Points on the six faces, by area.
-    let areas: Vec<f32> = (0..6).map(|f| {
-        let axis = f / 2;
-        dims[(axis + 1) % 3] * dims[(axis + 2) % 3]
-    }).collect();
+    let areas: Vec<f32> = (0..6)
+        .map(|f| {
+            let axis = f / 2;
+            dims[(axis + 1) % 3] * dims[(axis + 2) % 3]
+        })
+        .collect();
     let total: f32 = areas.iter().sum();
     let mut points = Vec::with_capacity(num_points);
     let mut mask = Vec::with_capacity(num_points);
@@ -89,7 +131,11 @@ pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
         let (axis, sign) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
         let mut local = [0.0f32; 3];
         for (k, l) in local.iter_mut().enumerate() {
-            *l = if k == axis { sign * dims[k] / 2.0 } else { rng.random_range(-0.5..0.5) * dims[k] };
+            *l = if k == axis {
+                sign * dims[k] / 2.0
+            } else {
+                rng.random_range(-0.5..0.5) * dims[k]
+            };
         }
         points.push(world(local));
         mask.push(axis == b && sign == s);
@@ -108,7 +154,11 @@ pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
         [p[0], p[1], p[2], q[0], q[1], q[2], q[3]]
     };
     let plus_towards_minus_y = axes[a][1] < 0.0;
-    let (right_sign, left_sign) = if plus_towards_minus_y { (1.0, -1.0) } else { (-1.0, 1.0) };
+    let (right_sign, left_sign) = if plus_towards_minus_y {
+        (1.0, -1.0)
+    } else {
+        (-1.0, 1.0)
+    };
     let palm_right = palm(right_sign, rng);
     let palm_left = palm(left_sign, rng);
 
@@ -116,17 +166,34 @@ pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
     let sigma = cross(axes[a], axes[b])[2];
     let theta = -s * sigma * std::f32::consts::FRAC_PI_2;
     let half = theta / 2.0;
-    let q = [axes[a][0] * half.sin(), axes[a][1] * half.sin(), axes[a][2] * half.sin(), half.cos()];
+    let q = [
+        axes[a][0] * half.sin(),
+        axes[a][1] * half.sin(),
+        axes[a][2] * half.sin(),
+        half.cos(),
+    ];
     let new_centre = [centre[0], centre[1], dims[b] / 2.0];
     let moved = rotate(q, centre);
-    let t = [new_centre[0] - moved[0], new_centre[1] - moved[1], new_centre[2] - moved[2]];
-    Sample { points, mask, palm_right, palm_left, transform: [t[0], t[1], t[2], q[0], q[1], q[2], q[3]] }
+    let t = [
+        new_centre[0] - moved[0],
+        new_centre[1] - moved[1],
+        new_centre[2] - moved[2],
+    ];
+    Sample {
+        points,
+        mask,
+        palm_right,
+        palm_left,
+        transform: [t[0], t[1], t[2], q[0], q[1], q[2], q[3]],
+    }
 }
 
 /// `count` seeded cuboid records.
 pub fn cuboid_dataset(count: usize, num_points: usize, seed: u64) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..count).map(|_| cuboid_sample(&mut rng, num_points)).collect()
+    (0..count)
+        .map(|_| cuboid_sample(&mut rng, num_points))
+        .collect()
 }
 
 #[cfg(test)]
@@ -139,7 +206,12 @@ mod tests {
             s.validate(100).unwrap();
             assert!(s.mask.iter().any(|m| *m));
             assert!(s.points.iter().all(|p| p[2] >= -1e-6));
-            let q = [s.transform[3], s.transform[4], s.transform[5], s.transform[6]];
+            let q = [
+                s.transform[3],
+                s.transform[4],
+                s.transform[5],
+                s.transform[6],
+            ];
             let t = [s.transform[0], s.transform[1], s.transform[2]];
             let after: Vec<V3> = s.points.iter().map(|p| add(rotate(q, *p), t)).collect();
             let lowest = after.iter().map(|p| p[2]).fold(f32::INFINITY, f32::min);
@@ -150,7 +222,12 @@ mod tests {
                 }
             }
             // The right palm's y axis points into the object from its −y side.
-            let qr = [s.palm_right[3], s.palm_right[4], s.palm_right[5], s.palm_right[6]];
+            let qr = [
+                s.palm_right[3],
+                s.palm_right[4],
+                s.palm_right[5],
+                s.palm_right[6],
+            ];
             assert!(rotate(qr, [0.0, 1.0, 0.0])[1] >= -1e-6);
         }
     }

@@ -93,12 +93,22 @@ impl Default for TrainConfig {
 impl TrainConfig {
     /// Checks every key against its range.
     pub fn validate(&self) -> Result<(), TrainError> {
-        let bad = |key, value: String, allowed| Err(TrainError::Config { key, value, allowed });
+        let bad = |key, value: String, allowed| {
+            Err(TrainError::Config {
+                key,
+                value,
+                allowed,
+            })
+        };
         if self.batch_size == 0 {
             return bad("batch_size", self.batch_size.to_string(), "1..");
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad("learning_rate", self.learning_rate.to_string(), "a positive number");
+            return bad(
+                "learning_rate",
+                self.learning_rate.to_string(),
+                "a positive number",
+            );
         }
         if !(self.beta_max.is_finite() && self.beta_max >= 0.0) {
             return bad("beta_max", self.beta_max.to_string(), "0 or more");
@@ -212,7 +222,9 @@ impl Adam {
         let bc1 = 1.0 - BETA1.powi(self.step as i32);
         let bc2 = 1.0 - BETA2.powi(self.step as i32);
         for (name, var) in model.params().vars() {
-            let (Some(g), Some((m, v))) = (grads.get(var), self.moments.get_mut(name)) else { continue };
+            let (Some(g), Some((m, v))) = (grads.get(var), self.moments.get_mut(name)) else {
+                continue;
+            };
             // A gradient carries the op graph of its step; detached, the moments hold only values.
             let g = g.detach();
             *m = ((&*m * BETA1)? + (&g * (1.0 - BETA1))?)?.detach();
@@ -269,7 +281,12 @@ pub struct Outcome {
 }
 
 fn snapshot(model: &Cvae) -> candle_core::Result<BTreeMap<String, Tensor>> {
-    model.params().vars().iter().map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?))).collect()
+    model
+        .params()
+        .vars()
+        .iter()
+        .map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?)))
+        .collect()
 }
 
 impl Trainer {
@@ -323,12 +340,16 @@ impl Trainer {
     pub fn model_info(&self, skill: &str) -> ModelInfo {
         let mut info = ModelInfo::new(&self.model, skill, self.config.seed);
         info.epochs = self.epoch;
-        let best = self.best.and_then(|(e, _)| self.history.iter().find(|r| r.epoch == e));
+        let best = self
+            .best
+            .and_then(|(e, _)| self.history.iter().find(|r| r.epoch == e));
         if let Some(report) = best.or(self.history.last()) {
             info.metrics.insert("epoch".into(), report.epoch as f64);
-            info.metrics.insert("train_loss".into(), f64::from(report.train.total));
+            info.metrics
+                .insert("train_loss".into(), f64::from(report.train.total));
             if let Some(v) = &report.validation {
-                info.metrics.insert("validation_loss".into(), f64::from(v.loss.reconstruction));
+                info.metrics
+                    .insert("validation_loss".into(), f64::from(v.loss.reconstruction));
                 for (k, x) in [
                     ("mask_precision", v.mask_precision),
                     ("mask_recall", v.mask_recall),
@@ -374,7 +395,12 @@ impl Trainer {
             let validation = if validation.is_empty() {
                 None
             } else {
-                Some(evaluate(&self.model, validation, self.config.batch_size, beta)?)
+                Some(evaluate(
+                    &self.model,
+                    validation,
+                    self.config.batch_size,
+                    beta,
+                )?)
             };
             let improved = match (&validation, self.best) {
                 (Some(v), Some((_, best))) => v.loss.reconstruction < best,
@@ -409,7 +435,11 @@ impl Trainer {
             stop = StopReason::Stalled;
         }
         self.restore_best()?;
-        Ok(Outcome { stop, epochs: self.epoch, best_epoch: self.best.map(|(e, _)| e) })
+        Ok(Outcome {
+            stop,
+            epochs: self.epoch,
+            best_epoch: self.best.map(|(e, _)| e),
+        })
     }
 
     fn restore_best(&self) -> Result<(), TrainError> {
@@ -437,12 +467,21 @@ impl Trainer {
             let forward = self.model.forward(&batch, Noise::Sample(&mut self.rng))?;
             let (total, terms) = loss(&forward, &batch, beta)?;
             if !terms.total.is_finite() {
-                return Err(TrainError::NotFinite { epoch: self.epoch, step });
+                return Err(TrainError::NotFinite {
+                    epoch: self.epoch,
+                    step,
+                });
             }
             let grads = total.backward()?;
-            self.adam.apply(&self.model, &grads, self.config.learning_rate)?;
+            self.adam
+                .apply(&self.model, &grads, self.config.learning_rate)?;
             sum.add(&terms, samples.len());
-            progress(Event::Step { epoch: self.epoch, step, steps, terms: &terms });
+            progress(Event::Step {
+                epoch: self.epoch,
+                step,
+                steps,
+                terms: &terms,
+            });
         }
         Ok(sum.mean())
     }
@@ -469,7 +508,12 @@ impl Trainer {
             train: self.config.clone(),
             epoch: self.epoch,
             adam_step: self.adam.step,
-            rng_seed: self.rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
+            rng_seed: self
+                .rng
+                .get_seed()
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect(),
             rng_stream: self.rng.get_stream(),
             rng_word_pos: self.rng.get_word_pos().to_string(),
             best_epoch: self.best.map(|b| b.0),
@@ -477,8 +521,10 @@ impl Trainer {
             stalled: self.stalled,
             history: self.history.clone(),
         };
-        let text = serde_json::to_string_pretty(&info)
-            .map_err(|source| SaveError::Json { path: json.clone(), source })?;
+        let text = serde_json::to_string_pretty(&info).map_err(|source| SaveError::Json {
+            path: json.clone(),
+            source,
+        })?;
         io::write_atomic(&json, text.as_bytes())?;
         Ok(())
     }
@@ -486,9 +532,15 @@ impl Trainer {
     /// Continues a run from the checkpoint at `stem`, exactly where it stopped.
     pub fn resume(stem: &Path) -> Result<Self, TrainError> {
         let (weights, json) = io::paths(stem);
-        let text = std::fs::read_to_string(&json).map_err(|source| LoadError::Read { path: json.clone(), source })?;
+        let text = std::fs::read_to_string(&json).map_err(|source| LoadError::Read {
+            path: json.clone(),
+            source,
+        })?;
         let info: CheckpointInfo =
-            serde_json::from_str(&text).map_err(|source| LoadError::Json { path: json.clone(), source })?;
+            serde_json::from_str(&text).map_err(|source| LoadError::Json {
+                path: json.clone(),
+                source,
+            })?;
         let bad = |key: &'static str, found: String| LoadError::Mismatch {
             path: json.clone(),
             key,
@@ -496,7 +548,11 @@ impl Trainer {
             expected: "a checkpoint written by this build".into(),
         };
         if info.format != io::FORMAT_VERSION {
-            return Err(LoadError::Format { path: json.clone(), found: info.format }.into());
+            return Err(LoadError::Format {
+                path: json.clone(),
+                found: info.format,
+            }
+            .into());
         }
         let mut seed = [0u8; 32];
         let hex = info.rng_seed.as_bytes();
@@ -509,9 +565,15 @@ impl Trainer {
                 .and_then(|p| u8::from_str_radix(p, 16).ok())
                 .ok_or_else(|| bad("rng_seed", info.rng_seed.clone()))?;
         }
-        let word_pos: u128 = info.rng_word_pos.parse().map_err(|_| bad("rng_word_pos", info.rng_word_pos.clone()))?;
+        let word_pos: u128 = info
+            .rng_word_pos
+            .parse()
+            .map_err(|_| bad("rng_word_pos", info.rng_word_pos.clone()))?;
         let mut trainer = Self::new(&info.model, &info.train)?;
-        let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read { path: weights.clone(), source })?;
+        let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read {
+            path: weights.clone(),
+            source,
+        })?;
         let tensors = io::decode_tensors(&bytes, &weights)?;
         let part = |prefix: &str| -> HashMap<String, Tensor> {
             tensors
@@ -527,7 +589,13 @@ impl Trainer {
                     *mm = a.clone();
                     *vv = b.clone();
                 }
-                _ => return Err(LoadError::MissingTensor { path: weights.clone(), name: format!("adam_m/v.{name}") }.into()),
+                _ => {
+                    return Err(LoadError::MissingTensor {
+                        path: weights.clone(),
+                        name: format!("adam_m/v.{name}"),
+                    }
+                    .into());
+                }
             }
         }
         trainer.adam.step = info.adam_step;
@@ -557,7 +625,16 @@ struct TermSum {
 
 impl TermSum {
     fn add(&mut self, t: &LossTerms, weight: usize) {
-        let v = [t.total, t.kl, t.mask, t.palm_position, t.palm_rotation, t.transform, t.existence, t.reconstruction];
+        let v = [
+            t.total,
+            t.kl,
+            t.mask,
+            t.palm_position,
+            t.palm_rotation,
+            t.transform,
+            t.existence,
+            t.reconstruction,
+        ];
         for (s, x) in self.sum.iter_mut().zip(v) {
             *s += f64::from(x) * weight as f64;
         }
@@ -597,13 +674,28 @@ struct MetricSum {
 
 /// Angle between two quaternions (the first normalised here), degrees.
 fn angle_deg(q: &[f32], t: &[f32]) -> f64 {
-    let norm = q.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>().sqrt().max(1e-12);
-    let dot: f64 = q.iter().zip(t).map(|(a, b)| f64::from(*a) * f64::from(*b)).sum::<f64>() / norm;
+    let norm = q
+        .iter()
+        .map(|v| f64::from(*v).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        .max(1e-12);
+    let dot: f64 = q
+        .iter()
+        .zip(t)
+        .map(|(a, b)| f64::from(*a) * f64::from(*b))
+        .sum::<f64>()
+        / norm;
     2.0 * dot.abs().min(1.0).acos().to_degrees()
 }
 
 /// Validation loss and metrics of `model` on `samples`, decoding the posterior mean.
-pub fn evaluate(model: &Cvae, samples: &[Sample], batch_size: usize, beta: f64) -> Result<Metrics, ModelError> {
+pub fn evaluate(
+    model: &Cvae,
+    samples: &[Sample],
+    batch_size: usize,
+    beta: f64,
+) -> Result<Metrics, ModelError> {
     let config = model.config();
     let scale = f64::from(config.length_scale_m);
     let mut terms = TermSum::default();
@@ -629,10 +721,24 @@ pub fn evaluate(model: &Cvae, samples: &[Sample], batch_size: usize, beta: f64) 
     })
 }
 
-fn accumulate(d: &Decoded, batch: &Batch, config: &ModelConfig, scale: f64, m: &mut MetricSum) -> Result<(), ModelError> {
+fn accumulate(
+    d: &Decoded,
+    batch: &Batch,
+    config: &ModelConfig,
+    scale: f64,
+    m: &mut MetricSum,
+) -> Result<(), ModelError> {
     let n = batch.points;
-    let mask = d.mask_logits.as_ref().map(|t| t.to_vec2::<f32>()).transpose()?;
-    let transform = d.transform.as_ref().map(|t| t.to_vec2::<f32>()).transpose()?;
+    let mask = d
+        .mask_logits
+        .as_ref()
+        .map(|t| t.to_vec2::<f32>())
+        .transpose()?;
+    let transform = d
+        .transform
+        .as_ref()
+        .map(|t| t.to_vec2::<f32>())
+        .transpose()?;
     let existence = d.existence_logits.flatten_all()?.to_vec1::<f32>()?;
     let palms = d.palms.flatten_all()?.to_vec1::<f32>()?;
     let target_t = batch.targets.transform.to_vec2::<f32>()?;
@@ -646,16 +752,22 @@ fn accumulate(d: &Decoded, batch: &Batch, config: &ModelConfig, scale: f64, m: &
             m.masks += 1;
         }
         if let Some(t) = &transform {
-            let dp: f64 = (0..3).map(|a| (f64::from(t[b][a] - target_t[b][a]) * scale).powi(2)).sum();
+            let dp: f64 = (0..3)
+                .map(|a| (f64::from(t[b][a] - target_t[b][a]) * scale).powi(2))
+                .sum();
             m.t_position_mm += dp.sqrt() * 1000.0;
             m.t_angle_deg += angle_deg(&t[b][3..7], &target_t[b][3..7]);
             m.transforms += 1;
         }
         let c = host.centroid;
         for side in 0..2 {
-            let Some(truth) = host.palms[side] else { continue };
+            let Some(truth) = host.palms[side] else {
+                continue;
+            };
             let logit = |i: usize| existence[(b * n + i) * 2 + side];
-            let best = (0..n).max_by(|&i, &j| logit(i).total_cmp(&logit(j)).then(j.cmp(&i))).unwrap_or(0);
+            let best = (0..n)
+                .max_by(|&i, &j| logit(i).total_cmp(&logit(j)).then(j.cmp(&i)))
+                .unwrap_or(0);
             let at = ((b * n + best) * 2 + side) * 7;
             let p = &palms[at..at + 7];
             let dp: f64 = (0..3)
@@ -681,11 +793,22 @@ mod tests {
     use crate::test_support::{all_variants, tiny_config};
 
     fn weights(model: &Cvae) -> Vec<f32> {
-        model.params().vars().values().flat_map(|v| v.flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect()
+        model
+            .params()
+            .vars()
+            .values()
+            .flat_map(|v| v.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+            .collect()
     }
 
     fn tiny_train() -> TrainConfig {
-        TrainConfig { epochs: 2, batch_size: 16, beta_ramp_epochs: 2, seed: 3, ..TrainConfig::default() }
+        TrainConfig {
+            epochs: 2,
+            batch_size: 16,
+            beta_ramp_epochs: 2,
+            seed: 3,
+            ..TrainConfig::default()
+        }
     }
 
     #[test]
@@ -694,7 +817,10 @@ mod tests {
         let train = cuboid_dataset(200, 32, 11);
         let validation = cuboid_dataset(40, 32, 12);
         let mut trainer = Trainer::new(&config, &tiny_train()).unwrap();
-        let before = evaluate(trainer.model(), &train, 64, 0.0).unwrap().loss.reconstruction;
+        let before = evaluate(trainer.model(), &train, 64, 0.0)
+            .unwrap()
+            .loss
+            .reconstruction;
         let (mut steps, mut epochs) = (0, 0);
         let outcome = trainer
             .run(&train, &validation, None, |e| match e {
@@ -707,13 +833,23 @@ mod tests {
             .unwrap();
         assert_eq!((steps, epochs), (2 * 13, 2));
         assert_eq!(outcome.epochs, 2);
-        let after = evaluate(trainer.model(), &train, 64, 0.0).unwrap().loss.reconstruction;
+        let after = evaluate(trainer.model(), &train, 64, 0.0)
+            .unwrap()
+            .loss
+            .reconstruction;
         assert!(after < 0.9 * before, "loss {before} → {after}");
 
         let dir = tempfile::tempdir().unwrap();
         let stem = dir.path().join("grasp");
         save(trainer.model(), &trainer.model_info("grasp"), &stem).unwrap();
-        let (loaded, info) = load(&stem, &Expect { skill: Some("grasp".into()), ..Default::default() }).unwrap();
+        let (loaded, info) = load(
+            &stem,
+            &Expect {
+                skill: Some("grasp".into()),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(info.epochs, 2);
         assert!(info.metrics.contains_key("mask_precision"));
         assert_eq!(weights(&loaded), weights(trainer.model()));
@@ -724,7 +860,11 @@ mod tests {
         let data = cuboid_dataset(6, 32, 2);
         let dir = tempfile::tempdir().unwrap();
         for config in all_variants() {
-            let train = TrainConfig { epochs: 1, batch_size: 4, ..tiny_train() };
+            let train = TrainConfig {
+                epochs: 1,
+                batch_size: 4,
+                ..tiny_train()
+            };
             let mut trainer = Trainer::new(&config, &train).unwrap();
             let initial = weights(trainer.model());
             trainer.run(&data, &data[..2], None, |_| {}).unwrap();
@@ -742,7 +882,10 @@ mod tests {
             let z = vec![0.3; 2 * loaded.latent_width()];
             assert_eq!(
                 loaded.infer_with_latents(&data[0].points, &z).unwrap(),
-                trainer.model().infer_with_latents(&data[0].points, &z).unwrap(),
+                trainer
+                    .model()
+                    .infer_with_latents(&data[0].points, &z)
+                    .unwrap(),
                 "{name}"
             );
         }
@@ -763,21 +906,40 @@ mod tests {
     fn a_resumed_run_continues_exactly() {
         let data = cuboid_dataset(40, 32, 2);
         let validation = cuboid_dataset(8, 32, 3);
-        let config = TrainConfig { epochs: 3, ..tiny_train() };
+        let config = TrainConfig {
+            epochs: 3,
+            ..tiny_train()
+        };
         let mut straight = Trainer::new(&tiny_config(), &config).unwrap();
         straight.run(&data, &validation, None, |_| {}).unwrap();
 
         let dir = tempfile::tempdir().unwrap();
         let stem = dir.path().join("checkpoint");
-        let mut first = Trainer::new(&tiny_config(), &TrainConfig { epochs: 1, ..config.clone() }).unwrap();
+        let mut first = Trainer::new(
+            &tiny_config(),
+            &TrainConfig {
+                epochs: 1,
+                ..config.clone()
+            },
+        )
+        .unwrap();
         first.run(&data, &validation, Some(&stem), |_| {}).unwrap();
         drop(first);
         let mut resumed = Trainer::resume(&stem).unwrap();
         assert_eq!(resumed.epoch(), 1);
         resumed.set_epochs(3);
-        resumed.run(&data, &validation, Some(&stem), |_| {}).unwrap();
+        resumed
+            .run(&data, &validation, Some(&stem), |_| {})
+            .unwrap();
         assert_eq!(weights(resumed.model()), weights(straight.model()));
-        let timeless = |h: &[EpochReport]| h.iter().map(|r| EpochReport { seconds: 0.0, ..r.clone() }).collect::<Vec<_>>();
+        let timeless = |h: &[EpochReport]| {
+            h.iter()
+                .map(|r| EpochReport {
+                    seconds: 0.0,
+                    ..r.clone()
+                })
+                .collect::<Vec<_>>()
+        };
         assert_eq!(timeless(resumed.history()), timeless(straight.history()));
     }
 
@@ -786,7 +948,15 @@ mod tests {
         // Regression: moments built from undetached gradients chained every step's graph and
         // grew a 5 000-record run to 24 GB.
         let data = cuboid_dataset(8, 32, 2);
-        let mut trainer = Trainer::new(&tiny_config(), &TrainConfig { epochs: 1, batch_size: 4, ..tiny_train() }).unwrap();
+        let mut trainer = Trainer::new(
+            &tiny_config(),
+            &TrainConfig {
+                epochs: 1,
+                batch_size: 4,
+                ..tiny_train()
+            },
+        )
+        .unwrap();
         trainer.run(&data, &[], None, |_| {}).unwrap();
         for (m, v) in trainer.adam.moments.values() {
             assert!(!m.track_op() && !v.track_op());
@@ -804,7 +974,12 @@ mod tests {
     fn a_stalled_validation_loss_stops_the_run() {
         let data = cuboid_dataset(16, 32, 2);
         // A step size below every weight's resolution: the weights, and so the loss, never change.
-        let config = TrainConfig { epochs: 20, patience: 2, learning_rate: 1e-30, ..tiny_train() };
+        let config = TrainConfig {
+            epochs: 20,
+            patience: 2,
+            learning_rate: 1e-30,
+            ..tiny_train()
+        };
         let mut trainer = Trainer::new(&tiny_config(), &config).unwrap();
         let outcome = trainer.run(&data, &data[..4], None, |_| {}).unwrap();
         assert_eq!(outcome.stop, StopReason::Stalled);
@@ -814,11 +989,20 @@ mod tests {
 
     #[test]
     fn beta_ramps_from_zero_and_bad_keys_are_named() {
-        let c = TrainConfig { beta_max: 0.5, beta_ramp_epochs: 4, ..TrainConfig::default() };
+        let c = TrainConfig {
+            beta_max: 0.5,
+            beta_ramp_epochs: 4,
+            ..TrainConfig::default()
+        };
         assert_eq!(c.beta(0), 0.0);
         assert_eq!(c.beta(2), 0.25);
         assert_eq!(c.beta(9), 0.5);
-        let err = TrainConfig { batch_size: 0, ..TrainConfig::default() }.validate().unwrap_err();
+        let err = TrainConfig {
+            batch_size: 0,
+            ..TrainConfig::default()
+        }
+        .validate()
+        .unwrap_err();
         assert!(err.to_string().contains("`batch_size`"));
         assert!(serde_json::from_str::<TrainConfig>(r#"{"epoch": 3}"#).is_err());
         assert!(Trainer::resume(Path::new("/nonexistent/checkpoint")).is_err());

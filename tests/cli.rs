@@ -372,3 +372,82 @@ fn out_of_range_numbers_are_refused_before_any_work() {
     assert!(!std::path::Path::new(problems).exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Bad runs are refused before anything starts: a file none of whose problems is valid (it
+/// launched the set and exited 0), an unwritable results file (found after the first problem),
+/// a shape with no resting pose (it printed `[]` with exit 0).
+#[test]
+fn hopeless_runs_are_refused_before_the_set_starts() {
+    let prefix = unique_prefix("hopeless");
+    let set = format!("ipc.service_prefix={prefix}");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let invalid = dir.join("invalid.json");
+    std::fs::write(
+        &invalid,
+        r#"{"problems": [{"id": "a", "object": {"shape": "cuboid", "dims": [0.05, 0.05, 0.05]},
+            "start": {"pos": [0.4, 0.0, 0.025], "quat_xyzw": [0, 0, 0, 1]},
+            "goal": {"pos": [0.4, 0.0, 0.025], "quat_xyzw": [0, 0, 0, 1]},
+            "skeleton": ["fly"]}]}"#,
+    )
+    .unwrap();
+    let out = rpo(
+        &[
+            "--set",
+            &set,
+            "eval",
+            "--problems",
+            invalid.to_str().unwrap(),
+        ],
+        T,
+    );
+    assert_clean_error(&out, "none of its 1 problem(s) is valid");
+    assert!(services_under(&prefix).is_empty(), "nothing may start");
+
+    let valid = dir.join("valid.json");
+    let made = rpo(
+        &[
+            "problems",
+            "--skeleton",
+            "pg",
+            "--objects",
+            "1",
+            "--per-object",
+            "1",
+            "--out",
+            valid.to_str().unwrap(),
+        ],
+        T,
+    );
+    assert!(made.status.success());
+    let out = rpo(
+        &[
+            "--set",
+            &set,
+            "eval",
+            "--problems",
+            valid.to_str().unwrap(),
+            "--out",
+            "/nonexistent-rpo-dir/results.json",
+        ],
+        T,
+    );
+    assert_clean_error(&out, "--out");
+    assert!(services_under(&prefix).is_empty(), "nothing may start");
+
+    let out = rpo(
+        &[
+            "scene",
+            "stable-poses",
+            "--shape",
+            "cuboid",
+            "--dims",
+            "0.1",
+            "0.1",
+            "1e-9",
+        ],
+        T,
+    );
+    assert_clean_error(&out, "no stable resting pose");
+    let _ = std::fs::remove_dir_all(&dir);
+}

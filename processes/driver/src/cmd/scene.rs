@@ -33,6 +33,11 @@ fn stable_poses(shape: &ShapeArgs) -> Result<()> {
             json!({"pos": pose.pos, "quat_xyzw": pose.quat_xyzw, "probability": p.probability})
         })
         .collect();
+    if poses.is_empty() {
+        return Err(input(
+            "the shape has no stable resting pose (degenerate: it spans no volume to rest on)",
+        ));
+    }
     println!("{}", serde_json::to_string_pretty(&poses)?);
     Ok(())
 }

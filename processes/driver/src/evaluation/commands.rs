@@ -312,7 +312,26 @@ fn load_entries(args: &EvalArgs, config: &Config) -> Result<Vec<Entry>> {
             args.problems.display()
         )));
     }
+    if let Some(Entry::Invalid { id, reason, .. }) = entries.first()
+        && entries.iter().all(|e| matches!(e, Entry::Invalid { .. }))
+    {
+        return Err(input(format!(
+            "{}: none of its {} problem(s) is valid (the first, {id:?}: {reason})",
+            args.problems.display(),
+            entries.len()
+        )));
+    }
+    check_writable(&args.out)?;
     Ok(entries)
+}
+
+/// Whether the results file can be written, found before any process starts: its temporary
+/// sibling is created and removed again.
+fn check_writable(out: &std::path::Path) -> Result<()> {
+    let tmp = out.with_extension("json.partial");
+    std::fs::write(&tmp, b"")
+        .and_then(|()| std::fs::remove_file(&tmp))
+        .map_err(|e| input(format!("--out {}: cannot write there: {e}", out.display())))
 }
 
 /// The progress bar over `problems` problems.

@@ -37,9 +37,23 @@ pub enum ModelError {
         /// Values per draw the model takes.
         expected: usize,
     },
+    /// A given subgoal the model cannot condition on (not the conditional variant, or a mask
+    /// for a direct-T model, or of the wrong length).
+    #[error("model: cannot propose palms for a given subgoal: {0}")]
+    GivenSubgoal(String),
     /// A tensor operation failed.
     #[error("model: tensor op failed: {0}")]
     Tensor(#[from] candle_core::Error),
+}
+
+/// What a conditional palm decoder sees as the subgoal.
+pub(crate) enum SubgoalInput<'a> {
+    /// Training: the batch's true subgoal.
+    Teacher(&'a Batch),
+    /// Inference: the subgoal branch's own prediction (top-k mask or the predicted T).
+    Predicted,
+    /// Inference for a fixed subgoal: per-node features, [nodes, 1] mask bits or [nodes, 7] T.
+    Given(Tensor),
 }
 
 /// Whether the latent is sampled (training) or its mean used (validation).
@@ -287,7 +301,14 @@ impl Cvae {
             posteriors.push((mu, logvar));
             latents.push(z);
         }
-        let decoded = self.decode_with(&base, &latents, &batch.graph, b, n, Some(batch))?;
+        let decoded = self.decode_with(
+            &base,
+            &latents,
+            &batch.graph,
+            b,
+            n,
+            SubgoalInput::Teacher(batch),
+        )?;
         Ok(Forward {
             decoded,
             posteriors,
@@ -315,8 +336,8 @@ impl Cvae {
 
     /// Decodes `latents` (per branch [draws, latent_dim]) over `graph` ([draws·points] nodes).
     ///
-    /// With `teacher` the conditional palm branch sees the batch's true subgoal; without, it sees
-    /// the subgoal branch's prediction (top-k mask or the predicted T).
+    /// `subgoal` says what the conditional palm branch sees: the batch's true subgoal, the
+    /// subgoal branch's prediction, or a given one.
     pub(crate) fn decode_with(
         &self,
         base: &DecoderBase,
@@ -324,7 +345,7 @@ impl Cvae {
         graph: &GraphContext,
         draws: usize,
         points: usize,
-        teacher: Option<&Batch>,
+        subgoal: SubgoalInput<'_>,
     ) -> Result<Decoded, ModelError> {
         let hidden = self.config.hidden;
         let nodes = draws * points;
@@ -342,10 +363,11 @@ impl Cvae {
                 .broadcast_add(&zl)?
                 .reshape((nodes, hidden))?;
             if let Some((mode, layer)) = &branch.decoder_subgoal {
-                let given = match (teacher, mode) {
-                    (Some(batch), SubgoalMode::Mask) => batch.mask.clone(),
-                    (Some(batch), SubgoalMode::DirectT) => batch.transform.clone(),
-                    (None, SubgoalMode::Mask) => match &mask_logits {
+                let given = match (&subgoal, mode) {
+                    (SubgoalInput::Teacher(batch), SubgoalMode::Mask) => batch.mask.clone(),
+                    (SubgoalInput::Teacher(batch), SubgoalMode::DirectT) => batch.transform.clone(),
+                    (SubgoalInput::Given(features), _) => features.clone(),
+                    (SubgoalInput::Predicted, SubgoalMode::Mask) => match &mask_logits {
                         Some(logits) => {
                             top_k_bits(logits, self.config.mask_top_k)?.reshape((nodes, 1))?
                         }
@@ -356,7 +378,7 @@ impl Cvae {
                             .into());
                         }
                     },
-                    (None, SubgoalMode::DirectT) => match &transform {
+                    (SubgoalInput::Predicted, SubgoalMode::DirectT) => match &transform {
                         Some(t) => {
                             Tensor::broadcast_as(&t.unsqueeze(1)?, (draws, points, TRANSFORM))?
                                 .reshape((nodes, TRANSFORM))?

@@ -1,11 +1,14 @@
 //! Decoder-only inference: K latent draws for one cloud as one batch, and the helpers that turn a
 //! draw into skill parameters (top-k mask, best-ranked palms as world-frame poses).
 
+use std::time::{Duration, Instant};
+
 use candle_core::{Device, Tensor};
 use rand_chacha::ChaCha8Rng;
 
-use crate::batch::cloud_geometry;
-use crate::cvae::{Cvae, ModelError, standard_normal};
+use crate::batch::{TRANSFORM, cloud_geometry, transform_feature};
+use crate::config::{LatentMode, SubgoalMode};
+use crate::cvae::{Cvae, ModelError, SubgoalInput, standard_normal};
 use crate::graph::KnnGraph;
 use crate::layers::GraphContext;
 use crate::sample::{Pose7, Sample, SampleError};
@@ -32,6 +35,25 @@ pub struct PalmProposal {
     pub point: usize,
     /// That point's existence logit.
     pub logit: f32,
+}
+
+/// A subgoal fixed in advance, for which a conditional model proposes palms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GivenSubgoal<'a> {
+    /// Per point: does it end on the table (a `mask` model).
+    Mask(&'a [bool]),
+    /// The subgoal transform T, world frame (a `direct_t` model).
+    Transform(Pose7),
+}
+
+/// Where the time of one inference went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct InferTiming {
+    /// The cloud's once-per-job part: centroid, features, kNN graph, the decoder's geometry
+    /// projection.
+    pub graph: Duration,
+    /// The decoder over all draws as one batch, and reading its outputs back.
+    pub decoder: Duration,
 }
 
 /// The K draws for one cloud.
@@ -129,6 +151,32 @@ impl Cvae {
         points: &[[f32; 3]],
         latents: &[f32],
     ) -> Result<Inference, ModelError> {
+        self.infer_timed(points, latents, None).map(|(out, _)| out)
+    }
+
+    /// Runs the decoder for the given latents with the palm decoder conditioned on `given`
+    /// instead of the subgoal branch's own prediction: palms for a subgoal fixed in advance.
+    ///
+    /// Only the `conditional` variant conditions its palms on the subgoal; `given` must be a mask
+    /// of the cloud's length for a `mask` model and a transform for a `direct_t` one.
+    pub fn infer_given(
+        &self,
+        points: &[[f32; 3]],
+        latents: &[f32],
+        given: GivenSubgoal<'_>,
+    ) -> Result<Inference, ModelError> {
+        self.infer_timed(points, latents, Some(given))
+            .map(|(out, _)| out)
+    }
+
+    /// [`Cvae::infer_with_latents`] (or [`Cvae::infer_given`] with `given`) and where its time went.
+    pub fn infer_timed(
+        &self,
+        points: &[[f32; 3]],
+        latents: &[f32],
+        given: Option<GivenSubgoal<'_>>,
+    ) -> Result<(Inference, InferTiming), ModelError> {
+        let started = Instant::now();
         let config = self.config();
         let n = config.num_points;
         let width = self.latent_width();
@@ -144,6 +192,10 @@ impl Cvae {
         }
         let draws = latents.len() / width;
         let scale = config.length_scale_m;
+        let subgoal = match given {
+            None => SubgoalInput::Predicted,
+            Some(given) => SubgoalInput::Given(self.given_features(given, draws)?),
+        };
         let (centroid, geometry) = cloud_geometry(points, scale);
         let dev = Device::Cpu;
         let relative: Vec<f32> = geometry.chunks(6).flat_map(|c| c[..3].to_vec()).collect();
@@ -152,11 +204,12 @@ impl Cvae {
         let graph = KnnGraph::of_cloud(points, config.knn_k).repeated(draws, n);
         let relative = Tensor::from_vec(relative, (n, 3), &dev)?.repeat((draws, 1))?;
         let graph = GraphContext::new(&graph, n, config.heads, relative)?;
+        let graph_done = Instant::now();
         let z = Tensor::from_slice(latents, (draws, width), &dev)?;
         let per_branch = (0..width / config.latent_dim)
             .map(|b| z.narrow(1, b * config.latent_dim, config.latent_dim))
             .collect::<candle_core::Result<Vec<_>>>()?;
-        let decoded = self.decode_with(&base, &per_branch, &graph, draws, n, None)?;
+        let decoded = self.decode_with(&base, &per_branch, &graph, draws, n, subgoal)?;
 
         let mask = decoded
             .mask_logits
@@ -199,7 +252,56 @@ impl Cvae {
                 }),
             })
             .collect();
-        Ok(Inference { centroid, draws })
+        let timing = InferTiming {
+            graph: graph_done - started,
+            decoder: graph_done.elapsed(),
+        };
+        Ok((Inference { centroid, draws }, timing))
+    }
+
+    /// The palm decoder's subgoal input for `given`, repeated for `draws` draws.
+    fn given_features(&self, given: GivenSubgoal<'_>, draws: usize) -> Result<Tensor, ModelError> {
+        let config = self.config();
+        let n = config.num_points;
+        if config.latent != LatentMode::Conditional {
+            return Err(ModelError::GivenSubgoal(format!(
+                "a {} model's palms do not depend on the subgoal",
+                config.variant_name()
+            )));
+        }
+        let dev = Device::Cpu;
+        let per_cloud = match (given, config.subgoal) {
+            (GivenSubgoal::Mask(mask), SubgoalMode::Mask) => {
+                if mask.len() != n {
+                    return Err(ModelError::GivenSubgoal(format!(
+                        "a mask of {} entries for {n} points",
+                        mask.len()
+                    )));
+                }
+                let bits: Vec<f32> = mask.iter().map(|m| f32::from(u8::from(*m))).collect();
+                Tensor::from_vec(bits, (n, 1), &dev)?
+            }
+            (GivenSubgoal::Transform(t), SubgoalMode::DirectT) => {
+                if !t.iter().all(|v| v.is_finite()) {
+                    return Err(ModelError::GivenSubgoal(
+                        "the transform holds a NaN or infinite value".into(),
+                    ));
+                }
+                let f = transform_feature(&t, config.length_scale_m);
+                Tensor::from_slice(&f, (1, TRANSFORM), &dev)?.repeat((n, 1))?
+            }
+            (GivenSubgoal::Mask(_), SubgoalMode::DirectT) => {
+                return Err(ModelError::GivenSubgoal(
+                    "a mask for a direct_t model (give the transform)".into(),
+                ));
+            }
+            (GivenSubgoal::Transform(_), SubgoalMode::Mask) => {
+                return Err(ModelError::GivenSubgoal(
+                    "a transform for a mask model (give the mask)".into(),
+                ));
+            }
+        };
+        Ok(per_cloud.repeat((draws, 1))?)
     }
 }
 
@@ -321,6 +423,95 @@ mod model_tests {
             );
             assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5));
         }
+    }
+
+    #[test]
+    fn a_conditional_model_given_its_own_predicted_mask_proposes_the_same_palms() {
+        use crate::config::{LatentMode, SubgoalMode};
+        use crate::infer::GivenSubgoal;
+        let cloud = cuboid_dataset(1, 32, 3).remove(0).points;
+        let config = crate::ModelConfig {
+            latent: LatentMode::Conditional,
+            ..tiny_config()
+        };
+        let model = Cvae::new(&config, 5).unwrap();
+        let z: Vec<f32> = (0..model.latent_width())
+            .map(|i| (i as f32 * 0.7).sin())
+            .collect();
+        let free = model.infer_with_latents(&cloud, &z).unwrap();
+        let own = free.draws[0].top_k_mask(config.mask_top_k).unwrap();
+        let given = model
+            .infer_given(&cloud, &z, GivenSubgoal::Mask(&own))
+            .unwrap();
+        assert_eq!(given.draws[0].palms, free.draws[0].palms);
+        let other: Vec<bool> = own.iter().map(|b| !b).collect();
+        let moved = model
+            .infer_given(&cloud, &z, GivenSubgoal::Mask(&other))
+            .unwrap();
+        assert_ne!(moved.draws[0].palms, free.draws[0].palms);
+
+        let direct = Cvae::new(
+            &crate::ModelConfig {
+                latent: LatentMode::Conditional,
+                subgoal: SubgoalMode::DirectT,
+                ..tiny_config()
+            },
+            5,
+        )
+        .unwrap();
+        let t = |x: f32| [x, 0.0, 0.02, 0.0, 0.0, 0.0, 1.0];
+        let a = direct
+            .infer_given(&cloud, &z, GivenSubgoal::Transform(t(0.1)))
+            .unwrap();
+        let b = direct
+            .infer_given(&cloud, &z, GivenSubgoal::Transform(t(0.3)))
+            .unwrap();
+        assert_ne!(a.draws[0].palms, b.draws[0].palms);
+    }
+
+    #[test]
+    fn a_given_subgoal_the_model_cannot_condition_on_is_refused() {
+        use crate::config::{LatentMode, SubgoalMode};
+        use crate::infer::GivenSubgoal;
+        let cloud = cuboid_dataset(1, 32, 3).remove(0).points;
+        let mask = vec![false; 32];
+        let z = vec![0.0; 8];
+        let joint = Cvae::new(&tiny_config(), 1).unwrap();
+        let e = joint
+            .infer_given(&cloud, &z[..4], GivenSubgoal::Mask(&mask))
+            .unwrap_err();
+        assert!(e.to_string().contains("joint/mask/gat"), "{e}");
+        let conditional = Cvae::new(
+            &crate::ModelConfig {
+                latent: LatentMode::Conditional,
+                ..tiny_config()
+            },
+            1,
+        )
+        .unwrap();
+        let t = GivenSubgoal::Transform([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        assert!(conditional.infer_given(&cloud, &z, t).is_err());
+        assert!(
+            conditional
+                .infer_given(&cloud, &z, GivenSubgoal::Mask(&mask[..5]))
+                .is_err()
+        );
+        let direct = Cvae::new(
+            &crate::ModelConfig {
+                latent: LatentMode::Conditional,
+                subgoal: SubgoalMode::DirectT,
+                ..tiny_config()
+            },
+            1,
+        )
+        .unwrap();
+        assert!(
+            direct
+                .infer_given(&cloud, &z, GivenSubgoal::Mask(&mask))
+                .is_err()
+        );
+        let nan = GivenSubgoal::Transform([f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        assert!(direct.infer_given(&cloud, &z, nan).is_err());
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub mod train;
 pub use batch::Batch;
 pub use config::{ConfigError, EncoderKind, LatentMode, ModelConfig, SubgoalMode};
 pub use cvae::{Cvae, Decoded, Forward, ModelError, Noise};
-pub use infer::{Draw, Inference, PalmProposal, top_k_indices};
+pub use infer::{Draw, GivenSubgoal, InferTiming, Inference, PalmProposal, top_k_indices};
 pub use io::{LoadError, ModelInfo, SaveError};
 pub use loss::{LossTerms, loss};
 pub use sample::{Pose7, Sample, SampleError, contact_labels, palm_present};

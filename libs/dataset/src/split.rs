@@ -28,6 +28,9 @@ pub const MODULUS: u64 = 5;
 /// Salt of the hash (fixed forever; changing it reshuffles the split).
 pub const SALT: u64 = 0x7270_6f5f_7370_6c74; // "rpo_splt"
 
+/// Salt of the validation hold-out among train sizes (fixed forever, like [`SALT`]).
+pub const VALIDATION_SALT: u64 = 0x7270_6f5f_7661_6c69; // "rpo_vali"
+
 /// Which part of the size space.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -78,11 +81,23 @@ pub fn splitmix64(x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The 64-bit key of a size: its sorted lattice indices packed 16 bits each.
+fn packed_key(dims: &[f64; 3]) -> u64 {
+    let [a, b, c] = size_key(dims);
+    (a & 0xffff) | ((b & 0xffff) << 16) | ((c & 0xffff) << 32)
+}
+
 /// Whether a cuboid of `dims` (any order, metres) is a test size.
 pub fn is_test_size(dims: &[f64; 3]) -> bool {
-    let [a, b, c] = size_key(dims);
-    let key = (a & 0xffff) | ((b & 0xffff) << 16) | ((c & 0xffff) << 32);
-    splitmix64(key ^ SALT).is_multiple_of(MODULUS)
+    splitmix64(packed_key(dims) ^ SALT).is_multiple_of(MODULUS)
+}
+
+/// Whether a cuboid of `dims` is held out of training for validation: every test size, and
+/// the train sizes whose `splitmix64(key ^ VALIDATION_SALT) % MODULUS == 0` (about one in five).
+/// Training validates on object sizes it never trains on without touching the test sizes'
+/// role: a model is never fitted to a size it is evaluated on.
+pub fn is_validation_size(dims: &[f64; 3]) -> bool {
+    is_test_size(dims) || splitmix64(packed_key(dims) ^ VALIDATION_SALT).is_multiple_of(MODULUS)
 }
 
 /// The split `dims` belongs to.

@@ -9,7 +9,7 @@ use shared_types::messages::{Point3f, SkillKind};
 use crate::dataset::Dataset;
 use crate::npy::{Dtype, NpyArray, read_npz, write_npz};
 use crate::record::{MASK_HEIGHT_M, Record, table_mask};
-use crate::split::{self, Split, is_test_size, sample_size, sizes_of};
+use crate::split::{self, Split, is_test_size, is_validation_size, sample_size, sizes_of};
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
     let nanos = std::time::SystemTime::now()
@@ -268,4 +268,24 @@ fn mask_marks_the_points_that_end_on_the_table() {
     assert_eq!(r.recomputed_mask(), r.mask);
     r.mask[0] = !r.mask[0];
     assert_ne!(r.recomputed_mask(), r.mask);
+}
+
+#[test]
+fn validation_sizes_hold_out_every_test_size_and_about_a_fifth_of_the_train_sizes() {
+    let train = sizes_of(Split::Train, 0.03, 0.15);
+    let test = sizes_of(Split::Test, 0.03, 0.15);
+    assert!(test.iter().all(is_validation_size));
+    let held = train.iter().filter(|d| is_validation_size(d)).count();
+    let share = held as f64 / train.len() as f64;
+    assert!((0.15..0.25).contains(&share), "{held} of {}", train.len());
+    // The edge order does not matter, and the rule is fixed.
+    for d in train.iter().take(50) {
+        assert_eq!(
+            is_validation_size(d),
+            is_validation_size(&[d[2], d[0], d[1]])
+        );
+    }
+    let pinned: Vec<bool> = train.iter().take(12).map(is_validation_size).collect();
+    let (f, t) = (false, true);
+    assert_eq!(pinned, [f, f, f, t, f, t, f, f, f, f, t, f]);
 }

@@ -48,9 +48,22 @@ pub fn init_tracing() {
         .try_init();
 }
 
+/// A refusal to start over something the user gave (a file the configuration names, a model that
+/// does not fit it): `process_main` ends with exit code 2 for it, like for an invalid config.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
 /// The body of a pipeline process's `main`: loads the configuration (exit code 2 with one line
 /// if it is invalid), sets up logging, runs `body`, and maps its failure to exit code 1 with the
-/// error and its causes on one line.
+/// error and its causes on one line (exit code 2 where the chain holds a [`BadInput`]).
 pub fn process_main(
     name: &str,
     config_args: &ConfigArgs,
@@ -71,7 +84,8 @@ pub fn process_main(
         }
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::ExitCode::from(1)
+            let bad_input = e.chain().any(|c| c.downcast_ref::<BadInput>().is_some());
+            std::process::ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
 }

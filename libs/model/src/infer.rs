@@ -138,9 +138,13 @@ impl Cvae {
         draws: usize,
         rng: &mut ChaCha8Rng,
     ) -> Result<Inference, ModelError> {
-        let width = self.latent_width();
-        let z = standard_normal(rng, draws * width);
-        self.infer_with_latents(points, &z)
+        self.infer_with_latents(points, &self.prior_latents(draws, rng))
+    }
+
+    /// `draws` latents from the prior N(0, I), row-major (`draws × latent_width` values), as
+    /// [`Cvae::infer`] draws them.
+    pub fn prior_latents(&self, draws: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        standard_normal(rng, draws * self.latent_width())
     }
 
     /// Runs the decoder for the given latents (`draws × latent_width` values, row-major).

@@ -1,4 +1,5 @@
-//! Candidates per second of each sampler kind and skill (16 per job, 100-point cuboid cloud).
+//! Candidates per second of each baseline sampler and skill (16 per job, 100-point cuboid
+//! cloud); the learned sampler needs a trained model: `rpo bench samplers --kind learned`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use robot::RobotModel;
@@ -15,7 +16,7 @@ fn bench_sampling(c: &mut Criterion) {
     let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.4, -0.02, 0.3), 100, 0.001, 1);
     let mut group = c.benchmark_group("sample");
     group.throughput(Throughput::Elements(PER_JOB as u64));
-    for kind in SamplerKind::ALL {
+    for kind in SamplerKind::BASELINES {
         let sampler = new_sampler(kind, &model, SamplerOptions::default()).expect("palm boxes");
         for skill in SkillKind::ALL {
             let mut seed = 0u64;

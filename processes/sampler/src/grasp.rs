@@ -52,15 +52,22 @@ pub fn turn_axis(rotation: &UnitQuaternion<f64>) -> Option<Vector3<f64>> {
 /// rotation about the centroid) and puts the lowest point on z = 0: an estimate of what
 /// registering that face's points onto the table gives.
 pub fn face_down_transform(faces: &ObjectFaces, normal: &Vector3<f64>) -> Isometry3<f64> {
+    face_down_of(&faces.points, &faces.centroid, normal)
+}
+
+/// [`face_down_transform`] of bare points about their centroid `c`.
+pub fn face_down_of(
+    points: &[Point3<f64>],
+    c: &Point3<f64>,
+    normal: &Vector3<f64>,
+) -> Isometry3<f64> {
     let down = -Vector3::z();
     let rot = UnitQuaternion::rotation_between(normal, &down).unwrap_or_else(|| {
         // The face looks straight up: turn it over about a horizontal axis.
         let axis = Unit::try_new(normal.cross(&Vector3::x()), 1e-9).unwrap_or(Vector3::y_axis());
         UnitQuaternion::from_axis_angle(&axis, PI)
     });
-    let c = faces.centroid;
-    let lowest = faces
-        .points
+    let lowest = points
         .iter()
         .map(|p| (rot * (p - c)).z)
         .fold(f64::INFINITY, f64::min);
@@ -70,23 +77,28 @@ pub fn face_down_transform(faces: &ObjectFaces, normal: &Vector3<f64>) -> Isomet
 /// [`face_down_transform`] for the plane fitted to the masked points (`None` if they span no
 /// plane): a quick stand-in for mask registration.
 pub fn mask_transform(faces: &ObjectFaces, mask: &[usize]) -> Option<Isometry3<f64>> {
-    let pts: Vec<usize> = mask
-        .iter()
-        .copied()
-        .filter(|i| *i < faces.points.len())
-        .collect();
+    mask_transform_of(&faces.points, &faces.centroid, mask)
+}
+
+/// [`mask_transform`] of bare points about their centroid `c`.
+pub fn mask_transform_of(
+    points: &[Point3<f64>],
+    c: &Point3<f64>,
+    mask: &[usize],
+) -> Option<Isometry3<f64>> {
+    let pts: Vec<usize> = mask.iter().copied().filter(|i| *i < points.len()).collect();
     if pts.len() < 3 {
         return None;
     }
     let mean = pts
         .iter()
-        .fold(Vector3::zeros(), |a, i| a + faces.points[*i].coords)
+        .fold(Vector3::zeros(), |a, i| a + points[*i].coords)
         / pts.len() as f64;
-    let mut n = pca_normal(&faces.points, pts.iter().copied()).into_inner();
-    if n.dot(&(mean - faces.centroid.coords)) < 0.0 {
+    let mut n = pca_normal(points, pts.iter().copied()).into_inner();
+    if n.dot(&(mean - c.coords)) < 0.0 {
         n = -n;
     }
-    Some(face_down_transform(faces, &n))
+    Some(face_down_of(points, c, &n))
 }
 
 /// An interval `[lo, hi]`; empty when `lo > hi`.

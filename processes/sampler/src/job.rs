@@ -45,4 +45,16 @@ pub enum SampleError {
     /// The robot model has no box palms.
     #[error("the robot model has no box palm on an arm")]
     NoPalm,
+    /// The learned sampler has no model for the skill.
+    #[error("{skill}: no learned model is configured (sampler.learned.{key})")]
+    NoModel {
+        /// The skill's name.
+        skill: &'static str,
+        /// The config key of its model.
+        key: &'static str,
+    },
+    /// The learned model failed on the job (its message: a tensor operation the checks before it
+    /// did not foresee).
+    #[error("learned model: {0}")]
+    Model(String),
 }

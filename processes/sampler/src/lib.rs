@@ -1,6 +1,9 @@
-//! Samplers of skill candidates from the object pointcloud alone (`docs/architecture.md` §11 in
-//! `docs/architecture.md`), behind one trait, [`CandidateSampler`], and the sampler worker that
-//! serves any of them over iceoryx2 ([`serve`]).
+//! Samplers of skill candidates from the object pointcloud alone (`docs/architecture.md` §8
+//! and §11), behind one trait, [`CandidateSampler`], and the sampler worker that serves any of
+//! them over iceoryx2 ([`serve`]).
+//!
+//! The learned sampler ([`Learned`]) runs the `model` crate's CVAE decoders (one model per skill
+//! family, `[sampler.learned]`; the left arm's pull and push mirror the cloud in y).
 //!
 //! The baselines ([`Uniform`], [`Heuristic`]) find the cloud's planar faces (RANSAC) and draw,
 //! per skill:
@@ -40,6 +43,7 @@ mod candidate;
 mod grasp;
 mod heuristic;
 mod job;
+pub mod learned;
 mod object_faces;
 mod options;
 mod palm_box;
@@ -51,9 +55,10 @@ mod uniform;
 use robot::RobotModel;
 use shared_types::messages::{Candidate, SamplerKind};
 
-pub use grasp::{face_down_transform, mask_transform, turn_axis};
+pub use grasp::{face_down_of, face_down_transform, mask_transform, mask_transform_of, turn_axis};
 pub use heuristic::Heuristic;
 pub use job::{SampleError, SampleJob};
+pub use learned::{Learned, LearnedError, LearnedOptions};
 pub use object_faces::{Face, FaceOptions, ObjectFaces};
 pub use options::SamplerOptions;
 pub use palm_box::{PalmBox, PalmBoxes, palm_pose};
@@ -70,15 +75,27 @@ pub trait CandidateSampler: Send {
     fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError>;
 }
 
+/// Why a sampler could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// A baseline's setup failed (the robot has no box palms).
+    #[error(transparent)]
+    Baseline(#[from] SampleError),
+    /// The learned sampler's models could not be loaded or do not fit the config.
+    #[error(transparent)]
+    Learned(#[from] LearnedError),
+}
+
 /// The sampler of `kind` for the palms of `model`.
 pub fn new_sampler(
     kind: SamplerKind,
     model: &RobotModel,
     options: SamplerOptions,
-) -> Result<Box<dyn CandidateSampler>, SampleError> {
+) -> Result<Box<dyn CandidateSampler>, SetupError> {
     Ok(match kind {
         SamplerKind::Uniform => Box::new(Uniform::new(model, options)?),
         SamplerKind::Heuristic => Box::new(Heuristic::new(model, options)?),
+        SamplerKind::Learned => Box::new(Learned::new(model, &options)?),
     })
 }
 

@@ -6,8 +6,8 @@ use clap::Parser;
 use iceoryx2::prelude::ipc;
 use robot::RobotModel;
 use sampler::serve::{SamplerPorts, SamplerWorker};
-use sampler::{SamplerOptions, new_sampler};
-use shared_types::cli::{ConfigArgs, announce_ready, process_main};
+use sampler::{SamplerOptions, SetupError, new_sampler};
+use shared_types::cli::{BadInput, ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::messages::{SamplerKind, WorkerKind};
 use shared_types::pool::{new_worker_id, worker_node_name};
@@ -32,7 +32,17 @@ fn main() -> ExitCode {
     process_main("sampler", &args.config, |config| {
         let names = ServiceNames::new(&config.ipc.service_prefix);
         let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
-        let sampler = new_sampler(kind, &model, SamplerOptions::from_config(&config))?;
+        if kind == SamplerKind::Learned {
+            // The decoder allocates a few hundred kB per layer per job: keep freed memory.
+            model::alloc::keep_freed_memory();
+        }
+        let sampler = new_sampler(kind, &model, SamplerOptions::from_config(&config)).map_err(
+            |e| match e {
+                // A model that is missing or does not fit the config is bad input: exit 2.
+                SetupError::Learned(e) => anyhow::Error::new(BadInput(e.to_string())),
+                e => e.into(),
+            },
+        )?;
         let id = new_worker_id();
         let node = create_node::<ipc::Service>(&worker_node_name(&names, WorkerKind::Sampler, id))?;
         let worker = SamplerWorker {

@@ -2,10 +2,11 @@
 
 use shared_types::config::{Config, RegionsConfig};
 
+use crate::learned::LearnedOptions;
 use crate::object_faces::FaceOptions;
 
 /// Tunables of the samplers; [`SamplerOptions::from_config`] takes the configured ones.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SamplerOptions {
     /// RANSAC inlier distance (m).
     pub ransac_threshold_m: f64,
@@ -40,6 +41,8 @@ pub struct SamplerOptions {
     /// Heuristic grasp: largest tilt of the fingers below horizontal (rad); beyond about 10°
     /// the arms' elbows and wrists run into the body and their limits during the turn.
     pub grasp_max_tilt_rad: f64,
+    /// The learned sampler's models and draws (`[sampler.learned]`).
+    pub learned: LearnedOptions,
 }
 
 impl Default for SamplerOptions {
@@ -70,6 +73,7 @@ impl SamplerOptions {
             push_max_yaw_rad: s.push_max_yaw_rad,
             dubins_radius_m: config.skills.dubins_radius_m,
             grasp_max_tilt_rad: s.grasp_max_tilt_deg.to_radians(),
+            learned: LearnedOptions::from_config(config),
         }
     }
 

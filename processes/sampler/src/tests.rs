@@ -39,7 +39,7 @@ fn normal(pose: &shared_types::Pose7) -> Vector3<f64> {
 #[test]
 fn the_same_seed_gives_the_same_candidates() {
     let cloud = cloud();
-    for kind in SamplerKind::ALL {
+    for kind in SamplerKind::BASELINES {
         let s = sampler(kind);
         for skill in SkillKind::ALL {
             let a = s.sample(&job(skill, &cloud, 5)).unwrap();
@@ -56,7 +56,7 @@ fn candidates_validate_and_keep_the_palms_off_the_table() {
     let cloud = cloud();
     let palms = PalmBoxes::of(&RobotModel::bundled().unwrap()).unwrap();
     let clearance = SamplerOptions::default().clearance_m;
-    for kind in SamplerKind::ALL {
+    for kind in SamplerKind::BASELINES {
         let s = sampler(kind);
         for skill in SkillKind::ALL {
             let out = s.sample(&job(skill, &cloud, 1)).unwrap();
@@ -131,7 +131,7 @@ fn check_skill_shape(kind: SamplerKind, skill: SkillKind, c: &Candidate) {
 fn the_last_step_samples_palms_only_and_carries_the_transform_to_go() {
     let cloud = cloud();
     let to_go = Isometry3::new(Vector3::new(0.05, -0.02, 0.0), Vector3::new(0.0, 0.0, 0.4));
-    for kind in SamplerKind::ALL {
+    for kind in SamplerKind::BASELINES {
         let s = sampler(kind);
         for skill in SkillKind::ALL {
             let mut j = job(skill, &cloud, 2);
@@ -191,7 +191,7 @@ fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
             .iter()
             .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
             .collect();
-        for kind in SamplerKind::ALL {
+        for kind in SamplerKind::BASELINES {
             for c in sampler(kind)
                 .sample(&job(SkillKind::Grasp, &cloud, 9))
                 .unwrap()

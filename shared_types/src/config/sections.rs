@@ -86,6 +86,68 @@ pub struct SamplerConfig {
     pub push_max_yaw_rad: f64,
     /// Heuristic grasp: largest tilt of the fingers below horizontal (deg).
     pub grasp_max_tilt_deg: f64,
+    /// The learned sampler.
+    pub learned: LearnedConfig,
+}
+
+/// `[sampler.learned]`: the learned sampler's models and draws.
+///
+/// A model is named by its path stem: `config/models/grasp` is `config/models/grasp.safetensors`
+/// plus `config/models/grasp.json` (a path ending in `.safetensors` or `.json` names the same
+/// pair). Relative paths are taken from the current directory, like `robot.urdf_path`; an empty
+/// one means no learned model for that skill (its jobs then fail with that reason).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnedConfig {
+    /// Grasp-reorient model.
+    pub grasp: String,
+    /// Pull model, trained on `pull_right` data; `pull_left` mirrors the cloud in y.
+    pub pull: String,
+    /// Push model, trained on `push_right` data; `push_left` mirrors the cloud in y.
+    pub push: String,
+    /// Points of a learned grasp candidate's mask: the top-k mask logits (orig 15 of 100).
+    pub top_k: usize,
+    /// On a skeleton's last step, latent draws per wanted candidate of a model whose palms do
+    /// not take the subgoal as input (joint): the candidates are the draws whose own subgoal
+    /// agrees best with the transformation to go.
+    pub agreement_draws: usize,
+}
+
+impl LearnedConfig {
+    /// Checks every value of `[sampler.learned]`; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        range(
+            "sampler.learned.top_k",
+            self.top_k,
+            1,
+            crate::messages::MAX_MODEL_POINTS,
+        )?;
+        range(
+            "sampler.learned.agreement_draws",
+            self.agreement_draws,
+            1,
+            64,
+        )?;
+        Ok(())
+    }
+
+    /// The model stem configured for `skill`'s family (both arms share one); `None` if empty.
+    pub fn stem(&self, skill: crate::messages::SkillKind) -> Option<std::path::PathBuf> {
+        use crate::messages::SkillKind;
+        let path = match skill {
+            SkillKind::Grasp => &self.grasp,
+            SkillKind::PullRight | SkillKind::PullLeft => &self.pull,
+            SkillKind::PushRight | SkillKind::PushLeft => &self.push,
+        };
+        if path.is_empty() {
+            return None;
+        }
+        let stem = path
+            .strip_suffix(".safetensors")
+            .or_else(|| path.strip_suffix(".json"))
+            .unwrap_or(path);
+        Some(std::path::PathBuf::from(stem))
+    }
 }
 
 /// `[planner]`: the tree search over a plan skeleton.
@@ -288,6 +350,7 @@ impl Config {
         self.camera.validate()?;
         self.registration.validate()?;
         self.sampler.validate()?;
+        self.sampler.learned.validate()?;
         self.skills.validate()?;
         self.regions.validate()?;
         self.planner.validate()

@@ -62,6 +62,21 @@ impl SkillKind {
     pub fn from_name(name: &str) -> Option<SkillKind> {
         SkillKind::ALL.into_iter().find(|s| s.name() == name)
     }
+
+    /// The skill without its arm (`pull`, `push`, `grasp`): one learned model serves a family,
+    /// the left arm's by mirroring the right arm's in y.
+    pub fn family(self) -> &'static str {
+        match self {
+            SkillKind::PullRight | SkillKind::PullLeft => "pull",
+            SkillKind::PushRight | SkillKind::PushLeft => "push",
+            SkillKind::Grasp => "grasp",
+        }
+    }
+
+    /// Whether the skill moves the object with the left arm (the mirror of a right-arm skill).
+    pub fn is_left(self) -> bool {
+        matches!(self, SkillKind::PullLeft | SkillKind::PushLeft)
+    }
 }
 
 /// User header of a `SampleRequest`; the payload is the model-sized cloud (`[Point3f]`).

@@ -59,11 +59,21 @@ pub enum SamplerKind {
     /// cloud points near face centres, short pull moves and push arcs, the grasp mask the points
     /// nearest a face the grasp can turn onto the table.
     Heuristic = 2,
+    /// Learned: the CVAE decoders of `[sampler.learned]` (one model per skill family; the left
+    /// arm's pull and push mirror the right arm's model in y), K latent draws per job.
+    Learned = 3,
 }
 
 impl SamplerKind {
     /// Every kind.
-    pub const ALL: [SamplerKind; 2] = [SamplerKind::Uniform, SamplerKind::Heuristic];
+    pub const ALL: [SamplerKind; 3] = [
+        SamplerKind::Uniform,
+        SamplerKind::Heuristic,
+        SamplerKind::Learned,
+    ];
+
+    /// The two baselines, which need no trained model.
+    pub const BASELINES: [SamplerKind; 2] = [SamplerKind::Uniform, SamplerKind::Heuristic];
 
     /// Decodes a wire code.
     pub fn from_code(code: u32) -> Option<SamplerKind> {
@@ -75,6 +85,7 @@ impl SamplerKind {
         match self {
             SamplerKind::Uniform => "uniform",
             SamplerKind::Heuristic => "heuristic",
+            SamplerKind::Learned => "learned",
         }
     }
 
@@ -83,7 +94,7 @@ impl SamplerKind {
         SamplerKind::ALL.into_iter().find(|f| f.name() == name)
     }
 
-    /// The names of every kind, for messages: `uniform, heuristic`.
+    /// The names of every kind, for messages: `uniform, heuristic, learned`.
     pub fn names() -> String {
         SamplerKind::ALL.map(SamplerKind::name).join(", ")
     }

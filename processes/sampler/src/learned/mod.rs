@@ -1,0 +1,538 @@
+//! The learned sampler (`docs/architecture.md` §8): the `model` crate's CVAE decoders, one model
+//! per skill family from `[sampler.learned]`.
+//!
+//! Per job: the cloud's graph and features once, the job's latent draws as one batch
+//! ([`model::Cvae::infer_timed`]); a grasp candidate's mask is the top-k mask logits of a draw
+//! (registration makes T, as for the baselines) or, for a `direct_t` model, the draw's T itself;
+//! the palms are the proposals of the points ranked best for each palm. Pull and push carry the
+//! draw's T projected onto SE(2) about the centroid and one palm. The left arm's pull and push
+//! mirror the cloud in y, run the right arm's model and mirror its palm and T back.
+//!
+//! On a skeleton's last step T is the transformation to go. A `conditional` model's palm decoder
+//! takes the subgoal as input, so it is fed that T (a `direct_t` model) or the points T puts on
+//! the table (a `mask` model): palms proposed for that very T. A `joint` model's palms come with
+//! their own subgoal, so `agreement_draws` draws per wanted candidate are made and those whose
+//! subgoal agrees best with T are kept (mask: the share of the top-k points T puts on the table;
+//! direct T: position error over the model's length unit plus the angle). An `independent`
+//! model's palms ignore the subgoal: its draws are taken as they come.
+//!
+//! Every candidate keeps the palm boxes clear of the table at the start and at the goal (T, or
+//! for a mask the face-down estimate the baselines use); draws that do not are dropped and
+//! refilled by at most [`REFILL_ROUNDS`] more batches.
+
+mod mirror;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use model::io::{Expect, LoadError, ModelInfo};
+use model::{Cvae, Draw, GivenSubgoal, LatentMode, SubgoalMode};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use robot::{PalmBox, RobotModel};
+use shared_types::Pose7;
+use shared_types::config::Config;
+use shared_types::messages::{Candidate, MAX_MODEL_POINTS, Point3f, SamplerKind, SkillKind};
+use thiserror::Error;
+
+use crate::candidate::Draw as CandidateDraw;
+use crate::grasp::mask_transform_of;
+use crate::job::{SampleError, SampleJob};
+use crate::palm_box::PalmBoxes;
+use crate::pull_push::planar;
+use crate::{CandidateSampler, SamplerOptions};
+
+/// Batches of draws after the first that refill candidates dropped for table clearance.
+pub const REFILL_ROUNDS: usize = 2;
+
+/// Height below which a point counts as on the table after T (m): the datasets' mask rule.
+const MASK_HEIGHT_M: f64 = 0.01;
+
+/// The learned sampler's settings (`[sampler.learned]` and the camera's point count).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnedOptions {
+    /// Model stems (`NAME.safetensors` + `NAME.json`) of grasp, pull and push; `None`: none.
+    pub grasp: Option<PathBuf>,
+    /// Pull (trained on `pull_right`).
+    pub pull: Option<PathBuf>,
+    /// Push (trained on `push_right`).
+    pub push: Option<PathBuf>,
+    /// Points of a grasp mask.
+    pub top_k: usize,
+    /// Last step, joint model: draws per wanted candidate.
+    pub agreement_draws: usize,
+    /// Points per cloud the models must take (`camera.downsample_points`).
+    pub num_points: usize,
+}
+
+impl LearnedOptions {
+    /// The configured settings.
+    pub fn from_config(config: &Config) -> LearnedOptions {
+        let l = &config.sampler.learned;
+        LearnedOptions {
+            grasp: l.stem(SkillKind::Grasp),
+            pull: l.stem(SkillKind::PullRight),
+            push: l.stem(SkillKind::PushRight),
+            top_k: l.top_k,
+            agreement_draws: l.agreement_draws,
+            num_points: config.camera.downsample_points,
+        }
+    }
+}
+
+/// Why the learned sampler cannot start: one line naming the config key, the file and what is
+/// wrong with it.
+#[derive(Debug, Error)]
+pub enum LearnedError {
+    /// A model file is missing, truncated, foreign, holds NaN, or does not fit the config.
+    #[error("sampler.learned.{key}: {source}")]
+    Load {
+        /// The config key (`grasp`, `pull`, `push`).
+        key: &'static str,
+        /// The loader's one-line reason (it names the file).
+        #[source]
+        source: Box<LoadError>,
+    },
+    /// A model's subgoal representation cannot serve its skill.
+    #[error("sampler.learned.{key}: {}: subgoal is {found}, a {key} model must predict T directly (direct_t)", path.display())]
+    Subgoal {
+        /// The config key.
+        key: &'static str,
+        /// The model's description.
+        path: PathBuf,
+        /// Its subgoal mode.
+        found: &'static str,
+    },
+    /// No model is configured at all.
+    #[error("sampler.learned: no model configured (set sampler.learned.grasp, .pull or .push)")]
+    NoModel,
+    /// The robot has no box palms.
+    #[error("the robot model has no box palm on an arm")]
+    NoPalm,
+}
+
+/// One loaded model.
+#[derive(Debug)]
+pub struct LearnedModel {
+    /// The network.
+    pub cvae: Cvae,
+    /// Its description.
+    pub info: ModelInfo,
+    /// Where it was loaded from (stem).
+    pub stem: PathBuf,
+}
+
+impl LearnedModel {
+    /// Loads and checks the `key` model at `stem` for clouds of `num_points`.
+    pub fn load(key: &'static str, stem: &Path, num_points: usize) -> Result<Self, LearnedError> {
+        let expect = Expect {
+            skill: Some(key.to_owned()),
+            num_points: Some(num_points),
+            ..Expect::default()
+        };
+        let (cvae, info) = model::io::load(stem, &expect).map_err(|source| LearnedError::Load {
+            key,
+            source: Box::new(source),
+        })?;
+        if key != "grasp" && info.config.subgoal != SubgoalMode::DirectT {
+            return Err(LearnedError::Subgoal {
+                key,
+                path: model::io::paths(stem).1,
+                found: "mask",
+            });
+        }
+        Ok(LearnedModel {
+            cvae,
+            info,
+            stem: stem.to_owned(),
+        })
+    }
+}
+
+/// Where the time of one job went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct JobTiming {
+    /// The cloud's once-per-batch part: features, kNN graph, the decoder's geometry projection.
+    pub graph: Duration,
+    /// The decoder over the batch of draws.
+    pub decoder: Duration,
+    /// The masks: top-k of each draw's mask logits, and the agreement of draws with a given T.
+    pub top_k: Duration,
+    /// The palms: best-ranked proposals, world poses, T projection, table clearance.
+    pub palms: Duration,
+    /// Latent draws decoded.
+    pub draws: usize,
+}
+
+impl JobTiming {
+    /// All of it.
+    pub fn total(&self) -> Duration {
+        self.graph + self.decoder + self.top_k + self.palms
+    }
+}
+
+/// The learned sampler: a model per skill family and the palm boxes.
+#[derive(Debug)]
+pub struct Learned {
+    grasp: Option<LearnedModel>,
+    pull: Option<LearnedModel>,
+    push: Option<LearnedModel>,
+    palms: PalmBoxes,
+    clearance_m: f64,
+    top_k: usize,
+    agreement_draws: usize,
+}
+
+/// One draw turned into skill parameters, before the wire form.
+struct Proposal {
+    draw: CandidateDraw,
+    /// Lower is better: how far the draw's own subgoal is from a given T (0 without one).
+    disagreement: f64,
+}
+
+/// A model pose (xyz + quaternion xyzw, f32) as an isometry.
+fn iso(p: &model::Pose7) -> Isometry3<f64> {
+    let v = p.map(f64::from);
+    Isometry3::from_parts(
+        Translation3::new(v[0], v[1], v[2]),
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(v[6], v[3], v[4], v[5])),
+    )
+}
+
+/// An isometry as a model pose.
+fn pose7(t: &Isometry3<f64>) -> model::Pose7 {
+    let p = Pose7::from_isometry(t);
+    let [x, y, z] = p.pos;
+    let [qx, qy, qz, qw] = p.quat_xyzw;
+    [x, y, z, qx, qy, qz, qw].map(|v| v as f32)
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+impl Learned {
+    /// Loads the configured models for the palms of `robot`; refuses a model that does not fit.
+    pub fn new(robot: &RobotModel, options: &SamplerOptions) -> Result<Learned, LearnedError> {
+        let l = &options.learned;
+        let load = |key: &'static str, stem: &Option<PathBuf>| {
+            stem.as_deref()
+                .map(|s| LearnedModel::load(key, s, l.num_points))
+                .transpose()
+        };
+        let grasp = load("grasp", &l.grasp)?;
+        let pull = load("pull", &l.pull)?;
+        let push = load("push", &l.push)?;
+        if grasp.is_none() && pull.is_none() && push.is_none() {
+            return Err(LearnedError::NoModel);
+        }
+        Ok(Learned {
+            grasp,
+            pull,
+            push,
+            palms: PalmBoxes::of(robot).ok_or(LearnedError::NoPalm)?,
+            clearance_m: options.clearance_m,
+            top_k: l.top_k,
+            agreement_draws: l.agreement_draws,
+        })
+    }
+
+    /// The loaded model serving `skill`.
+    pub fn model(&self, skill: SkillKind) -> Option<&LearnedModel> {
+        match skill {
+            SkillKind::Grasp => self.grasp.as_ref(),
+            SkillKind::PullRight | SkillKind::PullLeft => self.pull.as_ref(),
+            SkillKind::PushRight | SkillKind::PushLeft => self.push.as_ref(),
+        }
+    }
+
+    /// [`CandidateSampler::sample`] and where its time went.
+    pub fn sample_timed(
+        &self,
+        job: &SampleJob,
+    ) -> Result<(Vec<Candidate>, JobTiming), SampleError> {
+        let model = self.model(job.skill).ok_or(SampleError::NoModel {
+            skill: job.skill.name(),
+            key: job.skill.family(),
+        })?;
+        let n = job.cloud.len();
+        let wanted = model.cvae.config().num_points;
+        if n != wanted || n > MAX_MODEL_POINTS {
+            return Err(SampleError::BadCloud(format!(
+                "{n} points, the {} model takes {wanted}",
+                job.skill.family()
+            )));
+        }
+        if !job.cloud.iter().all(Point3f::is_finite) {
+            return Err(SampleError::BadCloud("a point is not finite".into()));
+        }
+        let mirrored = job.skill.is_left();
+        let world: Vec<Point3<f64>> = job
+            .cloud
+            .iter()
+            .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
+            .collect();
+        let seen: Vec<Point3<f64>> = if mirrored {
+            world.iter().map(mirror::point).collect()
+        } else {
+            world
+        };
+        let points: Vec<[f32; 3]> = seen
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect();
+        let to_go = job
+            .transform_to_go
+            .map(|t| if mirrored { mirror::transform(&t) } else { t });
+        let mut rng = ChaCha8Rng::seed_from_u64(job.seed);
+        let mut timing = JobTiming::default();
+        let mut out: Vec<Candidate> = Vec::with_capacity(job.n_candidates);
+        let config = model.cvae.config();
+        let selects = to_go.is_some() && config.latent == LatentMode::Joint;
+        for round in 0..=REFILL_ROUNDS {
+            let missing = job.n_candidates - out.len();
+            if missing == 0 {
+                break;
+            }
+            let per = if round == 0 { 1 } else { 2 };
+            let draws = missing * per * if selects { self.agreement_draws } else { 1 };
+            let mut proposals = self.propose(
+                model,
+                job.skill,
+                &points,
+                &seen,
+                to_go,
+                draws,
+                &mut rng,
+                &mut timing,
+            )?;
+            if selects {
+                let started = Instant::now();
+                proposals.sort_by(|a, b| a.disagreement.total_cmp(&b.disagreement));
+                timing.top_k += started.elapsed();
+            }
+            let started = Instant::now();
+            for p in proposals.into_iter().take(missing) {
+                let mut draw = p.draw;
+                if mirrored {
+                    draw = CandidateDraw {
+                        palm_right: None,
+                        palm_left: draw.palm_right.map(|q| mirror::palm(&q)),
+                        transform: draw.transform.map(|t| mirror::transform(&t)),
+                        ..draw
+                    };
+                }
+                out.push(draw.to_candidate(n));
+            }
+            timing.palms += started.elapsed();
+        }
+        if out.is_empty() {
+            return Err(SampleError::NoClearance {
+                skill: job.skill.name(),
+                tries: timing.draws,
+            });
+        }
+        Ok((out, timing))
+    }
+
+    /// Decodes `draws` latents and keeps the draws whose palms clear the table.
+    #[allow(clippy::too_many_arguments)]
+    fn propose(
+        &self,
+        model: &LearnedModel,
+        skill: SkillKind,
+        points: &[[f32; 3]],
+        seen: &[Point3<f64>],
+        to_go: Option<Isometry3<f64>>,
+        draws: usize,
+        rng: &mut ChaCha8Rng,
+        timing: &mut JobTiming,
+    ) -> Result<Vec<Proposal>, SampleError> {
+        let cvae = &model.cvae;
+        let config = cvae.config();
+        let latents = cvae.prior_latents(draws, rng);
+        let on_table: Option<Vec<bool>> =
+            to_go.map(|t| seen.iter().map(|p| (t * p).z < MASK_HEIGHT_M).collect());
+        let given = match (to_go, config.latent, config.subgoal, &on_table) {
+            (Some(t), LatentMode::Conditional, SubgoalMode::DirectT, _) => {
+                Some(GivenSubgoal::Transform(pose7(&t)))
+            }
+            (Some(_), LatentMode::Conditional, SubgoalMode::Mask, Some(mask)) => {
+                Some(GivenSubgoal::Mask(mask))
+            }
+            _ => None,
+        };
+        let (inference, t) = cvae
+            .infer_timed(points, &latents, given)
+            .map_err(|e| SampleError::Model(e.to_string()))?;
+        timing.graph += t.graph;
+        timing.decoder += t.decoder;
+        timing.draws += draws;
+        let centroid = inference.centroid;
+        let c = Point3::new(
+            f64::from(centroid[0]),
+            f64::from(centroid[1]),
+            f64::from(centroid[2]),
+        );
+        let mut out = Vec::with_capacity(draws);
+        for d in &inference.draws {
+            let proposal = match skill {
+                SkillKind::Grasp => self.grasp_proposal(
+                    d,
+                    centroid,
+                    seen,
+                    &c,
+                    to_go,
+                    on_table.as_deref(),
+                    config.length_scale_m,
+                    timing,
+                ),
+                _ => self.single_proposal(
+                    d,
+                    skill,
+                    centroid,
+                    &c,
+                    to_go,
+                    config.length_scale_m,
+                    timing,
+                ),
+            };
+            out.extend(proposal);
+        }
+        Ok(out)
+    }
+
+    /// A grasp from one draw: both palms, and the mask (or the draw's T, or the given T).
+    #[allow(clippy::too_many_arguments)]
+    fn grasp_proposal(
+        &self,
+        d: &Draw,
+        centroid: [f32; 3],
+        seen: &[Point3<f64>],
+        c: &Point3<f64>,
+        to_go: Option<Isometry3<f64>>,
+        on_table: Option<&[bool]>,
+        length_scale_m: f32,
+        timing: &mut JobTiming,
+    ) -> Option<Proposal> {
+        let started = Instant::now();
+        let mask: Vec<usize> = match &d.mask_logits {
+            Some(logits) => model::top_k_indices(logits, self.top_k),
+            None => Vec::new(),
+        };
+        let disagreement = match (on_table, d.transform, to_go) {
+            (Some(table), None, _) if !mask.is_empty() => {
+                1.0 - mask.iter().filter(|&&i| table[i]).count() as f64 / mask.len() as f64
+            }
+            (_, Some(t), Some(goal)) => transform_distance(&iso(&t), &goal, length_scale_m),
+            _ => 0.0,
+        };
+        let goal = match (to_go, d.transform) {
+            (Some(t), _) => Some(t),
+            (None, Some(t)) => Some(iso(&t)),
+            (None, None) => mask_transform_of(seen, c, &mask),
+        };
+        timing.top_k += started.elapsed();
+        let started = Instant::now();
+        let [right, left] = d.best_palms(centroid);
+        let result = (|| {
+            let (right, left) = (right?, left?);
+            let goal = goal?;
+            let (pr, pl) = (iso(&right.pose), iso(&left.pose));
+            let clear = |b: &PalmBox, p: &Isometry3<f64>| {
+                b.clear(p, self.clearance_m) && b.clear(&(goal * p), self.clearance_m)
+            };
+            if !(clear(&self.palms.right, &pr) && clear(&self.palms.left, &pl)) {
+                return None;
+            }
+            let carries_t = to_go.is_some() || d.transform.is_some();
+            Some(Proposal {
+                draw: CandidateDraw {
+                    palm_right: Some(pr),
+                    palm_left: Some(pl),
+                    transform: carries_t.then_some(goal),
+                    mask: if carries_t { Vec::new() } else { mask.clone() },
+                    score: sigmoid(0.5 * (right.logit + left.logit)),
+                },
+                disagreement,
+            })
+        })();
+        timing.palms += started.elapsed();
+        result
+    }
+
+    /// A pull or push from one draw (in the right arm's world): its palm and its SE(2) T.
+    #[allow(clippy::too_many_arguments)]
+    fn single_proposal(
+        &self,
+        d: &Draw,
+        skill: SkillKind,
+        centroid: [f32; 3],
+        c: &Point3<f64>,
+        to_go: Option<Isometry3<f64>>,
+        length_scale_m: f32,
+        timing: &mut JobTiming,
+    ) -> Option<Proposal> {
+        let started = Instant::now();
+        let result = (|| {
+            let palm = d.best_palms(centroid)[0]?;
+            let own = d.transform.map(|t| se2_about(&iso(&t), c));
+            let (t, disagreement) = match (to_go, own) {
+                (Some(goal), Some(own)) => (goal, transform_distance(&own, &goal, length_scale_m)),
+                (Some(goal), None) => (goal, 0.0),
+                (None, Some(own)) => (own, 0.0),
+                (None, None) => return None,
+            };
+            let p = iso(&palm.pose);
+            // The model is the right arm's; the left arm's box is its mirror image.
+            let boxed = &self.palms.right;
+            if !(boxed.clear(&p, self.clearance_m) && boxed.clear(&(t * p), self.clearance_m)) {
+                return None;
+            }
+            let mut draw = CandidateDraw::single(right_arm(skill), p, t);
+            draw.score = sigmoid(palm.logit);
+            Some(Proposal { draw, disagreement })
+        })();
+        timing.palms += started.elapsed();
+        result
+    }
+}
+
+/// The right arm's skill of the same family.
+fn right_arm(skill: SkillKind) -> SkillKind {
+    match skill {
+        SkillKind::PullLeft => SkillKind::PullRight,
+        SkillKind::PushLeft => SkillKind::PushRight,
+        s => s,
+    }
+}
+
+/// T projected onto SE(2) about the centroid `c`: the yaw of T's rotation, the centroid moved in
+/// x and y only.
+pub fn se2_about(t: &Isometry3<f64>, c: &Point3<f64>) -> Isometry3<f64> {
+    let x = t.rotation * nalgebra::Vector3::x();
+    let yaw = x.y.atan2(x.x);
+    let moved = t * c;
+    planar(c, yaw, moved.x, moved.y)
+}
+
+/// Distance between two transforms: position error in units of `scale_m` plus the rotation
+/// angle (rad).
+fn transform_distance(a: &Isometry3<f64>, b: &Isometry3<f64>, scale_m: f32) -> f64 {
+    (a.translation.vector - b.translation.vector).norm() / f64::from(scale_m).max(1e-9)
+        + a.rotation.angle_to(&b.rotation)
+}
+
+impl CandidateSampler for Learned {
+    fn kind(&self) -> SamplerKind {
+        SamplerKind::Learned
+    }
+
+    fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError> {
+        self.sample_timed(job).map(|(c, _)| c)
+    }
+}
+
+#[cfg(test)]
+mod tests;

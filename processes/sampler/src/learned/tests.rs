@@ -1,0 +1,439 @@
+//! The learned sampler on models whose outputs are known: every weight zero but the heads'
+//! biases, so each draw proposes the same palms relative to the centroid and the same T.
+
+use std::path::{Path, PathBuf};
+
+use candle_core::Tensor;
+use model::io::{ModelInfo, save};
+use model::{Cvae, LatentMode, ModelConfig, SubgoalMode};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use robot::{RobotModel, palm_from_axes};
+use shared_types::Pose7;
+use shared_types::messages::{Point3f, SkillKind};
+
+use super::*;
+use crate::palm_box::rise_to_clear;
+use crate::synthetic::{cuboid_cloud, resting_pose};
+
+const DIMS: [f64; 3] = [0.08, 0.1, 0.09];
+
+fn cloud() -> Vec<Point3f> {
+    cuboid_cloud(&DIMS, &resting_pose(&DIMS, 0.4, -0.1, 0.0), 100, 0.0, 3)
+}
+
+fn centroid(cloud: &[Point3f]) -> Point3<f64> {
+    let s = cloud.iter().fold(Vector3::zeros(), |a, p| {
+        a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
+    });
+    Point3::from(s / cloud.len() as f64)
+}
+
+fn config(latent: LatentMode, subgoal: SubgoalMode) -> ModelConfig {
+    ModelConfig {
+        num_points: 100,
+        hidden: 8,
+        layers: 1,
+        heads: 2,
+        latent_dim: 4,
+        latent,
+        subgoal,
+        ..ModelConfig::default()
+    }
+}
+
+/// The model units of a pose relative to the centroid: position / length scale, quaternion.
+fn units(p: &Isometry3<f64>, scale: f32) -> Vec<f32> {
+    let q = p.rotation.quaternion();
+    let v = p.translation.vector / f64::from(scale);
+    [v.x, v.y, v.z, q.i, q.j, q.k, q.w]
+        .iter()
+        .map(|x| *x as f32)
+        .collect()
+}
+
+/// A model of `config` whose every draw proposes `right` and `left` (relative to the centroid)
+/// and, with a T head, `t` (world frame); saved as `dir/key`.
+fn constant_model(
+    dir: &Path,
+    key: &str,
+    config: &ModelConfig,
+    right: &Isometry3<f64>,
+    left: &Isometry3<f64>,
+    t: &Isometry3<f64>,
+) -> PathBuf {
+    let cvae = Cvae::new(config, 1).unwrap();
+    for var in cvae.params().vars().values() {
+        var.set(&var.as_tensor().zeros_like().unwrap()).unwrap();
+    }
+    let (palm_branch, subgoal_branch) = match config.latent {
+        LatentMode::Joint => ("joint", "joint"),
+        _ => ("palms", "subgoal"),
+    };
+    let set = |name: String, values: Vec<f32>| {
+        let var = &cvae.params().vars()[&name];
+        var.set(&Tensor::from_vec(values, var.shape(), var.device()).unwrap())
+            .unwrap();
+    };
+    let s = config.length_scale_m;
+    let mut palms = units(right, s);
+    palms.extend(units(left, s));
+    set(format!("{palm_branch}.head.palms.bias"), palms);
+    set(format!("{palm_branch}.head.existence.bias"), vec![2.0, 1.0]);
+    if config.subgoal == SubgoalMode::DirectT {
+        set(format!("{subgoal_branch}.head.transform.bias"), units(t, s));
+    }
+    let stem = dir.join(key);
+    save(&cvae, &ModelInfo::new(&cvae, key, 1), &stem).unwrap();
+    stem
+}
+
+fn options(grasp: Option<PathBuf>, pull: Option<PathBuf>, push: Option<PathBuf>) -> SamplerOptions {
+    SamplerOptions {
+        learned: LearnedOptions {
+            grasp,
+            pull,
+            push,
+            top_k: 15,
+            agreement_draws: 3,
+            num_points: 100,
+        },
+        ..SamplerOptions::default()
+    }
+}
+
+fn robot() -> RobotModel {
+    RobotModel::bundled().unwrap()
+}
+
+fn job(skill: SkillKind, cloud: &[Point3f], to_go: Option<Isometry3<f64>>) -> SampleJob<'_> {
+    SampleJob {
+        skill,
+        cloud,
+        n_candidates: 8,
+        transform_to_go: to_go,
+        seed: 4,
+    }
+}
+
+/// A pull palm on the top face, fingers along +x.
+fn top_palm() -> Isometry3<f64> {
+    palm_from_axes(
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, DIMS[2] / 2.0],
+    )
+}
+
+/// Grasp palms on the ±y faces, fingers down, raised until their boxes clear the table.
+fn grasp_palms(c: &Point3<f64>) -> (Isometry3<f64>, Isometry3<f64>) {
+    let boxes = PalmBoxes::of(&robot()).unwrap();
+    let half = DIMS[1] / 2.0;
+    let right = palm_from_axes(
+        [1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [0.0, -half, 0.0],
+    );
+    let left = palm_from_axes(
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [0.0, half, 0.0],
+    );
+    let at_c = |p: &Isometry3<f64>| Translation3::from(c.coords) * p;
+    let rise = rise_to_clear(&boxes.right, &at_c(&right), 0.006).max(rise_to_clear(
+        &boxes.left,
+        &at_c(&left),
+        0.006,
+    )) + 0.005;
+    let up = Translation3::new(0.0, 0.0, rise);
+    (up * right, up * left)
+}
+
+fn planar_t() -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(0.05, 0.02, 0.0),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2),
+    )
+}
+
+fn close(a: &Pose7, b: &Isometry3<f64>) -> bool {
+    let (dp, da) = shared_types::pose::pose_error(&a.to_isometry(), b);
+    dp < 1e-5 && da < 1e-4
+}
+
+#[test]
+fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = config(LatentMode::Joint, SubgoalMode::DirectT);
+    let t = planar_t();
+    let stem = constant_model(dir.path(), "pull", &c, &top_palm(), &top_palm(), &t);
+    let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
+    let cloud = cloud();
+    let cw = centroid(&cloud);
+    let (out, timing) = learned
+        .sample_timed(&job(SkillKind::PullRight, &cloud, None))
+        .unwrap();
+    assert_eq!(out.len(), 8);
+    assert_eq!(timing.draws, 8, "one batch of one draw per candidate");
+    for cand in &out {
+        cand.validate(cloud.len()).unwrap();
+        assert_eq!(cand.has_transform, 1);
+        assert!(close(&cand.transform, &t), "{:?}", cand.transform);
+        let expected = Translation3::from(cw.coords) * top_palm();
+        assert!(close(&cand.palm_right, &expected), "{:?}", cand.palm_right);
+        assert!(cand.score > 0.5);
+    }
+
+    // The left arm: the cloud mirrored, the right arm's model, its palm and T mirrored back.
+    let left = learned
+        .sample(&job(SkillKind::PullLeft, &cloud, None))
+        .unwrap();
+    let mirrored_c = mirror::point(&cw);
+    let palm_there = Translation3::from(mirrored_c.coords) * top_palm();
+    for cand in &left {
+        cand.validate(cloud.len()).unwrap();
+        assert!(close(&cand.palm_left, &mirror::palm(&palm_there)));
+        assert!(close(&cand.transform, &mirror::transform(&t)));
+        assert_eq!(cand.palm_right, Pose7::IDENTITY, "the right palm is unused");
+    }
+}
+
+#[test]
+fn a_last_step_fixes_t_and_a_joint_model_draws_more_to_keep_the_best_agreeing() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    let to_go = Isometry3::from_parts(
+        Translation3::new(-0.03, 0.01, 0.0),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -0.3),
+    );
+    for latent in [
+        LatentMode::Joint,
+        LatentMode::Conditional,
+        LatentMode::Independent,
+    ] {
+        let c = config(latent, SubgoalMode::DirectT);
+        let stem = constant_model(
+            dir.path(),
+            "push",
+            &c,
+            &top_palm(),
+            &top_palm(),
+            &planar_t(),
+        );
+        let learned = Learned::new(&robot(), &options(None, None, Some(stem))).unwrap();
+        let (out, timing) = learned
+            .sample_timed(&job(SkillKind::PushRight, &cloud, Some(to_go)))
+            .unwrap();
+        assert_eq!(out.len(), 8, "{latent:?}");
+        for cand in &out {
+            cand.validate(cloud.len()).unwrap();
+            assert!(close(&cand.transform, &to_go), "{latent:?}");
+        }
+        let per = if latent == LatentMode::Joint { 3 } else { 1 };
+        assert_eq!(timing.draws, 8 * per, "{latent:?}");
+    }
+}
+
+#[test]
+fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    let cw = centroid(&cloud);
+    let (right, left) = grasp_palms(&cw);
+    let identity = Isometry3::identity();
+    let direct = constant_model(
+        dir.path(),
+        "grasp",
+        &config(LatentMode::Joint, SubgoalMode::DirectT),
+        &right,
+        &left,
+        &identity,
+    );
+    let learned = Learned::new(&robot(), &options(Some(direct), None, None)).unwrap();
+    let out = learned
+        .sample(&job(SkillKind::Grasp, &cloud, None))
+        .unwrap();
+    assert_eq!(out.len(), 8);
+    for cand in &out {
+        cand.validate(cloud.len()).unwrap();
+        assert_eq!((cand.has_transform, cand.n_masked), (1, 0));
+        assert!(close(
+            &cand.palm_right,
+            &(Translation3::from(cw.coords) * right)
+        ));
+        assert!(close(
+            &cand.palm_left,
+            &(Translation3::from(cw.coords) * left)
+        ));
+    }
+
+    // A mask model: equal logits, so the top-k are the first 15 points (here: on the far face,
+    // the cloud sorted by x); no T.
+    let mut cloud = cloud;
+    cloud.sort_by(|a, b| b.x.total_cmp(&a.x));
+    let dir = tempfile::tempdir().unwrap();
+    let masked = constant_model(
+        dir.path(),
+        "grasp",
+        &config(LatentMode::Joint, SubgoalMode::Mask),
+        &right,
+        &left,
+        &identity,
+    );
+    let mut o = options(Some(masked), None, None);
+    // Clearance at the mask's estimated goal (the far face turned down) is a property of the
+    // palms chosen; this checks the mask's plumbing alone.
+    o.clearance_m = -1.0;
+    let learned = Learned::new(&robot(), &o).unwrap();
+    let out = learned
+        .sample(&job(SkillKind::Grasp, &cloud, None))
+        .unwrap();
+    assert!(!out.is_empty());
+    for cand in &out {
+        cand.validate(cloud.len()).unwrap();
+        assert_eq!((cand.has_transform, cand.n_masked), (0, 15));
+        assert!(cand.mask[..15].iter().all(|m| *m == 1));
+    }
+}
+
+#[test]
+fn palms_under_the_table_are_never_proposed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    // The palm 10 cm below the centroid: under the table.
+    let low = Translation3::new(0.0, 0.0, -0.1) * top_palm();
+    let c = config(LatentMode::Joint, SubgoalMode::DirectT);
+    let stem = constant_model(dir.path(), "pull", &c, &low, &low, &planar_t());
+    let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
+    let e = learned
+        .sample_timed(&job(SkillKind::PullRight, &cloud, None))
+        .unwrap_err();
+    // One batch and REFILL_ROUNDS refills of twice the missing count.
+    assert_eq!(
+        e,
+        SampleError::NoClearance {
+            skill: "pull_right",
+            tries: 8 + 16 + 16
+        }
+    );
+}
+
+#[test]
+fn the_same_seed_gives_the_same_candidates_and_bad_jobs_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = config(LatentMode::Joint, SubgoalMode::DirectT);
+    let cloud = cloud();
+    // Random weights: the draws differ with the latent.
+    let cvae = Cvae::new(&c, 7).unwrap();
+    let stem = dir.path().join("pull");
+    save(&cvae, &ModelInfo::new(&cvae, "pull", 7), &stem).unwrap();
+    let mut o = options(None, Some(stem), None);
+    o.clearance_m = -1.0;
+    let learned = Learned::new(&robot(), &o).unwrap();
+    let a = learned.sample(&job(SkillKind::PullRight, &cloud, None));
+    let b = learned.sample(&job(SkillKind::PullRight, &cloud, None));
+    assert_eq!(a, b);
+    let e = learned
+        .sample(&job(SkillKind::Grasp, &cloud, None))
+        .unwrap_err();
+    assert!(e.to_string().contains("sampler.learned.grasp"), "{e}");
+    let short = &cloud[..50];
+    let e = learned
+        .sample(&job(SkillKind::PullRight, short, None))
+        .unwrap_err();
+    assert!(matches!(e, SampleError::BadCloud(_)), "{e}");
+    let mut nan = cloud.clone();
+    nan[3].x = f32::NAN;
+    assert!(
+        learned
+            .sample(&job(SkillKind::PullRight, &nan, None))
+            .is_err()
+    );
+}
+
+#[test]
+fn a_model_that_does_not_fit_is_refused_naming_the_key_the_file_and_the_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
+    let direct = config(LatentMode::Joint, SubgoalMode::DirectT);
+    let t = planar_t();
+    let pull = constant_model(dir.path(), "pull", &direct, &top_palm(), &top_palm(), &t);
+    let refuse = |o: SamplerOptions| {
+        let e = Learned::new(&robot(), &o).unwrap_err().to_string();
+        assert!(!e.contains('\n'), "{e}");
+        e
+    };
+    // A pull model configured as the grasp model: skill mismatch.
+    let e = refuse(options(Some(pull.clone()), None, None));
+    assert!(
+        e.contains("sampler.learned.grasp") && e.contains("pull.json") && e.contains("skill"),
+        "{e}"
+    );
+    // Another point count.
+    let mut o = options(None, Some(pull.clone()), None);
+    o.learned.num_points = 64;
+    let e = refuse(o);
+    assert!(e.contains("num_points"), "{e}");
+    // A mask model cannot serve push.
+    let mask = constant_model(
+        dir.path(),
+        "push",
+        &config(LatentMode::Joint, SubgoalMode::Mask),
+        &top_palm(),
+        &top_palm(),
+        &t,
+    );
+    let e = refuse(options(None, None, Some(mask)));
+    assert!(e.contains("direct_t") && e.contains("push.json"), "{e}");
+    // Missing and truncated files.
+    let e = refuse(options(None, Some(dir.path().join("none")), None));
+    assert!(e.contains("none.json"), "{e}");
+    let weights = dir.path().join("pull.safetensors");
+    let bytes = std::fs::read(&weights).unwrap();
+    std::fs::write(&weights, &bytes[..bytes.len() / 2]).unwrap();
+    let e = refuse(options(None, Some(pull), None));
+    assert!(e.contains("pull.safetensors"), "{e}");
+    assert!(matches!(
+        Learned::new(&robot(), &options(None, None, None)),
+        Err(LearnedError::NoModel)
+    ));
+}
+
+#[test]
+fn se2_projection_keeps_the_yaw_and_the_centroid_height() {
+    let c = Point3::new(0.4, -0.1, 0.045);
+    let tilted = Isometry3::from_parts(
+        Translation3::new(0.02, 0.03, 0.004),
+        UnitQuaternion::from_euler_angles(0.05, -0.04, 0.6),
+    );
+    let p = se2_about(&tilted, &c);
+    assert!((p * c).z - c.z < 1e-12);
+    let (roll, pitch, _) = p.rotation.euler_angles();
+    assert!(roll.abs() < 1e-12 && pitch.abs() < 1e-12);
+    assert!(((p * c).x - (tilted * c).x).abs() < 1e-12);
+    let planar = planar_t();
+    let q = se2_about(&planar, &c);
+    assert!((q.to_homogeneous() - planar.to_homogeneous()).norm() < 1e-9);
+}
+
+#[test]
+fn options_come_from_the_config() {
+    let o = LearnedOptions::from_config(&Config::default_config());
+    assert_eq!(o.grasp.as_deref(), Some(Path::new("config/models/grasp")));
+    assert_eq!(o.pull.as_deref(), Some(Path::new("config/models/pull")));
+    assert_eq!((o.top_k, o.num_points), (15, 100));
+    let c = Config::load(
+        None,
+        &[
+            "sampler.learned.grasp=\"m/g.safetensors\"".into(),
+            "sampler.learned.push=\"\"".into(),
+        ],
+    )
+    .unwrap();
+    let o = LearnedOptions::from_config(&c);
+    assert_eq!(o.grasp.as_deref(), Some(Path::new("m/g")));
+    assert_eq!(o.push, None);
+    let e = Config::load(None, &["sampler.learned.top_k=0".into()]).unwrap_err();
+    assert!(e.to_string().contains("sampler.learned.top_k"), "{e}");
+}

@@ -57,7 +57,6 @@ fn main() {
                 Err(Infeasible::Ik { waypoint, .. })
                 | Err(Infeasible::JointLimit { waypoint, .. })
                 | Err(Infeasible::JointJump { waypoint, .. })
-                | Err(Infeasible::JointVelocity { waypoint, .. })
                 | Err(Infeasible::Singularity { waypoint, .. })
                 | Err(Infeasible::Collision { waypoint, .. }) => Some(*waypoint),
                 _ => None,

@@ -2,6 +2,7 @@
 //! split (`pool`), kinematics, collision and skill planning (`robot`), and how often the
 //! samplers' candidates are feasible (`sampler_quality`).
 
+pub mod grasp_reach;
 pub mod latency;
 pub mod pool;
 pub mod robot;

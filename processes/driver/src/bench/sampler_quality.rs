@@ -162,41 +162,47 @@ impl<'a> Measurement<'a> {
         report
     }
 
-    /// `code[/phase][/arm:link-obstacle]` of a verdict.
     fn describe(&self, e: &Infeasible, params: &SkillParams, geometry: &ObjectGeometry) -> String {
-        let waypoint = match e {
-            Infeasible::Ik { waypoint, .. }
-            | Infeasible::JointLimit { waypoint, .. }
-            | Infeasible::JointJump { waypoint, .. }
-            | Infeasible::JointVelocity { waypoint, .. }
-            | Infeasible::Singularity { waypoint, .. }
-            | Infeasible::Collision { waypoint, .. } => Some(*waypoint),
-            _ => None,
-        };
-        let mut out = e.code().to_string();
-        if let Some(w) = waypoint
-            && params.skill == SkillKind::Grasp
-        {
-            out.push('/');
-            out.push_str(grasp_phase(self.planner, params, geometry, w));
-        }
-        match e {
-            Infeasible::Collision { collision, .. } => {
-                let what = match (&collision.obstacle, &collision.other_link) {
-                    (Obstacle::OtherArm, Some(o)) => o.clone(),
-                    (o, _) => format!("{o:?}").to_lowercase(),
-                };
-                out.push_str(&format!("/{:?}:{}-{what}", collision.arm, collision.link));
-            }
-            Infeasible::JointLimit { arm, joint, .. } => {
-                out.push_str(&format!("/{arm:?}:j{joint}"))
-            }
-            Infeasible::Ik { arm, .. } => out.push_str(&format!("/{arm:?}")),
-            Infeasible::PalmTable { arm, at } => out.push_str(&format!("/{arm:?}:{at}")),
-            _ => {}
-        }
-        out
+        describe(self.planner, e, params, geometry)
     }
+}
+
+/// `code[/phase][/arm:link-obstacle]` of a verdict.
+pub fn describe(
+    planner: &MotionPlanner,
+    e: &Infeasible,
+    params: &SkillParams,
+    geometry: &ObjectGeometry,
+) -> String {
+    let waypoint = match e {
+        Infeasible::Ik { waypoint, .. }
+        | Infeasible::JointLimit { waypoint, .. }
+        | Infeasible::JointJump { waypoint, .. }
+        | Infeasible::Singularity { waypoint, .. }
+        | Infeasible::Collision { waypoint, .. } => Some(*waypoint),
+        _ => None,
+    };
+    let mut out = e.code().to_string();
+    if let Some(w) = waypoint
+        && params.skill == SkillKind::Grasp
+    {
+        out.push('/');
+        out.push_str(grasp_phase(planner, params, geometry, w));
+    }
+    match e {
+        Infeasible::Collision { collision, .. } => {
+            let what = match (&collision.obstacle, &collision.other_link) {
+                (Obstacle::OtherArm, Some(o)) => o.clone(),
+                (o, _) => format!("{o:?}").to_lowercase(),
+            };
+            out.push_str(&format!("/{:?}:{}-{what}", collision.arm, collision.link));
+        }
+        Infeasible::JointLimit { arm, joint, .. } => out.push_str(&format!("/{arm:?}:j{joint}")),
+        Infeasible::Ik { arm, .. } => out.push_str(&format!("/{arm:?}")),
+        Infeasible::PalmTable { arm, at } => out.push_str(&format!("/{arm:?}:{at}")),
+        _ => {}
+    }
+    out
 }
 
 /// The waypoint count of the planner's palm interpolation from `a` to `b`.

@@ -76,6 +76,8 @@ pub enum BenchCommand {
     },
     /// Physics fidelity: feasible privileged samples per skill executed within 5 mm and 3 deg of T.
     Fidelity(driver::evaluation::fidelity::FidelityArgs),
+    /// Share of grasp-region start states with a feasible privileged grasp, by resting height.
+    GraspReach(driver::bench::grasp_reach::GraspReachArgs),
     /// (internal) The sending side of `bench latency`.
     #[command(hide = true)]
     LatencyPeer {
@@ -130,6 +132,9 @@ pub fn run(cmd: BenchCommand, config_args: &ConfigArgs, config: Option<&Config>)
         BenchCommand::Robot { targets, seed, out } => robot(config()?, targets, seed, out),
         BenchCommand::Fidelity(args) => {
             driver::evaluation::fidelity::run(&args, config()?).map(|_| ())
+        }
+        BenchCommand::GraspReach(args) => {
+            driver::bench::grasp_reach::run(&args, config()?).map(|_| ())
         }
     }
 }

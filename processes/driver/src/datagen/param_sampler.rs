@@ -8,8 +8,9 @@
 //!   the table; T = a constant-curvature arc along the push direction (length 3–15 cm, turning
 //!   no tighter than the Dubins radius, yaw change within ±0.5 rad).
 //! - Grasp: palms at opposite points of the antipodal side faces whose normals lie closest to ±y
-//!   (the right palm towards −y), fingers horizontal away from the robot, tilted down by up to
-//!   30°;
+//!   (the right palm towards −y), fingers in the face plane anywhere from straight down to
+//!   horizontal away from the robot, the contact raised along the face where the palms would
+//!   not clear the table;
 //!   T = a quarter turn about the grasp axis onto a neighbouring face (another stable pose; the
 //!   direction that keeps the fingers from pointing up), then a yaw within ±π/6 and a shift of
 //!   the centroid within ±4 cm, resting on the table.
@@ -152,6 +153,13 @@ pub fn palm_pose(
 const SIDE_NORMAL_Z: f64 = 0.3;
 /// A palm whose finger axis has a z component above this points up.
 const FINGERS_UP_Z: f64 = 0.05;
+/// A grasp whose fingers end pointing towards the robot by more than this (the cosine) is not
+/// drawn: the arm would have to reach round the object.
+const FINGERS_BACK: f64 = 0.2;
+/// Share of a face's half extent within which a lifted grasp contact must stay.
+const LIFT_MAX_FRACTION: f64 = 0.9;
+/// Extra clearance of a lifted grasp contact beyond the configured one (m).
+const LIFT_MARGIN_M: f64 = 0.001;
 
 /// Draws skill parameters from the true object.
 #[derive(Debug, Clone, PartialEq)]
@@ -175,6 +183,55 @@ impl ParamSampler {
     fn clear(&self, boxed: &PalmBox, palm: &Isometry3<f64>) -> bool {
         let fingers_z = (palm.rotation * Vector3::z()).z;
         fingers_z <= FINGERS_UP_Z && boxed.lowest_z(palm) >= self.options.clearance_m
+    }
+
+    /// `at` on `face` (the right palm's), raised along the face (if need be) so that both
+    /// palms, fingers along `fingers` and the left one on `other`, clear the table; raised by the
+    /// least amount plus a random share of the room left above. `None` if the face is too low
+    /// for that.
+    fn lifted_clear<R: Rng + ?Sized>(
+        &self,
+        face: &Face,
+        other: &Face,
+        fingers: &Vector3<f64>,
+        at: Point3<f64>,
+        rng: &mut R,
+    ) -> Option<Point3<f64>> {
+        let right = palm_pose(&face.normal, fingers, &at);
+        let left = palm_pose(&other.normal, fingers, &(at + (other.centre - face.centre)));
+        let lowest = self.right.lowest_z(&right).min(self.left.lowest_z(&left));
+        let deficit = self.options.clearance_m + LIFT_MARGIN_M - lowest;
+        if deficit <= 0.0 {
+            return Some(at);
+        }
+        let n = face.normal;
+        let up = Vector3::z() - n * n.z;
+        if up.norm() < 1e-6 {
+            return None;
+        }
+        let up = up.normalize();
+        // Room along `up` before the point leaves the allowed part of the face.
+        let local = at - face.centre;
+        let mut room = f64::INFINITY;
+        for k in 0..2 {
+            let along = up.dot(&face.tangents[k]);
+            if along.abs() > 1e-9 {
+                let limit = LIFT_MAX_FRACTION * face.half[k];
+                let pos = local.dot(&face.tangents[k]);
+                room = room.min(
+                    if along > 0.0 {
+                        limit - pos
+                    } else {
+                        limit + pos
+                    } / along.abs(),
+                );
+            }
+        }
+        let need = deficit / up.z;
+        if need.is_nan() || need > room {
+            return None;
+        }
+        Some(at + up * (need + rng.random_range(0.0..=0.3) * (room - need)))
     }
 
     /// Draws parameters of `skill` for a cuboid of `dims` resting at `pose`.
@@ -328,25 +385,32 @@ impl ParamSampler {
             away = -away;
         }
         for _ in 0..self.options.tries {
-            let at_r = face_point(rf, 0.5, rng);
-            let at_l = at_r + (lf.centre - rf.centre);
-            // Fingers horizontal away from the robot (π/2 from down), tilted down by up to π/6,
-            // in the face plane (steeper starts all but never plan: they end pointing at the
-            // robot after the turn).
-            let a = rng.random_range(FRAC_PI_2 - PI / 6.0..=FRAC_PI_2);
+            // Fingers in the face plane from π/6 back towards the robot past straight down
+            // (a = 0) to horizontal away from it (a = π/2): a low object is reachable only with
+            // the fingers about down, where the palm ends 3 cm below its tip, and a quarter turn
+            // then leaves fingers that were tilted away pointing up, those tilted back level.
+            let a = rng.random_range(-PI / 6.0..=FRAC_PI_2);
             let fingers = -Vector3::z() * a.cos() + away * a.sin();
+            let at_r = face_point(rf, 0.8, rng);
+            let Some(at_r) = self.lifted_clear(rf, lf, &fingers, at_r, rng) else {
+                continue;
+            };
+            let at_l = at_r + (lf.centre - rf.centre);
             let right = palm_pose(&rf.normal, &fingers, &at_r);
             let left = palm_pose(&lf.normal, &fingers, &at_l);
-            // A quarter turn about the grasp axis onto a neighbouring face, the way that keeps
-            // the fingers from pointing up; then a yaw and a shift, resting on the table.
-            let up = |theta: f64| (UnitQuaternion::from_axis_angle(&axis, theta) * fingers).z;
-            let theta = match (
-                up(FRAC_PI_2) <= FINGERS_UP_Z,
-                up(-FRAC_PI_2) <= FINGERS_UP_Z,
-            ) {
+            // A quarter turn about the grasp axis onto a neighbouring face: of the two, one that
+            // leaves the fingers neither up nor pointing back at the robot (the arm cannot reach
+            // round the object), either at random when both do.
+            let turned = |theta: f64| UnitQuaternion::from_axis_angle(&axis, theta) * fingers;
+            let ok = |theta: f64| {
+                let f = turned(theta);
+                f.z <= FINGERS_UP_Z && f.dot(&away) >= -FINGERS_BACK
+            };
+            let theta = match (ok(FRAC_PI_2), ok(-FRAC_PI_2)) {
                 (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
                 (true, false) => FRAC_PI_2,
-                (false, _) => -FRAC_PI_2,
+                (false, true) => -FRAC_PI_2,
+                (false, false) => continue,
             };
             let yaw = rng.random_range(-PI / 6.0..=PI / 6.0);
             let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)

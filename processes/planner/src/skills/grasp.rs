@@ -28,8 +28,6 @@ fn both(
         },
         speed_mps: speed,
         angular_speed_rps: angular,
-        // Carrying: slower where the arms would pass their joint speed limits.
-        stretch_to_limits: contact,
     }
 }
 

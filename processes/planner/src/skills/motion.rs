@@ -55,20 +55,6 @@ pub enum Infeasible {
         /// The jump (rad).
         jump_rad: f64,
     },
-    /// A joint would move faster than allowed.
-    #[error(
-        "{arm:?} arm: joint {joint} at {speed_rps:.2} rad/s exceeds its limit at waypoint {waypoint}"
-    )]
-    JointVelocity {
-        /// The arm.
-        arm: Arm,
-        /// Waypoint index.
-        waypoint: usize,
-        /// Joint index.
-        joint: usize,
-        /// The speed (rad/s).
-        speed_rps: f64,
-    },
     /// The arm passes near a singularity.
     #[error("{arm:?} arm: near-singular (sigma_min {sigma:.4}) at waypoint {waypoint}")]
     Singularity {
@@ -115,7 +101,6 @@ impl Infeasible {
             Infeasible::Ik { .. } => "ik",
             Infeasible::JointLimit { .. } => "joint_limit",
             Infeasible::JointJump { .. } => "joint_jump",
-            Infeasible::JointVelocity { .. } => "joint_velocity",
             Infeasible::Singularity { .. } => "singularity",
             Infeasible::Collision { .. } => "collision",
             Infeasible::Precondition(_) => "precondition",
@@ -147,9 +132,6 @@ pub(super) struct Segment {
     pub speed_mps: f64,
     /// Palm angular speed (rad/s).
     pub angular_speed_rps: f64,
-    /// The speeds are upper bounds: a waypoint whose joints would pass their velocity limits
-    /// takes longer instead of failing the check.
-    pub stretch_to_limits: bool,
 }
 
 /// Plans and checks skills for one robot on one table.
@@ -282,13 +264,10 @@ impl MotionPlanner {
                 return self.finish_grasp(begun, *t, object);
             }
         };
-        self.solve(
-            &segments,
-            object,
-            start.unwrap_or(self.home),
-            step,
-            params.transform,
-        )
+        let start = start.unwrap_or(self.home);
+        WristTurns::retrying(|turns| {
+            self.solve(&segments, object, start, step, params.transform, turns)
+        })
     }
 
     /// The part of a grasp with palms `right`, `left` that does not depend on its subgoal:
@@ -303,12 +282,29 @@ impl MotionPlanner {
         start: Option<(Joints, Joints)>,
         step: u32,
     ) -> Result<GraspStart, Infeasible> {
+        WristTurns::retrying(|turns| {
+            self.begin_grasp_turned(right, left, object, start, step, turns)
+        })
+    }
+
+    fn begin_grasp_turned(
+        &self,
+        right: &Isometry3<f64>,
+        left: &Isometry3<f64>,
+        object: &ObjectGeometry,
+        start: Option<(Joints, Joints)>,
+        step: u32,
+        turns: WristTurns,
+    ) -> Result<GraspStart, Infeasible> {
         let approach = super::grasp::approach(self, right, left, object)?;
-        let mut plan = self.enter(&approach, object, start.unwrap_or(self.home), step)?;
+        let start = start.unwrap_or(self.home);
+        let mut plan = self.enter(&approach, object, start, step, turns)?;
         self.follow(&mut plan, std::slice::from_ref(&approach), object)?;
         Ok(GraspStart {
             right: *right,
             left: *left,
+            start,
+            turns,
             plan,
         })
     }
@@ -322,14 +318,33 @@ impl MotionPlanner {
     ) -> Result<SkillPlan, Infeasible> {
         let t = &transform;
         check_finite(t)?;
-        let GraspStart {
-            right,
-            left,
-            mut plan,
-        } = begun;
-        let rest = super::grasp::carry(self, &right, &left, object, t)?;
-        self.follow(&mut plan, &rest, object)?;
-        self.leave(plan, object, transform)
+        let rest = super::grasp::carry(self, &begun.right, &begun.left, object, t)?;
+        let finish = |begun: &GraspStart| {
+            let mut plan = begun.plan.clone();
+            self.follow(&mut plan, &rest, object)
+                .and_then(|()| self.leave(plan, object, transform))
+        };
+        let first = finish(&begun);
+        if first.is_ok() || begun.turns != WristTurns::default() {
+            return first;
+        }
+        // The carry ran out of a wrist joint's range: the same grasp entered with that joint
+        // (and any other that runs out) a turn further round, or the first verdict.
+        WristTurns::retrying(|turns| {
+            if turns == WristTurns::default() {
+                return first.clone();
+            }
+            let again = self.begin_grasp_turned(
+                &begun.right,
+                &begun.left,
+                object,
+                Some(begun.start),
+                begun.plan.step,
+                turns,
+            )?;
+            finish(&again)
+        })
+        .or_else(|_| first.clone())
     }
 
     /// Whether `skill`'s precondition on the object's position holds (the grasp region for a
@@ -620,23 +635,26 @@ impl MotionPlanner {
         start: (Joints, Joints),
         step: u32,
         transform: Isometry3<f64>,
+        turns: WristTurns,
     ) -> Result<SkillPlan, Infeasible> {
         let first = segments
             .first()
             .ok_or_else(|| Infeasible::BadParams("empty skill".into()))?;
-        let mut plan = self.enter(first, object, start, step)?;
+        let mut plan = self.enter(first, object, start, step, turns)?;
         self.follow(&mut plan, segments, object)?;
         self.leave(plan, object, transform)
     }
 
     /// The start of a plan: a free-space transfer from `start` to above the first segment's
-    /// first palm poses, then down to them (palms clear of the object).
+    /// first palm poses, then down to them (palms clear of the object); the wrist joints of the
+    /// entry configuration are turned by whole turns as `turns` asks.
     pub(super) fn enter(
         &self,
         first: &Segment,
         object: &ObjectGeometry,
         start: (Joints, Joints),
         step: u32,
+        turns: WristTurns,
     ) -> Result<PartialPlan, Infeasible> {
         let o = &self.options;
         let mut plan = PartialPlan {
@@ -672,6 +690,7 @@ impl MotionPlanner {
                     .ok_or_else(|| Infeasible::BadParams("empty palm path".into()))?;
                 let seed = if arm == Arm::Right { q.0 } else { q.1 };
                 let sol = self.ik(arm, target, &seed, 0, true)?;
+                let sol = turns.apply(self.model.arm(arm), arm, sol)?;
                 self.check_singularity(arm, &sol, 0)?;
                 if arm == Arm::Right {
                     pre.0 = sol
@@ -712,7 +731,6 @@ impl MotionPlanner {
             palms: PalmContact::default(),
             speed_mps: self.options.free_speed_mps,
             angular_speed_rps: self.options.angular_speed_rps,
-            stretch_to_limits: false,
         }
     }
 
@@ -767,17 +785,16 @@ impl MotionPlanner {
                 }
                 let env = self.env_with(object, &seg.object[k]);
                 self.check_collision(&next, &env, seg.palms, index)?;
+                // The palm speeds are upper bounds: a waypoint whose joints would pass their
+                // velocity limits takes longer (a real discontinuity is a joint jump).
                 let mut dt = (dist / seg.speed_mps)
                     .max(ang / seg.angular_speed_rps)
                     .max(0.02);
-                if seg.stretch_to_limits {
-                    for (a, b, vmax) in [(&q.0, &next.0, &vmax.0), (&q.1, &next.1, &vmax.1)] {
-                        for j in 0..DOF {
-                            dt = dt.max((b[j] - a[j]).abs() / vmax[j]);
-                        }
+                for (a, b, vmax) in [(&q.0, &next.0, &vmax.0), (&q.1, &next.1, &vmax.1)] {
+                    for j in 0..DOF {
+                        dt = dt.max((b[j] - a[j]).abs() / vmax[j]);
                     }
                 }
-                check_joint_speeds(q, &next, dt, &vmax, index)?;
                 *t += dt;
                 *q = next;
                 out.push(waypoint(*t, q, *step, seg.contact));
@@ -909,7 +926,97 @@ struct LastPalms {
 pub struct GraspStart {
     right: Isometry3<f64>,
     left: Isometry3<f64>,
+    /// Where the arms started.
+    start: (Joints, Joints),
+    /// The wrist turns of its entry configuration.
+    turns: WristTurns,
     plan: PartialPlan,
+}
+
+/// The joints (chain order) whose range exceeds a full turn, so that one pose has two
+/// configurations a turn apart: the forearm roll (j4) and the palm roll (j6).
+const WRAPPING_JOINTS: [usize; 2] = [4, 6];
+
+/// Which wrapping joints of each arm's entry configuration are turned a full turn (towards the
+/// middle of their range). A path that runs out of a wrapping joint's range from one entry may
+/// fit from the other: the same palm path, that joint shifted by 2π throughout.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(super) struct WristTurns {
+    /// Bit `2·arm + k`: joint `WRAPPING_JOINTS[k]` of `arm` turned.
+    turned: u8,
+}
+
+impl WristTurns {
+    fn bit(arm: Arm, joint: usize) -> Option<u8> {
+        let k = WRAPPING_JOINTS.iter().position(|&j| j == joint)?;
+        Some(1 << (2 * arm as usize + k))
+    }
+
+    /// The first success of `attempt` over the turns that its failures ask for, starting with
+    /// none; else the verdict without turns.
+    fn retrying<T>(
+        mut attempt: impl FnMut(WristTurns) -> Result<T, Infeasible>,
+    ) -> Result<T, Infeasible> {
+        let first = match attempt(WristTurns::default()) {
+            Err(e) => e,
+            done => return done,
+        };
+        let mut turns = WristTurns::default();
+        let mut last = first.clone();
+        while let Some(next) = turns.retry_after(&last) {
+            turns = next;
+            match attempt(turns) {
+                Err(e) => last = e,
+                done => return done,
+            }
+        }
+        Err(first)
+    }
+
+    /// The turns to try after `e`: one more turned joint when `e` is the range of a wrapping
+    /// joint not yet turned; `None` when nothing is left to try.
+    pub(super) fn retry_after(self, e: &Infeasible) -> Option<WristTurns> {
+        let Infeasible::JointLimit { arm, joint, .. } = e else {
+            return None;
+        };
+        let bit = Self::bit(*arm, *joint)?;
+        (self.turned & bit == 0).then_some(WristTurns {
+            turned: self.turned | bit,
+        })
+    }
+
+    /// `q` of `arm` with its turned joints a full turn towards the middle of their range; a
+    /// joint limit error if that leaves the range (this entry has no such twin).
+    pub(super) fn apply(
+        self,
+        chain: &robot::ArmChain,
+        arm: Arm,
+        mut q: Joints,
+    ) -> Result<Joints, Infeasible> {
+        for joint in WRAPPING_JOINTS {
+            let Some(bit) = Self::bit(arm, joint) else {
+                continue;
+            };
+            if self.turned & bit == 0 {
+                continue;
+            }
+            let (lo, hi) = (chain.joints[joint].lower, chain.joints[joint].upper);
+            let turn = if q[joint] > 0.5 * (lo + hi) {
+                -1.0
+            } else {
+                1.0
+            };
+            q[joint] += turn * 2.0 * std::f64::consts::PI;
+            if q[joint] < lo || q[joint] > hi {
+                return Err(Infeasible::JointLimit {
+                    arm,
+                    waypoint: 0,
+                    joint,
+                });
+            }
+        }
+        Ok(q)
+    }
 }
 
 /// A plan under way: its waypoints so far, where the arms and palms stand, and the step tag.
@@ -921,34 +1028,6 @@ pub(super) struct PartialPlan {
     palm_prev: (Option<Isometry3<f64>>, Option<Isometry3<f64>>),
     last: Option<LastPalms>,
     step: u32,
-}
-
-/// Checks no joint moves from `q` to `next` (waypoint `index`) in `dt` faster than its limit in
-/// `vmax` (right arm, left arm).
-fn check_joint_speeds(
-    q: &(Joints, Joints),
-    next: &(Joints, Joints),
-    dt: f64,
-    vmax: &(Joints, Joints),
-    index: usize,
-) -> Result<(), Infeasible> {
-    for (arm, a, b, vmax) in [
-        (Arm::Right, &q.0, &next.0, &vmax.0),
-        (Arm::Left, &q.1, &next.1, &vmax.1),
-    ] {
-        for j in 0..DOF {
-            let speed = (b[j] - a[j]).abs() / dt;
-            if speed > vmax[j] {
-                return Err(Infeasible::JointVelocity {
-                    arm,
-                    waypoint: index,
-                    joint: j,
-                    speed_rps: speed,
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWaypoint {

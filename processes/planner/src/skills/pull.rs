@@ -58,7 +58,6 @@ pub(super) fn one_arm(
         palms: contact_for(arm),
         speed_mps: speed,
         angular_speed_rps: angular,
-        stretch_to_limits: false,
     }
 }
 

@@ -313,3 +313,53 @@ fn configured_skills_and_regions_change_what_the_planner_does() {
     let region = highest_tip(&["regions.grasp_x_m=[0.45, 0.5]"]).unwrap_err();
     assert_eq!(region.code(), "precondition");
 }
+
+#[test]
+fn a_wrapping_joint_turned_a_full_turn_keeps_the_palm_pose_and_is_tried_once() {
+    use super::motion::WristTurns;
+    let model = robot::RobotModel::bundled().unwrap();
+    let chain = &model.right;
+    let limit = |joint| Infeasible::JointLimit {
+        arm: Arm::Right,
+        waypoint: 7,
+        joint,
+    };
+    // Only the two joints whose range exceeds a turn are retried, each once.
+    assert!(WristTurns::default().retry_after(&limit(5)).is_none());
+    assert!(
+        WristTurns::default()
+            .retry_after(&Infeasible::Ik {
+                arm: Arm::Right,
+                waypoint: 3
+            })
+            .is_none()
+    );
+    let once = WristTurns::default().retry_after(&limit(6)).unwrap();
+    assert!(once.retry_after(&limit(6)).is_none());
+    let twice = once.retry_after(&limit(4)).unwrap();
+    // A configuration with j6 near its upper limit has its twin a turn below, same palm pose.
+    let mut q = Joints::from_column_slice(&[0.3, -1.0, 0.5, -0.4, 0.2, 0.6, 3.5]);
+    let turned = once.apply(chain, Arm::Right, q).unwrap();
+    assert!((turned[6] - (3.5 - 2.0 * std::f64::consts::PI)).abs() < 1e-12);
+    let (a, b) = (chain.fk(&q), chain.fk(&turned));
+    assert!((a.translation.vector - b.translation.vector).norm() < 1e-9);
+    assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+    // The left arm's bits leave the right arm alone; a twin out of range is a joint limit.
+    assert_eq!(
+        WristTurns::default()
+            .retry_after(&Infeasible::JointLimit {
+                arm: Arm::Left,
+                waypoint: 0,
+                joint: 6
+            })
+            .unwrap()
+            .apply(chain, Arm::Right, q)
+            .unwrap(),
+        q
+    );
+    q[4] = 0.0;
+    assert!(matches!(
+        twice.apply(chain, Arm::Right, q),
+        Err(Infeasible::JointLimit { joint: 4, .. })
+    ));
+}

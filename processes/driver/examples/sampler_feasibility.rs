@@ -71,7 +71,14 @@ fn main() -> anyhow::Result<()> {
         true,
     ));
     for kind in SamplerKind::ALL {
-        let sampler = new_sampler(kind, &model, SamplerOptions::from_config(&config))?;
+        let sampler = match new_sampler(kind, &model, SamplerOptions::from_config(&config)) {
+            Ok(s) => s,
+            Err(e) if kind == SamplerKind::Learned => {
+                println!("{:<10} skipped: {e}", kind.name());
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
         for (name, skill, region, last) in &rows {
             let r = measurement.run(
                 sampler.as_ref(),

@@ -1,4 +1,5 @@
-//! The user-facing driver `rpo`, by job: data generation (`datagen`), evaluation (problems,
+//! The user-facing driver `rpo`, by job: data generation (`datagen`), training the learned
+//! samplers (`training`), evaluation (problems,
 //! runs through the real processes, judging executions: `evaluation`), benchmarks of every
 //! stage (`bench`), and launching and talking to the process set (`pipeline`, `world_client`).
 #![warn(missing_docs)]
@@ -9,6 +10,7 @@ pub mod evaluation;
 mod input_error;
 pub mod pipeline;
 pub mod shape_args;
+pub mod training;
 pub mod world_client;
 
 pub use input_error::{InputError, input, is_input};

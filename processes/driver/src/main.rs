@@ -18,7 +18,7 @@ use shared_types::config::Config;
     name = "rpo",
     version,
     about = "Plan and execute pointcloud-based dexterous manipulation (pull / grasp-reorient / push) \
-             from an object's segmented cloud, with sampler workers (uniform, heuristic) inside a \
+             from an object's segmented cloud, with sampler workers (uniform, heuristic, learned) inside a \
              sampling-based planner, executed in a physics simulator"
 )]
 struct Cli {
@@ -38,6 +38,8 @@ enum Command {
     Camera(cmd::camera::CameraCommand),
     /// Generate a training dataset of successful skill executions (rejection sampling).
     Datagen(DatagenArgs),
+    /// Train a learned sampler on a dataset: MODEL.safetensors, MODEL.json, MODEL.png.
+    Train(driver::training::TrainArgs),
     /// Robot kinematics.
     #[command(subcommand)]
     Robot(cmd::robot::RobotCommand),
@@ -95,6 +97,7 @@ fn run_with_config(command: Command, args: &ConfigArgs, config: &Config) -> Resu
         Command::Scene(c) => cmd::scene::run(c),
         Command::Camera(c) => cmd::camera::run(c, args, config),
         Command::Datagen(a) => driver::datagen::run(&a, config),
+        Command::Train(a) => driver::training::run(&a),
         Command::Robot(c) => cmd::robot::run(c, config),
         Command::Status { launch_plan: true } => cmd::status::launch_plan(config),
         Command::Status { launch_plan: false } => cmd::status::running(config),

@@ -130,6 +130,29 @@ impl ArmChain {
             .sqrt()
     }
 
+    /// `q` moved within the Jacobian's null space (the tip stays put to first order) by `gain`
+    /// times the pull of every joint toward the middle of its range, as a share of its half
+    /// range (the descent of Σ (q − mid)² / half, so joints near a limit pull hardest). The redundant arm's self-motion
+    /// that keeps a followed path away from its joint limits.
+    pub fn centred_in_null_space(&self, q: &Joints, gain: f64) -> Joints {
+        let (_, jac) = self.fk_jacobian(q);
+        let pull = Joints::from_fn(|k, _| {
+            let j = &self.joints[k];
+            let (mid, half) = (0.5 * (j.lower + j.upper), 0.5 * (j.upper - j.lower));
+            if half <= 0.0 {
+                0.0
+            } else {
+                -gain * (q[k] - mid) / half
+            }
+        });
+        let gram = jac * jac.transpose() + SMatrix::<f64, 6, 6>::identity() * 1e-6;
+        let Some(chol) = gram.cholesky() else {
+            return *q;
+        };
+        let along = jac.transpose() * chol.solve(&(jac * pull));
+        q + (pull - along)
+    }
+
     /// Lower joint limits.
     pub fn lower(&self) -> Joints {
         Joints::from_fn(|k, _| self.joints[k].lower)

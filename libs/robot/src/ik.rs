@@ -224,7 +224,7 @@ pub fn wrap_into_limits(chain: &ArmChain, q: &Joints) -> Joints {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Arm, RobotModel};
+    use crate::{Arm, DOF, RobotModel};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -272,5 +272,38 @@ mod tests {
             solver.solve(&nan, &Joints::zeros(), None, &mut rng),
             Err(IkError::NonFinite)
         );
+    }
+
+    #[test]
+    fn the_null_space_self_motion_keeps_the_palm_and_centres_the_joints() {
+        let m = RobotModel::bundled().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for arm in [Arm::Right, Arm::Left] {
+            let chain = m.arm(arm);
+            let (lo, hi) = (chain.lower(), chain.upper());
+            let mid = (lo + hi) * 0.5;
+            let half = (hi - lo) * 0.5;
+            // The measure the pull descends: squared offsets from mid-range over the half ranges.
+            let offset = |q: &Joints| {
+                (0..DOF)
+                    .map(|k| (q[k] - mid[k]).powi(2) / half[k])
+                    .sum::<f64>()
+            };
+            for _ in 0..50 {
+                // Near the limits, where the pull is strongest.
+                let q = Joints::from_fn(|k, _| {
+                    let s: f64 =
+                        rng.random_range(0.6..0.95) * if rng.random() { 1.0 } else { -1.0 };
+                    mid[k] + s * half[k]
+                });
+                let moved = chain.centred_in_null_space(&q, 0.05);
+                let (a, b) = (chain.fk(&q), chain.fk(&moved));
+                // First order: the tip moves by a sliver of the joint motion.
+                let dq = (moved - q).norm();
+                assert!(dq > 1e-4, "no self-motion");
+                assert!((a.translation.vector - b.translation.vector).norm() < 0.05 * dq);
+                assert!(offset(&moved) < offset(&q), "joints not nearer the middle");
+            }
+        }
     }
 }

@@ -50,6 +50,9 @@ pub struct SkillsConfig {
     pub carry_angular_speed_rps: f64,
     /// Fraction of the joint velocity limit a trajectory may use.
     pub velocity_fraction: f64,
+    /// Per waypoint of a followed palm path, the share of each joint's offset from the middle of
+    /// its range that the arm's self-motion takes back (0 disables it).
+    pub null_space_gain: f64,
     /// Turning radius of the push's Dubins path (m); heuristic push arcs turn no tighter.
     pub dubins_radius_m: f64,
     /// Step along the push's Dubins path (m).
@@ -90,6 +93,13 @@ impl SkillsConfig {
         ];
         for (key, v, hi) in lengths.into_iter().chain(rates) {
             positive(key, v, hi)?;
+        }
+        if !(0.0..=1.0).contains(&self.null_space_gain) {
+            return Err(ConfigError::Range {
+                key: "skills.null_space_gain".into(),
+                value: self.null_space_gain.to_string(),
+                allowed: "allowed [0, 1]".into(),
+            });
         }
         Ok(())
     }

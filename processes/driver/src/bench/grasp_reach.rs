@@ -54,6 +54,9 @@ pub struct HeightRow {
     pub height_cm: u32,
     /// Start states in the bin.
     pub starts: u64,
+    /// Those for which some draw kept both palms clear of the table at the start and after the
+    /// quarter turn (the palm geometry allows a grasp; the planner then judges it).
+    pub clear: u64,
     /// Those with a feasible grasp among the draws.
     pub graspable: u64,
     /// Over the start states without one: how often each verdict ended a draw.
@@ -78,6 +81,7 @@ struct StartReach {
     dims: [f64; 3],
     pose: shared_types::Pose7,
     height_m: f64,
+    clear: bool,
     graspable: bool,
     #[serde(skip)]
     failures: Vec<&'static str>,
@@ -115,6 +119,7 @@ fn reach_of(
         dims: start.dims,
         pose: shared_types::Pose7::from_isometry(&start.pose),
         height_m: resting_height(&start),
+        clear: false,
         graspable: false,
         failures: Vec::new(),
         verdicts: Vec::new(),
@@ -125,7 +130,10 @@ fn reach_of(
                 reach.failures.push(e.code());
                 reach.verdicts.push(e.code().to_string());
             }
-            Ok(params) => match planner.plan(&params, &object, None, 0) {
+            Ok(params) => match {
+                reach.clear = true;
+                planner.plan(&params, &object, None, 0)
+            } {
                 Ok(_) => {
                     reach.graspable = true;
                     reach.failures.clear();
@@ -182,6 +190,9 @@ pub fn measure(args: &GraspReachArgs, config: &Config) -> Result<Vec<HeightRow>>
             ..HeightRow::default()
         });
         row.starts += 1;
+        if r.clear {
+            row.clear += 1;
+        }
         if r.graspable {
             row.graspable += 1;
         }
@@ -195,8 +206,8 @@ pub fn measure(args: &GraspReachArgs, config: &Config) -> Result<Vec<HeightRow>>
 /// Prints the rows as a table, with the share over heights ≥ 4.5 cm's bins (5 cm and up).
 pub fn print(rows: &[HeightRow]) {
     println!(
-        "{:>10} {:>7} {:>9} {:>7}  verdicts of the draws on start states without a grasp",
-        "height cm", "starts", "graspable", "share"
+        "{:>10} {:>7} {:>6} {:>9} {:>7} {:>9}  verdicts of the draws on start states without a grasp",
+        "height cm", "starts", "clear", "graspable", "share", "of clear"
     );
     for r in rows {
         let mut verdicts: Vec<(&String, &u64)> = r.failures.iter().collect();
@@ -207,27 +218,33 @@ pub fn print(rows: &[HeightRow]) {
             .map(|(c, n)| format!("{c} {n}"))
             .collect();
         println!(
-            "{:>4}-{:<5} {:>7} {:>9} {:>7.2}  {}",
+            "{:>4}-{:<5} {:>7} {:>6} {:>9} {:>7.2} {:>9.2}  {}",
             r.height_cm,
             r.height_cm + 1,
             r.starts,
+            r.clear,
             r.graspable,
             r.share(),
+            r.graspable as f64 / r.clear.max(1) as f64,
             text.join(", ")
         );
     }
-    let (s, g) = rows
-        .iter()
-        .filter(|r| r.height_cm >= 5)
-        .fold((0, 0), |(s, g), r| (s + r.starts, g + r.graspable));
-    let (sa, ga) = rows
-        .iter()
-        .fold((0, 0), |(s, g), r| (s + r.starts, g + r.graspable));
-    println!(
-        "all heights: {ga}/{sa} = {:.2}; heights >= 5 cm: {g}/{s} = {:.2}",
-        ga as f64 / sa.max(1) as f64,
-        g as f64 / s.max(1) as f64
-    );
+    let total = |from: u32| {
+        rows.iter()
+            .filter(|r| r.height_cm >= from)
+            .fold((0, 0, 0), |(s, c, g), r| {
+                (s + r.starts, c + r.clear, g + r.graspable)
+            })
+    };
+    for (name, from) in [("all heights", 0), ("heights >= 5 cm", 5)] {
+        let (s, c, g) = total(from);
+        println!(
+            "{name}: graspable {g}/{s} = {:.2}; palms clear {c}/{s} = {:.2}; graspable of clear {:.2}",
+            g as f64 / s.max(1) as f64,
+            c as f64 / s.max(1) as f64,
+            g as f64 / c.max(1) as f64
+        );
+    }
 }
 
 /// `rpo bench grasp-reach`.

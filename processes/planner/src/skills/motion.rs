@@ -818,7 +818,16 @@ impl MotionPlanner {
         seed: &Joints,
         index: usize,
     ) -> Result<Joints, Infeasible> {
-        let sol = self.ik(arm, target, seed, index, false)?;
+        let mut sol = self.ik(arm, target, seed, index, false)?;
+        let gain = self.options.null_space_gain;
+        if gain > 0.0 {
+            // Drift toward the middle of the joint ranges along the arm's self-motion, then
+            // back onto the target exactly.
+            let centred = self.model.arm(arm).centred_in_null_space(&sol, gain);
+            if let Ok(q) = self.ik(arm, target, &centred, index, false) {
+                sol = q;
+            }
+        }
         let delta = sol - seed;
         let (joint, jump) = delta
             .iter()

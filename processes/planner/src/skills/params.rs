@@ -62,6 +62,8 @@ pub struct SkillOptions {
     pub carry_angular_speed_rps: f64,
     /// Fraction of the joint velocity limit a trajectory may use.
     pub velocity_fraction: f64,
+    /// Share of each joint's offset from mid-range taken back per followed waypoint.
+    pub null_space_gain: f64,
     /// Turning radius of the push's Dubins path (m).
     pub dubins_radius_m: f64,
     /// Step along the push's Dubins path (m).
@@ -97,6 +99,7 @@ impl SkillOptions {
             carry_speed_mps: k.carry_speed_mps,
             carry_angular_speed_rps: k.carry_angular_speed_rps,
             velocity_fraction: k.velocity_fraction,
+            null_space_gain: k.null_space_gain,
             dubins_radius_m: k.dubins_radius_m,
             dubins_step_m: k.dubins_step_m,
             grasp_x_m: grasp.x_m,

@@ -298,8 +298,10 @@ fn configured_skills_and_regions_change_what_the_planner_does() {
         let config = Config::load(None, &overrides).unwrap();
         let mp = MotionPlanner::from_config(&config).unwrap();
         mp.plan(&params, &obj, None, 0).map(|plan| {
+            // While the palms hold the object (the lift's height), not the way there.
             plan.waypoints
                 .iter()
+                .filter(|w| w.expect_contact == 1)
                 .map(|w| {
                     let q = Joints::from_column_slice(&w.q_right);
                     mp.model().right.fk(&q).translation.z

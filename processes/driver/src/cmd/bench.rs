@@ -41,7 +41,9 @@ pub enum BenchCommand {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
-    /// Candidate throughput of 1, 2, ... sampler workers kept busy through the worker pool.
+    /// Candidate throughput of 1, 2, ... sampler workers kept busy through the worker pool; for
+    /// `--kind learned` also the time of one 32-candidate job split into graph, decoder, top-k
+    /// and palms (in-process, one thread; free and last-step jobs).
     Samplers {
         /// Sampler kind.
         #[arg(long, value_enum, default_value_t = SamplerKind::Uniform)]
@@ -189,6 +191,11 @@ fn samplers(
     if !(0.1..=600.0).contains(&seconds) {
         return Err(input("--seconds must be in [0.1, 600]"));
     }
+    // The learned models are checked here, before any worker starts (exit 2 if one does not fit).
+    let learned = match kind {
+        SamplerKind::Learned => Some(driver::bench::learned_job::learned_sampler(config)?),
+        _ => None,
+    };
     let mut rows = Vec::new();
     for w in workers {
         eprintln!("{w} {} sampler worker(s), {seconds} s ...", kind.name());
@@ -202,6 +209,11 @@ fn samplers(
         )?);
     }
     driver::bench::pool::print_throughput(&rows);
+    if let Some(learned) = learned {
+        driver::bench::learned_job::print_split(&driver::bench::learned_job::splits(
+            &learned, skill,
+        )?);
+    }
     Ok(())
 }
 

@@ -39,8 +39,8 @@ use thiserror::Error;
 use crate::candidate::Draw as CandidateDraw;
 use crate::grasp::mask_transform_of;
 use crate::job::{SampleError, SampleJob};
-use crate::palm_box::PalmBoxes;
-use crate::pull_push::planar;
+use crate::palm_box::{PalmBoxes, rise_to_clear};
+use crate::pull_push::{CONTACT_EDGE_M, planar};
 use crate::{CandidateSampler, SamplerOptions};
 
 /// Batches of draws after the first that refill candidates dropped for table clearance.
@@ -247,11 +247,21 @@ impl Learned {
         }
     }
 
-    /// [`CandidateSampler::sample`] and where its time went.
+    /// [`CandidateSampler::sample`] and where its time went (also when it gave none).
     pub fn sample_timed(
         &self,
         job: &SampleJob,
-    ) -> Result<(Vec<Candidate>, JobTiming), SampleError> {
+    ) -> (Result<Vec<Candidate>, SampleError>, JobTiming) {
+        let mut timing = JobTiming::default();
+        let out = self.sample_into(job, &mut timing);
+        (out, timing)
+    }
+
+    fn sample_into(
+        &self,
+        job: &SampleJob,
+        timing: &mut JobTiming,
+    ) -> Result<Vec<Candidate>, SampleError> {
         let model = self.model(job.skill).ok_or(SampleError::NoModel {
             skill: job.skill.name(),
             key: job.skill.family(),
@@ -286,7 +296,6 @@ impl Learned {
             .transform_to_go
             .map(|t| if mirrored { mirror::transform(&t) } else { t });
         let mut rng = ChaCha8Rng::seed_from_u64(job.seed);
-        let mut timing = JobTiming::default();
         let mut out: Vec<Candidate> = Vec::with_capacity(job.n_candidates);
         let config = model.cvae.config();
         let selects = to_go.is_some() && config.latent == LatentMode::Joint;
@@ -305,7 +314,7 @@ impl Learned {
                 to_go,
                 draws,
                 &mut rng,
-                &mut timing,
+                timing,
             )?;
             if selects {
                 let started = Instant::now();
@@ -333,7 +342,7 @@ impl Learned {
                 tries: timing.draws,
             });
         }
-        Ok((out, timing))
+        Ok(out)
     }
 
     /// Decodes `draws` latents and keeps the draws whose palms clear the table.
@@ -375,6 +384,7 @@ impl Learned {
             f64::from(centroid[1]),
             f64::from(centroid[2]),
         );
+        let top_z = seen.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
         let mut out = Vec::with_capacity(draws);
         for d in &inference.draws {
             let proposal = match skill {
@@ -393,6 +403,7 @@ impl Learned {
                     skill,
                     centroid,
                     &c,
+                    top_z,
                     to_go,
                     config.length_scale_m,
                     timing,
@@ -439,13 +450,13 @@ impl Learned {
         let result = (|| {
             let (right, left) = (right?, left?);
             let goal = goal?;
-            let (pr, pl) = (iso(&right.pose), iso(&left.pose));
-            let clear = |b: &PalmBox, p: &Isometry3<f64>| {
-                b.clear(p, self.clearance_m) && b.clear(&(goal * p), self.clearance_m)
-            };
-            if !(clear(&self.palms.right, &pr) && clear(&self.palms.left, &pl)) {
-                return None;
-            }
+            let boxes = [
+                (&self.palms.right, iso(&right.pose)),
+                (&self.palms.left, iso(&left.pose)),
+            ];
+            let top_z = seen.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+            let palms = lifted(&boxes, &goal, self.clearance_m, top_z - CONTACT_EDGE_M)?;
+            let (pr, pl) = (palms[0], palms[1]);
             let carries_t = to_go.is_some() || d.transform.is_some();
             Some(Proposal {
                 draw: CandidateDraw {
@@ -470,6 +481,7 @@ impl Learned {
         skill: SkillKind,
         centroid: [f32; 3],
         c: &Point3<f64>,
+        top_z: f64,
         to_go: Option<Isometry3<f64>>,
         length_scale_m: f32,
         timing: &mut JobTiming,
@@ -484,18 +496,56 @@ impl Learned {
                 (None, Some(own)) => (own, 0.0),
                 (None, None) => return None,
             };
-            let p = iso(&palm.pose);
-            // The model is the right arm's; the left arm's box is its mirror image.
-            let boxed = &self.palms.right;
-            if !(boxed.clear(&p, self.clearance_m) && boxed.clear(&(t * p), self.clearance_m)) {
-                return None;
-            }
+            // The model is the right arm's; the left arm's box is its mirror image. A pull's palm
+            // stays on the top face; a push's may rise along its side face.
+            let boxed = (&self.palms.right, iso(&palm.pose));
+            let top_z = match skill {
+                SkillKind::PullRight | SkillKind::PullLeft => boxed.1.translation.vector.z,
+                _ => top_z - CONTACT_EDGE_M,
+            };
+            let p = lifted(&[boxed], &t, self.clearance_m, top_z)?[0];
             let mut draw = CandidateDraw::single(right_arm(skill), p, t);
             draw.score = sigmoid(palm.logit);
             Some(Proposal { draw, disagreement })
         })();
         timing.palms += started.elapsed();
         result
+    }
+}
+
+/// Steps of the rise ladder that lifts learned contacts clear of the table (m).
+const RISE_STEP_M: f64 = 0.005;
+
+/// The palms raised along z by the least rise (the start's need, then steps of [`RISE_STEP_M`])
+/// that keeps every box clear of the table at the start and after `goal`, with every contact
+/// at most `top_z` high (still on the object's face); `None` if no rise does. Like the
+/// baselines, which solve the contact height for clearance, this corrects a proposal's height
+/// by the table it would otherwise hit.
+fn lifted(
+    palms: &[(&PalmBox, Isometry3<f64>)],
+    goal: &Isometry3<f64>,
+    clearance_m: f64,
+    top_z: f64,
+) -> Option<Vec<Isometry3<f64>>> {
+    let need = palms
+        .iter()
+        .map(|(b, p)| rise_to_clear(b, p, clearance_m))
+        .fold(0.0, f64::max);
+    let mut rise = need;
+    loop {
+        let up = Translation3::new(0.0, 0.0, rise);
+        let moved: Vec<Isometry3<f64>> = palms.iter().map(|(_, p)| up * p).collect();
+        if moved.iter().any(|p| p.translation.vector.z > top_z) {
+            return None;
+        }
+        let clear = palms
+            .iter()
+            .zip(&moved)
+            .all(|((b, _), p)| b.clear(p, clearance_m) && b.clear(&(goal * p), clearance_m));
+        if clear {
+            return Some(moved);
+        }
+        rise += RISE_STEP_M;
     }
 }
 
@@ -530,7 +580,7 @@ impl CandidateSampler for Learned {
     }
 
     fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError> {
-        self.sample_timed(job).map(|(c, _)| c)
+        self.sample_timed(job).0
     }
 }
 

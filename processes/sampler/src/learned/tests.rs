@@ -172,9 +172,8 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
     let cloud = cloud();
     let cw = centroid(&cloud);
-    let (out, timing) = learned
-        .sample_timed(&job(SkillKind::PullRight, &cloud, None))
-        .unwrap();
+    let (out, timing) = learned.sample_timed(&job(SkillKind::PullRight, &cloud, None));
+    let out = out.unwrap();
     assert_eq!(out.len(), 8);
     assert_eq!(timing.draws, 8, "one batch of one draw per candidate");
     for cand in &out {
@@ -214,18 +213,12 @@ fn a_last_step_fixes_t_and_a_joint_model_draws_more_to_keep_the_best_agreeing() 
         LatentMode::Independent,
     ] {
         let c = config(latent, SubgoalMode::DirectT);
-        let stem = constant_model(
-            dir.path(),
-            "push",
-            &c,
-            &top_palm(),
-            &top_palm(),
-            &planar_t(),
-        );
+        // A push palm on the −y side face, fingers down.
+        let (side, _) = grasp_palms(&centroid(&cloud));
+        let stem = constant_model(dir.path(), "push", &c, &side, &side, &planar_t());
         let learned = Learned::new(&robot(), &options(None, None, Some(stem))).unwrap();
-        let (out, timing) = learned
-            .sample_timed(&job(SkillKind::PushRight, &cloud, Some(to_go)))
-            .unwrap();
+        let (out, timing) = learned.sample_timed(&job(SkillKind::PushRight, &cloud, Some(to_go)));
+        let out = out.unwrap();
         assert_eq!(out.len(), 8, "{latent:?}");
         for cand in &out {
             cand.validate(cloud.len()).unwrap();
@@ -307,9 +300,9 @@ fn palms_under_the_table_are_never_proposed() {
     let c = config(LatentMode::Joint, SubgoalMode::DirectT);
     let stem = constant_model(dir.path(), "pull", &c, &low, &low, &planar_t());
     let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
-    let e = learned
-        .sample_timed(&job(SkillKind::PullRight, &cloud, None))
-        .unwrap_err();
+    let (out, timing) = learned.sample_timed(&job(SkillKind::PullRight, &cloud, None));
+    assert_eq!(timing.draws, 8 + 16 + 16);
+    let e = out.unwrap_err();
     // One batch and REFILL_ROUNDS refills of twice the missing count.
     assert_eq!(
         e,
@@ -318,6 +311,44 @@ fn palms_under_the_table_are_never_proposed() {
             tries: 8 + 16 + 16
         }
     );
+}
+
+#[test]
+fn contacts_a_little_too_low_are_raised_along_the_faces_until_the_boxes_clear() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    let cw = centroid(&cloud);
+    let (right, left) = grasp_palms(&cw);
+    let down = Translation3::new(0.0, 0.0, -0.02);
+    let stem = constant_model(
+        dir.path(),
+        "grasp",
+        &config(LatentMode::Joint, SubgoalMode::DirectT),
+        &(down * right),
+        &(down * left),
+        &Isometry3::identity(),
+    );
+    let learned = Learned::new(&robot(), &options(Some(stem), None, None)).unwrap();
+    let boxes = PalmBoxes::of(&robot()).unwrap();
+    let at = Translation3::from(cw.coords);
+    assert!(
+        !boxes.right.clear(&(at * down * right), 0.006),
+        "starts under the table"
+    );
+    let out = learned
+        .sample(&job(SkillKind::Grasp, &cloud, None))
+        .unwrap();
+    assert_eq!(out.len(), 8);
+    for cand in &out {
+        let (r, l) = (cand.palm_right.to_isometry(), cand.palm_left.to_isometry());
+        assert!(boxes.right.clear(&r, 0.006) && boxes.left.clear(&l, 0.006));
+        // Raised straight up, by the same amount for both palms, by at most the 2 cm lowered.
+        let rise = r.translation.vector.z - (at * down * right).translation.vector.z;
+        assert!(rise > 0.0 && rise <= 0.02 + 1e-9, "{rise}");
+        let l_rise = l.translation.vector.z - (at * down * left).translation.vector.z;
+        assert!((rise - l_rise).abs() < 1e-9);
+        assert!((r.rotation.angle_to(&right.rotation)).abs() < 1e-6);
+    }
 }
 
 #[test]
@@ -437,3 +468,4 @@ fn options_come_from_the_config() {
     let e = Config::load(None, &["sampler.learned.top_k=0".into()]).unwrap_err();
     assert!(e.to_string().contains("sampler.learned.top_k"), "{e}");
 }
+

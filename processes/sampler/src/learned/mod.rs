@@ -307,14 +307,7 @@ impl Learned {
             let per = if round == 0 { 1 } else { 2 };
             let draws = missing * per * if selects { self.agreement_draws } else { 1 };
             let mut proposals = self.propose(
-                model,
-                job.skill,
-                &points,
-                &seen,
-                to_go,
-                draws,
-                &mut rng,
-                timing,
+                model, job.skill, &points, &seen, to_go, draws, &mut rng, timing,
             )?;
             if selects {
                 let started = Instant::now();

@@ -468,4 +468,3 @@ fn options_come_from_the_config() {
     let e = Config::load(None, &["sampler.learned.top_k=0".into()]).unwrap_err();
     assert!(e.to_string().contains("sampler.learned.top_k"), "{e}");
 }
-

@@ -53,6 +53,14 @@ pub struct SkillsConfig {
     /// Per waypoint of a followed palm path, the share of each joint's offset from the middle of
     /// its range that the arm's self-motion takes back (0 disables it).
     pub null_space_gain: f64,
+    /// How far inside the table's edges a pulled or pushed object must stay (m).
+    pub table_margin_m: f64,
+    /// Largest offset of a push's line of force from the object's centroid, as a share of its
+    /// half width across the push.
+    pub push_max_offset: f64,
+    /// Factor on the friction lever (friction × contact height) that a pulled or pushed
+    /// object's leading edge must clear for it not to tip.
+    pub tip_safety: f64,
     /// Turning radius of the push's Dubins path (m); heuristic push arcs turn no tighter.
     pub dubins_radius_m: f64,
     /// Step along the push's Dubins path (m).
@@ -73,6 +81,7 @@ impl SkillsConfig {
             ("skills.max_dz_m", self.max_dz_m, 0.1),
             ("skills.dubins_radius_m", self.dubins_radius_m, 2.0),
             ("skills.dubins_step_m", self.dubins_step_m, 0.2),
+            ("skills.table_margin_m", self.table_margin_m, 0.5),
         ];
         let rates = [
             ("skills.ang_step_rad", self.ang_step_rad, 1.0),
@@ -90,6 +99,8 @@ impl SkillsConfig {
                 10.0,
             ),
             ("skills.velocity_fraction", self.velocity_fraction, 1.0),
+            ("skills.push_max_offset", self.push_max_offset, 1.0),
+            ("skills.tip_safety", self.tip_safety, 10.0),
         ];
         for (key, v, hi) in lengths.into_iter().chain(rates) {
             positive(key, v, hi)?;

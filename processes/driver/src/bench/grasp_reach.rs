@@ -130,22 +130,22 @@ fn reach_of(
                 reach.failures.push(e.code());
                 reach.verdicts.push(e.code().to_string());
             }
-            Ok(params) => match {
+            Ok(params) => {
                 reach.clear = true;
-                planner.plan(&params, &object, None, 0)
-            } {
-                Ok(_) => {
-                    reach.graspable = true;
-                    reach.failures.clear();
-                    return Some(reach);
+                match planner.plan(&params, &object, None, 0) {
+                    Ok(_) => {
+                        reach.graspable = true;
+                        reach.failures.clear();
+                        return Some(reach);
+                    }
+                    Err(e) => {
+                        reach.failures.push(e.code());
+                        reach.verdicts.push(super::sampler_quality::describe(
+                            planner, &e, &params, &object,
+                        ));
+                    }
                 }
-                Err(e) => {
-                    reach.failures.push(e.code());
-                    reach.verdicts.push(super::sampler_quality::describe(
-                        planner, &e, &params, &object,
-                    ));
-                }
-            },
+            }
         }
     }
     Some(reach)

@@ -331,6 +331,112 @@ impl Generator {
         episode
     }
 
+    /// Start state `start_id` of `seed` with candidates from `sampler` on the cameras' cloud, as
+    /// the pipeline's planner gets them: the start state is drawn, settled and captured; the
+    /// sampler proposes `candidates_per_start` candidates on the 100-point cloud (masks
+    /// registered to the table with `registration`), each is planned on the object geometry
+    /// the cloud shows, and the feasible ones are executed on the true object and judged. The
+    /// outcomes are the planner's or execution's codes; no records are made.
+    pub fn sampled_episode(
+        &self,
+        seed: u64,
+        start_id: u64,
+        sampler: &dyn sampler::CandidateSampler,
+        registration: &cloud::table::TableOptions,
+    ) -> Episode {
+        let mut episode = Episode {
+            start_id,
+            start_rejection: None,
+            outcomes: Vec::new(),
+            executions: Vec::new(),
+            times: StageTimes::default(),
+        };
+        let mut rng = episode_rng(seed, start_id);
+        let Some(start) =
+            StartState::sample(&self.region, self.split, &self.config.object, &mut rng)
+        else {
+            return rejected(episode, "start_no_size");
+        };
+        let frame_seed: u64 = rng.random();
+        let (mut world, settled, scene_state) = match self.settle(&start, &mut episode.times) {
+            Ok(p) => p,
+            Err(code) => return rejected(episode, code),
+        };
+        let frame = match self.capture(&scene_state, frame_seed, &mut episode) {
+            Ok(f) => f,
+            Err(code) => return rejected(episode, code),
+        };
+        let points: Vec<nalgebra::Point3<f64>> = frame
+            .sampled
+            .iter()
+            .map(|p| nalgebra::Point3::new(p.x as f64, p.y as f64, p.z as f64))
+            .collect();
+        let Some(geometry) = ObjectGeometry::from_cloud(&points) else {
+            return rejected(episode, "start_degenerate_cloud");
+        };
+        let clock = Instant::now();
+        let job = sampler::SampleJob {
+            skill: self.skill,
+            cloud: &frame.sampled,
+            n_candidates: self.options.candidates_per_start,
+            transform_to_go: None,
+            seed: rng.random(),
+        };
+        let candidates = match sampler.sample(&job) {
+            Ok(c) => c,
+            Err(_) => {
+                episode.times.plan += clock.elapsed();
+                return rejected(episode, "sampler_no_candidate");
+            }
+        };
+        let mut planned = Vec::new();
+        for c in &candidates {
+            let transform = if c.has_transform == 1 {
+                c.transform.to_isometry()
+            } else {
+                let mask: Vec<bool> = (0..points.len()).map(|i| c.mask[i] != 0).collect();
+                match cloud::table::register_to_table(&points, &mask, registration) {
+                    Ok(fit) => fit.transform,
+                    Err(_) => {
+                        episode.outcomes.push(Outcome::Rejected("registration"));
+                        continue;
+                    }
+                }
+            };
+            let params = SkillParams::from_candidate(self.skill, c, transform);
+            match self.planner.plan(&params, &geometry, None, 0) {
+                Ok(plan) => planned.push((params, plan)),
+                Err(e) => episode.outcomes.push(Outcome::Rejected(e.code())),
+            }
+        }
+        episode.times.plan += clock.elapsed();
+        for (candidate, (params, plan)) in planned.into_iter().enumerate() {
+            let clock = Instant::now();
+            let executed = self.execute(&mut world, &start, &settled, &params, &plan.waypoints);
+            episode.times.execute += clock.elapsed();
+            match executed {
+                Ok((outcome, ori_one_minus_qw)) => {
+                    let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
+                    episode
+                        .outcomes
+                        .push(Outcome::Rejected(rejection.unwrap_or("exec_within")));
+                    episode.executions.push(Executed {
+                        start_id,
+                        candidate,
+                        dims: start.dims,
+                        start_pose: settled,
+                        params,
+                        outcome,
+                        ori_one_minus_qw,
+                        rejection,
+                    });
+                }
+                Err(code) => episode.outcomes.push(Outcome::Rejected(code)),
+            }
+        }
+        episode
+    }
+
     /// Draws the start state, the camera noise seed and checks the palms can be put on the
     /// placement (settling moves the object by micrometres), all before any physics; `Err`
     /// carries the start rejection code.

@@ -366,20 +366,26 @@ fn print_problem_line(i: usize, total: usize, result: &ProblemResult) {
 
 fn print_summary(results: &[ProblemResult]) {
     println!(
-        "| skeleton | problems | valid | planning success | sticking contact | goal reached | median time s | median samples |"
+        "| skeleton | problems | valid | planning success | sticking contact | goal reached | median time s | median samples | missed goal by class |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---|");
     for (name, s) in summarize(results) {
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+        let classes: Vec<String> = s
+            .failure_classes
+            .iter()
+            .map(|(c, n)| format!("{c} {n}"))
+            .collect();
         println!(
-            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} |",
+            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
             s.problems,
             s.valid,
             s.planning_success,
             s.sticking_contact_success,
             s.goal_reached_rate,
             f(s.median_planning_time_s),
-            f(s.median_samples)
+            f(s.median_samples),
+            classes.join(", ")
         );
     }
 }

@@ -49,6 +49,9 @@ pub struct StepContact {
     pub held_fraction: f64,
     /// Whether contact held.
     pub held: bool,
+    /// Median over the step's contact samples of the weaker active palm's normal force (N); 0
+    /// without samples.
+    pub median_force_n: f64,
 }
 
 /// The verdict on one execution.
@@ -76,6 +79,71 @@ pub struct ExecutionOutcome {
     pub above_table: bool,
     /// Whether the object stayed sane: `speed_ok && above_table`.
     pub sane: bool,
+    /// Whether the object ended below the table top (it fell off the table).
+    pub left_table: bool,
+}
+
+/// Why an execution missed its goal: the first class that applies, in this order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureClass {
+    /// The object ended below the table top: it was pushed or dragged off the table.
+    LeftTable,
+    /// The simulation blew up: the object moved faster than the speed bound, sank into the
+    /// table, or its pose stopped being finite.
+    PhysicsDiverged,
+    /// The object ended resting on another face than the intended one (it tipped over).
+    Toppled,
+    /// Off the goal and the palm force fell below the sticking threshold in some step.
+    ContactLost,
+    /// Off the goal with contact held: the object slid on the palm(s).
+    Slipped,
+}
+
+impl FailureClass {
+    /// Every class, in the order they are tested.
+    pub const ALL: [FailureClass; 5] = [
+        FailureClass::LeftTable,
+        FailureClass::PhysicsDiverged,
+        FailureClass::Toppled,
+        FailureClass::ContactLost,
+        FailureClass::Slipped,
+    ];
+
+    /// A short stable name (as in results files).
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureClass::LeftTable => "left_table",
+            FailureClass::PhysicsDiverged => "physics_diverged",
+            FailureClass::Toppled => "toppled",
+            FailureClass::ContactLost => "contact_lost",
+            FailureClass::Slipped => "slipped",
+        }
+    }
+}
+
+impl ExecutionOutcome {
+    /// The class of a miss of the goal by more than `pos_tol_m` / `ori_tol_rad`, `None` if the
+    /// execution is within them; a diverged or fallen object is a failure even within them.
+    pub fn failure(&self, pos_tol_m: f64, ori_tol_rad: f64) -> Option<FailureClass> {
+        if self.left_table {
+            return Some(FailureClass::LeftTable);
+        }
+        let finite = self.pos_error_m.is_finite() && self.ori_error_rad.is_finite();
+        if !self.sane || !finite {
+            return Some(FailureClass::PhysicsDiverged);
+        }
+        if self.pos_error_m <= pos_tol_m && self.ori_error_rad <= ori_tol_rad {
+            return None;
+        }
+        Some(if !self.on_intended_face {
+            FailureClass::Toppled
+        } else if !self.sticking {
+            FailureClass::ContactLost
+        } else {
+            FailureClass::Slipped
+        })
+    }
 }
 
 fn active(skill: SkillKind) -> (bool, bool) {
@@ -123,11 +191,21 @@ pub fn judge(
         } else {
             ok as f64 / expected.len() as f64
         };
+        let mut forces: Vec<f64> = expected
+            .iter()
+            .map(|s| match (r, l) {
+                (true, true) => s.force_right_n.min(s.force_left_n),
+                (true, false) => s.force_right_n,
+                _ => s.force_left_n,
+            })
+            .collect();
+        forces.sort_by(f64::total_cmp);
         steps.push(StepContact {
             step: k as u32,
             samples: expected.len(),
             held_fraction,
             held: !expected.is_empty() && held_fraction >= tol.contact_fraction,
+            median_force_n: forces.get(forces.len() / 2).copied().unwrap_or(0.0),
         });
     }
     let above_table = report.lowest_z_m >= -tol.max_table_penetration_m;
@@ -144,6 +222,7 @@ pub fn judge(
         speed_ok,
         above_table,
         sane: speed_ok && above_table,
+        left_table: end.translation.z < 0.0,
     }
 }
 

@@ -3,9 +3,11 @@
 //! The samples are the data generator's own ([`Generator::episode`]): privileged start states and
 //! skill parameters that pass the planner's feasibility check, executed with physics and judged.
 //! A sample is *within* when it stayed sane (slower than the speed bound, no point of the object
-//! deeper than the penetration bound below the table) and ended within [`FidelityTolerances`]
-//! (5 mm, 3°) of its intended subgoal. Every miss gets one cause, the first that applies of
-//! [`Miss`]. The same seed gives the same samples whatever the number of workers.
+//! deeper than the penetration bound below the table, still on the table) and ended within
+//! [`FidelityTolerances`] (1 cm, 15°) of its intended subgoal. Every miss gets one class, the
+//! first that applies of [`FailureClass`]. Beside it: how often sticking contact was judged held
+//! among the samples within, and the distribution of the palm force it is judged on. The same
+//! seed gives the same samples whatever the number of workers.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -21,6 +23,7 @@ use shared_types::messages::SkillKind;
 
 use crate::InputError;
 use crate::datagen::{Executed, GenOptions, Generator, Split};
+use crate::evaluation::execution::FailureClass;
 
 /// Arguments of `rpo bench fidelity`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -40,6 +43,11 @@ pub struct FidelityArgs {
     /// Object sizes to draw from.
     #[arg(long, value_enum, default_value = "train")]
     pub split: Split,
+    /// Where the candidates come from: `privileged` (the data generator's draws from the true
+    /// object), or a sampler kind (uniform, heuristic, learned) proposing on the cameras' cloud,
+    /// planned on the geometry the cloud shows, as in `rpo eval`.
+    #[arg(long, default_value = "privileged")]
+    pub sampler: String,
     /// Write the results as JSON here too.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
@@ -58,74 +66,19 @@ pub struct FidelityTolerances {
 }
 
 impl Default for FidelityTolerances {
+    /// A step reaches its subgoal within 1 cm and 15°.
     fn default() -> Self {
         FidelityTolerances {
-            pos_m: 0.005,
-            ori_rad: 3f64.to_radians(),
+            pos_m: 0.01,
+            ori_rad: 15f64.to_radians(),
         }
     }
 }
 
-/// Why a sample missed, in the order they are tested.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Miss {
-    /// The object moved faster than the speed bound.
-    FlyOff,
-    /// A point of the object went deeper below the table top than the penetration bound.
-    Tunnel,
-    /// Off the pose tolerance, and sticking contact did not hold in some step.
-    NoSticking,
-    /// Off the pose tolerance, contact held, but the object ended on another face.
-    OffFace,
-    /// Off in position and orientation, contact held.
-    PosAndOri,
-    /// Off in position only, contact held.
-    Pos,
-    /// Off in orientation only, contact held.
-    Ori,
-}
-
-impl Miss {
-    /// A short stable name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Miss::FlyOff => "fly_off",
-            Miss::Tunnel => "tunnel",
-            Miss::NoSticking => "no_sticking",
-            Miss::OffFace => "off_face",
-            Miss::PosAndOri => "pos_and_ori",
-            Miss::Pos => "pos",
-            Miss::Ori => "ori",
-        }
-    }
-}
-
-/// The cause of a sample's miss, `None` if it is within the tolerances.
-pub fn miss_of(e: &Executed, tol: &FidelityTolerances) -> Option<Miss> {
-    let o = &e.outcome;
-    if !o.speed_ok {
-        return Some(Miss::FlyOff);
-    }
-    if !o.above_table {
-        return Some(Miss::Tunnel);
-    }
-    let pos = o.pos_error_m > tol.pos_m;
-    let ori = o.ori_error_rad > tol.ori_rad;
-    if !(pos || ori) {
-        return None;
-    }
-    Some(if !o.sticking {
-        Miss::NoSticking
-    } else if !o.on_intended_face {
-        Miss::OffFace
-    } else if pos && ori {
-        Miss::PosAndOri
-    } else if pos {
-        Miss::Pos
-    } else {
-        Miss::Ori
-    })
+/// The class of a sample's miss of its subgoal (`FailureClass`), `None` if it is within the
+/// tolerances.
+pub fn miss_of(e: &Executed, tol: &FidelityTolerances) -> Option<FailureClass> {
+    e.outcome.failure(tol.pos_m, tol.ori_rad)
 }
 
 /// Percentiles of a sample of values.
@@ -183,6 +136,10 @@ pub struct SkillFidelity {
     pub misses: BTreeMap<&'static str, usize>,
     /// Samples within the pose tolerances although sticking contact was judged lost in a step.
     pub within_without_sticking: usize,
+    /// Median palm force of each sample's contact (the weaker active palm, N).
+    pub contact_force_n: Percentiles,
+    /// Share of the samples within whose sticking contact was judged held.
+    pub sticking_of_within: f64,
     /// Samples the data generator accepts (its tighter position and looser orientation bounds).
     pub datagen_accepted: usize,
     /// Largest object speed over all samples (m/s) and the bound.
@@ -198,8 +155,8 @@ pub struct SkillFidelity {
 /// The fraction of samples within tolerance asked of a skill.
 pub fn target_of(skill: SkillKind) -> f64 {
     match skill {
-        SkillKind::Grasp => 0.85,
-        _ => 0.90,
+        SkillKind::PushRight | SkillKind::PushLeft => 0.90,
+        _ => 0.97,
     }
 }
 
@@ -224,6 +181,10 @@ pub fn summarise(
             }
         }
     }
+    let forces: Vec<f64> = samples
+        .iter()
+        .filter_map(|e| e.outcome.steps.first().map(|s| s.median_force_n))
+        .collect();
     let pos: Vec<f64> = samples
         .iter()
         .map(|e| e.outcome.pos_error_m * 1e3)
@@ -247,6 +208,12 @@ pub fn summarise(
         ori_error_deg: Percentiles::of(&ori),
         misses,
         within_without_sticking,
+        contact_force_n: Percentiles::of(&forces),
+        sticking_of_within: if within == 0 {
+            0.0
+        } else {
+            (within - within_without_sticking) as f64 / within as f64
+        },
         datagen_accepted: samples.iter().filter(|e| e.rejection.is_none()).count(),
         max_speed_mps: (
             samples
@@ -272,6 +239,7 @@ pub fn summarise(
 /// count); gives up after `max_start_states`. Returns the samples and the start states consumed.
 pub fn collect(
     generator: &Generator,
+    source: &Source,
     wanted: usize,
     seed: u64,
     workers: usize,
@@ -288,11 +256,17 @@ pub fn collect(
     let mut next = 0u64;
     while taken.len() < wanted && next < max_start_states {
         let end = (next + batch).min(max_start_states);
-        let episodes: Vec<_> = pool.install(|| {
-            (next..end)
+        let episodes: Vec<_> = pool.install(|| match source {
+            Source::Privileged => (next..end)
                 .into_par_iter()
                 .map(|i| generator.episode(seed, i))
-                .collect()
+                .collect(),
+            Source::Sampler { make, registration } => (next..end)
+                .into_par_iter()
+                .map_init(make, |sampler, i| {
+                    generator.sampled_episode(seed, i, sampler.as_ref(), registration)
+                })
+                .collect(),
         });
         next = end;
         for e in episodes {
@@ -306,6 +280,50 @@ pub fn collect(
         progress.set_position(taken.len() as u64);
     }
     Ok((taken, consumed))
+}
+
+/// Where a fidelity run's candidates come from.
+pub enum Source {
+    /// The data generator's draws from the true object.
+    Privileged,
+    /// A sampler on the cameras' cloud (one per worker thread, made by `make`), masks registered
+    /// with `registration`.
+    Sampler {
+        /// Makes one thread's sampler.
+        make: Box<dyn Fn() -> Box<dyn sampler::CandidateSampler> + Send + Sync>,
+        /// Mask registration settings.
+        registration: cloud::table::TableOptions,
+    },
+}
+
+impl Source {
+    /// The source named by `--sampler` under `config`; an input error for an unknown name or a
+    /// sampler that cannot be built (e.g. a missing model).
+    pub fn parse(name: &str, config: &Config) -> Result<Source> {
+        if name == "privileged" {
+            return Ok(Source::Privileged);
+        }
+        let kind = shared_types::messages::SamplerKind::from_name(name).ok_or_else(|| {
+            InputError(format!(
+                "--sampler {name:?}: expected privileged or a sampler kind ({})",
+                shared_types::messages::SamplerKind::ALL
+                    .map(|k| k.name())
+                    .join(", ")
+            ))
+        })?;
+        let model = robot::RobotModel::from_urdf(&config.robot_urdf()?)?;
+        let options = sampler::SamplerOptions::from_config(config);
+        // Built once here so that a bad model is refused before any work.
+        sampler::new_sampler(kind, &model, options.clone())
+            .map_err(|e| InputError(format!("--sampler {name}: {e}")))?;
+        Ok(Source::Sampler {
+            make: Box::new(move || {
+                sampler::new_sampler(kind, &model, options.clone())
+                    .expect("the sampler was built once already")
+            }),
+            registration: cloud::table::TableOptions::from_config(&config.registration),
+        })
+    }
 }
 
 /// Runs `rpo bench fidelity`.
@@ -333,6 +351,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
             .unwrap_or(1)
     });
     let tol = FidelityTolerances::default();
+    let source = Source::parse(&args.sampler, config)?;
     let mut rows = Vec::new();
     let mut dump = match &args.dump {
         Some(path) => Some(std::io::BufWriter::new(
@@ -360,6 +379,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
         let max_starts = 1000 + 100 * args.samples as u64;
         let (samples, starts) = collect(
             &generator,
+            &source,
             args.samples,
             args.seed,
             workers,
@@ -407,6 +427,8 @@ pub fn sample_json(e: &Executed, tol: &FidelityTolerances) -> serde_json::Value 
         "start_id": e.start_id,
         "candidate": e.candidate,
         "dims_m": e.dims,
+        "palm_right": e.params.palm_right.as_ref().map(pose),
+        "palm_left": e.params.palm_left.as_ref().map(pose),
         "start": pose(&e.start_pose),
         "goal": pose(&goal),
         "end": pose(&end),
@@ -418,7 +440,8 @@ pub fn sample_json(e: &Executed, tol: &FidelityTolerances) -> serde_json::Value 
         "held_fraction": o.steps.iter().map(|s| s.held_fraction).collect::<Vec<_>>(),
         "max_speed_mps": o.max_speed_mps,
         "lowest_z_mm": o.lowest_z_m * 1e3,
-        "miss": miss_of(e, tol).map(Miss::name),
+        "median_force_n": o.steps.iter().map(|s| s.median_force_n).collect::<Vec<_>>(),
+        "miss": miss_of(e, tol).map(FailureClass::name),
         "datagen_rejection": e.rejection,
     })
 }
@@ -437,7 +460,7 @@ pub fn print_skill(r: &SkillFidelity) {
         r.skill, r.samples, r.start_states, r.elapsed_s
     );
     println!(
-        "  within 5 mm and 3 deg: {} / {} = {:.1} % (target {:.0} %: {})",
+        "  within 1 cm and 15 deg: {} / {} = {:.1} % (target {:.0} %: {})",
         r.within,
         r.samples,
         100.0 * r.fraction,
@@ -458,6 +481,11 @@ pub fn print_skill(r: &SkillFidelity) {
         } else {
             misses.join(", ")
         }
+    );
+    println!(
+        "  sticking judged held in {:.1} % of those within; palm force (N, median per sample): {}",
+        100.0 * r.sticking_of_within,
+        pct(&r.contact_force_n)
     );
     println!(
         "  within although sticking was judged lost: {}; datagen would accept {} ({:.1} %)",

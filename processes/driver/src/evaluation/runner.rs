@@ -20,7 +20,7 @@ use shared_types::messages::{
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
 
-use crate::evaluation::execution::{ExecutionOutcome, Tolerances, judge};
+use crate::evaluation::execution::{ExecutionOutcome, FailureClass, Tolerances, judge};
 use crate::evaluation::problems::{Entry, ValidProblem};
 use crate::world_client::{WorldClient, WorldError};
 
@@ -154,6 +154,9 @@ pub struct ProblemResult {
     pub goal_reached: bool,
     /// Why it failed (invalid problem, no plan in budget, execution failure); `None` on success.
     pub reason: Option<String>,
+    /// The class of an executed plan that missed its goal: `left_table`, `physics_diverged`,
+    /// `toppled`, `contact_lost` or `slipped` (`None` when it reached it or never ran).
+    pub failure_class: Option<FailureClass>,
     /// The plan.
     pub steps: Vec<StepReport>,
     /// Time breakdown of the task.
@@ -175,6 +178,7 @@ impl ProblemResult {
             sticking_contact: false,
             goal_reached: false,
             reason: Some(reason),
+            failure_class: None,
             steps: Vec::new(),
             timings: TimeBreakdown::default(),
         }
@@ -200,6 +204,8 @@ pub struct SkeletonSummary {
     pub median_samples: Option<f64>,
     /// Median samples over every valid problem (planned or not).
     pub median_samples_all: Option<f64>,
+    /// Executed plans that missed the goal, by failure class.
+    pub failure_classes: BTreeMap<&'static str, usize>,
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -244,6 +250,13 @@ pub fn summarize(results: &[ProblemResult]) -> BTreeMap<String, SkeletonSummary>
                 median_planning_time_s: median(planned.iter().map(|r| r.planning_time_s).collect()),
                 median_samples: median(planned.iter().map(|r| r.samples as f64).collect()),
                 median_samples_all: median(valid.iter().map(|r| r.samples as f64).collect()),
+                failure_classes: executed.iter().filter_map(|r| r.failure_class).fold(
+                    BTreeMap::new(),
+                    |mut m, c| {
+                        *m.entry(c.name()).or_insert(0) += 1;
+                        m
+                    },
+                ),
             };
             (name, summary)
         })
@@ -347,6 +360,14 @@ pub fn judge_result(
     out.ori_error_rad = Some(ori);
     out.goal_reached =
         pos < config.planner.goal_pos_tol_m && ori < config.planner.goal_ori_tol_deg.to_radians();
+    if !out.goal_reached {
+        out.failure_class = outcome
+            .failure(
+                config.planner.goal_pos_tol_m,
+                config.planner.goal_ori_tol_deg.to_radians(),
+            )
+            .or(Some(FailureClass::Slipped));
+    }
     if out.reason.is_none() {
         out.reason = execution_failure(&outcome, out.goal_reached, pos, ori);
     }
@@ -418,8 +439,10 @@ fn execution_failure(
     pos: f64,
     ori: f64,
 ) -> Option<String> {
-    if !outcome.sane {
-        Some("execution: the object flew off or sank into the table".into())
+    if outcome.left_table {
+        Some("execution: the object left the table".into())
+    } else if !outcome.sane {
+        Some("execution: the physics diverged (the object flew off or sank into the table)".into())
     } else if !outcome.sticking {
         Some("execution: sticking contact lost".into())
     } else if !goal_reached {

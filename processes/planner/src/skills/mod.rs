@@ -13,6 +13,7 @@ mod object;
 mod params;
 mod pull;
 mod push;
+mod stability;
 
 pub use dubins::{DubinsPath, dubins_path};
 pub use motion::{GraspStart, Infeasible, MotionPlanner, MotionSetupError, SkillPlan};

@@ -73,6 +73,38 @@ pub enum Infeasible {
         /// What collided.
         collision: Collision,
     },
+    /// A pulled or pushed object would leave the table top.
+    #[error(
+        "the object leaves the table at waypoint {waypoint} (a point at x {x_m:.3}, y {y_m:.3} m)"
+    )]
+    OffTable {
+        /// Waypoint index of the skill's contact path.
+        waypoint: usize,
+        /// The point's x (m).
+        x_m: f64,
+        /// The point's y (m).
+        y_m: f64,
+    },
+    /// A push's line of force passes too far from the object's centroid: it would turn away.
+    #[error("push contact {offset_m:.3} m off the object's centre line (at most {allowed_m:.3} m)")]
+    PushOffCentre {
+        /// Distance of the line of force from the centroid (m).
+        offset_m: f64,
+        /// The largest allowed (m).
+        allowed_m: f64,
+    },
+    /// The pulled or pushed object would tip over its leading edge under table friction.
+    #[error(
+        "the object tips at waypoint {waypoint}: its leading edge is {reach_m:.3} m ahead, {needed_m:.3} m needed"
+    )]
+    Tips {
+        /// Waypoint index of the skill's contact path.
+        waypoint: usize,
+        /// How far ahead of the pivot the leading edge lies (m).
+        reach_m: f64,
+        /// How far it must (m).
+        needed_m: f64,
+    },
     /// A skill precondition does not hold.
     #[error("precondition: {0}")]
     Precondition(String),
@@ -103,6 +135,9 @@ impl Infeasible {
             Infeasible::JointJump { .. } => "joint_jump",
             Infeasible::Singularity { .. } => "singularity",
             Infeasible::Collision { .. } => "collision",
+            Infeasible::OffTable { .. } => "off_table",
+            Infeasible::PushOffCentre { .. } => "push_off_centre",
+            Infeasible::Tips { .. } => "tips",
             Infeasible::Precondition(_) => "precondition",
             Infeasible::NotSe2 { .. } => "not_se2",
             Infeasible::BadParams(_) => "bad_params",

@@ -68,6 +68,17 @@ pub struct SkillOptions {
     pub dubins_radius_m: f64,
     /// Step along the push's Dubins path (m).
     pub dubins_step_m: f64,
+    /// The table top's x and y ranges (m).
+    pub table_xy_m: ((f64, f64), (f64, f64)),
+    /// How far inside the table's edges a pulled or pushed object must stay (m).
+    pub table_margin_m: f64,
+    /// Object–table friction coefficient (the product of the two materials').
+    pub table_friction: f64,
+    /// Largest offset of a push's line of force from the centroid, as a share of the object's
+    /// half width across the push.
+    pub push_max_offset: f64,
+    /// Factor on the friction lever a pulled or pushed object's leading edge must clear.
+    pub tip_safety: f64,
     /// Grasp precondition: object centroid x range (m).
     pub grasp_x_m: (f64, f64),
     /// Grasp precondition: object centroid y range (m).
@@ -102,6 +113,18 @@ impl SkillOptions {
             null_space_gain: k.null_space_gain,
             dubins_radius_m: k.dubins_radius_m,
             dubins_step_m: k.dubins_step_m,
+            table_xy_m: {
+                let t = &config.table;
+                let half = [t.size_xy_m[0] / 2.0, t.size_xy_m[1] / 2.0];
+                (
+                    (t.center_xy_m[0] - half[0], t.center_xy_m[0] + half[0]),
+                    (t.center_xy_m[1] - half[1], t.center_xy_m[1] + half[1]),
+                )
+            },
+            table_margin_m: k.table_margin_m,
+            table_friction: config.table.friction * config.object.friction,
+            push_max_offset: k.push_max_offset,
+            tip_safety: k.tip_safety,
             grasp_x_m: grasp.x_m,
             grasp_y_m: grasp.y_m,
         }

@@ -64,7 +64,7 @@ pub(super) fn one_arm(
 pub(super) fn segments(
     mp: &MotionPlanner,
     params: &SkillParams,
-    _object: &ObjectGeometry,
+    object: &ObjectGeometry,
 ) -> Result<Vec<Segment>, Infeasible> {
     let (arm, palm) = single_palm(params)?;
     let o = &mp.options;
@@ -82,6 +82,8 @@ pub(super) fn segments(
     let n = approach.len();
     let pull = interpolate(&pressed, &goal, o.cart_step_m, o.ang_step_rad);
     let moved: Vec<Isometry3<f64>> = pull.iter().map(|p| p * pressed.inverse()).collect();
+    super::stability::on_table(mp, object, &moved)?;
+    super::stability::no_tipping(mp, object, &palm, &moved, true)?;
     let retreat = interpolate(&goal, &post, o.cart_step_m, o.ang_step_rad);
     let m = retreat.len();
     Ok(vec![

@@ -7,6 +7,7 @@ use super::motion::{Infeasible, MotionPlanner, Segment, interpolate, yaw_rotatio
 use super::object::ObjectGeometry;
 use super::params::SkillParams;
 use super::pull::{along_normal, one_arm, single_palm};
+use super::stability;
 
 pub(super) fn segments(
     mp: &MotionPlanner,
@@ -25,6 +26,7 @@ pub(super) fn segments(
     }
     mp.palm_table_free(arm, &palm, "start")?;
     mp.palm_table_free(arm, &(t * palm), "goal")?;
+    stability::push_centred(mp, object, &palm)?;
 
     // The object moves like a car heading along the push direction (−n), turning with the
     // configured radius, from its centroid to the subgoal's.
@@ -49,6 +51,9 @@ pub(super) fn segments(
     if let Some(last) = moved.last_mut() {
         *last = t;
     }
+
+    stability::on_table(mp, object, &moved)?;
+    stability::no_tipping(mp, object, &palm, &moved, false)?;
 
     let pressed = along_normal(&palm, -o.press_m);
     let pre = along_normal(&palm, o.pre_pose_m);

@@ -98,8 +98,8 @@ fn pull_infeasible_cases_name_their_reason() {
         case(down([0.4, -0.15, 0.002]), ident, &obj).code(),
         "palm_table"
     );
-    let far = cuboid([0.08, 0.06, 0.05], [0.95, -0.6, 0.025]);
-    let e = case(down([0.95, -0.6, 0.05]), ident, &far);
+    let far = cuboid([0.08, 0.06, 0.05], [0.9, -0.5, 0.025]);
+    let e = case(down([0.9, -0.5, 0.05]), ident, &far);
     assert!(
         matches!(e.code(), "ik" | "joint_limit"),
         "out of reach: {e}"
@@ -364,4 +364,67 @@ fn a_wrapping_joint_turned_a_full_turn_keeps_the_palm_pose_and_is_tried_once() {
         twice.apply(chain, Arm::Right, q),
         Err(Infeasible::JointLimit { joint: 4, .. })
     ));
+}
+
+#[test]
+fn pushes_off_centre_off_the_table_or_tipping_and_tipping_pulls_are_infeasible() {
+    let mp = planner();
+    let push = |obj: &ObjectGeometry, at: [f64; 3], to: [f64; 3]| {
+        // Right palm on the −x face, fingers down, pushing along +x.
+        let p = palm([0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], at);
+        let c = obj.centroid();
+        let t = about([c.x, c.y, c.z], UnitQuaternion::identity(), to);
+        mp.plan(
+            &SkillParams {
+                skill: SkillKind::PushRight,
+                palm_right: Some(p),
+                palm_left: None,
+                transform: t,
+            },
+            obj,
+            None,
+            0,
+        )
+    };
+    let obj = cuboid([0.06, 0.10, 0.1], [0.30, -0.2, 0.05]);
+    assert!(push(&obj, [0.27, -0.2, 0.06], [0.38, -0.2, 0.05]).is_ok());
+    // 3 cm off the centre line of a 10 cm wide face: the box would turn away from the palm.
+    let e = push(&obj, [0.27, -0.23, 0.06], [0.38, -0.2, 0.05]).unwrap_err();
+    assert_eq!(e.code(), "push_off_centre", "{e}");
+    // Pushed over the table's far edge (x = 1.0 m).
+    let far = cuboid([0.06, 0.10, 0.1], [0.90, -0.2, 0.05]);
+    let e = push(&far, [0.87, -0.2, 0.06], [0.99, -0.2, 0.05]).unwrap_err();
+    assert_eq!(e.code(), "off_table", "{e}");
+    // A 3 cm deep, 14 cm tall box pushed near its top: friction 0.2 × 0.12 m beats 1.5 cm.
+    let tall = cuboid([0.03, 0.10, 0.14], [0.30, -0.2, 0.07]);
+    let e = push(&tall, [0.285, -0.2, 0.12], [0.38, -0.2, 0.07]).unwrap_err();
+    assert_eq!(e.code(), "tips", "{e}");
+    // Pulled along its 3 cm depth by a palm on its 14 cm high top, the same box tips; along
+    // its 10 cm width it slides.
+    let pull = |to: [f64; 3]| {
+        let p = palm(
+            [1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, -1.0, 0.0],
+            [0.30, -0.2, 0.14],
+        );
+        mp.plan(
+            &SkillParams {
+                skill: SkillKind::PullRight,
+                palm_right: Some(p),
+                palm_left: None,
+                transform: about([0.30, -0.2, 0.07], UnitQuaternion::identity(), to),
+            },
+            &tall,
+            None,
+            0,
+        )
+    };
+    let e = pull([0.40, -0.2, 0.07]).unwrap_err();
+    assert_eq!(e.code(), "tips", "{e}");
+    let slid = pull([0.30, -0.1, 0.07]);
+    assert!(
+        slid.as_ref().map_or_else(|e| e.code() != "tips", |_| true),
+        "{slid:?}"
+    );
 }

@@ -1,4 +1,4 @@
-//! Miss classification and percentiles of the fidelity benchmark.
+//! Failure classes and percentiles of the fidelity benchmark.
 
 use nalgebra::Isometry3;
 
@@ -29,6 +29,7 @@ fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
             speed_ok: true,
             above_table: true,
             sane: true,
+            left_table: false,
         },
         ori_one_minus_qw: 0.0,
         rejection: None,
@@ -36,45 +37,56 @@ fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
 }
 
 #[test]
-fn misses_take_the_first_cause_that_applies() {
+fn misses_take_the_first_class_that_applies() {
     let tol = FidelityTolerances::default();
-    assert_eq!(miss_of(&sample(4.9, 2.9), &tol), None);
-    assert_eq!(miss_of(&sample(5.1, 1.0), &tol), Some(Miss::Pos));
-    assert_eq!(miss_of(&sample(1.0, 3.1), &tol), Some(Miss::Ori));
-    assert_eq!(miss_of(&sample(6.0, 4.0), &tol), Some(Miss::PosAndOri));
-    let mut s = sample(6.0, 0.0);
+    assert_eq!(miss_of(&sample(9.9, 14.9), &tol), None);
+    assert_eq!(
+        miss_of(&sample(10.1, 1.0), &tol),
+        Some(FailureClass::Slipped)
+    );
+    assert_eq!(
+        miss_of(&sample(1.0, 15.1), &tol),
+        Some(FailureClass::Slipped)
+    );
+    let mut s = sample(20.0, 0.0);
     s.outcome.sticking = false;
-    assert_eq!(miss_of(&s, &tol), Some(Miss::NoSticking));
+    assert_eq!(miss_of(&s, &tol), Some(FailureClass::ContactLost));
+    s.outcome.on_intended_face = false;
+    assert_eq!(miss_of(&s, &tol), Some(FailureClass::Toppled));
     // Contact judged lost but the pose within: not a miss.
     let mut s = sample(1.0, 0.0);
     s.outcome.sticking = false;
     assert_eq!(miss_of(&s, &tol), None);
     let mut s = sample(1.0, 0.0);
     s.outcome.above_table = false;
+    s.outcome.sane = false;
     assert_eq!(
         miss_of(&s, &tol),
-        Some(Miss::Tunnel),
+        Some(FailureClass::PhysicsDiverged),
         "even within the pose"
     );
-    s.outcome.speed_ok = false;
-    assert_eq!(miss_of(&s, &tol), Some(Miss::FlyOff));
+    let mut s = sample(f64::NAN, 0.0);
+    assert_eq!(miss_of(&s, &tol), Some(FailureClass::PhysicsDiverged));
+    s.outcome.left_table = true;
+    assert_eq!(miss_of(&s, &tol), Some(FailureClass::LeftTable));
 }
 
 #[test]
 fn summary_counts_and_percentiles() {
     let tol = FidelityTolerances::default();
-    let mut samples: Vec<Executed> = (1..=10).map(|k| sample(k as f64, 0.0)).collect();
+    let mut samples: Vec<Executed> = (1..=10).map(|k| sample(2.0 * k as f64, 0.0)).collect();
     samples[0].rejection = Some("exec_pos_error");
     let r = summarise(SkillKind::PushLeft, &samples, &tol, (3.0, 0.005));
     assert_eq!(r.samples, 10);
-    assert_eq!(r.within, 5, "1..=5 mm are within 5 mm");
+    assert_eq!(r.within, 5, "2..=10 mm are within 1 cm");
     assert!((r.fraction - 0.5).abs() < 1e-12);
-    assert_eq!(r.misses.get("pos"), Some(&5));
+    assert_eq!(r.misses.get("slipped"), Some(&5));
+    assert_eq!(r.sticking_of_within, 1.0);
     assert_eq!(r.datagen_accepted, 9);
-    assert!((r.pos_error_mm.p50 - 5.0).abs() < 1e-9);
-    assert!((r.pos_error_mm.p90 - 9.0).abs() < 1e-9);
-    assert!((r.pos_error_mm.max - 10.0).abs() < 1e-9);
+    assert!((r.pos_error_mm.p50 - 10.0).abs() < 1e-9);
+    assert!((r.pos_error_mm.p90 - 18.0).abs() < 1e-9);
+    assert!((r.pos_error_mm.max - 20.0).abs() < 1e-9);
     assert!((r.lowest_z_mm.0 + 0.1).abs() < 1e-9);
     assert_eq!(r.target, 0.9);
-    assert_eq!(target_of(SkillKind::Grasp), 0.85);
+    assert_eq!(target_of(SkillKind::Grasp), 0.97);
 }

@@ -156,6 +156,103 @@ fn bad_input_is_one_clean_line() {
 }
 
 #[test]
+fn constructed_problems_carry_witnesses_that_replay_and_a_broken_one_is_named() {
+    let dir = std::env::temp_dir().join(unique_prefix("replay"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| dir.join(name).display().to_string();
+    let built = path("built.json");
+    let o = rpo(
+        &[
+            "problems",
+            "--skeleton",
+            "pg",
+            "--objects",
+            "1",
+            "--per-object",
+            "2",
+            "--seed",
+            "4",
+            "--out",
+            &built,
+        ],
+        T,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&built).unwrap()).unwrap();
+    assert_eq!(doc["format"], "rpo-problems/2");
+    let problems = doc["problems"].as_array().unwrap().clone();
+    assert!(!problems.is_empty(), "no problem built");
+    for p in &problems {
+        let steps = p["witness"]["steps"].as_array().unwrap();
+        assert_eq!(steps.len(), 2, "one witness step per skill: {p}");
+        // The goal is where the witness plan's last step left the object.
+        assert_eq!(steps[1]["reached"], p["goal"]);
+    }
+    let o = rpo(&["problems", "--replay", &built], T);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("{n} of {n} witnesses replay", n = problems.len())),
+        "{stdout}"
+    );
+
+    // A goal moved 5 cm is reported by problem id, and the run fails.
+    let moved = path("moved.json");
+    let x = doc["problems"][0]["goal"]["pos"][0].as_f64().unwrap();
+    doc["problems"][0]["goal"]["pos"][0] = serde_json::json!(x + 0.05);
+    std::fs::write(&moved, doc.to_string()).unwrap();
+    let o = rpo(&["problems", "--replay", &moved], T);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{stdout}");
+    let id = problems[0]["id"].as_str().unwrap();
+    assert!(
+        stdout.contains(&format!(
+            "{id}: NO LONGER REPLAYS: reaches another goal (50.0 mm"
+        )),
+        "{stdout}"
+    );
+
+    // No witness, or another format: one line, exit 2.
+    let bare = path("bare.json");
+    doc["problems"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("witness");
+    std::fs::write(&bare, doc.to_string()).unwrap();
+    assert_clean_error(
+        &rpo(&["problems", "--replay", &bare], T),
+        "has no witness seed",
+    );
+    let random = path("random.json");
+    let o = rpo(
+        &[
+            "problems",
+            "--random",
+            "--skeleton",
+            "pg",
+            "--objects",
+            "1",
+            "--per-object",
+            "1",
+            "--out",
+            &random,
+        ],
+        T,
+    );
+    assert!(o.status.success());
+    assert_clean_error(
+        &rpo(&["problems", "--replay", &random], T),
+        "format \"rpo-problems/1\"",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn problems_for_several_skeletons_share_objects_and_seed() {
     let dir = std::env::temp_dir().join(unique_prefix("problems"));
     std::fs::create_dir_all(&dir).unwrap();
@@ -186,11 +283,18 @@ fn problems_for_several_skeletons_share_objects_and_seed() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     // One file holds exactly what the separate runs write, in the order given.
-    let mut separate = read(&pg);
-    separate.extend(read(&gp));
+    let (pg_list, gp_list) = (read(&pg), read(&gp));
+    let mut separate = pg_list.clone();
+    separate.extend(gp_list.clone());
     assert_eq!(read(&both), separate);
-    assert_eq!(separate.len(), 8);
-    assert_eq!(separate[0]["object"], separate[4]["object"], "same objects");
+    // Construction may give up a slot (an object too low to grasp), never add one.
+    assert!(!pg_list.is_empty() && pg_list.len() <= 4 && gp_list.len() <= 4);
+    let objects = |list: &[serde_json::Value]| {
+        let mut o: Vec<String> = list.iter().map(|p| p["object"].to_string()).collect();
+        o.dedup();
+        o
+    };
+    assert_eq!(objects(&pg_list), objects(&gp_list), "same objects");
     // A skeleton given twice would repeat problem ids.
     let o = write(&path("twice.json"), &["pg", "pull_right,grasp"]);
     assert_clean_error(&o, "given twice");

@@ -12,7 +12,10 @@ use shared_types::ipc::create_node;
 use shared_types::messages::{SamplerKind, WorkerKind};
 use shared_types::services::ServiceNames;
 
-use crate::evaluation::problems::{self, Entry, GenerateSettings};
+use crate::evaluation::construct::{
+    self, ConstructOptions, ConstructSettings, ConstructStats, Constructor, Replay,
+};
+use crate::evaluation::problems::{self, Entry, GenerateSettings, Problem};
 use crate::evaluation::runner::{
     EvalSettings, PlanClient, ProblemResult, describe_object, invalid_result, run_problem,
     summarize, write_results,
@@ -42,6 +45,20 @@ pub struct ProblemsArgs {
     /// Output file (JSON).
     #[arg(long, default_value = "problems.json")]
     pub out: PathBuf,
+    /// The old mode: start and goal drawn independently (a goal may have no solution), no
+    /// witness.
+    #[arg(long)]
+    pub random: bool,
+    /// Construction: start states tried per problem before it is given up.
+    #[arg(long, default_value_t = 8)]
+    pub attempts: u32,
+    /// Construction: parameter draws per step before a start state is given up.
+    #[arg(long, default_value_t = 12)]
+    pub draws: u32,
+    /// Instead of writing problems, re-run the construction of every problem of this file
+    /// (from its witness seed) and report per problem whether it still reaches its goal.
+    #[arg(long, value_name = "FILE", conflicts_with = "random")]
+    pub replay: Option<PathBuf>,
 }
 
 /// `rpo eval`.
@@ -90,8 +107,149 @@ pub struct DemoArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Builds every slot of one skeleton in parallel, in slot order; the built problems and the
+/// statistics.
+fn construct_skeleton(
+    settings: &ConstructSettings,
+    skills: &[shared_types::messages::SkillKind],
+    config: &Config,
+) -> Result<(Vec<Problem>, ConstructStats)> {
+    use rayon::prelude::*;
+    let constructor = Constructor::new(config, settings.options)?;
+    let sizes = construct::object_sizes(settings.objects, settings.seed, config).map_err(input)?;
+    let slots: Vec<(usize, usize)> = (0..settings.objects)
+        .flat_map(|k| (0..settings.per_object).map(move |j| (k, j)))
+        .collect();
+    let bar = ProgressBar::new(slots.len() as u64).with_style(
+        ProgressStyle::with_template(&format!(
+            "constructing {} {{bar:30}} {{pos}}/{{len}} problems {{eta}}",
+            problems::skeleton_name(skills)
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let results: Vec<(f64, construct::SlotResult)> = slots
+        .par_iter()
+        .map(|&(k, j)| {
+            let r = construct::build_slot(&constructor, settings, skills, sizes[k], k, j);
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut stats = ConstructStats::default();
+    let mut built = Vec::new();
+    for (height, r) in results {
+        stats.add(height, r.as_ref().err());
+        if let Ok(p) = r {
+            built.push(p);
+        }
+    }
+    Ok((built, stats))
+}
+
+/// `rpo problems --replay FILE`: re-runs every problem's construction from its witness seed and
+/// reports per problem whether it still reaches its goal; an error if any does not.
+fn replay_command(file: &std::path::Path, config: &Config) -> Result<()> {
+    use rayon::prelude::*;
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| input(format!("cannot read {}: {e}", file.display())))?;
+    let doc: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| input(format!("{}: not JSON: {e}", file.display())))?;
+    let format = doc.get("format").and_then(|f| f.as_str()).unwrap_or("none");
+    if format != construct::FORMAT {
+        return Err(input(format!(
+            "{}: format {format:?}, but only {:?} files (made by `rpo problems` by construction) hold witnesses to replay",
+            file.display(),
+            construct::FORMAT
+        )));
+    }
+    let entries =
+        problems::load(&text, config).map_err(|e| input(format!("{}: {e}", file.display())))?;
+    let mut valid = Vec::new();
+    for e in &entries {
+        match e {
+            Entry::Valid(v) if v.problem.witness.is_some() => valid.push(v.as_ref().clone()),
+            Entry::Valid(v) => {
+                return Err(input(format!(
+                    "{}: problem {} has no witness seed to replay",
+                    file.display(),
+                    v.problem.id
+                )));
+            }
+            Entry::Invalid { id, reason, .. } => {
+                return Err(input(format!(
+                    "{}: problem {id} is invalid: {reason}",
+                    file.display()
+                )));
+            }
+        }
+    }
+    let mut constructor_options = ConstructOptions::default();
+    if let Some(o) = doc
+        .get("generator")
+        .and_then(|g| g.as_array())
+        .and_then(|g| g.first())
+        .and_then(|g| g.get("construction"))
+        .and_then(|c| c.get("options"))
+    {
+        let get = |k: &str, d: u32| o.get(k).and_then(|v| v.as_u64()).map_or(d, |v| v as u32);
+        constructor_options = ConstructOptions {
+            attempts: get("attempts", constructor_options.attempts),
+            draws: get("draws", constructor_options.draws),
+        };
+    }
+    let constructor = Constructor::new(config, constructor_options)?;
+    let bar = ProgressBar::new(valid.len() as u64).with_style(
+        ProgressStyle::with_template("replaying {bar:30} {pos}/{len} witnesses {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let verdicts: Vec<Replay> = valid
+        .par_iter()
+        .map(|v| {
+            let r = construct::replay(&constructor, &v.problem, &v.skills);
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut broken = 0;
+    for (v, r) in valid.iter().zip(&verdicts) {
+        match r {
+            Replay::Replays => println!("{}: replays", v.problem.id),
+            Replay::Differs { pos_m, ori_rad } => {
+                broken += 1;
+                println!(
+                    "{}: NO LONGER REPLAYS: reaches another goal ({:.1} mm / {:.1} deg away)",
+                    v.problem.id,
+                    pos_m * 1e3,
+                    ori_rad.to_degrees()
+                );
+            }
+            Replay::Fails { reason } => {
+                broken += 1;
+                println!("{}: NO LONGER REPLAYS: {reason}", v.problem.id);
+            }
+        }
+    }
+    println!(
+        "{} of {} witnesses replay",
+        valid.len() - broken,
+        valid.len()
+    );
+    if broken > 0 {
+        bail!("{broken} of {} witnesses no longer replay", valid.len());
+    }
+    Ok(())
+}
+
 /// Writes generated problems.
 pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
+    if let Some(file) = &args.replay {
+        return replay_command(file, config);
+    }
+    if args.attempts == 0 || args.draws == 0 {
+        return Err(input("--attempts and --draws must be at least 1"));
+    }
     if args.objects == 0 || args.per_object == 0 {
         return Err(input("--objects and --per-object must be at least 1"));
     }
@@ -116,17 +274,35 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
                 "--skeleton {skeleton:?}: skeleton {name} is given twice (problem ids would clash)"
             )));
         }
-        let settings = GenerateSettings {
-            skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
-            objects: args.objects,
-            per_object: args.per_object,
-            seed: args.seed,
-        };
-        list.extend(problems::generate(&settings, config).map_err(input)?);
-        generators.push(settings);
-        names.push(name);
+        names.push(name.clone());
+        if args.random {
+            let settings = GenerateSettings {
+                skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
+                objects: args.objects,
+                per_object: args.per_object,
+                seed: args.seed,
+            };
+            list.extend(problems::generate(&settings, config).map_err(input)?);
+            generators.push(serde_json::to_value(settings)?);
+        } else {
+            let settings = ConstructSettings {
+                skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
+                objects: args.objects,
+                per_object: args.per_object,
+                seed: args.seed,
+                options: ConstructOptions {
+                    attempts: args.attempts,
+                    draws: args.draws,
+                },
+            };
+            let (built, stats) = construct_skeleton(&settings, &skills, config)?;
+            construct::print_stats(&name, &stats);
+            list.extend(built);
+            generators.push(serde_json::json!({"construction": settings, "stats": stats}));
+        }
     }
     let doc = serde_json::json!({
+        "format": if args.random { "rpo-problems/1" } else { construct::FORMAT },
         "generator": generators,
         "split_rule": crate::datagen::split::rule_description(),
         "problems": list,

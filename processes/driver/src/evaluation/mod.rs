@@ -4,6 +4,7 @@
 //! (`fidelity`).
 
 pub mod commands;
+pub mod construct;
 pub mod execution;
 pub mod fidelity;
 pub mod problems;

@@ -40,6 +40,10 @@ pub struct Problem {
     pub goal: Pose7,
     /// The plan skeleton, skill names in order.
     pub skeleton: Vec<String>,
+    /// How the problem was built by construction (`rpo problems`): the seed that replays the
+    /// witness plan, and that plan's steps. Absent in problems made at random or by hand.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub witness: Option<crate::evaluation::construct::Witness>,
 }
 
 /// A problem checked and ready to run.
@@ -304,7 +308,7 @@ pub struct GenerateSettings {
 }
 
 /// Where the object may be when skill `skill` starts (or, for the goal, after the skeleton).
-fn region(regions: &RegionsConfig, skill: SkillKind) -> SkillRegion {
+pub(crate) fn region(regions: &RegionsConfig, skill: SkillKind) -> SkillRegion {
     let r = regions.start(skill);
     match skill {
         // Each arm pulls on its own side of the table and a little beyond the middle.
@@ -325,7 +329,7 @@ fn region(regions: &RegionsConfig, skill: SkillKind) -> SkillRegion {
 }
 
 /// A resting pose of `shape` on stable pose `face`, at `xy` and yaw `yaw`.
-fn resting(face: &Isometry3<f64>, xy: (f64, f64), yaw: f64) -> Isometry3<f64> {
+pub(crate) fn resting(face: &Isometry3<f64>, xy: (f64, f64), yaw: f64) -> Isometry3<f64> {
     Translation3::new(xy.0, xy.1, face.translation.z)
         * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
         * face.rotation
@@ -406,6 +410,7 @@ pub fn generate(settings: &GenerateSettings, config: &Config) -> Result<Vec<Prob
                 start: Pose7::from_isometry(&start),
                 goal: Pose7::from_isometry(&goal),
                 skeleton: settings.skeleton.clone(),
+                witness: None,
             });
         }
     }

@@ -8,7 +8,7 @@
 #   scripts/train_models.sh [OUT_DIR] [--records N] [--epochs E] [--work DIR] [--config FILE] [--set key=value ...]
 #
 # OUT_DIR: default config/models (what [sampler.learned] names). --records: records per skill
-# (default 5000). --epochs: most epochs (default 60; training stops earlier on a stalled
+# (default 5000). --epochs: most epochs (default 40; training stops earlier on a stalled
 # validation loss). --work: where the datasets go (default /tmp/rpo-train-models).
 set -euo pipefail
 
@@ -16,7 +16,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 out=$root/config/models
 if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then out=$1; shift; fi
 records=5000
-epochs=60
+epochs=40
 work=/tmp/rpo-train-models
 config=()
 while [ $# -gt 0 ]; do

@@ -71,8 +71,10 @@ pub(crate) trait Rules {
         rng: &mut ChaCha8Rng,
     ) -> Option<MaskChoice<'a>>;
 
-    /// Grasp: the fingers' angle from straight down towards `away` (rad).
-    fn grasp_fingers_angle(&self, options: &SamplerOptions, rng: &mut ChaCha8Rng) -> f64;
+    /// Grasp: the fingers' angle from straight down towards `away` (rad; negative tilts them
+    /// back towards the robot), for a grasp that turns the far face down (`far`) or the near one.
+    fn grasp_fingers_angle(&self, options: &SamplerOptions, far: bool, rng: &mut ChaCha8Rng)
+    -> f64;
 
     /// Grasp: the cloud points of the mask.
     fn grasp_mask_points(

@@ -249,8 +249,9 @@ impl Baseline {
         rng: &mut ChaCha8Rng,
     ) -> Option<Draw> {
         // Fingers f(φ) = cos φ · down + sin φ · away; φ = π/2 is horizontal away from the
-        // robot. Fingers that start lower end pointing at the robot after the quarter turn and,
-        // like a near face turned down (fingers about down at the start), all but never plan.
+        // robot. Turning the far face down leaves fingers that started about horizontal
+        // pointing down; turning the near face down leaves fingers that started about down
+        // pointing away (the only grasp of an object too low for a horizontal palm).
         let far = rules.grasp_far(rng);
         let mask = match to_go {
             Some(_) => None,
@@ -261,7 +262,7 @@ impl Baseline {
             (None, Some(m)) => face_down_transform(faces, &m.normal),
             (None, None) => return None,
         };
-        let phi = rules.grasp_fingers_angle(&self.options, rng);
+        let phi = rules.grasp_fingers_angle(&self.options, far, rng);
         let fingers = -Vector3::z() * phi.cos() + away * phi.sin();
         let frame = self.contact_frame(faces, rf, lf, away, &fingers);
         let (right, left) = self.grasp_contacts(rules, &frame, &t, rng)?;

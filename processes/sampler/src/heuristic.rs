@@ -132,10 +132,11 @@ impl Rules for HeuristicRules {
         best.unwrap_or_else(|| pairs[rng.random_range(0..pairs.len())])
     }
 
-    /// Always the face away from the robot: with it turned down the arms stay clear of the
-    /// body through the turn.
-    fn grasp_far(&self, _: &mut ChaCha8Rng) -> bool {
-        true
+    /// The face away from the robot (fingers about horizontal at the start, down at the goal)
+    /// or the near one (fingers about down at the start, the only grasp of a low object), even
+    /// odds.
+    fn grasp_far(&self, rng: &mut ChaCha8Rng) -> bool {
+        rng.random_bool(0.5)
     }
 
     /// The far (or near) face, a RANSAC face if there is one there, else the cloud's extreme
@@ -169,8 +170,12 @@ impl Rules for HeuristicRules {
     /// Horizontal away from the robot, tilted down by up to
     /// [`SamplerOptions::grasp_max_tilt_rad`]: beyond about 10° the elbows and wrists run into
     /// the body and their limits during the turn.
-    fn grasp_fingers_angle(&self, o: &SamplerOptions, rng: &mut ChaCha8Rng) -> f64 {
-        rng.random_range(FRAC_PI_2 - o.grasp_max_tilt_rad..=FRAC_PI_2)
+    fn grasp_fingers_angle(&self, o: &SamplerOptions, far: bool, rng: &mut ChaCha8Rng) -> f64 {
+        if far {
+            rng.random_range(FRAC_PI_2 - o.grasp_max_tilt_rad..=FRAC_PI_2)
+        } else {
+            rng.random_range(-o.grasp_max_tilt_rad..=0.0)
+        }
     }
 
     /// The [`SamplerOptions::mask_points`] points nearest the face's plane.

@@ -18,9 +18,9 @@ use crate::options::SamplerOptions;
 use crate::palm_box::{PalmBoxes, palm_pose};
 use crate::pull_push::{CONTACT_EDGE_M, planar};
 
-/// Uniform grasps: the fingers' smallest angle from straight down (rad); draws between it and
-/// horizontal.
-const UNIFORM_FINGERS_RAD: f64 = PI / 3.0;
+/// Uniform grasps: the fingers' smallest angle from straight down (rad, negative: back towards
+/// the robot); draws between it and horizontal away from the robot.
+const UNIFORM_FINGERS_RAD: f64 = -PI / 6.0;
 
 /// The uniform baseline sampler.
 #[derive(Debug, Clone)]
@@ -144,7 +144,7 @@ impl Rules for UniformRules {
     }
 
     /// Between 30° towards the robot from straight down and horizontal away from it.
-    fn grasp_fingers_angle(&self, _: &SamplerOptions, rng: &mut ChaCha8Rng) -> f64 {
+    fn grasp_fingers_angle(&self, _: &SamplerOptions, _: bool, rng: &mut ChaCha8Rng) -> f64 {
         rng.random_range(UNIFORM_FINGERS_RAD..=FRAC_PI_2)
     }
 

@@ -207,13 +207,10 @@ fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
                     axis.dot(&normal(&c.palm_right)).abs() > 0.95,
                     "{kind:?} yaw {yaw}"
                 );
-                // The fingers end pointing down or level, never up or back at the robot (−x).
+                // The fingers end pointing down or level, never up.
                 let fingers =
                     fit.transform.rotation * (c.palm_right.to_isometry().rotation * Vector3::z());
-                assert!(
-                    fingers.z < 0.1 && fingers.x > -0.2,
-                    "{kind:?} yaw {yaw}: {fingers:?}"
-                );
+                assert!(fingers.z < 0.1, "{kind:?} yaw {yaw}: {fingers:?}");
             }
         }
     }

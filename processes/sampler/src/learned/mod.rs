@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 
 use model::io::{Expect, LoadError, ModelInfo};
 use model::{Cvae, Draw, GivenSubgoal, LatentMode, SubgoalMode};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use robot::{PalmBox, RobotModel};
@@ -395,6 +395,7 @@ impl Learned {
                     d,
                     skill,
                     centroid,
+                    seen,
                     &c,
                     top_z,
                     to_go,
@@ -444,8 +445,8 @@ impl Learned {
             let (right, left) = (right?, left?);
             let goal = goal?;
             let boxes = [
-                (&self.palms.right, iso(&right.pose)),
-                (&self.palms.left, iso(&left.pose)),
+                (&self.palms.right, on_surface(&iso(&right.pose), seen)),
+                (&self.palms.left, on_surface(&iso(&left.pose), seen)),
             ];
             let top_z = seen.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
             let palms = lifted(&boxes, &goal, self.clearance_m, top_z - CONTACT_EDGE_M)?;
@@ -473,6 +474,7 @@ impl Learned {
         d: &Draw,
         skill: SkillKind,
         centroid: [f32; 3],
+        seen: &[Point3<f64>],
         c: &Point3<f64>,
         top_z: f64,
         to_go: Option<Isometry3<f64>>,
@@ -491,7 +493,7 @@ impl Learned {
             };
             // The model is the right arm's; the left arm's box is its mirror image. A pull's palm
             // stays on the top face; a push's may rise along its side face.
-            let boxed = (&self.palms.right, iso(&palm.pose));
+            let boxed = (&self.palms.right, on_surface(&iso(&palm.pose), seen));
             let top_z = match skill {
                 SkillKind::PullRight | SkillKind::PullLeft => boxed.1.translation.vector.z,
                 _ => top_z - CONTACT_EDGE_M,
@@ -504,6 +506,53 @@ impl Learned {
         timing.palms += started.elapsed();
         result
     }
+}
+
+/// A proposed palm is turned flat onto the face under it when their normals are this close (cos).
+const FACE_FIT_COS: f64 = 0.94;
+
+/// Points of the cloud this close to a palm's contact point across its normal decide where its
+/// face is (m).
+const SURFACE_RADIUS_M: f64 = 0.025;
+
+/// `palm` moved along its normal (its y axis, the face's outward normal) onto the outermost
+/// cloud points near its contact point in that direction: a proposal's position is a few
+/// millimetres off, and a palm that starts inside the object squeezes or presses it by that much
+/// more than the skill means to (one outside does not touch it).
+fn on_surface(palm: &Isometry3<f64>, seen: &[Point3<f64>]) -> Isometry3<f64> {
+    let n = palm.rotation * Vector3::y();
+    let at = palm.translation.vector;
+    let near: Vec<usize> = (0..seen.len())
+        .filter(|&i| {
+            let d = seen[i].coords - at;
+            (d - n * d.dot(&n)).norm() <= SURFACE_RADIUS_M
+        })
+        .collect();
+    // The palm turned flat onto the face the nearby points span, when they span one close to
+    // the proposed normal (the model's normals are some degrees off; a tilted palm meets the
+    // face at an edge).
+    let mut palm = *palm;
+    if near.len() >= 5 {
+        let mut face = cloud::normals::pca_normal(seen, near.iter().copied()).into_inner();
+        if face.dot(&n) < 0.0 {
+            face = -face;
+        }
+        if face.dot(&n) > FACE_FIT_COS
+            && let Some(turn) = UnitQuaternion::rotation_between(&n, &face)
+        {
+            palm = Isometry3::from_parts(palm.translation, turn * palm.rotation);
+        }
+    }
+    let n = palm.rotation * Vector3::y();
+    let support = near
+        .iter()
+        .map(|&i| seen[i].coords.dot(&n))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !support.is_finite() {
+        return palm;
+    }
+    let shift = support - palm.translation.vector.dot(&n);
+    Translation3::from(n * shift) * palm
 }
 
 /// Steps of the rise ladder that lifts learned contacts clear of the table (m).

@@ -163,6 +163,15 @@ fn close(a: &Pose7, b: &Isometry3<f64>) -> bool {
     dp < 1e-5 && da < 1e-4
 }
 
+/// `a` is the proposal `b` put onto the cloud's face: moved along its normal, turned by a few
+/// degrees at most, the same across the normal.
+fn on_face_of(a: &Pose7, b: &Isometry3<f64>) -> bool {
+    let a = a.to_isometry();
+    let n = b.rotation * nalgebra::Vector3::y();
+    let d = a.translation.vector - b.translation.vector;
+    (d - n * d.dot(&n)).norm() < 1e-6 && a.rotation.angle_to(&b.rotation) < 0.35
+}
+
 #[test]
 fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     let dir = tempfile::tempdir().unwrap();
@@ -181,7 +190,11 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
         assert_eq!(cand.has_transform, 1);
         assert!(close(&cand.transform, &t), "{:?}", cand.transform);
         let expected = Translation3::from(cw.coords) * top_palm();
-        assert!(close(&cand.palm_right, &expected), "{:?}", cand.palm_right);
+        assert!(
+            on_face_of(&cand.palm_right, &expected),
+            "{:?}",
+            cand.palm_right
+        );
         assert!(cand.score > 0.5);
     }
 
@@ -193,7 +206,7 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     let palm_there = Translation3::from(mirrored_c.coords) * top_palm();
     for cand in &left {
         cand.validate(cloud.len()).unwrap();
-        assert!(close(&cand.palm_left, &mirror::palm(&palm_there)));
+        assert!(on_face_of(&cand.palm_left, &mirror::palm(&palm_there)));
         assert!(close(&cand.transform, &mirror::transform(&t)));
         assert_eq!(cand.palm_right, Pose7::IDENTITY, "the right palm is unused");
     }
@@ -252,11 +265,11 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
         assert_eq!((cand.has_transform, cand.n_masked), (1, 0));
-        assert!(close(
+        assert!(on_face_of(
             &cand.palm_right,
             &(Translation3::from(cw.coords) * right)
         ));
-        assert!(close(
+        assert!(on_face_of(
             &cand.palm_left,
             &(Translation3::from(cw.coords) * left)
         ));
@@ -292,25 +305,26 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
 }
 
 #[test]
-fn palms_under_the_table_are_never_proposed() {
+fn palms_proposed_under_the_table_are_put_onto_the_face_above_them() {
     let dir = tempfile::tempdir().unwrap();
     let cloud = cloud();
-    // The palm 10 cm below the centroid: under the table.
+    // The palm 10 cm below the centroid: under the table, its normal up.
     let low = Translation3::new(0.0, 0.0, -0.1) * top_palm();
     let c = config(LatentMode::Joint, SubgoalMode::DirectT);
     let stem = constant_model(dir.path(), "pull", &c, &low, &low, &planar_t());
     let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
     let (out, timing) = learned.sample_timed(&job(SkillKind::PullRight, &cloud, None));
-    assert_eq!(timing.draws, 8 + 16 + 16);
-    let e = out.unwrap_err();
-    // One batch and REFILL_ROUNDS refills of twice the missing count.
-    assert_eq!(
-        e,
-        SampleError::NoClearance {
-            skill: "pull_right",
-            tries: 8 + 16 + 16
-        }
-    );
+    assert_eq!(timing.draws, 8, "no refills needed");
+    let top = cloud
+        .iter()
+        .map(|p| p.z as f64)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let boxes = PalmBoxes::of(&robot()).unwrap();
+    for cand in out.unwrap() {
+        let palm = cand.palm_right.to_isometry();
+        assert!((palm.translation.z - top).abs() < 1e-6, "{palm:?}");
+        assert!(boxes.right.clear(&palm, 0.006));
+    }
 }
 
 #[test]

@@ -58,8 +58,9 @@ pub(crate) trait Rules {
         rng: &mut ChaCha8Rng,
     ) -> (&'a Face, &'a Face);
 
-    /// Grasp: whether the mask side is the face away from the robot.
-    fn grasp_far(&self, rng: &mut ChaCha8Rng) -> bool;
+    /// Grasp: whether the mask side is the face away from the robot (for the object `faces`
+    /// shows).
+    fn grasp_far(&self, faces: &ObjectFaces, rng: &mut ChaCha8Rng) -> bool;
 
     /// Grasp: the mask side for palms on faces of normal ±`axis`.
     fn grasp_mask<'a>(

@@ -252,7 +252,7 @@ impl Baseline {
         // robot. Turning the far face down leaves fingers that started about horizontal
         // pointing down; turning the near face down leaves fingers that started about down
         // pointing away (the only grasp of an object too low for a horizontal palm).
-        let far = rules.grasp_far(rng);
+        let far = rules.grasp_far(faces, rng);
         let mask = match to_go {
             Some(_) => None,
             None => Some(rules.grasp_mask(faces, &rf.normal, away, far, rng)?),

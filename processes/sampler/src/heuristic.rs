@@ -19,6 +19,10 @@ use crate::options::SamplerOptions;
 use crate::palm_box::{PalmBoxes, palm_pose, rise_to_clear};
 use crate::pull_push::{CONTACT_EDGE_M, planar};
 
+/// Heuristic grasps of objects at least this high turn the far face down; lower ones the near
+/// face (a horizontal palm needs its contact 5.75 cm up, high on the face at the start).
+const FAR_GRASP_MIN_HEIGHT_M: f64 = 0.08;
+
 /// The heuristic baseline sampler.
 #[derive(Debug, Clone)]
 pub struct Heuristic {
@@ -132,11 +136,17 @@ impl Rules for HeuristicRules {
         best.unwrap_or_else(|| pairs[rng.random_range(0..pairs.len())])
     }
 
-    /// The face away from the robot (fingers about horizontal at the start, down at the goal)
-    /// or the near one (fingers about down at the start, the only grasp of a low object), even
-    /// odds.
-    fn grasp_far(&self, rng: &mut ChaCha8Rng) -> bool {
-        rng.random_bool(0.5)
+    /// The face away from the robot (fingers about horizontal at the start, down at the goal:
+    /// the arms stay clear of the body through the turn) for an object at least
+    /// [`FAR_GRASP_MIN_HEIGHT_M`] high; below, the near one (fingers about down at the start, the
+    /// only grasp a low object has).
+    fn grasp_far(&self, faces: &ObjectFaces, _: &mut ChaCha8Rng) -> bool {
+        let top = faces
+            .points
+            .iter()
+            .map(|p| p.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        top - faces.min_z.max(0.0) >= FAR_GRASP_MIN_HEIGHT_M
     }
 
     /// The far (or near) face, a RANSAC face if there is one there, else the cloud's extreme

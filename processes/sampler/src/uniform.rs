@@ -115,7 +115,7 @@ impl Rules for UniformRules {
 
     /// The mask choice does not depend on it, but a coin is tossed (as it always was, so a
     /// seed keeps its candidates).
-    fn grasp_far(&self, rng: &mut ChaCha8Rng) -> bool {
+    fn grasp_far(&self, _: &ObjectFaces, rng: &mut ChaCha8Rng) -> bool {
         rng.random_bool(0.5)
     }
 

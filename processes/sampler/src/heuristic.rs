@@ -21,7 +21,7 @@ use crate::pull_push::{CONTACT_EDGE_M, planar};
 
 /// Heuristic grasps of objects at least this high turn the far face down; lower ones the near
 /// face (a horizontal palm needs its contact 5.75 cm up, high on the face at the start).
-const FAR_GRASP_MIN_HEIGHT_M: f64 = 0.08;
+const FAR_GRASP_MIN_HEIGHT_M: f64 = 0.07;
 
 /// The heuristic baseline sampler.
 #[derive(Debug, Clone)]

@@ -136,17 +136,17 @@ impl Rules for HeuristicRules {
         best.unwrap_or_else(|| pairs[rng.random_range(0..pairs.len())])
     }
 
-    /// The face away from the robot (fingers about horizontal at the start, down at the goal:
-    /// the arms stay clear of the body through the turn) for an object at least
-    /// [`FAR_GRASP_MIN_HEIGHT_M`] high; below, the near one (fingers about down at the start, the
-    /// only grasp a low object has).
-    fn grasp_far(&self, faces: &ObjectFaces, _: &mut ChaCha8Rng) -> bool {
+    /// For an object at least [`FAR_GRASP_MIN_HEIGHT_M`] high, the face away from the robot
+    /// (fingers about horizontal at the start, down at the goal) or the near one (fingers about
+    /// down at the start, away at the goal) at even odds, so that either can end on the table;
+    /// below, the near one: the only grasp a low object has.
+    fn grasp_far(&self, faces: &ObjectFaces, rng: &mut ChaCha8Rng) -> bool {
         let top = faces
             .points
             .iter()
             .map(|p| p.z)
             .fold(f64::NEG_INFINITY, f64::max);
-        top - faces.min_z.max(0.0) >= FAR_GRASP_MIN_HEIGHT_M
+        top - faces.min_z.max(0.0) >= FAR_GRASP_MIN_HEIGHT_M && rng.random_bool(0.5)
     }
 
     /// The far (or near) face, a RANSAC face if there is one there, else the cloud's extreme

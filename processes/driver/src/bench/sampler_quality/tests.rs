@@ -91,9 +91,11 @@ fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
 /// about 1 in 50 heuristic grasps planned).
 #[test]
 fn heuristic_grasps_on_a_graspable_cuboid_mostly_plan() {
-    // Measured with these seeds: 17, 11 and 8 of 20 (yaws near ±0.3 plan far less often: the
-    // elbows meet the body).
-    for (yaw, least) in [(0.0, 12), (0.15, 6), (-0.5, 4)] {
+    // Measured with these seeds: 7, 7 and 2 of 20. Half the draws turn the near face down
+    // (fingers about down at the start), which on this 9 cm box rarely plans; the far half plans
+    // about as often as when every draw turned the far face (17, 11, 8 of 20). Yaws near ±0.3
+    // plan less often: the elbows meet the body.
+    for (yaw, least) in [(0.0, 5), (0.15, 5), (-0.5, 1)] {
         let ok = feasible_grasps(SamplerKind::Heuristic, yaw, 20, 3);
         assert!(ok >= least, "yaw {yaw}: {ok} of 20");
     }

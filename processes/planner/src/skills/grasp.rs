@@ -139,6 +139,7 @@ pub(super) fn carry(
 ) -> Result<Vec<Segment>, Infeasible> {
     let o = &mp.options;
     let t = *t;
+    super::stability::rests_stably(object, &t, o.table_margin_m / 2.0)?;
     mp.palm_table_free(robot::Arm::Right, &(t * right), "goal")?;
     mp.palm_table_free(robot::Arm::Left, &(t * left), "goal")?;
     let c = object.centroid();

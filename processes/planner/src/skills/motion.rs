@@ -105,6 +105,16 @@ pub enum Infeasible {
         /// How far it must (m).
         needed_m: f64,
     },
+    /// The subgoal leaves the object standing on an edge or corner, not resting on a face.
+    #[error(
+        "the object would not rest at the subgoal: its centroid is {inside_m:.3} m inside its support ({margin_m:.3} m needed)"
+    )]
+    UnstableGoal {
+        /// How far inside the support polygon the centroid lies (m; negative: outside).
+        inside_m: f64,
+        /// The margin asked (m).
+        margin_m: f64,
+    },
     /// A skill precondition does not hold.
     #[error("precondition: {0}")]
     Precondition(String),
@@ -138,6 +148,7 @@ impl Infeasible {
             Infeasible::OffTable { .. } => "off_table",
             Infeasible::PushOffCentre { .. } => "push_off_centre",
             Infeasible::Tips { .. } => "tips",
+            Infeasible::UnstableGoal { .. } => "unstable_goal",
             Infeasible::Precondition(_) => "precondition",
             Infeasible::NotSe2 { .. } => "not_se2",
             Infeasible::BadParams(_) => "bad_params",

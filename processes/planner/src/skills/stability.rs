@@ -107,3 +107,78 @@ pub(super) fn no_tipping(
     }
     Ok(())
 }
+
+/// Points of the object within this of its lowest point at the goal are its support (m).
+const SUPPORT_BAND_M: f64 = 0.003;
+
+/// After `t` the object rests on a face: its centroid lies over the polygon of the points it
+/// stands on (those within a few mm of its lowest), at least `margin_m` inside its edges. A
+/// subgoal that stands the object on an edge or a corner (a mask spanning two faces registers
+/// to such a tilt) lets it topple when the palms let go.
+pub(super) fn rests_stably(
+    object: &ObjectGeometry,
+    t: &Isometry3<f64>,
+    margin_m: f64,
+) -> Result<(), Infeasible> {
+    let points: Vec<Point3<f64>> = object.world_points().map(|p| t * p).collect();
+    let lowest = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let mut base: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.z <= lowest + SUPPORT_BAND_M)
+        .map(|p| (p.x, p.y))
+        .collect();
+    let c = t * object.centroid();
+    let inside = convex_hull(&mut base)
+        .map(|hull| distance_inside(&hull, (c.x, c.y)))
+        .unwrap_or(f64::NEG_INFINITY);
+    if inside < margin_m {
+        return Err(Infeasible::UnstableGoal {
+            inside_m: inside.max(-1.0),
+            margin_m,
+        });
+    }
+    Ok(())
+}
+
+/// The convex hull of `points` counter-clockwise (Andrew's monotone chain); `None` for fewer
+/// than three points not on one line.
+fn convex_hull(points: &mut [(f64, f64)]) -> Option<Vec<(f64, f64)>> {
+    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(points.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(points.iter())
+        } else {
+            Box::new(points.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    (hull.len() >= 3).then_some(hull)
+}
+
+/// How far `p` lies inside the counter-clockwise convex polygon `hull` (negative: outside).
+fn distance_inside(hull: &[(f64, f64)], p: (f64, f64)) -> f64 {
+    let mut inside = f64::INFINITY;
+    for k in 0..hull.len() {
+        let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+        let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+        let len = (ex * ex + ey * ey).sqrt();
+        if len < 1e-12 {
+            continue;
+        }
+        inside = inside.min((ex * (p.1 - a.1) - ey * (p.0 - a.0)) / len);
+    }
+    inside
+}

@@ -428,3 +428,34 @@ fn pushes_off_centre_off_the_table_or_tipping_and_tipping_pulls_are_infeasible()
         "{slid:?}"
     );
 }
+
+#[test]
+fn a_grasp_subgoal_that_stands_the_object_on_an_edge_is_infeasible() {
+    let mp = planner();
+    let c = [0.4, 0.0, 0.06];
+    let obj = cuboid([0.08, 0.08, 0.12], c);
+    let (right, left) = side_palms();
+    let grasp = |angle: f64| SkillParams {
+        skill: SkillKind::Grasp,
+        palm_right: Some(right),
+        palm_left: Some(left),
+        transform: about(
+            c,
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle),
+            [0.4, 0.0, 0.06],
+        ),
+    };
+    // A 45° turn about the grasp axis leaves the box on an edge.
+    let e = mp
+        .plan(&grasp(std::f64::consts::FRAC_PI_4), &obj, None, 0)
+        .unwrap_err();
+    assert_eq!(e.code(), "unstable_goal", "{e}");
+    // A quarter turn puts it on a face: not refused for stability (whatever else it meets).
+    let quarter = mp.plan(&grasp(std::f64::consts::FRAC_PI_2), &obj, None, 0);
+    assert!(
+        quarter
+            .as_ref()
+            .map_or_else(|e| e.code() != "unstable_goal", |_| true),
+        "{quarter:?}"
+    );
+}

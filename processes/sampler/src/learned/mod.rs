@@ -444,9 +444,10 @@ impl Learned {
         let result = (|| {
             let (right, left) = (right?, left?);
             let goal = goal?;
+            let (pr, pl) = opposite(&iso(&right.pose), &iso(&left.pose));
             let boxes = [
-                (&self.palms.right, on_surface(&iso(&right.pose), seen)),
-                (&self.palms.left, on_surface(&iso(&left.pose), seen)),
+                (&self.palms.right, on_surface(&pr, seen)),
+                (&self.palms.left, on_surface(&pl, seen)),
             ];
             let top_z = seen.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
             let palms = lifted(&boxes, &goal, self.clearance_m, top_z - CONTACT_EDGE_M)?;
@@ -506,6 +507,20 @@ impl Learned {
         timing.palms += started.elapsed();
         result
     }
+}
+
+/// Two proposed grasp palms moved across the grasp axis (the right palm's normal) to the mean of
+/// their positions there, so that they press straight against each other: palms that miss each
+/// other twist the object in the grip as they squeeze.
+fn opposite(right: &Isometry3<f64>, left: &Isometry3<f64>) -> (Isometry3<f64>, Isometry3<f64>) {
+    let a = right.rotation * Vector3::y();
+    let (r, l) = (right.translation.vector, left.translation.vector);
+    let across = |v: Vector3<f64>| v - a * v.dot(&a);
+    let mean = (across(r) + across(l)) / 2.0;
+    let moved = |p: &Isometry3<f64>, v: Vector3<f64>| {
+        Isometry3::from_parts(Translation3::from(mean + a * v.dot(&a)), p.rotation)
+    };
+    (moved(right, r), moved(left, l))
 }
 
 /// A proposed palm is turned flat onto the face under it when their normals are this close (cos).

@@ -5,7 +5,7 @@
 # plan in the simulator and prints each step. Uses a running process set (scripts/launch.sh) or
 # starts the missing processes itself.
 #
-#   scripts/demo.sh [OUT_DIR] [--sampler uniform|heuristic] [--budget-s S] [--config FILE] [--set key=value ...]
+#   scripts/demo.sh [OUT_DIR] [--sampler learned|uniform|heuristic] [--budget-s S] [--config FILE] [--set key=value ...]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=$root/out

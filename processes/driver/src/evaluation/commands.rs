@@ -93,8 +93,8 @@ pub struct EvalArgs {
 /// `rpo demo`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct DemoArgs {
-    /// Sampler kind.
-    #[arg(long, value_enum, default_value_t = SamplerKind::Heuristic)]
+    /// Sampler kind (default: the learned sampler with the bundled models of config/models).
+    #[arg(long, value_enum, default_value_t = SamplerKind::Learned)]
     pub sampler: SamplerKind,
     /// Planning budget (s).
     #[arg(long, default_value_t = 30.0)]

@@ -142,11 +142,22 @@ impl LearnedConfig {
         if path.is_empty() {
             return None;
         }
-        let stem = path
-            .strip_suffix(".safetensors")
-            .or_else(|| path.strip_suffix(".json"))
-            .unwrap_or(path);
-        Some(std::path::PathBuf::from(stem))
+        let stem = std::path::PathBuf::from(
+            path.strip_suffix(".safetensors")
+                .or_else(|| path.strip_suffix(".json"))
+                .unwrap_or(path),
+        );
+        // A relative stem is found from the current directory, else from this checkout's root
+        // (where the bundled `config/models/` lives), so the binaries work from anywhere.
+        let found = |s: &std::path::Path| s.with_extension("json").exists();
+        if stem.is_relative() && !found(&stem) {
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+            let in_root = root.join(&stem);
+            if found(&in_root) {
+                return Some(in_root);
+            }
+        }
+        Some(stem)
     }
 }
 

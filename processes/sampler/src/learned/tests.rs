@@ -465,8 +465,15 @@ fn se2_projection_keeps_the_yaw_and_the_centroid_height() {
 #[test]
 fn options_come_from_the_config() {
     let o = LearnedOptions::from_config(&Config::default_config());
-    assert_eq!(o.grasp.as_deref(), Some(Path::new("config/models/grasp")));
-    assert_eq!(o.pull.as_deref(), Some(Path::new("config/models/pull")));
+    // The bundled models, found from the checkout's root whatever the current directory.
+    for (stem, name) in [(&o.grasp, "grasp"), (&o.pull, "pull"), (&o.push, "push")] {
+        let stem = stem.as_deref().unwrap();
+        assert!(
+            stem.ends_with(Path::new("config/models").join(name)),
+            "{stem:?}"
+        );
+        assert!(stem.with_extension("json").exists(), "{stem:?}");
+    }
     assert_eq!((o.top_k, o.num_points), (15, 100));
     let c = Config::load(
         None,

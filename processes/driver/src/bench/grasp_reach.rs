@@ -23,6 +23,7 @@ use crate::InputError;
 use crate::datagen::param_sampler::{ParamSampler, SamplerOptions};
 use crate::datagen::start_state::StartState;
 use crate::datagen::{Split, episode_rng};
+use crate::evaluation::construct::resting_height;
 
 /// Arguments of `rpo bench grasp-reach`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -88,17 +89,6 @@ struct StartReach {
     verdicts: Vec<String>,
 }
 
-/// The resting height of a pose of `start`'s object (m).
-fn resting_height(start: &StartState) -> f64 {
-    let z: Vec<f64> = start
-        .shape
-        .hull_vertices()
-        .iter()
-        .map(|v| (start.pose * v).z)
-        .collect();
-    z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min)
-}
-
 fn reach_of(
     planner: &MotionPlanner,
     sampler: &ParamSampler,
@@ -118,7 +108,7 @@ fn reach_of(
         start_id,
         dims: start.dims,
         pose: shared_types::Pose7::from_isometry(&start.pose),
-        height_m: resting_height(&start),
+        height_m: resting_height(&start.shape, &start.pose),
         clear: false,
         graspable: false,
         failures: Vec::new(),

@@ -136,19 +136,10 @@ impl<'a> Measurement<'a> {
                 report.fail("sampler: too few", per_object - candidates.len());
             }
             for c in &candidates {
-                let t = if c.has_transform == 1 {
-                    c.transform.to_isometry()
-                } else {
-                    let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
-                    match register_to_table(&points, &mask, &self.registration) {
-                        Ok(fit) => fit.transform,
-                        Err(_) => {
-                            report.fail("registration", 1);
-                            continue;
-                        }
-                    }
+                let Some(params) = candidate_params(skill, c, &points, &self.registration) else {
+                    report.fail("registration", 1);
+                    continue;
                 };
-                let params = SkillParams::from_candidate(skill, c, t);
                 match self.planner.plan(&params, &geometry, None, 0) {
                     Ok(_) => report.feasible += 1,
                     Err(e) => {
@@ -203,6 +194,26 @@ pub fn describe(
         _ => {}
     }
     out
+}
+
+/// The skill parameters of candidate `c` on the cloud `points`: its own T, or its mask
+/// registered to the table in-process (what a registration worker does for the planner);
+/// `None` when the mask does not register.
+pub fn candidate_params(
+    skill: SkillKind,
+    c: &shared_types::messages::Candidate,
+    points: &[Point3<f64>],
+    registration: &TableOptions,
+) -> Option<SkillParams> {
+    let t = if c.has_transform == 1 {
+        c.transform.to_isometry()
+    } else {
+        let mask: Vec<bool> = (0..points.len()).map(|i| c.mask[i] != 0).collect();
+        register_to_table(points, &mask, registration)
+            .ok()?
+            .transform
+    };
+    Some(SkillParams::from_candidate(skill, c, t))
 }
 
 /// The waypoint count of the planner's palm interpolation from `a` to `b`.

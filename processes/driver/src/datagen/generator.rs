@@ -217,6 +217,19 @@ enum CandidateEnd {
     DropStart(&'static str),
 }
 
+impl Episode {
+    /// Start state `start_id` before anything happened to it.
+    fn new(start_id: u64) -> Episode {
+        Episode {
+            start_id,
+            start_rejection: None,
+            outcomes: Vec::new(),
+            executions: Vec::new(),
+            times: StageTimes::default(),
+        }
+    }
+}
+
 /// `episode` with its start state rejected for `code`.
 fn rejected(mut episode: Episode, code: &'static str) -> Episode {
     episode.start_rejection = Some(code);
@@ -306,13 +319,7 @@ impl Generator {
 
     /// Runs start state `start_id` of the dataset seeded `seed`.
     pub fn episode(&self, seed: u64, start_id: u64) -> Episode {
-        let mut episode = Episode {
-            start_id,
-            start_rejection: None,
-            outcomes: Vec::new(),
-            executions: Vec::new(),
-            times: StageTimes::default(),
-        };
+        let mut episode = Episode::new(start_id);
         let mut rng = episode_rng(seed, start_id);
         let drawn = match self.draw_start(&mut rng, &mut episode.times) {
             Ok(drawn) => drawn,
@@ -344,13 +351,7 @@ impl Generator {
         sampler: &dyn sampler::CandidateSampler,
         registration: &cloud::table::TableOptions,
     ) -> Episode {
-        let mut episode = Episode {
-            start_id,
-            start_rejection: None,
-            outcomes: Vec::new(),
-            executions: Vec::new(),
-            times: StageTimes::default(),
-        };
+        let mut episode = Episode::new(start_id);
         let mut rng = episode_rng(seed, start_id);
         let Some(start) =
             StartState::sample(&self.region, self.split, &self.config.object, &mut rng)
@@ -391,19 +392,15 @@ impl Generator {
         };
         let mut planned = Vec::new();
         for c in &candidates {
-            let transform = if c.has_transform == 1 {
-                c.transform.to_isometry()
-            } else {
-                let mask: Vec<bool> = (0..points.len()).map(|i| c.mask[i] != 0).collect();
-                match cloud::table::register_to_table(&points, &mask, registration) {
-                    Ok(fit) => fit.transform,
-                    Err(_) => {
-                        episode.outcomes.push(Outcome::Rejected("registration"));
-                        continue;
-                    }
-                }
+            let Some(params) = crate::bench::sampler_quality::candidate_params(
+                self.skill,
+                c,
+                &points,
+                registration,
+            ) else {
+                episode.outcomes.push(Outcome::Rejected("registration"));
+                continue;
             };
-            let params = SkillParams::from_candidate(self.skill, c, transform);
             match self.planner.plan(&params, &geometry, None, 0) {
                 Ok(plan) => planned.push((params, plan)),
                 Err(e) => episode.outcomes.push(Outcome::Rejected(e.code())),

@@ -370,16 +370,13 @@ impl MotionPlanner {
             self.follow(&mut plan, &rest, object)
                 .and_then(|()| self.leave(plan, object, transform))
         };
-        let first = finish(&begun);
-        if first.is_ok() || begun.turns != WristTurns::default() {
-            return first;
-        }
+        let first = match finish(&begun) {
+            Err(e) if begun.turns == WristTurns::default() => e,
+            done => return done,
+        };
         // The carry ran out of a wrist joint's range: the same grasp entered with that joint
         // (and any other that runs out) a turn further round, or the first verdict.
-        WristTurns::retrying(|turns| {
-            if turns == WristTurns::default() {
-                return first.clone();
-            }
+        WristTurns::retrying_after(first, |turns| {
             let again = self.begin_grasp_turned(
                 &begun.right,
                 &begun.left,
@@ -390,7 +387,6 @@ impl MotionPlanner {
             )?;
             finish(&again)
         })
-        .or_else(|_| first.clone())
     }
 
     /// Whether `skill`'s precondition on the object's position holds (the grasp region for a
@@ -1012,10 +1008,18 @@ impl WristTurns {
     fn retrying<T>(
         mut attempt: impl FnMut(WristTurns) -> Result<T, Infeasible>,
     ) -> Result<T, Infeasible> {
-        let first = match attempt(WristTurns::default()) {
-            Err(e) => e,
-            done => return done,
-        };
+        match attempt(WristTurns::default()) {
+            Err(first) => Self::retrying_after(first, attempt),
+            done => done,
+        }
+    }
+
+    /// After the verdict `first` without turns: the first success of `attempt` over the turns
+    /// the failures ask for, else `first`.
+    fn retrying_after<T>(
+        first: Infeasible,
+        mut attempt: impl FnMut(WristTurns) -> Result<T, Infeasible>,
+    ) -> Result<T, Infeasible> {
         let mut turns = WristTurns::default();
         let mut last = first.clone();
         while let Some(next) = turns.retry_after(&last) {

@@ -64,17 +64,27 @@ pub enum ConfigError {
 impl Config {
     /// Loads the bundled defaults (or `path`), applies the `key=value` overrides, validates.
     pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Config, ConfigError> {
-        let (text, origin) = match path {
-            Some(p) => (
-                std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
+        match path {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
                     path: p.display().to_string(),
                     source,
-                })?,
-                format!(" {}", p.display()),
-            ),
-            None => (DEFAULT_TOML.to_string(), String::new()),
+                })?;
+                Config::parse(&text, &p.display().to_string(), overrides)
+            }
+            None => Config::parse(DEFAULT_TOML, "", overrides),
+        }
+    }
+
+    /// Parses configuration text (`origin`, a file name or empty, names it in errors), applies
+    /// the `key=value` overrides, validates.
+    pub fn parse(text: &str, origin: &str, overrides: &[String]) -> Result<Config, ConfigError> {
+        let origin = if origin.is_empty() {
+            String::new()
+        } else {
+            format!(" {origin}")
         };
-        let mut table: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
             origin: origin.clone(),
             message: one_line(&e.to_string()),
         })?;

@@ -69,7 +69,22 @@ pub enum IpcError {
         /// The service.
         name: String,
     },
+    /// The wait was given up because the process that should answer is gone.
+    #[error("gave up waiting on {name:?}: {reason}")]
+    PeerGone {
+        /// The service.
+        name: String,
+        /// Who is gone and how.
+        reason: String,
+    },
 }
+
+/// A check run on every wake-up of a watched wait (at least every [`WAIT_SLICE`]): `Some(why)`
+/// ends the wait with [`IpcError::PeerGone`], e.g. when the process that should answer died.
+pub type Watch<'a> = &'a mut dyn FnMut() -> Option<String>;
+
+/// Longest single sleep of a wait, so a lost wake-up, a watch or the deadline is seen to soon.
+pub const WAIT_SLICE: Duration = Duration::from_millis(50);
 
 /// Port limits raised above iceoryx2's defaults (`docs/architecture.md` §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -327,7 +342,17 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static> Inbox<S, T, ()> {
         timeout: Duration,
         accept: impl FnMut(&Sample<S, T, ()>) -> Option<R>,
     ) -> Result<R, IpcError> {
-        self.wait_with(timeout, || self.try_receive(), accept)
+        self.wait_with(timeout, &mut || None, || self.try_receive(), accept)
+    }
+
+    /// [`Inbox::wait_for`], also ending when `watch` says the answering side is gone.
+    pub fn wait_for_watched<R>(
+        &self,
+        timeout: Duration,
+        watch: Watch<'_>,
+        accept: impl FnMut(&Sample<S, T, ()>) -> Option<R>,
+    ) -> Result<R, IpcError> {
+        self.wait_with(timeout, watch, || self.try_receive(), accept)
     }
 }
 
@@ -378,7 +403,17 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: Debug + Copy + Zer
         timeout: Duration,
         accept: impl FnMut(&Sample<S, [T], H>) -> Option<R>,
     ) -> Result<R, IpcError> {
-        self.wait_with(timeout, || self.try_receive(), accept)
+        self.wait_with(timeout, &mut || None, || self.try_receive(), accept)
+    }
+
+    /// [`Inbox::wait_for`], also ending when `watch` says the answering side is gone.
+    pub fn wait_for_watched<R>(
+        &self,
+        timeout: Duration,
+        watch: Watch<'_>,
+        accept: impl FnMut(&Sample<S, [T], H>) -> Option<R>,
+    ) -> Result<R, IpcError> {
+        self.wait_with(timeout, watch, || self.try_receive(), accept)
     }
 }
 
@@ -391,14 +426,21 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
     }
 
     /// Waits (blocking on the event, not spinning) until `recv` yields a sample for which
-    /// `accept` returns `Some`, or the deadline passes. Samples `accept` rejects are dropped.
+    /// `accept` returns `Some`, the deadline passes, or `watch` gives up. Samples `accept`
+    /// rejects are dropped; the deadline is checked between them too, so a stream of foreign
+    /// samples cannot hold the wait past it.
     fn wait_with<Smp, R>(
         &self,
         timeout: Duration,
+        watch: Watch<'_>,
         recv: impl Fn() -> Result<Option<Smp>, IpcError>,
         mut accept: impl FnMut(&Smp) -> Option<R>,
     ) -> Result<R, IpcError> {
         let start = Instant::now();
+        let timed_out = || IpcError::Timeout {
+            name: self.name.clone(),
+            timeout,
+        };
         loop {
             if termination_requested() {
                 return Err(IpcError::Interrupted {
@@ -409,16 +451,22 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
                 if let Some(r) = accept(&sample) {
                     return Ok(r);
                 }
+                if start.elapsed() >= timeout {
+                    return Err(timed_out());
+                }
+            }
+            if let Some(reason) = watch() {
+                return Err(IpcError::PeerGone {
+                    name: self.name.clone(),
+                    reason,
+                });
             }
             let elapsed = start.elapsed();
             if elapsed >= timeout {
-                return Err(IpcError::Timeout {
-                    name: self.name.clone(),
-                    timeout,
-                });
+                return Err(timed_out());
             }
-            // Wake at least every 50 ms so a lost wake-up can't stall us past the deadline.
-            let slice = (timeout - elapsed).min(Duration::from_millis(50));
+            // Wake at least every slice so a lost wake-up can't stall us past the deadline.
+            let slice = (timeout - elapsed).min(WAIT_SLICE);
             self.listener
                 .timed_wait(|_| {}, slice)
                 .map_err(|_| IpcError::Interrupted {
@@ -589,6 +637,55 @@ mod tests {
             .wait_for(Duration::from_millis(30), |s| Some(**s))
             .unwrap_err();
         assert!(matches!(err, IpcError::Timeout { .. }));
+    }
+
+    /// Issue 14, defect 8: a wait drained foreign samples without looking at its deadline, so a
+    /// sender that kept them coming held it forever.
+    #[test]
+    fn a_stream_of_foreign_samples_cannot_hold_a_wait_past_its_deadline() {
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let node = NodeBuilder::new().create::<local::Service>().unwrap();
+            let name = unique("flood");
+            let limits = PortLimits::default();
+            let rx = Inbox::<local::Service, MsgHeader, ()>::fixed(&node, &name, &limits).unwrap();
+            let tx = Outbox::<local::Service, MsgHeader, ()>::fixed(&node, &name, &limits).unwrap();
+            tx.send(MsgHeader::new(1, 0)).unwrap();
+            // Every foreign sample read brings the next one.
+            let r = rx.wait_for(Duration::from_millis(50), |s| {
+                tx.send(MsgHeader::new(1, s.seq + 1)).unwrap();
+                std::thread::sleep(Duration::from_millis(1));
+                None::<()>
+            });
+            let _ = done_tx.send(matches!(r, Err(IpcError::Timeout { .. })));
+        });
+        let timed_out = done_rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("the wait ignored its deadline");
+        assert!(timed_out);
+    }
+
+    #[test]
+    fn a_watched_wait_ends_when_its_watch_gives_up() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let name = unique("watched");
+        let limits = PortLimits::default();
+        let rx = Inbox::<local::Service, MsgHeader, ()>::fixed(&node, &name, &limits).unwrap();
+        let mut calls = 0;
+        let err = rx
+            .wait_for_watched(
+                Duration::from_secs(30),
+                &mut || {
+                    calls += 1;
+                    (calls == 3).then(|| "the planner died".to_string())
+                },
+                |s| Some(**s),
+            )
+            .unwrap_err();
+        assert!(
+            matches!(&err, IpcError::PeerGone { reason, .. } if reason == "the planner died"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub mod pool_worker;
 pub mod pose;
 pub mod services;
 pub mod shape;
+pub mod throttle;
 pub mod validate;
 
 pub use pose::Pose7;

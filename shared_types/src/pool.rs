@@ -37,6 +37,37 @@ pub fn pool_limits(base: &PortLimits) -> PortLimits {
 /// How often a worker repeats its hello.
 pub const HEARTBEAT: Duration = Duration::from_millis(250);
 
+/// Hellos buffered per possible worker on the hello service: a dispatcher busy for a second
+/// still finds every worker's latest heartbeats (four a second each) in its buffer.
+pub const HELLOS_PER_WORKER: usize = 8;
+
+/// Port limits of the hello service: every worker publishes on it, so its buffer is sized to
+/// the publisher limit (the most workers there can be), not to one channel's default, so the
+/// heartbeats of many workers do not overwrite each other. Workers and dispatchers both open it
+/// through [`WorkerAnnouncer::open`] and [`Registry::open`], which apply these.
+pub fn hello_limits(base: &PortLimits) -> PortLimits {
+    PortLimits {
+        subscriber_buffer: base
+            .subscriber_buffer
+            .max(base.max_publishers.saturating_mul(HELLOS_PER_WORKER)),
+        ..*base
+    }
+}
+
+/// How often [`Registry::refresh`] lists iceoryx2's nodes to find workers whose process died.
+pub const NODE_SCAN: Duration = Duration::from_millis(200);
+
+/// Most hello-reading time one [`Registry::refresh`] takes, so a flood of hellos cannot keep
+/// the dispatcher from its deadlines; what is left is read on the next call.
+pub const REFRESH_SLICE: Duration = Duration::from_millis(10);
+
+/// Departed worker ids remembered (their late hellos are ignored); older ones are forgotten, so
+/// a long run with many worker restarts keeps a bounded list.
+pub const DEPARTED_KEPT: usize = 1024;
+
+/// Times a job is sent at most when `planner.job_attempts` does not say otherwise.
+pub const DEFAULT_JOB_ATTEMPTS: u32 = 2;
+
 /// A fresh worker id, unique on this machine (process id and clock).
 pub fn new_worker_id() -> u64 {
     let pid = u64::from(std::process::id());
@@ -109,7 +140,7 @@ impl<S: Service> WorkerAnnouncer<S> {
         flavour: u32,
     ) -> Result<Self, IpcError> {
         Ok(WorkerAnnouncer {
-            hello_tx: Outbox::fixed(node, &names.worker_hello(), limits)?,
+            hello_tx: Outbox::fixed(node, &names.worker_hello(), &hello_limits(limits))?,
             hello: WorkerHello {
                 header: MsgHeader::new(worker_id, 0),
                 worker_id,
@@ -151,14 +182,44 @@ impl<S: Service> WorkerAnnouncer<S> {
     }
 }
 
-/// Whether process `pid` still exists on this machine.
+/// Whether process `pid` still runs on this machine. A zombie (exited, not yet reaped by its
+/// parent) does not: `kill(pid, 0)` alone counts it as alive.
 pub fn process_alive(pid: u32) -> bool {
     if pid == 0 {
         return false;
     }
     // SAFETY: kill with signal 0 only checks for existence and permission; it sends nothing.
     let r = unsafe { libc::kill(pid as libc::pid_t, 0) };
-    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    let exists = r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM);
+    exists && !is_zombie(pid)
+}
+
+/// Whether `pid` is a zombie, from `/proc/<pid>/stat` (its state follows the parenthesised
+/// command name); false where there is no such file.
+fn is_zombie(pid: u32) -> bool {
+    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+        return false;
+    };
+    stat.rsplit_once(')')
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .is_some_and(|state| state == "Z" || state == "X")
+}
+
+/// The process ids owning an alive iceoryx2 node of service kind `S`: iceoryx2 holds a lock on
+/// each node's monitor for its process's lifetime, so a killed (or zombie) process's nodes show
+/// as dead however the process ended.
+pub fn processes_with_alive_nodes<S: Service>() -> BTreeSet<u32> {
+    use iceoryx2::node::{NodeState, NodeView};
+    let mut pids = BTreeSet::new();
+    let _ = Node::<S>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Alive(view) = &state
+            && let Some(details) = view.details()
+        {
+            pids.insert(details.process_id().value() as u32);
+        }
+        CallbackProgression::Continue
+    });
+    pids
 }
 
 /// What the dispatcher knows of one worker.
@@ -217,8 +278,34 @@ impl std::fmt::Display for Departure {
 pub struct Registry<S: Service> {
     hello_rx: Inbox<S, WorkerHello, ()>,
     workers: BTreeMap<u64, WorkerInfo>,
-    gone: BTreeSet<u64>,
+    departed: Departed,
     silence: Duration,
+    scanned_at: Option<Instant>,
+    node_pids: BTreeSet<u32>,
+}
+
+/// The ids of departed workers, at most [`DEPARTED_KEPT`] of them (the oldest forgotten first).
+#[derive(Debug, Default)]
+struct Departed {
+    ids: BTreeSet<u64>,
+    order: VecDeque<u64>,
+}
+
+impl Departed {
+    fn insert(&mut self, id: u64) {
+        if self.ids.insert(id) {
+            self.order.push_back(id);
+        }
+        while self.order.len() > DEPARTED_KEPT {
+            if let Some(old) = self.order.pop_front() {
+                self.ids.remove(&old);
+            }
+        }
+    }
+
+    fn contains(&self, id: &u64) -> bool {
+        self.ids.contains(id)
+    }
 }
 
 impl<S: Service> Registry<S> {
@@ -229,13 +316,14 @@ impl<S: Service> Registry<S> {
         limits: &PortLimits,
         silence: Duration,
     ) -> Result<Self, IpcError> {
-        // The hello service must be opened with the same limits as the workers open it; an
-        // overflowing buffer only drops old heartbeats, and the next ones come.
+        // Opened with the same limits as the workers open it (`hello_limits`).
         Ok(Registry {
-            hello_rx: Inbox::fixed(node, &names.worker_hello(), limits)?,
+            hello_rx: Inbox::fixed(node, &names.worker_hello(), &hello_limits(limits))?,
             workers: BTreeMap::new(),
-            gone: Default::default(),
+            departed: Departed::default(),
             silence: silence.max(HEARTBEAT * 2),
+            scanned_at: None,
+            node_pids: BTreeSet::new(),
         })
     }
 
@@ -244,20 +332,29 @@ impl<S: Service> Registry<S> {
         &self.hello_rx.listener
     }
 
-    /// Reads pending hellos and checks liveness; returns what changed.
+    /// Reads pending hellos (for at most [`REFRESH_SLICE`]) and checks liveness: a worker
+    /// whose process owns no alive iceoryx2 node any more, or is a zombie, is gone (checked
+    /// every [`NODE_SCAN`]); one silent for longer than the silence limit is presumed gone.
+    /// Returns what changed.
     pub fn refresh(&mut self) -> Result<Vec<PoolEvent>, IpcError> {
         let mut events = Vec::new();
-        while let Some(sample) = self.hello_rx.try_receive()? {
+        let started = Instant::now();
+        let mut joined = false;
+        while started.elapsed() < REFRESH_SLICE {
+            let Some(sample) = self.hello_rx.try_receive()? else {
+                break;
+            };
             let hello = *sample;
+            drop(sample);
             let Some(kind) = worker_kind(hello.kind) else {
                 continue;
             };
-            if self.gone.contains(&hello.worker_id) {
+            if self.departed.contains(&hello.worker_id) {
                 continue;
             }
             if hello.leaving == 1 {
                 if let Some(info) = self.workers.remove(&hello.worker_id) {
-                    self.gone.insert(info.id);
+                    self.departed.insert(info.id);
                     events.push(PoolEvent::Gone(info, Departure::Left));
                 }
                 continue;
@@ -278,14 +375,24 @@ impl<S: Service> Registry<S> {
                     };
                     self.workers.insert(info.id, info.clone());
                     events.push(PoolEvent::Joined(info));
+                    joined = true;
                 }
             }
+        }
+        // A worker that joined since the last scan is checked against a fresh one (its node
+        // exists before its first hello), so a join never reads as a death.
+        let scan = joined || self.scanned_at.is_none_or(|t| t.elapsed() >= NODE_SCAN);
+        if scan && !self.workers.is_empty() {
+            self.node_pids = processes_with_alive_nodes::<S>();
+            self.scanned_at = Some(Instant::now());
         }
         let dead: Vec<(u64, Departure)> = self
             .workers
             .values()
             .filter_map(|w| {
-                if !process_alive(w.pid) {
+                let process_gone =
+                    scan && (!self.node_pids.contains(&w.pid) || !process_alive(w.pid));
+                if process_gone {
                     Some((w.id, Departure::ProcessGone))
                 } else if w.last_seen.elapsed() > self.silence {
                     Some((w.id, Departure::Silent))
@@ -298,7 +405,7 @@ impl<S: Service> Registry<S> {
             if let Some(info) = self.workers.remove(&id) {
                 // A silent worker may only have been stalled: its next hello brings it back.
                 if why != Departure::Silent {
-                    self.gone.insert(id);
+                    self.departed.insert(id);
                 }
                 events.push(PoolEvent::Gone(info, why));
             }
@@ -306,9 +413,14 @@ impl<S: Service> Registry<S> {
         Ok(events)
     }
 
+    /// How many departed workers' ids are remembered (at most [`DEPARTED_KEPT`]).
+    pub fn departed_count(&self) -> usize {
+        self.departed.ids.len()
+    }
+
     /// Marks a worker dead for good; its hellos are ignored from now on.
     pub fn evict(&mut self, id: u64) -> Option<WorkerInfo> {
-        self.gone.insert(id);
+        self.departed.insert(id);
         self.workers.remove(&id)
     }
 
@@ -402,10 +514,48 @@ pub struct Completed {
     pub attempts: u32,
 }
 
+/// Why a job was given up: it was sent as often as allowed and its last worker still did not
+/// answer. Such a job is likely poison (it crashes or hangs whichever worker takes it), so it is
+/// not sent to the next worker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobFailure {
+    /// Its last worker left the pool (the departure says how) without answering.
+    WorkerGone(Departure),
+    /// Its last worker did not answer within the job deadline.
+    Deadline,
+}
+
+/// A job the dispatcher dropped, see [`Dispatcher::take_dropped`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DroppedJob {
+    /// The job's seq.
+    pub seq: u64,
+    /// How many times it was sent.
+    pub attempts: u32,
+    /// What happened on its last attempt.
+    pub failure: JobFailure,
+}
+
+impl std::fmt::Display for DroppedJob {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "job {} dropped after {} send(s): ",
+            self.seq, self.attempts
+        )?;
+        match self.failure {
+            JobFailure::WorkerGone(why) => write!(f, "its worker went away ({why})"),
+            JobFailure::Deadline => f.write_str("its worker missed the job deadline"),
+        }
+    }
+}
+
 /// The dispatching side of one kind of job: addresses each job to one live worker (the least
 /// loaded of the wanted flavour), keeps a copy until its answer arrives, and re-sends it to
-/// another worker when its worker is gone or the deadline passes. Jobs for which no worker is
-/// alive wait in a queue; [`Dispatcher::starved_for`] says for how long.
+/// another worker when its worker is gone or the deadline passes, at most
+/// [`Dispatcher::with_max_attempts`] sends in all; a job that outlives them is dropped and
+/// reported by [`Dispatcher::take_dropped`]. Jobs for which no worker is alive wait in a queue;
+/// [`Dispatcher::starved_for`] says for how long.
 pub struct Dispatcher<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> {
     kind: WorkerKind,
     job_service: fn(&ServiceNames, u64) -> String,
@@ -419,6 +569,8 @@ pub struct Dispatcher<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: P
     next_seq: u64,
     resent: u64,
     starved_since: Option<Instant>,
+    max_attempts: u32,
+    dropped: Vec<DroppedJob>,
 }
 
 impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatcher<S, T, H> {
@@ -445,7 +597,39 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
             next_seq: 1,
             resent: 0,
             starved_since: None,
+            max_attempts: DEFAULT_JOB_ATTEMPTS,
+            dropped: Vec::new(),
         }
+    }
+
+    /// Sends a job at most `attempts` times (at least once).
+    pub fn with_max_attempts(mut self, attempts: u32) -> Self {
+        self.max_attempts = attempts.max(1);
+        self
+    }
+
+    /// The jobs dropped since the last call, each sent as often as allowed without an answer.
+    pub fn take_dropped(&mut self) -> Vec<DroppedJob> {
+        std::mem::take(&mut self.dropped)
+    }
+
+    /// Drops job `seq` if it was sent as often as allowed; true if it was dropped.
+    fn drop_if_spent(&mut self, seq: u64, failure: JobFailure) -> bool {
+        let Some(job) = self.jobs.get(&seq) else {
+            return false;
+        };
+        if job.attempts < self.max_attempts {
+            return false;
+        }
+        let attempts = job.attempts;
+        self.jobs.remove(&seq);
+        self.queue.retain(|s| *s != seq);
+        self.dropped.push(DroppedJob {
+            seq,
+            attempts,
+            failure,
+        });
+        true
     }
 
     /// Submits a job (its seq and target are set here) for a worker of `flavour` (any if
@@ -491,8 +675,20 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
         })
     }
 
-    /// Forgets a gone worker: its in-flight jobs are re-sent to others (or queued).
+    /// Forgets a gone worker: its in-flight jobs are re-sent to others (or queued), those sent
+    /// as often as allowed are dropped.
     pub fn worker_gone(&mut self, node: &Node<S>, registry: &Registry<S>, worker_id: u64) {
+        self.worker_departed(node, registry, worker_id, Departure::ProcessGone);
+    }
+
+    /// [`Dispatcher::worker_gone`], naming how the worker left (a dropped job reports it).
+    pub fn worker_departed(
+        &mut self,
+        node: &Node<S>,
+        registry: &Registry<S>,
+        worker_id: u64,
+        why: Departure,
+    ) {
         self.outboxes.remove(&worker_id);
         let orphans: Vec<u64> = self
             .jobs
@@ -501,6 +697,9 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
             .map(|(s, _)| *s)
             .collect();
         for seq in orphans {
+            if self.drop_if_spent(seq, JobFailure::WorkerGone(why)) {
+                continue;
+            }
             if let Some(job) = self.jobs.get_mut(&seq) {
                 job.worker = None;
             }
@@ -535,6 +734,9 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
             .map(|(s, j)| (*s, j.worker))
             .collect();
         for (seq, worker) in overdue {
+            if self.drop_if_spent(seq, JobFailure::Deadline) {
+                continue;
+            }
             // Another worker gets it if there is one; the first answer wins either way.
             if self.send(node, registry, seq, worker) {
                 self.resent += 1;
@@ -571,6 +773,7 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
         self.jobs.clear();
         self.queue.clear();
         self.starved_since = None;
+        self.dropped.clear();
     }
 
     /// Whether a live worker of `flavour` (any if `None`) exists.
@@ -810,5 +1013,244 @@ mod tests {
             Some(if dead_seq == s2 { 2 } else { 1 })
         );
         assert_eq!(dispatcher.outstanding(), 0);
+    }
+
+    fn raw_hello(worker_id: u64, pid: u32) -> WorkerHello {
+        let mut header = MsgHeader::new(worker_id, 1);
+        header.stamp();
+        WorkerHello {
+            header,
+            worker_id,
+            kind: WorkerKind::Sampler as u32,
+            flavour: 1,
+            pid,
+            leaving: 0,
+        }
+    }
+
+    /// Issue 14, defect 5: `kill(pid, 0)` counts an exited, unreaped child as alive, so the
+    /// workers `rpo eval` launched (its own children) were only found dead by their silence.
+    #[test]
+    fn a_zombie_worker_process_is_gone_at_once() {
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        // Exited but not reaped: a zombie.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while !is_zombie(pid) {
+            assert!(Instant::now() < deadline, "the child never exited");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert!(!process_alive(pid), "a zombie counts as alive");
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("zombie"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        let tx: Outbox<local::Service, WorkerHello, ()> =
+            Outbox::fixed(&node, &names.worker_hello(), &hello_limits(&limits)).unwrap();
+        tx.send(raw_hello(9, pid)).unwrap();
+        let events = registry.refresh().unwrap();
+        assert!(
+            events
+                .iter()
+                .any(|e| matches!(e, PoolEvent::Gone(w, Departure::ProcessGone) if w.id == 9)),
+            "{events:?}"
+        );
+        let _ = child.wait();
+    }
+
+    /// A worker whose process owns no alive iceoryx2 node is gone, found by the node listing.
+    #[test]
+    fn a_worker_without_an_alive_node_is_gone() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("nonode"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        let tx: Outbox<local::Service, WorkerHello, ()> =
+            Outbox::fixed(&node, &names.worker_hello(), &hello_limits(&limits)).unwrap();
+        // pid 1 exists, but owns no node of this process's local service.
+        tx.send(raw_hello(5, 1)).unwrap();
+        tx.send(raw_hello(6, std::process::id())).unwrap();
+        let events = registry.refresh().unwrap();
+        assert!(
+            events
+                .iter()
+                .any(|e| matches!(e, PoolEvent::Gone(w, Departure::ProcessGone) if w.id == 5)),
+            "{events:?}"
+        );
+        assert_eq!(
+            registry
+                .alive(WorkerKind::Sampler)
+                .map(|w| w.id)
+                .collect::<Vec<_>>(),
+            vec![6]
+        );
+    }
+
+    /// Issue 14, defect 5: the hello buffer of 8 let the heartbeats of many workers overwrite
+    /// each other; it is sized to the publisher limit now.
+    #[test]
+    fn the_hello_buffer_holds_a_heartbeat_of_every_possible_worker() {
+        let limits = PortLimits {
+            max_publishers: 40,
+            ..PortLimits::default()
+        };
+        assert!(hello_limits(&limits).subscriber_buffer >= 40 * HELLOS_PER_WORKER);
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("many"));
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        let mut workers: Vec<WorkerAnnouncer<local::Service>> = (1..=32u64)
+            .map(|id| {
+                WorkerAnnouncer::open(&node, &names, &limits, id, WorkerKind::Sampler, 1).unwrap()
+            })
+            .collect();
+        for _ in 0..4 {
+            for w in &mut workers {
+                w.announce().unwrap();
+            }
+        }
+        registry.refresh().unwrap();
+        assert_eq!(registry.alive(WorkerKind::Sampler).count(), 32);
+    }
+
+    /// Issue 14, defect 8: the list of departed workers grew with every worker ever seen.
+    #[test]
+    fn the_departed_list_stays_bounded() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("departed"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        for id in 0..(3 * DEPARTED_KEPT as u64) {
+            registry.evict(id);
+        }
+        assert_eq!(registry.departed_count(), DEPARTED_KEPT);
+        // The newest are the ones remembered.
+        let tx: Outbox<local::Service, WorkerHello, ()> =
+            Outbox::fixed(&node, &names.worker_hello(), &hello_limits(&limits)).unwrap();
+        tx.send(raw_hello(3 * DEPARTED_KEPT as u64 - 1, std::process::id()))
+            .unwrap();
+        assert!(registry.refresh().unwrap().is_empty());
+    }
+
+    /// Issue 14, defect 5: a job was re-sent to every worker in turn; it is sent at most
+    /// `max_attempts` times and then dropped with the reason.
+    #[test]
+    fn a_job_is_sent_at_most_max_attempts_times_then_dropped_with_its_reason() {
+        use crate::messages::Point3f;
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("poison"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        let mut dispatcher = Dispatcher::<local::Service, Point3f, SampleRequestHeader>::new(
+            WorkerKind::Sampler,
+            ServiceNames::sampler_jobs,
+            &names,
+            &limits,
+            8,
+            Duration::from_secs(60),
+        )
+        .with_max_attempts(2);
+        let ids = [1u64, 2, 3];
+        let inboxes: Vec<Inbox<local::Service, [Point3f], SampleRequestHeader>> = ids
+            .iter()
+            .map(|id| Inbox::slice(&node, &names.sampler_jobs(*id), &limits).unwrap())
+            .collect();
+        let mut workers: Vec<WorkerAnnouncer<local::Service>> = ids
+            .iter()
+            .map(|id| {
+                WorkerAnnouncer::open(&node, &names, &limits, *id, WorkerKind::Sampler, 1).unwrap()
+            })
+            .collect();
+        for w in &mut workers {
+            w.announce().unwrap();
+        }
+        registry.refresh().unwrap();
+        let seq = dispatcher.submit(
+            &node,
+            &registry,
+            SampleRequestHeader::default(),
+            vec![],
+            None,
+        );
+        // Whichever worker takes it dies, twice.
+        let mut sends = 0;
+        for _ in 0..3 {
+            let Some((i, target)) = inboxes.iter().enumerate().find_map(|(i, rx)| {
+                rx.try_receive()
+                    .unwrap()
+                    .map(|s| (i, s.user_header().target_worker))
+            }) else {
+                break;
+            };
+            sends += 1;
+            assert_eq!(target, ids[i]);
+            registry.evict(target);
+            dispatcher.worker_gone(&node, &registry, target);
+        }
+        assert_eq!(sends, 2, "sent at most twice");
+        assert_eq!(dispatcher.outstanding(), 0);
+        let dropped = dispatcher.take_dropped();
+        assert_eq!(
+            dropped,
+            vec![DroppedJob {
+                seq,
+                attempts: 2,
+                failure: JobFailure::WorkerGone(Departure::ProcessGone),
+            }]
+        );
+        assert!(
+            dropped[0].to_string().contains("2 send(s)"),
+            "{}",
+            dropped[0]
+        );
+        assert!(dispatcher.take_dropped().is_empty());
+        assert!(
+            dispatcher.complete(seq).is_none(),
+            "a late answer is ignored"
+        );
+    }
+
+    #[test]
+    fn a_job_missing_its_deadline_on_every_attempt_is_dropped() {
+        use crate::messages::Point3f;
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("deadline"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        let mut dispatcher = Dispatcher::<local::Service, Point3f, SampleRequestHeader>::new(
+            WorkerKind::Sampler,
+            ServiceNames::sampler_jobs,
+            &names,
+            &limits,
+            8,
+            Duration::from_millis(5),
+        )
+        .with_max_attempts(3);
+        let rx: Inbox<local::Service, [Point3f], SampleRequestHeader> =
+            Inbox::slice(&node, &names.sampler_jobs(1), &limits).unwrap();
+        let mut worker =
+            WorkerAnnouncer::open(&node, &names, &limits, 1, WorkerKind::Sampler, 1).unwrap();
+        worker.announce().unwrap();
+        registry.refresh().unwrap();
+        let seq = dispatcher.submit(
+            &node,
+            &registry,
+            SampleRequestHeader::default(),
+            vec![],
+            None,
+        );
+        let mut dropped = Vec::new();
+        for _ in 0..10 {
+            std::thread::sleep(Duration::from_millis(10));
+            dispatcher.maintain(&node, &registry);
+            dropped.extend(dispatcher.take_dropped());
+        }
+        let mut sends = 0;
+        while rx.try_receive().unwrap().is_some() {
+            sends += 1;
+        }
+        assert_eq!(sends, 3);
+        assert_eq!(dropped.len(), 1);
+        assert_eq!(dropped[0].seq, seq);
+        assert_eq!(dropped[0].failure, JobFailure::Deadline);
     }
 }

@@ -18,6 +18,7 @@ use shared_types::messages::{
     MsgHeader, PlanRequest, PlanResultHeader, PlanStep, Point3f, SkillKind, Status,
 };
 use shared_types::services::ServiceNames;
+use shared_types::throttle::{Throttle, suppressed_note};
 use thiserror::Error;
 
 use crate::search::{PlannedStep, concatenate};
@@ -78,6 +79,8 @@ pub struct Planner<S: Service> {
     pools: WorkerPools<S>,
     clouds: VecDeque<StoredCloud>,
     exec_seq: u64,
+    rejected_clouds: Throttle,
+    rejected_tasks: Throttle,
 }
 
 impl<S: Service> Planner<S>
@@ -98,6 +101,8 @@ where
             motion,
             clouds: VecDeque::new(),
             exec_seq: 0,
+            rejected_clouds: Throttle::for_rejections(),
+            rejected_tasks: Throttle::for_rejections(),
         })
     }
 
@@ -134,7 +139,9 @@ where
             let header = *sample.user_header();
             let hop_ns = monotonic_ns().saturating_sub(header.header.t_send_ns);
             if let Err(e) = header.validate(sample.payload()) {
-                tracing::warn!("rejected cloud: {e}");
+                if let Some(skipped) = self.rejected_clouds.admit() {
+                    tracing::warn!("rejected cloud: {e}{}", suppressed_note(skipped));
+                }
                 continue;
             }
             let n = header.n_sampled as usize;
@@ -195,15 +202,26 @@ where
             status: Status::Ok as u32,
             ..Default::default()
         };
-        let fail = |mut out: PlanResultHeader, status: Status, why: &dyn std::fmt::Display| {
-            let why = why.to_string();
-            tracing::warn!("task {:#x}: {why}", out.header.trace_id);
+        let answer = |mut out: PlanResultHeader, status: Status, why: &str| {
             out.status = status as u32;
-            out.reason = FixedText::new(&why);
+            out.reason = FixedText::new(why);
             (out, Vec::new())
         };
+        let fail = |out: PlanResultHeader, status: Status, why: &dyn std::fmt::Display| {
+            let why = why.to_string();
+            tracing::warn!("task {:#x}: {why}", out.header.trace_id);
+            answer(out, status, &why)
+        };
         if let Err(e) = request.validate() {
-            return fail(out, Status::Rejected, &e);
+            // Malformed requests are answered every time but logged a few times a window.
+            if let Some(skipped) = self.rejected_tasks.admit() {
+                tracing::warn!(
+                    "rejected task {:#x}: {e}{}",
+                    out.header.trace_id,
+                    suppressed_note(skipped)
+                );
+            }
+            return answer(out, Status::Rejected, &e.to_string());
         }
         let started = Instant::now();
         let (cloud, hop_ns) = match self.cloud_for(tasks, request.header.trace_id) {
@@ -217,19 +235,32 @@ where
         };
         let report = self.plan(node, request, &skeleton, cloud, started);
         out.timings.planning_ns = started.elapsed().as_nanos() as u64;
+        let mut dropped = None;
         let end = report.and_then(|r| {
             out.samples = r.samples;
             out.nodes = r.nodes as u64;
             r.counters.write_to(&mut out.timings);
+            dropped = r.counters.first_dropped.clone();
             r.end
         });
+        // A task that ends without a plan names the poison jobs it dropped, if any.
+        let stopped = |stop: &dyn std::fmt::Display| match &dropped {
+            Some(first) => format!(
+                "{stop}; {} job(s) dropped as poison, the first: {first}",
+                out.timings.dropped_jobs
+            ),
+            None => stop.to_string(),
+        };
         let steps = match end {
             Ok(TaskEnd::Solved(steps)) => steps,
             Ok(TaskEnd::Stopped(stop)) if stop.status() == Status::Ok => {
-                out.reason = FixedText::new(&stop.to_string());
+                out.reason = FixedText::new(&stopped(&stop));
                 return (out, Vec::new());
             }
-            Ok(TaskEnd::Stopped(stop)) => return fail(out, stop.status(), &stop),
+            Ok(TaskEnd::Stopped(stop)) => {
+                let why = stopped(&stop);
+                return fail(out, stop.status(), &why);
+            }
             Err(e) => return fail(out, Status::Failed, &e),
         };
         write_steps(&mut out, &steps);

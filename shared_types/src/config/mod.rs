@@ -239,6 +239,8 @@ mod tests {
             ("physics.dt_s=1e-9", "physics.dt_s"),
             ("planner.job_deadline_s=1e-9", "planner.job_deadline_s"),
             ("planner.worker_timeout_s=1e-9", "planner.worker_timeout_s"),
+            ("planner.job_attempts=0", "planner.job_attempts"),
+            ("planner.job_attempts=100", "planner.job_attempts"),
             ("ipc.service_prefix=\"//\"", "ipc.service_prefix"),
             ("ipc.service_prefix=\"a//b\"", "ipc.service_prefix"),
             ("ipc.service_prefix=\"a/\"", "ipc.service_prefix"),
@@ -251,5 +253,9 @@ mod tests {
         }
         let ok = Config::load(None, &["ipc.service_prefix=\"lab/run-1\"".into()]).unwrap();
         assert_eq!(ok.ipc.service_prefix, "lab/run-1");
+        assert_eq!(
+            ok.planner.job_attempts, 2,
+            "the default of planner.job_attempts"
+        );
     }
 }

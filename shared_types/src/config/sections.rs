@@ -181,9 +181,17 @@ pub struct PlannerConfig {
     pub worker_wait_s: f64,
     /// A worker silent for this long is presumed dead (s).
     pub worker_timeout_s: f64,
+    /// Times a job is sent at most (to the first worker and, when that one dies, hangs or
+    /// misses the deadline, to others); a job that outlives them is dropped as poison.
+    #[serde(default = "default_job_attempts")]
+    pub job_attempts: u32,
     /// A node whose sampler jobs all came back without a candidate is no longer sampled after
     /// this many of them.
     pub barren_after_failed_jobs: u32,
+}
+
+fn default_job_attempts() -> u32 {
+    crate::pool::DEFAULT_JOB_ATTEMPTS
 }
 
 /// `[ipc]`: transport settings.
@@ -542,6 +550,7 @@ impl PlannerConfig {
             0.05,
             3600.0,
         )?;
+        range("planner.job_attempts", self.job_attempts, 1, 16)?;
         range(
             "planner.barren_after_failed_jobs",
             self.barren_after_failed_jobs,

@@ -125,7 +125,7 @@ impl Default for PlanStep {
 /// Where a planning task's wall time went (ns, summed over the task).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("rpo::PlanTimings.v2")]
+#[type_name("rpo::PlanTimings.v3")]
 pub struct PlanTimings {
     /// Camera → planner: the cloud's one-way hop.
     pub cloud_hop_ns: u64,
@@ -161,6 +161,8 @@ pub struct PlanTimings {
     pub execute_compute_ns: u64,
     /// Jobs re-sent to another worker (deadline missed or worker gone).
     pub resent_jobs: u64,
+    /// Jobs dropped as poison: sent `planner.job_attempts` times, never answered.
+    pub dropped_jobs: u64,
     /// Planning wall time (request received → plan found or given up).
     pub planning_ns: u64,
 }
@@ -168,7 +170,7 @@ pub struct PlanTimings {
 /// User header of a plan result; the payload is the execution's contact samples.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rpo::PlanResultHeader.v2")]
+#[type_name("rpo::PlanResultHeader.v3")]
 pub struct PlanResultHeader {
     /// Same trace id and seq as the request.
     pub header: MsgHeader,

@@ -124,6 +124,8 @@ pub struct TimeBreakdown {
     pub execute_compute_s: f64,
     /// Jobs re-sent to another worker.
     pub resent_jobs: u64,
+    /// Jobs dropped as poison (sent `planner.job_attempts` times, never answered).
+    pub dropped_jobs: u64,
 }
 
 /// The outcome of one problem (the results file's entry).
@@ -398,6 +400,7 @@ fn time_breakdown(t: &PlanTimings) -> TimeBreakdown {
         execute_transport_s: s(t.execute_round_trip_ns.saturating_sub(t.execute_compute_ns)),
         execute_compute_s: s(t.execute_compute_ns),
         resent_jobs: t.resent_jobs,
+        dropped_jobs: t.dropped_jobs,
     }
 }
 

@@ -121,6 +121,10 @@ pub struct TaskCounters {
     pub feasibility_ns: u64,
     /// Jobs re-sent to another worker during the task (deadline missed or worker gone).
     pub resent_jobs: u64,
+    /// Jobs dropped during the task after `planner.job_attempts` sends without an answer.
+    pub dropped_jobs: u64,
+    /// What happened to the first dropped job, for the task's result.
+    pub first_dropped: Option<String>,
 }
 
 impl TaskCounters {
@@ -146,6 +150,7 @@ impl TaskCounters {
         t.registration_waited_transport_ns = self.registration.hops.waited_ns();
         t.feasibility_ns = self.feasibility_ns;
         t.resent_jobs = self.resent_jobs;
+        t.dropped_jobs = self.dropped_jobs;
     }
 }
 

@@ -69,7 +69,8 @@ impl<S: Service> WorkerPools<S> {
                 &pool,
                 MAX_MODEL_POINTS,
                 deadline,
-            ),
+            )
+            .with_max_attempts(p.job_attempts),
             registrations: Dispatcher::new(
                 WorkerKind::Registration,
                 ServiceNames::registration_jobs,
@@ -77,7 +78,8 @@ impl<S: Service> WorkerPools<S> {
                 &pool,
                 MAX_MODEL_POINTS,
                 deadline,
-            ),
+            )
+            .with_max_attempts(p.job_attempts),
             names,
         })
     }
@@ -101,8 +103,10 @@ impl<S: Service> WorkerPools<S> {
                         w.id,
                         w.pid
                     );
-                    self.samplers.worker_gone(node, &self.registry, w.id);
-                    self.registrations.worker_gone(node, &self.registry, w.id);
+                    self.samplers
+                        .worker_departed(node, &self.registry, w.id, why);
+                    self.registrations
+                        .worker_departed(node, &self.registry, w.id, why);
                     cleanup |= why.needs_cleanup();
                 }
             }

@@ -407,6 +407,46 @@ fn a_job_of_a_worker_that_leaves_unanswered_is_re_sent_and_answered_by_another()
     assert!(took < Duration::from_secs(20), "the run ends, {took:?}");
 }
 
+/// Issue 14, defect 5: a job nobody answers was re-sent to every worker in turn, forever; it
+/// is sent `planner.job_attempts` times and then dropped, and the task says so.
+#[test]
+fn a_job_no_worker_answers_is_dropped_after_its_attempts() {
+    let mut h = Harness::new("poison", |p| {
+        p.job_deadline_s = 0.1;
+        p.job_attempts = 2;
+        p.budget_s = 10.0;
+    });
+    let sends = Arc::new(Mutex::new(std::collections::BTreeMap::<u64, u32>::new()));
+    // Both workers take every job and never answer (as a hung worker would).
+    let sink = |sends: Arc<Mutex<std::collections::BTreeMap<u64, u32>>>| -> Behaviour {
+        Box::new(move |held| {
+            let mut sends = sends.lock().unwrap();
+            for (job, _) in held.drain(..) {
+                *sends.entry(job.header.seq).or_insert(0) += 1;
+            }
+            Some(Vec::new())
+        })
+    };
+    let _w1 = h.worker(1, sink(sends.clone()));
+    let _w2 = h.worker(2, sink(sends.clone()));
+    let (report, took) = h.run();
+    match &report.end {
+        Ok(TaskEnd::Stopped(StopReason::NoNodeLeft { .. })) => {}
+        other => panic!("not the end of a tree whose jobs all died: {other:?}"),
+    }
+    let c = &report.counters;
+    assert!(c.dropped_jobs >= 3, "{c:?}");
+    let first = c.first_dropped.as_deref().unwrap_or("");
+    assert!(first.contains("2 send(s)"), "{first}");
+    assert!(first.contains("missed the job deadline"), "{first}");
+    let sends = sends.lock().unwrap();
+    assert!(
+        sends.values().all(|n| *n <= 2),
+        "a job was sent more than twice: {sends:?}"
+    );
+    assert!(took < Duration::from_secs(10), "the run ends, {took:?}");
+}
+
 #[test]
 fn a_task_without_a_sampler_worker_fails_after_the_worker_wait() {
     let mut h = Harness::new("noworker", |_| {});

@@ -14,6 +14,7 @@ where
     pub fn upkeep(&mut self) -> Result<Option<StopReason>, TaskError> {
         self.pools.refresh(self.node)?;
         self.pools.maintain(self.node);
+        self.on_dropped_jobs();
         let wait = self.settings.worker_wait;
         let starved = |t: Option<std::time::Duration>| t.is_some_and(|t| t >= wait);
         let wanted = if starved(self.pools.samplers.starved_for()) {
@@ -27,5 +28,31 @@ where
             wanted,
             waited_s: wait.as_secs_f64(),
         }))
+    }
+
+    /// Jobs the pools dropped as poison (sent `planner.job_attempts` times, never answered)
+    /// count as failed for their node or candidate, and are noted in the counters.
+    fn on_dropped_jobs(&mut self) {
+        let sampler = self.pools.samplers.take_dropped();
+        let registration = self.pools.registrations.take_dropped();
+        for d in &sampler {
+            if let Some(job) = self.queue.jobs.remove(&d.seq) {
+                self.search.sampler_failed(job.node);
+            }
+        }
+        for d in &registration {
+            if let Some((job, _)) = self.register_jobs.remove(&d.seq) {
+                self.search.registration_failed(&job);
+            }
+        }
+        let named = sampler
+            .iter()
+            .map(|d| format!("sampler {d}"))
+            .chain(registration.iter().map(|d| format!("registration {d}")));
+        for why in named {
+            tracing::warn!("{why}");
+            self.counters.dropped_jobs += 1;
+            self.counters.first_dropped.get_or_insert(why);
+        }
     }
 }

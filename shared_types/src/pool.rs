@@ -1253,4 +1253,238 @@ mod tests {
         assert_eq!(dropped[0].seq, seq);
         assert_eq!(dropped[0].failure, JobFailure::Deadline);
     }
+
+    /// SplitMix64: the seeded stream of the churn property test.
+    struct Stream(u64);
+
+    impl Stream {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+
+        fn below(&mut self, n: u64) -> u64 {
+            self.next() % n.max(1)
+        }
+    }
+
+    /// One worker of the churn test: its inbox and its hello.
+    struct ChurnWorker {
+        id: u64,
+        inbox: Inbox<local::Service, [crate::messages::Point3f], SampleRequestHeader>,
+        announcer: WorkerAnnouncer<local::Service>,
+        /// Jobs read and not yet answered.
+        held: std::cell::RefCell<Vec<u64>>,
+    }
+
+    /// One churn case: random joins, deaths (goodbyes and vanished processes), submissions,
+    /// answers and upkeep; returns (jobs, completed once, dropped) after checking the rules.
+    fn churn_case(seed: u64) -> (usize, usize, usize) {
+        use crate::messages::Point3f;
+        let mut rng = Stream(seed);
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix(&format!("churn{seed}")));
+        let limits = PortLimits::default();
+        let max_attempts = 1 + rng.below(3) as u32;
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
+        let mut dispatcher = Dispatcher::<local::Service, Point3f, SampleRequestHeader>::new(
+            WorkerKind::Sampler,
+            ServiceNames::sampler_jobs,
+            &names,
+            &pool_limits(&limits),
+            8,
+            Duration::from_secs(3600),
+        )
+        .with_max_attempts(max_attempts);
+        let mut workers: Vec<ChurnWorker> = Vec::new();
+        let mut next_id = 1u64;
+        let mut submitted = BTreeSet::new();
+        let mut completed: BTreeMap<u64, u32> = BTreeMap::new();
+        let mut dropped: BTreeMap<u64, DroppedJob> = BTreeMap::new();
+        let mut sends: BTreeMap<u64, u32> = BTreeMap::new();
+        let handle_events =
+            |events: Vec<PoolEvent>,
+             dispatcher: &mut Dispatcher<local::Service, Point3f, SampleRequestHeader>,
+             registry: &Registry<local::Service>| {
+                for e in events {
+                    if let PoolEvent::Gone(w, why) = e {
+                        dispatcher.worker_departed(&node, registry, w.id, why);
+                    }
+                }
+            };
+        // A worker reads its inbox: every job counts as sent to it; it answers some.
+        let serve = |w: &ChurnWorker,
+                     answer_all: bool,
+                     rng: &mut Stream,
+                     dispatcher: &mut Dispatcher<local::Service, Point3f, SampleRequestHeader>,
+                     sends: &mut BTreeMap<u64, u32>,
+                     completed: &mut BTreeMap<u64, u32>| {
+            let mut held = w.held.borrow_mut();
+            while let Some(job) = w.inbox.try_receive().unwrap() {
+                let h = *job.user_header();
+                assert_eq!(h.target_worker, w.id, "a job reached the wrong worker");
+                *sends.entry(h.header.seq).or_insert(0) += 1;
+                held.push(h.header.seq);
+            }
+            held.retain(|seq| {
+                if !answer_all && rng.below(2) == 0 {
+                    return true;
+                }
+                if dispatcher.complete(*seq).is_some() {
+                    *completed.entry(*seq).or_insert(0) += 1;
+                }
+                false
+            });
+        };
+        for _ in 0..(20 + rng.below(60)) {
+            match rng.below(6) {
+                0 if workers.len() < 4 => {
+                    let id = next_id;
+                    next_id += 1;
+                    let inbox = Inbox::slice(&node, &names.sampler_jobs(id), &pool_limits(&limits))
+                        .unwrap();
+                    let mut announcer =
+                        WorkerAnnouncer::open(&node, &names, &limits, id, WorkerKind::Sampler, 1)
+                            .unwrap();
+                    announcer.announce().unwrap();
+                    workers.push(ChurnWorker {
+                        id,
+                        inbox,
+                        announcer,
+                        held: Default::default(),
+                    });
+                }
+                1 if !workers.is_empty() => {
+                    // A death: a goodbye, or a process gone without one. Jobs it read but did not
+                    // answer are lost with it.
+                    let k = rng.below(workers.len() as u64) as usize;
+                    let mut w = workers.remove(k);
+                    serve(
+                        &w,
+                        false,
+                        &mut rng,
+                        &mut dispatcher,
+                        &mut sends,
+                        &mut completed,
+                    );
+                    if rng.below(2) == 0 {
+                        w.announcer.leave();
+                    } else {
+                        registry.evict(w.id);
+                        dispatcher.worker_gone(&node, &registry, w.id);
+                    }
+                }
+                2 | 3 => {
+                    let seq = dispatcher.submit(
+                        &node,
+                        &registry,
+                        SampleRequestHeader::default(),
+                        vec![Point3f::new(0.0, 0.0, 0.0)],
+                        None,
+                    );
+                    assert!(submitted.insert(seq), "seq {seq} given twice");
+                }
+                4 if !workers.is_empty() => {
+                    let k = rng.below(workers.len() as u64) as usize;
+                    serve(
+                        &workers[k],
+                        false,
+                        &mut rng,
+                        &mut dispatcher,
+                        &mut sends,
+                        &mut completed,
+                    );
+                }
+                _ => {
+                    let events = registry.refresh().unwrap();
+                    handle_events(events, &mut dispatcher, &registry);
+                    dispatcher.maintain(&node, &registry);
+                }
+            }
+            for d in dispatcher.take_dropped() {
+                assert!(dropped.insert(d.seq, d).is_none(), "{d} dropped twice");
+            }
+        }
+        // Settle: a worker that lives answers everything left.
+        if workers.is_empty() {
+            let id = next_id;
+            let inbox =
+                Inbox::slice(&node, &names.sampler_jobs(id), &pool_limits(&limits)).unwrap();
+            let mut announcer =
+                WorkerAnnouncer::open(&node, &names, &limits, id, WorkerKind::Sampler, 1).unwrap();
+            announcer.announce().unwrap();
+            workers.push(ChurnWorker {
+                id,
+                inbox,
+                announcer,
+                held: Default::default(),
+            });
+        }
+        for _ in 0..20 {
+            let events = registry.refresh().unwrap();
+            handle_events(events, &mut dispatcher, &registry);
+            dispatcher.maintain(&node, &registry);
+            for w in &workers {
+                serve(
+                    w,
+                    true,
+                    &mut rng,
+                    &mut dispatcher,
+                    &mut sends,
+                    &mut completed,
+                );
+            }
+            for d in dispatcher.take_dropped() {
+                assert!(dropped.insert(d.seq, d).is_none(), "{d} dropped twice");
+            }
+            if dispatcher.outstanding() == 0 {
+                break;
+            }
+        }
+        assert_eq!(
+            dispatcher.outstanding(),
+            0,
+            "seed {seed}: jobs left hanging"
+        );
+        for seq in &submitted {
+            let done = completed.get(seq).copied().unwrap_or(0);
+            let lost = dropped.get(seq);
+            match (done, lost) {
+                (1, None) => {}
+                (0, Some(d)) => {
+                    assert_eq!(d.attempts, max_attempts, "seed {seed}: {d}");
+                    assert!(!d.to_string().is_empty());
+                }
+                _ => panic!("seed {seed}: job {seq} completed {done} time(s), dropped {lost:?}"),
+            }
+            let sent = sends.get(seq).copied().unwrap_or(0);
+            assert!(
+                sent <= max_attempts,
+                "seed {seed}: job {seq} sent {sent} times, allowed {max_attempts}"
+            );
+        }
+        (submitted.len(), completed.len(), dropped.len())
+    }
+
+    /// Issue 14: under random worker churn every job is completed exactly once or dropped with
+    /// a reason after its allowed sends, and none is left hanging.
+    #[test]
+    fn under_worker_churn_every_job_completes_once_or_fails_with_a_reason() {
+        let (mut jobs, mut done, mut dropped) = (0, 0, 0);
+        for seed in 0..256 {
+            let (j, c, d) = churn_case(seed);
+            jobs += j;
+            done += c;
+            dropped += d;
+        }
+        // The cases exercised both endings.
+        assert!(jobs > 1000, "{jobs} jobs");
+        assert!(
+            done > 0 && dropped > 0,
+            "{done} completed, {dropped} dropped"
+        );
+    }
 }

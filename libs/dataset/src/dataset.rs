@@ -18,13 +18,14 @@
 //! | `start_id` | i64 | [N] | start-state index; records with the same one share their clouds |
 
 use std::collections::BTreeMap;
+use std::io::{Read, Seek};
 use std::path::Path;
 
 use shared_types::Pose7;
 use shared_types::messages::{Point3f, SkillKind};
 use thiserror::Error;
 
-use crate::npy::{NpyArray, NpyError, read_npz, write_npz};
+use crate::npy::{NpyArray, NpyError, read_npz, read_npz_from, write_npz};
 use crate::record::{Record, palm_from_7, palm_to_7, pose_from_7, pose_to_7};
 
 /// The arrays file inside a dataset directory.
@@ -217,7 +218,20 @@ impl Dataset {
 
     /// Reads and validates the records of one `.npz`.
     pub fn load_npz(path: &Path) -> Result<Vec<Record>, DatasetError> {
-        let arrays = NpzArrays::take(read_npz(path)?)?;
+        Dataset::records_of(read_npz(path)?)
+    }
+
+    /// Reads and validates the records of an `.npz` from a reader (`what` names it in errors).
+    pub fn read_npz_records<R: Read + Seek>(
+        reader: R,
+        what: &str,
+    ) -> Result<Vec<Record>, DatasetError> {
+        Dataset::records_of(read_npz_from(reader, what)?)
+    }
+
+    /// The validated records of an `.npz`'s arrays.
+    fn records_of(arrays: BTreeMap<String, NpyArray>) -> Result<Vec<Record>, DatasetError> {
+        let arrays = NpzArrays::take(arrays)?;
         let (n, p, m) = arrays.shapes()?;
         let columns = NpzColumns::read(&arrays)?;
         if columns.offsets.first() != Some(&0) || columns.offsets.last() != Some(&(m as i64)) {

@@ -81,6 +81,18 @@ pub enum RobotError {
         /// What is wrong, naming the joint or link.
         reason: String,
     },
+    /// A number the model uses is not finite (or a size is negative).
+    #[error("URDF {what} {name:?}: {field} must be finite{extra}")]
+    NotFinite {
+        /// "joint" or "link".
+        what: &'static str,
+        /// Its name.
+        name: String,
+        /// The attribute (`origin`, `axis`, `limit`, `geometry`).
+        field: &'static str,
+        /// `" and non-negative"` for sizes, else empty.
+        extra: &'static str,
+    },
     /// A link's collision geometry is of a kind the model cannot represent.
     #[error(
         "robot link {link:?}: {kind} collision geometry is not supported (use capsules or boxes)"
@@ -256,10 +268,59 @@ fn chain_joint(j: &urdf_rs::Joint) -> Result<ChainJoint, RobotError> {
     })
 }
 
+/// Checks that every number of `robot` the model uses is finite and every collision size is
+/// non-negative: a `NaN` origin or an infinite limit would make every pose of the arm `NaN`.
+fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), RobotError> {
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let pose = |o: &urdf_rs::Pose| finite(&o.xyz[..]) && finite(&o.rpy[..]);
+    for j in &robot.joints {
+        let bad = |field| RobotError::NotFinite {
+            what: "joint",
+            name: j.name.clone(),
+            field,
+            extra: "",
+        };
+        if !pose(&j.origin) {
+            return Err(bad("origin"));
+        }
+        if !finite(&j.axis.xyz[..]) {
+            return Err(bad("axis"));
+        }
+        if !finite(&[j.limit.lower, j.limit.upper, j.limit.velocity]) {
+            return Err(bad("limit"));
+        }
+    }
+    for l in &robot.links {
+        for c in &l.collision {
+            let bad = |field, extra| RobotError::NotFinite {
+                what: "link",
+                name: l.name.clone(),
+                field,
+                extra,
+            };
+            if !pose(&c.origin) {
+                return Err(bad("origin", ""));
+            }
+            let sizes: Vec<f64> = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => size.to_vec(),
+                urdf_rs::Geometry::Cylinder { radius, length }
+                | urdf_rs::Geometry::Capsule { radius, length } => vec![*radius, *length],
+                urdf_rs::Geometry::Sphere { radius } => vec![*radius],
+                urdf_rs::Geometry::Mesh { .. } => Vec::new(),
+            };
+            if !sizes.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                return Err(bad("geometry", " and non-negative"));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl RobotModel {
     /// Builds the model from URDF text.
     pub fn from_urdf(text: &str) -> Result<RobotModel, RobotError> {
         let robot = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf(e.to_string()))?;
+        check_numbers(&robot)?;
         let tree = LinkTree::from_urdf(&robot)?;
         let parts = UrdfParts::new(&robot);
         let body = parts
@@ -410,5 +471,39 @@ mod tests {
         assert!(joints_from_slice(&[0.0, 0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]).is_err());
         assert!(joints_from_slice(&[0.0; 7]).is_ok());
         assert!(RobotModel::from_urdf("<robot name='x'></robot>").is_err());
+    }
+
+    /// Issue 14 (found by the `urdf` fuzz target): a NaN origin, an infinite limit or a NaN
+    /// capsule loaded, and every tip pose of the arm was NaN.
+    #[test]
+    fn non_finite_numbers_and_negative_sizes_are_refused_naming_the_joint_or_link() {
+        let urdf = shared_types::config::DEFAULT_URDF;
+        for (from, to, names) in [
+            (
+                r#"xyz="0.05355 -0.0725 0.41492""#,
+                r#"xyz="NaN -0.0725 0.41492""#,
+                "joint \"yumi_joint_1_r\": origin",
+            ),
+            (
+                r#"lower="-2.94" upper="2.94""#,
+                r#"lower="-inf" upper="inf""#,
+                "limit",
+            ),
+            (
+                r#"<capsule radius="0.045" length="0.104403"/>"#,
+                r#"<capsule radius="NaN" length="0.104403"/>"#,
+                "geometry must be finite and non-negative",
+            ),
+            (
+                r#"<capsule radius="0.045" length="0.104403"/>"#,
+                r#"<capsule radius="-0.045" length="0.104403"/>"#,
+                "geometry",
+            ),
+        ] {
+            let bad = urdf.replacen(from, to, 1);
+            assert_ne!(bad, urdf, "{from}");
+            let e = RobotModel::from_urdf(&bad).unwrap_err().to_string();
+            assert!(e.contains(names), "{to}: {e}");
+        }
     }
 }

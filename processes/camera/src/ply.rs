@@ -48,8 +48,9 @@ struct Element {
     properties: Vec<String>,
 }
 
-/// Parses PLY text; errors carry the 1-based line and the reason.
-fn parse_ply(text: &str) -> Result<Vec<Point3f>, (usize, String)> {
+/// Parses the text of an ASCII PLY file as [`read_ply`] does; an error carries the 1-based line
+/// and the reason.
+pub fn parse_ply(text: &str) -> Result<Vec<Point3f>, (usize, String)> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim()));
     match lines.next() {
         Some((_, "ply")) => {}
@@ -122,7 +123,8 @@ fn parse_ply(text: &str) -> Result<Vec<Point3f>, (usize, String)> {
                 .ok_or((header_end, format!("vertex has no property {axis}")))
         };
         let (ix, iy, iz) = (index("x")?, index("y")?, index("z")?);
-        points.reserve(e.count);
+        // The count is the file's claim; the text bounds what it can back.
+        points.reserve(e.count.min(text.len()));
         for _ in 0..e.count {
             let Some((n, line)) = lines.next() else {
                 return Err((
@@ -181,6 +183,20 @@ mod tests {
             pts,
             vec![Point3f::new(1.0, 2.0, 3.0), Point3f::new(4.0, 5.0, 6.0)]
         );
+    }
+
+    /// Issue 14: `element vertex 4000000000000` reserved memory for every claimed vertex before
+    /// reading one (an abort, not an error).
+    #[test]
+    fn a_vertex_count_the_text_cannot_hold_is_an_error_not_an_allocation() {
+        for count in ["4000000000000", "18446744073709551615"] {
+            let text = format!(
+                "ply\nformat ascii 1.0\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"
+            );
+            let (line, reason) = parse_ply(&text).unwrap_err();
+            assert_eq!(line, 8);
+            assert!(reason.contains("found 1"), "{reason}");
+        }
     }
 
     #[test]

@@ -123,8 +123,9 @@ pub fn parse_skeleton(text: &str) -> Result<Vec<SkillKind>, String> {
     Ok(skills)
 }
 
-/// Replaces the bare `NaN`, `Infinity` and `-Infinity` tokens some JSON writers emit (outside
-/// strings) by strings, so one such number makes one problem invalid instead of the whole file.
+/// Replaces the bare `NaN`, `Infinity` and `-Infinity` tokens some JSON writers emit, and the
+/// numbers out of `f64` range (`1e400`), outside strings, by strings, so one such number makes
+/// one problem invalid instead of the whole file.
 fn quote_non_finite(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     let mut in_string = false;
@@ -154,12 +155,47 @@ fn quote_non_finite(text: &str) -> String {
             out.push_str(t);
             out.push('"');
             rest = &rest[t.len()..];
+        } else if c == '-' || c.is_ascii_digit() {
+            let n = number_len(rest);
+            let number = &rest[..n];
+            if number.parse::<f64>().is_ok_and(|v| !v.is_finite()) {
+                out.push('"');
+                out.push_str(number);
+                out.push('"');
+            } else {
+                out.push_str(number);
+            }
+            rest = &rest[n..];
         } else {
             out.push(c);
             rest = &rest[c.len_utf8()..];
         }
     }
     out
+}
+
+/// Bytes of the JSON number at the start of `text` (`-`, digits, fraction, exponent), at least
+/// one.
+fn number_len(text: &str) -> usize {
+    let b = text.as_bytes();
+    let digits = |mut i: usize| {
+        while b.get(i).is_some_and(u8::is_ascii_digit) {
+            i += 1;
+        }
+        i
+    };
+    let mut i = digits(usize::from(b.first() == Some(&b'-')));
+    if b.get(i) == Some(&b'.') {
+        i = digits(i + 1);
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        i += 1;
+        if matches!(b.get(i), Some(b'+' | b'-')) {
+            i += 1;
+        }
+        i = digits(i);
+    }
+    i.max(1)
 }
 
 /// Reads a problem file; an unreadable file or a missing `problems` list is an error, a bad
@@ -452,6 +488,8 @@ mod tests {
         }
     }
 
+    /// Issue 14: a NaN made only its problem invalid, but a `1e400` (out of `f64` range) made
+    /// the whole file "not JSON"; both now refuse their own problem by id.
     #[test]
     fn a_bad_problem_gets_its_reason_and_the_others_stay_valid() {
         let good = r#"{"id":"ok","object":{"shape":"cuboid","dims":[0.05,0.06,0.07]},
@@ -467,6 +505,21 @@ mod tests {
                 r#""pos":[0.3,0.1,0.035]"#,
                 r#""pos":[NaN,0.1,0.035]"#,
                 "non-finite",
+            ),
+            (
+                r#""pos":[0.3,0.1,0.035]"#,
+                r#""pos":[1e400,0.1,0.035]"#,
+                "non-finite",
+            ),
+            (
+                r#""quat_xyzw":[0,0,0,1]},"skeleton""#,
+                r#""quat_xyzw":[0,0,0,-1E+999]},"skeleton""#,
+                "non-finite",
+            ),
+            (
+                r#""dims":[0.05,0.06,0.07]"#,
+                r#""dims":[0.05,1e400,0.07]"#,
+                "malformed problem",
             ),
             (
                 r#""pos":[0.3,0.1,0.035]"#,

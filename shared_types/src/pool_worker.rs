@@ -105,7 +105,15 @@ where
     let mut idle = IdleClock::new();
     let result = event_loop(&[&jobs.listener], || {
         announcer.beat()?;
-        serve_jobs(*worker_id, jobs, results, worker, &mut idle).map(|_| ())
+        serve_jobs(
+            *worker_id,
+            jobs,
+            results,
+            worker,
+            &mut idle,
+            Some(announcer),
+        )
+        .map(|_| ())
     });
     announcer.leave();
     result
@@ -123,6 +131,7 @@ pub fn serve_pending<S: Service, W: PoolWorker<S>>(
         &ports.results,
         worker,
         &mut IdleClock::new(),
+        None,
     )
 }
 
@@ -132,9 +141,15 @@ fn serve_jobs<S: Service, W: PoolWorker<S>>(
     results: &W::Results,
     worker: &W,
     idle: &mut IdleClock,
+    mut announcer: Option<&mut WorkerAnnouncer<S>>,
 ) -> Result<usize, IpcError> {
     let mut served = 0;
     while let Some(sample) = jobs.try_receive()? {
+        // A worker working through a queue of jobs keeps beating between them; only one stuck
+        // in a single job falls silent.
+        if let Some(a) = announcer.as_deref_mut() {
+            a.beat()?;
+        }
         let header = *sample.user_header();
         if header.target() != worker_id {
             continue;

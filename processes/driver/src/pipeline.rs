@@ -41,7 +41,19 @@ pub enum PipelineError {
         #[source]
         source: std::io::Error,
     },
-    /// The process exited or stayed silent before it was ready.
+    /// The process exited before it was ready.
+    #[error("{name} exited before it was ready ({how}){last} (see its log {log})")]
+    Exited {
+        /// Process name.
+        name: String,
+        /// How it ended.
+        how: String,
+        /// The last line of its log, as `: <line>` (empty if none).
+        last: String,
+        /// Its log file.
+        log: String,
+    },
+    /// The process stayed silent before it was ready.
     #[error("{name} did not become ready within {timeout:?} (see its log {log})")]
     NotReady {
         /// Process name.
@@ -53,18 +65,98 @@ pub enum PipelineError {
     },
 }
 
-/// Processes this invocation started; stopped (SIGTERM, then SIGKILL after a grace period) on drop.
+/// Processes this invocation started; stopped (SIGTERM, then SIGKILL after a grace period) on
+/// drop, or handed to a [`crate::supervisor::Supervisor`].
 #[derive(Debug, Default)]
 pub struct Launched {
-    children: Vec<(String, Child)>,
-    /// Where their logs are.
+    children: Vec<Managed>,
+    /// Where their logs are (a private folder, removed again on a clean stop).
     pub log_dir: Option<PathBuf>,
+}
+
+/// One launched process: how to start it again, and the running child.
+#[derive(Debug)]
+pub struct Managed {
+    /// Its log name (`planner`, `sampler-uniform-0`).
+    pub name: String,
+    /// Binary next to `rpo`.
+    pub binary: String,
+    /// Its arguments besides the configuration ones.
+    pub args: Vec<String>,
+    /// Its log file.
+    pub log: PathBuf,
+    /// The running process (`None` before the first start).
+    pub child: Option<Child>,
+}
+
+impl Managed {
+    /// A process not started yet: `binary args…`, logging to `<log_dir>/<name>.log`.
+    pub fn new(binary: &str, args: &[String], name: &str, log_dir: &Path) -> Managed {
+        Managed {
+            name: name.to_string(),
+            binary: binary.to_string(),
+            args: args.to_vec(),
+            log: log_dir.join(format!("{name}.log")),
+            child: None,
+        }
+    }
+
+    /// Sends SIGTERM and waits up to `grace`, then SIGKILL; the child is reaped either way.
+    pub fn stop(&mut self) {
+        stop_children(std::slice::from_mut(self), Duration::from_secs(5));
+    }
+
+    /// The running child's pid.
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+}
+
+/// SIGTERM to every child, then SIGKILL to those still running after `grace`; all reaped.
+/// True if every child was still running when asked to stop (none had died).
+pub fn stop_children(children: &mut [Managed], grace: Duration) -> bool {
+    let mut all_running = true;
+    for m in children.iter_mut() {
+        let running = m
+            .child
+            .as_mut()
+            .is_some_and(|c| matches!(c.try_wait(), Ok(None)));
+        match &m.child {
+            Some(child) if running => {
+                // SAFETY: kill(2) on our own unreaped child (its pid cannot have been reused).
+                unsafe {
+                    libc::kill(child.id() as i32, libc::SIGTERM);
+                }
+            }
+            _ => all_running = false,
+        }
+    }
+    let deadline = Instant::now() + grace;
+    for m in children.iter_mut() {
+        let Some(child) = &mut m.child else { continue };
+        loop {
+            match child.try_wait() {
+                Ok(Some(_)) => break,
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(20))
+                }
+                _ => {
+                    tracing::warn!("{} did not stop on SIGTERM; killing it", m.name);
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    break;
+                }
+            }
+        }
+        m.child = None;
+    }
+    all_running
 }
 
 impl Launched {
     /// Names of the processes this guard started.
     pub fn names(&self) -> Vec<&str> {
-        self.children.iter().map(|(n, _)| n.as_str()).collect()
+        self.children.iter().map(|m| m.name.as_str()).collect()
     }
 
     /// Tells the user on stderr what was started and where its logs are (nothing if nothing).
@@ -80,32 +172,28 @@ impl Launched {
         }
     }
 
-    /// Stops every process started here and waits for it.
+    /// Stops every process started here and waits for it; the log folder is removed when
+    /// every process was still running (kept, to be read, when one had died).
     pub fn stop(&mut self) {
-        for (_, child) in &mut self.children {
-            // SAFETY: kill(2) with a pid we own; at worst it fails with ESRCH.
-            unsafe {
-                libc::kill(child.id() as i32, libc::SIGTERM);
-            }
-        }
-        let deadline = Instant::now() + Duration::from_secs(5);
-        for (name, child) in &mut self.children {
-            loop {
-                match child.try_wait() {
-                    Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => {
-                        std::thread::sleep(Duration::from_millis(20))
-                    }
-                    _ => {
-                        tracing::warn!("{name} did not stop on SIGTERM; killing it");
-                        let _ = child.kill();
-                        let _ = child.wait();
-                        break;
-                    }
-                }
-            }
-        }
+        let clean = stop_children(&mut self.children, Duration::from_secs(5));
         self.children.clear();
+        if clean && let Some(d) = self.log_dir.take() {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
+
+    /// Hands the children and the log folder over (to a supervisor); nothing is stopped.
+    pub fn into_managed(mut self) -> (Vec<Managed>, Option<PathBuf>) {
+        (std::mem::take(&mut self.children), self.log_dir.take())
+    }
+
+    fn log_dir(&mut self) -> Result<PathBuf, PipelineError> {
+        if let Some(d) = &self.log_dir {
+            return Ok(d.clone());
+        }
+        let d = log_dir()?;
+        self.log_dir = Some(d.clone());
+        Ok(d)
     }
 }
 
@@ -113,6 +201,27 @@ impl Drop for Launched {
     fn drop(&mut self) {
         self.stop();
     }
+}
+
+/// A fresh private folder for launch logs: `rpo-logs-<pid>-<n>` under the temporary directory,
+/// created with mode 0700 by one `mkdir` (which fails on anything already there, a planted
+/// symlink included, so another name is tried).
+pub fn log_dir() -> Result<PathBuf, PipelineError> {
+    use std::os::unix::fs::DirBuilderExt;
+    let base = std::env::temp_dir();
+    let mut last = None;
+    for attempt in 0..64u64 {
+        let tag = shared_types::clock::monotonic_ns() ^ (attempt << 48);
+        let d = base.join(format!("rpo-logs-{}-{tag:x}", std::process::id()));
+        match std::fs::DirBuilder::new().mode(0o700).create(&d) {
+            Ok(()) => return Ok(d),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(PipelineError::Spawn {
+        name: "log folder".into(),
+        source: last.unwrap_or_else(|| std::io::Error::other("no name left")),
+    })
 }
 
 /// Directory holding the binaries (the one `rpo` runs from).
@@ -149,13 +258,10 @@ pub fn ensure_running(
         if is_up {
             continue;
         }
-        let log_dir = launched.log_dir.get_or_insert_with(|| {
-            let d = std::env::temp_dir().join(format!("rpo-logs-{}", std::process::id()));
-            let _ = std::fs::create_dir_all(&d);
-            d
-        });
-        let child = spawn_ready(process, &[], process, config_args, log_dir, timeout)?;
-        launched.children.push((process.to_string(), child));
+        let log_dir = launched.log_dir()?;
+        let mut managed = Managed::new(process, &[], process, &log_dir);
+        managed.child = Some(spawn_managed(&managed, config_args, timeout)?);
+        launched.children.push(managed);
     }
     Ok(launched)
 }
@@ -210,22 +316,12 @@ pub fn ensure_workers(
             .filter(|w| w.kind == spec.kind && spec.flavour.is_none_or(|f| f == w.flavour))
             .count();
         for i in have..spec.count {
-            let log_dir = launched.log_dir.get_or_insert_with(|| {
-                let d = std::env::temp_dir().join(format!("rpo-logs-{}", std::process::id()));
-                let _ = std::fs::create_dir_all(&d);
-                d
-            });
+            let log_dir = launched.log_dir()?;
             let tag = spec.args.last().map_or(String::new(), |a| format!("-{a}"));
             let log_name = format!("{}{tag}-{i}", spec.binary);
-            let child = spawn_ready(
-                spec.binary,
-                &spec.args,
-                &log_name,
-                config_args,
-                log_dir,
-                timeout,
-            )?;
-            launched.children.push((log_name, child));
+            let mut managed = Managed::new(spec.binary, &spec.args, &log_name, &log_dir);
+            managed.child = Some(spawn_managed(&managed, config_args, timeout)?);
+            launched.children.push(managed);
         }
     }
     Ok(())
@@ -250,14 +346,13 @@ fn stop_with_parent(command: &mut Command) {
 #[cfg(not(target_os = "linux"))]
 fn stop_with_parent(_command: &mut Command) {}
 
-fn spawn_ready(
-    process: &str,
-    args: &[String],
-    log_name: &str,
+/// Starts `managed` (appending to its log) and waits until it prints its ready line.
+pub fn spawn_managed(
+    managed: &Managed,
     config_args: &ConfigArgs,
-    log_dir: &Path,
     timeout: Duration,
 ) -> Result<Child, PipelineError> {
+    let process = managed.binary.as_str();
     let path = bin_dir().join(process);
     if !path.exists() {
         return Err(PipelineError::MissingBinary {
@@ -265,11 +360,16 @@ fn spawn_ready(
             path: path.display().to_string(),
         });
     }
-    let log = log_dir.join(format!("{log_name}.log"));
-    let log_file = std::fs::File::create(&log).map_err(|source| PipelineError::Spawn {
-        name: process.into(),
-        source,
-    })?;
+    let log = &managed.log;
+    let log_file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+        .map_err(|source| PipelineError::Spawn {
+            name: process.into(),
+            source,
+        })?;
+    let args = &managed.args;
     let mut command = Command::new(&path);
     command
         .args(args)
@@ -294,16 +394,39 @@ fn spawn_ready(
             }
         }
     });
-    match rx.recv_timeout(timeout) {
-        Ok(()) => Ok(child),
-        Err(_) => {
+    // Wait for the ready line, but notice at once a process that exits first (a worker whose
+    // model file is missing stops at start with one line and exit code 2).
+    let deadline = Instant::now() + timeout;
+    loop {
+        match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(()) => return Ok(child),
+            Err(mpsc::RecvTimeoutError::Disconnected) | Err(mpsc::RecvTimeoutError::Timeout) => {}
+        }
+        if let Ok(Some(status)) = child.try_wait() {
+            let last = std::fs::read_to_string(log)
+                .ok()
+                .and_then(|t| {
+                    t.lines()
+                        .rev()
+                        .find(|l| !l.trim().is_empty())
+                        .map(str::to_string)
+                })
+                .map_or(String::new(), |l| format!(": {}", l.trim()));
+            return Err(PipelineError::Exited {
+                name: process.into(),
+                how: crate::supervisor::describe(status),
+                last,
+                log: log.display().to_string(),
+            });
+        }
+        if Instant::now() >= deadline || shared_types::ipc::termination_requested() {
             let _ = child.kill();
             let _ = child.wait();
-            Err(PipelineError::NotReady {
+            return Err(PipelineError::NotReady {
                 name: process.into(),
                 timeout,
                 log: log.display().to_string(),
-            })
+            });
         }
     }
 }

@@ -15,6 +15,8 @@ use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
 use thiserror::Error;
 
+use crate::supervisor::Liveness;
+
 /// Failures of a world request.
 #[derive(Debug, Error)]
 pub enum WorldError {
@@ -78,6 +80,7 @@ pub struct WorldClient<S: Service> {
     timeout: Duration,
     seq: u64,
     trace_base: u64,
+    liveness: Option<Liveness>,
 }
 
 impl<S: Service> WorldClient<S> {
@@ -97,7 +100,13 @@ impl<S: Service> WorldClient<S> {
             timeout: config.request_timeout(),
             seq: 0,
             trace_base: ((std::process::id() as u64) << 32) ^ shared_types::clock::monotonic_ns(),
+            liveness: None,
         })
+    }
+
+    /// Ends every wait at once when `liveness` reports a dead process (a supervisor's).
+    pub fn watch_with(&mut self, liveness: Liveness) {
+        self.liveness = Some(liveness);
     }
 
     /// Resets the scene with `shape` at `pose`, lets it settle for `settle_s`, and waits for the
@@ -117,9 +126,13 @@ impl<S: Service> WorldClient<S> {
             settle_s,
         };
         self.reset_tx.send(request)?;
-        let result = self.reset_rx.wait_for(self.timeout, |s| {
-            (s.header.trace_id == header.trace_id && s.header.seq == header.seq).then_some(**s)
-        })?;
+        let liveness = self.liveness.clone();
+        let mut watch = || liveness.as_ref().and_then(|l| l());
+        let result = self
+            .reset_rx
+            .wait_for_watched(self.timeout, &mut watch, |s| {
+                (s.header.trace_id == header.trace_id && s.header.seq == header.seq).then_some(**s)
+            })?;
         match Status::from_code(result.status) {
             Some(Status::Ok) => {}
             Some(_) => return Err(WorldError::Simulator(result.reason.as_str().to_string())),
@@ -137,10 +150,12 @@ impl<S: Service> WorldClient<S> {
                 from: "simulator",
                 detail: e.to_string(),
             })?;
-        let (hdr, points) = self.cloud_rx.wait_for(self.timeout, |s| {
-            (s.user_header().header.trace_id == header.trace_id)
-                .then(|| (*s.user_header(), s.payload().to_vec()))
-        })?;
+        let (hdr, points) = self
+            .cloud_rx
+            .wait_for_watched(self.timeout, &mut watch, |s| {
+                (s.user_header().header.trace_id == header.trace_id)
+                    .then(|| (*s.user_header(), s.payload().to_vec()))
+            })?;
         hdr.validate(&points).map_err(|e| WorldError::Invalid {
             from: "camera",
             detail: e.to_string(),
@@ -180,7 +195,9 @@ impl<S: Service> WorldClient<S> {
         // The execution takes as long as the physics does: allow the trajectory's duration on top.
         let duration = waypoints.last().map(|w| w.t_s).unwrap_or(0.0) + settle_after_s;
         let timeout = self.timeout + Duration::from_secs_f64(duration.clamp(0.0, 3600.0));
-        let (result, samples) = self.exec_rx.wait_for(timeout, |s| {
+        let liveness = self.liveness.clone();
+        let mut watch = || liveness.as_ref().and_then(|l| l());
+        let (result, samples) = self.exec_rx.wait_for_watched(timeout, &mut watch, |s| {
             let h = s.user_header();
             (h.header.trace_id == header.header.trace_id && h.header.seq == header.header.seq)
                 .then(|| (*h, s.payload().to_vec()))

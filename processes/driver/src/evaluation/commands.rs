@@ -21,6 +21,7 @@ use crate::evaluation::runner::{
     summarize, write_results,
 };
 use crate::pipeline::{Launched, WorkerSpec, ensure_running, ensure_workers};
+use crate::supervisor::{Supervisor, SupervisorSpec};
 use crate::world_client::WorldClient;
 
 use crate::input;
@@ -319,8 +320,33 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     Ok(())
 }
 
-/// The processes and workers a run needs; starts the missing ones (stopped again on drop).
+/// The processes and workers a run needs; starts the missing ones and supervises them (they are
+/// stopped again when the supervisor drops).
 fn bring_up(
+    node: &iceoryx2::node::Node<ipc::Service>,
+    names: &ServiceNames,
+    config_args: &ConfigArgs,
+    config: &Config,
+    flavour: SamplerKind,
+    samplers: usize,
+) -> Result<Supervisor> {
+    let launched = launch(node, names, config_args, config, flavour, samplers)?;
+    Ok(Supervisor::start(
+        launched,
+        SupervisorSpec {
+            names: names.clone(),
+            config_args: config_args.clone(),
+            limits: config.port_limits(),
+            // Twice the planner's silence limit: a worker the planner merely presumes dead
+            // may come back; one silent this long is stuck in a job.
+            worker_timeout: Duration::from_secs_f64(2.0 * config.planner.worker_timeout_s),
+            ready_timeout: Duration::from_secs(60),
+        },
+    ))
+}
+
+/// Starts the processes and workers a run needs that are not running yet.
+fn launch(
     node: &iceoryx2::node::Node<ipc::Service>,
     names: &ServiceNames,
     config_args: &ConfigArgs,
@@ -403,9 +429,11 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     let names = ServiceNames::new(&config.ipc.service_prefix);
     let node =
         create_node::<ipc::Service>(&names.node_name(&format!("rpo-eval-{}", std::process::id())))?;
-    let _launched = bring_up(&node, &names, config_args, config, flavour, args.samplers)?;
+    let supervisor = bring_up(&node, &names, config_args, config, flavour, args.samplers)?;
     let mut world = WorldClient::open(&node, &names, config)?;
     let mut planner = PlanClient::open(&node, &names, config)?;
+    world.watch_with(supervisor.liveness());
+    planner.watch_with(supervisor.liveness());
     let settings = EvalSettings {
         sampler: flavour,
         budget_s: args.budget_s,
@@ -431,14 +459,33 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         let result = match entry {
             Entry::Valid(p) => {
                 ran += 1;
-                run_problem(
-                    &mut world,
-                    &mut planner,
-                    p,
-                    &settings,
-                    args.seed.wrapping_add(i as u64),
-                    config,
-                )
+                let supervised = supervisor.run_problem(
+                    &p.problem.id,
+                    || {
+                        run_problem(
+                            &mut world,
+                            &mut planner,
+                            p,
+                            &settings,
+                            args.seed.wrapping_add(i as u64),
+                            config,
+                        )
+                    },
+                    |why| ProblemResult::failed(&p.problem.id, &p.skeleton_name, why),
+                );
+                match supervised {
+                    Ok(r) => r,
+                    Err(why) => {
+                        progress.abandon();
+                        save(&results, false)?;
+                        bail!(
+                            "stopped after {} of {} problems: {why} (their results are in {})",
+                            results.len(),
+                            entries.len(),
+                            args.out.display()
+                        );
+                    }
+                }
             }
             Entry::Invalid { .. } => match invalid_result(entry) {
                 Some(r) => r,
@@ -468,6 +515,9 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     }
     progress.finish();
     save(&results, true)?;
+    if let Some(line) = supervisor.summary() {
+        eprintln!("{line}");
+    }
     print_summary(&results);
     eprintln!("wrote {}", args.out.display());
     Ok(())
@@ -611,7 +661,7 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
     let node =
         create_node::<ipc::Service>(&names.node_name(&format!("rpo-demo-{}", std::process::id())))?;
     let clock = Instant::now();
-    let _launched = bring_up(&node, &names, config_args, config, flavour, 1)?;
+    let supervisor = bring_up(&node, &names, config_args, config, flavour, 1)?;
     println!(
         "pipeline up in {:.1} s; planning with the {} sampler (budget {:.0} s)...",
         clock.elapsed().as_secs_f64(),
@@ -620,6 +670,8 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
     );
     let mut world = WorldClient::open(&node, &names, config)?;
     let mut planner = PlanClient::open(&node, &names, config)?;
+    world.watch_with(supervisor.liveness());
+    planner.watch_with(supervisor.liveness());
     let settings = EvalSettings {
         sampler: flavour,
         budget_s: args.budget_s,
@@ -627,14 +679,22 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
         seed: args.seed,
         settle_s: config.physics.settle_s,
     };
-    let result = run_problem(
-        &mut world,
-        &mut planner,
-        &problem,
-        &settings,
-        args.seed,
-        config,
-    );
+    let result = supervisor
+        .run_problem(
+            &p.id,
+            || {
+                run_problem(
+                    &mut world,
+                    &mut planner,
+                    &problem,
+                    &settings,
+                    args.seed,
+                    config,
+                )
+            },
+            |why| ProblemResult::failed(&p.id, &problem.skeleton_name, why),
+        )
+        .map_err(|why| anyhow::anyhow!("demo stopped: {why}"))?;
     if result.planned {
         println!(
             "planned in {:.2} s with {} samples ({} sampler jobs, {} registrations):",

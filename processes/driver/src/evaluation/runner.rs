@@ -22,6 +22,7 @@ use shared_types::{ObjectShape, Pose7};
 
 use crate::evaluation::execution::{ExecutionOutcome, FailureClass, Tolerances, judge};
 use crate::evaluation::problems::{Entry, ValidProblem};
+use crate::supervisor::Liveness;
 use crate::world_client::{WorldClient, WorldError};
 
 /// Client side of the planner: sends a task, waits for its result (matched by trace and seq).
@@ -29,6 +30,7 @@ pub struct PlanClient<S: Service> {
     tx: Outbox<S, PlanRequest, ()>,
     rx: Inbox<S, [ContactSample], PlanResultHeader>,
     seq: u64,
+    liveness: Option<Liveness>,
 }
 
 impl<S: Service> PlanClient<S> {
@@ -39,7 +41,13 @@ impl<S: Service> PlanClient<S> {
             rx: Inbox::slice(node, &names.plan_result(), &limits)?,
             tx: Outbox::fixed(node, &names.plan_request(), &limits)?,
             seq: 0,
+            liveness: None,
         })
+    }
+
+    /// Ends the wait for an answer at once when `liveness` reports a dead process.
+    pub fn watch_with(&mut self, liveness: Liveness) {
+        self.liveness = Some(liveness);
     }
 
     /// Sends `request` (its seq is set here) and waits up to `timeout` for the answer.
@@ -53,7 +61,9 @@ impl<S: Service> PlanClient<S> {
         request.header.stamp();
         let (trace, seq) = (request.header.trace_id, self.seq);
         self.tx.send(request)?;
-        self.rx.wait_for(timeout, |s| {
+        let liveness = self.liveness.clone();
+        let mut watch = || liveness.as_ref().and_then(|l| l());
+        self.rx.wait_for_watched(timeout, &mut watch, |s| {
             let h = s.user_header();
             (h.header.trace_id == trace && h.header.seq == seq).then(|| (*h, s.payload().to_vec()))
         })
@@ -166,7 +176,8 @@ pub struct ProblemResult {
 }
 
 impl ProblemResult {
-    fn failed(id: &str, skeleton: &str, reason: String) -> ProblemResult {
+    /// A valid problem that failed before any plan, for `reason`.
+    pub fn failed(id: &str, skeleton: &str, reason: String) -> ProblemResult {
         ProblemResult {
             id: id.to_string(),
             valid: true,

@@ -10,6 +10,7 @@ pub mod evaluation;
 mod input_error;
 pub mod pipeline;
 pub mod shape_args;
+pub mod supervisor;
 pub mod training;
 pub mod world_client;
 

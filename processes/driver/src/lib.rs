@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod datagen;
 pub mod evaluation;
+pub mod experiment;
 mod input_error;
 pub mod pipeline;
 pub mod shape_args;

@@ -62,6 +62,9 @@ enum Command {
     Eval(EvalArgs),
     /// Plan and execute one pull -> grasp -> pull problem and print each step.
     Demo(DemoArgs),
+    /// The paper's experiments: single-step ablations, multi-step planning, cylinders.
+    #[command(subcommand)]
+    Experiment(driver::experiment::ExperimentCommand),
 }
 
 fn main() -> ExitCode {
@@ -106,5 +109,6 @@ fn run_with_config(command: Command, args: &ConfigArgs, config: &Config) -> Resu
         Command::Problems(a) => evaluation::problems_command(&a, config),
         Command::Eval(a) => evaluation::eval_command(&a, args, config),
         Command::Demo(a) => evaluation::demo_command(&a, args, config),
+        Command::Experiment(c) => driver::experiment::run(&c, args, config),
     }
 }

@@ -111,6 +111,12 @@ pub struct LearnedConfig {
     /// not take the subgoal as input (joint): the candidates are the draws whose own subgoal
     /// agrees best with the transformation to go.
     pub agreement_draws: usize,
+    /// A grasp mask is moved onto one face of the cloud: the face (of the baselines' RANSAC
+    /// segmentation) holding most of the top-k points, its own top-k points by logit.
+    pub snap_mask: bool,
+    /// The sampler serving the skills without a model: `heuristic`, `uniform`, or "" (their jobs
+    /// fail with that reason).
+    pub fallback: String,
 }
 
 impl LearnedConfig {
@@ -128,6 +134,13 @@ impl LearnedConfig {
             1,
             64,
         )?;
+        if !["", "uniform", "heuristic"].contains(&self.fallback.as_str()) {
+            return Err(ConfigError::Range {
+                key: "sampler.learned.fallback".into(),
+                value: format!("{:?}", self.fallback),
+                allowed: "allowed \"heuristic\", \"uniform\" or \"\" (none)".into(),
+            });
+        }
         Ok(())
     }
 

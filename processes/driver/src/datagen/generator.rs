@@ -8,7 +8,7 @@
 
 use std::time::{Duration, Instant};
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams, SkillPlan};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -161,6 +161,23 @@ pub struct Executed {
     pub ori_one_minus_qw: f64,
     /// `None` if the candidate was accepted, else the `exec_*` rejection code.
     pub rejection: Option<&'static str>,
+    /// The cloud points a sampler's grasp candidate named as its table-contact mask (before the
+    /// execution; empty for the data generator's own draws and for candidates carrying T).
+    pub mask_points: Vec<Point3<f64>>,
+}
+
+/// How a start state's sampler candidates are drawn and how many are executed
+/// ([`Generator::sampled_start`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledTrial {
+    /// Seed of the cameras' noise.
+    pub frame_seed: u64,
+    /// Seed of the sampler job.
+    pub job_seed: u64,
+    /// Candidates asked of the sampler (one job).
+    pub candidates: usize,
+    /// Feasible candidates executed at most, first in candidate order.
+    pub executions: usize,
 }
 
 /// All that came of one start state.
@@ -339,11 +356,8 @@ impl Generator {
     }
 
     /// Start state `start_id` of `seed` with candidates from `sampler` on the cameras' cloud, as
-    /// the pipeline's planner gets them: the start state is drawn, settled and captured; the
-    /// sampler proposes `candidates_per_start` candidates on the 100-point cloud (masks
-    /// registered to the table with `registration`), each is planned on the object geometry
-    /// the cloud shows, and the feasible ones are executed on the true object and judged. The
-    /// outcomes are the planner's or execution's codes; no records are made.
+    /// the pipeline's planner gets them ([`Generator::sampled_start`], every feasible candidate
+    /// executed).
     pub fn sampled_episode(
         &self,
         seed: u64,
@@ -351,26 +365,49 @@ impl Generator {
         sampler: &dyn sampler::CandidateSampler,
         registration: &cloud::table::TableOptions,
     ) -> Episode {
-        let mut episode = Episode::new(start_id);
         let mut rng = episode_rng(seed, start_id);
         let Some(start) =
             StartState::sample(&self.region, self.split, &self.config.object, &mut rng)
         else {
-            return rejected(episode, "start_no_size");
+            return rejected(Episode::new(start_id), "start_no_size");
         };
-        let frame_seed: u64 = rng.random();
-        let (mut world, settled, scene_state) = match self.settle(&start, &mut episode.times) {
+        let trial = SampledTrial {
+            frame_seed: rng.random(),
+            job_seed: rng.random(),
+            candidates: self.options.candidates_per_start,
+            executions: usize::MAX,
+        };
+        self.sampled_start(start_id, &start, &trial, sampler, registration)
+    }
+
+    /// `start` with candidates from `sampler` on the cameras' cloud, as the pipeline's planner
+    /// gets them: the start state is settled and captured; the sampler proposes
+    /// `trial.candidates` candidates in one job on the 100-point cloud (masks registered to the
+    /// table with `registration`), each is planned on the object geometry the cloud shows, and
+    /// the first `trial.executions` feasible ones are executed on the true object and judged.
+    /// The outcomes are the planner's or execution's codes, in candidate order; no records are
+    /// made.
+    pub fn sampled_start(
+        &self,
+        start_id: u64,
+        start: &StartState,
+        trial: &SampledTrial,
+        sampler: &dyn sampler::CandidateSampler,
+        registration: &cloud::table::TableOptions,
+    ) -> Episode {
+        let mut episode = Episode::new(start_id);
+        let (mut world, settled, scene_state) = match self.settle(start, &mut episode.times) {
             Ok(p) => p,
             Err(code) => return rejected(episode, code),
         };
-        let frame = match self.capture(&scene_state, frame_seed, &mut episode) {
+        let frame = match self.capture(&scene_state, trial.frame_seed, &mut episode) {
             Ok(f) => f,
             Err(code) => return rejected(episode, code),
         };
-        let points: Vec<nalgebra::Point3<f64>> = frame
+        let points: Vec<Point3<f64>> = frame
             .sampled
             .iter()
-            .map(|p| nalgebra::Point3::new(p.x as f64, p.y as f64, p.z as f64))
+            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
             .collect();
         let Some(geometry) = ObjectGeometry::from_cloud(&points) else {
             return rejected(episode, "start_degenerate_cloud");
@@ -379,9 +416,9 @@ impl Generator {
         let job = sampler::SampleJob {
             skill: self.skill,
             cloud: &frame.sampled,
-            n_candidates: self.options.candidates_per_start,
+            n_candidates: trial.candidates,
             transform_to_go: None,
-            seed: rng.random(),
+            seed: trial.job_seed,
         };
         let candidates = match sampler.sample(&job) {
             Ok(c) => c,
@@ -391,7 +428,7 @@ impl Generator {
             }
         };
         let mut planned = Vec::new();
-        for c in &candidates {
+        for (index, c) in candidates.iter().enumerate() {
             let Some(params) = crate::bench::sampler_quality::candidate_params(
                 self.skill,
                 c,
@@ -402,21 +439,27 @@ impl Generator {
                 continue;
             };
             match self.planner.plan(&params, &geometry, None, 0) {
-                Ok(plan) => planned.push((params, plan)),
+                Ok(plan) => {
+                    episode.outcomes.push(Outcome::Rejected("feasible"));
+                    let mask = (0..points.len())
+                        .filter(|&i| c.has_transform == 0 && c.mask[i] != 0)
+                        .map(|i| points[i])
+                        .collect();
+                    planned.push((index, params, plan, mask));
+                }
                 Err(e) => episode.outcomes.push(Outcome::Rejected(e.code())),
             }
         }
         episode.times.plan += clock.elapsed();
-        for (candidate, (params, plan)) in planned.into_iter().enumerate() {
+        for (candidate, params, plan, mask_points) in planned.into_iter().take(trial.executions) {
             let clock = Instant::now();
-            let executed = self.execute(&mut world, &start, &settled, &params, &plan.waypoints);
+            let executed = self.execute(&mut world, start, &settled, &params, &plan.waypoints);
             episode.times.execute += clock.elapsed();
             match executed {
                 Ok((outcome, ori_one_minus_qw)) => {
                     let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
-                    episode
-                        .outcomes
-                        .push(Outcome::Rejected(rejection.unwrap_or("exec_within")));
+                    episode.outcomes[candidate] =
+                        Outcome::Rejected(rejection.unwrap_or("exec_within"));
                     episode.executions.push(Executed {
                         start_id,
                         candidate,
@@ -426,9 +469,10 @@ impl Generator {
                         outcome,
                         ori_one_minus_qw,
                         rejection,
+                        mask_points,
                     });
                 }
-                Err(code) => episode.outcomes.push(Outcome::Rejected(code)),
+                Err(code) => episode.outcomes[candidate] = Outcome::Rejected(code),
             }
         }
         episode
@@ -501,6 +545,7 @@ impl Generator {
                     outcome,
                     ori_one_minus_qw,
                     rejection,
+                    mask_points: Vec::new(),
                 });
                 rejection
             }

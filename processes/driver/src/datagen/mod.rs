@@ -35,7 +35,7 @@ use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 
 pub use dataset::{Dataset, Record, Split, npy, record, split};
-pub use generator::{Episode, Executed, GenOptions, Generator, Outcome, episode_rng};
+pub use generator::{Episode, Executed, GenOptions, Generator, Outcome, SampledTrial, episode_rng};
 pub use tally::Tally;
 
 use param_sampler::SamplerOptions;

@@ -22,9 +22,9 @@ pub fn sample_xy<R: Rng + ?Sized>(region: &SkillRegion, rng: &mut R) -> (f64, f6
 /// An object and where it is placed before settling.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StartState {
-    /// The cuboid.
+    /// The object (a cuboid in data generation).
     pub shape: ObjectShape,
-    /// Its edges (m).
+    /// Its edges, or its bounding box's for other shapes (m).
     pub dims: [f64; 3],
     /// The placement: a stable pose at the drawn yaw and xy, resting on z = 0.
     pub pose: Isometry3<f64>,
@@ -51,11 +51,23 @@ impl StartState {
             }
             pick -= p.probability;
         }
+        Some(StartState::placed(shape, dims, &rest, region, rng))
+    }
+
+    /// `shape` (edges or bounding box `dims`) resting as `rest` (a stable pose at the origin),
+    /// turned by a yaw drawn from the region's range and moved to an xy drawn from it.
+    pub fn placed<R: Rng + ?Sized>(
+        shape: ObjectShape,
+        dims: [f64; 3],
+        rest: &Isometry3<f64>,
+        region: &SkillRegion,
+        rng: &mut R,
+    ) -> StartState {
         let yaw = rng.random_range(-region.yaw_rad..=region.yaw_rad);
         let (x, y) = sample_xy(region, rng);
         let pose = Translation3::new(x, y, 0.0)
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
             * rest;
-        Some(StartState { shape, dims, pose })
+        StartState { shape, dims, pose }
     }
 }

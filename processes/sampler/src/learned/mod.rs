@@ -39,12 +39,24 @@ use thiserror::Error;
 use crate::candidate::Draw as CandidateDraw;
 use crate::grasp::mask_transform_of;
 use crate::job::{SampleError, SampleJob};
+use crate::object_faces::{FaceOptions, ObjectFaces};
 use crate::palm_box::{PalmBoxes, rise_to_clear};
 use crate::pull_push::{CONTACT_EDGE_M, planar};
 use crate::{CandidateSampler, SamplerOptions};
 
 /// Batches of draws after the first that refill candidates dropped for table clearance.
-pub const REFILL_ROUNDS: usize = 2;
+pub const REFILL_ROUNDS: usize = 3;
+
+/// Draws per missing candidate in a refill batch (most draws fail the table clearance on low
+/// objects, whose palms have little room).
+pub const REFILL_DRAWS: usize = 4;
+
+/// Grasp palms on the cloud must face each other this closely (−cos of their normals; the
+/// planner refuses below 0.9).
+const ANTIPODAL_MIN_COS: f64 = 0.95;
+
+/// Seeds the face segmentation's stream apart from the latent draws'.
+const FACE_STREAM: u64 = 0x6661_6365;
 
 /// Height below which a point counts as on the table after T (m): the datasets' mask rule.
 const MASK_HEIGHT_M: f64 = 0.01;
@@ -64,6 +76,26 @@ pub struct LearnedOptions {
     pub agreement_draws: usize,
     /// Points per cloud the models must take (`camera.downsample_points`).
     pub num_points: usize,
+    /// A grasp mask is moved onto the one cloud face holding most of its points.
+    pub snap_mask: bool,
+    /// The baseline serving the skills without a model (`None`: their jobs fail).
+    pub fallback: Option<SamplerKind>,
+}
+
+impl Default for LearnedOptions {
+    /// No models; the bundled configuration's draws.
+    fn default() -> Self {
+        LearnedOptions {
+            grasp: None,
+            pull: None,
+            push: None,
+            top_k: 15,
+            agreement_draws: 4,
+            num_points: 100,
+            snap_mask: true,
+            fallback: None,
+        }
+    }
 }
 
 impl LearnedOptions {
@@ -77,6 +109,8 @@ impl LearnedOptions {
             top_k: l.top_k,
             agreement_draws: l.agreement_draws,
             num_points: config.camera.downsample_points,
+            snap_mask: l.snap_mask,
+            fallback: SamplerKind::from_name(&l.fallback).filter(|k| *k != SamplerKind::Learned),
         }
     }
 }
@@ -182,6 +216,26 @@ pub struct Learned {
     clearance_m: f64,
     top_k: usize,
     agreement_draws: usize,
+    /// The face segmentation a grasp mask is snapped with (`None`: masks are kept as drawn).
+    snap: Option<FaceOptions>,
+    /// Serves the skills without a model.
+    fallback: Option<Fallback>,
+}
+
+/// The baseline serving a learned sampler's skills without a model.
+#[derive(Debug)]
+enum Fallback {
+    Uniform(crate::Uniform),
+    Heuristic(crate::Heuristic),
+}
+
+impl Fallback {
+    fn sampler(&self) -> &dyn CandidateSampler {
+        match self {
+            Fallback::Uniform(s) => s,
+            Fallback::Heuristic(s) => s,
+        }
+    }
 }
 
 /// One draw turned into skill parameters, before the wire form.
@@ -227,6 +281,15 @@ impl Learned {
         if grasp.is_none() && pull.is_none() && push.is_none() {
             return Err(LearnedError::NoModel);
         }
+        let fallback = match l.fallback {
+            Some(SamplerKind::Uniform) => Some(Fallback::Uniform(
+                crate::Uniform::new(robot, options.clone()).map_err(|_| LearnedError::NoPalm)?,
+            )),
+            Some(SamplerKind::Heuristic) => Some(Fallback::Heuristic(
+                crate::Heuristic::new(robot, options.clone()).map_err(|_| LearnedError::NoPalm)?,
+            )),
+            _ => None,
+        };
         Ok(Learned {
             grasp,
             pull,
@@ -235,6 +298,8 @@ impl Learned {
             clearance_m: options.clearance_m,
             top_k: l.top_k,
             agreement_draws: l.agreement_draws,
+            snap: l.snap_mask.then(|| options.face_options()),
+            fallback,
         })
     }
 
@@ -298,16 +363,34 @@ impl Learned {
         let mut rng = ChaCha8Rng::seed_from_u64(job.seed);
         let mut out: Vec<Candidate> = Vec::with_capacity(job.n_candidates);
         let config = model.cvae.config();
+        let started = Instant::now();
+        // The cloud's faces, once per job, for snapping masks (its own stream: the draws do not
+        // depend on whether masks are snapped).
+        let faces = match (self.snap, job.skill, config.subgoal) {
+            (Some(options), SkillKind::Grasp, SubgoalMode::Mask) => ObjectFaces::new(
+                seen.clone(),
+                &options,
+                &mut ChaCha8Rng::seed_from_u64(job.seed ^ FACE_STREAM),
+            ),
+            _ => None,
+        };
+        timing.top_k += started.elapsed();
         let selects = to_go.is_some() && config.latent == LatentMode::Joint;
         for round in 0..=REFILL_ROUNDS {
             let missing = job.n_candidates - out.len();
             if missing == 0 {
                 break;
             }
-            let per = if round == 0 { 1 } else { 2 };
+            let per = if round == 0 { 1 } else { REFILL_DRAWS };
             let draws = missing * per * if selects { self.agreement_draws } else { 1 };
             let mut proposals = self.propose(
-                model, job.skill, &points, &seen, to_go, draws, &mut rng, timing,
+                model,
+                job.skill,
+                (&points, &seen, faces.as_ref()),
+                to_go,
+                draws,
+                &mut rng,
+                timing,
             )?;
             if selects {
                 let started = Instant::now();
@@ -344,8 +427,7 @@ impl Learned {
         &self,
         model: &LearnedModel,
         skill: SkillKind,
-        points: &[[f32; 3]],
-        seen: &[Point3<f64>],
+        (points, seen, faces): (&[[f32; 3]], &[Point3<f64>], Option<&ObjectFaces>),
         to_go: Option<Isometry3<f64>>,
         draws: usize,
         rng: &mut ChaCha8Rng,
@@ -384,7 +466,7 @@ impl Learned {
                 SkillKind::Grasp => self.grasp_proposal(
                     d,
                     centroid,
-                    seen,
+                    (seen, faces),
                     &c,
                     to_go,
                     on_table.as_deref(),
@@ -414,7 +496,7 @@ impl Learned {
         &self,
         d: &Draw,
         centroid: [f32; 3],
-        seen: &[Point3<f64>],
+        (seen, faces): (&[Point3<f64>], Option<&ObjectFaces>),
         c: &Point3<f64>,
         to_go: Option<Isometry3<f64>>,
         on_table: Option<&[bool]>,
@@ -422,9 +504,15 @@ impl Learned {
         timing: &mut JobTiming,
     ) -> Option<Proposal> {
         let started = Instant::now();
-        let mask: Vec<usize> = match &d.mask_logits {
-            Some(logits) => model::top_k_indices(logits, self.top_k),
-            None => Vec::new(),
+        let mask: Vec<usize> = match (&d.mask_logits, faces) {
+            (Some(logits), Some(faces)) => snapped(
+                &model::top_k_indices(logits, self.top_k),
+                logits,
+                faces,
+                self.top_k,
+            ),
+            (Some(logits), None) => model::top_k_indices(logits, self.top_k),
+            (None, _) => Vec::new(),
         };
         let disagreement = match (on_table, d.transform, to_go) {
             (Some(table), None, _) if !mask.is_empty() => {
@@ -449,6 +537,11 @@ impl Learned {
                 (&self.palms.right, on_surface(&pr, seen)),
                 (&self.palms.left, on_surface(&pl, seen)),
             ];
+            // Palms turned onto faces that are not opposite cannot squeeze the object.
+            let normal = |p: &Isometry3<f64>| p.rotation * Vector3::y();
+            if normal(&boxes[0].1).dot(&normal(&boxes[1].1)) > -ANTIPODAL_MIN_COS {
+                return None;
+            }
             let top_z = seen.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
             let palms = lifted(&boxes, &goal, self.clearance_m, top_z - CONTACT_EDGE_M)?;
             let (pr, pl) = (palms[0], palms[1]);
@@ -506,6 +599,27 @@ impl Learned {
         })();
         timing.palms += started.elapsed();
         result
+    }
+}
+
+/// The top-k mask `top` moved onto one face of the cloud: the face holding most of its points,
+/// that face's `k` points of highest logit (all of a smaller face); `top` itself when no face
+/// holds at least half of it (e.g. a cylinder's curved side). A mask across an edge registers to
+/// a pose standing on that edge.
+fn snapped(top: &[usize], logits: &[f32], faces: &ObjectFaces, k: usize) -> Vec<usize> {
+    let best = faces
+        .faces
+        .iter()
+        .map(|f| (f, top.iter().filter(|i| f.inliers.contains(i)).count()))
+        .max_by_key(|(_, n)| *n);
+    match best {
+        Some((face, n)) if 2 * n >= top.len() && n > 0 => {
+            let mut points = face.inliers.clone();
+            points.sort_by(|a, b| logits[*b].total_cmp(&logits[*a]));
+            points.truncate(k);
+            points
+        }
+        _ => top.to_vec(),
     }
 }
 
@@ -637,7 +751,10 @@ impl CandidateSampler for Learned {
     }
 
     fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError> {
-        self.sample_timed(job).0
+        match &self.fallback {
+            Some(baseline) if self.model(job.skill).is_none() => baseline.sampler().sample(job),
+            _ => self.sample_timed(job).0,
+        }
     }
 }
 

@@ -96,6 +96,7 @@ fn options(grasp: Option<PathBuf>, pull: Option<PathBuf>, push: Option<PathBuf>)
             top_k: 15,
             agreement_draws: 3,
             num_points: 100,
+            ..LearnedOptions::default()
         },
         ..SamplerOptions::default()
     }
@@ -276,7 +277,7 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     }
 
     // A mask model: equal logits, so the top-k are the first 15 points (here: on the far face,
-    // the cloud sorted by x); no T.
+    // the cloud sorted by x), snapped onto that face; no T.
     let mut cloud = cloud;
     cloud.sort_by(|a, b| b.x.total_cmp(&a.x));
     let dir = tempfile::tempdir().unwrap();
@@ -300,7 +301,14 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
         assert_eq!((cand.has_transform, cand.n_masked), (0, 15));
-        assert!(cand.mask[..15].iter().all(|m| *m == 1));
+        // On the far face (snapped onto it: its points of highest, here equal, logit).
+        let far = cloud.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
+        for (p, m) in cloud.iter().zip(&cand.mask) {
+            assert!(
+                *m == 0 || far - p.x < 0.002,
+                "{p:?} masked off the far face"
+            );
+        }
     }
 }
 
@@ -488,4 +496,80 @@ fn options_come_from_the_config() {
     assert_eq!(o.push, None);
     let e = Config::load(None, &["sampler.learned.top_k=0".into()]).unwrap_err();
     assert!(e.to_string().contains("sampler.learned.top_k"), "{e}");
+    assert_eq!(
+        LearnedOptions::from_config(&Config::default_config()).fallback,
+        Some(SamplerKind::Heuristic)
+    );
+    let none = Config::load(None, &["sampler.learned.fallback=\"\"".into()]).unwrap();
+    assert_eq!(LearnedOptions::from_config(&none).fallback, None);
+    let e = Config::load(None, &["sampler.learned.fallback=\"learned\"".into()]).unwrap_err();
+    assert!(e.to_string().contains("sampler.learned.fallback"), "{e}");
+}
+
+#[test]
+fn a_mask_across_an_edge_is_moved_onto_the_face_holding_most_of_it() {
+    let cloud: Vec<Point3<f64>> = cloud()
+        .iter()
+        .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
+        .collect();
+    let o = SamplerOptions::default();
+    let faces =
+        ObjectFaces::new(cloud, &o.face_options(), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let (a, b) = (&faces.faces[0], &faces.faces[1]);
+    // Ten points of the largest face and five of the next: the mask straddles their edge.
+    let top: Vec<usize> = a.inliers[..10]
+        .iter()
+        .chain(&b.inliers[..5])
+        .copied()
+        .collect();
+    let mut logits = vec![0.0f32; 100];
+    for (rank, i) in a.inliers.iter().enumerate() {
+        logits[*i] = 10.0 - rank as f32 * 0.01;
+    }
+    let mask = snapped(&top, &logits, &faces, 15);
+    assert_eq!(mask.len(), 15.min(a.inliers.len()));
+    assert!(mask.iter().all(|i| a.inliers.contains(i)), "{mask:?}");
+    // The face's points of highest logit, best first.
+    assert_eq!(mask[..3], a.inliers[..3]);
+    // A mask no face holds half of is kept as drawn.
+    let scattered: Vec<usize> = faces
+        .faces
+        .iter()
+        .flat_map(|f| f.inliers.iter().take(2))
+        .copied()
+        .collect();
+    if faces.faces.len() >= 3 {
+        assert_eq!(snapped(&scattered, &logits, &faces, 15), scattered);
+    }
+}
+
+#[test]
+fn skills_without_a_model_are_served_by_the_fallback_baseline() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    let (right, left) = grasp_palms(&centroid(&cloud));
+    let grasp = constant_model(
+        dir.path(),
+        "grasp",
+        &config(LatentMode::Joint, SubgoalMode::DirectT),
+        &right,
+        &left,
+        &Isometry3::identity(),
+    );
+    let pull = job(SkillKind::PullRight, &cloud, None);
+    let alone = Learned::new(&robot(), &options(Some(grasp.clone()), None, None)).unwrap();
+    let e = alone.sample(&pull).unwrap_err();
+    assert!(e.to_string().contains("sampler.learned.pull"), "{e}");
+    let mut o = options(Some(grasp), None, None);
+    o.learned.fallback = Some(SamplerKind::Heuristic);
+    let learned = Learned::new(&robot(), &o).unwrap();
+    let heuristic = crate::Heuristic::new(&robot(), o.clone()).unwrap();
+    let out = learned.sample(&pull).unwrap();
+    assert!(!out.is_empty());
+    assert_eq!(out, heuristic.sample(&pull).unwrap());
+    // The skill with a model is still the model's.
+    let grasp = learned
+        .sample(&job(SkillKind::Grasp, &cloud, None))
+        .unwrap();
+    assert!(grasp.iter().all(|c| c.has_transform == 1));
 }

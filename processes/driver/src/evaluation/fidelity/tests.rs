@@ -33,6 +33,7 @@ fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
         },
         ori_one_minus_qw: 0.0,
         rejection: None,
+        mask_points: Vec::new(),
     }
 }
 

@@ -119,6 +119,87 @@ fn zip_of(entries: &[(String, Vec<u8>)]) -> Vec<u8> {
     zip.finish().map(Cursor::into_inner).unwrap_or_default()
 }
 
+/// A one-entry stored zip whose local and central headers agree on a size `claimed` the data
+/// does not have (with `zip64`, the sizes sit in the zip64 extra field, so they may pass 4 GiB).
+pub fn zip_claiming(name: &str, data: &[u8], claimed: u64, zip64: bool) -> Vec<u8> {
+    let (size32, extra) = if zip64 {
+        let mut extra = Vec::with_capacity(20);
+        extra.extend_from_slice(&1u16.to_le_bytes());
+        extra.extend_from_slice(&16u16.to_le_bytes());
+        extra.extend_from_slice(&claimed.to_le_bytes());
+        extra.extend_from_slice(&claimed.to_le_bytes());
+        (u32::MAX, extra)
+    } else {
+        (claimed.min(u64::from(u32::MAX)) as u32, Vec::new())
+    };
+    let version: u16 = if zip64 { 45 } else { 20 };
+    let crc = crc32(data);
+    let mut out = Vec::new();
+    // Local file header.
+    out.extend_from_slice(&0x0403_4b50u32.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes()); // flags
+    out.extend_from_slice(&0u16.to_le_bytes()); // stored
+    out.extend_from_slice(&0u16.to_le_bytes()); // time
+    out.extend_from_slice(&0x21u16.to_le_bytes()); // date: 1980-01-01
+    out.extend_from_slice(&crc.to_le_bytes());
+    out.extend_from_slice(&size32.to_le_bytes());
+    out.extend_from_slice(&size32.to_le_bytes());
+    out.extend_from_slice(&(name.len() as u16).to_le_bytes());
+    out.extend_from_slice(&(extra.len() as u16).to_le_bytes());
+    out.extend_from_slice(name.as_bytes());
+    out.extend_from_slice(&extra);
+    out.extend_from_slice(data);
+    // Central directory.
+    let cd_offset = out.len() as u32;
+    out.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes()); // made by
+    out.extend_from_slice(&version.to_le_bytes()); // needed
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&0x21u16.to_le_bytes());
+    out.extend_from_slice(&crc.to_le_bytes());
+    out.extend_from_slice(&size32.to_le_bytes());
+    out.extend_from_slice(&size32.to_le_bytes());
+    out.extend_from_slice(&(name.len() as u16).to_le_bytes());
+    out.extend_from_slice(&(extra.len() as u16).to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes()); // comment
+    out.extend_from_slice(&0u16.to_le_bytes()); // disk
+    out.extend_from_slice(&0u16.to_le_bytes()); // internal attributes
+    out.extend_from_slice(&0u32.to_le_bytes()); // external attributes
+    out.extend_from_slice(&0u32.to_le_bytes()); // local header offset
+    out.extend_from_slice(name.as_bytes());
+    out.extend_from_slice(&extra);
+    let cd_size = out.len() as u32 - cd_offset;
+    // End of central directory.
+    out.extend_from_slice(&0x0605_4b50u32.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&1u16.to_le_bytes());
+    out.extend_from_slice(&1u16.to_le_bytes());
+    out.extend_from_slice(&cd_size.to_le_bytes());
+    out.extend_from_slice(&cd_offset.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out
+}
+
+/// The zip (IEEE) CRC-32 of `data`.
+fn crc32(data: &[u8]) -> u32 {
+    let mut crc = u32::MAX;
+    for &b in data {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
 struct Npy {
     base: Vec<u8>,
 }
@@ -184,6 +265,17 @@ impl Npz {
 impl FuzzTarget for Npz {
     fn case(&mut self, u: &mut Unstructured<'_>) -> Result<(), CaseError> {
         let bytes = match u.int_in_range(0..=3u8)? {
+            // Headers that agree with each other on a size the bytes do not have.
+            1 if u.ratio(1, 2)? => {
+                let (name, data) = u.choose(&self.entries)?;
+                let claimed = match u.int_in_range(0..=3u8)? {
+                    0 => u64::from(u32::MAX),
+                    1 => 1 << u.int_in_range(20..=62u32)?,
+                    2 => data.len() as u64 + u64::from(u.int_in_range(1..=64u8)?),
+                    _ => u.arbitrary()?,
+                };
+                zip_claiming(name, data, claimed, u.ratio(1, 2)?)
+            }
             // The zip's own headers: sizes, offsets, counts.
             0 | 1 => mutate_bytes(u, &self.base)?,
             // Valid zip, one array changed or replaced by a hostile header.
@@ -216,5 +308,31 @@ impl FuzzTarget for Npz {
             )?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 14: the reader reserved what a zip entry's headers claimed (4 GiB, or past
+    /// `isize::MAX` through zip64) before reading the few bytes that were there. Under the fuzz
+    /// allocator a reservation above 256 MiB aborts, so this fails without the bound.
+    #[test]
+    fn a_zip_entry_claiming_more_than_the_archive_holds_is_not_reserved() {
+        let array = NpyArray::new(&[2], &[1.0f32, 2.0]).map(|a| a.to_bytes());
+        let data = array.unwrap_or_default();
+        for (claimed, zip64) in [
+            (u64::from(u32::MAX), false),
+            (1 << 40, true),
+            (1 << 62, true),
+        ] {
+            let bytes = zip_claiming("points.npy", &data, claimed, zip64);
+            // Read fails or succeeds, but neither panics nor reserves the claim.
+            let _ = read_npz_from(Cursor::new(&bytes), "hostile.npz");
+        }
+        let honest = zip_claiming("points.npy", &data, data.len() as u64, false);
+        let arrays = read_npz_from(Cursor::new(&honest), "honest.npz").unwrap();
+        assert_eq!(arrays["points"].shape, vec![2]);
     }
 }

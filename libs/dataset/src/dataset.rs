@@ -358,6 +358,14 @@ impl NpzColumns {
         if a > b {
             return Err(invalid(i, "full_offsets", format!("decreases ({a} > {b})")));
         }
+        let m = self.full_points.len() / 3;
+        if a < 0 || b as u64 > m as u64 {
+            return Err(invalid(
+                i,
+                "full_offsets",
+                format!("{a}..{b} runs outside the {m} full points"),
+            ));
+        }
         let full = &self.full_points[a as usize * 3..b as usize * 3];
         let pts = &self.points[i * p * 3..(i + 1) * p * 3];
         for (name, v) in [("points", pts), ("full_points", full)] {

@@ -9,7 +9,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Read, Seek, Write};
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use thiserror::Error;
@@ -341,13 +341,21 @@ pub fn read_npz(path: &Path) -> Result<BTreeMap<String, NpyArray>, NpyError> {
 
 /// Reads every `NAME.npy` entry of an `.npz` from a reader (`what` names it in errors).
 pub fn read_npz_from<R: Read + Seek>(
-    reader: R,
+    mut reader: R,
     what: &str,
 ) -> Result<BTreeMap<String, NpyArray>, NpyError> {
     let zerr = |source| NpyError::Zip {
         what: format!("reading {what}"),
         source,
     };
+    // An entry's size is its headers' claim; the archive's length bounds what it can hold.
+    let archive_len = reader
+        .seek(SeekFrom::End(0))
+        .and_then(|len| reader.seek(SeekFrom::Start(0)).map(|_| len))
+        .map_err(|source| NpyError::Io {
+            what: format!("reading {what}"),
+            source,
+        })?;
     let mut zip = zip::ZipArchive::new(reader).map_err(zerr)?;
     let mut out = BTreeMap::new();
     for i in 0..zip.len() {
@@ -356,7 +364,7 @@ pub fn read_npz_from<R: Read + Seek>(
         let Some(name) = full.strip_suffix(".npy").map(str::to_string) else {
             continue;
         };
-        let mut bytes = Vec::with_capacity(entry.size() as usize);
+        let mut bytes = Vec::with_capacity(entry.size().min(archive_len) as usize);
         entry
             .read_to_end(&mut bytes)
             .map_err(|source| NpyError::Io {

@@ -186,6 +186,28 @@ fn loader_rejects_bad_records() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Issue 14: only the first and last full-cloud offsets were checked, so a middle offset past
+/// the full points (or one record's run ending beyond them) sliced out of bounds and panicked.
+#[test]
+fn a_full_cloud_offset_past_the_full_points_is_an_error_not_a_panic() {
+    let dir = temp_dir("offsets");
+    let good = vec![record(0, 10), record(1, 12), record(2, 3)];
+    let path = dir.join("data.npz");
+    for middle in [1_000i64, 23, i64::MAX / 3] {
+        let mut arrays = Dataset::arrays(&good).unwrap();
+        for (n, a) in &mut arrays {
+            if *n == "full_offsets" {
+                a.data[8..16].copy_from_slice(&middle.to_le_bytes());
+            }
+        }
+        let refs: Vec<(&str, &NpyArray)> = arrays.iter().map(|(n, a)| (*n, a)).collect();
+        write_npz(&path, &refs).unwrap();
+        let e = Dataset::load_npz(&path).unwrap_err().to_string();
+        assert!(e.contains("full_offsets"), "{middle}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn split_rule_is_disjoint_covers_every_size_and_ignores_edge_order() {
     let train = sizes_of(Split::Train, 0.03, 0.15);

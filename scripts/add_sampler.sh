@@ -5,11 +5,13 @@
 #   scripts/add_sampler.sh KIND [N] [--config FILE] [--set key=value ...]
 #
 # KIND: a sampler kind (`sampler --help` lists them). N: how many (default 1). They run detached, with their logs and
-# pids next to the set's ($RPO_RUN_DIR, default /tmp/rpo-run-<prefix>); `scripts/launch.sh stop`
+# pids next to the set's (its private run folder, see scripts/launch.sh); `scripts/launch.sh stop`
 # stops them with the rest. Binaries: $RPO_BIN_DIR (default target/release).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=lib/procs.sh
+. "$root/scripts/lib/procs.sh"
 bin_dir=${RPO_BIN_DIR:-${CARGO_TARGET_DIR:-$root/target}/release}
 ready_timeout_s=${RPO_READY_TIMEOUT_S:-60}
 
@@ -38,8 +40,7 @@ if [ "${planners:-0}" = 0 ]; then
   echo "error: no planner is running under prefix '$prefix'; start the set first: scripts/launch.sh --detach" >&2
   exit 1
 fi
-run_dir=${RPO_RUN_DIR:-/tmp/rpo-run-${prefix//\//_}}
-mkdir -p "$run_dir"
+run_dir=$(run_dir_for "$prefix") || exit 1
 
 for _ in $(seq 1 "$count"); do
   i=0
@@ -49,7 +50,7 @@ for _ in $(seq 1 "$count"); do
   : > "$log"
   nohup "$bin_dir/sampler" --kind "$kind" "${args[@]+"${args[@]}"}" >"$log" 2>&1 &
   pid=$!
-  echo "$pid" > "$run_dir/$name.pid"
+  write_pid_file "$run_dir/$name.pid" "$pid" sampler
   deadline=$((SECONDS + ready_timeout_s))
   until grep -qx ready "$log"; do
     if ! kill -0 "$pid" 2>/dev/null || [ $SECONDS -ge $deadline ]; then

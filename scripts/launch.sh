@@ -9,11 +9,15 @@
 # sampler per entry of `sampler.workers` (e.g. --set 'sampler.workers=["uniform","heuristic"]');
 # $RPO_PROCESSES (e.g. "simulator camera") starts only those binaries instead. More samplers can
 # join a running set: scripts/add_sampler.sh KIND [N]. Binaries: $RPO_BIN_DIR (default:
-# target/release, built if missing). Logs and pids: $RPO_RUN_DIR (default /tmp/rpo-run-<prefix>).
-# Stale iceoryx2 resources of dead processes are removed before every start.
+# target/release, built if missing). Logs and pids: a private (0700) folder, $RPO_RUN_DIR (default
+# rpo-run-<uid>-<prefix> under $XDG_RUNTIME_DIR or /tmp), removed again on a clean stop. The set
+# is supervised (detached too): a process that dies is restarted after a back-off, and one that
+# dies 5 times within 60 s stops the set. Stale iceoryx2 resources are removed before every start.
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=lib/procs.sh
+. "$root/scripts/lib/procs.sh"
 bin_dir=${RPO_BIN_DIR:-${CARGO_TARGET_DIR:-$root/target}/release}
 processes=${RPO_PROCESSES:-}
 ready_timeout_s=${RPO_READY_TIMEOUT_S:-60}
@@ -25,7 +29,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     stop) action=stop ;;
     --detach) detach=1 ;;
-    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) args+=("$1") ;;
   esac
   shift
@@ -48,29 +52,42 @@ else
 fi
 names=$(printf '%s\n' "$plan" | awk '{print $1}')
 prefix=$(printf '%s' "$status" | sed -n 's/.*"prefix":"\([^"]*\)".*/\1/p')
-run_dir=${RPO_RUN_DIR:-/tmp/rpo-run-${prefix//\//_}}
-mkdir -p "$run_dir"
+run_dir=$(run_dir_for "$prefix") || exit 1
+poll_s=0.2
+crash_window_s=60
+crash_loop=5
 
-alive() { kill -0 "$1" 2>/dev/null; }
-
+# Stops the supervisor (so it restarts nothing), then every process whose pid file still names
+# it, TERM then KILL; removes the run folder when every process was still running (a clean
+# stop), else keeps it for its logs.
 stop_all() {
-  local pids=()
+  local pids=() clean=1 pid f
+  if pid=$(owned_pid "$run_dir/supervisor.pid"); then
+    kill -TERM "$pid" 2>/dev/null || true
+    for _ in $(seq 1 50); do owned_pid "$run_dir/supervisor.pid" >/dev/null || break; sleep 0.1; done
+  fi
+  rm -f "$run_dir/supervisor.pid"
   for f in "$run_dir"/*.pid; do
     [ -e "$f" ] || continue
-    pid=$(cat "$f")
-    if alive "$pid"; then kill -TERM "$pid" 2>/dev/null || true; pids+=("$pid"); fi
+    if pid=$(owned_pid "$f"); then kill -TERM "$pid" 2>/dev/null || true; pids+=("$f")
+    else clean=0; fi
   done
   for _ in $(seq 1 50); do
     local left=0
-    for pid in "${pids[@]+"${pids[@]}"}"; do alive "$pid" && left=1; done
+    for f in "${pids[@]+"${pids[@]}"}"; do owned_pid "$f" >/dev/null && left=1; done
     [ "$left" = 0 ] && break
     sleep 0.1
   done
-  for pid in "${pids[@]+"${pids[@]}"}"; do
-    if alive "$pid"; then echo "process $pid did not stop on SIGTERM; killing it" >&2; kill -KILL "$pid" 2>/dev/null || true; fi
+  for f in "${pids[@]+"${pids[@]}"}"; do
+    if pid=$(owned_pid "$f"); then echo "process $pid did not stop on SIGTERM; killing it" >&2; kill -KILL "$pid" 2>/dev/null || true; fi
   done
   rm -f "$run_dir"/*.pid
   "$bin_dir/rpo" "${args[@]+"${args[@]}"}" cleanup >/dev/null || true
+  if [ "$clean" = 1 ] && ! grep -qs ' died' "$run_dir/supervisor.log"; then
+    rm -rf -- "$run_dir"
+  else
+    echo "logs kept in $run_dir" >&2
+  fi
   echo "stopped (prefix $prefix)" >&2
 }
 
@@ -78,54 +95,83 @@ if [ "$action" = stop ]; then stop_all; exit 0; fi
 
 for f in "$run_dir"/*.pid; do
   [ -e "$f" ] || continue
-  if alive "$(cat "$f")"; then
-    echo "error: a process set is already running under prefix '$prefix' (pid $(cat "$f"), see $run_dir); stop it with: scripts/launch.sh stop" >&2
+  if pid=$(owned_pid "$f"); then
+    echo "error: a process set is already running under prefix '$prefix' (pid $pid, see $run_dir); stop it with: scripts/launch.sh stop" >&2
     exit 1
   fi
   rm -f "$f"
 done
 "$bin_dir/rpo" "${args[@]+"${args[@]}"}" cleanup >/dev/null
 
-started=()
-on_exit() { if [ ${#started[@]} -gt 0 ]; then stop_all; fi; }
-trap 'on_exit; exit 130' INT TERM
-
-while read -r p binary extra; do
-  [ -n "$p" ] || continue
+# Starts process $1 (binary $2, extra words $3) and waits for its ready line; fails if it exits
+# first or stays silent.
+start_proc() {
+  local p=$1 binary=$2 extra=$3 log pid deadline n0
   log="$run_dir/$p.log"
-  : > "$log"
+  touch "$log"
+  n0=$(wc -l < "$log")
   # shellcheck disable=SC2086 # the plan's extra arguments are words
-  "$bin_dir/$binary" $extra "${args[@]+"${args[@]}"}" >"$log" 2>&1 &
+  "$bin_dir/$binary" $extra "${args[@]+"${args[@]}"}" >>"$log" 2>&1 &
   pid=$!
-  echo "$pid" > "$run_dir/$p.pid"
-  started+=("$p")
+  write_pid_file "$run_dir/$p.pid" "$pid" "$binary"
   deadline=$((SECONDS + ready_timeout_s))
-  until grep -qx ready "$log"; do
-    if ! alive "$pid" || [ $SECONDS -ge $deadline ]; then
+  until tail -n +"$((n0 + 1))" "$log" | grep -qx ready; do
+    if ! kill -0 "$pid" 2>/dev/null || [ $SECONDS -ge $deadline ]; then
       echo "error: $p did not become ready; last lines of $log:" >&2
       tail -n 5 "$log" >&2
-      stop_all
-      exit 1
+      return 1
     fi
     sleep 0.05
   done
   echo "$p ready (pid $pid, log $log)" >&2
+}
+
+# Watches every process of the plan every $poll_s: one that died (its pid file no longer names a
+# live process) is restarted after a back-off (0.25 s, doubling); $crash_loop deaths of one
+# process within $crash_window_s stop the set.
+supervise() {
+  declare -A deaths=()
+  while true; do
+    while read -r p binary extra; do
+      [ -n "$p" ] || continue
+      owned_pid "$run_dir/$p.pid" >/dev/null && continue
+      local now recent=() t
+      now=$(date +%s)
+      echo "supervisor: $p died, noticed at unix time $(date +%s.%N)" >&2
+      for t in ${deaths[$p]:-}; do [ $((now - t)) -le $crash_window_s ] && recent+=("$t"); done
+      recent+=("$now")
+      deaths[$p]="${recent[*]}"
+      if [ "${#recent[@]}" -ge "$crash_loop" ]; then
+        echo "error: $p is in a crash loop: it died ${#recent[@]} times within $crash_window_s s; see $run_dir/$p.log" >&2
+        rm -f "$run_dir/supervisor.pid"
+        stop_all
+        exit 1
+      fi
+      sleep "$(awk -v n="${#recent[@]}" 'BEGIN { d = 0.25 * 2 ^ (n - 1); print (d > 8 ? 8 : d) }')"
+      printf '=== restart %s ===\n' "$(date +%s.%N)" >> "$run_dir/$p.log"
+      start_proc "$p" "$binary" "$extra" || true
+    done <<< "$plan"
+    sleep "$poll_s"
+  done
+}
+
+on_exit() { stop_all; }
+trap 'on_exit; exit 130' INT TERM
+
+while read -r p binary extra; do
+  [ -n "$p" ] || continue
+  : > "$run_dir/$p.log"
+  if ! start_proc "$p" "$binary" "$extra"; then stop_all; exit 1; fi
 done <<< "$plan"
 
 echo "process set running under prefix '$prefix'; logs in $run_dir" >&2
 if [ "$detach" = 1 ]; then
-  echo "stop it with: scripts/launch.sh stop${args[*]:+ ${args[*]}}" >&2
+  ( trap - INT; trap 'exit 0' TERM; trap '' HUP; supervise ) >>"$run_dir/supervisor.log" 2>&1 < /dev/null &
+  write_pid_file "$run_dir/supervisor.pid" "$!"
+  hint="stop it with: $(printf '%q' "$0") stop"
+  for a in "${args[@]+"${args[@]}"}"; do hint+=" $(printf '%q' "$a")"; done
+  echo "$hint" >&2
   exit 0
 fi
 echo "press Ctrl-C to stop" >&2
-while true; do
-  for p in $names; do
-    pid=$(cat "$run_dir/$p.pid" 2>/dev/null || echo 0)
-    if ! alive "$pid"; then
-      echo "error: $p (pid $pid) exited; see $run_dir/$p.log" >&2
-      stop_all
-      exit 1
-    fi
-  done
-  sleep 1
-done
+supervise

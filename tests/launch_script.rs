@@ -90,10 +90,11 @@ fn launch_stop_and_relaunch_after_a_crash() {
     assert_eq!(out.status.code(), Some(1));
 
     // Crash the simulator: its node is dead, its resources stale.
-    let pid = std::fs::read_to_string(run_dir.join("simulator.pid")).unwrap();
+    let pid_file = std::fs::read_to_string(run_dir.join("simulator.pid")).unwrap();
+    let pid = pid_file.split_whitespace().next().unwrap().to_string();
     assert!(
         Command::new("kill")
-            .args(["-KILL", pid.trim()])
+            .args(["-KILL", &pid])
             .status()
             .unwrap()
             .success()
@@ -131,4 +132,108 @@ fn launch_stop_and_relaunch_after_a_crash() {
         nodes_under(&prefix)
     );
     let _ = std::fs::remove_dir_all(&run_dir);
+}
+
+/// Issue 14, defect 6: `stop` killed whatever pid a pid file named (a planted file made it kill
+/// an unrelated `sleep`); the run folder was predictable, world-readable and never removed; the
+/// printed stop hint failed when pasted. Pid files now carry the process's start time and name,
+/// checked before any signal; the folder is private and goes away on a clean stop; a dead
+/// process is restarted by the set's supervisor.
+#[test]
+fn stop_signals_only_its_own_processes_and_a_clean_stop_removes_the_private_run_folder() {
+    use std::os::unix::fs::PermissionsExt;
+    let prefix = unique_prefix("launchpid");
+    let set = format!("ipc.service_prefix={prefix}");
+    let run_dir = std::env::temp_dir().join(&prefix);
+    let out = launch(
+        &["--detach", "--set", &set, "--set", "physics.settle_s=0.25"],
+        &run_dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{stderr}");
+    let mode = std::fs::metadata(&run_dir).unwrap().permissions().mode();
+    assert_eq!(mode & 0o777, 0o700, "run folder mode {mode:o}");
+    // The hint pastes as it is printed: the override is one quoted word.
+    let hint = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("stop it with: "))
+        .expect("a stop hint")
+        .to_string();
+    assert!(hint.contains("physics.settle_s=0.25"), "{hint}");
+    // A pid file naming an unrelated process (an old-style bare pid, and one with a wrong
+    // start time) must not make stop signal it.
+    let mut victim = Command::new("sleep").arg("60").spawn().unwrap();
+    std::fs::write(run_dir.join("planted.pid"), format!("{}\n", victim.id())).unwrap();
+    std::fs::write(
+        run_dir.join("planted2.pid"),
+        format!("{} 1 sleep\n", victim.id()),
+    )
+    .unwrap();
+    // A killed core process is restarted by the supervisor.
+    let pid_of = |name: &str| {
+        std::fs::read_to_string(run_dir.join(format!("{name}.pid")))
+            .ok()
+            .and_then(|t| t.split_whitespace().next().map(str::to_string))
+    };
+    let old = pid_of("planner").unwrap();
+    assert!(
+        Command::new("kill")
+            .args(["-KILL", &old])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let mut restarted = false;
+    for _ in 0..300 {
+        std::thread::sleep(Duration::from_millis(100));
+        if pid_of("planner").is_some_and(|p| p != old) && running(&prefix)["planner"] == 1 {
+            restarted = true;
+            break;
+        }
+    }
+    assert!(restarted, "the planner was not restarted");
+    // Stop as the hint says, through a shell.
+    let bin_dir = bin("rpo").parent().unwrap().to_path_buf();
+    let out = run_with_timeout(
+        Command::new("bash")
+            .arg("-c")
+            .arg(&hint)
+            .env("RPO_BIN_DIR", bin_dir)
+            .env("RPO_RUN_DIR", &run_dir),
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        victim.try_wait().unwrap().is_none(),
+        "stop killed the unrelated process"
+    );
+    let _ = victim.kill();
+    let _ = victim.wait();
+    assert_eq!(running(&prefix)["planner"], 0);
+    assert!(
+        nodes_under(&prefix).is_empty(),
+        "nodes left: {:?}",
+        nodes_under(&prefix)
+    );
+    let _ = std::fs::remove_dir_all(&run_dir);
+
+    // A clean start and stop leaves no run folder behind; a planted symlink is refused.
+    let out = launch(&["--detach", "--set", &set], &run_dir);
+    assert!(out.status.success());
+    let out = launch(&["stop", "--set", &set], &run_dir);
+    assert!(out.status.success());
+    assert!(!run_dir.exists(), "the run folder outlived a clean stop");
+    std::os::unix::fs::symlink(std::env::temp_dir(), &run_dir).unwrap();
+    let out = launch(&["--detach", "--set", &set], &run_dir);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("is not a folder of yours"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_file(&run_dir);
 }

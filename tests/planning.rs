@@ -332,8 +332,13 @@ fn a_sampler_killed_mid_run_loses_no_problem() {
     // Kill one sampler once two problems are done.
     let start = Instant::now();
     wait_for_results(&mut eval, &results_path, 2, start);
-    let pid = std::fs::read_to_string(run_dir.join("sampler-uniform-0.pid")).unwrap();
-    send_signal("KILL", pid.trim());
+    // The pid file's first word is the pid (then its start time and name).
+    let pid_file = std::fs::read_to_string(run_dir.join("sampler-uniform-0.pid")).unwrap();
+    let pid = pid_file.split_whitespace().next().unwrap().to_string();
+    // Frozen first, so the planner surely holds jobs addressed to it when it dies.
+    send_signal("STOP", &pid);
+    std::thread::sleep(Duration::from_millis(1500));
+    send_signal("KILL", &pid);
     let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after the kill");
     assert!(status.success(), "{stderr}");
     let results = read_json(&results_path);
@@ -349,8 +354,142 @@ fn a_sampler_killed_mid_run_loses_no_problem() {
     }
     let planned = rs.iter().filter(|r| r["planned"] == true).count();
     assert!(planned >= 4, "{planned} of 6 planned: {results}");
+    let resent: u64 = rs
+        .iter()
+        .map(|r| r["timings"]["resent_jobs"].as_u64().unwrap_or(0))
+        .sum();
+    assert!(resent >= 1, "no job was re-sent: {results}");
     let out = launch(&["stop", "--set", &set]);
     assert!(out.status.success());
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}
+
+/// The pid of the alive iceoryx2 node `<prefix>/<name>`.
+fn pid_of_node(prefix: &str, name: &str) -> Option<u32> {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let wanted = format!("{prefix}/{name}");
+    let mut pid = None;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(v) = &state
+            && let Some(d) = v.details()
+            && d.name().to_string() == wanted
+        {
+            pid = Some(d.process_id().value() as u32);
+        }
+        CallbackProgression::Continue
+    });
+    pid
+}
+
+/// Issue 14, defect 2: a SIGKILLed planner made every later problem wait its full timeout and
+/// `rpo eval` exited 0. Now its death is noticed, it is restarted, the interrupted problem runs
+/// once more, and every problem has exactly one result.
+#[test]
+fn a_planner_killed_mid_run_is_restarted_and_no_problem_waits_for_it() {
+    let s = Scratch::new("killplanner");
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([
+            pull_problem("pull-a", [0.32, -0.15], [0.38, -0.1], 0.4),
+            pull_problem("pull-b", [0.4, -0.05], [0.35, -0.15], -0.3),
+            pull_problem("pull-c", [0.32, -0.15], [0.38, -0.1], 0.4),
+            pull_problem("pull-d", [0.4, -0.05], [0.35, -0.15], -0.3),
+            pull_problem("pull-e", [0.32, -0.15], [0.38, -0.1], 0.4),
+            pull_problem("pull-f", [0.4, -0.05], [0.35, -0.15], -0.3),
+        ]),
+    );
+    let results_path = s.path("results.json");
+    let set = s.set();
+    let mut eval = Command::new(bin("rpo"))
+        .args([
+            "--set",
+            &set,
+            "--set",
+            "physics.settle_s=0.3",
+            "eval",
+            "--problems",
+            &problems,
+            "--sampler",
+            "heuristic",
+            "--budget-s",
+            "20",
+            "--out",
+            &results_path,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_results(&mut eval, &results_path, 1, Instant::now());
+    let pid = pid_of_node(&s.prefix, "planner").expect("the planner's node");
+    send_signal("KILL", &pid.to_string());
+    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after the planner died");
+    assert!(status.success(), "{stderr}");
+    assert!(
+        stderr.contains("planner died (killed by signal 9)"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("planner restarted"), "{stderr}");
+    let results = read_json(&results_path);
+    let rs = results["results"].as_array().unwrap();
+    let ids: Vec<&str> = rs.iter().map(|r| r["id"].as_str().unwrap()).collect();
+    assert_eq!(
+        ids,
+        ["pull-a", "pull-b", "pull-c", "pull-d", "pull-e", "pull-f"],
+        "every problem has exactly one result"
+    );
+    for r in rs {
+        let reason = r["reason"].as_str().unwrap_or("");
+        assert!(!reason.contains("no message on"), "waited out: {r}");
+    }
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}
+
+/// Issue 14, defect 2: a sampler worker that exits at start (its model file missing) was waited
+/// for until the 60 s readiness deadline; its exit is reported at once, with its reason.
+#[test]
+fn a_worker_that_exits_at_start_is_reported_at_once() {
+    let s = Scratch::new("deadworker");
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([pull_problem("pull-a", [0.32, -0.15], [0.38, -0.1], 0.4)]),
+    );
+    let set = s.set();
+    let missing = format!("sampler.learned.pull=\"{}\"", s.path("no-such-model"));
+    let out = rpo(
+        &[
+            "--set",
+            &set,
+            "--set",
+            &missing,
+            "eval",
+            "--problems",
+            &problems,
+            "--sampler",
+            "learned",
+            "--out",
+            &s.path("results.json"),
+        ],
+        T,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("sampler exited before it was ready (exit code 2)"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("did not become ready within"), "{stderr}");
     assert!(
         nodes_under(&s.prefix).is_empty(),
         "{:?}",

@@ -49,35 +49,44 @@ pub fn variant_name(json: &Path) -> Option<String> {
 
 impl Arm {
     /// The arm `text` names for `skill`: `uniform`, `heuristic`, `learned` (the configured
-    /// model) or a grasp model's stem. Its sampler is built once here, so that a bad model is
+    /// model) or the stem of a model of the skill's family. Its sampler is built once here, so that a bad model is
     /// refused before any work.
     pub fn parse(text: &str, skill: SkillKind, config: &Config) -> Result<Arm> {
-        let (kind, model) = match SamplerKind::from_name(text) {
-            Some(kind) => (kind, None),
-            None if skill == SkillKind::Grasp => {
-                let stem = PathBuf::from(
-                    text.strip_suffix(".safetensors")
-                        .or_else(|| text.strip_suffix(".json"))
-                        .unwrap_or(text),
-                );
-                (SamplerKind::Learned, Some(stem))
-            }
-            None => {
-                return Err(InputError(format!(
-                    "--arm {text:?}: expected uniform, heuristic, learned or (for grasp) a model stem"
-                ))
-                .into());
-            }
+        let stem = match SamplerKind::from_name(text) {
+            Some(_) => None,
+            None => Some(PathBuf::from(
+                text.strip_suffix(".safetensors")
+                    .or_else(|| text.strip_suffix(".json"))
+                    .unwrap_or(text),
+            )),
         };
+        let kind = SamplerKind::from_name(text).unwrap_or(SamplerKind::Learned);
         let mut config = config.clone();
         let learned = &mut config.sampler.learned;
-        if let Some(stem) = &model {
-            learned.grasp = stem.display().to_string();
+        let key = match skill {
+            SkillKind::Grasp => &mut learned.grasp,
+            SkillKind::PullRight | SkillKind::PullLeft => &mut learned.pull,
+            SkillKind::PushRight | SkillKind::PushLeft => &mut learned.push,
+        };
+        if let Some(stem) = &stem {
+            *key = stem.display().to_string();
+        } else if kind == SamplerKind::Learned && key.is_empty() {
+            return Err(InputError(format!(
+                "--arm learned: no sampler.learned model for {} is configured; name its stem instead (e.g. config/models/{})",
+                skill.name(),
+                skill.family()
+            ))
+            .into());
         }
-        if skill == SkillKind::Grasp {
-            // Only the grasp model is used: the others are not loaded.
-            learned.pull.clear();
-            learned.push.clear();
+        // Only the skill's own model is loaded.
+        let own = key.clone();
+        learned.grasp.clear();
+        learned.pull.clear();
+        learned.push.clear();
+        match skill {
+            SkillKind::Grasp => learned.grasp = own,
+            SkillKind::PullRight | SkillKind::PullLeft => learned.pull = own,
+            SkillKind::PushRight | SkillKind::PushLeft => learned.push = own,
         }
         let model = match kind {
             SamplerKind::Learned => learned.stem(skill),

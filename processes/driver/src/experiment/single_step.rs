@@ -54,8 +54,9 @@ pub struct TrialArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// An arm to run (repeatable): uniform, heuristic, learned (the configured model), or the
-    /// stem of a grasp model file (e.g. config/models/variants/joint-direct_t-gat). Default:
-    /// uniform, heuristic, learned and every model in --variants.
+    /// stem of a model of the skill (e.g. config/models/variants/joint-direct_t-gat,
+    /// config/models/pull). Default: uniform, heuristic, and for grasp the configured model and
+    /// every model in --variants, for pull and push the bundled model.
     #[arg(long = "arm", value_name = "ARM")]
     pub arms: Vec<String>,
     /// Folder of model variants run beside the default model when no --arm is given (grasp
@@ -423,10 +424,17 @@ fn arms_of(args: &TrialArgs, skill: SkillKind, config: &Config) -> Result<Vec<Ar
         let mut arms = vec![
             Arm::parse("uniform", skill, config)?,
             Arm::parse("heuristic", skill, config)?,
-            Arm::parse("learned", skill, config)?,
         ];
         if skill == SkillKind::Grasp {
+            arms.push(Arm::parse("learned", skill, config)?);
             arms.extend(Arm::variants_in(&args.variants, config)?);
+        } else {
+            // Pulls and pushes are not learned by default: the bundled model of the family.
+            arms.push(Arm::parse(
+                &format!("config/models/{}", skill.family()),
+                skill,
+                config,
+            )?);
         }
         return Ok(arms);
     }

@@ -473,8 +473,23 @@ fn se2_projection_keeps_the_yaw_and_the_centroid_height() {
 #[test]
 fn options_come_from_the_config() {
     let o = LearnedOptions::from_config(&Config::default_config());
-    // The bundled models, found from the checkout's root whatever the current directory.
-    for (stem, name) in [(&o.grasp, "grasp"), (&o.pull, "pull"), (&o.push, "push")] {
+    // The bundled models, found from the checkout's root whatever the current directory: the
+    // grasp's by default, the pull's and push's when configured.
+    assert_eq!((&o.pull, &o.push), (&None, &None));
+    let c = Config::load(
+        None,
+        &[
+            "sampler.learned.pull=\"config/models/pull\"".into(),
+            "sampler.learned.push=\"config/models/push\"".into(),
+        ],
+    )
+    .unwrap();
+    let all = LearnedOptions::from_config(&c);
+    for (stem, name) in [
+        (&o.grasp, "grasp"),
+        (&all.pull, "pull"),
+        (&all.push, "push"),
+    ] {
         let stem = stem.as_deref().unwrap();
         assert!(
             stem.ends_with(Path::new("config/models").join(name)),

@@ -18,7 +18,7 @@ use crate::evaluation::construct::{
 use crate::evaluation::problems::{self, Entry, GenerateSettings, Problem};
 use crate::evaluation::runner::{
     EvalSettings, PlanClient, ProblemResult, describe_object, invalid_result, run_problem,
-    summarize, write_results,
+    write_results,
 };
 use crate::pipeline::{Launched, WorkerSpec, ensure_running, ensure_workers};
 use crate::supervisor::{Supervisor, SupervisorSpec};
@@ -591,29 +591,7 @@ fn print_problem_line(i: usize, total: usize, result: &ProblemResult) {
 }
 
 fn print_summary(results: &[ProblemResult]) {
-    println!(
-        "| skeleton | problems | valid | planning success | sticking contact | goal reached | median time s | median samples | missed goal by class |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---|");
-    for (name, s) in summarize(results) {
-        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
-        let classes: Vec<String> = s
-            .failure_classes
-            .iter()
-            .map(|(c, n)| format!("{c} {n}"))
-            .collect();
-        println!(
-            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
-            s.problems,
-            s.valid,
-            s.planning_success,
-            s.sticking_contact_success,
-            s.goal_reached_rate,
-            f(s.median_planning_time_s),
-            f(s.median_samples),
-            classes.join(", ")
-        );
-    }
+    print!("{}", super::summary_table::summary_table(results));
 }
 
 /// The demo's problem: a pull → grasp → pull on a test-split cuboid.

@@ -1,5 +1,5 @@
 //! Evaluation: planning problems (`problems`), running them through the real processes and
-//! summarising (`runner`, `commands` for `rpo problems / eval / demo`), judging a physics
+//! summarising (`runner`, `summary_table`, `commands` for `rpo problems / eval / demo`), judging a physics
 //! execution against its plan (`execution`), and the fidelity of accepted plans in physics
 //! (`fidelity`).
 
@@ -9,3 +9,4 @@ pub mod execution;
 pub mod fidelity;
 pub mod problems;
 pub mod runner;
+pub mod summary_table;

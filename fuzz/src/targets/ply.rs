@@ -51,12 +51,15 @@ impl FuzzTarget for Ply {
             let declared: usize = text
                 .lines()
                 .take_while(|l| l.trim() != "end_header")
-                .filter_map(|l| l.trim().strip_prefix("element vertex "))
-                .filter_map(|c| c.trim().parse::<usize>().ok())
+                .filter_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
+                    ["element", "vertex", count] => count.parse::<usize>().ok(),
+                    _ => None,
+                })
                 .sum();
             ensure(points.len() == declared, || {
+                let header: String = text.chars().take(400).collect();
                 format!(
-                    "read {} vertices, the header declares {declared}",
+                    "read {} vertices, the header declares {declared}: {header:?}",
                     points.len()
                 )
             })?;

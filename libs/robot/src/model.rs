@@ -81,8 +81,8 @@ pub enum RobotError {
         /// What is wrong, naming the joint or link.
         reason: String,
     },
-    /// A number the model uses is not finite (or a size is negative).
-    #[error("URDF {what} {name:?}: {field} must be finite{extra}")]
+    /// A number the model uses is not finite, is beyond ±100 (m or rad), or is a negative size.
+    #[error("URDF {what} {name:?}: {field} must be finite, within ±100{extra}")]
     NotFinite {
         /// "joint" or "link".
         what: &'static str,
@@ -268,11 +268,20 @@ fn chain_joint(j: &urdf_rs::Joint) -> Result<ChainJoint, RobotError> {
     })
 }
 
-/// Checks that every number of `robot` the model uses is finite and every collision size is
-/// non-negative: a `NaN` origin or an infinite limit would make every pose of the arm `NaN`.
+/// Largest length (m) a URDF origin or collision size may have, and largest joint limit (rad) or
+/// axis component: numbers past these are typos, and near `f64::MAX` they overflow to infinity
+/// in the forward kinematics.
+const URDF_MAX_LENGTH: f64 = 100.0;
+
+/// Checks that every number of `robot` the model uses is finite and within
+/// ±[`URDF_MAX_LENGTH`], and every collision size non-negative: a `NaN` origin, an infinite limit
+/// or a `1e308` offset would make every pose of the arm `NaN` or infinite.
 fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), RobotError> {
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    let pose = |o: &urdf_rs::Pose| finite(&o.xyz[..]) && finite(&o.rpy[..]);
+    let sane = |v: &[f64]| {
+        v.iter()
+            .all(|x| x.is_finite() && x.abs() <= URDF_MAX_LENGTH)
+    };
+    let pose = |o: &urdf_rs::Pose| sane(&o.xyz[..]) && o.rpy.iter().all(|x| x.is_finite());
     for j in &robot.joints {
         let bad = |field| RobotError::NotFinite {
             what: "joint",
@@ -283,10 +292,10 @@ fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), RobotError> {
         if !pose(&j.origin) {
             return Err(bad("origin"));
         }
-        if !finite(&j.axis.xyz[..]) {
+        if !sane(&j.axis.xyz[..]) {
             return Err(bad("axis"));
         }
-        if !finite(&[j.limit.lower, j.limit.upper, j.limit.velocity]) {
+        if !sane(&[j.limit.lower, j.limit.upper, j.limit.velocity]) {
             return Err(bad("limit"));
         }
     }
@@ -308,7 +317,7 @@ fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), RobotError> {
                 urdf_rs::Geometry::Sphere { radius } => vec![*radius],
                 urdf_rs::Geometry::Mesh { .. } => Vec::new(),
             };
-            if !sizes.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            if !(sane(&sizes) && sizes.iter().all(|v| *v >= 0.0)) {
                 return Err(bad("geometry", " and non-negative"));
             }
         }
@@ -473,8 +482,8 @@ mod tests {
         assert!(RobotModel::from_urdf("<robot name='x'></robot>").is_err());
     }
 
-    /// Issue 14 (found by the `urdf` fuzz target): a NaN origin, an infinite limit or a NaN
-    /// capsule loaded, and every tip pose of the arm was NaN.
+    /// Issue 14 (found by the `urdf` fuzz target): a NaN origin, an infinite limit, a NaN
+    /// capsule or a 1.8e308 m offset loaded, and every tip pose of the arm was NaN or infinite.
     #[test]
     fn non_finite_numbers_and_negative_sizes_are_refused_naming_the_joint_or_link() {
         let urdf = shared_types::config::DEFAULT_URDF;
@@ -492,12 +501,17 @@ mod tests {
             (
                 r#"<capsule radius="0.045" length="0.104403"/>"#,
                 r#"<capsule radius="NaN" length="0.104403"/>"#,
-                "geometry must be finite and non-negative",
+                "geometry must be finite, within ±100 and non-negative",
             ),
             (
                 r#"<capsule radius="0.045" length="0.104403"/>"#,
                 r#"<capsule radius="-0.045" length="0.104403"/>"#,
                 "geometry",
+            ),
+            (
+                r#"xyz="0.05355 -0.0725 0.41492""#,
+                r#"xyz="1.7976931348623157e308 -0.0725 0.41492""#,
+                "origin must be finite, within ±100",
             ),
         ] {
             let bad = urdf.replacen(from, to, 1);

@@ -18,6 +18,9 @@ struct Args {
     /// Seed of the run (case N of a seed is always the same input).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Number of the first case (a shard of a longer run starts past the others).
+    #[arg(long, default_value_t = 0)]
+    first_case: u64,
     /// Targets to run (all when none is named); repeatable.
     #[arg(long = "target")]
     targets: Vec<String>,
@@ -84,7 +87,7 @@ fn run(args: Args) -> Result<bool> {
             RunSettings {
                 cases: args.cases,
                 seed: args.seed,
-                first_case: 0,
+                first_case: args.first_case,
             },
         );
         clean &= report.clean();

@@ -58,7 +58,9 @@ impl Rules for HeuristicRules {
     }
 
     /// At most [`SamplerOptions::pull_max_travel_m`] away (uniform in that disc, kept inside
-    /// the pull region), yaw within ±[`SamplerOptions::pull_max_yaw_rad`].
+    /// the pull region), or, for a share [`SamplerOptions::pull_to_grasp_share`] of the draws,
+    /// anywhere in the grasp precondition region (a pull before a grasp must end there); yaw
+    /// within ±[`SamplerOptions::pull_max_yaw_rad`].
     fn pull_subgoal(
         &self,
         o: &SamplerOptions,
@@ -67,6 +69,12 @@ impl Rules for HeuristicRules {
     ) -> Isometry3<f64> {
         let region = o.regions.start(SkillKind::PullRight);
         let dyaw = rng.random_range(-o.pull_max_yaw_rad..=o.pull_max_yaw_rad);
+        if rng.random_bool(o.pull_to_grasp_share) {
+            let grasp = o.regions.grasp();
+            let x = rng.random_range(grasp.x_m.0..=grasp.x_m.1);
+            let y = rng.random_range(grasp.y_m.0..=grasp.y_m.1);
+            return planar(c, dyaw, x, y);
+        }
         for _ in 0..32 {
             let r = o.pull_max_travel_m * rng.random_range(0.0f64..=1.0).sqrt();
             let a = rng.random_range(-PI..PI);

@@ -32,6 +32,8 @@ pub struct SamplerOptions {
     pub pull_max_travel_m: f64,
     /// Heuristic pull: largest yaw change (rad).
     pub pull_max_yaw_rad: f64,
+    /// Heuristic pull: share of subgoals drawn in the grasp precondition region.
+    pub pull_to_grasp_share: f64,
     /// Heuristic push: arc length range (m).
     pub push_length_m: (f64, f64),
     /// Heuristic push: largest yaw change (rad).
@@ -69,6 +71,7 @@ impl SamplerOptions {
             regions: config.regions,
             pull_max_travel_m: s.pull_max_travel_m,
             pull_max_yaw_rad: s.pull_max_yaw_deg.to_radians(),
+            pull_to_grasp_share: s.pull_to_grasp_share,
             push_length_m: (s.push_length_m[0], s.push_length_m[1]),
             push_max_yaw_rad: s.push_max_yaw_rad,
             dubins_radius_m: config.skills.dubins_radius_m,

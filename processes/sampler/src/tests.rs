@@ -278,3 +278,36 @@ fn every_side_face_of_a_narrow_tall_cuboid_is_found() {
         assert_eq!(faces.antipodal_pairs().len(), 2, "seed {seed}");
     }
 }
+
+#[test]
+fn heuristic_pulls_end_in_the_grasp_region_for_their_configured_share() {
+    // A cloud far from the grasp region (more than a short pull away).
+    let dims = [0.08, 0.1, 0.09];
+    let far = cuboid_cloud(&dims, &resting_pose(&dims, 0.25, 0.35, 0.3), 100, 0.001, 3);
+    let c = far.iter().fold(Vector3::zeros(), |a, p| {
+        a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
+    }) / far.len() as f64;
+    let in_grasp_region = |share: f64| {
+        let mut o = SamplerOptions::default();
+        o.pull_to_grasp_share = share;
+        let g = o.regions.grasp();
+        let s =
+            crate::new_sampler(SamplerKind::Heuristic, &RobotModel::bundled().unwrap(), o).unwrap();
+        let out = s.sample(&job(SkillKind::PullRight, &far, 5)).unwrap();
+        let inside = out
+            .iter()
+            .filter(|cand| {
+                let moved = cand.transform.to_isometry() * nalgebra::Point3::from(c);
+                g.contains(moved.x, moved.y)
+            })
+            .count();
+        (inside, out.len())
+    };
+    let (all, n) = in_grasp_region(1.0);
+    assert_eq!(all, n, "every pull should end in the grasp region");
+    let (none, _) = in_grasp_region(0.0);
+    assert_eq!(
+        none, 0,
+        "short pulls cannot reach the grasp region from here"
+    );
+}

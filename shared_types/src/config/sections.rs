@@ -80,6 +80,9 @@ pub struct SamplerConfig {
     pub pull_max_travel_m: f64,
     /// Heuristic pull: largest yaw change (deg).
     pub pull_max_yaw_deg: f64,
+    /// Heuristic pull: share of subgoals drawn in the grasp precondition region (where the other
+    /// arm's grasp can begin) instead of nearby.
+    pub pull_to_grasp_share: f64,
     /// Heuristic push: arc length range (m).
     pub push_length_m: [f64; 2],
     /// Heuristic push: largest yaw change (rad).

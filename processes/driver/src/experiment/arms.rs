@@ -92,10 +92,15 @@ impl Arm {
             SamplerKind::Learned => learned.stem(skill),
             _ => None,
         };
-        let name = match &model {
-            Some(stem) => variant_name(&stem.with_extension("json"))
-                .unwrap_or_else(|| format!("learned {}", stem.display())),
-            None => kind.name().to_string(),
+        let variant = model
+            .as_ref()
+            .and_then(|stem| variant_name(&stem.with_extension("json")));
+        let name = match (&model, variant) {
+            // The configured model: the one `rpo eval --sampler learned` uses.
+            (Some(_), Some(v)) if stem.is_none() => format!("learned ({v})"),
+            (Some(_), Some(v)) => v,
+            (Some(stem), None) => format!("learned {}", stem.display()),
+            (None, _) => kind.name().to_string(),
         };
         let arm = Arm {
             name,

@@ -436,12 +436,27 @@ fn arms_of(args: &TrialArgs, skill: SkillKind, config: &Config) -> Result<Vec<Ar
                 config,
             )?);
         }
-        return Ok(arms);
+        return Ok(unique(arms));
     }
-    args.arms
+    let arms = args
+        .arms
         .iter()
         .map(|a| Arm::parse(a, skill, config))
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    Ok(unique(arms))
+}
+
+/// `arms` with every repeated name (two models of one variant) told apart by a number.
+fn unique(mut arms: Vec<Arm>) -> Vec<Arm> {
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for arm in &mut arms {
+        let n = seen.entry(arm.name.clone()).or_insert(0);
+        *n += 1;
+        if *n > 1 {
+            arm.name = format!("{} #{n}", arm.name);
+        }
+    }
+    arms
 }
 
 /// Runs every arm on every start state of `objects`, writes the results into `args.out`.

@@ -11,6 +11,7 @@ pub mod experiment;
 mod input_error;
 pub mod pipeline;
 pub mod shape_args;
+pub mod soak;
 pub mod supervisor;
 pub mod training;
 pub mod world_client;

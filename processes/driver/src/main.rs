@@ -62,6 +62,9 @@ enum Command {
     Eval(EvalArgs),
     /// Plan and execute one pull -> grasp -> pull problem and print each step.
     Demo(DemoArgs),
+    /// Many small planning requests against a running set (scripts/launch.sh --detach): leaks
+    /// and slow failures; scripts/soak.sh reports the processes' memory around it.
+    Soak(driver::soak::SoakArgs),
     /// The paper's experiments: single-step ablations, multi-step planning, cylinders.
     #[command(subcommand)]
     Experiment(driver::experiment::ExperimentCommand),
@@ -110,5 +113,6 @@ fn run_with_config(command: Command, args: &ConfigArgs, config: &Config) -> Resu
         Command::Eval(a) => evaluation::eval_command(&a, args, config),
         Command::Demo(a) => evaluation::demo_command(&a, args, config),
         Command::Experiment(c) => driver::experiment::run(&c, args, config),
+        Command::Soak(a) => driver::soak::run(&a, config),
     }
 }

@@ -21,21 +21,22 @@ pub(super) const UNIFORM_SPEC: TargetSpec = TargetSpec {
     name: "sampler_uniform",
     about: "Uniform::sample on arbitrary finite clouds, skills and transforms to go",
     build: || Box::new(Samplers::baseline(SamplerKind::Uniform)),
-    test_cases: 1000,
+    test_cases: 2000,
 };
 
 pub(super) const HEURISTIC_SPEC: TargetSpec = TargetSpec {
     name: "sampler_heuristic",
     about: "Heuristic::sample on arbitrary finite clouds, skills and transforms to go",
     build: || Box::new(Samplers::baseline(SamplerKind::Heuristic)),
-    test_cases: 1000,
+    test_cases: 2000,
 };
 
 pub(super) const LEARNED_SPEC: TargetSpec = TargetSpec {
     name: "sampler_learned",
     about: "Learned::sample (tiny random models) on arbitrary finite clouds",
     build: || Box::new(Samplers::learned()),
-    test_cases: 500,
+    // One case decodes a batch of draws: about 30 cases/s in a test build.
+    test_cases: 300,
 };
 
 /// Points per cloud of the tiny learned models (the camera's default).

@@ -16,9 +16,12 @@
 //! direct T: position error over the model's length unit plus the angle). An `independent`
 //! model's palms ignore the subgoal: its draws are taken as they come.
 //!
-//! Every candidate keeps the palm boxes clear of the table at the start and at the goal (T, or
-//! for a mask the face-down estimate the baselines use); draws that do not are dropped and
-//! refilled by at most [`REFILL_ROUNDS`] more batches.
+//! A grasp's palms are levelled onto the cloud's upright faces and must face each other; the
+//! mask is snapped onto a face the grasp can turn down (`snap_mask`). Every candidate keeps the
+//! palm boxes clear of the table at the start and at the goal (T, or for a mask the face-down
+//! estimate the baselines use), a grasp's palms turned about its axis if need be; draws that do
+//! not are dropped and refilled by at most [`REFILL_ROUNDS`] more batches. Skills without a
+//! model go to the configured fallback baseline.
 
 mod mirror;
 
@@ -504,13 +507,30 @@ impl Learned {
         timing: &mut JobTiming,
     ) -> Option<Proposal> {
         let started = Instant::now();
+        // The palms first: they fix the grasp axis, which a mask face must lie along.
+        let [right, left] = d.best_palms(centroid);
+        let (right, left) = (right?, left?);
+        let (pr, pl) = opposite(&iso(&right.pose), &iso(&left.pose));
+        let boxes = [
+            (&self.palms.right, level(&on_surface(&pr, seen))?),
+            (&self.palms.left, level(&on_surface(&pl, seen))?),
+        ];
+        // Palms turned onto faces that are not opposite cannot squeeze the object.
+        let normal = |p: &Isometry3<f64>| p.rotation * Vector3::y();
+        let axis = normal(&boxes[0].1);
+        if axis.dot(&normal(&boxes[1].1)) > -ANTIPODAL_MIN_COS {
+            timing.palms += started.elapsed();
+            return None;
+        }
+        timing.palms += started.elapsed();
+        let started = Instant::now();
         let mask: Vec<usize> = match (&d.mask_logits, faces) {
             (Some(logits), Some(faces)) => snapped(
                 &model::top_k_indices(logits, self.top_k),
                 logits,
                 faces,
-                self.top_k,
-            ),
+                (self.top_k, &axis),
+            )?,
             (Some(logits), None) => model::top_k_indices(logits, self.top_k),
             (None, _) => Vec::new(),
         };
@@ -528,22 +548,12 @@ impl Learned {
         };
         timing.top_k += started.elapsed();
         let started = Instant::now();
-        let [right, left] = d.best_palms(centroid);
         let result = (|| {
-            let (right, left) = (right?, left?);
             let goal = goal?;
-            let (pr, pl) = opposite(&iso(&right.pose), &iso(&left.pose));
-            let boxes = [
-                (&self.palms.right, on_surface(&pr, seen)),
-                (&self.palms.left, on_surface(&pl, seen)),
-            ];
-            // Palms turned onto faces that are not opposite cannot squeeze the object.
-            let normal = |p: &Isometry3<f64>| p.rotation * Vector3::y();
-            if normal(&boxes[0].1).dot(&normal(&boxes[1].1)) > -ANTIPODAL_MIN_COS {
-                return None;
-            }
             let top_z = seen.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
-            let palms = lifted(&boxes, &goal, self.clearance_m, top_z - CONTACT_EDGE_M)?;
+            let palms = turned_to_clear(&boxes, &axis, |turned| {
+                lifted(turned, &goal, self.clearance_m, top_z - CONTACT_EDGE_M)
+            })?;
             let (pr, pl) = (palms[0], palms[1]);
             let carries_t = to_go.is_some() || d.transform.is_some();
             Some(Proposal {
@@ -602,26 +612,44 @@ impl Learned {
     }
 }
 
-/// The top-k mask `top` moved onto one face of the cloud: the face holding most of its points,
-/// that face's `k` points of highest logit (all of a smaller face); `top` itself when no face
-/// holds at least half of it (e.g. a cylinder's curved side). A mask across an edge registers to
-/// a pose standing on that edge.
-fn snapped(top: &[usize], logits: &[f32], faces: &ObjectFaces, k: usize) -> Vec<usize> {
-    let best = faces
+/// The top-k mask `top` moved onto one face of the cloud that a grasp about `axis` can turn
+/// onto the table (its normal across the axis): of those faces, the one holding most of `top`,
+/// then of highest mean logit, its `k` points of highest logit (all of a smaller face). `top`
+/// itself when no face is segmented across the axis at all (e.g. a cylinder's curved side). A
+/// mask across an edge registers to a pose standing on that edge; one on a face the palms
+/// squeeze cannot be turned down.
+fn snapped(
+    top: &[usize],
+    logits: &[f32],
+    faces: &ObjectFaces,
+    (k, axis): (usize, &Vector3<f64>),
+) -> Option<Vec<usize>> {
+    let across: Vec<&crate::Face> = faces
         .faces
         .iter()
-        .map(|f| (f, top.iter().filter(|i| f.inliers.contains(i)).count()))
-        .max_by_key(|(_, n)| *n);
-    match best {
-        Some((face, n)) if 2 * n >= top.len() && n > 0 => {
-            let mut points = face.inliers.clone();
-            points.sort_by(|a, b| logits[*b].total_cmp(&logits[*a]));
-            points.truncate(k);
-            points
-        }
-        _ => top.to_vec(),
+        .filter(|f| f.normal.dot(axis).abs() < ACROSS_AXIS_MAX_COS)
+        .collect();
+    if across.is_empty() {
+        return Some(top.to_vec());
     }
+    // Most of the top-k points, then the highest mean logit (a draw whose top-k lie on no such
+    // face still prefers one of them).
+    let mean = |f: &crate::Face| {
+        f.inliers.iter().map(|i| logits[*i]).sum::<f32>() / f.inliers.len().max(1) as f32
+    };
+    let face = across.iter().max_by(|a, b| {
+        let count = |f: &crate::Face| top.iter().filter(|i| f.inliers.contains(i)).count();
+        count(a).cmp(&count(b)).then(mean(a).total_cmp(&mean(b)))
+    })?;
+    let mut points = face.inliers.clone();
+    points.sort_by(|a, b| logits[*b].total_cmp(&logits[*a]));
+    points.truncate(k);
+    Some(points)
 }
+
+/// A face a grasp can turn down has its normal this close to perpendicular to the grasp axis
+/// (cos; about 17° off).
+const ACROSS_AXIS_MAX_COS: f64 = 0.3;
 
 /// Two proposed grasp palms moved across the grasp axis (the right palm's normal) to the mean of
 /// their positions there, so that they press straight against each other: palms that miss each
@@ -683,6 +711,49 @@ fn on_surface(palm: &Isometry3<f64>, seen: &[Point3<f64>]) -> Isometry3<f64> {
     let shift = support - palm.translation.vector.dot(&n);
     Translation3::from(n * shift) * palm
 }
+
+/// Turns of the palm pair about the grasp axis tried, in order, when the proposed fingers'
+/// direction leaves a palm box in the table (rad): the proposal, then ever further either way.
+const GRASP_TURNS_RAD: [f64; 9] = [0.0, 0.26, -0.26, 0.52, -0.52, 0.79, -0.79, 1.05, -1.05];
+
+/// The first of the palm pair turned about the grasp axis by [`GRASP_TURNS_RAD`] (each palm
+/// about its own contact; both keep facing each other) that `clear` accepts, and what it gave.
+/// The model's palms come with a fingers' direction learned to some degrees; where that
+/// direction leaves a box in the table at the start or the goal, a nearby one that does not
+/// is the same grasp, as the baselines solve their contacts for clearance.
+fn turned_to_clear(
+    palms: &[(&PalmBox, Isometry3<f64>); 2],
+    axis: &Vector3<f64>,
+    clear: impl Fn(&[(&PalmBox, Isometry3<f64>)]) -> Option<Vec<Isometry3<f64>>>,
+) -> Option<Vec<Isometry3<f64>>> {
+    let axis = nalgebra::Unit::new_normalize(*axis);
+    GRASP_TURNS_RAD.iter().find_map(|&a| {
+        let turn = UnitQuaternion::from_axis_angle(&axis, a);
+        let turned =
+            palms.map(|(b, p)| (b, Isometry3::from_parts(p.translation, turn * p.rotation)));
+        clear(&turned)
+    })
+}
+
+/// A grasp palm turned about its contact so that its normal is horizontal, by the least turn:
+/// the object rests on a face, so the faces a grasp squeezes are upright, and a palm tilted by
+/// a noisy face fit sweeps its pre-pose down into the table. `None` for a palm facing up or
+/// down.
+fn level(palm: &Isometry3<f64>) -> Option<Isometry3<f64>> {
+    let n = palm.rotation * Vector3::y();
+    let flat = Vector3::new(n.x, n.y, 0.0);
+    if flat.norm() < LEVEL_MIN_HORIZONTAL {
+        return None;
+    }
+    let turn = UnitQuaternion::rotation_between(&n, &flat.normalize())?;
+    Some(Isometry3::from_parts(
+        palm.translation,
+        turn * palm.rotation,
+    ))
+}
+
+/// Least horizontal part of a grasp palm's normal before it is levelled (cos 60° off level).
+const LEVEL_MIN_HORIZONTAL: f64 = 0.5;
 
 /// Steps of the rise ladder that lifts learned contacts clear of the table (m).
 const RISE_STEP_M: f64 = 0.005;

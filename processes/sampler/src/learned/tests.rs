@@ -522,7 +522,7 @@ fn options_come_from_the_config() {
 }
 
 #[test]
-fn a_mask_across_an_edge_is_moved_onto_the_face_holding_most_of_it() {
+fn a_mask_across_an_edge_is_moved_onto_a_face_the_grasp_can_turn_down() {
     let cloud: Vec<Point3<f64>> = cloud()
         .iter()
         .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
@@ -530,32 +530,32 @@ fn a_mask_across_an_edge_is_moved_onto_the_face_holding_most_of_it() {
     let o = SamplerOptions::default();
     let faces =
         ObjectFaces::new(cloud, &o.face_options(), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
-    let (a, b) = (&faces.faces[0], &faces.faces[1]);
-    // Ten points of the largest face and five of the next: the mask straddles their edge.
-    let top: Vec<usize> = a.inliers[..10]
+    let top_face = faces.top().unwrap().clone();
+    let side = faces.faces.iter().find(|f| f.is_side()).unwrap().clone();
+    // A grasp about the axis across both (perpendicular to the top's and the side's normals)
+    // can turn either down.
+    let axis = top_face.normal.cross(&side.normal).normalize();
+    let top: Vec<usize> = side.inliers[..10]
         .iter()
-        .chain(&b.inliers[..5])
+        .chain(&top_face.inliers[..5])
         .copied()
         .collect();
     let mut logits = vec![0.0f32; 100];
-    for (rank, i) in a.inliers.iter().enumerate() {
+    for (rank, i) in side.inliers.iter().enumerate() {
         logits[*i] = 10.0 - rank as f32 * 0.01;
     }
-    let mask = snapped(&top, &logits, &faces, 15);
-    assert_eq!(mask.len(), 15.min(a.inliers.len()));
-    assert!(mask.iter().all(|i| a.inliers.contains(i)), "{mask:?}");
+    let mask = snapped(&top, &logits, &faces, (15, &axis)).unwrap();
+    assert_eq!(mask.len(), 15.min(side.inliers.len()));
+    assert!(mask.iter().all(|i| side.inliers.contains(i)), "{mask:?}");
     // The face's points of highest logit, best first.
-    assert_eq!(mask[..3], a.inliers[..3]);
-    // A mask no face holds half of is kept as drawn.
-    let scattered: Vec<usize> = faces
-        .faces
-        .iter()
-        .flat_map(|f| f.inliers.iter().take(2))
-        .copied()
-        .collect();
-    if faces.faces.len() >= 3 {
-        assert_eq!(snapped(&scattered, &logits, &faces, 15), scattered);
-    }
+    assert_eq!(mask[..3], side.inliers[..3]);
+    // About the side face's own normal, that face is squeezed and cannot go down: the mask
+    // moves onto the top, the one face across that axis holding its points.
+    let mask = snapped(&top, &logits, &faces, (15, &side.normal)).unwrap();
+    assert!(
+        mask.iter().all(|i| top_face.inliers.contains(i)),
+        "{mask:?}"
+    );
 }
 
 #[test]
@@ -587,4 +587,39 @@ fn skills_without_a_model_are_served_by_the_fallback_baseline() {
         .sample(&job(SkillKind::Grasp, &cloud, None))
         .unwrap();
     assert!(grasp.iter().all(|c| c.has_transform == 1));
+}
+
+#[test]
+fn grasp_palms_are_levelled_and_turned_about_the_axis_until_they_clear() {
+    // A palm whose normal dips 20° below horizontal is turned level about its contact.
+    let dip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 20f64.to_radians());
+    let palm = Isometry3::from_parts(Translation3::new(0.4, -0.05, 0.03), dip);
+    let flat = level(&palm).unwrap();
+    assert!((flat.rotation * Vector3::y()).z.abs() < 1e-9);
+    assert_eq!(flat.translation, palm.translation);
+    // One facing straight down is not a grasp palm.
+    let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+    assert!(level(&Isometry3::from_parts(palm.translation, down)).is_none());
+    // The pair turns about the grasp axis until the check accepts it; both keep their contacts
+    // and keep facing each other.
+    let boxes = PalmBoxes::of(&robot()).unwrap();
+    let (r, l) = grasp_palms(&Point3::new(0.4, 0.0, 0.05));
+    let axis = r.rotation * Vector3::y();
+    let pair = [(&boxes.right, r), (&boxes.left, l)];
+    let tries = std::cell::Cell::new(0);
+    let out = turned_to_clear(&pair, &axis, |turned| {
+        tries.set(tries.get() + 1);
+        (tries.get() == 4).then(|| turned.iter().map(|(_, p)| *p).collect())
+    })
+    .unwrap();
+    assert_eq!(tries.get(), 4);
+    assert_eq!(out[0].translation, r.translation);
+    let n = |p: &Isometry3<f64>| p.rotation * Vector3::y();
+    assert!(
+        (n(&out[0]) - n(&r)).norm() < 1e-9,
+        "the normal is the axis of the turn"
+    );
+    assert!(n(&out[0]).dot(&n(&out[1])) < -0.99);
+    assert!(out[0].rotation.angle_to(&r.rotation) > 0.4);
+    assert!(turned_to_clear(&pair, &axis, |_| None).is_none());
 }

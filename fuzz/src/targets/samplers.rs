@@ -35,8 +35,8 @@ pub(super) const LEARNED_SPEC: TargetSpec = TargetSpec {
     name: "sampler_learned",
     about: "Learned::sample (tiny random models) on arbitrary finite clouds",
     build: || Box::new(Samplers::learned()),
-    // One case decodes a batch of draws: about 30 cases/s in a test build.
-    test_cases: 300,
+    // One case decodes a batch of draws: a few tens of cases/s in a test build.
+    test_cases: 500,
 };
 
 /// Points per cloud of the tiny learned models (the camera's default).
@@ -44,6 +44,8 @@ const MODEL_POINTS: usize = 100;
 
 struct Samplers {
     sampler: Option<Box<dyn CandidateSampler>>,
+    /// Most candidates a case asks for (the learned sampler decodes one draw per candidate).
+    max_candidates: usize,
     /// Where the learned models were written (removed on drop).
     model_dir: Option<PathBuf>,
 }
@@ -55,6 +57,7 @@ impl Samplers {
             .and_then(|robot| new_sampler(kind, &robot, SamplerOptions::default()).ok());
         Samplers {
             sampler,
+            max_candidates: 24,
             model_dir: None,
         }
     }
@@ -86,6 +89,7 @@ impl Samplers {
         });
         Samplers {
             sampler,
+            max_candidates: 8,
             model_dir: Some(dir),
         }
     }
@@ -238,7 +242,7 @@ impl FuzzTarget for Samplers {
         let job = SampleJob {
             skill: *u.choose(&SkillKind::ALL)?,
             cloud: &cloud,
-            n_candidates: u.int_in_range(1..=24usize)?,
+            n_candidates: u.int_in_range(1..=self.max_candidates)?,
             transform_to_go: transform_to_go(u)?,
             seed: u.arbitrary()?,
         };

@@ -14,8 +14,8 @@ cd "$root"
 
 n=2000
 if [ $# -gt 0 ] && [[ $1 =~ ^[0-9]+$ ]]; then n=$1; shift; fi
-if [ $# -gt 0 ] && [[ ! $1 == --* ]]; then
-  echo "soak.sh: the request count must be a whole number, got '$1'" >&2
+if { [ $# -gt 0 ] && [[ ! $1 == --* ]]; } || [ "$n" -lt 1 ]; then
+  echo "soak.sh: the request count must be a whole number of at least 1, got '${1:-$n}'" >&2
   exit 2
 fi
 prefix="soak$$"

@@ -3,6 +3,7 @@
 mod config;
 mod messages;
 mod npz;
+mod planner;
 mod ply;
 mod problems;
 mod samplers;
@@ -64,6 +65,7 @@ pub const TARGETS: &[TargetSpec] = &[
     samplers::UNIFORM_SPEC,
     samplers::HEURISTIC_SPEC,
     samplers::LEARNED_SPEC,
+    planner::SPEC,
 ];
 
 /// The target called `name`.

@@ -126,7 +126,7 @@ fn finite32(v: f64) -> f32 {
 }
 
 /// An arbitrary finite cloud.
-fn cloud(u: &mut Unstructured<'_>) -> GenResult<Vec<Point3f>> {
+pub(super) fn cloud(u: &mut Unstructured<'_>) -> GenResult<Vec<Point3f>> {
     let n = match u.int_in_range(0..=3u8)? {
         0 => u.int_in_range(0..=MAX_MODEL_POINTS + 2)?,
         _ => MODEL_POINTS,
@@ -201,7 +201,7 @@ fn cloud(u: &mut Unstructured<'_>) -> GenResult<Vec<Point3f>> {
     Ok(points)
 }
 
-fn random_rotation(u: &mut Unstructured<'_>) -> GenResult<UnitQuaternion<f64>> {
+pub(super) fn random_rotation(u: &mut Unstructured<'_>) -> GenResult<UnitQuaternion<f64>> {
     let axis = Vector3::new(
         f64::from(u.int_in_range(-100..=100i32)?),
         f64::from(u.int_in_range(-100..=100i32)?),

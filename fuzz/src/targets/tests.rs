@@ -125,6 +125,11 @@ fn the_learned_sampler_never_panics_on_finite_clouds() {
 }
 
 #[test]
+fn the_planner_never_panics_on_finite_clouds_and_skill_parameters() {
+    holds("planner_skills");
+}
+
+#[test]
 fn every_target_has_a_test_and_a_unique_name() {
     let mut names: Vec<&str> = super::TARGETS.iter().map(|t| t.name).collect();
     names.sort_unstable();

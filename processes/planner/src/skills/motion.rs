@@ -295,6 +295,10 @@ impl MotionPlanner {
     ) -> Result<SkillPlan, Infeasible> {
         let t = &params.transform;
         check_finite(t)?;
+        within_reach("transform", t)?;
+        for palm in [&params.palm_right, &params.palm_left].into_iter().flatten() {
+            within_reach("palm", palm)?;
+        }
         let segments = match params.skill {
             SkillKind::PullRight | SkillKind::PullLeft => {
                 super::pull::segments(self, params, object)?
@@ -328,6 +332,8 @@ impl MotionPlanner {
         start: Option<(Joints, Joints)>,
         step: u32,
     ) -> Result<GraspStart, Infeasible> {
+        within_reach("palm", right)?;
+        within_reach("palm", left)?;
         WristTurns::retrying(|turns| {
             self.begin_grasp_turned(right, left, object, start, step, turns)
         })
@@ -364,6 +370,7 @@ impl MotionPlanner {
     ) -> Result<SkillPlan, Infeasible> {
         let t = &transform;
         check_finite(t)?;
+        within_reach("transform", t)?;
         let rest = super::grasp::carry(self, &begun.right, &begun.left, object, t)?;
         let finish = |begun: &GraspStart| {
             let mut plan = begun.plan.clone();
@@ -928,6 +935,23 @@ impl MotionPlanner {
 }
 
 /// A subgoal with a NaN or infinite component is malformed.
+/// Farthest a palm or a subgoal's translation may lie from the robot's origin (m): far beyond
+/// either arm's reach and the table, and short enough that a path of 1 cm steps stays small
+/// (a candidate's 1e30 m subgoal overflowed the path's allocation).
+pub const MAX_EXTENT_M: f64 = 10.0;
+
+/// `pose` (a palm or a subgoal) lies within [`MAX_EXTENT_M`] of the origin.
+fn within_reach(what: &str, pose: &Isometry3<f64>) -> Result<(), Infeasible> {
+    let d = pose.translation.vector.norm();
+    if d <= MAX_EXTENT_M {
+        Ok(())
+    } else {
+        Err(Infeasible::BadParams(format!(
+            "{what} {d:.3e} m from the origin, beyond {MAX_EXTENT_M} m"
+        )))
+    }
+}
+
 fn check_finite(t: &Isometry3<f64>) -> Result<(), Infeasible> {
     if t.translation
         .vector

@@ -178,6 +178,47 @@ fn push_feasible_and_infeasible() {
 
 /// Grasp palms on the ±y faces of an 8 cm box centred at (0.4, 0, 0.06), fingers pointing
 /// forward (+x).
+/// Issue 14 (found by the `planner_skills` fuzz target): a candidate whose subgoal (or palm)
+/// lay 1e30 m away made a palm path of 1 cm steps across it: the allocation overflowed and the
+/// planner panicked (1e6 m would have asked for 1e8 waypoints).
+#[test]
+fn a_subgoal_or_palm_beyond_any_reach_is_refused_before_a_path_is_made() {
+    let mp = planner();
+    let obj = cuboid([0.08, 0.06, 0.05], [0.4, -0.15, 0.025]);
+    let p = palm(
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        [0.4, -0.15, 0.05],
+    );
+    let far = Isometry3::translation(1e30, 0.0, 0.0);
+    let (right, left) = side_palms();
+    for params in [
+        SkillParams {
+            skill: SkillKind::PullRight,
+            palm_right: Some(p),
+            palm_left: None,
+            transform: far,
+        },
+        SkillParams {
+            skill: SkillKind::PushRight,
+            palm_right: Some(far * p),
+            palm_left: None,
+            transform: Isometry3::identity(),
+        },
+        SkillParams {
+            skill: SkillKind::Grasp,
+            palm_right: Some(right),
+            palm_left: Some(left),
+            transform: far,
+        },
+    ] {
+        let e = mp.plan(&params, &obj, None, 0).unwrap_err();
+        assert_eq!(e.code(), "bad_params", "{:?}: {e}", params.skill);
+        assert!(e.to_string().contains("beyond 10 m"), "{e}");
+    }
+}
+
 fn side_palms() -> (Isometry3<f64>, Isometry3<f64>) {
     let right = palm(
         [0.0, 0.0, 1.0],

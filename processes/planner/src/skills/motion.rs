@@ -296,7 +296,10 @@ impl MotionPlanner {
         let t = &params.transform;
         check_finite(t)?;
         within_reach("transform", t)?;
-        for palm in [&params.palm_right, &params.palm_left].into_iter().flatten() {
+        for palm in [&params.palm_right, &params.palm_left]
+            .into_iter()
+            .flatten()
+        {
             within_reach("palm", palm)?;
         }
         let segments = match params.skill {

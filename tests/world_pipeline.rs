@@ -104,7 +104,7 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
             pos: [0.4, 0.0, 0.02],
             quat_xyzw: [0.0, 0.0, 0.0, 1.0],
         };
-        assert!(client.reset_and_capture(&shape, &pose, 0.2).is_ok());
+        let first = client.reset_and_capture(&shape, &pose, 0.2).unwrap();
 
         // Execute a trajectory over iceoryx2: arms hold at home for 0.4 s; the resting box stays.
         let hold: Vec<JointWaypoint> = [0.0, 0.4]
@@ -137,6 +137,16 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
             Err(WorldError::Simulator(reason)) => assert!(reason.contains("increase"), "{reason}"),
             other => panic!("expected a rejection, got {other:?}"),
         }
+        // Issue 14, defect 2: a trajectory made for an earlier scene never runs on a later one.
+        let second = client.reset_and_capture(&shape, &pose, 0.2).unwrap();
+        assert_ne!(first.trace_id, second.trace_id);
+        match client.execute_on(first.trace_id, &hold, None, 0.1) {
+            Err(WorldError::Simulator(reason)) => {
+                assert!(reason.contains("stale scene"), "{reason}")
+            }
+            other => panic!("expected a stale-scene refusal, got {other:?}"),
+        }
+        assert!(client.execute_on(second.trace_id, &hold, None, 0.1).is_ok());
     }
     assert_eq!(
         sim.terminate(),

@@ -193,6 +193,7 @@ impl FuzzTarget for Execute {
         }
         let h = ExecuteHeader {
             header: header(u)?,
+            scene_id: u.arbitrary()?,
             n_waypoints: count_for(u, n)?,
             reset_object: *u.choose(&[0, 1, 2])?,
             object_pose: pose(u)?,

@@ -80,6 +80,7 @@ pub struct WorldClient<S: Service> {
     timeout: Duration,
     seq: u64,
     trace_base: u64,
+    scene: u64,
     liveness: Option<Liveness>,
 }
 
@@ -100,6 +101,7 @@ impl<S: Service> WorldClient<S> {
             timeout: config.request_timeout(),
             seq: 0,
             trace_base: ((std::process::id() as u64) << 32) ^ shared_types::clock::monotonic_ns(),
+            scene: 0,
             liveness: None,
         })
     }
@@ -125,6 +127,8 @@ impl<S: Service> WorldClient<S> {
             pose: *pose,
             settle_s,
         };
+        // Whatever comes of the reset, the scene before it is gone.
+        self.scene = header.trace_id;
         self.reset_tx.send(request)?;
         let liveness = self.liveness.clone();
         let mut watch = || liveness.as_ref().and_then(|l| l());
@@ -174,10 +178,23 @@ impl<S: Service> WorldClient<S> {
         })
     }
 
-    /// Executes a two-arm joint trajectory on the current scene (or after resetting the object to
-    /// `reset_to`), settles for `settle_after_s`, and returns the simulator's report.
+    /// Executes a two-arm joint trajectory on the scene of this client's last reset (or after
+    /// resetting the object to `reset_to`), settles for `settle_after_s`, and returns the
+    /// simulator's report.
     pub fn execute(
         &mut self,
+        waypoints: &[JointWaypoint],
+        reset_to: Option<&Pose7>,
+        settle_after_s: f64,
+    ) -> Result<Executed, WorldError> {
+        self.execute_on(self.scene, waypoints, reset_to, settle_after_s)
+    }
+
+    /// [`WorldClient::execute`] for the scene `scene_id` (a [`Captured::trace_id`]): the simulator
+    /// refuses it when that is not its current scene.
+    pub fn execute_on(
+        &mut self,
+        scene_id: u64,
         waypoints: &[JointWaypoint],
         reset_to: Option<&Pose7>,
         settle_after_s: f64,
@@ -185,6 +202,7 @@ impl<S: Service> WorldClient<S> {
         self.seq += 1;
         let header = ExecuteHeader {
             header: MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq),
+            scene_id,
             n_waypoints: waypoints.len() as u32,
             reset_object: reset_to.is_some() as u32,
             object_pose: reset_to.copied().unwrap_or_default(),

@@ -316,16 +316,7 @@ where
         out: &mut PlanResultHeader,
     ) -> Result<Vec<ContactSample>, TaskError> {
         self.exec_seq += 1;
-        let header = ExecuteHeader {
-            header: MsgHeader {
-                seq: self.exec_seq,
-                ..MsgHeader::reply_to(&request.header)
-            },
-            n_waypoints: waypoints.len() as u32,
-            reset_object: 0,
-            object_pose: Pose7::IDENTITY,
-            settle_after_s: SETTLE_AFTER_S,
-        };
+        let header = execute_header(request, self.exec_seq, waypoints.len());
         let clock = Instant::now();
         self.exec_tx
             .send_slice(header, |h| h.header.stamp(), waypoints)?;
@@ -359,6 +350,22 @@ where
     }
 }
 
+/// The execute request of `request`'s plan: it may run only on the scene the task's cloud was
+/// taken of (the scene id is the task's trace id, the reset's), never on a later one.
+fn execute_header(request: &PlanRequest, seq: u64, n_waypoints: usize) -> ExecuteHeader {
+    ExecuteHeader {
+        header: MsgHeader {
+            seq,
+            ..MsgHeader::reply_to(&request.header)
+        },
+        scene_id: request.header.trace_id,
+        n_waypoints: n_waypoints as u32,
+        reset_object: 0,
+        object_pose: Pose7::IDENTITY,
+        settle_after_s: SETTLE_AFTER_S,
+    }
+}
+
 /// Fills in the plan result's steps from a found plan.
 fn write_steps(out: &mut PlanResultHeader, steps: &[PlannedStep]) {
     out.planned = 1;
@@ -374,5 +381,27 @@ fn write_steps(out: &mut PlanResultHeader, steps: &[PlannedStep]) {
             palm_left: pose(&s.params.palm_left),
             transform: Pose7::from_isometry(&s.params.transform),
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_is_executed_only_on_the_scene_its_task_was_asked_for() {
+        let request = PlanRequest {
+            header: MsgHeader::new(0xabc, 3),
+            ..Default::default()
+        };
+        let header = execute_header(&request, 7, 12);
+        assert_eq!(
+            header.scene_id, 0xabc,
+            "the scene id is the task's trace id"
+        );
+        assert_eq!(header.header.trace_id, 0xabc);
+        assert_eq!(header.header.seq, 7);
+        assert_eq!(header.n_waypoints, 12);
+        assert_eq!(header.reset_object, 0, "executed on the scene as it is");
     }
 }

@@ -52,20 +52,23 @@ pub fn run<S: Service>(ports: &SimulatorPorts<S>, world: &mut SimWorld) -> Resul
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
+    // The id of the current scene: the trace id of the reset that made it (none yet).
+    let mut scene = None;
     shared_types::ipc::event_loop(&[&ports.reset_rx.listener, &ports.exec_rx.listener], || {
-        serve_pending(ports, world)
+        serve_pending(ports, world, &mut scene)
     })
 }
 
 fn serve_pending<S: Service>(
     ports: &SimulatorPorts<S>,
     world: &mut SimWorld,
+    scene: &mut Option<u64>,
 ) -> Result<(), ServeError> {
     while let Some(request) = ports.reset_rx.try_receive()? {
         let request = *request;
         let span = tracing::debug_span!("reset", trace_id = request.header.trace_id);
         let _enter = span.enter();
-        let reply = handle_reset(world, &request);
+        let reply = handle_reset(world, scene, &request);
         ports.reset_tx.send(reply)?;
         if reply.status == Status::Ok as u32 {
             publish_scene(ports, world, &request.header)?;
@@ -76,7 +79,7 @@ fn serve_pending<S: Service>(
         let span = tracing::debug_span!("execute", trace_id = header.header.trace_id);
         let _enter = span.enter();
         let clock = std::time::Instant::now();
-        let (mut result, samples) = handle_execute(world, &header, sample.payload());
+        let (mut result, samples) = handle_execute(world, *scene, &header, sample.payload());
         result.compute_ns = clock.elapsed().as_nanos() as u64;
         drop(sample);
         ports
@@ -100,7 +103,14 @@ fn publish_scene<S: Service>(
     ports.scene_tx.send(scene)
 }
 
-fn handle_reset(world: &mut SimWorld, request: &ResetRequest) -> ResetResult {
+/// Serves a reset; `scene` becomes the request's trace id when it succeeds and none when it
+/// does not (whatever was planned on the scene before is stale either way).
+fn handle_reset(
+    world: &mut SimWorld,
+    scene: &mut Option<u64>,
+    request: &ResetRequest,
+) -> ResetResult {
+    *scene = None;
     let mut reply = ResetResult {
         header: MsgHeader::reply_to(&request.header),
         status: Status::Ok as u32,
@@ -128,6 +138,7 @@ fn handle_reset(world: &mut SimWorld, request: &ResetRequest) -> ResetResult {
             reply.settled_pose = Pose7::from_isometry(&report.settled);
             reply.moved_m = report.moved_m;
             reply.rotated_rad = report.rotated_rad;
+            *scene = Some(request.header.trace_id);
         }
         Err(e) => {
             tracing::warn!("reset failed: {e}");
@@ -139,8 +150,25 @@ fn handle_reset(world: &mut SimWorld, request: &ResetRequest) -> ResetResult {
     reply
 }
 
+/// Why an execute request made for scene `requested` may not run on the `current` one, if so.
+fn stale_scene(current: Option<u64>, requested: u64) -> Option<String> {
+    match current {
+        Some(id) if id == requested => None,
+        Some(id) => Some(format!(
+            "stale scene: the trajectory was made for scene {requested:#x}, the current scene \
+             is {id:#x} (reset since)"
+        )),
+        None => Some(format!(
+            "stale scene: the trajectory was made for scene {requested:#x}, no scene is set up \
+             (none reset since the simulator started, or the last reset failed)"
+        )),
+    }
+}
+
+/// Serves an execute request on the current scene `scene`.
 fn handle_execute(
     world: &mut SimWorld,
+    scene: Option<u64>,
     header: &ExecuteHeader,
     waypoints: &[JointWaypoint],
 ) -> (ExecuteResultHeader, Vec<ContactSample>) {
@@ -163,6 +191,9 @@ fn handle_execute(
     };
     if let Err(e) = header.validate(waypoints) {
         return fail(result, Status::Rejected, e.to_string());
+    }
+    if let Some(why) = stale_scene(scene, header.scene_id) {
+        return fail(result, Status::Rejected, why);
     }
     if header.reset_object == 1 {
         let Some(shape) = world.object_shape().cloned() else {
@@ -187,5 +218,110 @@ fn handle_execute(
             (result, report.samples)
         }
         Err(e) => fail(result, Status::Failed, e.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::ObjectShape;
+    use shared_types::messages::ShapeDesc;
+
+    fn reset(world: &mut SimWorld, scene: &mut Option<u64>, trace_id: u64, x: f64) -> ResetResult {
+        let request = ResetRequest {
+            header: MsgHeader::new(trace_id, 1),
+            shape: ShapeDesc::from_shape(&ObjectShape::Cuboid { dims: [0.05; 3] }),
+            pose: Pose7 {
+                pos: [x, 0.0, 0.025],
+                quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+            },
+            settle_s: 0.0,
+        };
+        handle_reset(world, scene, &request)
+    }
+
+    fn hold_request(scene_id: u64, config: &Config) -> (ExecuteHeader, Vec<JointWaypoint>) {
+        let waypoints: Vec<JointWaypoint> = [0.0, 0.2]
+            .iter()
+            .map(|&t_s| JointWaypoint {
+                t_s,
+                q_right: config.robot.home_right,
+                q_left: config.robot.home_left,
+                ..Default::default()
+            })
+            .collect();
+        let header = ExecuteHeader {
+            header: MsgHeader::new(scene_id, 2),
+            scene_id,
+            n_waypoints: waypoints.len() as u32,
+            settle_after_s: 0.0,
+            ..Default::default()
+        };
+        (header, waypoints)
+    }
+
+    /// Issue 14, defect 2: a task the driver gave up on could execute its plan on the next
+    /// problem's scene.
+    #[test]
+    fn a_plan_made_for_an_earlier_scene_is_refused_on_a_later_one() {
+        let config = Config::default_config();
+        let mut world = SimWorld::new(&config).unwrap();
+        let mut scene = None;
+        assert_eq!(
+            reset(&mut world, &mut scene, 0xa, 0.40).status,
+            Status::Ok as u32
+        );
+        assert_eq!(scene, Some(0xa));
+        let (on_a, waypoints) = hold_request(0xa, &config);
+        let (done, _) = handle_execute(&mut world, scene, &on_a, &waypoints);
+        assert_eq!(done.status, Status::Ok as u32, "{}", done.reason.as_str());
+
+        assert_eq!(
+            reset(&mut world, &mut scene, 0xb, 0.45).status,
+            Status::Ok as u32
+        );
+        let before = world.object_pose().unwrap();
+        let (refused, samples) = handle_execute(&mut world, scene, &on_a, &waypoints);
+        assert_eq!(refused.status, Status::Rejected as u32);
+        assert!(samples.is_empty());
+        let reason = refused.reason.as_str();
+        assert!(
+            reason.contains("stale scene") && reason.contains("0xa") && reason.contains("0xb"),
+            "{reason}"
+        );
+        assert_eq!(
+            world.object_pose().unwrap(),
+            before,
+            "nothing was simulated"
+        );
+
+        let (on_b, _) = hold_request(0xb, &config);
+        let (done, _) = handle_execute(&mut world, scene, &on_b, &waypoints);
+        assert_eq!(done.status, Status::Ok as u32, "{}", done.reason.as_str());
+    }
+
+    #[test]
+    fn no_plan_runs_before_a_reset_or_after_a_failed_one() {
+        let config = Config::default_config();
+        let mut world = SimWorld::new(&config).unwrap();
+        let mut scene = None;
+        let (on_a, waypoints) = hold_request(0xa, &config);
+        let (refused, _) = handle_execute(&mut world, scene, &on_a, &waypoints);
+        assert_eq!(refused.status, Status::Rejected as u32);
+        assert!(
+            refused.reason.as_str().contains("no scene"),
+            "{}",
+            refused.reason.as_str()
+        );
+
+        assert_eq!(
+            reset(&mut world, &mut scene, 0xa, 0.40).status,
+            Status::Ok as u32
+        );
+        let bad = reset(&mut world, &mut scene, 0xc, f64::NAN);
+        assert_eq!(bad.status, Status::Rejected as u32);
+        assert_eq!(scene, None, "a refused reset leaves no scene to execute on");
+        let (refused, _) = handle_execute(&mut world, scene, &on_a, &waypoints);
+        assert_eq!(refused.status, Status::Rejected as u32);
     }
 }

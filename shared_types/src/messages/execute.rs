@@ -27,10 +27,14 @@ pub struct JointWaypoint {
 /// User header of an `ExecuteRequest`; the payload is a slice of [`JointWaypoint`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("rpo::ExecuteHeader.v1")]
+#[type_name("rpo::ExecuteHeader.v2")]
 pub struct ExecuteHeader {
     /// Trace and timing.
     pub header: MsgHeader,
+    /// The scene the trajectory was made for: the trace id of the reset that made it. The
+    /// simulator refuses the request when its current scene has another id (a later reset, or
+    /// none since it started), so a plan can never run on a scene it was not made for.
+    pub scene_id: u64,
     /// Waypoints in the payload.
     pub n_waypoints: u32,
     /// 1: reset the object to `object_pose` before executing; 0: execute on the current scene.

@@ -1,7 +1,7 @@
 //! Planning end to end through the real processes: `rpo problems` and `rpo eval` launch the
 //! simulator, camera, planner, registration and sampler workers, plan each problem on the
 //! camera's cloud, execute it in the simulator and judge it. Also: a bad problem among good ones,
-//! and a sampler worker killed with SIGKILL in the middle of a run.
+//! and a sampler worker killed with SIGKILL in the middle of a run (its jobs re-sent).
 
 mod common;
 
@@ -354,6 +354,107 @@ fn a_sampler_killed_mid_run_loses_no_problem() {
 
     let out = launch(&["stop", "--set", &set]);
     assert!(out.status.success());
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}
+
+/// A cuboid asked to end on another face by a pull alone, which only slides and turns it on the
+/// table: the search draws and checks candidates until its budget is spent, so the samplers are
+/// kept busy for all of it.
+fn unreachable_pull_problem(id: &str, start: [f64; 2]) -> Value {
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    serde_json::json!({
+        "id": id,
+        "object": {"shape": "cuboid", "dims": [0.065, 0.085, 0.05]},
+        "start": {"pos": [start[0], start[1], 0.025], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]},
+        "goal": {"pos": [start[0], start[1], 0.0325], "quat_xyzw": [0.0, q, 0.0, q]},
+        "skeleton": ["pull_right"],
+    })
+}
+
+/// The pid of an alive iceoryx2 node whose name starts with `<prefix>/<start>`.
+fn pid_of_node_starting(prefix: &str, start: &str) -> Option<u32> {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let wanted = format!("{prefix}/{start}");
+    let mut pid = None;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(v) = &state
+            && let Some(d) = v.details()
+            && d.name().to_string().starts_with(&wanted)
+        {
+            pid = Some(d.process_id().value() as u32);
+        }
+        CallbackProgression::Continue
+    });
+    pid
+}
+
+/// Issue 14, defect 5: the kill tests never showed that a job was re-sent (pull problems plan
+/// within milliseconds, so a killed worker rarely held one). Here both samplers are busy for a
+/// whole 10 s task when one is SIGKILLed 3 s into it: the jobs it held are re-sent to the other
+/// (the job deadline is set far out, so a re-send can only come from the death), none is dropped,
+/// and the task runs to its budget.
+#[test]
+fn a_sampler_killed_in_the_middle_of_a_busy_task_has_its_jobs_re_sent() {
+    let s = Scratch::new("resend");
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([
+            unreachable_pull_problem("flip-a", [0.40, 0.0]),
+            unreachable_pull_problem("flip-b", [0.38, -0.05]),
+        ]),
+    );
+    let results_path = s.path("results.json");
+    let set = s.set();
+    let mut eval = Command::new(bin("rpo"))
+        .args([
+            "--set",
+            &set,
+            "--set",
+            "physics.settle_s=0.3",
+            "--set",
+            "planner.job_deadline_s=60",
+            "eval",
+            "--problems",
+            &problems,
+            "--sampler",
+            "uniform",
+            "--samplers",
+            "2",
+            "--budget-s",
+            "10",
+            "--out",
+            &results_path,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The second task starts within a second of the first result (a reset and a capture) and
+    // runs 10 s: 3 s after that result it is well under way.
+    wait_for_results(&mut eval, &results_path, 1, Instant::now());
+    std::thread::sleep(Duration::from_secs(3));
+    assert_eq!(results_written(&results_path), 1, "the second task runs");
+    let pid = pid_of_node_starting(&s.prefix, "sampler-").expect("a sampler's node");
+    send_signal("KILL", &pid.to_string());
+    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after the sampler died");
+    assert!(status.success(), "{stderr}");
+    assert!(stderr.contains("died (killed by signal 9)"), "{stderr}");
+    let results = read_json(&results_path);
+    let rs = results["results"].as_array().unwrap();
+    let ids: Vec<&str> = rs.iter().map(|r| r["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["flip-a", "flip-b"], "every problem has one result");
+    let killed = &rs[1];
+    let resent = killed["timings"]["resent_jobs"].as_u64().unwrap();
+    assert!(resent >= 1, "no job re-sent after the kill: {killed}");
+    assert_eq!(killed["timings"]["dropped_jobs"], 0, "{killed}");
+    let reason = killed["reason"].as_str().unwrap_or("");
+    assert!(reason.contains("budget of 10.0 s spent"), "{killed}");
     assert!(
         nodes_under(&s.prefix).is_empty(),
         "{:?}",

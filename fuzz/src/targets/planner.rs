@@ -4,7 +4,7 @@
 //! strictly timed waypoints.
 
 use arbitrary::{Result as GenResult, Unstructured};
-use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
@@ -49,7 +49,7 @@ fn pose_near(u: &mut Unstructured<'_>, centre: &Vector3<f64>) -> GenResult<Isome
     ))
 }
 
-/// A subgoal: mostly a small planar move, sometimes any finite rigid transform.
+/// A subgoal: mostly a small planar move (SE(2)), sometimes any finite rigid transform.
 fn subgoal(u: &mut Unstructured<'_>) -> GenResult<Isometry3<f64>> {
     let t = if u.ratio(3, 4)? {
         Translation3::new(
@@ -60,7 +60,13 @@ fn subgoal(u: &mut Unstructured<'_>) -> GenResult<Isometry3<f64>> {
     } else {
         Translation3::new(f64_finite(u)?, f64_finite(u)?, f64_finite(u)?)
     };
-    Ok(Isometry3::from_parts(t, random_rotation(u)?))
+    let rotation = if u.ratio(3, 4)? {
+        let yaw = f64::from(u.int_in_range(-314..=314i32)?) / 100.0;
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+    } else {
+        random_rotation(u)?
+    };
+    Ok(Isometry3::from_parts(t, rotation))
 }
 
 impl FuzzTarget for Skills {

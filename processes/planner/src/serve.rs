@@ -135,30 +135,7 @@ where
     }
 
     fn store_clouds(&mut self, tasks: &Tasks<S>) -> Result<(), IpcError> {
-        while let Some(sample) = tasks.cloud_rx.try_receive()? {
-            let header = *sample.user_header();
-            let hop_ns = monotonic_ns().saturating_sub(header.header.t_send_ns);
-            if let Err(e) = header.validate(sample.payload()) {
-                if let Some(skipped) = self.rejected_clouds.admit() {
-                    tracing::warn!("rejected cloud: {e}{}", suppressed_note(skipped));
-                }
-                continue;
-            }
-            let n = header.n_sampled as usize;
-            let points = sample.payload()[..n]
-                .iter()
-                .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-                .collect();
-            self.clouds.push_back(StoredCloud {
-                trace_id: header.header.trace_id,
-                points,
-                hop_ns,
-            });
-            while self.clouds.len() > CLOUD_CACHE {
-                self.clouds.pop_front();
-            }
-        }
-        Ok(())
+        receive_clouds(&tasks.cloud_rx, &mut self.clouds, &mut self.rejected_clouds)
     }
 
     /// The cloud of `trace_id`, waiting for it up to the request deadline.
@@ -233,7 +210,7 @@ where
             Ok(s) => s,
             Err(e) => return fail(out, Status::Rejected, &e),
         };
-        let report = self.plan(node, request, &skeleton, cloud, started);
+        let report = self.plan(node, tasks, request, &skeleton, cloud, started);
         out.timings.planning_ns = started.elapsed().as_nanos() as u64;
         let mut dropped = None;
         let end = report.and_then(|r| {
@@ -288,6 +265,7 @@ where
     fn plan(
         &mut self,
         node: &Node<S>,
+        tasks: &Tasks<S>,
         request: &PlanRequest,
         skeleton: &[SkillKind],
         cloud: Vec<Point3<f64>>,
@@ -298,6 +276,8 @@ where
             motion,
             pools,
             results,
+            clouds,
+            rejected_clouds,
             ..
         } = self;
         let ports = TaskPorts {
@@ -305,7 +285,18 @@ where
             pools,
             results,
         };
-        Ok(TaskRun::new(ports, motion, skeleton, cloud, settings, started)?.run())
+        // A cloud of another scene after the task's own: the scene was reset, the driver gave up
+        // on the task (the simulator would refuse its plan as a stale scene anyway).
+        let trace_id = request.header.trace_id;
+        let mut abandoned = || {
+            receive_clouds(&tasks.cloud_rx, clouds, rejected_clouds).ok()?;
+            superseding_scene(clouds, trace_id)
+        };
+        Ok(
+            TaskRun::new(ports, motion, skeleton, cloud, settings, started)?
+                .abandoned_when(&mut abandoned)
+                .run(),
+        )
     }
 
     /// Sends the plan to the simulator and fills in its report.
@@ -348,6 +339,45 @@ where
         out.n_contacts = contacts.len() as u32;
         Ok(contacts)
     }
+}
+
+/// Reads the clouds waiting in `rx` into `clouds` (the newest [`CLOUD_CACHE`] kept), logging
+/// rejected ones a few times per window.
+fn receive_clouds<S: Service>(
+    rx: &Inbox<S, [Point3f], CloudHeader>,
+    clouds: &mut VecDeque<StoredCloud>,
+    rejected: &mut Throttle,
+) -> Result<(), IpcError> {
+    while let Some(sample) = rx.try_receive()? {
+        let header = *sample.user_header();
+        let hop_ns = monotonic_ns().saturating_sub(header.header.t_send_ns);
+        if let Err(e) = header.validate(sample.payload()) {
+            if let Some(skipped) = rejected.admit() {
+                tracing::warn!("rejected cloud: {e}{}", suppressed_note(skipped));
+            }
+            continue;
+        }
+        let n = header.n_sampled as usize;
+        let points = sample.payload()[..n]
+            .iter()
+            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
+            .collect();
+        clouds.push_back(StoredCloud {
+            trace_id: header.header.trace_id,
+            points,
+            hop_ns,
+        });
+        while clouds.len() > CLOUD_CACHE {
+            clouds.pop_front();
+        }
+    }
+    Ok(())
+}
+
+/// The scene that replaced the one of trace `trace_id`, if the newest cloud is of another scene
+/// (every reset, and every execution, is followed by a cloud of the scene it leaves).
+fn superseding_scene(clouds: &VecDeque<StoredCloud>, trace_id: u64) -> Option<u64> {
+    clouds.back().map(|c| c.trace_id).filter(|t| *t != trace_id)
 }
 
 /// The execute request of `request`'s plan: it may run only on the scene the task's cloud was
@@ -403,5 +433,35 @@ mod tests {
         assert_eq!(header.header.seq, 7);
         assert_eq!(header.n_waypoints, 12);
         assert_eq!(header.reset_object, 0, "executed on the scene as it is");
+    }
+
+    fn stored(trace_id: u64) -> StoredCloud {
+        StoredCloud {
+            trace_id,
+            points: Vec::new(),
+            hop_ns: 0,
+        }
+    }
+
+    #[test]
+    fn a_task_is_abandoned_once_a_cloud_of_another_scene_came_after_its_own() {
+        let mut clouds: VecDeque<StoredCloud> = [stored(1), stored(2)].into();
+        assert_eq!(
+            superseding_scene(&clouds, 2),
+            None,
+            "its cloud is the newest"
+        );
+        clouds.push_back(stored(2));
+        assert_eq!(
+            superseding_scene(&clouds, 2),
+            None,
+            "an execution on its scene is not a new scene"
+        );
+        clouds.push_back(stored(3));
+        assert_eq!(
+            superseding_scene(&clouds, 2),
+            Some(3),
+            "scene 3 was reset since"
+        );
     }
 }

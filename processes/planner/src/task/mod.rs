@@ -195,6 +195,7 @@ pub struct TaskRun<'a, S: Service> {
     register_jobs: HashMap<u64, (SampleJob, Pending)>,
     counters: TaskCounters,
     resent_before: u64,
+    abandoned: Option<&'a mut dyn FnMut() -> Option<u64>>,
 }
 
 impl<'a, S: Service> TaskRun<'a, S>
@@ -224,7 +225,15 @@ where
             search,
             register_jobs: HashMap::new(),
             counters: TaskCounters::default(),
+            abandoned: None,
         })
+    }
+
+    /// Stops the run with [`StopReason::Abandoned`] once `check` names a scene that replaced
+    /// the task's (asked on every round of the loop).
+    pub fn abandoned_when(mut self, check: &'a mut dyn FnMut() -> Option<u64>) -> Self {
+        self.abandoned = Some(check);
+        self
     }
 
     /// Runs the task to its end; every job still in flight is then dropped.

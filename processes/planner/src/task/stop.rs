@@ -42,6 +42,12 @@ pub enum StopReason {
         /// How long they waited (s).
         waited_s: f64,
     },
+    /// The scene the task's cloud was taken of was reset while it ran (the driver gave up on
+    /// it): no plan of it could be executed any more.
+    Abandoned {
+        /// The trace id of the scene that replaced it.
+        scene: u64,
+    },
     /// The process was asked to stop (SIGINT / SIGTERM).
     Interrupted,
 }
@@ -54,7 +60,9 @@ impl StopReason {
             StopReason::BudgetSpent { .. }
             | StopReason::SampleCap { .. }
             | StopReason::NoNodeLeft { .. } => Status::Ok,
-            StopReason::NoWorker { .. } | StopReason::Interrupted => Status::Failed,
+            StopReason::NoWorker { .. }
+            | StopReason::Abandoned { .. }
+            | StopReason::Interrupted => Status::Failed,
         }
     }
 }
@@ -83,6 +91,10 @@ impl fmt::Display for StopReason {
             StopReason::NoWorker { wanted, waited_s } => {
                 write!(f, "no {wanted} alive for {waited_s:.1} s")
             }
+            StopReason::Abandoned { scene } => write!(
+                f,
+                "abandoned: the scene was reset (trace {scene:#x}) while the task ran"
+            ),
             StopReason::Interrupted => f.write_str("interrupted"),
         }
     }

@@ -77,6 +77,14 @@ impl Harness {
 
     /// Runs a one-step right pull of the test box to its goal; the report and the run time.
     fn run(&mut self) -> (TaskReport, Duration) {
+        self.run_with(None)
+    }
+
+    /// [`Harness::run`], abandoned when `abandoned` says so.
+    fn run_with(
+        &mut self,
+        abandoned: Option<&mut dyn FnMut() -> Option<u64>>,
+    ) -> (TaskReport, Duration) {
         self.pools.refresh(&self.node).unwrap();
         let p = &self.config.planner;
         let cloud = box_cloud();
@@ -110,6 +118,10 @@ impl Harness {
             started,
         )
         .unwrap();
+        let run = match abandoned {
+            Some(check) => run.abandoned_when(check),
+            None => run,
+        };
         let report = run.run();
         (report, started.elapsed())
     }
@@ -276,6 +288,36 @@ fn pull_on_top(job: &Job) -> Candidate {
     let x = job.1.iter().map(|p| p.x as f64).sum::<f64>() / n;
     let y = job.1.iter().map(|p| p.y as f64).sum::<f64>() / n;
     top_palm(job, x, y)
+}
+
+/// Issue 14, defect 2: a task the driver gave up on was never cancelled; it ran its whole budget
+/// and its plan could execute on the next problem's scene.
+#[test]
+fn a_task_whose_scene_was_reset_stops_as_abandoned_and_drops_its_jobs() {
+    let mut h = Harness::new("abandoned", |p| p.budget_s = 30.0);
+    // Nothing feasible: without the reset the task would run its 30 s.
+    let _w = h.worker(
+        1,
+        answer_all(1, |job| (Status::Ok, vec![top_palm(job, 1.5, 0.0)])),
+    );
+    let clock = Instant::now();
+    let mut asked = 0;
+    let mut check = || {
+        asked += 1;
+        (clock.elapsed() > Duration::from_millis(200)).then_some(0xb)
+    };
+    let (report, _) = h.run_with(Some(&mut check));
+    match &report.end {
+        Ok(TaskEnd::Stopped(stop @ StopReason::Abandoned { scene: 0xb })) => {
+            assert_eq!(stop.status(), Status::Failed);
+            let text = stop.to_string();
+            assert!(text.contains("scene was reset (trace 0xb)"), "{text}");
+        }
+        other => panic!("not abandoned: {other:?}"),
+    }
+    assert!(asked > 1, "asked on every round");
+    assert!(report.samples > 0, "it ran until the reset");
+    assert_eq!(h.pools.samplers.outstanding(), 0, "no job left in flight");
 }
 
 #[test]

@@ -10,8 +10,11 @@ where
 {
     /// Refreshes the pools (a gone worker's jobs go to others), sends queued and overdue jobs,
     /// and stops the task once its jobs have waited [`super::TaskSettings::worker_wait`] for a
-    /// worker of their kind.
+    /// worker of their kind, or once its scene was replaced ([`TaskRun::abandoned_when`]).
     pub fn upkeep(&mut self) -> Result<Option<StopReason>, TaskError> {
+        if let Some(scene) = self.abandoned.as_mut().and_then(|check| check()) {
+            return Ok(Some(StopReason::Abandoned { scene }));
+        }
         self.pools.refresh(self.node)?;
         self.pools.maintain(self.node);
         self.on_dropped_jobs();

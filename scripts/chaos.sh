@@ -104,7 +104,7 @@ once = sum(1 for c in counts.values() if c == 1)
 dups = sum(c - 1 for c in counts.values() if c > 1)
 lost = total - len(counts)
 noticed = [(m.group(1), float(m.group(2))) for m in
-           re.finditer(r"supervisor: (\S+) died \([^)]*\), noticed at unix time ([0-9.]+)", text)]
+           re.finditer(r"supervisor: (\S+) died \(.*?\), noticed at unix time ([0-9.]+)", text)]
 restarted = len(re.findall(r"supervisor: \S+ restarted \(pid", text))
 lat = []
 core_kills = 0

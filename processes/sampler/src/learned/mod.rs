@@ -758,6 +758,10 @@ const LEVEL_MIN_HORIZONTAL: f64 = 0.5;
 /// Steps of the rise ladder that lifts learned contacts clear of the table (m).
 const RISE_STEP_M: f64 = 0.005;
 
+/// Most rises [`lifted`] tries (0.5 m in [`RISE_STEP_M`] steps): an object's face is never
+/// higher, and a cloud far up (a top at 1e30 m) would otherwise keep it rising for ever.
+const MAX_RISE_STEPS: usize = 100;
+
 /// The palms raised along z by the least rise (the start's need, then steps of [`RISE_STEP_M`])
 /// that keeps every box clear of the table at the start and after `goal`, with every contact
 /// at most `top_z` high (still on the object's face); `None` if no rise does. Like the
@@ -774,7 +778,7 @@ fn lifted(
         .map(|(b, p)| rise_to_clear(b, p, clearance_m))
         .fold(0.0, f64::max);
     let mut rise = need;
-    loop {
+    for _ in 0..MAX_RISE_STEPS {
         let up = Translation3::new(0.0, 0.0, rise);
         let moved: Vec<Isometry3<f64>> = palms.iter().map(|(_, p)| up * p).collect();
         if moved.iter().any(|p| p.translation.vector.z > top_z) {
@@ -789,6 +793,7 @@ fn lifted(
         }
         rise += RISE_STEP_M;
     }
+    None
 }
 
 /// The right arm's skill of the same family.

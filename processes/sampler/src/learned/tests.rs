@@ -623,3 +623,23 @@ fn grasp_palms_are_levelled_and_turned_about_the_axis_until_they_clear() {
     assert!(out[0].rotation.angle_to(&r.rotation) > 0.4);
     assert!(turned_to_clear(&pair, &axis, |_| None).is_none());
 }
+
+/// Issue 14 (found by the `sampler_learned` fuzz target): a palm that no rise clears, under a
+/// face top far up (a cloud at 1e30 m), kept `lifted` rising in 5 mm steps for ever and the
+/// worker hung on the job.
+#[test]
+fn a_rise_that_never_clears_gives_up_instead_of_rising_for_ever() {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let boxes = PalmBoxes::of(&robot()).unwrap();
+        let palm = top_palm();
+        // The goal sinks every raised palm far under the table.
+        let goal = Isometry3::translation(0.0, 0.0, -1e6);
+        let _ = tx.send(lifted(&[(&boxes.right, palm)], &goal, 0.006, 1e30));
+    });
+    let out = rx
+        .recv_timeout(std::time::Duration::from_secs(20))
+        .expect("lifted did not return within 20 s");
+    assert!(out.is_none());
+}
+

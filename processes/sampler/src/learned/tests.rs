@@ -642,4 +642,3 @@ fn a_rise_that_never_clears_gives_up_instead_of_rising_for_ever() {
         .expect("lifted did not return within 20 s");
     assert!(out.is_none());
 }
-

@@ -10,7 +10,6 @@ use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 
-use crate::bench::pool::bench_cloud;
 use crate::input;
 
 /// Candidates asked per job of the split (the 32-candidate job).
@@ -56,7 +55,22 @@ pub fn learned_sampler(config: &Config) -> Result<Learned> {
     Learned::new(&robot, &SamplerOptions::from_config(config)).map_err(|e| input(e.to_string()))
 }
 
-/// Times `jobs` jobs of [`SPLIT_CANDIDATES`] candidates of `skill` on the benchmark cloud (after a
+/// The cloud the job split is timed on: the cameras' view (100 points, 1 mm noise) of an
+/// 8 × 6 × 9 cm box resting in the grasp region, which every skill can act on (the pool
+/// benchmark's cloud is a bare box at the origin, which no learned candidate clears the table
+/// of, so every job would run all its refills).
+pub fn job_cloud() -> Vec<shared_types::messages::Point3f> {
+    let dims = [0.08, 0.06, 0.09];
+    sampler::synthetic::camera_like_cloud(
+        &dims,
+        &sampler::synthetic::resting_pose(&dims, 0.4, 0.0, 0.2),
+        100,
+        0.001,
+        7,
+    )
+}
+
+/// Times `jobs` jobs of [`SPLIT_CANDIDATES`] candidates of `skill` on [`job_cloud`] (after a
 /// few unmeasured ones); `to_go` makes them last-step jobs with that transformation to go.
 pub fn job_split(
     learned: &Learned,
@@ -70,7 +84,7 @@ pub fn job_split(
             skill.name()
         ))
     })?;
-    let cloud = bench_cloud();
+    let cloud = job_cloud();
     let job = |seed| SampleJob {
         skill,
         cloud: &cloud,
@@ -118,7 +132,7 @@ pub fn job_split(
 /// The split of a free job and of a last-step job of `skill` (T to go: the bench cloud's far
 /// face turned down for a grasp, a 5 cm / 0.3 rad planar move for pull and push), 200 jobs each.
 pub fn splits(learned: &Learned, skill: SkillKind) -> Result<Vec<JobSplit>> {
-    let cloud: Vec<nalgebra::Point3<f64>> = bench_cloud()
+    let cloud: Vec<nalgebra::Point3<f64>> = job_cloud()
         .iter()
         .map(|p| nalgebra::Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
         .collect();

@@ -40,6 +40,21 @@ pub fn run(command: &ExperimentCommand, config_args: &ConfigArgs, config: &Confi
     }
 }
 
+/// Counts finished items on a progress bar; without a terminal (logs, CI), where the bar is
+/// hidden, it prints a line at every twentieth of the total instead.
+pub fn advance(bar: &ProgressBar, what: &str) {
+    bar.inc(1);
+    let (done, total) = (bar.position(), bar.length().unwrap_or(0));
+    let step = (total / 20).max(1);
+    if bar.is_hidden() && (done % step == 0 || done == total) {
+        eprintln!(
+            "{what}: {done}/{total} ({:.0} %), {:.0} s",
+            100.0 * done as f64 / total.max(1) as f64,
+            bar.elapsed().as_secs_f64()
+        );
+    }
+}
+
 /// A progress bar over `total` items of `what` (hidden without a terminal).
 pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(total);

@@ -541,7 +541,7 @@ fn run<A: Serialize>(
                         .lock()
                         .map_err(|_| anyhow::anyhow!("the trial journal's lock was poisoned"))?
                         .append(&t)?;
-                    progress.inc(1);
+                    super::advance(&progress, "trials");
                     Ok(t)
                 },
             )

@@ -3,6 +3,8 @@
 
 use std::cell::RefCell;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use arbitrary::Unstructured;
@@ -100,8 +102,45 @@ pub fn replay_case(target: &mut dyn FuzzTarget, seed: u64, case: u64) -> Result<
     }
 }
 
+/// Longest one case may run before the watchdog takes it for a hang and aborts the process
+/// with one line naming the case (`scripts/fuzz.sh` counts it as an abort).
+pub const CASE_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// The watchdog's clock.
+static WATCHDOG_EPOCH: OnceLock<Instant> = OnceLock::new();
+
+/// The case running now and when it began (ms since the run's start), for the watchdog.
+static CURRENT_CASE: AtomicU64 = AtomicU64::new(u64::MAX);
+static CASE_STARTED_MS: AtomicU64 = AtomicU64::new(0);
+
+/// Starts (once per process) a thread that aborts when a case outlives [`CASE_TIMEOUT`].
+fn start_watchdog(epoch: Instant) {
+    static STARTED: std::sync::Once = std::sync::Once::new();
+    STARTED.call_once(|| {
+        std::thread::spawn(move || {
+            loop {
+                std::thread::sleep(Duration::from_millis(500));
+                let case = CURRENT_CASE.load(Ordering::Acquire);
+                if case == u64::MAX {
+                    continue;
+                }
+                let began = Duration::from_millis(CASE_STARTED_MS.load(Ordering::Acquire));
+                if epoch.elapsed().saturating_sub(began) > CASE_TIMEOUT
+                    && CURRENT_CASE.load(Ordering::Acquire) == case
+                {
+                    eprintln!(
+                        "rpo-fuzz: case {case} ran past {} s (a hang)",
+                        CASE_TIMEOUT.as_secs()
+                    );
+                    std::process::abort();
+                }
+            }
+        });
+    });
+}
+
 /// Runs `settings.cases` cases of `target`, catching panics (their messages are kept, the
-/// default hook's printing is silenced for the run).
+/// default hook's printing is silenced for the run); a case that hangs aborts the process.
 pub fn run_target(target: &mut dyn FuzzTarget, settings: RunSettings) -> Report {
     let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(|info| {
@@ -116,11 +155,16 @@ pub fn run_target(target: &mut dyn FuzzTarget, settings: RunSettings) -> Report 
         findings: Vec::new(),
     };
     let start = Instant::now();
+    let epoch = *WATCHDOG_EPOCH.get_or_init(Instant::now);
+    start_watchdog(epoch);
     for case in settings.first_case..settings.first_case.saturating_add(settings.cases) {
         let bytes = case_bytes(settings.seed, case);
+        CASE_STARTED_MS.store(epoch.elapsed().as_millis() as u64, Ordering::Release);
+        CURRENT_CASE.store(case, Ordering::Release);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
             target.case(&mut Unstructured::new(&bytes))
         }));
+        CURRENT_CASE.store(u64::MAX, Ordering::Release);
         report.cases += 1;
         let finding = match outcome {
             Ok(Ok(())) => None,

@@ -158,8 +158,17 @@ pub fn curves(
             .y_label_area_size(40)
             .build_cartesian_2d(0.0..x_max.max(1e-9), 0.0..1.0)
             .map_err(|e| error(path, e))?;
+        let whole = x_max >= 100.0;
         chart
             .configure_mesh()
+            .x_labels(6)
+            .x_label_formatter(&|x| {
+                if whole {
+                    format!("{x:.0}")
+                } else {
+                    format!("{x:.1}")
+                }
+            })
             .x_desc(x_desc)
             .y_desc("success")
             .label_style((FONT, 12))

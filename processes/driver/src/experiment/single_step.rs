@@ -553,7 +553,17 @@ fn run<A: Serialize>(
         trials.push(r?);
     }
     let summaries: Vec<ArmSummary> = arms.iter().map(|a| summarise(&a.name, &trials)).collect();
-    let elapsed = clock.elapsed().as_secs_f64();
+    // A resumed run's wall time adds to the time the earlier runs took.
+    let before = if args.resume {
+        std::fs::read_to_string(args.out.join("results.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|d| d.get("elapsed_s").and_then(serde_json::Value::as_f64))
+            .unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let elapsed = before + clock.elapsed().as_secs_f64();
     write_outputs(
         &args.out, title, all_args, &arms, &summaries, config, elapsed,
     )?;
@@ -589,11 +599,11 @@ fn write_outputs<A: Serialize>(
         .iter()
         .map(|s| BarSeries {
             name: &s.arm,
-            rates: vec![
-                Some(s.planning),
-                (s.mask_placement.n > 0).then_some(s.mask_placement),
-                Some(s.execution),
-            ],
+            // A rate of no trials has no bar (its interval would span [0, 1]).
+            rates: [s.planning, s.mask_placement, s.execution]
+                .into_iter()
+                .map(|r| (r.n > 0).then_some(r))
+                .collect(),
         })
         .collect();
     let chart = out.join("chart.png");

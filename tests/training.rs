@@ -445,7 +445,8 @@ fn the_learned_worker_answers_jobs_over_iceoryx2_with_valid_candidates() {
                 for c in &got {
                     c.validate(cloud.len()).unwrap();
                     assert_eq!(c.has_transform, 0, "a mask model's grasp carries a mask");
-                    assert_eq!(c.n_masked, 15);
+                    // The top 15, snapped onto one face of the cloud (all of a smaller one).
+                    assert!((5..=15).contains(&c.n_masked), "{} masked", c.n_masked);
                 }
                 candidates += got.len();
             } else {

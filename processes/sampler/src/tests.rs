@@ -288,8 +288,10 @@ fn heuristic_pulls_end_in_the_grasp_region_for_their_configured_share() {
         a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
     }) / far.len() as f64;
     let in_grasp_region = |share: f64| {
-        let mut o = SamplerOptions::default();
-        o.pull_to_grasp_share = share;
+        let o = SamplerOptions {
+            pull_to_grasp_share: share,
+            ..SamplerOptions::default()
+        };
         let g = o.regions.grasp();
         let s =
             crate::new_sampler(SamplerKind::Heuristic, &RobotModel::bundled().unwrap(), o).unwrap();

@@ -22,6 +22,7 @@ use shared_types::{ObjectShape, Pose7};
 
 use crate::evaluation::execution::{ExecutionOutcome, FailureClass, Tolerances, judge};
 use crate::evaluation::problems::{Entry, ValidProblem};
+use crate::experiment::stats::median;
 use crate::supervisor::Liveness;
 use crate::world_client::{WorldClient, WorldError};
 
@@ -221,19 +222,6 @@ pub struct SkeletonSummary {
     pub failure_classes: BTreeMap<&'static str, usize>,
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    })
-}
-
 /// Summaries per skeleton (and `all`).
 pub fn summarize(results: &[ProblemResult]) -> BTreeMap<String, SkeletonSummary> {
     let mut groups: BTreeMap<String, Vec<&ProblemResult>> = BTreeMap::new();
@@ -260,9 +248,9 @@ pub fn summarize(results: &[ProblemResult]) -> BTreeMap<String, SkeletonSummary>
                     executed.iter().filter(|r| r.goal_reached).count(),
                     executed.len(),
                 ),
-                median_planning_time_s: median(planned.iter().map(|r| r.planning_time_s).collect()),
-                median_samples: median(planned.iter().map(|r| r.samples as f64).collect()),
-                median_samples_all: median(valid.iter().map(|r| r.samples as f64).collect()),
+                median_planning_time_s: median(planned.iter().map(|r| r.planning_time_s)),
+                median_samples: median(planned.iter().map(|r| r.samples as f64)),
+                median_samples_all: median(valid.iter().map(|r| r.samples as f64)),
                 failure_classes: executed.iter().filter_map(|r| r.failure_class).fold(
                     BTreeMap::new(),
                     |mut m, c| {

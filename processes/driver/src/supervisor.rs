@@ -526,3 +526,72 @@ impl Watcher {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A watcher of one launched planner that has not been started (nothing is spawned).
+    fn watcher() -> Watcher {
+        let config = shared_types::config::Config::default_config();
+        let dir = std::env::temp_dir();
+        Watcher {
+            state: Arc::new(Mutex::new(State::default())),
+            stop: Arc::new(AtomicBool::new(false)),
+            children: vec![Slot::new(Managed::new("planner", &[], "planner", &dir))],
+            external: Vec::new(),
+            awaiting: Vec::new(),
+            log_dir: None,
+            spec: SupervisorSpec {
+                names: ServiceNames::new("rpo-test-crash-loop"),
+                config_args: ConfigArgs::default(),
+                limits: config.port_limits(),
+                worker_timeout: Duration::from_secs(3),
+                ready_timeout: Duration::from_secs(5),
+            },
+            last_scan: None,
+        }
+    }
+
+    #[test]
+    fn five_deaths_within_a_minute_are_a_crash_loop_that_stops_the_run() {
+        let mut w = watcher();
+        let mut delays = Vec::new();
+        for deaths in 1..CRASH_LOOP {
+            w.schedule(0, "exit code 1");
+            let due = w.children[0].restart_at.take();
+            let due = due.unwrap_or_else(|| panic!("death {deaths}: no restart scheduled"));
+            delays.push(due.saturating_duration_since(Instant::now()));
+            // What a restart does once it is due.
+            lock(&w.state).restarting -= 1;
+            assert!(
+                lock(&w.state).fatal.is_none(),
+                "{deaths} deaths are no crash loop"
+            );
+        }
+        assert!(
+            delays.windows(2).all(|d| d[1] > d[0]),
+            "the back-off grows: {delays:?}"
+        );
+        w.schedule(0, "exit code 1");
+        assert!(w.children[0].given_up);
+        assert!(w.children[0].restart_at.is_none(), "no sixth start");
+        let supervisor = Supervisor {
+            state: w.state.clone(),
+            stop: w.stop.clone(),
+            thread: None,
+        };
+        let line = supervisor
+            .await_healthy(Duration::from_secs(1))
+            .unwrap_err();
+        assert!(
+            line.contains("planner is in a crash loop: it died 5 times within 60 s"),
+            "{line}"
+        );
+        // The run stops: no further problem is run.
+        let ran = std::cell::Cell::new(false);
+        let r = supervisor.run_problem("p", || ran.set(true), |_| ());
+        assert_eq!(r, Err(line));
+        assert!(!ran.get());
+    }
+}

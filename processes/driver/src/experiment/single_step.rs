@@ -237,6 +237,7 @@ impl Trial {
             }
         }
         let e = episode.executions.first();
+        let miss = e.and_then(|e| e.outcome.failure(tol.pos_m, tol.ori_rad));
         let mask_placed = e.filter(|e| !e.mask_points.is_empty()).map(|e| {
             e.mask_points
                 .iter()
@@ -261,14 +262,10 @@ impl Trial {
             executed: e.is_some(),
             mask_points: e.map_or(0, |e| e.mask_points.len()),
             mask_placed,
-            success: e.map(|e| {
-                e.outcome.failure(tol.pos_m, tol.ori_rad).is_none() && e.outcome.on_intended_face
-            }),
+            success: e.map(|e| miss.is_none() && e.outcome.on_intended_face),
             pos_error_mm: e.map(|e| e.outcome.pos_error_m * 1e3),
             ori_error_deg: e.map(|e| e.outcome.ori_error_rad.to_degrees()),
-            failure: e
-                .and_then(|e| e.outcome.failure(tol.pos_m, tol.ori_rad))
-                .map(|f| f.name().to_string()),
+            failure: miss.map(|f| f.name().to_string()),
             sticking: e.map(|e| e.outcome.sticking),
         }
     }
@@ -492,14 +489,15 @@ fn run<A: Serialize>(
     let generator = Generator::new(config, skill, Split::Test, GenOptions::default())
         .context("setting up the trials")?;
     let registration = cloud::table::TableOptions::from_config(&config.registration);
+    let finished: std::collections::HashSet<(&str, usize, usize)> = done
+        .iter()
+        .map(|t| (t.arm.as_str(), t.object, t.start))
+        .collect();
     let mut todo = Vec::new();
-    for (j, _) in objects.iter().enumerate() {
+    for j in 0..objects.len() {
         for i in 0..args.starts {
             for (a, arm) in arms.iter().enumerate() {
-                if !done
-                    .iter()
-                    .any(|t| t.arm == arm.name && t.object == j && t.start == i)
-                {
+                if !finished.contains(&(arm.name.as_str(), j, i)) {
                     todo.push((j, i, a));
                 }
             }

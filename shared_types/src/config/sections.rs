@@ -114,9 +114,10 @@ pub struct LearnedConfig {
     /// not take the subgoal as input (joint): the candidates are the draws whose own subgoal
     /// agrees best with the transformation to go.
     pub agreement_draws: usize,
-    /// A grasp mask is moved onto one face of the cloud: the face (of the baselines' RANSAC
-    /// segmentation) holding most of the top-k points, its own top-k points by logit.
-    pub snap_mask: bool,
+    /// A grasp's palms and mask are moved onto faces of the cloud (the baselines' RANSAC
+    /// segmentation): each palm flat onto the side face its normal is nearest, the mask onto the
+    /// face holding most of the top-k points (its own top-k points by logit).
+    pub snap_to_faces: bool,
     /// The sampler serving the skills without a model: `heuristic`, `uniform`, or "" (their jobs
     /// fail with that reason).
     pub fallback: String,

@@ -210,6 +210,85 @@ pub struct Trial {
     pub failure: Option<String>,
     /// Sticking contact was judged held.
     pub sticking: Option<bool>,
+    /// The executed candidate's geometry, for reading why executions miss.
+    #[serde(default)]
+    pub geometry: Option<CandidateGeometry>,
+}
+
+/// Where an executed candidate put its palms and how far it meant to turn the object.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CandidateGeometry {
+    /// Rotation angle of the subgoal T (degrees).
+    pub turn_deg: f64,
+    /// Height of the palms' mean contact over the object's height at the start (0 bottom, 1
+    /// top).
+    pub contact_height: f64,
+    /// Horizontal distance of the palms' mean contact from the object's centre (mm).
+    pub contact_offset_mm: f64,
+    /// Angle of the first palm's fingers from straight down (degrees).
+    pub fingers_deg: f64,
+    /// Angle of the first palm's normal from the world's y axis (degrees; 0 or 180 for palms
+    /// pressing from the robot's sides).
+    pub normal_from_y_deg: f64,
+    /// Largest angle between a palm's normal and the object's face under it (degrees; the
+    /// face whose normal is nearest the palm's).
+    pub palm_face_deg: f64,
+    /// The palms' separation along the first palm's normal less the object's width there
+    /// (mm; negative: they start inside the object by that much in all).
+    pub gap_mm: f64,
+}
+
+impl CandidateGeometry {
+    /// The geometry of `e`'s palms (`None` without any palm).
+    fn of(e: &crate::datagen::Executed) -> Option<CandidateGeometry> {
+        let palms: Vec<_> = [e.params.palm_right, e.params.palm_left]
+            .into_iter()
+            .flatten()
+            .collect();
+        if palms.is_empty() {
+            return None;
+        }
+        let mean = palms
+            .iter()
+            .map(|p| p.translation.vector)
+            .sum::<nalgebra::Vector3<f64>>()
+            / palms.len() as f64;
+        let c = e.start_pose.translation.vector;
+        let r = e.start_pose.rotation.to_rotation_matrix();
+        let height: f64 = (0..3).map(|i| r[(2, i)].abs() * e.dims[i]).sum();
+        let bottom = c.z - height / 2.0;
+        Some(CandidateGeometry {
+            turn_deg: e.params.transform.rotation.angle().to_degrees(),
+            contact_height: (mean.z - bottom) / height.max(1e-9),
+            contact_offset_mm: (mean - c).xy().norm() * 1e3,
+            fingers_deg: (palms[0].rotation * nalgebra::Vector3::z())
+                .angle(&-nalgebra::Vector3::z())
+                .to_degrees(),
+            normal_from_y_deg: (palms[0].rotation * nalgebra::Vector3::y())
+                .angle(&nalgebra::Vector3::y())
+                .to_degrees(),
+            palm_face_deg: palms
+                .iter()
+                .map(|p| {
+                    let n = p.rotation * nalgebra::Vector3::y();
+                    let best = (0..3)
+                        .map(|i| r.matrix().column(i).dot(&n).abs())
+                        .fold(0.0, f64::max);
+                    best.min(1.0).acos().to_degrees()
+                })
+                .fold(0.0, f64::max),
+            gap_mm: match palms[..] {
+                [a, b] => {
+                    let n = a.rotation * nalgebra::Vector3::y();
+                    let (i, _) = (0..3)
+                        .map(|i| (i, r.matrix().column(i).dot(&n).abs()))
+                        .fold((0, 0.0), |m, x| if x.1 > m.1 { x } else { m });
+                    ((a.translation.vector - b.translation.vector).dot(&n).abs() - e.dims[i]) * 1e3
+                }
+                _ => f64::NAN,
+            },
+        })
+    }
 }
 
 impl Trial {
@@ -267,6 +346,7 @@ impl Trial {
             ori_error_deg: e.map(|e| e.outcome.ori_error_rad.to_degrees()),
             failure: miss.map(|f| f.name().to_string()),
             sticking: e.map(|e| e.outcome.sticking),
+            geometry: e.and_then(CandidateGeometry::of),
         }
     }
 }

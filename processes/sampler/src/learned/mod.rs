@@ -16,8 +16,8 @@
 //! direct T: position error over the model's length unit plus the angle). An `independent`
 //! model's palms ignore the subgoal: its draws are taken as they come.
 //!
-//! A grasp's palms are levelled onto the cloud's upright faces and must face each other; the
-//! mask is snapped onto a face the grasp can turn down (`snap_mask`). Every candidate keeps the
+//! A grasp's palms are put flat onto the cloud's segmented side faces (`snap_to_faces`),
+//! levelled, and must face each other; the mask is snapped onto a face the grasp can turn down. Every candidate keeps the
 //! palm boxes clear of the table at the start and at the goal (T, or for a mask the face-down
 //! estimate the baselines use), a grasp's palms turned about its axis if need be; draws that do
 //! not are dropped and refilled by at most [`REFILL_ROUNDS`] more batches. Skills without a
@@ -79,8 +79,9 @@ pub struct LearnedOptions {
     pub agreement_draws: usize,
     /// Points per cloud the models must take (`camera.downsample_points`).
     pub num_points: usize,
-    /// A grasp mask is moved onto the one cloud face holding most of its points.
-    pub snap_mask: bool,
+    /// Grasp palms are put onto the cloud's side faces and the mask onto the one face holding
+    /// most of its points.
+    pub snap_to_faces: bool,
     /// The baseline serving the skills without a model (`None`: their jobs fail).
     pub fallback: Option<SamplerKind>,
 }
@@ -95,7 +96,7 @@ impl Default for LearnedOptions {
             top_k: 15,
             agreement_draws: 4,
             num_points: 100,
-            snap_mask: true,
+            snap_to_faces: true,
             fallback: None,
         }
     }
@@ -112,7 +113,7 @@ impl LearnedOptions {
             top_k: l.top_k,
             agreement_draws: l.agreement_draws,
             num_points: config.camera.downsample_points,
-            snap_mask: l.snap_mask,
+            snap_to_faces: l.snap_to_faces,
             fallback: SamplerKind::from_name(&l.fallback).filter(|k| *k != SamplerKind::Learned),
         }
     }
@@ -219,7 +220,7 @@ pub struct Learned {
     clearance_m: f64,
     top_k: usize,
     agreement_draws: usize,
-    /// The face segmentation a grasp mask is snapped with (`None`: masks are kept as drawn).
+    /// The face segmentation grasp palms and masks are snapped with (`None`: kept as drawn).
     snap: Option<FaceOptions>,
     /// Serves the skills without a model.
     fallback: Option<Fallback>,
@@ -301,7 +302,7 @@ impl Learned {
             clearance_m: options.clearance_m,
             top_k: l.top_k,
             agreement_draws: l.agreement_draws,
-            snap: l.snap_mask.then(|| options.face_options()),
+            snap: l.snap_to_faces.then(|| options.face_options()),
             fallback,
         })
     }
@@ -367,10 +368,10 @@ impl Learned {
         let mut out: Vec<Candidate> = Vec::with_capacity(job.n_candidates);
         let config = model.cvae.config();
         let started = Instant::now();
-        // The cloud's faces, once per job, for snapping masks (its own stream: the draws do not
-        // depend on whether masks are snapped).
-        let faces = match (self.snap, job.skill, config.subgoal) {
-            (Some(options), SkillKind::Grasp, SubgoalMode::Mask) => ObjectFaces::new(
+        // The cloud's faces, once per job, for snapping grasp palms and masks onto them (its own
+        // stream: the draws do not depend on whether they are snapped).
+        let faces = match (self.snap, job.skill) {
+            (Some(options), SkillKind::Grasp) => ObjectFaces::new(
                 seen.clone(),
                 &options,
                 &mut ChaCha8Rng::seed_from_u64(job.seed ^ FACE_STREAM),
@@ -511,9 +512,14 @@ impl Learned {
         let [right, left] = d.best_palms(centroid);
         let (right, left) = (right?, left?);
         let (pr, pl) = opposite(&iso(&right.pose), &iso(&left.pose));
+        let fit = |p: &Isometry3<f64>| {
+            faces
+                .and_then(|f| on_face(p, f))
+                .unwrap_or_else(|| on_surface(p, seen))
+        };
         let boxes = [
-            (&self.palms.right, level(&on_surface(&pr, seen))?),
-            (&self.palms.left, level(&on_surface(&pl, seen))?),
+            (&self.palms.right, level(&fit(&pr))?),
+            (&self.palms.left, level(&fit(&pl))?),
         ];
         // Palms turned onto faces that are not opposite cannot squeeze the object.
         let normal = |p: &Isometry3<f64>| p.rotation * Vector3::y();
@@ -710,6 +716,43 @@ fn on_surface(palm: &Isometry3<f64>, seen: &[Point3<f64>]) -> Isometry3<f64> {
     }
     let shift = support - palm.translation.vector.dot(&n);
     Translation3::from(n * shift) * palm
+}
+
+/// A proposed grasp palm is put onto a segmented side face when their normals are this close
+/// (cos; about 30° off).
+const FACE_SNAP_COS: f64 = 0.87;
+
+/// `palm` turned flat onto the segmented side face whose outward normal is nearest its own (by
+/// the least turn, which keeps the fingers' direction as near as it can) and moved along that
+/// normal onto the face's plane; `None` when no side face is within [`FACE_SNAP_COS`]. The
+/// model's normals and positions are some degrees and millimetres off: a palm that meets the
+/// face at an edge, or that starts a few millimetres off it, loses the squeeze (a 7 mm squeeze
+/// is gone by a 5 mm gap) and lets the object slip or drop. The plane is fitted again to the
+/// face's own points (RANSAC's fit may hold a few points past its edges, some degrees off).
+fn on_face(palm: &Isometry3<f64>, faces: &ObjectFaces) -> Option<Isometry3<f64>> {
+    let n = palm.rotation * Vector3::y();
+    let face = faces
+        .sides()
+        .into_iter()
+        .filter(|f| f.normal.dot(&n) > FACE_SNAP_COS)
+        .max_by(|a, b| a.normal.dot(&n).total_cmp(&b.normal.dot(&n)))?;
+    let mut normal =
+        cloud::normals::pca_normal(&faces.points, face.inliers.iter().copied()).into_inner();
+    if normal.dot(&face.normal) < 0.0 {
+        normal = -normal;
+    }
+    let mean = face
+        .inliers
+        .iter()
+        .fold(Vector3::zeros(), |a, i| a + faces.points[*i].coords)
+        / face.inliers.len().max(1) as f64;
+    let turn = UnitQuaternion::rotation_between(&n, &normal)?;
+    let p = palm.translation.vector;
+    let at = p - normal * (p - mean).dot(&normal);
+    Some(Isometry3::from_parts(
+        Translation3::from(at),
+        turn * palm.rotation,
+    ))
 }
 
 /// Turns of the palm pair about the grasp axis tried, in order, when the proposed fingers'

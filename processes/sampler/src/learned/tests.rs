@@ -165,12 +165,12 @@ fn close(a: &Pose7, b: &Isometry3<f64>) -> bool {
 }
 
 /// `a` is the proposal `b` put onto the cloud's face: moved along its normal, turned by a few
-/// degrees at most, the same across the normal.
+/// degrees at most, the same across the normal (up to the face fit's fraction of a degree).
 fn on_face_of(a: &Pose7, b: &Isometry3<f64>) -> bool {
     let a = a.to_isometry();
     let n = b.rotation * nalgebra::Vector3::y();
     let d = a.translation.vector - b.translation.vector;
-    (d - n * d.dot(&n)).norm() < 1e-6 && a.rotation.angle_to(&b.rotation) < 0.35
+    (d - n * d.dot(&n)).norm() < 1e-4 && a.rotation.angle_to(&b.rotation) < 0.35
 }
 
 #[test]
@@ -364,12 +364,13 @@ fn contacts_a_little_too_low_are_raised_along_the_faces_until_the_boxes_clear() 
     for cand in &out {
         let (r, l) = (cand.palm_right.to_isometry(), cand.palm_left.to_isometry());
         assert!(boxes.right.clear(&r, 0.006) && boxes.left.clear(&l, 0.006));
-        // Raised straight up, by the same amount for both palms, by at most the 2 cm lowered.
+        // Raised straight up, by the same amount for both palms, by at most the 2 cm lowered
+        // (up to the face fit's fraction of a degree, which the palms are turned flat onto).
         let rise = r.translation.vector.z - (at * down * right).translation.vector.z;
-        assert!(rise > 0.0 && rise <= 0.02 + 1e-9, "{rise}");
+        assert!(rise > 0.0 && rise <= 0.02 + 1e-4, "{rise}");
         let l_rise = l.translation.vector.z - (at * down * left).translation.vector.z;
-        assert!((rise - l_rise).abs() < 1e-9);
-        assert!((r.rotation.angle_to(&right.rotation)).abs() < 1e-6);
+        assert!((rise - l_rise).abs() < 1e-4, "{rise} {l_rise}");
+        assert!(r.rotation.angle_to(&right.rotation) < 2f64.to_radians());
     }
 }
 
@@ -641,4 +642,57 @@ fn a_rise_that_never_clears_gives_up_instead_of_rising_for_ever() {
         .recv_timeout(std::time::Duration::from_secs(20))
         .expect("lifted did not return within 20 s");
     assert!(out.is_none());
+}
+
+#[test]
+fn grasp_palms_proposed_a_little_off_are_put_flat_onto_the_side_faces() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    let cw = centroid(&cloud);
+    let (right, left) = grasp_palms(&cw);
+    // Each palm turned 25° about the vertical at its contact and 6 mm out from its face: the
+    // model's normals and positions are that far off at worst.
+    let off = |p: &Isometry3<f64>| {
+        let n = p.rotation * Vector3::y();
+        Isometry3::from_parts(
+            Translation3::from(p.translation.vector + n * 0.006),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.44) * p.rotation,
+        )
+    };
+    let stem = constant_model(
+        dir.path(),
+        "grasp",
+        &config(LatentMode::Joint, SubgoalMode::DirectT),
+        &off(&right),
+        &off(&left),
+        &Isometry3::identity(),
+    );
+    let sample = |snap: bool| {
+        let mut o = options(Some(stem.clone()), None, None);
+        o.learned.snap_to_faces = snap;
+        let learned = Learned::new(&robot(), &o).unwrap();
+        learned
+            .sample(&job(SkillKind::Grasp, &cloud, None))
+            .unwrap()
+    };
+    // The box's ±y faces (the cloud is exact: no noise).
+    let centre_y = resting_pose(&DIMS, 0.4, -0.1, 0.0).translation.y;
+    let half = DIMS[1] / 2.0;
+    let flat_on_face = |p: &Pose7| {
+        let p = p.to_isometry();
+        let n = p.rotation * Vector3::y();
+        let side = n.y.signum();
+        n.y.abs() > 1f64.to_radians().cos()
+            && (p.translation.y - (centre_y + side * half)).abs() < 0.001
+    };
+    let snapped = sample(true);
+    assert_eq!(snapped.len(), 8);
+    for cand in &snapped {
+        assert!(flat_on_face(&cand.palm_right), "{:?}", cand.palm_right);
+        assert!(flat_on_face(&cand.palm_left), "{:?}", cand.palm_left);
+    }
+    // Unsnapped, the palms keep the model's turn: they meet their faces at an edge.
+    for cand in &sample(false) {
+        assert!(!flat_on_face(&cand.palm_right) && !flat_on_face(&cand.palm_left));
+    }
 }

@@ -462,6 +462,102 @@ fn a_sampler_killed_in_the_middle_of_a_busy_task_has_its_jobs_re_sent() {
     );
 }
 
+/// Issue 14, poison jobs: a worker that hangs (here SIGSTOPped in the middle of a busy task, so
+/// it holds jobs and sends no heartbeat) is presumed dead by the planner, which re-sends its
+/// jobs, and is killed and replaced by the supervisor; every problem still gets one result.
+#[test]
+fn a_hung_sampler_is_replaced_and_its_jobs_are_re_sent() {
+    let s = Scratch::new("hung");
+    let problems = write_problems(
+        &s,
+        "problems.json",
+        serde_json::json!([
+            unreachable_pull_problem("flip-a", [0.40, 0.0]),
+            unreachable_pull_problem("flip-b", [0.38, -0.05]),
+        ]),
+    );
+    let results_path = s.path("results.json");
+    let set = s.set();
+    let mut eval = Command::new(bin("rpo"))
+        .args([
+            "--set",
+            &set,
+            "--set",
+            "physics.settle_s=0.3",
+            "--set",
+            "planner.job_deadline_s=60",
+            "eval",
+            "--problems",
+            &problems,
+            "--sampler",
+            "uniform",
+            "--samplers",
+            "2",
+            "--budget-s",
+            "10",
+            "--out",
+            &results_path,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_results(&mut eval, &results_path, 1, Instant::now());
+    std::thread::sleep(Duration::from_secs(3));
+    assert_eq!(results_written(&results_path), 1, "the second task runs");
+    let pid = pid_of_node_starting(&s.prefix, "sampler-").expect("a sampler's node");
+    send_signal("STOP", &pid.to_string());
+    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after a sampler hung");
+    // Whatever happened, the stopped process must not outlive the test.
+    let _ = Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .status();
+    assert!(status.success(), "{stderr}");
+    assert!(
+        stderr.contains(&format!("(pid {pid}) stopped its heartbeat; replacing it")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("restarted (pid"),
+        "no replacement started: {stderr}"
+    );
+    let alive = Command::new("kill")
+        .args(["-0", &pid.to_string()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap()
+        .success();
+    assert!(
+        !alive || is_zombie(pid),
+        "the hung sampler {pid} still runs"
+    );
+    let results = read_json(&results_path);
+    let rs = results["results"].as_array().unwrap();
+    let ids: Vec<&str> = rs.iter().map(|r| r["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["flip-a", "flip-b"], "every problem has one result");
+    let hung = &rs[1];
+    let resent = hung["timings"]["resent_jobs"].as_u64().unwrap();
+    assert!(resent >= 1, "no job re-sent after the hang: {hung}");
+    assert_eq!(hung["timings"]["dropped_jobs"], 0, "{hung}");
+    assert!(
+        nodes_under(&s.prefix).is_empty(),
+        "{:?}",
+        nodes_under(&s.prefix)
+    );
+}
+
+/// Whether process `pid` has ended and waits to be reaped.
+fn is_zombie(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| {
+            s.rsplit(')')
+                .next()
+                .map(|r| r.trim_start().starts_with('Z'))
+        })
+        .unwrap_or(true)
+}
+
 /// The pid of the alive iceoryx2 node `<prefix>/<name>`.
 fn pid_of_node(prefix: &str, name: &str) -> Option<u32> {
     use iceoryx2::node::NodeView;

@@ -352,58 +352,104 @@ pub fn spawn_managed(
     config_args: &ConfigArgs,
     timeout: Duration,
 ) -> Result<Child, PipelineError> {
-    let process = managed.binary.as_str();
-    let path = bin_dir().join(process);
-    if !path.exists() {
-        return Err(PipelineError::MissingBinary {
-            name: process.into(),
-            path: path.display().to_string(),
-        });
+    let mut starting = Starting::begin(managed, config_args, timeout)?;
+    loop {
+        if let Some(done) = starting.poll(Duration::from_millis(50)) {
+            return done;
+        }
     }
-    let log = &managed.log;
-    let log_file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(log)
-        .map_err(|source| PipelineError::Spawn {
+}
+
+/// A process started and not yet ready: [`Starting::poll`] until it prints its ready line,
+/// exits, or outlives its readiness deadline. Lets a supervisor go on watching the others while
+/// one restarts.
+pub struct Starting {
+    child: Option<Child>,
+    ready: mpsc::Receiver<()>,
+    deadline: Instant,
+    timeout: Duration,
+    name: String,
+    log: PathBuf,
+}
+
+impl Starting {
+    /// Spawns `managed` (appending to its log); a thread reads its stdout for the ready line.
+    pub fn begin(
+        managed: &Managed,
+        config_args: &ConfigArgs,
+        timeout: Duration,
+    ) -> Result<Starting, PipelineError> {
+        let process = managed.binary.as_str();
+        let path = bin_dir().join(process);
+        if !path.exists() {
+            return Err(PipelineError::MissingBinary {
+                name: process.into(),
+                path: path.display().to_string(),
+            });
+        }
+        let log = &managed.log;
+        let log_file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(log)
+            .map_err(|source| PipelineError::Spawn {
+                name: process.into(),
+                source,
+            })?;
+        let mut command = Command::new(&path);
+        command
+            .args(&managed.args)
+            .args(config_args.to_args())
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::from(log_file));
+        stop_with_parent(&mut command);
+        let mut child = command.spawn().map_err(|source| PipelineError::Spawn {
             name: process.into(),
             source,
         })?;
-    let args = &managed.args;
-    let mut command = Command::new(&path);
-    command
-        .args(args)
-        .args(config_args.to_args())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::from(log_file));
-    stop_with_parent(&mut command);
-    let mut child = command.spawn().map_err(|source| PipelineError::Spawn {
-        name: process.into(),
-        source,
-    })?;
-    let stdout = child.stdout.take();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        if let Some(out) = stdout {
-            for line in BufReader::new(out).lines() {
-                let Ok(line) = line else { break };
-                if line.trim() == READY_LINE {
-                    let _ = tx.send(());
+        let stdout = child.stdout.take();
+        let (tx, ready) = mpsc::channel();
+        std::thread::spawn(move || {
+            if let Some(out) = stdout {
+                for line in BufReader::new(out).lines() {
+                    let Ok(line) = line else { break };
+                    if line.trim() == READY_LINE {
+                        let _ = tx.send(());
+                    }
                 }
             }
-        }
-    });
-    // Wait for the ready line, but notice at once a process that exits first (a worker whose
-    // model file is missing stops at start with one line and exit code 2).
-    let deadline = Instant::now() + timeout;
-    loop {
-        match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(()) => return Ok(child),
-            Err(mpsc::RecvTimeoutError::Disconnected) | Err(mpsc::RecvTimeoutError::Timeout) => {}
+        });
+        Ok(Starting {
+            child: Some(child),
+            ready,
+            deadline: Instant::now() + timeout,
+            timeout,
+            name: process.into(),
+            log: log.clone(),
+        })
+    }
+
+    /// The process's pid.
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
+    /// Waits up to `wait` for the ready line: `Some(Ok(child))` once it came, `Some(Err(_))`
+    /// once the process exited first (a worker whose model file is missing stops at start with
+    /// one line and exit code 2; its last log line is in the error) or its deadline passed (it
+    /// is then killed), `None` while it is still starting. Call it again after `Some` and it
+    /// answers `None`.
+    pub fn poll(&mut self, wait: Duration) -> Option<Result<Child, PipelineError>> {
+        let mut child = self.child.take()?;
+        match self.ready.recv_timeout(wait) {
+            Ok(()) => return Some(Ok(child)),
+            // Its stdout closed: it is exiting (or never prints the line); no busy wait.
+            Err(mpsc::RecvTimeoutError::Disconnected) => std::thread::sleep(wait),
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
         if let Ok(Some(status)) = child.try_wait() {
-            let last = std::fs::read_to_string(log)
+            let last = std::fs::read_to_string(&self.log)
                 .ok()
                 .and_then(|t| {
                     t.lines()
@@ -412,21 +458,33 @@ pub fn spawn_managed(
                         .map(str::to_string)
                 })
                 .map_or(String::new(), |l| format!(": {}", l.trim()));
-            return Err(PipelineError::Exited {
-                name: process.into(),
+            return Some(Err(PipelineError::Exited {
+                name: self.name.clone(),
                 how: crate::supervisor::describe(status),
                 last,
-                log: log.display().to_string(),
-            });
+                log: self.log.display().to_string(),
+            }));
         }
-        if Instant::now() >= deadline || shared_types::ipc::termination_requested() {
+        if Instant::now() >= self.deadline || shared_types::ipc::termination_requested() {
             let _ = child.kill();
             let _ = child.wait();
-            return Err(PipelineError::NotReady {
-                name: process.into(),
-                timeout,
-                log: log.display().to_string(),
-            });
+            return Some(Err(PipelineError::NotReady {
+                name: self.name.clone(),
+                timeout: self.timeout,
+                log: self.log.display().to_string(),
+            }));
+        }
+        self.child = Some(child);
+        None
+    }
+}
+
+impl Drop for Starting {
+    fn drop(&mut self) {
+        // A start given up half-way leaves no process behind.
+        if let Some(child) = &mut self.child {
+            let _ = child.kill();
+            let _ = child.wait();
         }
     }
 }

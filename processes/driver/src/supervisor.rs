@@ -22,7 +22,7 @@ use shared_types::ipc::{create_node, scan_nodes};
 use shared_types::pool::{Departure, PoolEvent, Registry};
 use shared_types::services::ServiceNames;
 
-use crate::pipeline::{Launched, Managed, spawn_managed};
+use crate::pipeline::{Launched, Managed, Starting};
 
 /// How often the supervisor reaps its children.
 pub const POLL: Duration = Duration::from_millis(100);
@@ -263,6 +263,8 @@ struct Slot {
     managed: Managed,
     deaths: VecDeque<Instant>,
     restart_at: Option<Instant>,
+    /// Its restart, started and not yet ready (the watcher goes on watching the others).
+    starting: Option<Starting>,
     given_up: bool,
 }
 
@@ -272,6 +274,7 @@ impl Slot {
             managed,
             deaths: VecDeque::new(),
             restart_at: None,
+            starting: None,
             given_up: false,
         }
     }
@@ -325,6 +328,7 @@ impl Watcher {
             }
             self.scan_external();
             self.restart_due();
+            self.poll_starting();
             std::thread::sleep(POLL);
         }
         let mut children: Vec<Managed> = self.children.drain(..).map(|s| s.managed).collect();
@@ -363,7 +367,7 @@ impl Watcher {
     fn reap(&mut self) {
         let mut died = Vec::new();
         for (i, slot) in self.children.iter_mut().enumerate() {
-            if slot.restart_at.is_some() || slot.given_up {
+            if slot.restart_at.is_some() || slot.starting.is_some() || slot.given_up {
                 continue;
             }
             if let Some(child) = &mut slot.managed.child
@@ -415,6 +419,9 @@ impl Watcher {
         s.restarting += 1;
     }
 
+    /// Starts the restarts that are due; they are watched for readiness by
+    /// [`Watcher::poll_starting`], so a death elsewhere during a slow start is still noticed
+    /// within [`POLL`].
     fn restart_due(&mut self) {
         let now = Instant::now();
         for i in 0..self.children.len() {
@@ -422,7 +429,7 @@ impl Watcher {
             if !due || self.stop.load(Ordering::Relaxed) {
                 continue;
             }
-            let result = spawn_managed(
+            let result = Starting::begin(
                 &self.children[i].managed,
                 &self.spec.config_args,
                 self.spec.ready_timeout,
@@ -430,6 +437,21 @@ impl Watcher {
             let slot = &mut self.children[i];
             slot.restart_at = None;
             match result {
+                Ok(starting) => slot.starting = Some(starting),
+                Err(e) => self.restart_failed(i, &e.to_string()),
+            }
+        }
+    }
+
+    /// Takes the restarts that became ready (or failed) since the last look.
+    fn poll_starting(&mut self) {
+        for i in 0..self.children.len() {
+            let slot = &mut self.children[i];
+            let Some(done) = slot.starting.as_mut().and_then(|s| s.poll(Duration::ZERO)) else {
+                continue;
+            };
+            slot.starting = None;
+            match done {
                 Ok(child) => {
                     eprintln!(
                         "supervisor: {} restarted (pid {})",
@@ -439,18 +461,20 @@ impl Watcher {
                     slot.managed.child = Some(child);
                     lock(&self.state).restarting -= 1;
                 }
-                Err(e) => {
-                    let name = slot.managed.name.clone();
-                    lock(&self.state).restarting -= 1;
-                    self.record(
-                        &name,
-                        format!("restart failed: {e}"),
-                        CORE.contains(&name.as_str()),
-                    );
-                    self.schedule(i, "its restart failed");
-                }
+                Err(e) => self.restart_failed(i, &e.to_string()),
             }
         }
+    }
+
+    fn restart_failed(&mut self, i: usize, why: &str) {
+        let name = self.children[i].managed.name.clone();
+        lock(&self.state).restarting -= 1;
+        self.record(
+            &name,
+            format!("restart failed: {why}"),
+            CORE.contains(&name.as_str()),
+        );
+        self.schedule(i, "its restart failed");
     }
 
     /// Kills a launched worker whose heartbeat stopped (it hangs); its restart follows.
@@ -460,10 +484,9 @@ impl Watcher {
         };
         for e in events {
             if let PoolEvent::Gone(w, Departure::Silent) = e
-                && let Some(slot) = self
-                    .children
-                    .iter_mut()
-                    .find(|s| s.restart_at.is_none() && s.managed.pid() == Some(w.pid))
+                && let Some(slot) = self.children.iter_mut().find(|s| {
+                    s.restart_at.is_none() && s.starting.is_none() && s.managed.pid() == Some(w.pid)
+                })
                 && let Some(child) = &mut slot.managed.child
             {
                 eprintln!(

@@ -22,6 +22,7 @@ pub mod max_op;
 pub mod params;
 pub mod sample;
 pub mod synthetic;
+pub mod threads;
 pub mod train;
 
 pub use batch::Batch;

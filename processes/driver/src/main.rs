@@ -72,6 +72,11 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Experiment(_)) {
+        // An experiment's worker threads share the cores: each runs the model on its own.
+        // SAFETY: no other thread exists yet (argument parsing is single-threaded).
+        unsafe { model::threads::one_thread_unless_set() };
+    }
     init_tracing();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -27,6 +27,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    // SAFETY: the first statement of main; no other thread exists yet.
+    unsafe { model::threads::one_thread_unless_set() };
     let args = Args::parse();
     let kind = args.kind;
     process_main("sampler", &args.config, |config| {

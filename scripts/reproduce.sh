@@ -7,7 +7,8 @@
 #   scripts/reproduce.sh [OUT_DIR] [--quick | --smoke] [--resume] [--debug] [--config FILE] [--set key=value ...]
 #
 # OUT_DIR: default results/. Full size: 20 test cuboids x 30 starts, 16 cylinders x 30 starts,
-# 100 problems per skeleton (PG, GP, PGP) at budgets of 10 s and 30 s (hours on 2 cores).
+# the first 100 of 120 problem slots per skeleton (PG, GP, PGP; a few slots fail to build) at
+# budgets of 10 s and 30 s (about 1.5 h on 2 cores).
 # --quick: a few minutes (4 cuboids x 5 starts, 4 cylinders x 5 starts, 2 problems per
 # skeleton at 5 s). --smoke: the smallest form, a minute or two (what CI runs). --debug: use
 # the debug binaries (no release build). The planning service prefix is rpo-repro-<pid>.
@@ -34,7 +35,7 @@ done
 
 case $size in
   full)  objects=20; starts=30; radii=0.025,0.03,0.035,0.04; heights=0.06,0.08,0.1,0.12
-         pobjects=20; per_object=5; per_skeleton=100; budgets=10,30; arms=() ;;
+         pobjects=20; per_object=6; per_skeleton=100; budgets=10,30; arms=() ;;
   quick) objects=4; starts=5; radii=0.03,0.04; heights=0.08,0.12
          pobjects=2; per_object=1; per_skeleton=2; budgets=5; arms=() ;;
   smoke) objects=1; starts=2; radii=0.035; heights=0.1

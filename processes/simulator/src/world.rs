@@ -419,7 +419,7 @@ impl SimWorld {
     fn object_bottom_z(&self) -> Option<f64> {
         let o = self.object.as_ref()?;
         let c = self.physics.colliders.get(o.collider)?;
-        Some(c.compute_aabb().mins.z as f64)
+        Some(lowest_z(c.shape(), c.position()))
     }
 
     /// Object position and speed.
@@ -431,6 +431,25 @@ impl SimWorld {
             Vector3::new(t.x as f64, t.y as f64, t.z as f64),
             b.linvel().length() as f64,
         ))
+    }
+}
+
+/// The lowest height of `shape` at `pose`: exact for convex shapes and compounds of them (the
+/// support point straight down), the bottom of the world AABB otherwise. A compound's AABB is
+/// its local box turned with it, so for a cylinder lying on its side and rolled about its axis
+/// it reaches up to 0.41 r below the cylinder (14 mm for r 3.5 cm), which read as the object
+/// sinking into the table.
+pub fn lowest_z(shape: &dyn rapier3d::parry::shape::Shape, pose: &rapier3d::math::Pose) -> f64 {
+    if let Some(compound) = shape.as_compound() {
+        return compound
+            .shapes()
+            .iter()
+            .map(|(local, part)| lowest_z(&**part, &(*pose * *local)))
+            .fold(f64::INFINITY, f64::min);
+    }
+    match shape.as_support_map() {
+        Some(convex) => convex.support_point(pose, -Vector::Z).z as f64,
+        None => shape.compute_aabb(pose).mins.z as f64,
     }
 }
 

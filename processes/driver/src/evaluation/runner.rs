@@ -443,8 +443,16 @@ fn execution_failure(
 ) -> Option<String> {
     if outcome.left_table {
         Some("execution: the object left the table".into())
+    } else if !outcome.speed_ok {
+        Some(format!(
+            "execution: the physics diverged (the object moved at {:.1} m/s)",
+            outcome.max_speed_mps
+        ))
     } else if !outcome.sane {
-        Some("execution: the physics diverged (the object flew off or sank into the table)".into())
+        Some(format!(
+            "execution: the physics diverged (the object sank {:.1} mm into the table)",
+            -outcome.lowest_z_m * 1e3
+        ))
     } else if !outcome.sticking {
         Some("execution: sticking contact lost".into())
     } else if !goal_reached {
@@ -579,5 +587,41 @@ mod tests {
         assert_eq!((all.problems, all.valid), (2, 1));
         assert_eq!(all.planning_success, 1.0);
         assert_eq!(all.sticking_contact_success, 1.0);
+    }
+
+    /// A diverged execution's reason says which bound it broke and by how much.
+    #[test]
+    fn a_diverged_execution_names_the_speed_or_the_depth() {
+        let sane = ExecutionOutcome {
+            achieved: Isometry3::identity(),
+            pos_error_m: 0.0,
+            ori_error_rad: 0.0,
+            on_intended_face: true,
+            steps: Vec::new(),
+            sticking: true,
+            max_speed_mps: 0.2,
+            lowest_z_m: 0.0,
+            speed_ok: true,
+            above_table: true,
+            sane: true,
+            left_table: false,
+        };
+        assert_eq!(execution_failure(&sane, true, 0.0, 0.0), None);
+        let fast = ExecutionOutcome {
+            max_speed_mps: 4.26,
+            speed_ok: false,
+            sane: false,
+            ..sane.clone()
+        };
+        let why = execution_failure(&fast, true, 0.0, 0.0).unwrap();
+        assert!(why.contains("moved at 4.3 m/s"), "{why}");
+        let deep = ExecutionOutcome {
+            lowest_z_m: -0.0071,
+            above_table: false,
+            sane: false,
+            ..sane
+        };
+        let why = execution_failure(&deep, true, 0.0, 0.0).unwrap();
+        assert!(why.contains("sank 7.1 mm into the table"), "{why}");
     }
 }

@@ -210,6 +210,12 @@ pub struct Trial {
     pub failure: Option<String>,
     /// Sticking contact was judged held.
     pub sticking: Option<bool>,
+    /// The object's largest speed during the execution (m/s).
+    #[serde(default)]
+    pub max_speed_mps: Option<f64>,
+    /// The lowest height any point of the object reached (mm; below 0: into the table).
+    #[serde(default)]
+    pub lowest_z_mm: Option<f64>,
     /// The executed candidate's geometry, for reading why executions miss.
     #[serde(default)]
     pub geometry: Option<CandidateGeometry>,
@@ -346,6 +352,8 @@ impl Trial {
             ori_error_deg: e.map(|e| e.outcome.ori_error_rad.to_degrees()),
             failure: miss.map(|f| f.name().to_string()),
             sticking: e.map(|e| e.outcome.sticking),
+            max_speed_mps: e.map(|e| e.outcome.max_speed_mps),
+            lowest_z_mm: e.map(|e| e.outcome.lowest_z_m * 1e3),
             geometry: e.and_then(CandidateGeometry::of),
         }
     }

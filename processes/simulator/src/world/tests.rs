@@ -455,3 +455,47 @@ fn a_cloned_world_steps_exactly_like_the_original() {
         "clone of a world mid-run"
     );
 }
+
+/// A cylinder lying on its side and rolled about its axis: its lowest point is still its radius
+/// below its centre (the compound's AABB put it up to 0.41 r lower, read as sinking into the
+/// table); a box's is its half-extents projected.
+#[test]
+fn the_lowest_point_of_a_rolled_cylinder_is_its_radius_below_its_axis() {
+    let (r, h) = (0.035, 0.1);
+    let (shape, local) = object_collider_shape(&ObjectShape::Cylinder {
+        radius: r,
+        height: h,
+    })
+    .unwrap();
+    for roll in [0.0, 0.3, std::f64::consts::FRAC_PI_4, 1.0] {
+        // On its side (axis along y), rolled about that axis, its axis 0.2 m up.
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.4, 0.0, 0.2),
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), roll)
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        );
+        let at = iso_to_pose(&pose) * local;
+        let low = lowest_z(&*shape, &at);
+        // The round part reaches r below the axis; the circumscribed prism no lower than its
+        // corner radius.
+        let prism_corner = r / (std::f64::consts::PI / cylinder_collider_segments(r) as f64).cos();
+        assert!(
+            low <= 0.2 - r + 1e-6 && low >= 0.2 - prism_corner - 1e-6,
+            "roll {roll}: lowest {low}"
+        );
+        let aabb = shape.compute_aabb(&at).mins.z as f64;
+        if roll == std::f64::consts::FRAC_PI_4 {
+            assert!(aabb < low - 0.01, "the AABB is loose here: {aabb} vs {low}");
+        }
+    }
+    let (cube, local) = object_collider_shape(&ObjectShape::Cuboid {
+        dims: [0.1, 0.1, 0.1],
+    })
+    .unwrap();
+    let tilted = Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 0.3),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_4),
+    );
+    let low = lowest_z(&*cube, &(iso_to_pose(&tilted) * local));
+    assert!((low - (0.3 - 0.05 * 2f64.sqrt())).abs() < 1e-5, "{low}");
+}

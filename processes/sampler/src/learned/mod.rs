@@ -512,17 +512,19 @@ impl Learned {
         let [right, left] = d.best_palms(centroid);
         let (right, left) = (right?, left?);
         let (pr, pl) = opposite(&iso(&right.pose), &iso(&left.pose));
-        let fit = |p: &Isometry3<f64>| {
-            faces
-                .and_then(|f| on_face(p, f))
-                .unwrap_or_else(|| on_surface(p, seen))
-        };
+        // Both palms onto a pair of opposite segmented faces, or neither (a curved side's
+        // RANSAC strips are no faces to lay a palm on: there the palms go onto the outermost
+        // points under them).
+        let normal = |p: &Isometry3<f64>| p.rotation * Vector3::y();
+        let (fr, fl) = faces
+            .and_then(|f| Some((on_face(&pr, f)?, on_face(&pl, f)?)))
+            .filter(|(r, l)| normal(r).dot(&normal(l)) <= -ANTIPODAL_MIN_COS)
+            .unwrap_or_else(|| (on_surface(&pr, seen), on_surface(&pl, seen)));
         let boxes = [
-            (&self.palms.right, level(&fit(&pr))?),
-            (&self.palms.left, level(&fit(&pl))?),
+            (&self.palms.right, level(&fr)?),
+            (&self.palms.left, level(&fl)?),
         ];
         // Palms turned onto faces that are not opposite cannot squeeze the object.
-        let normal = |p: &Isometry3<f64>| p.rotation * Vector3::y();
         let axis = normal(&boxes[0].1);
         if axis.dot(&normal(&boxes[1].1)) > -ANTIPODAL_MIN_COS {
             timing.palms += started.elapsed();

@@ -126,14 +126,26 @@ start_proc() {
   echo "$p ready (pid $pid, log $log)" >&2
 }
 
+# A sleep that a trapped signal cuts short (bash runs a trap only between commands; `wait`
+# returns as soon as one arrives).
+nap() {
+  sleep "$1" &
+  local s=$!
+  wait "$s" 2>/dev/null || kill "$s" 2>/dev/null || true
+}
+
 # Watches every process of the plan every $poll_s: one that died (its pid file no longer names a
 # live process) is restarted after a back-off (0.25 s, doubling); $crash_loop deaths of one
-# process within $crash_window_s stop the set.
+# process within $crash_window_s stop the set. Once $stopping is set (the detached supervisor's
+# SIGTERM from `stop`) it starts nothing more and returns; a restart under way still writes its
+# pid file first, so `stop` finds and stops that process too.
+stopping=0
 supervise() {
   declare -A deaths=()
   while true; do
     while read -r p binary extra; do
       [ -n "$p" ] || continue
+      [ "$stopping" = 1 ] && return 0
       owned_pid "$run_dir/$p.pid" >/dev/null && continue
       local now recent=() t
       now=$(date +%s)
@@ -147,11 +159,12 @@ supervise() {
         stop_all
         exit 1
       fi
-      sleep "$(awk -v n="${#recent[@]}" 'BEGIN { d = 0.25 * 2 ^ (n - 1); print (d > 8 ? 8 : d) }')"
+      nap "$(awk -v n="${#recent[@]}" 'BEGIN { d = 0.25 * 2 ^ (n - 1); print (d > 8 ? 8 : d) }')"
+      [ "$stopping" = 1 ] && return 0
       printf '=== restart %s ===\n' "$(date +%s.%N)" >> "$run_dir/$p.log"
       start_proc "$p" "$binary" "$extra" || true
     done <<< "$plan"
-    sleep "$poll_s"
+    nap "$poll_s"
   done
 }
 
@@ -166,7 +179,7 @@ done <<< "$plan"
 
 echo "process set running under prefix '$prefix'; logs in $run_dir" >&2
 if [ "$detach" = 1 ]; then
-  ( trap - INT; trap 'exit 0' TERM; trap '' HUP; supervise ) >>"$run_dir/supervisor.log" 2>&1 < /dev/null &
+  ( trap - INT; trap 'stopping=1' TERM; trap '' HUP; supervise ) >>"$run_dir/supervisor.log" 2>&1 < /dev/null &
   write_pid_file "$run_dir/supervisor.pid" "$!"
   hint="stop it with: $(printf '%q' "$0") stop"
   for a in "${args[@]+"${args[@]}"}"; do hint+=" $(printf '%q' "$a")"; done

@@ -237,3 +237,66 @@ fn stop_signals_only_its_own_processes_and_a_clean_stop_removes_the_private_run_
     );
     let _ = std::fs::remove_file(&run_dir);
 }
+
+/// The pids of running processes whose command line names `prefix`.
+fn processes_naming(prefix: &str) -> Vec<String> {
+    let out = Command::new("pgrep").args(["-f", prefix]).output().unwrap();
+    String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .map(str::to_string)
+        .collect()
+}
+
+/// A `stop` that comes while the detached supervisor restarts a killed process (in its back-off
+/// or its start) leaves nothing running: the supervisor starts nothing more once told to stop,
+/// and a start under way has written its pid file, so `stop` stops that process too (it once
+/// left the restarted sampler running).
+#[test]
+fn a_stop_during_a_restart_leaves_no_process_running() {
+    for (k, delay_ms) in [150u64, 300, 450].into_iter().enumerate() {
+        let prefix = unique_prefix(&format!("restartstop{k}"));
+        let set = format!("ipc.service_prefix={prefix}");
+        let run_dir = std::env::temp_dir().join(&prefix);
+        let out = launch(&["--detach", "--set", &set], &run_dir);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let pid_file = std::fs::read_to_string(run_dir.join("sampler-heuristic-0.pid"))
+            .or_else(|_| std::fs::read_to_string(run_dir.join("sampler-uniform-0.pid")))
+            .or_else(|_| std::fs::read_to_string(run_dir.join("sampler-learned-0.pid")))
+            .unwrap();
+        let pid = pid_file.split_whitespace().next().unwrap().to_string();
+        assert!(
+            Command::new("kill")
+                .args(["-KILL", &pid])
+                .status()
+                .unwrap()
+                .success()
+        );
+        // The supervisor polls every few hundred ms and backs off 0.25 s: these stops land
+        // before, in and after the restart.
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let out = launch(&["stop", "--set", &set], &run_dir);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::thread::sleep(Duration::from_millis(300));
+        let left = processes_naming(&prefix);
+        for p in &left {
+            let _ = Command::new("kill").args(["-KILL", p]).status();
+        }
+        assert!(
+            left.is_empty(),
+            "stop after {delay_ms} ms left {left:?} running"
+        );
+        assert!(
+            nodes_under(&prefix).is_empty(),
+            "{:?}",
+            nodes_under(&prefix)
+        );
+    }
+}

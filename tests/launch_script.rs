@@ -263,10 +263,17 @@ fn a_stop_during_a_restart_leaves_no_process_running() {
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let pid_file = std::fs::read_to_string(run_dir.join("sampler-heuristic-0.pid"))
-            .or_else(|_| std::fs::read_to_string(run_dir.join("sampler-uniform-0.pid")))
-            .or_else(|_| std::fs::read_to_string(run_dir.join("sampler-learned-0.pid")))
-            .unwrap();
+        // The first sampler worker's pid file (named after its kind).
+        let pid_file = std::fs::read_dir(&run_dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| {
+                let name = p.file_name().unwrap().to_string_lossy();
+                name.starts_with("sampler-") && name.ends_with("-0.pid")
+            })
+            .map(|p| std::fs::read_to_string(p).unwrap())
+            .expect("a sampler's pid file");
         let pid = pid_file.split_whitespace().next().unwrap().to_string();
         assert!(
             Command::new("kill")

@@ -393,16 +393,24 @@ fn pid_of_node_starting(prefix: &str, start: &str) -> Option<u32> {
     pid
 }
 
-/// Issue 14, defect 5: the kill tests never showed that a job was re-sent (pull problems plan
-/// within milliseconds, so a killed worker rarely held one). Here both samplers are busy for a
-/// whole 10 s task when one is SIGKILLed 3 s into it: the jobs it held are re-sent to the other
-/// (the job deadline is set far out, so a re-send can only come from the death), none is dropped,
-/// and the task runs to its budget.
-#[test]
-fn a_sampler_killed_in_the_middle_of_a_busy_task_has_its_jobs_re_sent() {
-    let s = Scratch::new("resend");
+/// What [`signal_a_busy_sampler`] saw.
+struct BusyRun {
+    /// The signalled sampler's pid.
+    pid: u32,
+    status: std::process::ExitStatus,
+    stderr: String,
+    /// Whether the signalled sampler still ran once the eval had ended.
+    outlived_the_eval: bool,
+    /// The problems' results, in order.
+    results: Vec<Value>,
+}
+
+/// Two unsolvable 10 s pull tasks keep both uniform samplers busy (the job deadline is set far
+/// out, so a re-send can only come from a worker's death or silence); 3 s into the second task
+/// one sampler gets `signal`, and the eval runs to its end.
+fn signal_a_busy_sampler(s: &Scratch, signal: &str) -> BusyRun {
     let problems = write_problems(
-        &s,
+        s,
         "problems.json",
         serde_json::json!([
             unreachable_pull_problem("flip-a", [0.40, 0.0]),
@@ -441,18 +449,64 @@ fn a_sampler_killed_in_the_middle_of_a_busy_task_has_its_jobs_re_sent() {
     std::thread::sleep(Duration::from_secs(3));
     assert_eq!(results_written(&results_path), 1, "the second task runs");
     let pid = pid_of_node_starting(&s.prefix, "sampler-").expect("a sampler's node");
-    send_signal("KILL", &pid.to_string());
-    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after the sampler died");
-    assert!(status.success(), "{stderr}");
-    assert!(stderr.contains("died (killed by signal 9)"), "{stderr}");
-    let results = read_json(&results_path);
-    let rs = results["results"].as_array().unwrap();
-    let ids: Vec<&str> = rs.iter().map(|r| r["id"].as_str().unwrap()).collect();
+    send_signal(signal, &pid.to_string());
+    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after the signal");
+    let alive = Command::new("kill")
+        .args(["-0", &pid.to_string()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap()
+        .success();
+    let outlived_the_eval = alive && !is_zombie(pid);
+    // Whatever happened, a stopped process must not outlive the test.
+    let _ = Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .stderr(std::process::Stdio::null())
+        .status();
+    let results = read_json(&results_path)["results"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    BusyRun {
+        pid,
+        status,
+        stderr,
+        outlived_the_eval,
+        results,
+    }
+}
+
+/// The second problem's result, once every problem has exactly one; it re-sent at least one
+/// job and dropped none.
+fn resent_and_none_dropped(run: &BusyRun) -> &Value {
+    let ids: Vec<&str> = run
+        .results
+        .iter()
+        .map(|r| r["id"].as_str().unwrap())
+        .collect();
     assert_eq!(ids, ["flip-a", "flip-b"], "every problem has one result");
-    let killed = &rs[1];
-    let resent = killed["timings"]["resent_jobs"].as_u64().unwrap();
-    assert!(resent >= 1, "no job re-sent after the kill: {killed}");
-    assert_eq!(killed["timings"]["dropped_jobs"], 0, "{killed}");
+    let second = &run.results[1];
+    let resent = second["timings"]["resent_jobs"].as_u64().unwrap();
+    assert!(resent >= 1, "no job re-sent: {second}");
+    assert_eq!(second["timings"]["dropped_jobs"], 0, "{second}");
+    second
+}
+
+/// Issue 14, defect 5: the kill tests never showed that a job was re-sent (pull problems plan
+/// within milliseconds, so a killed worker rarely held one). Here both samplers are busy for a
+/// whole 10 s task when one is SIGKILLed 3 s into it: the jobs it held are re-sent to the other,
+/// none is dropped, and the task runs to its budget.
+#[test]
+fn a_sampler_killed_in_the_middle_of_a_busy_task_has_its_jobs_re_sent() {
+    let s = Scratch::new("resend");
+    let run = signal_a_busy_sampler(&s, "KILL");
+    assert!(run.status.success(), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("died (killed by signal 9)"),
+        "{}",
+        run.stderr
+    );
+    let killed = resent_and_none_dropped(&run);
     let reason = killed["reason"].as_str().unwrap_or("");
     assert!(reason.contains("budget of 10.0 s spent"), "{killed}");
     assert!(
@@ -468,51 +522,9 @@ fn a_sampler_killed_in_the_middle_of_a_busy_task_has_its_jobs_re_sent() {
 #[test]
 fn a_hung_sampler_is_replaced_and_its_jobs_are_re_sent() {
     let s = Scratch::new("hung");
-    let problems = write_problems(
-        &s,
-        "problems.json",
-        serde_json::json!([
-            unreachable_pull_problem("flip-a", [0.40, 0.0]),
-            unreachable_pull_problem("flip-b", [0.38, -0.05]),
-        ]),
-    );
-    let results_path = s.path("results.json");
-    let set = s.set();
-    let mut eval = Command::new(bin("rpo"))
-        .args([
-            "--set",
-            &set,
-            "--set",
-            "physics.settle_s=0.3",
-            "--set",
-            "planner.job_deadline_s=60",
-            "eval",
-            "--problems",
-            &problems,
-            "--sampler",
-            "uniform",
-            "--samplers",
-            "2",
-            "--budget-s",
-            "10",
-            "--out",
-            &results_path,
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_for_results(&mut eval, &results_path, 1, Instant::now());
-    std::thread::sleep(Duration::from_secs(3));
-    assert_eq!(results_written(&results_path), 1, "the second task runs");
-    let pid = pid_of_node_starting(&s.prefix, "sampler-").expect("a sampler's node");
-    send_signal("STOP", &pid.to_string());
-    let (status, stderr) = wait_for_exit(&mut eval, T, "eval hangs after a sampler hung");
-    // Whatever happened, the stopped process must not outlive the test.
-    let _ = Command::new("kill")
-        .args(["-KILL", &pid.to_string()])
-        .status();
-    assert!(status.success(), "{stderr}");
+    let run = signal_a_busy_sampler(&s, "STOP");
+    let (pid, stderr) = (run.pid, &run.stderr);
+    assert!(run.status.success(), "{stderr}");
     assert!(
         stderr.contains(&format!("(pid {pid}) stopped its heartbeat; replacing it")),
         "{stderr}"
@@ -521,24 +533,8 @@ fn a_hung_sampler_is_replaced_and_its_jobs_are_re_sent() {
         stderr.contains("restarted (pid"),
         "no replacement started: {stderr}"
     );
-    let alive = Command::new("kill")
-        .args(["-0", &pid.to_string()])
-        .stderr(std::process::Stdio::null())
-        .status()
-        .unwrap()
-        .success();
-    assert!(
-        !alive || is_zombie(pid),
-        "the hung sampler {pid} still runs"
-    );
-    let results = read_json(&results_path);
-    let rs = results["results"].as_array().unwrap();
-    let ids: Vec<&str> = rs.iter().map(|r| r["id"].as_str().unwrap()).collect();
-    assert_eq!(ids, ["flip-a", "flip-b"], "every problem has one result");
-    let hung = &rs[1];
-    let resent = hung["timings"]["resent_jobs"].as_u64().unwrap();
-    assert!(resent >= 1, "no job re-sent after the hang: {hung}");
-    assert_eq!(hung["timings"]["dropped_jobs"], 0, "{hung}");
+    assert!(!run.outlived_the_eval, "the hung sampler {pid} still runs");
+    resent_and_none_dropped(&run);
     assert!(
         nodes_under(&s.prefix).is_empty(),
         "{:?}",

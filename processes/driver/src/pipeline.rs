@@ -430,11 +430,6 @@ impl Starting {
         })
     }
 
-    /// The process's pid.
-    pub fn pid(&self) -> Option<u32> {
-        self.child.as_ref().map(Child::id)
-    }
-
     /// Waits up to `wait` for the ready line: `Some(Ok(child))` once it came, `Some(Err(_))`
     /// once the process exited first (a worker whose model file is missing stops at start with
     /// one line and exit code 2; its last log line is in the error) or its deadline passed (it

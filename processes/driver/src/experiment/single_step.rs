@@ -262,6 +262,13 @@ impl CandidateGeometry {
         let c = e.start_pose.translation.vector;
         let r = e.start_pose.rotation.to_rotation_matrix();
         let height: f64 = (0..3).map(|i| r[(2, i)].abs() * e.dims[i]).sum();
+        // The object's axis nearest a palm's normal (the face under it), and |cos| of the angle.
+        let nearest_axis = |p: &Isometry3<f64>| {
+            let n = p.rotation * nalgebra::Vector3::y();
+            (0..3)
+                .map(|i| (i, r.matrix().column(i).dot(&n).abs()))
+                .fold((0, 0.0), |m, x| if x.1 > m.1 { x } else { m })
+        };
         let bottom = c.z - height / 2.0;
         Some(CandidateGeometry {
             turn_deg: e.params.transform.rotation.angle().to_degrees(),
@@ -275,21 +282,13 @@ impl CandidateGeometry {
                 .to_degrees(),
             palm_face_deg: palms
                 .iter()
-                .map(|p| {
-                    let n = p.rotation * nalgebra::Vector3::y();
-                    let best = (0..3)
-                        .map(|i| r.matrix().column(i).dot(&n).abs())
-                        .fold(0.0, f64::max);
-                    best.min(1.0).acos().to_degrees()
-                })
+                .map(|p| nearest_axis(p).1.min(1.0).acos().to_degrees())
                 .fold(0.0, f64::max),
             gap_mm: match palms[..] {
                 [a, b] => {
                     let n = a.rotation * nalgebra::Vector3::y();
-                    let (i, _) = (0..3)
-                        .map(|i| (i, r.matrix().column(i).dot(&n).abs()))
-                        .fold((0, 0.0), |m, x| if x.1 > m.1 { x } else { m });
-                    ((a.translation.vector - b.translation.vector).dot(&n).abs() - e.dims[i]) * 1e3
+                    let along = (a.translation.vector - b.translation.vector).dot(&n).abs();
+                    (along - e.dims[nearest_axis(&a).0]) * 1e3
                 }
                 _ => f64::NAN,
             },

@@ -16,9 +16,9 @@
 //! direct T: position error over the model's length unit plus the angle). An `independent`
 //! model's palms ignore the subgoal: its draws are taken as they come.
 //!
-//! A grasp's palms are put flat onto the cloud's segmented side faces (`snap_to_faces`),
-//! levelled, and must face each other; the mask is snapped onto a face the grasp can turn down. Every candidate keeps the
-//! palm boxes clear of the table at the start and at the goal (T, or for a mask the face-down
+//! A grasp's palms are put flat onto a pair of the cloud's segmented side faces
+//! (`snap_to_faces`), levelled, and must face each other; the mask is snapped onto a face the
+//! grasp can turn down. Every candidate keeps the palm boxes clear of the table at the start and at the goal (T, or for a mask the face-down
 //! estimate the baselines use), a grasp's palms turned about its axis if need be; draws that do
 //! not are dropped and refilled by at most [`REFILL_ROUNDS`] more batches. Skills without a
 //! model go to the configured fallback baseline.

@@ -7,6 +7,7 @@
 
 mod sections;
 mod skills;
+mod units;
 
 use std::path::Path;
 
@@ -14,6 +15,7 @@ use thiserror::Error;
 
 pub use sections::*;
 pub use skills::*;
+pub use units::Degrees;
 
 /// The bundled default configuration.
 pub const DEFAULT_TOML: &str = include_str!("../../../config/default.toml");

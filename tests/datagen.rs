@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use common::rpo;
-use driver::datagen::Dataset;
+use dataset::Dataset;
 use nalgebra::{Point3, Vector3};
 
 const T: Duration = Duration::from_secs(600);
@@ -147,7 +147,7 @@ fn same_seed_same_dataset_whatever_the_workers() {
     assert!((ratio - 20.0 / candidates as f64).abs() < 1e-12);
     for d in &ds.records {
         assert!(
-            !driver::datagen::split::is_test_size(&d.dims),
+            !dataset::split::is_test_size(&d.dims),
             "train run drew a test size"
         );
     }
@@ -171,7 +171,7 @@ fn grasp_and_pull_records_are_consistent_and_test_split_draws_test_sizes() {
         check_records(&ds, skill);
         for r in &ds.records {
             assert_eq!(
-                driver::datagen::split::is_test_size(&r.dims),
+                dataset::split::is_test_size(&r.dims),
                 split == "test",
                 "{skill}: {:?} drawn for {split}",
                 r.dims

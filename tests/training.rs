@@ -323,7 +323,7 @@ fn bad_data_and_bad_checkpoints_are_refused_with_one_line_and_exit_2() {
     );
     // An empty dataset.
     let empty = dir.join("empty");
-    let mut ds = driver::datagen::Dataset::load(grasp_data()).unwrap();
+    let mut ds = dataset::Dataset::load(grasp_data()).unwrap();
     ds.records.clear();
     std::fs::create_dir_all(&empty).unwrap();
     ds.save(&empty).unwrap();
@@ -356,7 +356,7 @@ fn bad_data_and_bad_checkpoints_are_refused_with_one_line_and_exit_2() {
 
 /// The clouds of the first `n` records of the grasp data.
 fn clouds(n: usize) -> Vec<Vec<Point3f>> {
-    let ds = driver::datagen::Dataset::load(grasp_data()).unwrap();
+    let ds = dataset::Dataset::load(grasp_data()).unwrap();
     ds.records
         .iter()
         .take(n)

@@ -4,9 +4,9 @@
 mod common;
 
 use common::{nodes_under, services_under, spawn_ready, unique_prefix};
-use driver::world_client::{WorldClient, WorldError};
 use iceoryx2::prelude::ipc;
 use nalgebra::Point3;
+use process_set::world_client::{WorldClient, WorldError};
 use shared_types::config::Config;
 use shared_types::ipc::create_node;
 use shared_types::messages::JointWaypoint;

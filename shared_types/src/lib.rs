@@ -5,6 +5,7 @@
 pub mod cli;
 pub mod clock;
 pub mod config;
+pub mod input;
 pub mod ipc;
 pub mod messages;
 pub mod pool;
@@ -15,5 +16,6 @@ pub mod shape;
 pub mod throttle;
 pub mod validate;
 
+pub use input::InputError;
 pub use pose::Pose7;
 pub use shape::ObjectShape;

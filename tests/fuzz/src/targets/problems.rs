@@ -4,8 +4,8 @@
 //! alone, naming its id, and keeps the others.
 
 use arbitrary::Unstructured;
-use driver::evaluation::problems::{Entry, GenerateSettings, Problem, generate, load};
 use shared_types::config::Config;
+use world::problems::{Entry, GenerateSettings, Problem, generate, load};
 
 use super::{CaseError, FuzzTarget, TargetSpec, ensure};
 use crate::mutate::mutate_text;

@@ -1,0 +1,239 @@
+//! The experiments' charts as PNGs: grouped bars with 95 % intervals (one group per metric, one
+//! bar per sampler, like the paper's Fig. 4) and success curves (one line per sampler, one panel
+//! per skeleton). Text uses the DejaVu Sans Mono font embedded in the binary, so the charts need
+//! no system font.
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+
+use crate::stats::Rate;
+
+/// The font's family name as the charts ask for it.
+const FONT: &str = "sans-serif";
+
+/// Distinct colours for up to eight series (then they repeat).
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// The colour of series `i`.
+pub fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType font (pinned by the chart tests).
+        let _ = plotters::style::register_font(
+            FONT,
+            FontStyle::Normal,
+            include_bytes!("../assets/DejaVuSansMono.ttf"),
+        );
+    });
+}
+
+fn error(path: &Path, e: impl std::fmt::Display) -> String {
+    format!("drawing {}: {e}", path.display())
+}
+
+/// One sampler's bars: its name and one rate per group.
+pub struct BarSeries<'a> {
+    /// Legend entry.
+    pub name: &'a str,
+    /// One rate per group (`None`: not applicable, no bar).
+    pub rates: Vec<Option<Rate>>,
+}
+
+/// Grouped bars of rates in [0, 1] with their 95 % intervals as whiskers, into `path`.
+pub fn grouped_bars(
+    path: &Path,
+    title: &str,
+    groups: &[&str],
+    series: &[BarSeries],
+) -> Result<(), String> {
+    register_font();
+    let root = BitMapBackend::new(path, (1000, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| error(path, e))?;
+    let (chart_area, legend_area) = root.split_horizontally(780);
+    let n_groups = groups.len().max(1);
+    let mut chart = ChartBuilder::on(&chart_area)
+        .caption(title, (FONT, 20))
+        .margin(16)
+        .x_label_area_size(36)
+        .y_label_area_size(48)
+        .build_cartesian_2d(0.0..n_groups as f64, 0.0..1.05)
+        .map_err(|e| error(path, e))?;
+    let labels: Vec<String> = groups.iter().map(|g| g.to_string()).collect();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n_groups * 2 + 1)
+        .x_label_formatter(&|x| {
+            let centre = x - x.floor();
+            if (centre - 0.5).abs() < 1e-6 {
+                labels.get(x.floor() as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc("rate")
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(|e| error(path, e))?;
+    let width = 0.8 / series.len().max(1) as f64;
+    for (s, ser) in series.iter().enumerate() {
+        let c = colour(s);
+        for (g, rate) in ser.rates.iter().enumerate() {
+            let Some(r) = rate else { continue };
+            let x0 = g as f64 + 0.1 + s as f64 * width;
+            let x1 = x0 + width * 0.9;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x0, 0.0), (x1, r.rate)],
+                    c.filled(),
+                )))
+                .map_err(|e| error(path, e))?;
+            let xm = (x0 + x1) / 2.0;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(xm, r.lo), (xm, r.hi)],
+                    BLACK.stroke_width(1),
+                )))
+                .map_err(|e| error(path, e))?;
+        }
+    }
+    legend(&legend_area, series.iter().map(|s| s.name)).map_err(|e| error(path, e))?;
+    root.present().map_err(|e| error(path, e))
+}
+
+/// Legend entries, one coloured square and name per line.
+fn legend<'n, DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    names: impl Iterator<Item = &'n str>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    for (i, name) in names.enumerate() {
+        let y = 60 + 26 * i as i32;
+        area.draw(&Rectangle::new([(8, y), (24, y + 16)], colour(i).filled()))?;
+        area.draw(&Text::new(name.to_string(), (32, y), (FONT, 15)))?;
+    }
+    Ok(())
+}
+
+/// One panel of curves: its title and one polyline per series (same order as the names).
+pub struct Panel {
+    /// Panel title (e.g. the skeleton).
+    pub title: String,
+    /// One curve of (x, success rate) per series.
+    pub curves: Vec<Vec<(f64, f64)>>,
+}
+
+/// Panels side by side of success curves against `x_desc` up to `x_max`, into `path`.
+pub fn curves(
+    path: &Path,
+    x_desc: &str,
+    x_max: f64,
+    names: &[&str],
+    panels: &[Panel],
+) -> Result<(), String> {
+    register_font();
+    let n = panels.len().max(1);
+    let root = BitMapBackend::new(path, (360 * n as u32 + 180, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| error(path, e))?;
+    let (plots, legend_area) = root.split_horizontally(360 * n as u32);
+    for (area, panel) in plots.split_evenly((1, n)).iter().zip(panels) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, (FONT, 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..x_max.max(1e-9), 0.0..1.0)
+            .map_err(|e| error(path, e))?;
+        let whole = x_max >= 100.0;
+        chart
+            .configure_mesh()
+            .x_labels(6)
+            .x_label_formatter(&|x| {
+                if whole {
+                    format!("{x:.0}")
+                } else {
+                    format!("{x:.1}")
+                }
+            })
+            .x_desc(x_desc)
+            .y_desc("success")
+            .label_style((FONT, 12))
+            .draw()
+            .map_err(|e| error(path, e))?;
+        for (i, curve) in panel.curves.iter().enumerate() {
+            chart
+                .draw_series(LineSeries::new(curve.clone(), colour(i).stroke_width(2)))
+                .map_err(|e| error(path, e))?;
+        }
+    }
+    legend(&legend_area, names.iter().copied()).map_err(|e| error(path, e))?;
+    root.present().map_err(|e| error(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn decoded(path: &Path) -> (u32, u32, usize) {
+        let bytes = std::fs::read(path).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+        let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+        (w, h, bytes.len())
+    }
+
+    #[test]
+    fn charts_are_drawn_with_text() {
+        let dir = std::env::temp_dir().join(format!("rpo-chart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bars = dir.join("bars.png");
+        grouped_bars(
+            &bars,
+            "single step",
+            &["planning", "mask", "execution"],
+            &[
+                BarSeries {
+                    name: "uniform",
+                    rates: vec![Some(Rate::of(3, 10)), None, Some(Rate::of(9, 10))],
+                },
+                BarSeries {
+                    name: "learned",
+                    rates: vec![Some(Rate::of(8, 10)), Some(Rate::of(7, 10)), None],
+                },
+            ],
+        )
+        .unwrap();
+        let (w, h, _) = decoded(&bars);
+        assert_eq!((w, h), (1000, 560));
+        let lines = dir.join("lines.png");
+        let panel = |t: &str| Panel {
+            title: t.to_string(),
+            curves: vec![vec![(0.0, 0.0), (5.0, 0.5)], vec![(0.0, 0.0), (5.0, 0.9)]],
+        };
+        curves(
+            &lines,
+            "time (s)",
+            10.0,
+            &["a", "b"],
+            &[panel("PG"), panel("GP")],
+        )
+        .unwrap();
+        let (w, _, _) = decoded(&lines);
+        assert_eq!(w, 360 * 2 + 180);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,138 @@
+//! An experiment's output folder: its settings (`experiment.json`) and its results so far, one
+//! JSON line per finished trial (`trials.jsonl`, flushed after every line), so an interrupted
+//! run keeps what it finished and `--resume` continues it.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use shared_types::InputError;
+
+/// The open trial log of an output folder.
+pub struct Journal {
+    path: PathBuf,
+    file: BufWriter<File>,
+    kept: Vec<serde_json::Value>,
+}
+
+impl Journal {
+    /// Opens `dir` for a run with `settings`. Without `resume` any earlier trials are discarded;
+    /// with it, the folder must hold a run of the same settings (an input error names the
+    /// first that differs), and its trials are kept (a torn last line, from a crash mid-write,
+    /// is dropped).
+    pub fn open(dir: &Path, settings: &serde_json::Value, resume: bool) -> Result<Journal> {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| InputError(format!("cannot create {}: {e}", dir.display())))?;
+        let settings_path = dir.join("experiment.json");
+        let path = dir.join("trials.jsonl");
+        let mut kept = Vec::new();
+        if resume {
+            let text = std::fs::read_to_string(&settings_path).map_err(|e| {
+                InputError(format!(
+                    "--resume: cannot read {} ({e}); run without --resume first",
+                    settings_path.display()
+                ))
+            })?;
+            let before: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| InputError(format!("{}: {e}", settings_path.display())))?;
+            if let Some(key) = first_difference(&before, settings) {
+                return Err(InputError(format!(
+                    "--resume: {} was run with another {key:?}; use the same options or a new --out",
+                    dir.display()
+                ))
+                .into());
+            }
+            let text = std::fs::read_to_string(&path).unwrap_or_default();
+            kept = text
+                .lines()
+                .filter_map(|l| serde_json::from_str(l).ok())
+                .collect();
+        }
+        std::fs::write(
+            &settings_path,
+            serde_json::to_string_pretty(settings)? + "\n",
+        )
+        .with_context(|| format!("writing {}", settings_path.display()))?;
+        // Rewritten with the kept lines only, so a torn line cannot precede new ones.
+        let mut file = BufWriter::new(
+            OpenOptions::new()
+                .create(true)
+                .write(true)
+                .truncate(true)
+                .open(&path)
+                .map_err(|e| InputError(format!("cannot write {}: {e}", path.display())))?,
+        );
+        for v in &kept {
+            writeln!(file, "{v}")?;
+        }
+        file.flush()?;
+        Ok(Journal { path, file, kept })
+    }
+
+    /// The trials kept from an earlier run, as `T` (lines that are not a `T` are left out).
+    pub fn done<T: DeserializeOwned>(&self) -> Result<Vec<T>> {
+        Ok(self
+            .kept
+            .iter()
+            .filter_map(|v| serde_json::from_value(v.clone()).ok())
+            .collect())
+    }
+
+    /// Appends one finished trial and flushes it.
+    pub fn append<T: Serialize>(&mut self, trial: &T) -> Result<()> {
+        let line = serde_json::to_string(trial)?;
+        writeln!(self.file, "{line}")
+            .and_then(|()| self.file.flush())
+            .with_context(|| format!("writing {}", self.path.display()))
+    }
+}
+
+/// The first top-level key whose value differs between `a` and `b`.
+fn first_difference(a: &serde_json::Value, b: &serde_json::Value) -> Option<String> {
+    let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else {
+        return (a != b).then(|| "settings".to_string());
+    };
+    a.keys()
+        .chain(b.keys())
+        .find(|k| a.get(*k) != b.get(*k))
+        .cloned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_resumed_journal_keeps_finished_trials_and_refuses_other_settings() {
+        let dir = std::env::temp_dir().join(format!("rpo-journal-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let settings = serde_json::json!({"seed": 1, "starts": 2});
+        let mut j = Journal::open(&dir, &settings, false).unwrap();
+        j.append(&serde_json::json!({"n": 1})).unwrap();
+        j.append(&serde_json::json!({"n": 2})).unwrap();
+        drop(j);
+        // A crash mid-write leaves a torn line.
+        let path = dir.join("trials.jsonl");
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        text.push_str("{\"n\": 3");
+        std::fs::write(&path, text).unwrap();
+        let mut j = Journal::open(&dir, &settings, true).unwrap();
+        let done: Vec<serde_json::Value> = j.done().unwrap();
+        assert_eq!(done.len(), 2);
+        j.append(&serde_json::json!({"n": 4})).unwrap();
+        drop(j);
+        let lines = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(lines.lines().count(), 3, "{lines}");
+        let other = serde_json::json!({"seed": 2, "starts": 2});
+        let err = Journal::open(&dir, &other, true).err().unwrap().to_string();
+        assert!(err.contains("\"seed\""), "{err}");
+        // Without --resume the folder starts over.
+        let j = Journal::open(&dir, &other, false).unwrap();
+        assert!(j.done::<serde_json::Value>().unwrap().is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

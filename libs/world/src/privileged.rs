@@ -1,0 +1,458 @@
+//! Skill parameters drawn from the privileged object model (true shape and settled pose): palm
+//! contact poses on the cuboid's faces and the subgoal transform T.
+//!
+//! - Pull: palm on the top face at a random point (inset from the edges), fingers horizontal at a
+//!   random yaw about the normal; T = SE(2) about the centroid to a random xy of the pull region
+//!   with a yaw change in ±π/2.
+//! - Push: palm on a random side face, fingers down, the contact high enough that the palm clears
+//!   the table; T = a constant-curvature arc along the push direction (length 3–15 cm, turning
+//!   no tighter than the Dubins radius, yaw change within ±0.5 rad).
+//! - Grasp: palms at opposite points of the antipodal side faces whose normals lie closest to ±y
+//!   (the right palm towards −y), fingers in the face plane anywhere from straight down to
+//!   horizontal away from the robot, the contact raised along the face where the palms would
+//!   not clear the table;
+//!   T = a quarter turn about the grasp axis onto a neighbouring face (another stable pose; the
+//!   direction that keeps the fingers from pointing up), then a yaw within ±π/6 and a shift of
+//!   the centroid within ±4 cm, resting on the table.
+//!
+//! Every draw is retried (up to [`SamplerOptions::tries`]) until each palm clears the table by
+//! [`SamplerOptions::clearance_m`] at the start and at the goal, with its fingers not pointing up.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use planner::skills::SkillParams;
+use rand::Rng;
+use robot::RobotModel;
+use shared_types::messages::SkillKind;
+
+use crate::start_state::sample_xy;
+use shared_types::config::{Config, RegionsConfig};
+
+pub use robot::PalmBox;
+
+/// Tunables of parameter sampling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SamplerOptions {
+    /// Least height of a palm box above the table at the start and the goal (m).
+    pub clearance_m: f64,
+    /// Draws per candidate before giving up.
+    pub tries: usize,
+    /// Turning radius of push arcs (the planner's Dubins radius, m).
+    pub push_radius_m: f64,
+    /// Where pull and push subgoals may take the object.
+    pub regions: RegionsConfig,
+}
+
+impl SamplerOptions {
+    /// The configured palm clearance and tries (`[sampler]`), Dubins radius (`[skills]`) and
+    /// regions.
+    pub fn from_config(config: &Config) -> SamplerOptions {
+        SamplerOptions {
+            clearance_m: config.sampler.clearance_m,
+            tries: config.sampler.tries,
+            push_radius_m: config.skills.dubins_radius_m,
+            regions: config.regions,
+        }
+    }
+}
+
+impl Default for SamplerOptions {
+    /// The bundled configuration's.
+    fn default() -> Self {
+        SamplerOptions::from_config(&Config::default_config())
+    }
+}
+
+/// Why no parameters were drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleFailure {
+    /// No face of the needed kind (no horizontal-normal side face).
+    NoFace,
+    /// No draw kept the palms clear of the table (the object is too low for the palm).
+    NoClearance,
+}
+
+impl SampleFailure {
+    /// A short stable code for histograms.
+    pub fn code(self) -> &'static str {
+        match self {
+            SampleFailure::NoFace => "sample_no_face",
+            SampleFailure::NoClearance => "sample_no_clearance",
+        }
+    }
+
+    /// The code when it already fails on a start state as placed (before settling).
+    pub fn start_code(self) -> &'static str {
+        match self {
+            SampleFailure::NoFace => "start_no_face",
+            SampleFailure::NoClearance => "start_no_clearance",
+        }
+    }
+}
+
+/// One face of a cuboid at a pose (world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Face {
+    /// Object axis the face is normal to (0, 1, 2).
+    pub axis: usize,
+    /// Outward unit normal.
+    pub normal: Vector3<f64>,
+    /// Centre of the face.
+    pub centre: Point3<f64>,
+    /// Unit tangents spanning the face.
+    pub tangents: [Vector3<f64>; 2],
+    /// Half extents along the tangents.
+    pub half: [f64; 2],
+}
+
+/// The six faces of a cuboid of `dims` at `pose`.
+pub fn cuboid_faces(dims: &[f64; 3], pose: &Isometry3<f64>) -> Vec<Face> {
+    let r = pose.rotation;
+    let mut faces = Vec::with_capacity(6);
+    for axis in 0..3 {
+        let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
+        for sign in [1.0, -1.0] {
+            let mut local = Vector3::zeros();
+            local[axis] = sign;
+            let normal = r * local;
+            let centre = pose * Point3::from(local * dims[axis] / 2.0);
+            let (mut ti, mut tj) = (Vector3::zeros(), Vector3::zeros());
+            ti[i] = 1.0;
+            tj[j] = 1.0;
+            faces.push(Face {
+                axis,
+                normal,
+                centre,
+                tangents: [r * ti, r * tj],
+                half: [dims[i] / 2.0, dims[j] / 2.0],
+            });
+        }
+    }
+    faces
+}
+
+/// The palm pose with its y axis along `normal` and its fingers (z axis) along `fingers`
+/// (projected onto the plane normal to `normal`), its tip at `at`.
+pub fn palm_pose(
+    normal: &Vector3<f64>,
+    fingers: &Vector3<f64>,
+    at: &Point3<f64>,
+) -> Isometry3<f64> {
+    let y = normal.normalize();
+    let z = (fingers - y * fingers.dot(&y)).normalize();
+    let x = y.cross(&z);
+    let m = Matrix3::from_columns(&[x, y, z]);
+    Isometry3::from_parts(
+        Translation3::from(at.coords),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
+    )
+}
+
+/// A face whose normal is within this of horizontal counts as a side face (|n_z| below it).
+const SIDE_NORMAL_Z: f64 = 0.3;
+/// A palm whose finger axis has a z component above this points up.
+const FINGERS_UP_Z: f64 = 0.05;
+/// A grasp whose fingers end pointing towards the robot by more than this (the cosine) is not
+/// drawn: the arm would have to reach round the object.
+const FINGERS_BACK: f64 = 0.2;
+/// Share of a face's half extent within which a lifted grasp contact must stay.
+const LIFT_MAX_FRACTION: f64 = 0.9;
+/// Extra clearance of a lifted grasp contact beyond the configured one (m).
+const LIFT_MARGIN_M: f64 = 0.001;
+
+/// Draws skill parameters from the true object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamSampler {
+    right: PalmBox,
+    left: PalmBox,
+    /// Tunables.
+    pub options: SamplerOptions,
+}
+
+impl ParamSampler {
+    /// A sampler for the palms of `model`; `None` if an arm has no box palm.
+    pub fn new(model: &RobotModel, options: SamplerOptions) -> Option<ParamSampler> {
+        Some(ParamSampler {
+            right: PalmBox::of(&model.right)?,
+            left: PalmBox::of(&model.left)?,
+            options,
+        })
+    }
+
+    fn clear(&self, boxed: &PalmBox, palm: &Isometry3<f64>) -> bool {
+        let fingers_z = (palm.rotation * Vector3::z()).z;
+        fingers_z <= FINGERS_UP_Z && boxed.lowest_z(palm) >= self.options.clearance_m
+    }
+
+    /// `at` on `face` (the right palm's), raised along the face (if need be) so that both
+    /// palms, fingers along `fingers` and the left one on `other`, clear the table; raised by the
+    /// least amount plus a random share of the room left above. `None` if the face is too low
+    /// for that.
+    fn lifted_clear<R: Rng + ?Sized>(
+        &self,
+        face: &Face,
+        other: &Face,
+        fingers: &Vector3<f64>,
+        at: Point3<f64>,
+        rng: &mut R,
+    ) -> Option<Point3<f64>> {
+        let right = palm_pose(&face.normal, fingers, &at);
+        let left = palm_pose(&other.normal, fingers, &(at + (other.centre - face.centre)));
+        let lowest = self.right.lowest_z(&right).min(self.left.lowest_z(&left));
+        let deficit = self.options.clearance_m + LIFT_MARGIN_M - lowest;
+        if deficit <= 0.0 {
+            return Some(at);
+        }
+        let n = face.normal;
+        let up = Vector3::z() - n * n.z;
+        if up.norm() < 1e-6 {
+            return None;
+        }
+        let up = up.normalize();
+        // Room along `up` before the point leaves the allowed part of the face.
+        let local = at - face.centre;
+        let mut room = f64::INFINITY;
+        for k in 0..2 {
+            let along = up.dot(&face.tangents[k]);
+            if along.abs() > 1e-9 {
+                let limit = LIFT_MAX_FRACTION * face.half[k];
+                let pos = local.dot(&face.tangents[k]);
+                room = room.min(
+                    if along > 0.0 {
+                        limit - pos
+                    } else {
+                        limit + pos
+                    } / along.abs(),
+                );
+            }
+        }
+        let need = deficit / up.z;
+        if need.is_nan() || need > room {
+            return None;
+        }
+        Some(at + up * (need + rng.random_range(0.0..=0.3) * (room - need)))
+    }
+
+    /// Draws parameters of `skill` for a cuboid of `dims` resting at `pose`.
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        skill: SkillKind,
+        dims: &[f64; 3],
+        pose: &Isometry3<f64>,
+        rng: &mut R,
+    ) -> Result<SkillParams, SampleFailure> {
+        let faces = cuboid_faces(dims, pose);
+        match skill {
+            SkillKind::PullRight | SkillKind::PullLeft => self.pull(skill, &faces, pose, rng),
+            SkillKind::PushRight | SkillKind::PushLeft => self.push(skill, &faces, pose, rng),
+            SkillKind::Grasp => self.grasp(&faces, dims, pose, rng),
+        }
+    }
+
+    fn single(
+        &self,
+        skill: SkillKind,
+        palm: Isometry3<f64>,
+        transform: Isometry3<f64>,
+    ) -> SkillParams {
+        let right = matches!(skill, SkillKind::PullRight | SkillKind::PushRight);
+        SkillParams {
+            skill,
+            palm_right: right.then_some(palm),
+            palm_left: (!right).then_some(palm),
+            transform,
+        }
+    }
+
+    fn palm_box(&self, skill: SkillKind) -> &PalmBox {
+        match skill {
+            SkillKind::PullRight | SkillKind::PushRight => &self.right,
+            _ => &self.left,
+        }
+    }
+
+    fn pull<R: Rng + ?Sized>(
+        &self,
+        skill: SkillKind,
+        faces: &[Face],
+        pose: &Isometry3<f64>,
+        rng: &mut R,
+    ) -> Result<SkillParams, SampleFailure> {
+        let top = faces
+            .iter()
+            .max_by(|a, b| a.normal.z.total_cmp(&b.normal.z))
+            .ok_or(SampleFailure::NoFace)?;
+        let region = self.options.regions.start(skill);
+        let c = Point3::from(pose.translation.vector);
+        let boxed = self.palm_box(skill);
+        for _ in 0..self.options.tries {
+            let at = face_point(top, 0.5, rng);
+            let yaw = rng.random_range(-PI..PI);
+            let palm = palm_pose(&top.normal, &Vector3::new(yaw.cos(), yaw.sin(), 0.0), &at);
+            let (x, y) = sample_xy(&region, rng);
+            let dyaw = rng.random_range(-FRAC_PI_2..=FRAC_PI_2);
+            let t = about(
+                &c,
+                &UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dyaw),
+                &Point3::new(x, y, c.z),
+            );
+            if self.clear(boxed, &palm) && self.clear(boxed, &(t * palm)) {
+                return Ok(self.single(skill, palm, t));
+            }
+        }
+        Err(SampleFailure::NoClearance)
+    }
+
+    fn push<R: Rng + ?Sized>(
+        &self,
+        skill: SkillKind,
+        faces: &[Face],
+        pose: &Isometry3<f64>,
+        rng: &mut R,
+    ) -> Result<SkillParams, SampleFailure> {
+        let sides: Vec<&Face> = faces
+            .iter()
+            .filter(|f| f.normal.z.abs() < SIDE_NORMAL_Z)
+            .collect();
+        if sides.is_empty() {
+            return Err(SampleFailure::NoFace);
+        }
+        let c0 = Point3::from(pose.translation.vector);
+        let boxed = self.palm_box(skill);
+        for _ in 0..self.options.tries {
+            let face = sides[rng.random_range(0..sides.len())];
+            let at = face_point(face, 0.4, rng);
+            let palm = palm_pose(&face.normal, &-Vector3::z(), &at);
+            // An arc along the push direction −n.
+            let heading = (-face.normal.y).atan2(-face.normal.x);
+            let length = rng.random_range(0.03..=0.15);
+            let max_turn = (length / self.options.push_radius_m).min(0.5);
+            let dyaw = rng.random_range(-max_turn..=max_turn);
+            let (dx, dy) = if dyaw.abs() < 1e-9 {
+                (length * heading.cos(), length * heading.sin())
+            } else {
+                let rho = length / dyaw;
+                (
+                    rho * ((heading + dyaw).sin() - heading.sin()),
+                    rho * (heading.cos() - (heading + dyaw).cos()),
+                )
+            };
+            let t = about(
+                &c0,
+                &UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dyaw),
+                &Point3::new(c0.x + dx, c0.y + dy, c0.z),
+            );
+            if self.clear(boxed, &palm) && self.clear(boxed, &(t * palm)) {
+                return Ok(self.single(skill, palm, t));
+            }
+        }
+        Err(SampleFailure::NoClearance)
+    }
+
+    fn grasp<R: Rng + ?Sized>(
+        &self,
+        faces: &[Face],
+        dims: &[f64; 3],
+        pose: &Isometry3<f64>,
+        rng: &mut R,
+    ) -> Result<SkillParams, SampleFailure> {
+        // The antipodal side faces the two palms face: the pair whose normals lie closest to
+        // ±y (the right palm on the face towards −y). The other pair would need a palm on the
+        // face beyond the object, out of this robot's reach.
+        let mut pair: Option<(&Face, &Face)> = None;
+        for axis in 0..3 {
+            let two: Vec<&Face> = faces.iter().filter(|f| f.axis == axis).collect();
+            if let [a, b] = two[..] {
+                let better = pair.is_none_or(|(r, _)| a.normal.y.abs() > r.normal.y.abs());
+                if a.normal.z.abs() < SIDE_NORMAL_Z && better {
+                    pair = Some(if a.normal.y <= b.normal.y {
+                        (a, b)
+                    } else {
+                        (b, a)
+                    });
+                }
+            }
+        }
+        let (rf, lf) = pair.ok_or(SampleFailure::NoFace)?;
+        let c = Point3::from(pose.translation.vector);
+        let vertices: Vec<Point3<f64>> =
+            shared_types::ObjectShape::Cuboid { dims: *dims }.hull_vertices();
+        let axis = nalgebra::Unit::new_normalize(rf.normal);
+        // The horizontal direction in the face plane pointing away from the robot.
+        let mut away = rf.normal.cross(&Vector3::z()).normalize();
+        if away.dot(&c.coords) < 0.0 {
+            away = -away;
+        }
+        for _ in 0..self.options.tries {
+            // Fingers in the face plane from π/6 back towards the robot past straight down
+            // (a = 0) to horizontal away from it (a = π/2): a low object is reachable only with
+            // the fingers about down, where the palm ends 3 cm below its tip, and a quarter turn
+            // then leaves fingers that were tilted away pointing up, those tilted back level.
+            let a = rng.random_range(-PI / 6.0..=FRAC_PI_2);
+            let fingers = -Vector3::z() * a.cos() + away * a.sin();
+            let at_r = face_point(rf, 0.8, rng);
+            let Some(at_r) = self.lifted_clear(rf, lf, &fingers, at_r, rng) else {
+                continue;
+            };
+            let at_l = at_r + (lf.centre - rf.centre);
+            let right = palm_pose(&rf.normal, &fingers, &at_r);
+            let left = palm_pose(&lf.normal, &fingers, &at_l);
+            // A quarter turn about the grasp axis onto a neighbouring face: of the two, one that
+            // leaves the fingers neither up nor pointing back at the robot (the arm cannot reach
+            // round the object), either at random when both do.
+            let turned = |theta: f64| UnitQuaternion::from_axis_angle(&axis, theta) * fingers;
+            let ok = |theta: f64| {
+                let f = turned(theta);
+                f.z <= FINGERS_UP_Z && f.dot(&away) >= -FINGERS_BACK
+            };
+            let theta = match (ok(FRAC_PI_2), ok(-FRAC_PI_2)) {
+                (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
+                (true, false) => FRAC_PI_2,
+                (false, true) => -FRAC_PI_2,
+                (false, false) => continue,
+            };
+            let yaw = rng.random_range(-PI / 6.0..=PI / 6.0);
+            let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+                * UnitQuaternion::from_axis_angle(&axis, theta);
+            let new_rot = rot * pose.rotation;
+            let lowest = vertices
+                .iter()
+                .map(|v| (new_rot * v).z)
+                .fold(f64::INFINITY, f64::min);
+            let target = Point3::new(
+                c.x + rng.random_range(-0.04..=0.04),
+                c.y + rng.random_range(-0.04..=0.04),
+                -lowest,
+            );
+            let t = about(&c, &rot, &target);
+            if [(&self.right, &right), (&self.left, &left)]
+                .iter()
+                .all(|(b, p)| self.clear(b, p) && self.clear(b, &(t * *p)))
+            {
+                return Ok(SkillParams {
+                    skill: SkillKind::Grasp,
+                    palm_right: Some(right),
+                    palm_left: Some(left),
+                    transform: t,
+                });
+            }
+        }
+        Err(SampleFailure::NoClearance)
+    }
+}
+
+/// A uniform point of `face` within `fraction` of its half extents from the centre.
+fn face_point<R: Rng + ?Sized>(face: &Face, fraction: f64, rng: &mut R) -> Point3<f64> {
+    let mut p = face.centre;
+    for k in 0..2 {
+        let h = face.half[k] * fraction;
+        p += face.tangents[k] * rng.random_range(-h..=h);
+    }
+    p
+}
+
+/// The world transform turning by `rot` about `c` and moving `c` to `c_new`.
+pub fn about(c: &Point3<f64>, rot: &UnitQuaternion<f64>, c_new: &Point3<f64>) -> Isometry3<f64> {
+    Translation3::from(c_new.coords) * rot * Translation3::from(-c.coords)
+}

@@ -1,0 +1,65 @@
+//! `rpo experiment`: the paper's experiments on this system (`docs/architecture.md` §12) —
+//! single-step grasp ablations (Fig. 4), multi-step planning against the baselines (Table I)
+//! and grasps of cylinders (Fig. 5). Each writes JSON, a markdown table and PNG charts into its
+//! output folder, shows progress, keeps every finished trial and continues with `--resume`.
+
+pub mod arms;
+pub mod multi_step;
+pub mod single_step;
+
+use anyhow::Result;
+use indicatif::{ProgressBar, ProgressStyle};
+use shared_types::cli::ConfigArgs;
+use shared_types::config::Config;
+
+/// The experiments.
+#[derive(Debug, clap::Subcommand)]
+pub enum ExperimentCommand {
+    /// Fig. 4: one skill (grasp by default) on test-split cuboids, every sampler and model
+    /// variant on the same start states: planning success within 15 samples, mask placement,
+    /// execution success and the executed errors.
+    SingleStep(single_step::SingleStepArgs),
+    /// Table I: learned vs uniform vs heuristic on a problem file (PG, GP, PGP) through the real
+    /// processes (`rpo eval` per sampler), at several budgets and a sample cap, with
+    /// success-vs-time and success-vs-samples charts.
+    MultiStep(multi_step::MultiStepArgs),
+    /// Fig. 5: the single-step grasp experiment on upright cylinders of several radii and
+    /// heights (never trained on).
+    Cylinders(single_step::CylinderArgs),
+}
+
+/// Runs an experiment.
+pub fn run(command: &ExperimentCommand, config_args: &ConfigArgs, config: &Config) -> Result<()> {
+    match command {
+        ExperimentCommand::SingleStep(a) => single_step::single_step(a, config).map(drop),
+        ExperimentCommand::MultiStep(a) => multi_step::run(a, config_args, config),
+        ExperimentCommand::Cylinders(a) => single_step::cylinders(a, config).map(drop),
+    }
+}
+
+/// Counts finished items on a progress bar; without a terminal (logs, CI), where the bar is
+/// hidden, it prints a line at every twentieth of the total instead.
+pub fn advance(bar: &ProgressBar, what: &str) {
+    bar.inc(1);
+    let (done, total) = (bar.position(), bar.length().unwrap_or(0));
+    let step = (total / 20).max(1);
+    if bar.is_hidden() && (done % step == 0 || done == total) {
+        eprintln!(
+            "{what}: {done}/{total} ({:.0} %), {:.0} s",
+            100.0 * done as f64 / total.max(1) as f64,
+            bar.elapsed().as_secs_f64()
+        );
+    }
+}
+
+/// A progress bar over `total` items of `what` (hidden without a terminal).
+pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "[{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} {what} ({{per_sec}}, eta {{eta}}) {{msg}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}

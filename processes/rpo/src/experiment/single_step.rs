@@ -1,0 +1,736 @@
+//! `rpo experiment single-step` and `rpo experiment cylinders` (`docs/architecture.md` §12): one
+//! skill, one step, every sampler (arm) on the same start states, as the paper's Fig. 4 and 5.
+//!
+//! A trial is one start state of one object for one arm: the object is placed in a stable pose
+//! in the skill's start region, settled and captured by the cameras; the arm's sampler proposes
+//! `--candidates` (15) candidates in one job on the 100-point cloud; each is planned on the
+//! geometry the cloud shows. (a) *planning* succeeds when one is feasible; the first feasible
+//! one is executed on the true object in physics. (b) *mask placement* succeeds when the masked
+//! points end within 1 cm of the table; (c) *execution* succeeds when the final pose is within
+//! 1 cm / 15° of the candidate's subgoal, resting on the intended face, and the run was sane;
+//! (d) the executed position and orientation errors. Every arm sees the same start states,
+//! cameras' noise and job seed. Trials are appended to `trials.jsonl` as they finish, so an
+//! interrupted run keeps them and `--resume` runs only the rest.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use nalgebra::Isometry3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use shared_types::ObjectShape;
+use shared_types::config::Config;
+use shared_types::messages::SkillKind;
+
+use super::arms::Arm;
+use crate::evaluation::fidelity::FidelityTolerances;
+use crate::evaluation::runner::describe_object;
+use dataset::Split;
+use report::chart::{BarSeries, grouped_bars};
+use report::stats::{Rate, cell, median};
+use shared_types::InputError;
+use world::journal::Journal;
+use world::start_state::StartState;
+use world::{Episode, GenOptions, Generator, Outcome, SampledTrial, episode_rng};
+
+/// Height below which a masked point counts as on the table after the execution (m).
+pub const MASK_PLACED_M: f64 = 0.01;
+
+/// Options both single-step experiments share.
+#[derive(Debug, Clone, clap::Args, Serialize)]
+pub struct TrialArgs {
+    /// Start states per object.
+    #[arg(long, default_value_t = 30)]
+    pub starts: usize,
+    /// Candidates asked of a sampler per start state (one job); planning succeeds if one of them
+    /// is feasible.
+    #[arg(long, default_value_t = 15)]
+    pub candidates: usize,
+    /// Seed of the objects, start states, cameras' noise and sampler jobs.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// An arm to run (repeatable): uniform, heuristic, learned (the configured model), or the
+    /// stem of a model of the skill (e.g. config/models/variants/joint-direct_t-gat,
+    /// config/models/pull). Default: uniform, heuristic, and for grasp the configured model and
+    /// every model in --variants, for pull and push the bundled model.
+    #[arg(long = "arm", value_name = "ARM")]
+    pub arms: Vec<String>,
+    /// Folder of model variants run beside the default model when no --arm is given (grasp
+    /// only).
+    #[arg(long, default_value = "config/models/variants")]
+    pub variants: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Output folder: trials.jsonl, results.json, table.md, chart.png.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out: trials already in its trials.jsonl are kept, not rerun.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// `rpo experiment single-step`.
+#[derive(Debug, Clone, clap::Args, Serialize)]
+pub struct SingleStepArgs {
+    /// Skill: grasp, pull_right, pull_left, push_right or push_left.
+    #[arg(long, default_value = "grasp")]
+    pub skill: String,
+    /// Objects: cuboid sizes drawn from the test split (never trained on).
+    #[arg(long, default_value_t = 20)]
+    pub objects: usize,
+    /// The trials.
+    #[command(flatten)]
+    pub trial: TrialArgs,
+}
+
+/// `rpo experiment cylinders`.
+#[derive(Debug, Clone, clap::Args, Serialize)]
+pub struct CylinderArgs {
+    /// Cylinder radii (m), comma-separated; every radius with every height.
+    #[arg(long, value_delimiter = ',', default_value = "0.025,0.03,0.035,0.04")]
+    pub radii: Vec<f64>,
+    /// Cylinder heights (m), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.06,0.08,0.1,0.12")]
+    pub heights: Vec<f64>,
+    /// The trials.
+    #[command(flatten)]
+    pub trial: TrialArgs,
+}
+
+/// One object of an experiment and the poses it may start in.
+#[derive(Debug, Clone)]
+pub struct TrialObject {
+    /// The shape.
+    pub shape: ObjectShape,
+    /// Its bounding box (m).
+    pub dims: [f64; 3],
+    /// Stable resting poses at the origin and their probabilities (summing to 1).
+    pub rests: Vec<(Isometry3<f64>, f64)>,
+}
+
+impl TrialObject {
+    /// `shape` with its stable poses; `upright_only` keeps the poses whose object z axis stays
+    /// vertical (a cylinder's caps: on its side it rolls away).
+    pub fn new(shape: ObjectShape, upright_only: bool) -> Option<TrialObject> {
+        let poses = simulator::stable_poses(&shape);
+        let rests: Vec<(Isometry3<f64>, f64)> = poses
+            .iter()
+            .filter(|p| !upright_only || (p.pose.rotation * nalgebra::Vector3::z()).z.abs() > 0.99)
+            .map(|p| (p.pose, p.probability))
+            .collect();
+        let total: f64 = rests.iter().map(|r| r.1).sum();
+        if rests.is_empty() || total <= 0.0 {
+            return None;
+        }
+        let dims = match &shape {
+            ObjectShape::Cuboid { dims } => *dims,
+            ObjectShape::Cylinder { radius, height } => [2.0 * radius, 2.0 * radius, *height],
+            ObjectShape::ConvexMesh { .. } => return None,
+        };
+        Some(TrialObject {
+            rests: rests.into_iter().map(|(p, w)| (p, w / total)).collect(),
+            shape,
+            dims,
+        })
+    }
+
+    /// Start state `start_id` of this object: a rest drawn by probability, placed in `region`;
+    /// the trial's camera and job seeds follow from the same stream.
+    fn start(
+        &self,
+        region: &shared_types::config::Region,
+        seed: u64,
+        start_id: u64,
+        candidates: usize,
+    ) -> (StartState, SampledTrial) {
+        let mut rng = episode_rng(seed, start_id);
+        let mut pick = rng.random_range(0.0..1.0);
+        let mut rest = self.rests[self.rests.len() - 1].0;
+        for (pose, p) in &self.rests {
+            if pick < *p {
+                rest = *pose;
+                break;
+            }
+            pick -= p;
+        }
+        let start = StartState::placed(self.shape.clone(), self.dims, &rest, region, &mut rng);
+        let trial = SampledTrial {
+            frame_seed: rng.random(),
+            job_seed: rng.random(),
+            candidates,
+            executions: 1,
+        };
+        (start, trial)
+    }
+}
+
+/// What one trial gave (a line of `trials.jsonl`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trial {
+    /// The arm's name.
+    pub arm: String,
+    /// Object index.
+    pub object: usize,
+    /// Start state index within the object.
+    pub start: usize,
+    /// The object, readable.
+    pub shape: String,
+    /// Why the start state itself was unusable (then it counts for no arm).
+    pub skipped: Option<String>,
+    /// Candidates asked of the sampler.
+    pub asked: usize,
+    /// Candidates the sampler returned.
+    pub candidates: usize,
+    /// Of those, feasible.
+    pub feasible: usize,
+    /// Index of the first feasible candidate.
+    pub first_feasible: Option<usize>,
+    /// Verdicts of the infeasible candidates (the planner's codes), with counts.
+    pub verdicts: BTreeMap<String, usize>,
+    /// A feasible candidate was found (a).
+    pub planned: bool,
+    /// The first feasible candidate was executed.
+    pub executed: bool,
+    /// Points of its mask (0 for a candidate carrying T).
+    pub mask_points: usize,
+    /// Its masked points ended within 1 cm of the table (b); `None` without a mask.
+    pub mask_placed: Option<bool>,
+    /// Final pose within 1 cm / 15° of the subgoal, on the intended face, sane (c).
+    pub success: Option<bool>,
+    /// Final position error (mm).
+    pub pos_error_mm: Option<f64>,
+    /// Final orientation error (degrees).
+    pub ori_error_deg: Option<f64>,
+    /// The class of a miss (`FailureClass`).
+    pub failure: Option<String>,
+    /// Sticking contact was judged held.
+    pub sticking: Option<bool>,
+    /// The object's largest speed during the execution (m/s).
+    #[serde(default)]
+    pub max_speed_mps: Option<f64>,
+    /// The lowest height any point of the object reached (mm; below 0: into the table).
+    #[serde(default)]
+    pub lowest_z_mm: Option<f64>,
+    /// The executed candidate's geometry, for reading why executions miss.
+    #[serde(default)]
+    pub geometry: Option<CandidateGeometry>,
+}
+
+/// Where an executed candidate put its palms and how far it meant to turn the object.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CandidateGeometry {
+    /// Rotation angle of the subgoal T (degrees).
+    pub turn_deg: f64,
+    /// Height of the palms' mean contact over the object's height at the start (0 bottom, 1
+    /// top).
+    pub contact_height: f64,
+    /// Horizontal distance of the palms' mean contact from the object's centre (mm).
+    pub contact_offset_mm: f64,
+    /// Angle of the first palm's fingers from straight down (degrees).
+    pub fingers_deg: f64,
+    /// Angle of the first palm's normal from the world's y axis (degrees; 0 or 180 for palms
+    /// pressing from the robot's sides).
+    pub normal_from_y_deg: f64,
+    /// Largest angle between a palm's normal and the object's face under it (degrees; the
+    /// face whose normal is nearest the palm's).
+    pub palm_face_deg: f64,
+    /// The palms' separation along the first palm's normal less the object's width there
+    /// (mm; negative: they start inside the object by that much in all).
+    pub gap_mm: f64,
+}
+
+impl CandidateGeometry {
+    /// The geometry of `e`'s palms (`None` without any palm).
+    fn of(e: &world::Executed) -> Option<CandidateGeometry> {
+        let palms: Vec<_> = [e.params.palm_right, e.params.palm_left]
+            .into_iter()
+            .flatten()
+            .collect();
+        if palms.is_empty() {
+            return None;
+        }
+        let mean = palms
+            .iter()
+            .map(|p| p.translation.vector)
+            .sum::<nalgebra::Vector3<f64>>()
+            / palms.len() as f64;
+        let c = e.start_pose.translation.vector;
+        let r = e.start_pose.rotation.to_rotation_matrix();
+        let height: f64 = (0..3).map(|i| r[(2, i)].abs() * e.dims[i]).sum();
+        // The object's axis nearest a palm's normal (the face under it), and |cos| of the angle.
+        let nearest_axis = |p: &Isometry3<f64>| {
+            let n = p.rotation * nalgebra::Vector3::y();
+            (0..3)
+                .map(|i| (i, r.matrix().column(i).dot(&n).abs()))
+                .fold((0, 0.0), |m, x| if x.1 > m.1 { x } else { m })
+        };
+        let bottom = c.z - height / 2.0;
+        Some(CandidateGeometry {
+            turn_deg: e.params.transform.rotation.angle().to_degrees(),
+            contact_height: (mean.z - bottom) / height.max(1e-9),
+            contact_offset_mm: (mean - c).xy().norm() * 1e3,
+            fingers_deg: (palms[0].rotation * nalgebra::Vector3::z())
+                .angle(&-nalgebra::Vector3::z())
+                .to_degrees(),
+            normal_from_y_deg: (palms[0].rotation * nalgebra::Vector3::y())
+                .angle(&nalgebra::Vector3::y())
+                .to_degrees(),
+            palm_face_deg: palms
+                .iter()
+                .map(|p| nearest_axis(p).1.min(1.0).acos().to_degrees())
+                .fold(0.0, f64::max),
+            gap_mm: match palms[..] {
+                [a, b] => {
+                    let n = a.rotation * nalgebra::Vector3::y();
+                    let along = (a.translation.vector - b.translation.vector).dot(&n).abs();
+                    (along - e.dims[nearest_axis(&a).0]) * 1e3
+                }
+                _ => f64::NAN,
+            },
+        })
+    }
+}
+
+impl Trial {
+    /// The trial's record of `episode`.
+    fn of(
+        arm: &str,
+        (object, start, asked): (usize, usize, usize),
+        shape: &ObjectShape,
+        episode: &Episode,
+    ) -> Trial {
+        let tol = FidelityTolerances::default();
+        let mut verdicts = BTreeMap::new();
+        let mut feasible = 0;
+        let mut first_feasible = None;
+        for (i, o) in episode.outcomes.iter().enumerate() {
+            let code = match o {
+                Outcome::Rejected(code) => *code,
+                Outcome::Accepted(_) => "exec_within",
+            };
+            if code == "feasible" || code.starts_with("exec_") {
+                feasible += 1;
+                first_feasible.get_or_insert(i);
+            } else {
+                *verdicts.entry(code.to_string()).or_insert(0) += 1;
+            }
+        }
+        let e = episode.executions.first();
+        let miss = e.and_then(|e| e.outcome.failure(tol.pos_m, tol.ori_rad));
+        let mask_placed = e.filter(|e| !e.mask_points.is_empty()).map(|e| {
+            e.mask_points
+                .iter()
+                .all(|p| (e.outcome.achieved * p).z < MASK_PLACED_M)
+        });
+        let skipped = episode
+            .start_rejection
+            .filter(|c| c.starts_with("start_"))
+            .map(str::to_string);
+        Trial {
+            arm: arm.to_string(),
+            object,
+            start,
+            shape: describe_object(shape),
+            skipped,
+            asked,
+            candidates: episode.outcomes.len(),
+            feasible,
+            first_feasible,
+            verdicts,
+            planned: first_feasible.is_some(),
+            executed: e.is_some(),
+            mask_points: e.map_or(0, |e| e.mask_points.len()),
+            mask_placed,
+            success: e.map(|e| miss.is_none() && e.outcome.on_intended_face),
+            pos_error_mm: e.map(|e| e.outcome.pos_error_m * 1e3),
+            ori_error_deg: e.map(|e| e.outcome.ori_error_rad.to_degrees()),
+            failure: miss.map(|f| f.name().to_string()),
+            sticking: e.map(|e| e.outcome.sticking),
+            max_speed_mps: e.map(|e| e.outcome.max_speed_mps),
+            lowest_z_mm: e.map(|e| e.outcome.lowest_z_m * 1e3),
+            geometry: e.and_then(CandidateGeometry::of),
+        }
+    }
+}
+
+/// One arm's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct ArmSummary {
+    /// The arm.
+    pub arm: String,
+    /// Start states run (not skipped).
+    pub starts: usize,
+    /// Start states skipped (unusable for every arm).
+    pub skipped: usize,
+    /// (a) a feasible candidate among the job's.
+    pub planning: Rate,
+    /// Share of the candidates asked for that came back feasible.
+    pub feasible_share: Rate,
+    /// (b) masked points on the table, of the executed candidates with a mask.
+    pub mask_placement: Rate,
+    /// (c) execution success, of the executed.
+    pub execution: Rate,
+    /// Planned and executed successfully, of all start states.
+    pub overall: Rate,
+    /// Sticking contact, of the executed.
+    pub sticking: Rate,
+    /// (d) median executed position error (mm).
+    pub median_pos_error_mm: Option<f64>,
+    /// (d) median executed orientation error (degrees).
+    pub median_ori_error_deg: Option<f64>,
+    /// Misses by class, of the executed.
+    pub failures: BTreeMap<String, usize>,
+    /// The infeasible candidates' verdicts, with counts.
+    pub verdicts: BTreeMap<String, usize>,
+}
+
+/// Summarises the trials of `arm`.
+pub fn summarise(arm: &str, trials: &[Trial]) -> ArmSummary {
+    let mine: Vec<&Trial> = trials.iter().filter(|t| t.arm == arm).collect();
+    let run: Vec<&Trial> = mine
+        .iter()
+        .copied()
+        .filter(|t| t.skipped.is_none())
+        .collect();
+    let executed: Vec<&Trial> = run.iter().copied().filter(|t| t.executed).collect();
+    let mut failures = BTreeMap::new();
+    let mut verdicts = BTreeMap::new();
+    for t in &run {
+        if let Some(f) = &t.failure {
+            *failures.entry(f.clone()).or_insert(0) += 1;
+        }
+        for (code, n) in &t.verdicts {
+            *verdicts.entry(code.clone()).or_insert(0) += n;
+        }
+    }
+    ArmSummary {
+        arm: arm.to_string(),
+        starts: run.len(),
+        skipped: mine.len() - run.len(),
+        planning: Rate::count(run.iter().map(|t| t.planned)),
+        feasible_share: Rate::of(
+            run.iter().map(|t| t.feasible).sum(),
+            run.iter().map(|t| t.asked).sum(),
+        ),
+        mask_placement: Rate::count(executed.iter().filter_map(|t| t.mask_placed)),
+        execution: Rate::count(executed.iter().map(|t| t.success == Some(true))),
+        overall: Rate::count(run.iter().map(|t| t.success == Some(true))),
+        sticking: Rate::count(executed.iter().map(|t| t.sticking == Some(true))),
+        median_pos_error_mm: median(executed.iter().filter_map(|t| t.pos_error_mm)),
+        median_ori_error_deg: median(executed.iter().filter_map(|t| t.ori_error_deg)),
+        failures,
+        verdicts,
+    }
+}
+
+/// Runs `rpo experiment single-step`.
+pub fn single_step(args: &SingleStepArgs, config: &Config) -> Result<Vec<ArmSummary>> {
+    let skill = SkillKind::from_name(&args.skill).ok_or_else(|| {
+        InputError(format!(
+            "--skill {:?}: expected one of {}",
+            args.skill,
+            SkillKind::ALL.map(|s| s.name()).join(", ")
+        ))
+    })?;
+    if args.objects == 0 || args.objects > 10_000 {
+        return Err(InputError(format!("--objects {}: allowed 1..=10000", args.objects)).into());
+    }
+    let o = &config.object;
+    let mut rng = ChaCha8Rng::seed_from_u64(args.trial.seed);
+    let objects: Vec<TrialObject> = (0..args.objects)
+        .map(|_| {
+            let dims =
+                dataset::split::sample_size(Split::Test, o.min_edge_m, o.max_edge_m, &mut rng)
+                    .ok_or_else(|| {
+                        InputError(
+                            "the test split holds no size in object.min_edge_m..max_edge_m".into(),
+                        )
+                    })?;
+            TrialObject::new(ObjectShape::Cuboid { dims }, false)
+                .ok_or_else(|| InputError(format!("cuboid {dims:?} has no stable pose")).into())
+        })
+        .collect::<Result<_>>()?;
+    let title = format!(
+        "single step, {}: {} test-split cuboids",
+        skill.name(),
+        objects.len()
+    );
+    run(skill, &objects, &args.trial, args, &title, config)
+}
+
+/// Runs `rpo experiment cylinders`: the single-step grasp experiment on upright cylinders.
+pub fn cylinders(args: &CylinderArgs, config: &Config) -> Result<Vec<ArmSummary>> {
+    let mut objects = Vec::new();
+    for &radius in &args.radii {
+        for &height in &args.heights {
+            let shape = ObjectShape::Cylinder { radius, height };
+            if shape.validate().is_err()
+                || !(0.005..=0.2).contains(&radius)
+                || !(0.01..=0.3).contains(&height)
+            {
+                return Err(InputError(format!(
+                    "cylinder radius {radius} m, height {height} m: allowed radius 0.005..=0.2, height 0.01..=0.3"
+                ))
+                .into());
+            }
+            objects.push(TrialObject::new(shape, true).ok_or_else(|| {
+                InputError(format!(
+                    "cylinder r {radius} h {height}: no upright stable pose"
+                ))
+            })?);
+        }
+    }
+    if objects.is_empty() {
+        return Err(InputError("--radii and --heights must name at least one each".into()).into());
+    }
+    let title = format!(
+        "single step, grasp: {} cylinders (never trained on)",
+        objects.len()
+    );
+    run(
+        SkillKind::Grasp,
+        &objects,
+        &args.trial,
+        args,
+        &title,
+        config,
+    )
+}
+
+/// The arms of `args` for `skill`.
+fn arms_of(args: &TrialArgs, skill: SkillKind, config: &Config) -> Result<Vec<Arm>> {
+    if args.arms.is_empty() {
+        let mut arms = vec![
+            Arm::parse("uniform", skill, config)?,
+            Arm::parse("heuristic", skill, config)?,
+        ];
+        if skill == SkillKind::Grasp {
+            arms.push(Arm::parse("learned", skill, config)?);
+            arms.extend(Arm::variants_in(&args.variants, config)?);
+        } else {
+            // Pulls and pushes are not learned by default: the bundled model of the family.
+            arms.push(Arm::parse(
+                &format!("config/models/{}", skill.family()),
+                skill,
+                config,
+            )?);
+        }
+        return Ok(unique(arms));
+    }
+    let arms = args
+        .arms
+        .iter()
+        .map(|a| Arm::parse(a, skill, config))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(unique(arms))
+}
+
+/// `arms` with every repeated name (two models of one variant) told apart by a number.
+fn unique(mut arms: Vec<Arm>) -> Vec<Arm> {
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for arm in &mut arms {
+        let n = seen.entry(arm.name.clone()).or_insert(0);
+        *n += 1;
+        if *n > 1 {
+            arm.name = format!("{} #{n}", arm.name);
+        }
+    }
+    arms
+}
+
+/// Runs every arm on every start state of `objects`, writes the results into `args.out`.
+fn run<A: Serialize>(
+    skill: SkillKind,
+    objects: &[TrialObject],
+    args: &TrialArgs,
+    all_args: &A,
+    title: &str,
+    config: &Config,
+) -> Result<Vec<ArmSummary>> {
+    if args.starts == 0 || args.starts > 100_000 || !(1..=64).contains(&args.candidates) {
+        return Err(InputError(format!(
+            "--starts {} / --candidates {}: allowed 1..=100000 / 1..=64",
+            args.starts, args.candidates
+        ))
+        .into());
+    }
+    if args.workers == Some(0) {
+        return Err(InputError("--workers must be at least 1".into()).into());
+    }
+    let arms = arms_of(args, skill, config)?;
+    let settings = serde_json::json!({
+        "title": title,
+        "skill": skill.name(),
+        "objects": objects.iter().map(|o| describe_object(&o.shape)).collect::<Vec<_>>(),
+        "starts": args.starts,
+        "candidates": args.candidates,
+        "seed": args.seed,
+    });
+    let journal = Journal::open(&args.out, &settings, args.resume)?;
+    let done = journal.done::<Trial>()?;
+    let generator = Generator::new(config, skill, Split::Test, GenOptions::default())
+        .context("setting up the trials")?;
+    let registration = cloud::table::TableOptions::from_config(&config.registration);
+    let finished: std::collections::HashSet<(&str, usize, usize)> = done
+        .iter()
+        .map(|t| (t.arm.as_str(), t.object, t.start))
+        .collect();
+    let mut todo = Vec::new();
+    for j in 0..objects.len() {
+        for i in 0..args.starts {
+            for (a, arm) in arms.iter().enumerate() {
+                if !finished.contains(&(arm.name.as_str(), j, i)) {
+                    todo.push((j, i, a));
+                }
+            }
+        }
+    }
+    let total = objects.len() * args.starts * arms.len();
+    let progress = super::progress_bar(total as u64, "trials");
+    progress.set_position((total - todo.len()) as u64);
+    let workers = args.workers.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers)
+        .build()
+        .context("starting the worker threads")?;
+    let clock = Instant::now();
+    let journal = Mutex::new(journal);
+    let results: Vec<Result<Trial>> = pool.install(|| {
+        todo.par_iter()
+            .map_init(
+                || (0..arms.len()).map(|_| None).collect::<Vec<_>>(),
+                |samplers, &(j, i, a)| {
+                    let arm = &arms[a];
+                    let sampler = arm.sampler_in(&mut samplers[a])?;
+                    let start_id = (j * args.starts + i) as u64;
+                    let (start, trial) =
+                        objects[j].start(generator.region(), args.seed, start_id, args.candidates);
+                    let episode =
+                        generator.sampled_start(start_id, &start, &trial, sampler, &registration);
+                    let t = Trial::of(
+                        &arm.name,
+                        (j, i, args.candidates),
+                        &objects[j].shape,
+                        &episode,
+                    );
+                    journal
+                        .lock()
+                        .map_err(|_| anyhow::anyhow!("the trial journal's lock was poisoned"))?
+                        .append(&t)?;
+                    super::advance(&progress, "trials");
+                    Ok(t)
+                },
+            )
+            .collect()
+    });
+    progress.finish_and_clear();
+    let mut trials = done;
+    for r in results {
+        trials.push(r?);
+    }
+    let summaries: Vec<ArmSummary> = arms.iter().map(|a| summarise(&a.name, &trials)).collect();
+    // A resumed run's wall time adds to the time the earlier runs took.
+    let before = if args.resume {
+        std::fs::read_to_string(args.out.join("results.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|d| d.get("elapsed_s").and_then(serde_json::Value::as_f64))
+            .unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let elapsed = before + clock.elapsed().as_secs_f64();
+    write_outputs(
+        &args.out, title, all_args, &arms, &summaries, config, elapsed,
+    )?;
+    Ok(summaries)
+}
+
+/// results.json, table.md and chart.png of a single-step run; prints the table.
+fn write_outputs<A: Serialize>(
+    out: &Path,
+    title: &str,
+    args: &A,
+    arms: &[Arm],
+    summaries: &[ArmSummary],
+    config: &Config,
+    elapsed_s: f64,
+) -> Result<()> {
+    let table = markdown(title, summaries);
+    println!("{table}");
+    let doc = serde_json::json!({
+        "title": title,
+        "args": args,
+        "arms": arms,
+        "summaries": summaries,
+        "elapsed_s": elapsed_s,
+        "config": config,
+    });
+    let results = out.join("results.json");
+    std::fs::write(&results, serde_json::to_string_pretty(&doc)? + "\n")
+        .with_context(|| format!("writing {}", results.display()))?;
+    std::fs::write(out.join("table.md"), &table)
+        .with_context(|| format!("writing {}", out.join("table.md").display()))?;
+    let series: Vec<BarSeries> = summaries
+        .iter()
+        .map(|s| BarSeries {
+            name: &s.arm,
+            // A rate of no trials has no bar (its interval would span [0, 1]).
+            rates: [s.planning, s.mask_placement, s.execution]
+                .into_iter()
+                .map(|r| (r.n > 0).then_some(r))
+                .collect(),
+        })
+        .collect();
+    let chart = out.join("chart.png");
+    grouped_bars(
+        &chart,
+        title,
+        &["(a) planning", "(b) mask placement", "(c) execution"],
+        &series,
+    )
+    .map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "wrote {}, table.md and chart.png ({elapsed_s:.0} s)",
+        results.display()
+    );
+    Ok(())
+}
+
+/// The summary table, with 95 % intervals.
+pub fn markdown(title: &str, summaries: &[ArmSummary]) -> String {
+    let mut s = format!(
+        "{title}\n\n| arm | starts | (a) planning | feasible share | (b) mask placement | (c) execution | sticking | (d) median pos / ori error | misses |\n|---|---:|---|---|---|---|---|---|---|\n"
+    );
+    for a in summaries {
+        let misses: Vec<String> = a.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} mm / {}° | {} |\n",
+            a.arm,
+            a.starts,
+            a.planning.cell(),
+            a.feasible_share.cell(),
+            a.mask_placement.cell(),
+            a.execution.cell(),
+            a.sticking.cell(),
+            cell(a.median_pos_error_mm, 1),
+            cell(a.median_ori_error_deg, 1),
+            if misses.is_empty() {
+                "–".into()
+            } else {
+                misses.join(", ")
+            },
+        );
+    }
+    s + "\nRates are k/n with Wilson 95 % intervals; (b), (c), sticking and (d) are of the executed trials (the first feasible candidate of each start state).\n"
+}

@@ -5,12 +5,14 @@
 pub mod cli;
 pub mod clock;
 pub mod config;
+pub mod counters;
 pub mod input;
 pub mod ipc;
 pub mod messages;
 pub mod pool;
 pub mod pool_worker;
 pub mod pose;
+pub mod progress;
 pub mod services;
 pub mod shape;
 pub mod throttle;

@@ -39,6 +39,28 @@ pub enum ObjectShape {
     },
 }
 
+/// The shape as a person reads it: `cuboid 80 x 130 x 130 mm`, `cylinder r 30 mm, h 100 mm`.
+impl std::fmt::Display for ObjectShape {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ObjectShape::Cuboid { dims } => write!(
+                f,
+                "cuboid {:.0} x {:.0} x {:.0} mm",
+                dims[0] * 1e3,
+                dims[1] * 1e3,
+                dims[2] * 1e3
+            ),
+            ObjectShape::Cylinder { radius, height } => write!(
+                f,
+                "cylinder r {:.0} mm, h {:.0} mm",
+                radius * 1e3,
+                height * 1e3
+            ),
+            ObjectShape::ConvexMesh { .. } => f.write_str("convex mesh"),
+        }
+    }
+}
+
 impl ObjectShape {
     /// Checks sizes are positive and finite (and below 1 m) and meshes are usable.
     pub fn validate(&self) -> Result<(), MessageError> {

@@ -11,22 +11,24 @@
 
 use std::collections::BTreeMap;
 
+use indicatif::ProgressBar;
 use nalgebra::Isometry3;
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
 use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use robot::RobotModel;
 use serde::{Deserialize, Serialize};
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
+use shared_types::progress;
 use shared_types::{ObjectShape, Pose7};
 use simulator::SimWorld;
 
 use crate::judge::{Tolerances, judge};
 use crate::privileged::{ParamSampler, SamplerOptions};
-use crate::problems::{Problem, region, resting, skeleton_name, stable};
-use crate::world::trim_to_contact;
+use crate::problems::{Problem, ValidProblem, region, resting, skeleton_name, stable};
+use crate::trials::{Flow, TrialError, TrialPool};
+use crate::world::{SetupError, robot_model, trim_to_contact};
 
 /// The problem file format written by construction (`format` at the top of the file).
 pub const FORMAT: &str = "rpo-problems/2";
@@ -144,8 +146,8 @@ pub fn resting_height(shape: &ObjectShape, pose: &Isometry3<f64>) -> f64 {
 
 impl Constructor {
     /// A constructor under `config`.
-    pub fn new(config: &Config, options: ConstructOptions) -> anyhow::Result<Constructor> {
-        let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
+    pub fn new(config: &Config, options: ConstructOptions) -> Result<Constructor, SetupError> {
+        let model = robot_model(config)?;
         let base = SamplerOptions::from_config(config);
         let with_targets = |target: (f64, f64), target_y: (f64, f64)| {
             let mut o = base;
@@ -159,18 +161,14 @@ impl Constructor {
             with_targets(pull.x_m, pull.y_m),
             with_targets(grasp.x_m, grasp.y_m),
         ) else {
-            anyhow::bail!("an arm has no box palm");
+            return Err(SetupError::Robot("an arm has no box palm".into()));
         };
         Ok(Constructor {
             planner: MotionPlanner::with_model(model, config),
             free,
             into_grasp,
             template: SimWorld::new(config)?,
-            tolerances: Tolerances {
-                contact_force_n: config.robot.contact_force_threshold_n,
-                max_speed_mps: config.physics.max_object_speed_mps,
-                ..Tolerances::default()
-            },
+            tolerances: Tolerances::from_config(config),
             config: config.clone(),
             options,
         })
@@ -519,4 +517,59 @@ pub fn replay(constructor: &Constructor, problem: &Problem, skills: &[SkillKind]
             }
         }
     }
+}
+
+/// Builds every slot of `settings` (object `k` has size `sizes[k]`) on `pool`, in slot order;
+/// the built problems and the statistics.
+pub fn build_skeleton(
+    constructor: &Constructor,
+    settings: &ConstructSettings,
+    skills: &[SkillKind],
+    sizes: &[[f64; 3]],
+    pool: &TrialPool,
+    bar: &ProgressBar,
+) -> Result<(Vec<Problem>, ConstructStats), TrialError> {
+    let per_object = settings.per_object.max(1);
+    let slots = (sizes.len().min(settings.objects) * settings.per_object) as u64;
+    let mut stats = ConstructStats::default();
+    let mut built = Vec::new();
+    pool.run(
+        slots,
+        || (),
+        |_, n| {
+            let (k, j) = (n as usize / per_object, n as usize % per_object);
+            build_slot(constructor, settings, skills, sizes[k], k, j)
+        },
+        |_, (height, r)| {
+            stats.add(height, r.as_ref().err());
+            built.extend(r.ok());
+            progress::advance(bar, 1);
+            Ok::<_, TrialError>(Flow::More)
+        },
+    )?;
+    Ok((built, stats))
+}
+
+/// Replays the construction of every problem on `pool`; the verdicts in problem order.
+pub fn replay_all(
+    constructor: &Constructor,
+    problems: &[ValidProblem],
+    pool: &TrialPool,
+    bar: &ProgressBar,
+) -> Result<Vec<Replay>, TrialError> {
+    let mut verdicts = Vec::with_capacity(problems.len());
+    pool.run(
+        problems.len() as u64,
+        || (),
+        |_, i| {
+            let v = &problems[i as usize];
+            replay(constructor, &v.problem, &v.skills)
+        },
+        |_, r| {
+            verdicts.push(r);
+            progress::advance(bar, 1);
+            Ok::<_, TrialError>(Flow::More)
+        },
+    )?;
+    Ok(verdicts)
 }

@@ -38,6 +38,17 @@ impl Default for Tolerances {
     }
 }
 
+impl Tolerances {
+    /// The tolerances `config` sets (contact force, speed bound), the rest at their defaults.
+    pub fn from_config(config: &shared_types::config::Config) -> Tolerances {
+        Tolerances {
+            contact_force_n: config.robot.contact_force_threshold_n,
+            max_speed_mps: config.physics.max_object_speed_mps,
+            ..Tolerances::default()
+        }
+    }
+}
+
 /// Contact through one skill step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepContact {

@@ -15,13 +15,17 @@
 #![warn(missing_docs)]
 
 pub mod construct;
+pub mod datagen;
+pub mod fidelity;
 pub mod journal;
 pub mod judge;
 pub mod privileged;
 pub mod problems;
 pub mod sampler_quality;
+pub mod single_step;
 pub mod start_state;
 pub mod tally;
+pub mod trials;
 pub mod world;
 
 pub use world::{Episode, Executed, GenOptions, Generator, Outcome, SampledTrial, episode_rng};

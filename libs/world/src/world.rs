@@ -75,9 +75,9 @@ impl Default for GenOptions {
     }
 }
 
-/// Why a generator could not be built (bad configuration).
+/// Why the world (or a problem constructor) could not be built: a bad configuration.
 #[derive(Debug, Error)]
-pub enum GeneratorError {
+pub enum SetupError {
     /// The robot description is unusable.
     #[error("robot model: {0}")]
     Robot(String),
@@ -102,6 +102,14 @@ pub enum GeneratorError {
     /// The skill's start region and its precondition do not overlap.
     #[error("the start region of {0} misses its precondition region")]
     NoRegion(&'static str),
+}
+
+/// The robot model of `config`.
+pub fn robot_model(config: &Config) -> Result<RobotModel, SetupError> {
+    let urdf = config
+        .robot_urdf()
+        .map_err(|e| SetupError::Robot(e.to_string()))?;
+    RobotModel::from_urdf(&urdf).map_err(|e| SetupError::Robot(e.to_string()))
 }
 
 /// What became of one candidate.
@@ -267,14 +275,10 @@ impl Generator {
         skill: SkillKind,
         split: Split,
         options: GenOptions,
-    ) -> Result<Generator, GeneratorError> {
-        let urdf = config
-            .robot_urdf()
-            .map_err(|e| GeneratorError::Robot(e.to_string()))?;
-        let model =
-            RobotModel::from_urdf(&urdf).map_err(|e| GeneratorError::Robot(e.to_string()))?;
+    ) -> Result<Generator, SetupError> {
+        let model = robot_model(config)?;
         let sampler = ParamSampler::new(&model, options.sampler)
-            .ok_or_else(|| GeneratorError::Robot("an arm has no box palm".into()))?;
+            .ok_or_else(|| SetupError::Robot("an arm has no box palm".into()))?;
         let mut region = config.regions.start(skill);
         if skill == SkillKind::Grasp {
             // Starts outside the grasp precondition can never give a record: drawing only
@@ -282,24 +286,20 @@ impl Generator {
             let grasp = config.regions.grasp();
             region = region
                 .within(grasp.x_m, grasp.y_m)
-                .ok_or(GeneratorError::NoRegion(skill.name()))?;
+                .ok_or(SetupError::NoRegion(skill.name()))?;
         }
         let planner = MotionPlanner::with_model(model, config);
         let rig = camera::CameraRig::new(&config.camera)?;
         let template = SimWorld::new(config)?;
         let o = &config.object;
         if sizes_of(split, o.min_edge_m, o.max_edge_m).is_empty() {
-            return Err(GeneratorError::NoSizes {
+            return Err(SetupError::NoSizes {
                 split: split.name(),
                 min: o.min_edge_m,
                 max: o.max_edge_m,
             });
         }
-        let tolerances = Tolerances {
-            contact_force_n: config.robot.contact_force_threshold_n,
-            max_speed_mps: config.physics.max_object_speed_mps,
-            ..Tolerances::default()
-        };
+        let tolerances = Tolerances::from_config(config);
         Ok(Generator {
             config: config.clone(),
             skill,

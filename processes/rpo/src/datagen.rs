@@ -15,24 +15,21 @@
 //! counts, rejection reasons, timing, split rule). Read it back with [`Dataset::load`], or with
 //! NumPy: `d = np.load("DIR/data.npz"); d["points"].shape == (N, 100, 3)`.
 
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use serde_json::json;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
+use shared_types::progress;
 
-use dataset::{Dataset, Record, Split, npy, record, split};
+use dataset::{Dataset, Split, npy, record, split};
+use world::datagen::{Generated, generate};
 use world::privileged::SamplerOptions;
-use world::tally::Tally;
-use world::{Episode, GenOptions, Generator};
+use world::trials::{TrialPool, workers_or_cores};
+use world::{GenOptions, Generator};
 
 /// Arguments of `rpo datagen`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -90,99 +87,6 @@ pub const MAX_RECORDS: usize = 100_000;
 /// A bad argument of `rpo datagen` as an `anyhow` error (exit code 2).
 fn bad(msg: String) -> anyhow::Error {
     crate::input(msg)
-}
-
-/// A finished generation: the records (in start-state order) and the counts behind them.
-#[derive(Debug, Clone)]
-pub struct Generated {
-    /// The records.
-    pub records: Vec<Record>,
-    /// Counts over the consumed start states.
-    pub tally: Tally,
-    /// Wall time.
-    pub elapsed: Duration,
-    /// Whether the wanted count was reached (else the start-state cap was hit).
-    pub complete: bool,
-}
-
-/// Start states computed but not yet consumed, and what the consumed ones gave.
-struct Collector {
-    pending: BTreeMap<u64, Episode>,
-    next: u64,
-    records: Vec<Record>,
-    tally: Tally,
-    complete: bool,
-}
-
-/// Generates `wanted` records on `workers` threads of a rayon pool: each thread takes the next
-/// start-state index, runs it and hands the episode over; episodes are consumed strictly in index
-/// order until `wanted` records are in, so the result does not depend on the thread count. At
-/// most `max_start_states` start states. `progress` follows the records.
-pub fn generate(
-    generator: &Generator,
-    wanted: usize,
-    seed: u64,
-    workers: usize,
-    max_start_states: u64,
-    progress: &ProgressBar,
-) -> Result<Generated> {
-    let clock = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers.max(1))
-        .build()
-        .context("starting the worker threads")?;
-    let next_index = AtomicU64::new(0);
-    let stop = AtomicBool::new(wanted == 0);
-    let collector = Mutex::new(Collector {
-        pending: BTreeMap::new(),
-        next: 0,
-        records: Vec::with_capacity(wanted),
-        tally: Tally::default(),
-        complete: wanted == 0,
-    });
-    // One loop per pool thread (a broadcast, so no loop waits behind another).
-    pool.broadcast(|_| {
-        while !stop.load(Ordering::Relaxed) {
-            let i = next_index.fetch_add(1, Ordering::Relaxed);
-            if i >= max_start_states {
-                break;
-            }
-            let episode = generator.episode(seed, i);
-            let Ok(mut c) = collector.lock() else { break };
-            c.pending.insert(i, episode);
-            let mut changed = false;
-            while !c.complete {
-                let n = c.next;
-                let Some(e) = c.pending.remove(&n) else { break };
-                c.next += 1;
-                let Collector { records, tally, .. } = &mut *c;
-                c.complete = tally.consume(e, records, wanted);
-                changed = true;
-            }
-            if c.complete {
-                stop.store(true, Ordering::Relaxed);
-            }
-            if changed {
-                progress.set_position(c.records.len() as u64);
-                progress.set_message(format!(
-                    "{}/{} candidates accepted ({:.1} %), {} start states",
-                    c.tally.accepted,
-                    c.tally.candidates,
-                    100.0 * c.tally.acceptance_ratio(),
-                    c.tally.start_states
-                ));
-            }
-        }
-    });
-    let c = collector
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker thread panicked"))?;
-    Ok(Generated {
-        records: c.records,
-        tally: c.tally,
-        elapsed: clock.elapsed(),
-        complete: c.complete,
-    })
 }
 
 /// The options of a generator from the command line.
@@ -272,30 +176,24 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
         )));
     }
     prepare_out_dir(&args.out)?;
-    let workers = args.workers.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let pool = TrialPool::new(workers_or_cores(args.workers))?;
+    let workers = pool.workers();
     let generator = Generator::new(config, skill, args.split, options_of(args, config))
         .context("setting up data generation")?;
     let max_starts = args
         .max_start_states
         .unwrap_or(1000 + 200 * args.records as u64);
 
-    let progress = ProgressBar::new(args.records as u64);
-    progress.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} records ({per_sec}, eta {eta}) {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let progress = progress::bar(
+        &format!("datagen {}", skill.name()),
+        args.records as u64,
+        "records",
     );
-    progress.set_prefix(format!("datagen {}", skill.name()));
     let done = generate(
         &generator,
         args.records,
         args.seed,
-        workers,
+        &pool,
         max_starts,
         &progress,
     )?;

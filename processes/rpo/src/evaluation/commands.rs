@@ -5,15 +5,15 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::ipc;
-use indicatif::{ProgressBar, ProgressStyle};
 use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
 use shared_types::ipc::create_node;
 use shared_types::messages::{SamplerKind, WorkerKind};
+use shared_types::progress;
 use shared_types::services::ServiceNames;
 
 use crate::evaluation::runner::{
-    EvalSettings, ProblemResult, describe_object, invalid_result, run_problem, write_results,
+    EvalSettings, ProblemResult, invalid_result, run_problem, write_results,
 };
 use process_set::launch::{Launched, WorkerSpec, ensure_running, ensure_workers};
 use process_set::plan_client::PlanClient;
@@ -23,6 +23,7 @@ use world::construct::{
     self, ConstructOptions, ConstructSettings, ConstructStats, Constructor, Replay,
 };
 use world::problems::{self, Entry, GenerateSettings, Problem};
+use world::trials::{TrialPool, workers_or_cores};
 
 use crate::input;
 
@@ -108,50 +109,28 @@ pub struct DemoArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Builds every slot of one skeleton in parallel, in slot order; the built problems and the
-/// statistics.
+/// Builds every slot of one skeleton, in slot order; the built problems and the statistics.
 fn construct_skeleton(
     settings: &ConstructSettings,
     skills: &[shared_types::messages::SkillKind],
     config: &Config,
 ) -> Result<(Vec<Problem>, ConstructStats)> {
-    use rayon::prelude::*;
     let constructor = Constructor::new(config, settings.options)?;
     let sizes = construct::object_sizes(settings.objects, settings.seed, config).map_err(input)?;
-    let slots: Vec<(usize, usize)> = (0..settings.objects)
-        .flat_map(|k| (0..settings.per_object).map(move |j| (k, j)))
-        .collect();
-    let bar = ProgressBar::new(slots.len() as u64).with_style(
-        ProgressStyle::with_template(&format!(
-            "constructing {} {{bar:30}} {{pos}}/{{len}} problems {{eta}}",
-            problems::skeleton_name(skills)
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let bar = progress::bar(
+        &format!("constructing {}", problems::skeleton_name(skills)),
+        (settings.objects * settings.per_object) as u64,
+        "problems",
     );
-    let results: Vec<(f64, construct::SlotResult)> = slots
-        .par_iter()
-        .map(|&(k, j)| {
-            let r = construct::build_slot(&constructor, settings, skills, sizes[k], k, j);
-            bar.inc(1);
-            r
-        })
-        .collect();
+    let pool = TrialPool::new(workers_or_cores(None))?;
+    let built = construct::build_skeleton(&constructor, settings, skills, &sizes, &pool, &bar)?;
     bar.finish_and_clear();
-    let mut stats = ConstructStats::default();
-    let mut built = Vec::new();
-    for (height, r) in results {
-        stats.add(height, r.as_ref().err());
-        if let Ok(p) = r {
-            built.push(p);
-        }
-    }
-    Ok((built, stats))
+    Ok(built)
 }
 
 /// `rpo problems --replay FILE`: re-runs every problem's construction from its witness seed and
 /// reports per problem whether it still reaches its goal; an error if any does not.
 fn replay_command(file: &std::path::Path, config: &Config) -> Result<()> {
-    use rayon::prelude::*;
     let text = std::fs::read_to_string(file)
         .map_err(|e| input(format!("cannot read {}: {e}", file.display())))?;
     let doc: serde_json::Value = serde_json::from_str(&text)
@@ -200,18 +179,9 @@ fn replay_command(file: &std::path::Path, config: &Config) -> Result<()> {
         };
     }
     let constructor = Constructor::new(config, constructor_options)?;
-    let bar = ProgressBar::new(valid.len() as u64).with_style(
-        ProgressStyle::with_template("replaying {bar:30} {pos}/{len} witnesses {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let verdicts: Vec<Replay> = valid
-        .par_iter()
-        .map(|v| {
-            let r = construct::replay(&constructor, &v.problem, &v.skills);
-            bar.inc(1);
-            r
-        })
-        .collect();
+    let bar = progress::bar("replaying", valid.len() as u64, "witnesses");
+    let pool = TrialPool::new(workers_or_cores(None))?;
+    let verdicts = construct::replay_all(&constructor, &valid, &pool, &bar)?;
     bar.finish_and_clear();
     let mut broken = 0;
     for (v, r) in valid.iter().zip(&verdicts) {
@@ -441,7 +411,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         seed: args.seed,
         settle_s: config.physics.settle_s,
     };
-    let progress = eval_progress(entries.len());
+    let progress = progress::bar("eval", entries.len() as u64, "problems");
     let problems_path = args.problems.display().to_string();
     let save = |results: &[ProblemResult], complete: bool| {
         write_results(
@@ -560,18 +530,6 @@ fn check_writable(out: &std::path::Path) -> Result<()> {
         .map_err(|e| input(format!("--out {}: cannot write there: {e}", out.display())))
 }
 
-/// The progress bar over `problems` problems.
-fn eval_progress(problems: usize) -> ProgressBar {
-    let progress = ProgressBar::new(problems as u64);
-    progress.set_style(
-        ProgressStyle::with_template(
-            "eval [{elapsed_precise}] {bar:30} {pos}/{len} problems (eta {eta}) {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    progress
-}
-
 /// The line of problem `i` of `total` (on stderr), when no progress bar is shown.
 fn print_problem_line(i: usize, total: usize, result: &ProblemResult) {
     eprintln!(
@@ -602,7 +560,7 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
     let p = &problem.problem;
     println!(
         "demo: {} from ({:.2}, {:.2}) to ({:.2}, {:.2}) onto another face, skeleton {}",
-        describe_object(&p.object),
+        p.object,
         p.start.pos[0],
         p.start.pos[1],
         p.goal.pos[0],

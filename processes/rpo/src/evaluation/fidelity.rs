@@ -1,29 +1,23 @@
-//! `rpo bench fidelity`: how faithfully physics executes what the planner deems feasible.
-//!
-//! The samples are the data generator's own ([`Generator::episode`]): privileged start states and
-//! skill parameters that pass the planner's feasibility check, executed with physics and judged.
-//! A sample is *within* when it stayed sane (slower than the speed bound, no point of the object
-//! deeper than the penetration bound below the table, still on the table) and ended within
-//! [`FidelityTolerances`] (1 cm, 15°) of its intended subgoal. Every miss gets one class, the
-//! first that applies of [`FailureClass`]. Beside it: how often sticking contact was judged held
-//! among the samples within, and the distribution of the palm force it is judged on. The same
-//! seed gives the same samples whatever the number of workers.
+//! `rpo bench fidelity`: how faithfully physics executes what the planner deems feasible
+//! (`world::fidelity` measures it; this prints and writes it).
 
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
+use shared_types::progress;
 
 use dataset::Split;
 use shared_types::InputError;
+use world::fidelity::{
+    FidelityTolerances, Percentiles, SkillFidelity, Source, collect, miss_of, summarise,
+};
 use world::judge::FailureClass;
+use world::trials::{TrialPool, workers_or_cores};
 use world::{Executed, GenOptions, Generator};
 
 /// Arguments of `rpo bench fidelity`.
@@ -57,276 +51,6 @@ pub struct FidelityArgs {
     pub dump: Option<PathBuf>,
 }
 
-/// Pose tolerances of a faithful execution.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct FidelityTolerances {
-    /// Largest final position error (m).
-    pub pos_m: f64,
-    /// Largest final orientation error (rad).
-    pub ori_rad: f64,
-}
-
-impl Default for FidelityTolerances {
-    /// A step reaches its subgoal within 1 cm and 15°.
-    fn default() -> Self {
-        FidelityTolerances {
-            pos_m: 0.01,
-            ori_rad: 15f64.to_radians(),
-        }
-    }
-}
-
-/// The class of a sample's miss of its subgoal (`FailureClass`), `None` if it is within the
-/// tolerances.
-pub fn miss_of(e: &Executed, tol: &FidelityTolerances) -> Option<FailureClass> {
-    e.outcome.failure(tol.pos_m, tol.ori_rad)
-}
-
-/// Percentiles of a sample of values.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct Percentiles {
-    /// Median.
-    pub p50: f64,
-    /// 90th percentile.
-    pub p90: f64,
-    /// 95th percentile.
-    pub p95: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Largest.
-    pub max: f64,
-}
-
-impl Percentiles {
-    /// Nearest-rank percentiles of `values` (all zero when empty).
-    pub fn of(values: &[f64]) -> Percentiles {
-        if values.is_empty() {
-            return Percentiles::default();
-        }
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        let at = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
-        Percentiles {
-            p50: at(0.5),
-            p90: at(0.9),
-            p95: at(0.95),
-            p99: at(0.99),
-            max: v[v.len() - 1],
-        }
-    }
-}
-
-/// The fidelity of one skill.
-#[derive(Debug, Clone, Serialize)]
-pub struct SkillFidelity {
-    /// The skill.
-    pub skill: &'static str,
-    /// Feasible samples executed.
-    pub samples: usize,
-    /// Samples sane and within the pose tolerances.
-    pub within: usize,
-    /// `within / samples`.
-    pub fraction: f64,
-    /// The fraction asked of this skill.
-    pub target: f64,
-    /// Final position error (mm).
-    pub pos_error_mm: Percentiles,
-    /// Final orientation error (degrees).
-    pub ori_error_deg: Percentiles,
-    /// Misses by cause.
-    pub misses: BTreeMap<&'static str, usize>,
-    /// Samples within the pose tolerances although sticking contact was judged lost in a step.
-    pub within_without_sticking: usize,
-    /// Median palm force of each sample's contact (the weaker active palm, N).
-    pub contact_force_n: Percentiles,
-    /// Share of the samples within whose sticking contact was judged held.
-    pub sticking_of_within: f64,
-    /// Samples the data generator accepts (its tighter position and looser orientation bounds).
-    pub datagen_accepted: usize,
-    /// Largest object speed over all samples (m/s) and the bound.
-    pub max_speed_mps: (f64, f64),
-    /// Lowest point of the object over all samples (mm, table top at 0) and the bound.
-    pub lowest_z_mm: (f64, f64),
-    /// Start states drawn.
-    pub start_states: u64,
-    /// Wall time (s).
-    pub elapsed_s: f64,
-}
-
-/// The fraction of samples within tolerance asked of a skill.
-pub fn target_of(skill: SkillKind) -> f64 {
-    match skill {
-        SkillKind::PushRight | SkillKind::PushLeft => 0.90,
-        _ => 0.97,
-    }
-}
-
-/// Summarises executed samples of `skill`.
-pub fn summarise(
-    skill: SkillKind,
-    samples: &[Executed],
-    tol: &FidelityTolerances,
-    bounds: (f64, f64),
-) -> SkillFidelity {
-    let mut misses = BTreeMap::new();
-    let mut within = 0;
-    let mut within_without_sticking = 0;
-    for e in samples {
-        match miss_of(e, tol) {
-            Some(m) => *misses.entry(m.name()).or_insert(0) += 1,
-            None => {
-                within += 1;
-                if !e.outcome.sticking {
-                    within_without_sticking += 1;
-                }
-            }
-        }
-    }
-    let forces: Vec<f64> = samples
-        .iter()
-        .filter_map(|e| e.outcome.steps.first().map(|s| s.median_force_n))
-        .collect();
-    let pos: Vec<f64> = samples
-        .iter()
-        .map(|e| e.outcome.pos_error_m * 1e3)
-        .collect();
-    let ori: Vec<f64> = samples
-        .iter()
-        .map(|e| e.outcome.ori_error_rad.to_degrees())
-        .collect();
-    let fraction = if samples.is_empty() {
-        0.0
-    } else {
-        within as f64 / samples.len() as f64
-    };
-    SkillFidelity {
-        skill: skill.name(),
-        samples: samples.len(),
-        within,
-        fraction,
-        target: target_of(skill),
-        pos_error_mm: Percentiles::of(&pos),
-        ori_error_deg: Percentiles::of(&ori),
-        misses,
-        within_without_sticking,
-        contact_force_n: Percentiles::of(&forces),
-        sticking_of_within: if within == 0 {
-            0.0
-        } else {
-            (within - within_without_sticking) as f64 / within as f64
-        },
-        datagen_accepted: samples.iter().filter(|e| e.rejection.is_none()).count(),
-        max_speed_mps: (
-            samples
-                .iter()
-                .map(|e| e.outcome.max_speed_mps)
-                .fold(0.0, f64::max),
-            bounds.0,
-        ),
-        lowest_z_mm: (
-            samples
-                .iter()
-                .map(|e| e.outcome.lowest_z_m * 1e3)
-                .fold(f64::INFINITY, f64::min),
-            -bounds.1 * 1e3,
-        ),
-        start_states: 0,
-        elapsed_s: 0.0,
-    }
-}
-
-/// Runs start states `0, 1, …` of `seed` on `workers` threads, in batches, and keeps the first
-/// `wanted` executed samples in start-state order (so the result does not depend on the thread
-/// count); gives up after `max_start_states`. Returns the samples and the start states consumed.
-pub fn collect(
-    generator: &Generator,
-    source: &Source,
-    wanted: usize,
-    seed: u64,
-    workers: usize,
-    max_start_states: u64,
-    progress: &ProgressBar,
-) -> Result<(Vec<Executed>, u64)> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers.max(1))
-        .build()
-        .context("starting the worker threads")?;
-    let batch = 8 * workers.max(1) as u64;
-    let mut taken = Vec::with_capacity(wanted);
-    let mut consumed = 0u64;
-    let mut next = 0u64;
-    while taken.len() < wanted && next < max_start_states {
-        let end = (next + batch).min(max_start_states);
-        let episodes: Vec<_> = pool.install(|| match source {
-            Source::Privileged => (next..end)
-                .into_par_iter()
-                .map(|i| generator.episode(seed, i))
-                .collect(),
-            Source::Sampler { make, registration } => (next..end)
-                .into_par_iter()
-                .map_init(make, |sampler, i| {
-                    generator.sampled_episode(seed, i, sampler.as_ref(), registration)
-                })
-                .collect(),
-        });
-        next = end;
-        for e in episodes {
-            if taken.len() >= wanted {
-                break;
-            }
-            consumed += 1;
-            let room = wanted - taken.len();
-            taken.extend(e.executions.into_iter().take(room));
-        }
-        progress.set_position(taken.len() as u64);
-    }
-    Ok((taken, consumed))
-}
-
-/// Where a fidelity run's candidates come from.
-pub enum Source {
-    /// The data generator's draws from the true object.
-    Privileged,
-    /// A sampler on the cameras' cloud (one per worker thread, made by `make`), masks registered
-    /// with `registration`.
-    Sampler {
-        /// Makes one thread's sampler.
-        make: Box<dyn Fn() -> Box<dyn sampler::CandidateSampler> + Send + Sync>,
-        /// Mask registration settings.
-        registration: cloud::table::TableOptions,
-    },
-}
-
-impl Source {
-    /// The source named by `--sampler` under `config`; an input error for an unknown name or a
-    /// sampler that cannot be built (e.g. a missing model).
-    pub fn parse(name: &str, config: &Config) -> Result<Source> {
-        if name == "privileged" {
-            return Ok(Source::Privileged);
-        }
-        let kind = shared_types::messages::SamplerKind::from_name(name).ok_or_else(|| {
-            InputError(format!(
-                "--sampler {name:?}: expected privileged or a sampler kind ({})",
-                shared_types::messages::SamplerKind::ALL
-                    .map(|k| k.name())
-                    .join(", ")
-            ))
-        })?;
-        let model = robot::RobotModel::from_urdf(&config.robot_urdf()?)?;
-        let options = sampler::SamplerOptions::from_config(config);
-        // Built once here so that a bad model is refused before any work.
-        sampler::new_sampler(kind, &model, options.clone())
-            .map_err(|e| InputError(format!("--sampler {name}: {e}")))?;
-        Ok(Source::Sampler {
-            make: Box::new(move || {
-                sampler::new_sampler(kind, &model, options.clone())
-                    .expect("the sampler was built once already")
-            }),
-            registration: cloud::table::TableOptions::from_config(&config.registration),
-        })
-    }
-}
-
 /// Runs `rpo bench fidelity`.
 pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     let skills: Vec<SkillKind> = if args.skill == "all" {
@@ -346,11 +70,8 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     if args.workers == Some(0) {
         return Err(InputError("--workers must be at least 1".into()).into());
     }
-    let workers = args.workers.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let pool = TrialPool::new(workers_or_cores(args.workers))?;
+    let workers = pool.workers();
     let tol = FidelityTolerances::default();
     let source = Source::parse(&args.sampler, config)?;
     let mut rows = Vec::new();
@@ -368,14 +89,11 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
             generator.tolerances().max_speed_mps,
             generator.tolerances().max_table_penetration_m,
         );
-        let progress = ProgressBar::new(args.samples as u64);
-        progress.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} samples ({per_sec}, eta {eta})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        let progress = progress::bar(
+            &format!("fidelity {}", skill.name()),
+            args.samples as u64,
+            "samples",
         );
-        progress.set_prefix(format!("fidelity {}", skill.name()));
         let clock = Instant::now();
         let max_starts = 1000 + 100 * args.samples as u64;
         let (samples, starts) = collect(
@@ -383,7 +101,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
             &source,
             args.samples,
             args.seed,
-            workers,
+            &pool,
             max_starts,
             &progress,
         )?;
@@ -543,6 +261,3 @@ pub fn print_summary(rows: &[SkillFidelity], tol: &FidelityTolerances) {
         tol.ori_rad.to_degrees()
     );
 }
-
-#[cfg(test)]
-mod tests;

@@ -10,12 +10,12 @@ use anyhow::{Context, Result};
 use iceoryx2::prelude::Service;
 use nalgebra::Isometry3;
 use serde::Serialize;
+use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::messages::{
     ContactSample, MsgHeader, PlanRequest, PlanResultHeader, PlanTimings, SamplerKind, SkillKind,
     Status,
 };
-use shared_types::{ObjectShape, Pose7};
 
 use process_set::plan_client::PlanClient;
 use process_set::world_client::{WorldClient, WorldError};
@@ -296,11 +296,7 @@ pub fn judge_result(
         max_object_speed_mps: result.max_object_speed_mps,
         lowest_z_m: result.lowest_z_m,
     };
-    let tolerances = Tolerances {
-        contact_force_n: config.robot.contact_force_threshold_n,
-        max_speed_mps: config.physics.max_object_speed_mps,
-        ..Tolerances::default()
-    };
+    let tolerances = Tolerances::from_config(config);
     let outcome = judge(start, &report, &intended, &skills, &tolerances);
     for (step, contact) in out.steps.iter_mut().zip(&outcome.steps) {
         step.sticking = Some(contact.held);
@@ -456,24 +452,6 @@ pub fn invalid_result(entry: &Entry) -> Option<ProblemResult> {
             valid: false,
             ..ProblemResult::failed(id, skeleton_name, format!("invalid problem: {reason}"))
         }),
-    }
-}
-
-/// A readable one-line description of an object.
-pub fn describe_object(shape: &ObjectShape) -> String {
-    match shape {
-        ObjectShape::Cuboid { dims } => format!(
-            "cuboid {:.0} x {:.0} x {:.0} mm",
-            dims[0] * 1e3,
-            dims[1] * 1e3,
-            dims[2] * 1e3
-        ),
-        ObjectShape::Cylinder { radius, height } => format!(
-            "cylinder r {:.0} mm, h {:.0} mm",
-            radius * 1e3,
-            height * 1e3
-        ),
-        ObjectShape::ConvexMesh { .. } => "convex mesh".into(),
     }
 }
 

@@ -8,7 +8,6 @@ pub mod multi_step;
 pub mod single_step;
 
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressStyle};
 use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
 
@@ -35,31 +34,4 @@ pub fn run(command: &ExperimentCommand, config_args: &ConfigArgs, config: &Confi
         ExperimentCommand::MultiStep(a) => multi_step::run(a, config_args, config),
         ExperimentCommand::Cylinders(a) => single_step::cylinders(a, config).map(drop),
     }
-}
-
-/// Counts finished items on a progress bar; without a terminal (logs, CI), where the bar is
-/// hidden, it prints a line at every twentieth of the total instead.
-pub fn advance(bar: &ProgressBar, what: &str) {
-    bar.inc(1);
-    let (done, total) = (bar.position(), bar.length().unwrap_or(0));
-    let step = (total / 20).max(1);
-    if bar.is_hidden() && (done % step == 0 || done == total) {
-        eprintln!(
-            "{what}: {done}/{total} ({:.0} %), {:.0} s",
-            100.0 * done as f64 / total.max(1) as f64,
-            bar.elapsed().as_secs_f64()
-        );
-    }
-}
-
-/// A progress bar over `total` items of `what` (hidden without a terminal).
-pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(total);
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "[{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} {what} ({{per_sec}}, eta {{eta}}) {{msg}}"
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
 }

@@ -3,7 +3,7 @@
 use nalgebra::Isometry3;
 
 use super::*;
-use world::judge::ExecutionOutcome;
+use crate::judge::ExecutionOutcome;
 
 fn sample(pos_mm: f64, ori_deg: f64) -> Executed {
     Executed {

@@ -6,20 +6,20 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use dataset::Split;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
-use world::{GenOptions, Generator};
+use world::{World, WorldOptions};
 
 fn episodes(c: &mut Criterion) {
     let config = Config::default_config();
     let mut group = c.benchmark_group("datagen_start_state");
     group.sample_size(10);
     for skill in SkillKind::ALL {
-        let generator = Generator::new(&config, skill, Split::Train, GenOptions::default())
+        let world = World::new(&config, skill, Split::Train, WorldOptions::default())
             .expect("default config builds a generator");
         let mut i = 0u64;
         group.bench_function(skill.name(), |b| {
             b.iter(|| {
                 i += 1;
-                generator.episode(0, i)
+                world.episode(0, i)
             })
         });
     }

@@ -11,7 +11,7 @@ use robot::RobotModel;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use world::episode_rng;
-use world::privileged::{ParamSampler, SamplerOptions};
+use world::privileged::{PrivilegedOptions, PrivilegedSampler};
 use world::start_state::StartState;
 
 fn main() {
@@ -20,7 +20,7 @@ fn main() {
     let n: usize = args.get(2).map_or(2000, |s| s.parse().expect("count"));
     let config = Config::default_config();
     let model = RobotModel::from_urdf(&config.robot_urdf().unwrap()).unwrap();
-    let sampler = ParamSampler::new(&model, SamplerOptions::default()).unwrap();
+    let sampler = PrivilegedSampler::new(&model, PrivilegedOptions::default()).unwrap();
     let mut region = config.regions.start(skill);
     if skill == SkillKind::Grasp {
         let grasp = config.regions.grasp();

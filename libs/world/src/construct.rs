@@ -25,7 +25,7 @@ use shared_types::{ObjectShape, Pose7};
 use simulator::SimWorld;
 
 use crate::judge::{Tolerances, judge};
-use crate::privileged::{ParamSampler, SamplerOptions};
+use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
 use crate::problems::{Problem, ValidProblem, region, resting, skeleton_name, stable};
 use crate::trials::{Flow, TrialError, TrialPool};
 use crate::world::{SetupError, robot_model, trim_to_contact};
@@ -121,9 +121,9 @@ type Attempted = (Isometry3<f64>, Isometry3<f64>, Vec<WitnessStep>);
 pub struct Constructor {
     planner: MotionPlanner,
     /// Draws whose pull and push subgoals stay in the skills' own regions.
-    free: ParamSampler,
+    free: PrivilegedSampler,
     /// Draws whose pull and push subgoals end inside the grasp region (before a grasp).
-    into_grasp: ParamSampler,
+    into_grasp: PrivilegedSampler,
     template: SimWorld,
     tolerances: Tolerances,
     config: Config,
@@ -148,12 +148,12 @@ impl Constructor {
     /// A constructor under `config`.
     pub fn new(config: &Config, options: ConstructOptions) -> Result<Constructor, SetupError> {
         let model = robot_model(config)?;
-        let base = SamplerOptions::from_config(config);
+        let base = PrivilegedOptions::from_config(config);
         let with_targets = |target: (f64, f64), target_y: (f64, f64)| {
             let mut o = base;
             o.regions.pull_x_m = [target.0, target.1];
             o.regions.pull_y_m = [target_y.0, target_y.1];
-            ParamSampler::new(&model, o)
+            PrivilegedSampler::new(&model, o)
         };
         let pull = region(&config.regions, SkillKind::PullRight);
         let grasp = region(&config.regions, SkillKind::Grasp);
@@ -297,7 +297,7 @@ impl Constructor {
         dims: &[f64; 3],
         skill: SkillKind,
         pose: &Isometry3<f64>,
-        sampler: &ParamSampler,
+        sampler: &PrivilegedSampler,
         rng: &mut ChaCha8Rng,
     ) -> Result<(SkillParams, Isometry3<f64>), String> {
         let geometry = ObjectGeometry::from_shape(shape, *pose).ok_or("degenerate object")?;

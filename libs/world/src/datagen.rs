@@ -1,5 +1,5 @@
 //! Data generation by rejection sampling with privileged object knowledge
-//! (`docs/architecture.md` §7): start states of a [`Generator`] are run on a [`TrialPool`] and
+//! (`docs/architecture.md` §7): start states of a [`World`] are run on a [`TrialPool`] and
 //! consumed in index order until enough records are in, so the same seed gives the same
 //! records whatever the number of threads.
 
@@ -11,7 +11,7 @@ use shared_types::progress;
 
 use crate::tally::Tally;
 use crate::trials::{Flow, TrialError, TrialPool};
-use crate::world::Generator;
+use crate::world::World;
 
 /// A finished generation: the records (in start-state order) and the counts behind them.
 #[derive(Debug, Clone)]
@@ -29,7 +29,7 @@ pub struct Generated {
 /// Generates `wanted` records from start states `0, 1, …` of `seed` on `pool`, at most
 /// `max_start_states` of them. `bar` follows the records.
 pub fn generate(
-    generator: &Generator,
+    world: &World,
     wanted: usize,
     seed: u64,
     pool: &TrialPool,
@@ -44,7 +44,7 @@ pub fn generate(
         pool.run(
             max_start_states,
             || (),
-            |_, i| generator.episode(seed, i),
+            |_, i| world.episode(seed, i),
             |_, episode| {
                 complete = tally.consume(episode, &mut records, wanted);
                 progress::set(bar, records.len() as u64);

@@ -1,6 +1,6 @@
 //! How faithfully physics executes what the planner deems feasible.
 //!
-//! The samples are the data generator's own ([`Generator::episode`]): privileged start states and
+//! The samples are the data generator's own ([`World::episode`]): privileged start states and
 //! skill parameters that pass the planner's feasibility check, executed with physics and judged;
 //! or a sampler's candidates on the cameras' cloud ([`Source::Sampler`]).
 //! A sample is *within* when it stayed sane (slower than the speed bound, no point of the object
@@ -21,7 +21,7 @@ use shared_types::progress;
 
 use crate::judge::FailureClass;
 use crate::trials::{Flow, TrialError, TrialPool};
-use crate::world::{Executed, Generator};
+use crate::world::{Executed, World};
 
 /// Pose tolerances of a faithful execution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -205,7 +205,7 @@ pub fn summarise(
 /// samples in start-state order (so the result does not depend on the thread count); gives up
 /// after `max_start_states`. Returns the samples and the start states consumed.
 pub fn collect(
-    generator: &Generator,
+    world: &World,
     source: &Source,
     wanted: usize,
     seed: u64,
@@ -225,9 +225,9 @@ pub fn collect(
         },
         |sampler, i| match (source, sampler) {
             (Source::Sampler { registration, .. }, Some(s)) => {
-                generator.sampled_episode(seed, i, s.as_ref(), registration)
+                world.sampled_episode(seed, i, s.as_ref(), registration)
             }
-            _ => generator.episode(seed, i),
+            _ => world.episode(seed, i),
         },
         |_, episode| {
             let room = wanted - taken.len();

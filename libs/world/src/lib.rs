@@ -28,7 +28,7 @@ pub mod tally;
 pub mod trials;
 pub mod world;
 
-pub use world::{Episode, Executed, GenOptions, Generator, Outcome, SampledTrial, episode_rng};
+pub use world::{Episode, Executed, Outcome, SampledTrial, World, WorldOptions, episode_rng};
 
 #[cfg(test)]
 mod tests;

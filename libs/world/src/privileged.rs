@@ -15,8 +15,8 @@
 //!   direction that keeps the fingers from pointing up), then a yaw within ±π/6 and a shift of
 //!   the centroid within ±4 cm, resting on the table.
 //!
-//! Every draw is retried (up to [`SamplerOptions::tries`]) until each palm clears the table by
-//! [`SamplerOptions::clearance_m`] at the start and at the goal, with its fingers not pointing up.
+//! Every draw is retried (up to [`PrivilegedOptions::tries`]) until each palm clears the table by
+//! [`PrivilegedOptions::clearance_m`] at the start and at the goal, with its fingers not pointing up.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -33,7 +33,7 @@ pub use robot::PalmBox;
 
 /// Tunables of parameter sampling.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SamplerOptions {
+pub struct PrivilegedOptions {
     /// Least height of a palm box above the table at the start and the goal (m).
     pub clearance_m: f64,
     /// Draws per candidate before giving up.
@@ -44,11 +44,11 @@ pub struct SamplerOptions {
     pub regions: RegionsConfig,
 }
 
-impl SamplerOptions {
+impl PrivilegedOptions {
     /// The configured palm clearance and tries (`[sampler]`), Dubins radius (`[skills]`) and
     /// regions.
-    pub fn from_config(config: &Config) -> SamplerOptions {
-        SamplerOptions {
+    pub fn from_config(config: &Config) -> PrivilegedOptions {
+        PrivilegedOptions {
             clearance_m: config.sampler.clearance_m,
             tries: config.sampler.tries,
             push_radius_m: config.skills.dubins_radius_m,
@@ -57,10 +57,10 @@ impl SamplerOptions {
     }
 }
 
-impl Default for SamplerOptions {
+impl Default for PrivilegedOptions {
     /// The bundled configuration's.
     fn default() -> Self {
-        SamplerOptions::from_config(&Config::default_config())
+        PrivilegedOptions::from_config(&Config::default_config())
     }
 }
 
@@ -163,17 +163,17 @@ const LIFT_MARGIN_M: f64 = 0.001;
 
 /// Draws skill parameters from the true object.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ParamSampler {
+pub struct PrivilegedSampler {
     right: PalmBox,
     left: PalmBox,
     /// Tunables.
-    pub options: SamplerOptions,
+    pub options: PrivilegedOptions,
 }
 
-impl ParamSampler {
+impl PrivilegedSampler {
     /// A sampler for the palms of `model`; `None` if an arm has no box palm.
-    pub fn new(model: &RobotModel, options: SamplerOptions) -> Option<ParamSampler> {
-        Some(ParamSampler {
+    pub fn new(model: &RobotModel, options: PrivilegedOptions) -> Option<PrivilegedSampler> {
+        Some(PrivilegedSampler {
             right: PalmBox::of(&model.right)?,
             left: PalmBox::of(&model.left)?,
             options,

@@ -44,7 +44,7 @@ impl Tally {
     /// returns whether it is full (then the rest of the episode is not counted).
     pub fn consume(&mut self, episode: Episode, records: &mut Vec<Record>, wanted: usize) -> bool {
         self.start_states += 1;
-        self.times.add(&episode.times);
+        self.times.merge(&episode.times);
         if let Some(code) = episode.start_rejection {
             self.start_states_rejected += 1;
             self.reject(code);
@@ -68,14 +68,6 @@ impl Tally {
 
     /// Stage times as seconds, for the manifest.
     pub fn stage_seconds(&self) -> BTreeMap<&'static str, f64> {
-        let t = &self.times;
-        BTreeMap::from([
-            ("draw", t.draw.as_secs_f64()),
-            ("world", t.world.as_secs_f64()),
-            ("settle", t.settle.as_secs_f64()),
-            ("capture", t.capture.as_secs_f64()),
-            ("plan", t.plan.as_secs_f64()),
-            ("execute", t.execute.as_secs_f64()),
-        ])
+        self.times.seconds()
     }
 }

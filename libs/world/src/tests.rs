@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use shared_types::config::Config;
 use shared_types::messages::{JointWaypoint, SkillKind};
 
-use crate::privileged::{ParamSampler, SamplerOptions};
+use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
 use crate::start_state::StartState;
 use crate::world::{random_subset, trim_to_contact};
 use dataset::record::Record;
@@ -51,7 +51,7 @@ fn box_distance(dims: &[f64; 3], pose: &Isometry3<f64>, p: &Point3<f64>) -> f64 
 fn sampled_palms_sit_on_the_faces_with_the_normal_out_and_clear_the_table() {
     let config = Config::default_config();
     let model = robot::RobotModel::bundled().unwrap();
-    let sampler = ParamSampler::new(&model, SamplerOptions::default()).unwrap();
+    let sampler = PrivilegedSampler::new(&model, PrivilegedOptions::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for skill in SkillKind::ALL {
         let mut drawn = 0;

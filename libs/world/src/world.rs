@@ -1,12 +1,17 @@
-//! One worker's view of data generation: a start state is drawn; several skill parameter
+//! The in-process world of one skill: the physics world, the camera rig, the planner's motion
+//! checks and the privileged parameter sampler, wired together without IPC.
+//!
+//! [`World::episode`] is data generation's view: a start state is drawn; several skill parameter
 //! candidates are drawn from the privileged model and planned on it; at the first feasible one
 //! the object is settled in a copy of the pristine physics world, and the feasible ones are
 //! executed with physics (the object reset to the settled pose before each) and judged. The
-//! cameras capture the settled scene once, when the first candidate is accepted. Everything
-//! about start state `i` is a pure function of `(seed, i)`, so datasets do not depend on how
-//! work is spread over threads.
+//! cameras capture the settled scene once, when the first candidate is accepted.
+//! [`World::sampled_start`] is the single-step trials' and the fidelity bench's: a sampler's
+//! candidates on the cameras' cloud, as the pipeline's planner gets them. Everything about start
+//! state `i` is a pure function of `(seed, i)`, so results do not depend on how work is spread
+//! over threads.
 
-use std::time::{Duration, Instant};
+use shared_types::counters::{Counters, Stage};
 
 use nalgebra::{Isometry3, Point3};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams, SkillPlan};
@@ -20,7 +25,7 @@ use simulator::SimWorld;
 use thiserror::Error;
 
 use crate::judge::{ExecutionOutcome, Tolerances, judge};
-use crate::privileged::{ParamSampler, SamplerOptions};
+use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
 use crate::start_state::{SkillRegion, StartState};
 use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
 use dataset::split::{Split, sizes_of};
@@ -30,9 +35,9 @@ const SETTLE_MOVE_M: f64 = 0.001;
 /// Largest turn of a placed start state while it settles (rad).
 const SETTLE_TURN_RAD: f64 = 0.01;
 
-/// Tunables of generation (the CLI's flags).
+/// Tunables of the world's episodes (the CLI's flags).
 #[derive(Debug, Clone, PartialEq)]
-pub struct GenOptions {
+pub struct WorldOptions {
     /// Parameter candidates drawn per start state.
     pub candidates_per_start: usize,
     /// Settle time after placing the object (s).
@@ -51,16 +56,16 @@ pub struct GenOptions {
     /// Free-space time kept after contact when trimming (s).
     pub tail_s: f64,
     /// Parameter sampling.
-    pub sampler: SamplerOptions,
+    pub sampler: PrivilegedOptions,
     /// Keep at most this many points of each full cloud (a seeded uniform random subset, in
     /// capture order); `None` keeps the whole fused cloud (capped at `ipc.max_cloud_points` like
     /// the pipeline's).
     pub full_points_max: Option<usize>,
 }
 
-impl Default for GenOptions {
+impl Default for WorldOptions {
     fn default() -> Self {
-        GenOptions {
+        WorldOptions {
             candidates_per_start: 4,
             settle_s: 0.5,
             settle_after_s: 0.3,
@@ -69,7 +74,7 @@ impl Default for GenOptions {
             trim: true,
             lead_s: 0.25,
             tail_s: 0.25,
-            sampler: SamplerOptions::default(),
+            sampler: PrivilegedOptions::default(),
             full_points_max: None,
         }
     }
@@ -121,34 +126,46 @@ pub enum Outcome {
     Rejected(&'static str),
 }
 
-/// Wall time spent per stage (summed over whatever ran).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct StageTimes {
+/// The stages of an episode whose wall time is counted ([`StageTimes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WorldStage {
     /// Start-state draws (and the palm-room check on them).
-    pub draw: Duration,
+    Draw,
     /// Physics world construction.
-    pub world: Duration,
+    World,
     /// Placement and settling.
-    pub settle: Duration,
+    Settle,
     /// Camera capture and downsampling.
-    pub capture: Duration,
+    Capture,
     /// Parameter sampling and motion planning.
-    pub plan: Duration,
+    Plan,
     /// Physics execution and judging.
-    pub execute: Duration,
+    Execute,
 }
 
-impl StageTimes {
-    /// Adds another's times.
-    pub fn add(&mut self, o: &StageTimes) {
-        self.draw += o.draw;
-        self.world += o.world;
-        self.settle += o.settle;
-        self.capture += o.capture;
-        self.plan += o.plan;
-        self.execute += o.execute;
+impl Stage for WorldStage {
+    const ALL: &'static [WorldStage] = &[
+        WorldStage::Draw,
+        WorldStage::World,
+        WorldStage::Settle,
+        WorldStage::Capture,
+        WorldStage::Plan,
+        WorldStage::Execute,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            WorldStage::Draw => "draw",
+            WorldStage::World => "world",
+            WorldStage::Settle => "settle",
+            WorldStage::Capture => "capture",
+            WorldStage::Plan => "plan",
+            WorldStage::Execute => "execute",
+        }
     }
 }
+
+/// Wall time spent per stage of an episode (summed over whatever ran).
+pub type StageTimes = Counters<WorldStage>;
 
 /// What the physics did with one feasible candidate: the measured errors and the verdict.
 #[derive(Debug, Clone, PartialEq)]
@@ -175,7 +192,7 @@ pub struct Executed {
 }
 
 /// How a start state's sampler candidates are drawn and how many are executed
-/// ([`Generator::sampled_start`]).
+/// ([`World::sampled_start`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampledTrial {
     /// Seed of the cameras' noise.
@@ -204,16 +221,16 @@ pub struct Episode {
     pub times: StageTimes,
 }
 
-/// Generates records of one skill and split.
-pub struct Generator {
+/// The in-process world of one skill, drawing object sizes of one split.
+pub struct World {
     config: Config,
     skill: SkillKind,
     split: Split,
     region: SkillRegion,
-    options: GenOptions,
+    options: WorldOptions,
     planner: MotionPlanner,
     rig: camera::CameraRig,
-    sampler: ParamSampler,
+    sampler: PrivilegedSampler,
     tolerances: Tolerances,
     /// The world every start state begins from (table and robot at home, no object), copied.
     template: SimWorld,
@@ -250,7 +267,7 @@ impl Episode {
             start_rejection: None,
             outcomes: Vec::new(),
             executions: Vec::new(),
-            times: StageTimes::default(),
+            times: StageTimes::new(),
         }
     }
 }
@@ -268,16 +285,16 @@ pub fn episode_rng(seed: u64, start_id: u64) -> ChaCha8Rng {
     rng
 }
 
-impl Generator {
+impl World {
     /// A generator for `skill` drawing sizes of `split` under `config`.
     pub fn new(
         config: &Config,
         skill: SkillKind,
         split: Split,
-        options: GenOptions,
-    ) -> Result<Generator, SetupError> {
+        options: WorldOptions,
+    ) -> Result<World, SetupError> {
         let model = robot_model(config)?;
-        let sampler = ParamSampler::new(&model, options.sampler)
+        let sampler = PrivilegedSampler::new(&model, options.sampler)
             .ok_or_else(|| SetupError::Robot("an arm has no box palm".into()))?;
         let mut region = config.regions.start(skill);
         if skill == SkillKind::Grasp {
@@ -300,7 +317,7 @@ impl Generator {
             });
         }
         let tolerances = Tolerances::from_config(config);
-        Ok(Generator {
+        Ok(World {
             config: config.clone(),
             skill,
             split,
@@ -320,7 +337,7 @@ impl Generator {
     }
 
     /// The options.
-    pub fn options(&self) -> &GenOptions {
+    pub fn options(&self) -> &WorldOptions {
         &self.options
     }
 
@@ -356,7 +373,7 @@ impl Generator {
     }
 
     /// Start state `start_id` of `seed` with candidates from `sampler` on the cameras' cloud, as
-    /// the pipeline's planner gets them ([`Generator::sampled_start`], every feasible candidate
+    /// the pipeline's planner gets them ([`World::sampled_start`], every feasible candidate
     /// executed).
     pub fn sampled_episode(
         &self,
@@ -412,7 +429,7 @@ impl Generator {
         let Some(geometry) = ObjectGeometry::from_cloud(&points) else {
             return rejected(episode, "start_degenerate_cloud");
         };
-        let clock = Instant::now();
+        let clock = episode.times.start(WorldStage::Plan);
         let job = sampler::SampleJob {
             skill: self.skill,
             cloud: &frame.sampled,
@@ -423,7 +440,7 @@ impl Generator {
         let candidates = match sampler.sample(&job) {
             Ok(c) => c,
             Err(_) => {
-                episode.times.plan += clock.elapsed();
+                episode.times.stop(clock);
                 return rejected(episode, "sampler_no_candidate");
             }
         };
@@ -447,11 +464,11 @@ impl Generator {
                 Err(e) => episode.outcomes.push(Outcome::Rejected(e.code())),
             }
         }
-        episode.times.plan += clock.elapsed();
+        episode.times.stop(clock);
         for (candidate, params, plan, mask_points) in planned.into_iter().take(trial.executions) {
-            let clock = Instant::now();
+            let clock = episode.times.start(WorldStage::Execute);
             let executed = self.execute(&mut world, start, &settled, &params, &plan.waypoints);
-            episode.times.execute += clock.elapsed();
+            episode.times.stop(clock);
             match executed {
                 Ok((outcome, ori_one_minus_qw)) => {
                     let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
@@ -483,14 +500,14 @@ impl Generator {
         rng: &mut ChaCha8Rng,
         times: &mut StageTimes,
     ) -> Result<DrawnStart, &'static str> {
-        let clock = Instant::now();
+        let clock = times.start(WorldStage::Draw);
         let start = StartState::sample(&self.region, self.split, &self.config.object, rng)
             .ok_or("start_no_size")?;
         let frame_seed: u64 = rng.random();
         let room = self
             .sampler
             .sample(self.skill, &start.dims, &start.pose, rng);
-        times.draw += clock.elapsed();
+        times.stop(clock);
         room.map_err(|e| e.start_code())?;
         let object = ObjectGeometry::from_shape(&start.shape, start.pose)
             .ok_or("start_degenerate_object")?;
@@ -527,9 +544,9 @@ impl Generator {
             },
         };
         let settled = *settled;
-        let clock = Instant::now();
+        let clock = episode.times.start(WorldStage::Execute);
         let executed = self.execute(world, &drawn.start, &settled, &params, &plan.waypoints);
-        episode.times.execute += clock.elapsed();
+        episode.times.stop(clock);
         let rejection = match executed {
             Ok((outcome, ori_one_minus_qw)) => {
                 let rejection = self.verdict(&outcome, ori_one_minus_qw).err();
@@ -570,19 +587,19 @@ impl Generator {
         times: &mut StageTimes,
     ) -> Result<(SkillParams, SkillPlan), &'static str> {
         let start = &drawn.start;
-        let clock = Instant::now();
+        let clock = times.start(WorldStage::Plan);
         let params = match self
             .sampler
             .sample(self.skill, &start.dims, &start.pose, rng)
         {
             Ok(p) => p,
             Err(e) => {
-                times.plan += clock.elapsed();
+                times.stop(clock);
                 return Err(e.code());
             }
         };
         let plan = self.planner.plan(&params, &drawn.object, None, 0);
-        times.plan += clock.elapsed();
+        times.stop(clock);
         let plan = plan.map_err(|e| e.code())?;
         Ok((params, plan))
     }
@@ -596,12 +613,12 @@ impl Generator {
         frame_seed: u64,
         episode: &mut Episode,
     ) -> Result<camera::serve::Frame, &'static str> {
-        let clock = Instant::now();
+        let clock = episode.times.start(WorldStage::Capture);
         let mut rendered = match camera::SceneView::from_scene_state(scene_state) {
             Ok(view) => camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config),
             Err(_) => return Err("start_scene_error"),
         };
-        episode.times.capture += clock.elapsed();
+        episode.times.stop(clock);
         if rendered.sampled.len() < self.config.camera.downsample_points {
             // Too few points for the model's cloud: the start state is dropped.
             episode.outcomes.clear();
@@ -644,12 +661,12 @@ impl Generator {
         start: &StartState,
         times: &mut StageTimes,
     ) -> Result<(SimWorld, Isometry3<f64>, SceneState), &'static str> {
-        let clock = Instant::now();
+        let clock = times.start(WorldStage::World);
         let mut world = self.template.clone();
-        times.world += clock.elapsed();
-        let clock = Instant::now();
+        times.stop(clock);
+        let clock = times.start(WorldStage::Settle);
         let report = world.reset(&start.shape, &start.pose, self.options.settle_s);
-        times.settle += clock.elapsed();
+        times.stop(clock);
         let report = report.map_err(|_| "start_sim_error")?;
         if report.moved_m > SETTLE_MOVE_M || report.rotated_rad > SETTLE_TURN_RAD {
             return Err("start_moved_settling");

@@ -27,9 +27,9 @@ use shared_types::progress;
 
 use dataset::{Dataset, Split, npy, record, split};
 use world::datagen::{Generated, generate};
-use world::privileged::SamplerOptions;
+use world::privileged::PrivilegedOptions;
 use world::trials::{TrialPool, workers_or_cores};
-use world::{GenOptions, Generator};
+use world::{World, WorldOptions};
 
 /// Arguments of `rpo datagen`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -90,17 +90,17 @@ fn bad(msg: String) -> anyhow::Error {
 }
 
 /// The options of a generator from the command line.
-pub fn options_of(args: &DatagenArgs, config: &Config) -> GenOptions {
-    GenOptions {
+pub fn options_of(args: &DatagenArgs, config: &Config) -> WorldOptions {
+    WorldOptions {
         candidates_per_start: args.candidates_per_start,
         settle_s: args.settle_s,
         settle_after_s: args.settle_after_s,
         pos_tol_m: args.pos_tol_m,
         ori_tol: args.ori_tol,
         trim: !args.full_execution,
-        sampler: SamplerOptions::from_config(config),
+        sampler: PrivilegedOptions::from_config(config),
         full_points_max: args.full_points_max,
-        ..GenOptions::default()
+        ..WorldOptions::default()
     }
 }
 
@@ -178,7 +178,7 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
     prepare_out_dir(&args.out)?;
     let pool = TrialPool::new(workers_or_cores(args.workers))?;
     let workers = pool.workers();
-    let generator = Generator::new(config, skill, args.split, options_of(args, config))
+    let world = World::new(config, skill, args.split, options_of(args, config))
         .context("setting up data generation")?;
     let max_starts = args
         .max_start_states
@@ -190,7 +190,7 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
         "records",
     );
     let done = generate(
-        &generator,
+        &world,
         args.records,
         args.seed,
         &pool,
@@ -204,7 +204,7 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
         Dataset::write_npz(&data, &done.records)
             .with_context(|| format!("writing {}", data.display()))?;
     }
-    let manifest = manifest(args, config, &generator, workers, &done)?;
+    let manifest = manifest(args, config, &world, workers, &done)?;
     let path = args.out.join(dataset::MANIFEST_FILE);
     std::fs::write(&path, serde_json::to_string_pretty(&manifest)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
@@ -236,14 +236,14 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
 fn manifest(
     args: &DatagenArgs,
     config: &Config,
-    generator: &Generator,
+    world: &World,
     workers: usize,
     done: &Generated,
 ) -> Result<serde_json::Value> {
     let t = &done.tally;
-    let o = generator.options();
-    let r = generator.region();
-    let tol = generator.tolerances();
+    let o = world.options();
+    let r = world.region();
+    let tol = world.tolerances();
     let arrays = Dataset::arrays(&done.records)?;
     let arrays: serde_json::Map<String, serde_json::Value> = arrays
         .iter()
@@ -262,8 +262,8 @@ fn manifest(
     Ok(json!({
         "format": dataset::FORMAT,
         "data_file": dataset::DATA_FILE,
-        "skill": generator.skill().name(),
-        "skill_code": generator.skill() as i32,
+        "skill": world.skill().name(),
+        "skill_code": world.skill() as i32,
         "split": args.split.name(),
         "split_rule": {
             "description": split::rule_description(),

@@ -23,7 +23,7 @@ use dataset::Split;
 use shared_types::InputError;
 use world::construct::resting_height;
 use world::episode_rng;
-use world::privileged::{ParamSampler, SamplerOptions};
+use world::privileged::{PrivilegedOptions, PrivilegedSampler};
 use world::start_state::StartState;
 
 /// Arguments of `rpo bench grasp-reach`.
@@ -92,7 +92,7 @@ struct StartReach {
 
 fn reach_of(
     planner: &MotionPlanner,
-    sampler: &ParamSampler,
+    sampler: &PrivilegedSampler,
     config: &Config,
     args: &GraspReachArgs,
     start_id: u64,
@@ -149,7 +149,7 @@ pub fn measure(args: &GraspReachArgs, config: &Config) -> Result<Vec<HeightRow>>
     }
     let urdf = config.robot_urdf()?;
     let model = RobotModel::from_urdf(&urdf)?;
-    let sampler = ParamSampler::new(&model, SamplerOptions::from_config(config))
+    let sampler = PrivilegedSampler::new(&model, PrivilegedOptions::from_config(config))
         .context("an arm has no box palm")?;
     let planner = MotionPlanner::with_model(model, config);
     let bar = ProgressBar::new(args.starts).with_style(

@@ -18,7 +18,7 @@ use world::fidelity::{
 };
 use world::judge::FailureClass;
 use world::trials::{TrialPool, workers_or_cores};
-use world::{Executed, GenOptions, Generator};
+use world::{Executed, World, WorldOptions};
 
 /// Arguments of `rpo bench fidelity`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -83,11 +83,11 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
         None => None,
     };
     for skill in skills {
-        let generator = Generator::new(config, skill, args.split, GenOptions::default())
+        let world = World::new(config, skill, args.split, WorldOptions::default())
             .context("setting up the samples")?;
         let bounds = (
-            generator.tolerances().max_speed_mps,
-            generator.tolerances().max_table_penetration_m,
+            world.tolerances().max_speed_mps,
+            world.tolerances().max_table_penetration_m,
         );
         let progress = progress::bar(
             &format!("fidelity {}", skill.name()),
@@ -97,7 +97,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
         let clock = Instant::now();
         let max_starts = 1000 + 100 * args.samples as u64;
         let (samples, starts) = collect(
-            &generator,
+            &world,
             &source,
             args.samples,
             args.seed,

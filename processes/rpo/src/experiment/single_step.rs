@@ -33,7 +33,7 @@ use shared_types::InputError;
 use world::journal::Journal;
 use world::single_step::{Trial, TrialObject};
 use world::trials::{Flow, TrialPool, workers_or_cores};
-use world::{GenOptions, Generator};
+use world::{World, WorldOptions};
 
 /// Options both single-step experiments share.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -312,7 +312,7 @@ fn run<A: Serialize>(
     });
     let journal = Journal::open(&args.out, &settings, args.resume)?;
     let done = journal.done::<Trial>()?;
-    let generator = Generator::new(config, skill, Split::Test, GenOptions::default())
+    let world = World::new(config, skill, Split::Test, WorldOptions::default())
         .context("setting up the trials")?;
     let registration = cloud::table::TableOptions::from_config(&config.registration);
     let finished: std::collections::HashSet<(&str, usize, usize)> = done
@@ -345,8 +345,8 @@ fn run<A: Serialize>(
             let sampler = arm.sampler_in(&mut samplers[a])?;
             let start_id = (j * args.starts + i) as u64;
             let (start, trial) =
-                objects[j].start(generator.region(), args.seed, start_id, args.candidates);
-            let episode = generator.sampled_start(start_id, &start, &trial, sampler, &registration);
+                objects[j].start(world.region(), args.seed, start_id, args.candidates);
+            let episode = world.sampled_start(start_id, &start, &trial, sampler, &registration);
             Ok(Trial::of(
                 &arm.name,
                 (j, i, args.candidates),

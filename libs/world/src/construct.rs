@@ -26,7 +26,9 @@ use simulator::SimWorld;
 
 use crate::judge::{Tolerances, judge};
 use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
-use crate::problems::{Problem, ValidProblem, region, resting, skeleton_name, stable};
+use crate::problems::{
+    Problem, ProblemsError, ValidProblem, region, resting, skeleton_name, stable,
+};
 use crate::trials::{Flow, TrialError, TrialPool};
 use crate::world::{SetupError, robot_model, trim_to_contact};
 
@@ -373,24 +375,16 @@ pub struct ConstructSettings {
 pub type SlotResult = Result<Problem, ConstructFailure>;
 
 /// The object sizes of a file: `objects` test-split sizes drawn with `seed`.
-pub fn object_sizes(objects: usize, seed: u64, config: &Config) -> Result<Vec<[f64; 3]>, String> {
-    let o = &config.object;
-    let sizes = dataset::split::sizes_of(dataset::split::Split::Test, o.min_edge_m, o.max_edge_m);
-    if sizes.is_empty() {
-        return Err(format!(
-            "object.min_edge_m..object.max_edge_m = {}..{} holds no test size",
-            o.min_edge_m, o.max_edge_m
-        ));
-    }
+pub fn object_sizes(
+    objects: usize,
+    seed: u64,
+    config: &Config,
+) -> Result<Vec<[f64; 3]>, ProblemsError> {
+    let sizes = crate::problems::test_sizes(config)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..objects)
-        .map(|_| {
-            sizes
-                .choose(&mut rng)
-                .copied()
-                .ok_or_else(|| "no size".to_string())
-        })
-        .collect()
+    Ok((0..objects)
+        .filter_map(|_| sizes.choose(&mut rng).copied())
+        .collect())
 }
 
 /// Construction statistics of one skeleton: slots and failures, overall and by start resting

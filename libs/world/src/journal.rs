@@ -6,11 +6,36 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use thiserror::Error;
 
 use shared_types::InputError;
+
+/// Why a journal could not be opened or written.
+#[derive(Debug, Error)]
+pub enum JournalError {
+    /// The folder cannot be used, or `--resume` does not match it.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// Writing a file failed.
+    #[error("writing {path}: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `Err` of a write to `path` as a [`JournalError`].
+fn written<T>(path: &Path, r: std::io::Result<T>) -> Result<T, JournalError> {
+    r.map_err(|source| JournalError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
 
 /// The open trial log of an output folder.
 pub struct Journal {
@@ -24,7 +49,11 @@ impl Journal {
     /// with it, the folder must hold a run of the same settings (an input error names the
     /// first that differs), and its trials are kept (a torn last line, from a crash mid-write,
     /// is dropped).
-    pub fn open(dir: &Path, settings: &serde_json::Value, resume: bool) -> Result<Journal> {
+    pub fn open(
+        dir: &Path,
+        settings: &serde_json::Value,
+        resume: bool,
+    ) -> Result<Journal, JournalError> {
         std::fs::create_dir_all(dir)
             .map_err(|e| InputError(format!("cannot create {}: {e}", dir.display())))?;
         let settings_path = dir.join("experiment.json");
@@ -52,11 +81,10 @@ impl Journal {
                 .filter_map(|l| serde_json::from_str(l).ok())
                 .collect();
         }
-        std::fs::write(
+        written(
             &settings_path,
-            serde_json::to_string_pretty(settings)? + "\n",
-        )
-        .with_context(|| format!("writing {}", settings_path.display()))?;
+            std::fs::write(&settings_path, format!("{settings:#}\n")),
+        )?;
         // Rewritten with the kept lines only, so a torn line cannot precede new ones.
         let mut file = BufWriter::new(
             OpenOptions::new()
@@ -67,27 +95,26 @@ impl Journal {
                 .map_err(|e| InputError(format!("cannot write {}: {e}", path.display())))?,
         );
         for v in &kept {
-            writeln!(file, "{v}")?;
+            written(&path, writeln!(file, "{v}"))?;
         }
-        file.flush()?;
+        written(&path, file.flush())?;
         Ok(Journal { path, file, kept })
     }
 
     /// The trials kept from an earlier run, as `T` (lines that are not a `T` are left out).
-    pub fn done<T: DeserializeOwned>(&self) -> Result<Vec<T>> {
-        Ok(self
-            .kept
+    pub fn done<T: DeserializeOwned>(&self) -> Vec<T> {
+        self.kept
             .iter()
             .filter_map(|v| serde_json::from_value(v.clone()).ok())
-            .collect())
+            .collect()
     }
 
     /// Appends one finished trial and flushes it.
-    pub fn append<T: Serialize>(&mut self, trial: &T) -> Result<()> {
-        let line = serde_json::to_string(trial)?;
-        writeln!(self.file, "{line}")
-            .and_then(|()| self.file.flush())
-            .with_context(|| format!("writing {}", self.path.display()))
+    pub fn append<T: Serialize>(&mut self, trial: &T) -> Result<(), JournalError> {
+        let line = serde_json::to_string(trial).map_err(std::io::Error::from);
+        let r =
+            line.and_then(|line| writeln!(self.file, "{line}").and_then(|()| self.file.flush()));
+        written(&self.path, r)
     }
 }
 
@@ -121,7 +148,7 @@ mod tests {
         text.push_str("{\"n\": 3");
         std::fs::write(&path, text).unwrap();
         let mut j = Journal::open(&dir, &settings, true).unwrap();
-        let done: Vec<serde_json::Value> = j.done().unwrap();
+        let done: Vec<serde_json::Value> = j.done();
         assert_eq!(done.len(), 2);
         j.append(&serde_json::json!({"n": 4})).unwrap();
         drop(j);
@@ -132,7 +159,7 @@ mod tests {
         assert!(err.contains("\"seed\""), "{err}");
         // Without --resume the folder starts over.
         let j = Journal::open(&dir, &other, false).unwrap();
-        assert!(j.done::<serde_json::Value>().unwrap().is_empty());
+        assert!(j.done::<serde_json::Value>().is_empty());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

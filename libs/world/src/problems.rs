@@ -22,6 +22,34 @@ use crate::start_state::{SkillRegion, sample_xy};
 use dataset::split::{Split, sizes_of};
 use shared_types::config::RegionsConfig;
 
+/// Why a problem file, a skeleton or generated problems are refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProblemsError {
+    /// The text is not JSON.
+    #[error("not JSON: {0}")]
+    NotJson(String),
+    /// The document has no `problems` list.
+    #[error("no \"problems\" list")]
+    NoList,
+    /// A skeleton names an unknown skill.
+    #[error("unknown skill {0:?} (pg, gp, pgp, or a comma list of {skills})", skills = SkillKind::ALL.map(|s| s.name()).join(", "))]
+    UnknownSkill(String),
+    /// A skeleton is empty or too long.
+    #[error("a skeleton has 1 to {MAX_PLAN_STEPS} steps")]
+    SkeletonLength,
+    /// The configured edge range holds no test-split size.
+    #[error("object.min_edge_m..object.max_edge_m = {min}..{max} holds no test size")]
+    NoTestSize {
+        /// Configured smallest edge (m).
+        min: f64,
+        /// Configured largest edge (m).
+        max: f64,
+    },
+    /// The bundled demo problem does not validate under this configuration.
+    #[error("the demo problem is invalid: {0}")]
+    Demo(String),
+}
+
 /// Largest tilt between a pose and the nearest stable pose for it to count as resting (rad).
 pub const STABLE_ANGLE_RAD: f64 = 0.05;
 /// Largest height difference from the resting height (m).
@@ -100,7 +128,7 @@ pub fn skeleton_name(skills: &[SkillKind]) -> String {
 }
 
 /// Parses a `--skeleton` value: `pg`, `gp`, `pgp` or a comma list of skill names.
-pub fn parse_skeleton(text: &str) -> Result<Vec<SkillKind>, String> {
+pub fn parse_skeleton(text: &str) -> Result<Vec<SkillKind>, ProblemsError> {
     let skills: Vec<SkillKind> = match text {
         "pg" => vec![SkillKind::PullRight, SkillKind::Grasp],
         "gp" => vec![SkillKind::Grasp, SkillKind::PullRight],
@@ -108,17 +136,13 @@ pub fn parse_skeleton(text: &str) -> Result<Vec<SkillKind>, String> {
         list => list
             .split(',')
             .map(|name| {
-                SkillKind::from_name(name.trim()).ok_or_else(|| {
-                    format!(
-                        "unknown skill {name:?} (pg, gp, pgp, or a comma list of {})",
-                        SkillKind::ALL.map(|s| s.name()).join(", ")
-                    )
-                })
+                SkillKind::from_name(name.trim())
+                    .ok_or_else(|| ProblemsError::UnknownSkill(name.to_string()))
             })
             .collect::<Result<_, _>>()?,
     };
     if skills.is_empty() || skills.len() > MAX_PLAN_STEPS {
-        return Err(format!("a skeleton has 1 to {MAX_PLAN_STEPS} steps"));
+        return Err(ProblemsError::SkeletonLength);
     }
     Ok(skills)
 }
@@ -200,13 +224,13 @@ fn number_len(text: &str) -> usize {
 
 /// Reads a problem file; an unreadable file or a missing `problems` list is an error, a bad
 /// problem only makes its own entry invalid.
-pub fn load(text: &str, config: &Config) -> Result<Vec<Entry>, String> {
-    let doc: serde_json::Value =
-        serde_json::from_str(&quote_non_finite(text)).map_err(|e| format!("not JSON: {e}"))?;
+pub fn load(text: &str, config: &Config) -> Result<Vec<Entry>, ProblemsError> {
+    let doc: serde_json::Value = serde_json::from_str(&quote_non_finite(text))
+        .map_err(|e| ProblemsError::NotJson(e.to_string()))?;
     let list = doc
         .get("problems")
         .and_then(|p| p.as_array())
-        .ok_or("no \"problems\" list")?;
+        .ok_or(ProblemsError::NoList)?;
     let mut seen = std::collections::BTreeSet::new();
     Ok(list
         .iter()
@@ -300,7 +324,7 @@ fn on_table(pose: &Isometry3<f64>, config: &Config) -> Result<(), String> {
 }
 
 /// Whether `pose` rests on one of the object's stable faces (tilt and height within tolerance).
-pub fn stable(shape: &ObjectShape, pose: &Isometry3<f64>) -> Result<(), String> {
+pub(crate) fn stable(shape: &ObjectShape, pose: &Isometry3<f64>) -> Result<(), String> {
     let down = pose.rotation.inverse() * -Vector3::z();
     let poses = simulator::stable_poses(shape);
     let best = poses
@@ -378,29 +402,27 @@ pub(crate) fn resting(face: &Isometry3<f64>, xy: (f64, f64), yaw: f64) -> Isomet
 /// (a grasp turns the object a quarter turn), else the start face; a random yaw; a position in
 /// the region where the last skill leaves the object (the grasp region if the skeleton ends with
 /// a grasp, else the last skill's start region).
-pub fn generate(settings: &GenerateSettings, config: &Config) -> Result<Vec<Problem>, String> {
+pub fn generate(
+    settings: &GenerateSettings,
+    config: &Config,
+) -> Result<Vec<Problem>, ProblemsError> {
     let skills = settings
         .skeleton
         .iter()
-        .map(|n| SkillKind::from_name(n).ok_or_else(|| format!("unknown skill {n:?}")))
+        .map(|n| SkillKind::from_name(n).ok_or_else(|| ProblemsError::UnknownSkill(n.clone())))
         .collect::<Result<Vec<_>, _>>()?;
     let (Some(first), Some(last)) = (skills.first(), skills.last()) else {
-        return Err("empty skeleton".into());
+        return Err(ProblemsError::SkeletonLength);
     };
-    let o = &config.object;
-    let sizes = sizes_of(Split::Test, o.min_edge_m, o.max_edge_m);
-    if sizes.is_empty() {
-        return Err(format!(
-            "object.min_edge_m..object.max_edge_m = {}..{} holds no test size",
-            o.min_edge_m, o.max_edge_m
-        ));
-    }
+    let sizes = test_sizes(config)?;
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
     let has_grasp = skills.contains(&SkillKind::Grasp);
     let name = skeleton_name(&skills);
     let mut problems = Vec::new();
     for k in 0..settings.objects {
-        let dims = *sizes.choose(&mut rng).ok_or("no size")?;
+        let Some(&dims) = sizes.choose(&mut rng) else {
+            break;
+        };
         let shape = ObjectShape::Cuboid { dims };
         let faces = simulator::stable_poses(&shape);
         for j in 0..settings.per_object {
@@ -453,8 +475,21 @@ pub fn generate(settings: &GenerateSettings, config: &Config) -> Result<Vec<Prob
     Ok(problems)
 }
 
+/// The test-split sizes of the configured edge range (none is an error).
+pub fn test_sizes(config: &Config) -> Result<Vec<[f64; 3]>, ProblemsError> {
+    let o = &config.object;
+    let sizes = sizes_of(Split::Test, o.min_edge_m, o.max_edge_m);
+    if sizes.is_empty() {
+        return Err(ProblemsError::NoTestSize {
+            min: o.min_edge_m,
+            max: o.max_edge_m,
+        });
+    }
+    Ok(sizes)
+}
+
 /// The demo's problem: a pull → grasp → pull on a test-split cuboid.
-pub fn demo_problem(config: &Config) -> Result<ValidProblem, String> {
+pub fn demo_problem(config: &Config) -> Result<ValidProblem, ProblemsError> {
     let text = serde_json::json!({"problems": [{
         "id": "demo",
         "object": {"shape": "cuboid", "dims": DEMO_DIMS},
@@ -467,10 +502,8 @@ pub fn demo_problem(config: &Config) -> Result<ValidProblem, String> {
     .to_string();
     match load(&text, config)?.pop() {
         Some(Entry::Valid(p)) => Ok(*p),
-        Some(Entry::Invalid { reason, .. }) => {
-            Err(format!("the demo problem is invalid: {reason}"))
-        }
-        None => Err("no demo problem".into()),
+        Some(Entry::Invalid { reason, .. }) => Err(ProblemsError::Demo(reason)),
+        None => Err(ProblemsError::NoList),
     }
 }
 

@@ -3,9 +3,9 @@
 
 pub use shared_types::InputError;
 
-/// An [`InputError`] as an `anyhow` error.
-pub fn input(msg: impl Into<String>) -> anyhow::Error {
-    InputError::new(msg).into()
+/// An [`InputError`] saying `what` (a message or another error) as an `anyhow` error.
+pub fn input(what: impl std::fmt::Display) -> anyhow::Error {
+    InputError::new(what.to_string()).into()
 }
 
 /// Whether `e` (or anything in its chain) is bad input.

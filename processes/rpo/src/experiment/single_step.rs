@@ -311,7 +311,7 @@ fn run<A: Serialize>(
         "seed": args.seed,
     });
     let journal = Journal::open(&args.out, &settings, args.resume)?;
-    let done = journal.done::<Trial>()?;
+    let done = journal.done::<Trial>();
     let world = World::new(config, skill, Split::Test, WorldOptions::default())
         .context("setting up the trials")?;
     let registration = cloud::table::TableOptions::from_config(&config.registration);

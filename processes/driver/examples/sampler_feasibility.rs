@@ -16,7 +16,7 @@ use driver::bench::sampler_quality::{Measurement, StartRegion};
 use nalgebra::Isometry3;
 use planner::skills::MotionPlanner;
 use robot::RobotModel;
-use sampler::{SamplerOptions, new_sampler};
+use sampler::{SamplerContext, new_sampler};
 use shared_types::ObjectShape;
 use shared_types::config::Config;
 use shared_types::messages::SamplerKind;
@@ -70,8 +70,9 @@ fn main() -> anyhow::Result<()> {
         config.regions.start(SkillKind::Grasp),
         true,
     ));
+    let context = SamplerContext::of(&config);
     for kind in SamplerKind::ALL {
-        let sampler = match new_sampler(kind, &model, SamplerOptions::from_config(&config)) {
+        let sampler = match new_sampler(kind, &model, &config.sampler, context) {
             Ok(s) => s,
             Err(e) if kind == SamplerKind::Learned => {
                 println!("{:<10} skipped: {e}", kind.name());

@@ -4,7 +4,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use robot::RobotModel;
 use sampler::synthetic::{cuboid_cloud, resting_pose};
-use sampler::{SampleJob, SamplerOptions, new_sampler};
+use sampler::{SampleJob, SamplerContext, new_sampler};
+use shared_types::config::Config;
 use shared_types::messages::SamplerKind;
 use shared_types::messages::SkillKind;
 
@@ -12,12 +13,14 @@ const PER_JOB: usize = 16;
 
 fn bench_sampling(c: &mut Criterion) {
     let model = RobotModel::bundled().expect("bundled robot model");
+    let config = Config::default_config();
     let dims = [0.08, 0.1, 0.09];
     let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.4, -0.02, 0.3), 100, 0.001, 1);
     let mut group = c.benchmark_group("sample");
     group.throughput(Throughput::Elements(PER_JOB as u64));
     for kind in SamplerKind::BASELINES {
-        let sampler = new_sampler(kind, &model, SamplerOptions::default()).expect("palm boxes");
+        let sampler = new_sampler(kind, &model, &config.sampler, SamplerContext::of(&config))
+            .expect("palm boxes");
         for skill in SkillKind::ALL {
             let mut seed = 0u64;
             group.bench_function(format!("{}/{}", kind.name(), skill.name()), |b| {

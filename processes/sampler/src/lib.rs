@@ -20,12 +20,26 @@
 //! Adding a sampler kind is one type implementing [`CandidateSampler`] and one
 //! `shared_types::messages::SamplerKind` variant, matched in [`new_sampler`].
 //!
+//! A sampler takes `[sampler]` as it is (`shared_types::config::SamplerConfig`) and a
+//! [`SamplerContext`] of the few values it needs from other sections.
+//!
+//! Layers, each using only those below it:
+//! 1. `job`, `candidate`, `context`, `candidate_sampler`: the job, its error, the wire form of
+//!    a draw, the context, the trait;
+//! 2. `geometry`: faces, palm boxes, face-down and mask subgoals, SE(2) subgoals and push arcs;
+//! 3. `baseline` (the rules, [`Uniform`], [`Heuristic`]) and, apart from it, `learned`;
+//! 4. `fallback` (a learned sampler with a baseline for its skills without a model), `serve`
+//!    and this root, which builds each kind.
+//!
 //! ```no_run
-//! use sampler::{SampleJob, SamplerOptions, new_sampler};
+//! use sampler::{SampleJob, SamplerContext, new_sampler};
+//! use shared_types::config::Config;
 //! use shared_types::messages::{Point3f, SamplerKind, SkillKind};
 //!
+//! let config = Config::default_config();
 //! let model = robot::RobotModel::bundled().unwrap();
-//! let sampler = new_sampler(SamplerKind::Heuristic, &model, SamplerOptions::default()).unwrap();
+//! let context = SamplerContext::of(&config);
+//! let sampler = new_sampler(SamplerKind::Heuristic, &model, &config.sampler, context).unwrap();
 //! let cloud: Vec<Point3f> = Vec::new(); // the object's ~100 points, world frame
 //! let job = SampleJob {
 //!     skill: SkillKind::PullRight,
@@ -40,40 +54,30 @@
 
 mod baseline;
 mod candidate;
-mod grasp;
-mod heuristic;
+mod candidate_sampler;
+mod context;
+mod fallback;
+mod geometry;
 mod job;
 pub mod learned;
-mod object_faces;
-mod options;
-mod palm_box;
-mod pull_push;
 pub mod serve;
 pub mod synthetic;
-mod uniform;
 
 use robot::RobotModel;
-use shared_types::messages::{Candidate, SamplerKind};
+use shared_types::config::SamplerConfig;
+use shared_types::messages::SamplerKind;
 
-pub use grasp::{face_down_of, face_down_transform, mask_transform, mask_transform_of, turn_axis};
-pub use heuristic::Heuristic;
+pub use baseline::{Heuristic, Uniform};
+pub use candidate_sampler::CandidateSampler;
+pub use context::SamplerContext;
+pub use geometry::{
+    Face, FaceOptions, ObjectFaces, PalmBox, PalmBoxes, face_down_of, face_down_transform,
+    mask_transform, mask_transform_of, palm_pose, planar, push_arc, se2_about, turn_axis,
+};
 pub use job::{SampleError, SampleJob};
-pub use learned::{Learned, LearnedError, LearnedOptions};
-pub use object_faces::{Face, FaceOptions, ObjectFaces};
-pub use options::SamplerOptions;
-pub use palm_box::{PalmBox, PalmBoxes, palm_pose};
-pub use uniform::Uniform;
+pub use learned::{Learned, LearnedError};
 
-/// A sampler of skill candidates: a job (cloud, skill, count, seed) in, candidates or a typed
-/// error out. The same job and seed give the same candidates.
-pub trait CandidateSampler: Send {
-    /// Which kind this is (announced in the worker's hello).
-    fn kind(&self) -> SamplerKind;
-
-    /// Up to `job.n_candidates` candidates, each passing [`Candidate::validate`]; an error when
-    /// the cloud gives none.
-    fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError>;
-}
+use fallback::WithFallback;
 
 /// Why a sampler could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -86,16 +90,28 @@ pub enum SetupError {
     Learned(#[from] LearnedError),
 }
 
-/// The sampler of `kind` for the palms of `model`.
+/// The sampler of `kind` for the palms of `model`, tuned by `config` (`[sampler]`); a learned
+/// one hands the skills it has no model for to `config.learned`'s fallback baseline.
 pub fn new_sampler(
     kind: SamplerKind,
     model: &RobotModel,
-    options: SamplerOptions,
+    config: &SamplerConfig,
+    context: SamplerContext,
 ) -> Result<Box<dyn CandidateSampler>, SetupError> {
     Ok(match kind {
-        SamplerKind::Uniform => Box::new(Uniform::new(model, options)?),
-        SamplerKind::Heuristic => Box::new(Heuristic::new(model, options)?),
-        SamplerKind::Learned => Box::new(Learned::new(model, &options)?),
+        SamplerKind::Uniform => Box::new(Uniform::new(model, config, context)?),
+        SamplerKind::Heuristic => Box::new(Heuristic::new(model, config, context)?),
+        SamplerKind::Learned => {
+            let learned = Learned::new(model, config, context)?;
+            let fallback: Option<Box<dyn CandidateSampler>> = match config.learned.fallback_kind() {
+                Some(SamplerKind::Uniform) => Some(Box::new(Uniform::new(model, config, context)?)),
+                Some(SamplerKind::Heuristic) => {
+                    Some(Box::new(Heuristic::new(model, config, context)?))
+                }
+                Some(SamplerKind::Learned) | None => None,
+            };
+            Box::new(WithFallback { learned, fallback })
+        }
     })
 }
 

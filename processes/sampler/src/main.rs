@@ -6,7 +6,7 @@ use clap::Parser;
 use iceoryx2::prelude::ipc;
 use robot::RobotModel;
 use sampler::serve::{SamplerPorts, SamplerWorker};
-use sampler::{SamplerOptions, SetupError, new_sampler};
+use sampler::{SamplerContext, SetupError, new_sampler};
 use shared_types::cli::{BadInput, ConfigArgs, announce_ready, process_main};
 use shared_types::ipc::create_node;
 use shared_types::messages::{SamplerKind, WorkerKind};
@@ -38,13 +38,12 @@ fn main() -> ExitCode {
             // The decoder allocates a few hundred kB per layer per job: keep freed memory.
             model::alloc::keep_freed_memory();
         }
-        let sampler = new_sampler(kind, &model, SamplerOptions::from_config(&config)).map_err(
-            |e| match e {
-                // A model that is missing or does not fit the config is bad input: exit 2.
-                SetupError::Learned(e) => anyhow::Error::new(BadInput(e.to_string())),
-                e => e.into(),
-            },
-        )?;
+        let context = SamplerContext::of(&config);
+        let sampler = new_sampler(kind, &model, &config.sampler, context).map_err(|e| match e {
+            // A model that is missing or does not fit the config is bad input: exit 2.
+            SetupError::Learned(e) => anyhow::Error::new(BadInput(e.to_string())),
+            e => e.into(),
+        })?;
         let id = new_worker_id();
         let node = create_node::<ipc::Service>(&worker_node_name(&names, WorkerKind::Sampler, id))?;
         let worker = SamplerWorker {

@@ -15,7 +15,8 @@ use shared_types::messages::{
 use shared_types::pool_worker::{PoolWorker, WorkerPorts};
 use shared_types::services::ServiceNames;
 
-use crate::{CandidateSampler, SampleJob};
+use crate::candidate_sampler::CandidateSampler;
+use crate::job::SampleJob;
 
 /// Initial room of the result publisher's slices (candidates).
 const RESULT_INITIAL_LEN: usize = 64;
@@ -149,13 +150,11 @@ fn validate(header: &SampleRequestHeader, points: &[Point3f]) -> Result<SkillKin
 mod tests {
     use std::time::Duration;
 
-    use robot::RobotModel;
     use shared_types::clock::monotonic_ns;
     use shared_types::messages::SamplerKind;
     use shared_types::pool::{PoolEvent, Registry};
 
     use super::*;
-    use crate::SamplerOptions;
     use crate::synthetic::{cuboid_cloud, resting_pose};
     use shared_types::ipc::Inbox;
     use shared_types::pool_worker::serve_pending;
@@ -214,12 +213,7 @@ mod tests {
     fn a_job_is_answered_and_a_bad_one_rejected() {
         let (node, names, limits) = setup("serve");
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
-        let sampler = crate::new_sampler(
-            SamplerKind::Heuristic,
-            &RobotModel::bundled().unwrap(),
-            SamplerOptions::default(),
-        )
-        .unwrap();
+        let sampler = crate::tests::sampler(SamplerKind::Heuristic);
         let worker = SamplerWorker {
             sampler: sampler.as_ref(),
         };
@@ -282,12 +276,7 @@ mod tests {
 
     #[test]
     fn malformed_headers_are_rejected_not_panicked_on() {
-        let sampler = crate::new_sampler(
-            SamplerKind::Uniform,
-            &RobotModel::bundled().unwrap(),
-            SamplerOptions::default(),
-        )
-        .unwrap();
+        let sampler = crate::tests::sampler(SamplerKind::Uniform);
         let sampler = sampler.as_ref();
         let dims = [0.08, 0.1, 0.09];
         let cloud = cuboid_cloud(&dims, &resting_pose(&dims, 0.4, 0.0, 0.0), 100, 0.0, 1);

@@ -4,17 +4,29 @@ use nalgebra::{Isometry3, Vector3};
 use robot::RobotModel;
 use shared_types::messages::{Candidate, Point3f, SkillKind};
 
-use crate::synthetic::{cuboid_cloud, resting_pose};
-use crate::{CandidateSampler, PalmBoxes, SampleError, SampleJob, SamplerOptions};
+use shared_types::config::Config;
 use shared_types::messages::SamplerKind;
 
-fn sampler(kind: SamplerKind) -> Box<dyn CandidateSampler> {
-    crate::new_sampler(
+use crate::synthetic::{cuboid_cloud, resting_pose};
+use crate::{
+    CandidateSampler, FaceOptions, ObjectFaces, PalmBoxes, SampleError, SampleJob, SamplerContext,
+    new_sampler,
+};
+
+/// The sampler of `kind` as `config` tunes it.
+pub(crate) fn configured(kind: SamplerKind, config: &Config) -> Box<dyn CandidateSampler> {
+    new_sampler(
         kind,
         &RobotModel::bundled().unwrap(),
-        SamplerOptions::default(),
+        &config.sampler,
+        SamplerContext::of(config),
     )
     .unwrap()
+}
+
+/// The sampler of `kind` as the bundled config tunes it.
+pub(crate) fn sampler(kind: SamplerKind) -> Box<dyn CandidateSampler> {
+    configured(kind, &Config::default_config())
 }
 
 fn cloud() -> Vec<Point3f> {
@@ -55,7 +67,7 @@ fn the_same_seed_gives_the_same_candidates() {
 fn candidates_validate_and_keep_the_palms_off_the_table() {
     let cloud = cloud();
     let palms = PalmBoxes::of(&RobotModel::bundled().unwrap()).unwrap();
-    let clearance = SamplerOptions::default().clearance_m;
+    let clearance = Config::default_config().sampler.clearance_m;
     for kind in SamplerKind::BASELINES {
         let s = sampler(kind);
         for skill in SkillKind::ALL {
@@ -271,9 +283,9 @@ fn every_side_face_of_a_narrow_tall_cuboid_is_found() {
             .iter()
             .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
             .collect();
-        let o = SamplerOptions::default();
+        let options = FaceOptions::of(&Config::default_config().sampler);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let faces = crate::ObjectFaces::new(points, &o.face_options(), &mut rng).unwrap();
+        let faces = ObjectFaces::new(points, &options, &mut rng).unwrap();
         assert_eq!(faces.sides().len(), 4, "seed {seed}");
         assert_eq!(faces.antipodal_pairs().len(), 2, "seed {seed}");
     }
@@ -288,13 +300,10 @@ fn heuristic_pulls_end_in_the_grasp_region_for_their_configured_share() {
         a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
     }) / far.len() as f64;
     let in_grasp_region = |share: f64| {
-        let o = SamplerOptions {
-            pull_to_grasp_share: share,
-            ..SamplerOptions::default()
-        };
-        let g = o.regions.grasp();
-        let s =
-            crate::new_sampler(SamplerKind::Heuristic, &RobotModel::bundled().unwrap(), o).unwrap();
+        let mut config = Config::default_config();
+        config.sampler.pull_to_grasp_share = share;
+        let g = config.regions.grasp();
+        let s = configured(SamplerKind::Heuristic, &config);
         let out = s.sample(&job(SkillKind::PullRight, &far, 5)).unwrap();
         let inside = out
             .iter()

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
 use super::skills::{RegionsConfig, SkillsConfig};
+use super::units::Degrees;
 use crate::ipc::PortLimits;
 
 /// Longest `ipc.service_prefix`: service names (prefix plus up to ~40 characters) must stay well
@@ -52,7 +53,8 @@ pub struct RegistrationConfig {
     pub fitness_tolerance_m: f64,
 }
 
-/// `[sampler]`: the sampler workers and the baselines' tunables.
+/// `[sampler]`: the sampler workers and the samplers' tunables (the options type the `sampler`
+/// crate takes as it is).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SamplerConfig {
@@ -78,8 +80,8 @@ pub struct SamplerConfig {
     pub tries: usize,
     /// Heuristic pull: largest centroid travel (m).
     pub pull_max_travel_m: f64,
-    /// Heuristic pull: largest yaw change (deg).
-    pub pull_max_yaw_deg: f64,
+    /// Heuristic pull: largest yaw change.
+    pub pull_max_yaw_deg: Degrees,
     /// Heuristic pull: share of subgoals drawn in the grasp precondition region (where the other
     /// arm's grasp can begin) instead of nearby.
     pub pull_to_grasp_share: f64,
@@ -87,8 +89,10 @@ pub struct SamplerConfig {
     pub push_length_m: [f64; 2],
     /// Heuristic push: largest yaw change (rad).
     pub push_max_yaw_rad: f64,
-    /// Heuristic grasp: largest tilt of the fingers below horizontal (deg).
-    pub grasp_max_tilt_deg: f64,
+    /// Heuristic grasp: largest tilt of the fingers below horizontal (far face down) or from
+    /// straight down (near face down); beyond about 10° the arms' elbows and wrists run into the
+    /// body and their limits during the turn.
+    pub grasp_max_tilt_deg: Degrees,
     /// The learned sampler.
     pub learned: LearnedConfig,
 }
@@ -146,6 +150,12 @@ impl LearnedConfig {
             });
         }
         Ok(())
+    }
+
+    /// The baseline `fallback` names (`None` for "" and for anything but a baseline).
+    pub fn fallback_kind(&self) -> Option<crate::messages::SamplerKind> {
+        use crate::messages::SamplerKind;
+        SamplerKind::from_name(&self.fallback).filter(|k| *k != SamplerKind::Learned)
     }
 
     /// The model stem configured for `skill`'s family (both arms share one); `None` if empty.

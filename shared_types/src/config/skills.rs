@@ -269,7 +269,11 @@ impl SamplerConfig {
         positive("sampler.clearance_m", self.clearance_m, 0.5)?;
         range("sampler.tries", self.tries, 1, 100_000)?;
         positive("sampler.pull_max_travel_m", self.pull_max_travel_m, 2.0)?;
-        positive("sampler.pull_max_yaw_deg", self.pull_max_yaw_deg, 180.0)?;
+        positive(
+            "sampler.pull_max_yaw_deg",
+            self.pull_max_yaw_deg.deg(),
+            180.0,
+        )?;
         if !(0.0..=1.0).contains(&self.pull_to_grasp_share) {
             return Err(ConfigError::Range {
                 key: "sampler.pull_to_grasp_share".into(),
@@ -278,7 +282,11 @@ impl SamplerConfig {
             });
         }
         positive("sampler.push_max_yaw_rad", self.push_max_yaw_rad, 3.2)?;
-        positive("sampler.grasp_max_tilt_deg", self.grasp_max_tilt_deg, 90.0)?;
+        positive(
+            "sampler.grasp_max_tilt_deg",
+            self.grasp_max_tilt_deg.deg(),
+            90.0,
+        )?;
         let [lo, hi] = self.push_length_m;
         finite("sampler.push_length_m", &[lo, hi])?;
         if !(lo > 0.0 && lo <= hi && hi <= 2.0) {

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use robot::RobotModel;
-use sampler::{Learned, SampleJob, SamplerOptions};
+use sampler::{Learned, SampleJob, SamplerContext};
 use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
@@ -52,7 +52,8 @@ fn median_ms(mut v: Vec<Duration>) -> f64 {
 /// Loads the configured learned model for `skill` (bad input if it does not load or fit).
 pub fn learned_sampler(config: &Config) -> Result<Learned> {
     let robot = RobotModel::from_urdf(&config.robot_urdf()?)?;
-    Learned::new(&robot, &SamplerOptions::from_config(config)).map_err(|e| input(e.to_string()))
+    Learned::new(&robot, &config.sampler, SamplerContext::of(config))
+        .map_err(|e| input(e.to_string()))
 }
 
 /// The cloud the job split is timed on: the cameras' view (100 points, 1 mm noise) of an

@@ -312,13 +312,13 @@ impl Source {
             ))
         })?;
         let model = robot::RobotModel::from_urdf(&config.robot_urdf()?)?;
-        let options = sampler::SamplerOptions::from_config(config);
+        let (tunables, context) = (config.sampler.clone(), sampler::SamplerContext::of(config));
         // Built once here so that a bad model is refused before any work.
-        sampler::new_sampler(kind, &model, options.clone())
+        sampler::new_sampler(kind, &model, &tunables, context)
             .map_err(|e| InputError(format!("--sampler {name}: {e}")))?;
         Ok(Source::Sampler {
             make: Box::new(move || {
-                sampler::new_sampler(kind, &model, options.clone())
+                sampler::new_sampler(kind, &model, &tunables, context)
                     .expect("the sampler was built once already")
             }),
             registration: cloud::table::TableOptions::from_config(&config.registration),

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use robot::RobotModel;
-use sampler::{CandidateSampler, SamplerOptions};
+use sampler::{CandidateSampler, SamplerContext};
 use serde::Serialize;
-use shared_types::config::Config;
+use shared_types::config::{Config, SamplerConfig};
 use shared_types::messages::{SamplerKind, SkillKind};
 
 use crate::InputError;
@@ -22,7 +22,9 @@ pub struct Arm {
     /// The learned model's stem.
     pub model: Option<PathBuf>,
     #[serde(skip)]
-    options: SamplerOptions,
+    config: SamplerConfig,
+    #[serde(skip)]
+    context: SamplerContext,
     #[serde(skip)]
     robot: RobotModel,
 }
@@ -106,7 +108,8 @@ impl Arm {
             name,
             kind,
             model,
-            options: SamplerOptions::from_config(&config),
+            config: config.sampler.clone(),
+            context: SamplerContext::of(&config),
             robot: RobotModel::from_urdf(&config.robot_urdf()?)?,
         };
         arm.sampler()?;
@@ -145,7 +148,7 @@ impl Arm {
 
     /// A fresh sampler of this arm; an input error (exit 2) if it cannot be built.
     pub fn sampler(&self) -> Result<Box<dyn CandidateSampler>> {
-        sampler::new_sampler(self.kind, &self.robot, self.options.clone())
+        sampler::new_sampler(self.kind, &self.robot, &self.config, self.context)
             .map_err(|e| InputError(format!("arm {}: {e}", self.name)).into())
     }
 

@@ -11,9 +11,20 @@ use robot::{RobotModel, palm_from_axes};
 use shared_types::Pose7;
 use shared_types::messages::{Point3f, SkillKind};
 
-use super::*;
-use crate::palm_box::rise_to_clear;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use shared_types::config::Config;
+use shared_types::messages::SamplerKind;
+
+use super::grasp::{level, snapped, turned_to_clear};
+use super::placement::lifted;
+use super::{Learned, LearnedError, mirror};
+use crate::candidate_sampler::CandidateSampler;
+use crate::context::SamplerContext;
+use crate::geometry::{FaceOptions, ObjectFaces, PalmBoxes, rise_to_clear, se2_about};
+use crate::job::{SampleError, SampleJob};
 use crate::synthetic::{cuboid_cloud, resting_pose};
+use crate::tests::configured;
 
 const DIMS: [f64; 3] = [0.08, 0.1, 0.09];
 
@@ -87,19 +98,20 @@ fn constant_model(
     stem
 }
 
-fn options(grasp: Option<PathBuf>, pull: Option<PathBuf>, push: Option<PathBuf>) -> SamplerOptions {
-    SamplerOptions {
-        learned: LearnedOptions {
-            grasp,
-            pull,
-            push,
-            top_k: 15,
-            agreement_draws: 3,
-            num_points: 100,
-            ..LearnedOptions::default()
-        },
-        ..SamplerOptions::default()
-    }
+/// The bundled config with these models only (a stem or none), top-15 masks and 3 agreement
+/// draws.
+fn options(grasp: Option<PathBuf>, pull: Option<PathBuf>, push: Option<PathBuf>) -> Config {
+    let mut config = Config::default_config();
+    let stem = |p: Option<PathBuf>| p.map_or_else(String::new, |p| p.display().to_string());
+    let l = &mut config.sampler.learned;
+    (l.grasp, l.pull, l.push) = (stem(grasp), stem(pull), stem(push));
+    (l.top_k, l.agreement_draws) = (15, 3);
+    config
+}
+
+/// The learned sampler `config` describes.
+fn load(config: &Config) -> Result<Learned, LearnedError> {
+    Learned::new(&robot(), &config.sampler, SamplerContext::of(config))
 }
 
 fn robot() -> RobotModel {
@@ -179,7 +191,7 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     let c = config(LatentMode::Joint, SubgoalMode::DirectT);
     let t = planar_t();
     let stem = constant_model(dir.path(), "pull", &c, &top_palm(), &top_palm(), &t);
-    let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
+    let learned = load(&options(None, Some(stem), None)).unwrap();
     let cloud = cloud();
     let cw = centroid(&cloud);
     let (out, timing) = learned.sample_timed(&job(SkillKind::PullRight, &cloud, None));
@@ -230,7 +242,7 @@ fn a_last_step_fixes_t_and_a_joint_model_draws_more_to_keep_the_best_agreeing() 
         // A push palm on the −y side face, fingers down.
         let (side, _) = grasp_palms(&centroid(&cloud));
         let stem = constant_model(dir.path(), "push", &c, &side, &side, &planar_t());
-        let learned = Learned::new(&robot(), &options(None, None, Some(stem))).unwrap();
+        let learned = load(&options(None, None, Some(stem))).unwrap();
         let (out, timing) = learned.sample_timed(&job(SkillKind::PushRight, &cloud, Some(to_go)));
         let out = out.unwrap();
         assert_eq!(out.len(), 8, "{latent:?}");
@@ -258,7 +270,7 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
         &left,
         &identity,
     );
-    let learned = Learned::new(&robot(), &options(Some(direct), None, None)).unwrap();
+    let learned = load(&options(Some(direct), None, None)).unwrap();
     let out = learned
         .sample(&job(SkillKind::Grasp, &cloud, None))
         .unwrap();
@@ -292,8 +304,8 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     let mut o = options(Some(masked), None, None);
     // Clearance at the mask's estimated goal (the far face turned down) is a property of the
     // palms chosen; this checks the mask's plumbing alone.
-    o.clearance_m = -1.0;
-    let learned = Learned::new(&robot(), &o).unwrap();
+    o.sampler.clearance_m = -1.0;
+    let learned = load(&o).unwrap();
     let out = learned
         .sample(&job(SkillKind::Grasp, &cloud, None))
         .unwrap();
@@ -320,7 +332,7 @@ fn palms_proposed_under_the_table_are_put_onto_the_face_above_them() {
     let low = Translation3::new(0.0, 0.0, -0.1) * top_palm();
     let c = config(LatentMode::Joint, SubgoalMode::DirectT);
     let stem = constant_model(dir.path(), "pull", &c, &low, &low, &planar_t());
-    let learned = Learned::new(&robot(), &options(None, Some(stem), None)).unwrap();
+    let learned = load(&options(None, Some(stem), None)).unwrap();
     let (out, timing) = learned.sample_timed(&job(SkillKind::PullRight, &cloud, None));
     assert_eq!(timing.draws, 8, "no refills needed");
     let top = cloud
@@ -350,7 +362,7 @@ fn contacts_a_little_too_low_are_raised_along_the_faces_until_the_boxes_clear() 
         &(down * left),
         &Isometry3::identity(),
     );
-    let learned = Learned::new(&robot(), &options(Some(stem), None, None)).unwrap();
+    let learned = load(&options(Some(stem), None, None)).unwrap();
     let boxes = PalmBoxes::of(&robot()).unwrap();
     let at = Translation3::from(cw.coords);
     assert!(
@@ -384,8 +396,8 @@ fn the_same_seed_gives_the_same_candidates_and_bad_jobs_are_refused() {
     let stem = dir.path().join("pull");
     save(&cvae, &ModelInfo::new(&cvae, "pull", 7), &stem).unwrap();
     let mut o = options(None, Some(stem), None);
-    o.clearance_m = -1.0;
-    let learned = Learned::new(&robot(), &o).unwrap();
+    o.sampler.clearance_m = -1.0;
+    let learned = load(&o).unwrap();
     let a = learned.sample(&job(SkillKind::PullRight, &cloud, None));
     let b = learned.sample(&job(SkillKind::PullRight, &cloud, None));
     assert_eq!(a, b);
@@ -413,8 +425,8 @@ fn a_model_that_does_not_fit_is_refused_naming_the_key_the_file_and_the_mismatch
     let direct = config(LatentMode::Joint, SubgoalMode::DirectT);
     let t = planar_t();
     let pull = constant_model(dir.path(), "pull", &direct, &top_palm(), &top_palm(), &t);
-    let refuse = |o: SamplerOptions| {
-        let e = Learned::new(&robot(), &o).unwrap_err().to_string();
+    let refuse = |o: Config| {
+        let e = load(&o).unwrap_err().to_string();
         assert!(!e.contains('\n'), "{e}");
         e
     };
@@ -426,7 +438,7 @@ fn a_model_that_does_not_fit_is_refused_naming_the_key_the_file_and_the_mismatch
     );
     // Another point count.
     let mut o = options(None, Some(pull.clone()), None);
-    o.learned.num_points = 64;
+    o.camera.downsample_points = 64;
     let e = refuse(o);
     assert!(e.contains("num_points"), "{e}");
     // A mask model cannot serve push.
@@ -449,7 +461,7 @@ fn a_model_that_does_not_fit_is_refused_naming_the_key_the_file_and_the_mismatch
     let e = refuse(options(None, Some(pull), None));
     assert!(e.contains("pull.safetensors"), "{e}");
     assert!(matches!(
-        Learned::new(&robot(), &options(None, None, None)),
+        load(&options(None, None, None)),
         Err(LearnedError::NoModel)
     ));
 }
@@ -472,11 +484,19 @@ fn se2_projection_keeps_the_yaw_and_the_centroid_height() {
 }
 
 #[test]
-fn options_come_from_the_config() {
-    let o = LearnedOptions::from_config(&Config::default_config());
+fn the_models_and_the_fallback_come_from_the_config() {
+    let bundled = Config::default_config();
+    let l = &bundled.sampler.learned;
     // The bundled models, found from the checkout's root whatever the current directory: the
     // grasp's by default, the pull's and push's when configured.
-    assert_eq!((&o.pull, &o.push), (&None, &None));
+    let stem = |c: &Config, skill| c.sampler.learned.stem(skill);
+    assert_eq!(
+        (
+            stem(&bundled, SkillKind::PullRight),
+            stem(&bundled, SkillKind::PushLeft)
+        ),
+        (None, None)
+    );
     let c = Config::load(
         None,
         &[
@@ -485,20 +505,22 @@ fn options_come_from_the_config() {
         ],
     )
     .unwrap();
-    let all = LearnedOptions::from_config(&c);
     for (stem, name) in [
-        (&o.grasp, "grasp"),
-        (&all.pull, "pull"),
-        (&all.push, "push"),
+        (stem(&bundled, SkillKind::Grasp), "grasp"),
+        (stem(&c, SkillKind::PullLeft), "pull"),
+        (stem(&c, SkillKind::PushRight), "push"),
     ] {
-        let stem = stem.as_deref().unwrap();
+        let stem = stem.unwrap();
         assert!(
             stem.ends_with(Path::new("config/models").join(name)),
             "{stem:?}"
         );
         assert!(stem.with_extension("json").exists(), "{stem:?}");
     }
-    assert_eq!((o.top_k, o.num_points), (15, 100));
+    assert_eq!(
+        (l.top_k, SamplerContext::of(&bundled).cloud_points),
+        (15, 100)
+    );
     let c = Config::load(
         None,
         &[
@@ -507,17 +529,16 @@ fn options_come_from_the_config() {
         ],
     )
     .unwrap();
-    let o = LearnedOptions::from_config(&c);
-    assert_eq!(o.grasp.as_deref(), Some(Path::new("m/g")));
-    assert_eq!(o.push, None);
+    assert_eq!(
+        stem(&c, SkillKind::Grasp).as_deref(),
+        Some(Path::new("m/g"))
+    );
+    assert_eq!(stem(&c, SkillKind::PushRight), None);
     let e = Config::load(None, &["sampler.learned.top_k=0".into()]).unwrap_err();
     assert!(e.to_string().contains("sampler.learned.top_k"), "{e}");
-    assert_eq!(
-        LearnedOptions::from_config(&Config::default_config()).fallback,
-        Some(SamplerKind::Heuristic)
-    );
+    assert_eq!(l.fallback_kind(), Some(SamplerKind::Heuristic));
     let none = Config::load(None, &["sampler.learned.fallback=\"\"".into()]).unwrap();
-    assert_eq!(LearnedOptions::from_config(&none).fallback, None);
+    assert_eq!(none.sampler.learned.fallback_kind(), None);
     let e = Config::load(None, &["sampler.learned.fallback=\"learned\"".into()]).unwrap_err();
     assert!(e.to_string().contains("sampler.learned.fallback"), "{e}");
 }
@@ -528,9 +549,8 @@ fn a_mask_across_an_edge_is_moved_onto_a_face_the_grasp_can_turn_down() {
         .iter()
         .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
         .collect();
-    let o = SamplerOptions::default();
-    let faces =
-        ObjectFaces::new(cloud, &o.face_options(), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let options = FaceOptions::of(&Config::default_config().sampler);
+    let faces = ObjectFaces::new(cloud, &options, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
     let top_face = faces.top().unwrap().clone();
     let side = faces.faces.iter().find(|f| f.is_side()).unwrap().clone();
     // A grasp about the axis across both (perpendicular to the top's and the side's normals)
@@ -573,13 +593,14 @@ fn skills_without_a_model_are_served_by_the_fallback_baseline() {
         &Isometry3::identity(),
     );
     let pull = job(SkillKind::PullRight, &cloud, None);
-    let alone = Learned::new(&robot(), &options(Some(grasp.clone()), None, None)).unwrap();
+    let mut o = options(Some(grasp), None, None);
+    o.sampler.learned.fallback = String::new();
+    let alone = configured(SamplerKind::Learned, &o);
     let e = alone.sample(&pull).unwrap_err();
     assert!(e.to_string().contains("sampler.learned.pull"), "{e}");
-    let mut o = options(Some(grasp), None, None);
-    o.learned.fallback = Some(SamplerKind::Heuristic);
-    let learned = Learned::new(&robot(), &o).unwrap();
-    let heuristic = crate::Heuristic::new(&robot(), o.clone()).unwrap();
+    o.sampler.learned.fallback = "heuristic".into();
+    let learned = configured(SamplerKind::Learned, &o);
+    let heuristic = configured(SamplerKind::Heuristic, &o);
     let out = learned.sample(&pull).unwrap();
     assert!(!out.is_empty());
     assert_eq!(out, heuristic.sample(&pull).unwrap());
@@ -669,8 +690,8 @@ fn grasp_palms_proposed_a_little_off_are_put_flat_onto_the_side_faces() {
     );
     let sample = |snap: bool| {
         let mut o = options(Some(stem.clone()), None, None);
-        o.learned.snap_to_faces = snap;
-        let learned = Learned::new(&robot(), &o).unwrap();
+        o.sampler.learned.snap_to_faces = snap;
+        let learned = load(&o).unwrap();
         learned
             .sample(&job(SkillKind::Grasp, &cloud, None))
             .unwrap()

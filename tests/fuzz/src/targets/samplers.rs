@@ -11,7 +11,8 @@ use model::{Cvae, LatentMode, ModelConfig, SubgoalMode};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robot::RobotModel;
 use sampler::synthetic::{cuboid_cloud, resting_pose};
-use sampler::{CandidateSampler, LearnedOptions, SampleJob, SamplerOptions, new_sampler};
+use sampler::{CandidateSampler, SampleJob, SamplerContext, new_sampler};
+use shared_types::config::Config;
 use shared_types::messages::{MAX_MODEL_POINTS, Point3f, SamplerKind, SkillKind};
 
 use super::{CaseError, FuzzTarget, TargetSpec, ensure};
@@ -52,9 +53,10 @@ struct Samplers {
 
 impl Samplers {
     fn baseline(kind: SamplerKind) -> Samplers {
-        let sampler = RobotModel::bundled()
-            .ok()
-            .and_then(|robot| new_sampler(kind, &robot, SamplerOptions::default()).ok());
+        let config = Config::default_config();
+        let sampler = RobotModel::bundled().ok().and_then(|robot| {
+            new_sampler(kind, &robot, &config.sampler, SamplerContext::of(&config)).ok()
+        });
         Samplers {
             sampler,
             max_candidates: 24,
@@ -72,20 +74,14 @@ impl Samplers {
             ))
         });
         let sampler = made.and_then(|(grasp, pull, push)| {
-            let options = SamplerOptions {
-                learned: LearnedOptions {
-                    grasp: Some(grasp),
-                    pull: Some(pull),
-                    push: Some(push),
-                    top_k: 15,
-                    agreement_draws: 3,
-                    num_points: MODEL_POINTS,
-                    ..LearnedOptions::default()
-                },
-                ..SamplerOptions::default()
-            };
+            let mut config = Config::default_config();
+            config.camera.downsample_points = MODEL_POINTS;
+            let l = &mut config.sampler.learned;
+            (l.grasp, l.pull, l.push) = (stem(&grasp), stem(&pull), stem(&push));
+            (l.top_k, l.agreement_draws) = (15, 3);
             let robot = RobotModel::bundled().ok()?;
-            new_sampler(SamplerKind::Learned, &robot, options).ok()
+            let context = SamplerContext::of(&config);
+            new_sampler(SamplerKind::Learned, &robot, &config.sampler, context).ok()
         });
         Samplers {
             sampler,
@@ -101,6 +97,11 @@ impl Drop for Samplers {
             let _ = std::fs::remove_dir_all(dir);
         }
     }
+}
+
+/// A model stem as `[sampler.learned]` names it.
+fn stem(path: &Path) -> String {
+    path.display().to_string()
 }
 
 /// A randomly initialised model of a few hundred parameters, saved as `dir/key`.

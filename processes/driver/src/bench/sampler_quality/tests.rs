@@ -5,15 +5,17 @@ use nalgebra::Vector3;
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
 use robot::RobotModel;
 use sampler::synthetic::resting_pose;
-use sampler::{CandidateSampler, SampleJob, SamplerOptions};
+use sampler::{CandidateSampler, SampleJob, SamplerContext};
 use shared_types::config::Config;
 use shared_types::messages::{Point3f, SamplerKind, SkillKind};
 
 fn sampler(kind: SamplerKind) -> Box<dyn CandidateSampler> {
+    let config = Config::default_config();
     sampler::new_sampler(
         kind,
         &RobotModel::bundled().unwrap(),
-        SamplerOptions::default(),
+        &config.sampler,
+        SamplerContext::of(&config),
     )
     .unwrap()
 }

@@ -1,10 +1,13 @@
-//! The palms' collision boxes, for the table clearance of sampled contact poses.
+//! The palms' collision boxes and contact poses, for the table clearance of sampled contacts.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use robot::RobotModel;
 use robot::palm_from_axes;
 
 pub use robot::PalmBox;
+
+/// A contact point raised for table clearance stays this far below the face's top (m).
+pub const CONTACT_EDGE_M: f64 = 0.005;
 
 /// How far `palm` must rise so that its box clears the table by `clearance_m` (0 if it does).
 pub fn rise_to_clear(boxed: &PalmBox, palm: &Isometry3<f64>, clearance_m: f64) -> f64 {

@@ -8,16 +8,23 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use robot::{PalmBox, RobotModel};
+use shared_types::config::SamplerConfig;
 use shared_types::messages::{Candidate, SamplerKind, SkillKind};
 
-use crate::CandidateSampler;
-use crate::baseline::{Baseline, Rules};
-use crate::grasp::{ContactFrame, FAR_FACE_COS, MaskChoice, Span, slab};
+use super::contact_frame::{ContactFrame, Span};
+use super::rules::{MaskChoice, Rules};
+use super::sample::sample;
+use super::setup::Setup;
+use crate::candidate_sampler::CandidateSampler;
+use crate::context::SamplerContext;
+use crate::geometry::{
+    CONTACT_EDGE_M, Face, ObjectFaces, PalmBoxes, palm_pose, planar, push_arc, rise_to_clear, slab,
+};
 use crate::job::{SampleError, SampleJob};
-use crate::object_faces::{Face, ObjectFaces};
-use crate::options::SamplerOptions;
-use crate::palm_box::{PalmBoxes, palm_pose, rise_to_clear};
-use crate::pull_push::{CONTACT_EDGE_M, planar};
+
+/// A face normal within this of the horizontal direction away from (or towards) the robot in
+/// the palms' face plane (cos above it) is the far (near) face.
+const FAR_FACE_COS: f64 = 0.8;
 
 /// Heuristic grasps of objects at least this high turn the far face down; lower ones the near
 /// face (a horizontal palm needs its contact 5.75 cm up, high on the face at the start).
@@ -26,14 +33,18 @@ const FAR_GRASP_MIN_HEIGHT_M: f64 = 0.07;
 /// The heuristic baseline sampler.
 #[derive(Debug, Clone)]
 pub struct Heuristic {
-    base: Baseline,
+    setup: Setup,
 }
 
 impl Heuristic {
     /// A heuristic sampler for the palms of `model`.
-    pub fn new(model: &RobotModel, options: SamplerOptions) -> Result<Heuristic, SampleError> {
+    pub fn new(
+        model: &RobotModel,
+        config: &SamplerConfig,
+        context: SamplerContext,
+    ) -> Result<Heuristic, SampleError> {
         Ok(Heuristic {
-            base: Baseline::new(model, options)?,
+            setup: Setup::new(model, config, context)?,
         })
     }
 }
@@ -44,7 +55,7 @@ impl CandidateSampler for Heuristic {
     }
 
     fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError> {
-        self.base.sample(&HeuristicRules, job)
+        sample(&self.setup, &HeuristicRules, job)
     }
 }
 
@@ -57,20 +68,22 @@ impl Rules for HeuristicRules {
         faces.snap(top, &top.random_point(0.5, rng))
     }
 
-    /// At most [`SamplerOptions::pull_max_travel_m`] away (uniform in that disc, kept inside
-    /// the pull region), or, for a share [`SamplerOptions::pull_to_grasp_share`] of the draws,
+    /// At most [`SamplerConfig::pull_max_travel_m`] away (uniform in that disc, kept inside
+    /// the pull region), or, for a share [`SamplerConfig::pull_to_grasp_share`] of the draws,
     /// anywhere in the grasp precondition region (a pull before a grasp must end there); yaw
-    /// within ±[`SamplerOptions::pull_max_yaw_rad`].
+    /// within ±[`SamplerConfig::pull_max_yaw_deg`].
     fn pull_subgoal(
         &self,
-        o: &SamplerOptions,
+        o: &SamplerConfig,
+        context: &SamplerContext,
         c: &Point3<f64>,
         rng: &mut ChaCha8Rng,
     ) -> Isometry3<f64> {
-        let region = o.regions.start(SkillKind::PullRight);
-        let dyaw = rng.random_range(-o.pull_max_yaw_rad..=o.pull_max_yaw_rad);
+        let region = context.regions.start(SkillKind::PullRight);
+        let max_yaw = o.pull_max_yaw_deg.rad();
+        let dyaw = rng.random_range(-max_yaw..=max_yaw);
         if rng.random_bool(o.pull_to_grasp_share) {
-            let grasp = o.regions.grasp();
+            let grasp = context.regions.grasp();
             let x = rng.random_range(grasp.x_m.0..=grasp.x_m.1);
             let y = rng.random_range(grasp.y_m.0..=grasp.y_m.1);
             return planar(c, dyaw, x, y);
@@ -92,7 +105,7 @@ impl Rules for HeuristicRules {
     /// palm box clears the table, if the face reaches that high.
     fn push_palm(
         &self,
-        o: &SamplerOptions,
+        o: &SamplerConfig,
         faces: &ObjectFaces,
         face: &Face,
         boxed: &PalmBox,
@@ -108,29 +121,22 @@ impl Rules for HeuristicRules {
         Some(palm)
     }
 
-    /// A constant-curvature arc heading along the push direction −n, no tighter than the
-    /// Dubins radius.
+    /// A constant-curvature arc heading along the push direction −n ([`push_arc`]), no tighter
+    /// than the Dubins radius.
     fn push_subgoal(
         &self,
-        o: &SamplerOptions,
+        o: &SamplerConfig,
+        context: &SamplerContext,
         _: SkillKind,
         c: &Point3<f64>,
         normal: &Vector3<f64>,
         rng: &mut ChaCha8Rng,
     ) -> Isometry3<f64> {
-        let heading = (-normal.y).atan2(-normal.x);
-        let length = rng.random_range(o.push_length_m.0..=o.push_length_m.1);
-        let max_turn = (length / o.dubins_radius_m).min(o.push_max_yaw_rad);
+        let [shortest, longest] = o.push_length_m;
+        let length = rng.random_range(shortest..=longest);
+        let max_turn = (length / context.dubins_radius_m).min(o.push_max_yaw_rad);
         let dyaw = rng.random_range(-max_turn..=max_turn);
-        let (dx, dy) = if dyaw.abs() < 1e-9 {
-            (length * heading.cos(), length * heading.sin())
-        } else {
-            let rho = length / dyaw;
-            (
-                rho * ((heading + dyaw).sin() - heading.sin()),
-                rho * (heading.cos() - (heading + dyaw).cos()),
-            )
-        };
+        let (dx, dy) = push_arc(normal, length, dyaw);
         planar(c, dyaw, c.x + dx, c.y + dy)
     }
 
@@ -186,20 +192,21 @@ impl Rules for HeuristicRules {
     }
 
     /// Horizontal away from the robot, tilted down by up to
-    /// [`SamplerOptions::grasp_max_tilt_rad`]: beyond about 10° the elbows and wrists run into
+    /// [`SamplerConfig::grasp_max_tilt_deg`]: beyond about 10° the elbows and wrists run into
     /// the body and their limits during the turn.
-    fn grasp_fingers_angle(&self, o: &SamplerOptions, far: bool, rng: &mut ChaCha8Rng) -> f64 {
+    fn grasp_fingers_angle(&self, o: &SamplerConfig, far: bool, rng: &mut ChaCha8Rng) -> f64 {
+        let max_tilt = o.grasp_max_tilt_deg.rad();
         if far {
-            rng.random_range(FRAC_PI_2 - o.grasp_max_tilt_rad..=FRAC_PI_2)
+            rng.random_range(FRAC_PI_2 - max_tilt..=FRAC_PI_2)
         } else {
-            rng.random_range(-o.grasp_max_tilt_rad..=0.0)
+            rng.random_range(-max_tilt..=0.0)
         }
     }
 
-    /// The [`SamplerOptions::mask_points`] points nearest the face's plane.
+    /// The [`SamplerConfig::mask_points`] points nearest the face's plane.
     fn grasp_mask_points(
         &self,
-        o: &SamplerOptions,
+        o: &SamplerConfig,
         faces: &ObjectFaces,
         choice: &MaskChoice,
     ) -> Vec<usize> {
@@ -216,7 +223,7 @@ impl Rules for HeuristicRules {
         &self,
         frame: &ContactFrame,
         palms: &PalmBoxes,
-        o: &SamplerOptions,
+        o: &SamplerConfig,
         t: &Isometry3<f64>,
         rng: &mut ChaCha8Rng,
     ) -> Option<(f64, f64)> {

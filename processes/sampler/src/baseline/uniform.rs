@@ -7,16 +7,19 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use robot::{PalmBox, RobotModel};
+use shared_types::config::SamplerConfig;
 use shared_types::messages::{Candidate, SamplerKind, SkillKind};
 
-use crate::CandidateSampler;
-use crate::baseline::{Baseline, Rules};
-use crate::grasp::{ContactFrame, MASK_AXIS_COS, MaskChoice, slab};
+use super::contact_frame::ContactFrame;
+use super::rules::{MaskChoice, Rules};
+use super::sample::sample;
+use super::setup::Setup;
+use crate::candidate_sampler::CandidateSampler;
+use crate::context::SamplerContext;
+use crate::geometry::{
+    CONTACT_EDGE_M, Face, MASK_AXIS_COS, ObjectFaces, PalmBoxes, palm_pose, planar, slab,
+};
 use crate::job::{SampleError, SampleJob};
-use crate::object_faces::{Face, ObjectFaces};
-use crate::options::SamplerOptions;
-use crate::palm_box::{PalmBoxes, palm_pose};
-use crate::pull_push::{CONTACT_EDGE_M, planar};
 
 /// Uniform grasps: the fingers' smallest angle from straight down (rad, negative: back towards
 /// the robot); draws between it and horizontal away from the robot.
@@ -25,14 +28,18 @@ const UNIFORM_FINGERS_RAD: f64 = -PI / 6.0;
 /// The uniform baseline sampler.
 #[derive(Debug, Clone)]
 pub struct Uniform {
-    base: Baseline,
+    setup: Setup,
 }
 
 impl Uniform {
     /// A uniform sampler for the palms of `model`.
-    pub fn new(model: &RobotModel, options: SamplerOptions) -> Result<Uniform, SampleError> {
+    pub fn new(
+        model: &RobotModel,
+        config: &SamplerConfig,
+        context: SamplerContext,
+    ) -> Result<Uniform, SampleError> {
         Ok(Uniform {
-            base: Baseline::new(model, options)?,
+            setup: Setup::new(model, config, context)?,
         })
     }
 }
@@ -43,7 +50,7 @@ impl CandidateSampler for Uniform {
     }
 
     fn sample(&self, job: &SampleJob) -> Result<Vec<Candidate>, SampleError> {
-        self.base.sample(&UniformRules, job)
+        sample(&self.setup, &UniformRules, job)
     }
 }
 
@@ -59,11 +66,12 @@ impl Rules for UniformRules {
     /// Any centroid of the pull region, any yaw.
     fn pull_subgoal(
         &self,
-        o: &SamplerOptions,
+        _: &SamplerConfig,
+        context: &SamplerContext,
         c: &Point3<f64>,
         rng: &mut ChaCha8Rng,
     ) -> Isometry3<f64> {
-        let r = o.regions.start(SkillKind::PullRight);
+        let r = context.regions.start(SkillKind::PullRight);
         let x = rng.random_range(r.x_m.0..=r.x_m.1);
         let y = rng.random_range(r.y_m.0..=r.y_m.1);
         planar(c, rng.random_range(-PI..=PI), x, y)
@@ -72,7 +80,7 @@ impl Rules for UniformRules {
     /// Any point of the face, fingers tilted at random from straight down up to horizontal.
     fn push_palm(
         &self,
-        _: &SamplerOptions,
+        _: &SamplerConfig,
         _: &ObjectFaces,
         face: &Face,
         _: &PalmBox,
@@ -91,13 +99,14 @@ impl Rules for UniformRules {
     /// Any centroid of the arm's push region, any yaw.
     fn push_subgoal(
         &self,
-        o: &SamplerOptions,
+        _: &SamplerConfig,
+        context: &SamplerContext,
         skill: SkillKind,
         c: &Point3<f64>,
         _: &Vector3<f64>,
         rng: &mut ChaCha8Rng,
     ) -> Isometry3<f64> {
-        let r = o.regions.start(skill);
+        let r = context.regions.start(skill);
         let x = rng.random_range(r.x_m.0..=r.x_m.1);
         let y = rng.random_range(r.y_m.0..=r.y_m.1);
         planar(c, rng.random_range(-PI..=PI), x, y)
@@ -144,14 +153,14 @@ impl Rules for UniformRules {
     }
 
     /// Between 30° towards the robot from straight down and horizontal away from it.
-    fn grasp_fingers_angle(&self, _: &SamplerOptions, _: bool, rng: &mut ChaCha8Rng) -> f64 {
+    fn grasp_fingers_angle(&self, _: &SamplerConfig, _: bool, rng: &mut ChaCha8Rng) -> f64 {
         rng.random_range(UNIFORM_FINGERS_RAD..=FRAC_PI_2)
     }
 
     /// Every inlier of the face.
     fn grasp_mask_points(
         &self,
-        _: &SamplerOptions,
+        _: &SamplerConfig,
         faces: &ObjectFaces,
         choice: &MaskChoice,
     ) -> Vec<usize> {
@@ -166,7 +175,7 @@ impl Rules for UniformRules {
         &self,
         frame: &ContactFrame,
         _: &PalmBoxes,
-        _: &SamplerOptions,
+        _: &SamplerConfig,
         _: &Isometry3<f64>,
         rng: &mut ChaCha8Rng,
     ) -> Option<(f64, f64)> {

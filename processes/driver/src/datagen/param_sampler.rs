@@ -325,19 +325,10 @@ impl ParamSampler {
             let at = face_point(face, 0.4, rng);
             let palm = palm_pose(&face.normal, &-Vector3::z(), &at);
             // An arc along the push direction −n.
-            let heading = (-face.normal.y).atan2(-face.normal.x);
             let length = rng.random_range(0.03..=0.15);
             let max_turn = (length / self.options.push_radius_m).min(0.5);
             let dyaw = rng.random_range(-max_turn..=max_turn);
-            let (dx, dy) = if dyaw.abs() < 1e-9 {
-                (length * heading.cos(), length * heading.sin())
-            } else {
-                let rho = length / dyaw;
-                (
-                    rho * ((heading + dyaw).sin() - heading.sin()),
-                    rho * (heading.cos() - (heading + dyaw).cos()),
-                )
-            };
+            let (dx, dy) = sampler::push_arc(&face.normal, length, dyaw);
             let t = about(
                 &c0,
                 &UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dyaw),

@@ -1,5 +1,5 @@
 //! `rpo bench samplers --kind learned`, in-process part: where the time of one learned job goes
-//! (graph, decoder, top-k, palms) on the benchmark cloud, on this thread, without IPC.
+//! (faces, graph, decoder, top-k, palms) on the benchmark cloud, on this thread, without IPC.
 
 use std::time::{Duration, Instant};
 
@@ -30,6 +30,8 @@ pub struct JobSplit {
     pub draws: f64,
     /// Jobs timed.
     pub jobs: usize,
+    /// The cloud's face segmentation for snapping grasps (ms, median).
+    pub faces_ms: f64,
     /// The cloud's features, kNN graph and geometry projection (ms, median).
     pub graph_ms: f64,
     /// The decoder over the batch (ms, median).
@@ -96,6 +98,7 @@ pub fn job_split(
     for seed in 0..5 {
         let _ = learned.sample_timed(&job(seed));
     }
+    let mut faces = Vec::new();
     let (mut graph, mut decoder, mut top_k, mut palms, mut total) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut returned, mut draws) = (0usize, 0usize);
@@ -105,6 +108,7 @@ pub fn job_split(
         let (candidates, t) = learned.sample_timed(&job(1000 + seed));
         let candidates = candidates.unwrap_or_default();
         total.push(started.elapsed());
+        faces.push(t.faces);
         graph.push(t.graph);
         decoder.push(t.decoder);
         top_k.push(t.top_k);
@@ -121,6 +125,7 @@ pub fn job_split(
         returned: returned as f64 / n,
         draws: draws as f64 / n,
         jobs,
+        faces_ms: median_ms(faces),
         graph_ms: median_ms(graph),
         decoder_ms: median_ms(decoder),
         top_k_ms: median_ms(top_k),
@@ -160,17 +165,18 @@ pub fn splits(learned: &Learned, skill: SkillKind) -> Result<Vec<JobSplit>> {
 /// Prints the split table.
 pub fn print_split(rows: &[JobSplit]) {
     println!(
-        "| learned job | variant | asked | returned | draws | graph ms | decoder ms | top-k ms | palms ms | total ms | candidates/s (1 thread) |"
+        "| learned job | variant | asked | returned | draws | faces ms | graph ms | decoder ms | top-k ms | palms ms | total ms | candidates/s (1 thread) |"
     );
-    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         println!(
-            "| {} | {} | {} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} |",
+            "| {} | {} | {} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} |",
             r.skill,
             r.variant,
             r.asked,
             r.returned,
             r.draws,
+            r.faces_ms,
             r.graph_ms,
             r.decoder_ms,
             r.top_k_ms,

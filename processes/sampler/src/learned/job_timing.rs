@@ -5,6 +5,9 @@ use std::time::Duration;
 /// Where the time of one job went.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct JobTiming {
+    /// The cloud's faces, segmented once per grasp job to snap palms and masks onto them
+    /// (RANSAC; zero when `snap_to_faces` is off or the skill is not a grasp).
+    pub faces: Duration,
     /// The cloud's once-per-batch part: features, kNN graph, the decoder's geometry projection.
     pub graph: Duration,
     /// The decoder over the batch of draws.
@@ -20,6 +23,6 @@ pub struct JobTiming {
 impl JobTiming {
     /// All of it.
     pub fn total(&self) -> Duration {
-        self.graph + self.decoder + self.top_k + self.palms
+        self.faces + self.graph + self.decoder + self.top_k + self.palms
     }
 }

@@ -126,18 +126,21 @@ impl Learned {
         let cloud = seen_cloud(job, model.cvae.config().num_points)?;
         let mut rng = ChaCha8Rng::seed_from_u64(job.seed);
         let mut out: Vec<Candidate> = Vec::with_capacity(job.n_candidates);
-        let started = Instant::now();
         // The cloud's faces, once per job, for snapping grasp palms and masks onto them (its own
         // stream: the draws do not depend on whether they are snapped).
         let faces = match (self.snap, job.skill) {
-            (Some(options), SkillKind::Grasp) => ObjectFaces::new(
-                cloud.seen.clone(),
-                &options,
-                &mut ChaCha8Rng::seed_from_u64(job.seed ^ FACE_STREAM),
-            ),
+            (Some(options), SkillKind::Grasp) => {
+                let started = Instant::now();
+                let faces = ObjectFaces::new(
+                    cloud.seen.clone(),
+                    &options,
+                    &mut ChaCha8Rng::seed_from_u64(job.seed ^ FACE_STREAM),
+                );
+                timing.faces += started.elapsed();
+                faces
+            }
             _ => None,
         };
-        timing.top_k += started.elapsed();
         let selects = cloud.to_go.is_some() && model.cvae.config().latent == LatentMode::Joint;
         for round in 0..=REFILL_ROUNDS {
             let missing = job.n_candidates - out.len();

@@ -2,6 +2,7 @@
 //! biases, so each draw proposes the same palms relative to the centroid and the same T.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use candle_core::Tensor;
 use model::io::{ModelInfo, save};
@@ -198,6 +199,7 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     let out = out.unwrap();
     assert_eq!(out.len(), 8);
     assert_eq!(timing.draws, 8, "one batch of one draw per candidate");
+    assert_eq!(timing.faces, Duration::ZERO, "a pull segments no faces");
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
         assert_eq!(cand.has_transform, 1);
@@ -322,6 +324,28 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
             );
         }
     }
+}
+
+/// The face segmentation a snapped grasp runs is its own stage of the split, not part of the
+/// masks' top-k time.
+#[test]
+fn a_grasp_times_its_face_segmentation_as_its_own_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = cloud();
+    let (right, left) = grasp_palms(&centroid(&cloud));
+    let stem = constant_model(
+        dir.path(),
+        "grasp",
+        &config(LatentMode::Joint, SubgoalMode::DirectT),
+        &right,
+        &left,
+        &Isometry3::identity(),
+    );
+    let learned = load(&options(Some(stem), None, None)).unwrap();
+    let (out, t) = learned.sample_timed(&job(SkillKind::Grasp, &cloud, None));
+    assert!(!out.unwrap().is_empty());
+    assert!(t.faces > Duration::ZERO, "{t:?}");
+    assert_eq!(t.total(), t.faces + t.graph + t.decoder + t.top_k + t.palms);
 }
 
 #[test]

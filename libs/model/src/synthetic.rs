@@ -78,113 +78,152 @@ pub fn rotate(q: [f32; 4], v: V3) -> V3 {
     add(add(v, scaled(t, q[3])), cross(u, t))
 }
 
-/// One record on a random cuboid of `num_points` surface points.
-pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
-    let dims: V3 = [
-        rng.random_range(0.03..0.15),
-        rng.random_range(0.03..0.15),
-        rng.random_range(0.03..0.15),
-    ];
-    let yaw: f32 = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-    let centre: V3 = [
-        rng.random_range(0.35..0.45),
-        rng.random_range(-0.1..0.1),
-        dims[2] / 2.0,
-    ];
-    let axes: [V3; 3] = [
-        [yaw.cos(), yaw.sin(), 0.0],
-        [-yaw.sin(), yaw.cos(), 0.0],
-        [0.0, 0.0, 1.0],
-    ];
-    let world = |local: V3| -> V3 {
-        let mut p = centre;
-        for a in 0..3 {
-            p = add(p, scaled(axes[a], local[a]));
+/// A box resting on the table: its edges, its centre and its axes in the world.
+struct Cuboid {
+    dims: V3,
+    centre: V3,
+    axes: [V3; 3],
+}
+
+impl Cuboid {
+    /// A box with edges in 3–15 cm at a random yaw and place in the grasp region.
+    fn random(rng: &mut ChaCha8Rng) -> Cuboid {
+        let dims: V3 = [
+            rng.random_range(0.03..0.15),
+            rng.random_range(0.03..0.15),
+            rng.random_range(0.03..0.15),
+        ];
+        let yaw: f32 = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let centre: V3 = [
+            rng.random_range(0.35..0.45),
+            rng.random_range(-0.1..0.1),
+            dims[2] / 2.0,
+        ];
+        let axes: [V3; 3] = [
+            [yaw.cos(), yaw.sin(), 0.0],
+            [-yaw.sin(), yaw.cos(), 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        Cuboid { dims, centre, axes }
+    }
+
+    /// The world point of box coordinates `local`.
+    fn world(&self, local: V3) -> V3 {
+        let mut p = self.centre;
+        for (axis, l) in self.axes.iter().zip(local) {
+            p = add(p, scaled(*axis, l));
         }
         p
-    };
+    }
+
+    /// `num_points` points on the six faces, by area, and which of them lie on the mask face
+    /// (the `s`·`b` one).
+    fn surface_points(
+        &self,
+        num_points: usize,
+        (b, s): (usize, f32),
+        rng: &mut ChaCha8Rng,
+    ) -> (Vec<V3>, Vec<bool>) {
+        let dims = self.dims;
+        let areas: Vec<f32> = (0..6)
+            .map(|f| {
+                let axis = f / 2;
+                dims[(axis + 1) % 3] * dims[(axis + 2) % 3]
+            })
+            .collect();
+        let total: f32 = areas.iter().sum();
+        let mut points = Vec::with_capacity(num_points);
+        let mut mask = Vec::with_capacity(num_points);
+        for _ in 0..num_points {
+            let mut pick = rng.random_range(0.0..total);
+            let mut face = 5;
+            for (f, area) in areas.iter().enumerate() {
+                if pick < *area {
+                    face = f;
+                    break;
+                }
+                pick -= area;
+            }
+            let (axis, sign) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
+            let mut local = [0.0f32; 3];
+            for (k, l) in local.iter_mut().enumerate() {
+                *l = if k == axis {
+                    sign * dims[k] / 2.0
+                } else {
+                    rng.random_range(-0.5..0.5) * dims[k]
+                };
+            }
+            points.push(self.world(local));
+            mask.push(axis == b && sign == s);
+        }
+        (points, mask)
+    }
+
+    /// The right and left palms on the ±`a` faces near their middles: y axis into the object,
+    /// z up; the right palm on the face towards −y.
+    fn palms(&self, (a, b): (usize, usize), rng: &mut ChaCha8Rng) -> (Pose7, Pose7) {
+        let palm = |sign: f32, rng: &mut ChaCha8Rng| -> Pose7 {
+            let mut local = [0.0f32; 3];
+            local[a] = sign * self.dims[a] / 2.0;
+            local[b] = rng.random_range(-0.3..0.3) * self.dims[b];
+            local[2] = rng.random_range(-0.3..0.3) * self.dims[2];
+            let p = self.world(local);
+            let y = scaled(self.axes[a], -sign);
+            let z = [0.0, 0.0, 1.0];
+            let q = quat_from_axes(cross(y, z), y, z);
+            [p[0], p[1], p[2], q[0], q[1], q[2], q[3]]
+        };
+        let plus_towards_minus_y = self.axes[a][1] < 0.0;
+        let (right_sign, left_sign) = if plus_towards_minus_y {
+            (1.0, -1.0)
+        } else {
+            (-1.0, 1.0)
+        };
+        let palm_right = palm(right_sign, rng);
+        let palm_left = palm(left_sign, rng);
+        (palm_right, palm_left)
+    }
+
+    /// T: a quarter turn about the `a` axis taking the `s`·`b` face's normal to −z, then onto
+    /// the table.
+    fn quarter_turn(&self, (a, b): (usize, usize), s: f32) -> Pose7 {
+        let axes = self.axes;
+        let sigma = cross(axes[a], axes[b])[2];
+        let theta = -s * sigma * std::f32::consts::FRAC_PI_2;
+        let half = theta / 2.0;
+        let q = [
+            axes[a][0] * half.sin(),
+            axes[a][1] * half.sin(),
+            axes[a][2] * half.sin(),
+            half.cos(),
+        ];
+        let centre = self.centre;
+        let new_centre = [centre[0], centre[1], self.dims[b] / 2.0];
+        let moved = rotate(q, centre);
+        let t = [
+            new_centre[0] - moved[0],
+            new_centre[1] - moved[1],
+            new_centre[2] - moved[2],
+        ];
+        [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
+    }
+}
+
+/// One record on a random cuboid of `num_points` surface points.
+pub fn cuboid_sample(rng: &mut ChaCha8Rng, num_points: usize) -> Sample {
+    let cuboid = Cuboid::random(rng);
     // Palms on the ±a faces, the mask on the s·b face.
     let a = rng.random_range(0..2usize);
     let b = 1 - a;
     let s: f32 = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-
-    // Points on the six faces, by area.
-    let areas: Vec<f32> = (0..6)
-        .map(|f| {
-            let axis = f / 2;
-            dims[(axis + 1) % 3] * dims[(axis + 2) % 3]
-        })
-        .collect();
-    let total: f32 = areas.iter().sum();
-    let mut points = Vec::with_capacity(num_points);
-    let mut mask = Vec::with_capacity(num_points);
-    for _ in 0..num_points {
-        let mut pick = rng.random_range(0.0..total);
-        let mut face = 5;
-        for (f, area) in areas.iter().enumerate() {
-            if pick < *area {
-                face = f;
-                break;
-            }
-            pick -= area;
-        }
-        let (axis, sign) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
-        let mut local = [0.0f32; 3];
-        for (k, l) in local.iter_mut().enumerate() {
-            *l = if k == axis {
-                sign * dims[k] / 2.0
-            } else {
-                rng.random_range(-0.5..0.5) * dims[k]
-            };
-        }
-        points.push(world(local));
-        mask.push(axis == b && sign == s);
-    }
-
-    // Palms: y axis into the object, z up; the right palm on the face towards −y.
-    let palm = |sign: f32, rng: &mut ChaCha8Rng| -> Pose7 {
-        let mut local = [0.0f32; 3];
-        local[a] = sign * dims[a] / 2.0;
-        local[b] = rng.random_range(-0.3..0.3) * dims[b];
-        local[2] = rng.random_range(-0.3..0.3) * dims[2];
-        let p = world(local);
-        let y = scaled(axes[a], -sign);
-        let z = [0.0, 0.0, 1.0];
-        let q = quat_from_axes(cross(y, z), y, z);
-        [p[0], p[1], p[2], q[0], q[1], q[2], q[3]]
-    };
-    let plus_towards_minus_y = axes[a][1] < 0.0;
-    let (right_sign, left_sign) = if plus_towards_minus_y {
-        (1.0, -1.0)
-    } else {
-        (-1.0, 1.0)
-    };
-    let palm_right = palm(right_sign, rng);
-    let palm_left = palm(left_sign, rng);
-
-    // T: a quarter turn about the palm axis taking the mask face's normal to −z, then onto the table.
-    let sigma = cross(axes[a], axes[b])[2];
-    let theta = -s * sigma * std::f32::consts::FRAC_PI_2;
-    let half = theta / 2.0;
-    let q = [
-        axes[a][0] * half.sin(),
-        axes[a][1] * half.sin(),
-        axes[a][2] * half.sin(),
-        half.cos(),
-    ];
-    let new_centre = [centre[0], centre[1], dims[b] / 2.0];
-    let moved = rotate(q, centre);
-    let t = [
-        new_centre[0] - moved[0],
-        new_centre[1] - moved[1],
-        new_centre[2] - moved[2],
-    ];
+    let (points, mask) = cuboid.surface_points(num_points, (b, s), rng);
+    let (palm_right, palm_left) = cuboid.palms((a, b), rng);
     Sample {
         points,
         mask,
         palm_right,
         palm_left,
-        transform: [t[0], t[1], t[2], q[0], q[1], q[2], q[3]],
+        transform: cuboid.quarter_turn((a, b), s),
     }
 }
 

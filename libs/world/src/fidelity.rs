@@ -278,14 +278,14 @@ impl Source {
             .and_then(|urdf| {
                 robot::RobotModel::from_urdf(&urdf).map_err(|e| InputError(e.to_string()))
             })?;
-        let options = sampler::SamplerOptions::from_config(config);
+        let (tunables, context) = (config.sampler.clone(), sampler::SamplerContext::of(config));
         // Built once here so that a bad model is refused before any work.
-        sampler::new_sampler(kind, &model, options.clone())
+        sampler::new_sampler(kind, &model, &tunables, context)
             .map_err(|e| InputError(format!("--sampler {name}: {e}")))?;
         Ok(Source::Sampler {
             make: Box::new(move || {
                 // Built once above with the same inputs, so it builds again.
-                sampler::new_sampler(kind, &model, options.clone())
+                sampler::new_sampler(kind, &model, &tunables, context)
                     .unwrap_or_else(|e| unreachable!("a sampler built once fails again: {e}"))
             }),
             registration: cloud::table::TableOptions::from_config(&config.registration),

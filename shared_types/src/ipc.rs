@@ -14,6 +14,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
+use iceoryx2::waitset::WaitSetRunResult;
 use thiserror::Error;
 
 use crate::services::service_name;
@@ -442,7 +443,7 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
             timeout,
         };
         loop {
-            if termination_requested() {
+            if crate::stop::requested() {
                 return Err(IpcError::Interrupted {
                     name: self.name.clone(),
                 });
@@ -481,28 +482,6 @@ impl<S: Service, P: Debug + IceoryxSend + ?Sized + 'static, H: Debug + ZeroCopyS
     }
 }
 
-/// Set once a termination signal has been seen (iceoryx2's own flag is cleared by each read).
-static TERMINATION: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Whether SIGINT or SIGTERM has arrived (it stays true once seen): iceoryx2 catches both so
-/// that event loops end cleanly, so long loops and waits must ask.
-pub fn termination_requested() -> bool {
-    use std::sync::atomic::Ordering;
-    if TERMINATION.load(Ordering::Relaxed) {
-        return true;
-    }
-    let seen = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
-    if seen {
-        TERMINATION.store(true, Ordering::Relaxed);
-    }
-    seen
-}
-
-/// Records a termination request a WaitSet reported (it consumed the signal itself).
-pub fn note_termination() {
-    TERMINATION.store(true, std::sync::atomic::Ordering::Relaxed);
-}
-
 /// A periodic wake-up of every event loop, so a lost notification delays work by at most this.
 pub const LOOP_TICK: Duration = Duration::from_millis(200);
 
@@ -537,12 +516,12 @@ where
         .attach_interval(LOOP_TICK)
         .map_err(|e| waitset_err(&e))?;
     let mut failure = None;
-    waitset
+    let ended = waitset
         .wait_and_process(|_| {
             for l in listeners {
                 let _ = l.try_wait(|_| {});
             }
-            if termination_requested() {
+            if crate::stop::requested() {
                 return CallbackProgression::Stop;
             }
             match on_wake() {
@@ -554,6 +533,12 @@ where
             }
         })
         .map_err(|e| waitset_err(&e))?;
+    if matches!(
+        ended,
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+    ) {
+        crate::stop::note();
+    }
     failure.map_or(Ok(()), Err)
 }
 

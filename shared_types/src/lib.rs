@@ -15,6 +15,7 @@ pub mod pose;
 pub mod progress;
 pub mod services;
 pub mod shape;
+pub mod stop;
 pub mod throttle;
 pub mod validate;
 

@@ -460,7 +460,7 @@ impl Starting {
                 log: self.log.display().to_string(),
             }));
         }
-        if Instant::now() >= self.deadline || shared_types::ipc::termination_requested() {
+        if Instant::now() >= self.deadline || shared_types::stop::requested() {
             let _ = child.kill();
             let _ = child.wait();
             return Some(Err(PipelineError::NotReady {

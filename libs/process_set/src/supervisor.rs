@@ -171,32 +171,43 @@ impl Supervisor {
         lock(&self.state).deaths.clone()
     }
 
-    /// Waits until no restart is pending (at most `timeout`); the crash loop's line if
-    /// supervision gave up.
-    pub fn await_healthy(&self, timeout: Duration) -> Result<(), String> {
+    /// Waits until no restart is pending (at most `timeout`); why not, if supervision gave up,
+    /// the set did not recover in time or a stop arrived.
+    pub fn await_healthy(&self, timeout: Duration) -> Result<(), Unhealthy> {
         let deadline = Instant::now() + timeout;
         loop {
             {
                 let s = lock(&self.state);
                 if let Some(f) = &s.fatal {
-                    return Err(f.clone());
+                    return Err(Unhealthy::CrashLoop(f.clone()));
                 }
                 if s.restarting == 0 {
                     return Ok(());
                 }
             }
             if Instant::now() >= deadline {
-                return Err(format!(
-                    "the process set did not recover within {:.0} s",
-                    timeout.as_secs_f64()
-                ));
+                return Err(Unhealthy::NotRecovered { timeout });
             }
-            if shared_types::ipc::termination_requested() {
-                return Err("interrupted".into());
-            }
-            std::thread::sleep(POLL / 2);
+            shared_types::stop::sleep(POLL / 2)?;
         }
     }
+}
+
+/// Why the process set cannot run the next problem.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Unhealthy {
+    /// A process kept dying: supervision gave up on it (the supervisor's one line).
+    #[error("{0}")]
+    CrashLoop(String),
+    /// A restart did not finish in time.
+    #[error("the process set did not recover within {:.0} s", timeout.as_secs_f64())]
+    NotRecovered {
+        /// How long it was given.
+        timeout: Duration,
+    },
+    /// The driver was asked to stop.
+    #[error(transparent)]
+    Stopped(#[from] shared_types::stop::Stopped),
 }
 
 /// How long a problem waits for the process set to recover from a death before it starts.
@@ -212,7 +223,7 @@ impl Supervisor {
         id: &str,
         mut run: impl FnMut() -> R,
         failed: impl FnOnce(String) -> R,
-    ) -> Result<R, String> {
+    ) -> Result<R, Unhealthy> {
         let mut first: Option<Death> = None;
         loop {
             self.await_healthy(RECOVERY)?;
@@ -597,9 +608,10 @@ mod tests {
         let line = supervisor
             .await_healthy(Duration::from_secs(1))
             .unwrap_err();
+        let text = line.to_string();
         assert!(
-            line.contains("planner is in a crash loop: it died 5 times within 60 s"),
-            "{line}"
+            text.contains("planner is in a crash loop: it died 5 times within 60 s"),
+            "{text}"
         );
         // The run stops: no further problem is run.
         let ran = std::cell::Cell::new(false);

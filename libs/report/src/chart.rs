@@ -3,7 +3,7 @@
 //! per skeleton). Text uses the DejaVu Sans Mono font embedded in the binary, so the charts need
 //! no system font.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::prelude::*;
@@ -42,8 +42,22 @@ fn register_font() {
     });
 }
 
-fn error(path: &Path, e: impl std::fmt::Display) -> String {
-    format!("drawing {}: {e}", path.display())
+/// Why a chart was not written: the file and what the drawing backend said.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("drawing {}: {message}", path.display())]
+pub struct ChartError {
+    /// The image file.
+    pub path: PathBuf,
+    /// The backend's message (plotters' errors carry the backend's type, so only their text is
+    /// kept).
+    pub message: String,
+}
+
+fn error(path: &Path, e: impl std::fmt::Display) -> ChartError {
+    ChartError {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }
 
 /// One sampler's bars: its name and one rate per group.
@@ -60,7 +74,7 @@ pub fn grouped_bars(
     title: &str,
     groups: &[&str],
     series: &[BarSeries],
-) -> Result<(), String> {
+) -> Result<(), ChartError> {
     register_font();
     let root = BitMapBackend::new(path, (1000, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| error(path, e))?;
@@ -144,7 +158,7 @@ pub fn curves(
     x_max: f64,
     names: &[&str],
     panels: &[Panel],
-) -> Result<(), String> {
+) -> Result<(), ChartError> {
     register_font();
     let n = panels.len().max(1);
     let root = BitMapBackend::new(path, (360 * n as u32 + 180, 400)).into_drawing_area();
@@ -181,6 +195,70 @@ pub fn curves(
         }
     }
     legend(&legend_area, names.iter().copied()).map_err(|e| error(path, e))?;
+    root.present().map_err(|e| error(path, e))
+}
+
+/// Width and height of a learning curve (px).
+pub const CURVE_SIZE_PX: (u32, u32) = (800, 480);
+
+/// A learning curve into `path`: the training (blue) and validation (red) series, y already in
+/// log10, over epochs `0..=last_epoch`; a light grid at every power of ten and every tenth epoch,
+/// and `best` (the kept epoch) as a grey vertical line. Lines only: no text, so the numbers
+/// belong in the model's JSON.
+pub fn learning_curve(
+    path: &Path,
+    train: &[(f64, f64)],
+    validation: &[(f64, f64)],
+    last_epoch: f64,
+    best: Option<f64>,
+) -> Result<(), ChartError> {
+    let all = train.iter().chain(validation).map(|p| p.1);
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    let (lo, hi) = if lo.is_finite() {
+        (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    let last = last_epoch.max(1.0);
+    let root = BitMapBackend::new(path, CURVE_SIZE_PX).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| error(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(24)
+        .build_cartesian_2d(0.0..last, lo..hi)
+        .map_err(|e| error(path, e))?;
+    let grid = RGBColor(225, 225, 225);
+    let mut lines: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut decade = lo;
+    while decade <= hi {
+        lines.push(vec![(0.0, decade), (last, decade)]);
+        decade += 1.0;
+    }
+    let mut epoch = 0.0;
+    while epoch <= last {
+        lines.push(vec![(epoch, lo), (epoch, hi)]);
+        epoch += 10.0;
+    }
+    for line in lines {
+        chart
+            .draw_series(LineSeries::new(line, &grid))
+            .map_err(|e| error(path, e))?;
+    }
+    if let Some(b) = best {
+        chart
+            .draw_series(LineSeries::new(
+                vec![(b, lo), (b, hi)],
+                &RGBColor(120, 120, 120),
+            ))
+            .map_err(|e| error(path, e))?;
+    }
+    chart
+        .draw_series(LineSeries::new(train.to_vec(), BLUE.stroke_width(2)))
+        .map_err(|e| error(path, e))?;
+    chart
+        .draw_series(LineSeries::new(validation.to_vec(), RED.stroke_width(2)))
+        .map_err(|e| error(path, e))?;
     root.present().map_err(|e| error(path, e))
 }
 

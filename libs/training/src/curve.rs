@@ -6,10 +6,7 @@
 use std::path::Path;
 
 use model::train::EpochReport;
-use plotters::prelude::*;
-
-/// Width and height of the image (px).
-pub const SIZE_PX: (u32, u32) = (800, 480);
+use report::chart::{ChartError, learning_curve};
 
 /// The curve's points: (epoch, log10 training loss), (epoch, log10 validation loss).
 pub type Curves = (Vec<(f64, f64)>, Vec<(f64, f64)>);
@@ -32,58 +29,10 @@ pub fn curves(history: &[EpochReport]) -> Curves {
 }
 
 /// Draws the curve of `history` into `path`; `best` marks the epoch whose weights were kept.
-pub fn draw(path: &Path, history: &[EpochReport], best: Option<usize>) -> Result<(), String> {
+pub fn draw(path: &Path, history: &[EpochReport], best: Option<usize>) -> Result<(), ChartError> {
     let (train, validation) = curves(history);
-    let all = train.iter().chain(&validation).map(|p| p.1);
-    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-        (a.min(y), b.max(y))
-    });
-    let (lo, hi) = if lo.is_finite() {
-        (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
-    } else {
-        (0.0, 1.0)
-    };
     let last = history.last().map_or(1.0, |r| r.epoch.max(1) as f64);
-    let root = BitMapBackend::new(path, SIZE_PX).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .margin(24)
-        .build_cartesian_2d(0.0..last, lo..hi)
-        .map_err(|e| err(&e))?;
-    let grid = RGBColor(225, 225, 225);
-    let mut lines: Vec<Vec<(f64, f64)>> = Vec::new();
-    let mut decade = lo;
-    while decade <= hi {
-        lines.push(vec![(0.0, decade), (last, decade)]);
-        decade += 1.0;
-    }
-    let mut epoch = 0.0;
-    while epoch <= last {
-        lines.push(vec![(epoch, lo), (epoch, hi)]);
-        epoch += 10.0;
-    }
-    for line in lines {
-        chart
-            .draw_series(LineSeries::new(line, &grid))
-            .map_err(|e| err(&e))?;
-    }
-    if let Some(b) = best {
-        chart
-            .draw_series(LineSeries::new(
-                vec![(b as f64, lo), (b as f64, hi)],
-                &RGBColor(120, 120, 120),
-            ))
-            .map_err(|e| err(&e))?;
-    }
-    chart
-        .draw_series(LineSeries::new(train, BLUE.stroke_width(2)))
-        .map_err(|e| err(&e))?;
-    chart
-        .draw_series(LineSeries::new(validation, RED.stroke_width(2)))
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    learning_curve(path, &train, &validation, last, best.map(|b| b as f64))
 }
 
 #[cfg(test)]
@@ -91,6 +40,7 @@ mod tests {
     use super::*;
     use model::LossTerms;
     use model::train::Metrics;
+    use report::chart::CURVE_SIZE_PX;
 
     fn report(epoch: usize, train: f32, validation: f32) -> EpochReport {
         EpochReport {
@@ -131,7 +81,7 @@ mod tests {
         // IHDR: width and height, big-endian, at bytes 16..24.
         let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
         let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
-        assert_eq!((w, h), SIZE_PX);
+        assert_eq!((w, h), CURVE_SIZE_PX);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -19,18 +19,42 @@ pub mod data;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use model::io::{self, ModelInfo};
 use model::train::{EpochReport, Event, Outcome, StopReason, TrainConfig, TrainError, Trainer};
 use model::{EncoderKind, LatentMode, LossTerms, ModelConfig, SubgoalMode};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
+use shared_types::InputError;
 use shared_types::messages::SkillKind;
+use thiserror::Error;
+
+/// Why a training run stopped without a model.
+#[derive(Debug, Error)]
+pub enum TrainingError {
+    /// A bad argument, dataset or checkpoint (exit code 2 in `rpo`).
+    #[error("{0}")]
+    Input(#[from] InputError),
+    /// Training itself failed.
+    #[error("training: {0}")]
+    Train(#[source] TrainError),
+    /// The model could not be written.
+    #[error("writing the model: {0}")]
+    Save(#[from] io::SaveError),
+    /// The learning curve could not be drawn.
+    #[error(transparent)]
+    Curve(#[from] report::chart::ChartError),
+    /// The run's description could not be written as JSON.
+    #[error("writing the run info: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// What training functions return.
+pub type Result<T, E = TrainingError> = std::result::Result<T, E>;
 
 /// Bad input (exit code 2 in `rpo`).
-fn input(msg: impl Into<String>) -> anyhow::Error {
-    shared_types::InputError::new(msg).into()
+fn input(msg: impl Into<String>) -> TrainingError {
+    TrainingError::Input(InputError::new(msg))
 }
 
 use data::{Source, SplitData};
@@ -334,7 +358,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         )
         .map_err(|e| match e {
             TrainError::Load(_) | TrainError::Config { .. } => input(e.to_string()),
-            e => anyhow::Error::new(e).context("training"),
+            e => TrainingError::Train(e),
         })?;
     progress.finish();
     let info = model_info(
@@ -346,9 +370,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         &outcome,
         &progress.timing(resumed_at, trainer.history()),
     );
-    io::save(trainer.model(), &info, &args.out).with_context(|| "writing the model")?;
+    io::save(trainer.model(), &info, &args.out)?;
     let png = curve_path(&args.out);
-    curve::draw(&png, trainer.history(), outcome.best_epoch).map_err(anyhow::Error::msg)?;
+    curve::draw(&png, trainer.history(), outcome.best_epoch)?;
     let (weights, json) = io::paths(&args.out);
     println!(
         "{} {}: {} epochs ({}), kept epoch {} -> {}, {}, {}",
@@ -561,12 +585,9 @@ mod tests {
         for bad in ["joint", "joint/mask", "joint/mask/gcn", "a/b/c/d", ""] {
             let e = parse_variant(bad).unwrap_err().to_string();
             assert!(e.contains("latent/subgoal/encoder"), "{bad}: {e}");
-            assert!(
-                parse_variant(bad)
-                    .unwrap_err()
-                    .chain()
-                    .any(shared_types::input::is_input)
-            );
+            assert!(shared_types::input::is_input(
+                &parse_variant(bad).unwrap_err()
+            ));
         }
     }
 

@@ -16,7 +16,7 @@ use shared_types::InputError;
 #[derive(Debug, Error)]
 pub enum JournalError {
     /// The folder cannot be used, or `--resume` does not match it.
-    #[error(transparent)]
+    #[error("{0}")]
     Input(#[from] InputError),
     /// Writing a file failed.
     #[error("writing {path}: {source}")]

@@ -150,7 +150,7 @@ where
             if let Some(c) = self.clouds.iter().rev().find(|c| c.trace_id == trace_id) {
                 return Ok((c.points.clone(), c.hop_ns));
             }
-            if shared_types::ipc::termination_requested() {
+            if shared_types::stop::requested() {
                 return Err(TaskError::Interrupted);
             }
             let now = Instant::now();

@@ -81,7 +81,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", rpo::one_line(&e));
             ExitCode::from(if is_input(&e) { 2 } else { 1 })
         }
     }
@@ -108,7 +108,7 @@ fn run_with_config(command: Command, args: &ConfigArgs, config: &Config) -> Resu
         Command::Scene(c) => cmd::scene::run(c),
         Command::Camera(c) => cmd::camera::run(c, args, config),
         Command::Datagen(a) => rpo::datagen::run(&a, config),
-        Command::Train(a) => training::run(&a),
+        Command::Train(a) => Ok(training::run(&a)?),
         Command::Robot(c) => cmd::robot::run(c, config),
         Command::Status { launch_plan: true } => cmd::status::launch_plan(config),
         Command::Status { launch_plan: false } => cmd::status::running(config),

@@ -1,6 +1,6 @@
 //! Object shape arguments shared by the subcommands (`--shape cuboid --dims X Y Z`, ...).
 
-use shared_types::ObjectShape;
+use shared_types::{InputError, ObjectShape};
 
 /// The kinds of object shape on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -30,21 +30,28 @@ pub struct ShapeArgs {
 }
 
 impl ShapeArgs {
-    /// The validated shape, or a one-line reason.
-    pub fn to_shape(&self) -> Result<ObjectShape, String> {
+    /// The validated shape, or why not.
+    pub fn to_shape(&self) -> Result<ObjectShape, InputError> {
+        let need = |what: &str| InputError::new(what);
         let shape = match self.shape {
             ShapeKind::Cuboid => {
                 let [x, y, z] = self.dims[..] else {
-                    return Err("--dims needs three values X Y Z".into());
+                    return Err(need("--dims needs three values X Y Z"));
                 };
                 ObjectShape::Cuboid { dims: [x, y, z] }
             }
             ShapeKind::Cylinder => ObjectShape::Cylinder {
-                radius: self.radius.ok_or("--shape cylinder needs --radius R")?,
-                height: self.height.ok_or("--shape cylinder needs --height H")?,
+                radius: self
+                    .radius
+                    .ok_or_else(|| need("--shape cylinder needs --radius R"))?,
+                height: self
+                    .height
+                    .ok_or_else(|| need("--shape cylinder needs --height H"))?,
             },
         };
-        shape.validate().map_err(|e| e.to_string())?;
+        shape
+            .validate()
+            .map_err(|e| InputError::new(e.to_string()))?;
         Ok(shape)
     }
 }

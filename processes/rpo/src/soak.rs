@@ -100,10 +100,9 @@ fn soak_problems(seed: u64, config: &Config) -> Result<Vec<ValidProblem>> {
         per_object: 2,
         seed,
     };
-    let made = problems::generate(&settings, config).map_err(anyhow::Error::msg)?;
+    let made = problems::generate(&settings, config)?;
     let text = serde_json::json!({ "problems": made }).to_string();
-    let valid: Vec<ValidProblem> = problems::load(&text, config)
-        .map_err(anyhow::Error::msg)?
+    let valid: Vec<ValidProblem> = problems::load(&text, config)?
         .into_iter()
         .filter_map(|e| match e {
             Entry::Valid(v) => Some(*v),

@@ -308,9 +308,9 @@ where
             Some(Ok(
                 WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
             ))
-        ) || shared_types::ipc::termination_requested()
+        ) || shared_types::stop::requested()
         {
-            shared_types::ipc::note_termination();
+            shared_types::stop::note();
             return None;
         }
         let _ = self.results.candidates.listener.try_wait(|_| {});

@@ -75,7 +75,7 @@ pub fn run(cmd: CameraCommand, config_args: &ConfigArgs, config: &Config) -> Res
             out_full,
             settle_s,
         } => {
-            let shape = shape.to_shape().map_err(input)?;
+            let shape = shape.to_shape()?;
             let pose = match pose_json {
                 Some(text) => {
                     let pose: Pose7 = serde_json::from_str(&text)
@@ -96,9 +96,7 @@ pub fn run(cmd: CameraCommand, config_args: &ConfigArgs, config: &Config) -> Res
             }
         }
         CameraCommand::CaptureDemo { out, out_full } => {
-            let demo = world::problems::demo_problem(config)
-                .map_err(anyhow::Error::msg)?
-                .problem;
+            let demo = world::problems::demo_problem(config)?.problem;
             Capture {
                 shape: demo.object,
                 pose: demo.start,

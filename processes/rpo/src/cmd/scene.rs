@@ -25,7 +25,7 @@ pub fn run(cmd: SceneCommand) -> Result<()> {
 }
 
 fn stable_poses(shape: &ShapeArgs) -> Result<()> {
-    let shape = shape.to_shape().map_err(input)?;
+    let shape = shape.to_shape()?;
     let poses: Vec<_> = simulator::stable_poses(&shape)
         .into_iter()
         .map(|p| {

@@ -462,7 +462,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
                 None => continue,
             },
         };
-        if shared_types::ipc::termination_requested() {
+        if shared_types::stop::check().is_err() {
             // The interrupted problem has no result; the finished ones are kept.
             progress.abandon();
             save(&results, false)?;
@@ -556,7 +556,7 @@ fn print_summary(results: &[ProblemResult]) {
 pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) -> Result<()> {
     let flavour = args.sampler;
     check_budget(args.budget_s)?;
-    let problem = world::problems::demo_problem(config).map_err(anyhow::Error::msg)?;
+    let problem = world::problems::demo_problem(config)?;
     let p = &problem.problem;
     println!(
         "demo: {} from ({:.2}, {:.2}) to ({:.2}, {:.2}) onto another face, skeleton {}",

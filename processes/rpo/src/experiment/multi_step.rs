@@ -428,16 +428,14 @@ fn write_outputs(
         budget,
         &names,
         &panels(budget, &Limit::Seconds),
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     curves(
         &args.out.join("samples.png"),
         "samples",
         max_samples,
         &names,
         &panels(max_samples, &|x| Limit::Samples(x as u64)),
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     eprintln!(
         "wrote {}/results.json, table.md, time.png and samples.png ({elapsed_s:.0} s)",
         args.out.display()

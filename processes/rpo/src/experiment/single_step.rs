@@ -423,8 +423,7 @@ fn write_outputs<A: Serialize>(
         title,
         &["(a) planning", "(b) mask placement", "(c) execution"],
         &series,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     eprintln!(
         "wrote {}, table.md and chart.png ({elapsed_s:.0} s)",
         results.display()

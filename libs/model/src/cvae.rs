@@ -140,6 +140,45 @@ pub(crate) struct DecoderBase {
     per_branch: Vec<Tensor>,
 }
 
+/// The subgoal heads of branch `name`: a mask logit or a direct T, as the variant asks.
+fn subgoal_heads(
+    config: &ModelConfig,
+    params: &mut ParamSet,
+    name: &str,
+    rng: &mut ChaCha8Rng,
+) -> candle_core::Result<Heads> {
+    let h = config.hidden;
+    Ok(Heads {
+        mask: match config.subgoal {
+            SubgoalMode::Mask => {
+                Some(params.linear(&format!("{name}.head.mask"), h, 1, true, rng)?)
+            }
+            SubgoalMode::DirectT => None,
+        },
+        transform: match config.subgoal {
+            SubgoalMode::DirectT => {
+                Some(params.linear(&format!("{name}.head.transform"), h, 7, true, rng)?)
+            }
+            SubgoalMode::Mask => None,
+        },
+        palms: None,
+    })
+}
+
+/// The palm heads of branch `name`: the existence logits and the palm proposals.
+fn palm_heads(
+    config: &ModelConfig,
+    params: &mut ParamSet,
+    name: &str,
+    rng: &mut ChaCha8Rng,
+) -> candle_core::Result<(Linear, Linear)> {
+    let h = config.hidden;
+    Ok((
+        params.linear(&format!("{name}.head.existence"), h, 2, true, rng)?,
+        params.linear(&format!("{name}.head.palms"), h, 14, true, rng)?,
+    ))
+}
+
 impl Cvae {
     /// Builds the model with weights drawn from `seed`.
     pub fn new(config: &ModelConfig, seed: u64) -> Result<Self, ModelError> {
@@ -160,70 +199,27 @@ impl Cvae {
         use rand::SeedableRng;
         config.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let subgoal_heads = |params: &mut ParamSet,
-                             name: &str,
-                             rng: &mut ChaCha8Rng|
-         -> candle_core::Result<Heads> {
-            let h = config.hidden;
-            Ok(Heads {
-                mask: match config.subgoal {
-                    SubgoalMode::Mask => {
-                        Some(params.linear(&format!("{name}.head.mask"), h, 1, true, rng)?)
-                    }
-                    SubgoalMode::DirectT => None,
-                },
-                transform: match config.subgoal {
-                    SubgoalMode::DirectT => {
-                        Some(params.linear(&format!("{name}.head.transform"), h, 7, true, rng)?)
-                    }
-                    SubgoalMode::Mask => None,
-                },
-                palms: None,
-            })
-        };
-        let palm_heads = |params: &mut ParamSet,
-                          name: &str,
-                          rng: &mut ChaCha8Rng|
-         -> candle_core::Result<(Linear, Linear)> {
-            Ok((
-                params.linear(
-                    &format!("{name}.head.existence"),
-                    config.hidden,
-                    2,
-                    true,
-                    rng,
-                )?,
-                params.linear(&format!("{name}.head.palms"), config.hidden, 14, true, rng)?,
-            ))
-        };
         let all = Inputs {
             mask: true,
             palms: true,
             transform: true,
         };
-        let subgoal_only = Inputs {
-            mask: true,
-            palms: false,
-            transform: true,
-        };
         let mut branches = Vec::new();
+        // Parameters are made (and their seeded initial values drawn) in this order.
         match config.latent {
             LatentMode::Joint => {
-                let mut heads = subgoal_heads(&mut params, "joint", &mut rng)?;
-                heads.palms = Some(palm_heads(&mut params, "joint", &mut rng)?);
-                branches.push(Branch::new(
-                    &mut params,
-                    "joint",
-                    config,
-                    all,
-                    None,
-                    heads,
-                    &mut rng,
-                )?);
+                let mut heads = subgoal_heads(config, &mut params, "joint", &mut rng)?;
+                heads.palms = Some(palm_heads(config, &mut params, "joint", &mut rng)?);
+                let branch = Branch::new(&mut params, "joint", config, all, None, heads, &mut rng);
+                branches.push(branch?);
             }
             LatentMode::Conditional | LatentMode::Independent => {
-                let heads = subgoal_heads(&mut params, "subgoal", &mut rng)?;
-                branches.push(Branch::new(
+                let subgoal_only = Inputs {
+                    palms: false,
+                    ..all
+                };
+                let heads = subgoal_heads(config, &mut params, "subgoal", &mut rng)?;
+                let branch = Branch::new(
                     &mut params,
                     "subgoal",
                     config,
@@ -231,33 +227,26 @@ impl Cvae {
                     None,
                     heads,
                     &mut rng,
-                )?);
+                );
+                branches.push(branch?);
                 let (inputs, given) = if config.latent == LatentMode::Conditional {
                     (all, Some(config.subgoal))
                 } else {
-                    (
-                        Inputs {
-                            mask: false,
-                            palms: true,
-                            transform: false,
-                        },
-                        None,
-                    )
+                    let palms_only = Inputs {
+                        mask: false,
+                        palms: true,
+                        transform: false,
+                    };
+                    (palms_only, None)
                 };
                 let heads = Heads {
                     mask: None,
                     transform: None,
-                    palms: Some(palm_heads(&mut params, "palms", &mut rng)?),
+                    palms: Some(palm_heads(config, &mut params, "palms", &mut rng)?),
                 };
-                branches.push(Branch::new(
-                    &mut params,
-                    "palms",
-                    config,
-                    inputs,
-                    given,
-                    heads,
-                    &mut rng,
-                )?);
+                let branch =
+                    Branch::new(&mut params, "palms", config, inputs, given, heads, &mut rng);
+                branches.push(branch?);
             }
         }
         Ok(Self {

@@ -14,8 +14,8 @@ use anyhow::{Result, bail};
 use iceoryx2::prelude::ipc;
 use shared_types::Pose7;
 use shared_types::config::Config;
-use shared_types::ipc::create_node;
-use shared_types::messages::{MsgHeader, PlanRequest, SamplerKind, Status};
+use shared_types::ipc::{IpcError, create_node};
+use shared_types::messages::{MsgHeader, PlanRequest, PlanResultHeader, SamplerKind, Status};
 use shared_types::services::ServiceNames;
 
 use crate::input;
@@ -115,14 +115,12 @@ fn soak_problems(seed: u64, config: &Config) -> Result<Vec<ValidProblem>> {
     Ok(valid)
 }
 
-/// Runs `rpo soak`.
-pub fn run(args: &SoakArgs, config: &Config) -> Result<()> {
-    args.check()?;
-    let names = ServiceNames::new(&config.ipc.service_prefix);
+/// An error unless the core processes run under `names`' prefix.
+fn require_running_set(names: &ServiceNames) -> Result<()> {
     let core = ["simulator", "camera", "planner"];
     let missing: Vec<&str> = core
         .iter()
-        .zip(running(&names, &core))
+        .zip(running(names, &core))
         .filter_map(|(p, up)| (!up).then_some(*p))
         .collect();
     if !missing.is_empty() {
@@ -132,6 +130,59 @@ pub fn run(args: &SoakArgs, config: &Config) -> Result<()> {
             missing.join(", ")
         );
     }
+    Ok(())
+}
+
+/// Prints the progress lines due after request `i` of `total` (one per tenth).
+fn print_tenths(i: u64, total: u64, next_tenth: &mut u64, start: Instant) {
+    while *next_tenth <= 10 && (i + 1) * 10 >= *next_tenth * total {
+        println!(
+            "soak: {}% ({} of {total} requests, {:.1} s)",
+            *next_tenth * 10,
+            i + 1,
+            start.elapsed().as_secs_f64()
+        );
+        let _ = std::io::stdout().flush();
+        *next_tenth += 1;
+    }
+}
+
+impl SoakCounts {
+    /// Counts the planner's answer to request `i`; whether it was an answer at all.
+    fn count(&mut self, i: u64, answer: Result<PlanResultHeader, IpcError>) -> bool {
+        match answer {
+            Ok(result) if result.status == Status::Ok as u32 => {
+                if result.planned == 1 {
+                    self.planned += 1;
+                } else {
+                    self.unplanned += 1;
+                }
+                self.executed += u64::from(result.executed == 1);
+                true
+            }
+            Ok(result) => {
+                self.failed += 1;
+                tracing::warn!(
+                    "soak request {i}: planner status {} ({})",
+                    result.status,
+                    result.reason.as_str()
+                );
+                false
+            }
+            Err(e) => {
+                self.failed += 1;
+                tracing::warn!("soak request {i}: no answer: {e}");
+                false
+            }
+        }
+    }
+}
+
+/// Runs `rpo soak`.
+pub fn run(args: &SoakArgs, config: &Config) -> Result<()> {
+    args.check()?;
+    let names = ServiceNames::new(&config.ipc.service_prefix);
+    require_running_set(&names)?;
     let problems = soak_problems(args.seed, config)?;
     let node =
         create_node::<ipc::Service>(&names.node_name(&format!("rpo-soak-{}", std::process::id())))?;
@@ -185,45 +236,16 @@ pub fn run(args: &SoakArgs, config: &Config) -> Result<()> {
                 Duration::ZERO
             };
         counts.sent += 1;
-        match planner.plan(request, timeout) {
-            Ok((result, _)) if result.status == Status::Ok as u32 => {
-                in_a_row = 0;
-                if result.planned == 1 {
-                    counts.planned += 1;
-                } else {
-                    counts.unplanned += 1;
-                }
-                counts.executed += u64::from(result.executed == 1);
-            }
-            Ok((result, _)) => {
-                counts.failed += 1;
-                in_a_row += 1;
-                tracing::warn!(
-                    "soak request {i}: planner status {} ({})",
-                    result.status,
-                    result.reason.as_str()
-                );
-            }
-            Err(e) => {
-                counts.failed += 1;
-                in_a_row += 1;
-                tracing::warn!("soak request {i}: no answer: {e}");
-            }
-        }
+        let answer = planner.plan(request, timeout).map(|(result, _)| result);
+        in_a_row = if counts.count(i, answer) {
+            0
+        } else {
+            in_a_row + 1
+        };
         if in_a_row >= GIVE_UP_AFTER {
             bail!("{in_a_row} requests in a row got no plan answer; is the set still running?");
         }
-        while next_tenth <= 10 && (i + 1) * 10 >= next_tenth * args.requests {
-            println!(
-                "soak: {}% ({} of {} requests, {:.1} s)",
-                next_tenth * 10,
-                i + 1,
-                args.requests,
-                start.elapsed().as_secs_f64()
-            );
-            let _ = std::io::stdout().flush();
-            next_tenth += 1;
-        }
+        print_tenths(i, args.requests, &mut next_tenth, start);
     }
     let s = start.elapsed().as_secs_f64();
     println!(

@@ -76,7 +76,8 @@ pub enum BenchCommand {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
-    /// Physics fidelity: feasible privileged samples per skill executed within 5 mm and 3 deg of T.
+    /// Physics fidelity: the share of feasible plans (privileged draws, or a sampler's candidates
+    /// on the cameras' cloud) whose execution ends within 1 cm and 15 deg of their subgoal.
     Fidelity(rpo::evaluation::fidelity::FidelityArgs),
     /// Share of grasp-region start states with a feasible privileged grasp, by resting height.
     GraspReach(rpo::bench::grasp_reach::GraspReachArgs),

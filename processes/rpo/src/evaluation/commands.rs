@@ -429,50 +429,37 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
         let result = match entry {
             Entry::Valid(p) => {
                 ran += 1;
-                let supervised = supervisor.run_problem(
-                    &p.problem.id,
-                    || {
-                        run_problem(
-                            &mut world,
-                            &mut planner,
-                            p,
-                            &settings,
-                            args.seed.wrapping_add(i as u64),
-                            config,
-                        )
-                    },
-                    |why| ProblemResult::failed(&p.problem.id, &p.skeleton_name, why),
-                );
-                match supervised {
-                    Ok(r) => r,
-                    Err(why) => {
-                        progress.abandon();
-                        save(&results, false)?;
-                        bail!(
-                            "stopped after {} of {} problems: {why} (their results are in {})",
-                            results.len(),
-                            entries.len(),
-                            args.out.display()
-                        );
-                    }
-                }
+                supervisor
+                    .run_problem(
+                        &p.problem.id,
+                        || {
+                            let seed = args.seed.wrapping_add(i as u64);
+                            run_problem(&mut world, &mut planner, p, &settings, seed, config)
+                        },
+                        |why| ProblemResult::failed(&p.problem.id, &p.skeleton_name, why),
+                    )
+                    .map_err(|why| why.to_string())
             }
             Entry::Invalid { .. } => match invalid_result(entry) {
-                Some(r) => r,
+                Some(r) => Ok(r),
                 None => continue,
             },
         };
-        if shared_types::stop::check().is_err() {
-            // The interrupted problem has no result; the finished ones are kept.
-            progress.abandon();
-            save(&results, false)?;
-            bail!(
-                "interrupted by a signal after {} of {} problems (their results are in {})",
-                results.len(),
-                entries.len(),
-                args.out.display()
-            );
-        }
+        // A stop keeps the finished problems' results; the interrupted one has none.
+        let stopped = shared_types::stop::check().map_err(|s| s.to_string());
+        let result = match result.and_then(|r| stopped.map(|()| r)) {
+            Ok(r) => r,
+            Err(why) => {
+                progress.abandon();
+                save(&results, false)?;
+                bail!(
+                    "stopped after {} of {} problems: {why} (their results are in {})",
+                    results.len(),
+                    entries.len(),
+                    args.out.display()
+                );
+            }
+        };
         planned += result.planned as usize;
         if progress.is_hidden() {
             // No terminal (logs, CI): one line per problem instead of the bar.

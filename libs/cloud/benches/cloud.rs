@@ -7,11 +7,12 @@ use std::time::Duration;
 use cloud::icp::{IcpOptions, IcpTarget, icp_point_to_plane, icp_point_to_point};
 use cloud::kdtree::PointTree;
 use cloud::synthetic::cuboid_surface;
-use cloud::table::{TableOptions, register_to_table};
+use cloud::table::register_to_table;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use shared_types::config::RegistrationConfig;
 
 const DIMS: [f64; 3] = [0.12, 0.08, 0.05];
 
@@ -77,7 +78,7 @@ fn table(c: &mut Criterion) {
         .iter()
         .map(|p| p.x > 0.42 + dims[0] / 2.0 - 1e-9)
         .collect();
-    let options = TableOptions::default();
+    let options = RegistrationConfig::default();
     c.bench_function("mask-to-table 100 points", |b| {
         b.iter(|| register_to_table(black_box(&cloud), &mask, &options).unwrap())
     });

@@ -20,7 +20,7 @@
 //!    point is its projection on the table, the residual its height). A plane constrains only
 //!    height, roll and pitch, so each iteration solves a 3×3 linearised system for a rotation
 //!    about world x and y through the masked points' centroid and a shift in z; the yaw stays
-//!    that of the seed. With `max_correspondence_m` set, masked points whose height deviates from
+//!    that of the seed. With `icp_max_correspondence_m` set, masked points whose height deviates from
 //!    the masked points' median height by more than that are left out of an iteration (robust to
 //!    a few mislabelled points).
 //! 3. Placement: the object's centroid keeps its x, y (as the original restores them), and the
@@ -77,70 +77,35 @@ pub enum TableError {
     },
 }
 
-/// Settings of [`register_to_table`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TableOptions {
-    /// ICP iterations at most, per seed (≥ 1).
-    pub icp_max_iterations: usize,
-    /// ICP stops when an iteration moves no masked point more than this (m, > 0).
-    pub icp_tolerance_m: f64,
-    /// A masked point within this height of the table counts as placed (m, > 0).
-    pub fitness_tolerance_m: f64,
-    /// Masked points deviating more than this from the masked median height are ignored in an
-    /// ICP iteration (m); `None` uses them all.
-    pub max_correspondence_m: Option<f64>,
-}
-
-impl Default for TableOptions {
-    fn default() -> Self {
-        TableOptions {
-            icp_max_iterations: 50,
-            icp_tolerance_m: 1e-6,
-            fitness_tolerance_m: 0.005,
-            max_correspondence_m: None,
-        }
+/// Checks the settings of [`register_to_table`] (`[registration]`, validated when a config is
+/// loaded; this guards one built by hand).
+fn validate(options: &RegistrationConfig) -> Result<(), TableError> {
+    let bad = |field, value, expected| {
+        Err(TableError::BadOption {
+            field,
+            value,
+            expected,
+        })
+    };
+    if options.icp_max_iterations == 0 {
+        return bad("icp_max_iterations", 0.0, ">= 1");
     }
-}
-
-impl TableOptions {
-    /// The options of the `[registration]` config section (no correspondence gate).
-    pub fn from_config(config: &RegistrationConfig) -> Self {
-        TableOptions {
-            icp_max_iterations: config.icp_max_iterations,
-            icp_tolerance_m: config.icp_tolerance_m,
-            fitness_tolerance_m: config.fitness_tolerance_m,
-            max_correspondence_m: None,
-        }
+    if !(options.icp_tolerance_m.is_finite() && options.icp_tolerance_m > 0.0) {
+        return bad("icp_tolerance_m", options.icp_tolerance_m, "finite and > 0");
     }
-
-    fn validate(&self) -> Result<(), TableError> {
-        let bad = |field, value, expected| {
-            Err(TableError::BadOption {
-                field,
-                value,
-                expected,
-            })
-        };
-        if self.icp_max_iterations == 0 {
-            return bad("icp_max_iterations", 0.0, ">= 1");
-        }
-        if !(self.icp_tolerance_m.is_finite() && self.icp_tolerance_m > 0.0) {
-            return bad("icp_tolerance_m", self.icp_tolerance_m, "finite and > 0");
-        }
-        if !(self.fitness_tolerance_m.is_finite() && self.fitness_tolerance_m > 0.0) {
-            return bad(
-                "fitness_tolerance_m",
-                self.fitness_tolerance_m,
-                "finite and > 0",
-            );
-        }
-        if let Some(d) = self.max_correspondence_m
-            && (d.is_nan() || d <= 0.0)
-        {
-            return bad("max_correspondence_m", d, "> 0");
-        }
-        Ok(())
+    if !(options.fitness_tolerance_m.is_finite() && options.fitness_tolerance_m > 0.0) {
+        return bad(
+            "fitness_tolerance_m",
+            options.fitness_tolerance_m,
+            "finite and > 0",
+        );
     }
+    if let Some(d) = options.icp_max_correspondence_m
+        && (d.is_nan() || d <= 0.0)
+    {
+        return bad("icp_max_correspondence_m", d, "> 0");
+    }
+    Ok(())
 }
 
 /// The initial rotation a registration started from.
@@ -199,7 +164,8 @@ pub struct TableFit {
 /// use nalgebra::Point3;
 /// use rand::SeedableRng;
 /// use cloud::synthetic::cuboid_surface;
-/// use cloud::table::{TableOptions, register_to_table};
+/// use cloud::table::register_to_table;
+/// use shared_types::config::RegistrationConfig;
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
 /// // A 6 cm cube resting on the table; mask its +x face.
 /// let cloud: Vec<Point3<f64>> = cuboid_surface([0.06; 3], 100, &mut rng)
@@ -207,7 +173,7 @@ pub struct TableFit {
 ///     .map(|p| Point3::new(p.x + 0.4, p.y, p.z + 0.03))
 ///     .collect();
 /// let mask: Vec<bool> = cloud.iter().map(|p| p.x > 0.4299).collect();
-/// let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+/// let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
 /// for (p, m) in cloud.iter().zip(&mask) {
 ///     let z = (fit.transform * p).z;
 ///     assert!(z > -1e-3);
@@ -219,9 +185,9 @@ pub struct TableFit {
 pub fn register_to_table(
     points: &[Point3<f64>],
     mask: &[bool],
-    options: &TableOptions,
+    options: &RegistrationConfig,
 ) -> Result<TableFit, TableError> {
-    options.validate()?;
+    validate(options)?;
     if points.is_empty() {
         return Err(TableError::EmptyCloud);
     }
@@ -327,7 +293,7 @@ fn refine(
     centroid: &Point3<f64>,
     r0: UnitQuaternion<f64>,
     seed: Seed,
-    options: &TableOptions,
+    options: &RegistrationConfig,
 ) -> TableFit {
     // Rotation about the origin: translation is decided at placement, so only R matters here.
     let mut moved: Vec<Point3<f64>> = masked.iter().map(|&i| r0 * points[i]).collect();
@@ -339,7 +305,7 @@ fn refine(
         heights.clear();
         heights.extend(moved.iter().map(|p| p.z));
         let reference = median(&mut heights);
-        let gate = options.max_correspondence_m.unwrap_or(f64::INFINITY);
+        let gate = options.icp_max_correspondence_m.unwrap_or(f64::INFINITY);
         let used: Vec<&Point3<f64>> = moved
             .iter()
             .filter(|p| (p.z - reference).abs() <= gate)
@@ -473,7 +439,7 @@ mod tests {
         for (axis, positive) in [(0, true), (0, false), (1, true), (1, false)] {
             let mask = face_mask(&local, axis, positive);
             assert!(mask.iter().filter(|m| **m).count() >= 3);
-            let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+            let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
             check_on_table(&cloud, &mask, &fit);
             // A quarter turn about a horizontal axis.
             let (axis_w, angle) = fit.transform.rotation.axis_angle().unwrap();
@@ -494,13 +460,13 @@ mod tests {
         let plus = register_to_table(
             &cloud,
             &face_mask(&local, 0, true),
-            &TableOptions::default(),
+            &RegistrationConfig::default(),
         )
         .unwrap();
         let minus = register_to_table(
             &cloud,
             &face_mask(&local, 0, false),
-            &TableOptions::default(),
+            &RegistrationConfig::default(),
         )
         .unwrap();
         assert_eq!(plus.seed, Seed::PitchPositive);
@@ -524,7 +490,7 @@ mod tests {
         let (pose, local) = resting_cuboid(0.3, 100, 33);
         let cloud: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
         let mask = face_mask(&local, 2, false);
-        let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+        let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
         check_on_table(&cloud, &mask, &fit);
         assert!(fit.transform.rotation.angle() < 1e-6, "{fit:?}");
         assert!(fit.transform.translation.vector.norm() < 1e-6, "{fit:?}");
@@ -535,7 +501,7 @@ mod tests {
         let (pose, local) = resting_cuboid(0.0, 100, 34);
         let cloud: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
         let mask = face_mask(&local, 2, true);
-        let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+        let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
         check_on_table(&cloud, &mask, &fit);
         assert!((fit.transform.rotation.angle() - std::f64::consts::PI).abs() < 1e-3);
         // Half a turn about world y (a flip between palms on the ±y faces).
@@ -550,7 +516,7 @@ mod tests {
             let cloud: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
             for (axis, positive) in [(0, true), (1, false)] {
                 let mask = face_mask(&local, axis, positive);
-                let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+                let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
                 check_on_table(&cloud, &mask, &fit);
                 // The face's outward normal now points down.
                 let mut n = Vector3::zeros();
@@ -570,7 +536,7 @@ mod tests {
         );
         let cloud: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
         let mask = face_mask(&local, 1, true);
-        let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+        let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
         check_on_table(&cloud, &mask, &fit);
     }
 
@@ -600,8 +566,8 @@ mod tests {
                 wrong += 1;
             }
         }
-        let options = TableOptions {
-            max_correspondence_m: Some(0.01),
+        let options = RegistrationConfig {
+            icp_max_correspondence_m: Some(0.01),
             ..Default::default()
         };
         let fit = register_to_table(&cloud, &mask, &options).unwrap();
@@ -617,7 +583,7 @@ mod tests {
         let (pose, local) = resting_cuboid(0.0, 50, 43);
         let cloud: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
         let mask = face_mask(&local, 0, true);
-        let o = TableOptions::default();
+        let o = RegistrationConfig::default();
         assert_eq!(register_to_table(&[], &[], &o), Err(TableError::EmptyCloud));
         assert_eq!(
             register_to_table(&cloud, &mask[1..], &o),
@@ -643,9 +609,9 @@ mod tests {
             register_to_table(&cloud, &two, &o),
             Err(TableError::TooFewMasked { got: 2 })
         );
-        let bad = TableOptions {
+        let bad = RegistrationConfig {
             fitness_tolerance_m: -1.0,
-            ..o
+            ..o.clone()
         };
         assert!(matches!(
             register_to_table(&cloud, &mask, &bad),
@@ -665,7 +631,7 @@ mod tests {
             .collect();
         let mut mask = vec![true; 10];
         mask.push(false);
-        let fit = register_to_table(&cloud, &mask, &TableOptions::default()).unwrap();
+        let fit = register_to_table(&cloud, &mask, &RegistrationConfig::default()).unwrap();
         assert!(
             fit.transform
                 .translation

@@ -11,7 +11,6 @@
 
 use camera::serve::render_frame;
 use camera::{CameraRig, SceneView};
-use cloud::table::TableOptions;
 use nalgebra::Isometry3;
 use planner::skills::MotionPlanner;
 use robot::RobotModel;
@@ -40,8 +39,7 @@ fn main() -> anyhow::Result<()> {
     let config = Config::default_config();
     let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
     let planner = MotionPlanner::with_model(model.clone(), &config);
-    let mut measurement =
-        Measurement::new(&planner, TableOptions::from_config(&config.registration));
+    let mut measurement = Measurement::new(&planner, config.registration.clone());
     if !synthetic {
         let rig = CameraRig::new(&config.camera)?;
         let config = config.clone();

@@ -17,7 +17,7 @@ use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
 use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use shared_types::progress;
@@ -27,7 +27,8 @@ use simulator::SimWorld;
 use crate::judge::{Tolerances, judge};
 use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
 use crate::problems::{
-    Problem, ProblemsError, ValidProblem, region, resting, skeleton_name, stable,
+    Problem, ProblemsError, ValidProblem, Witness, WitnessStep, region, resting, skeleton_name,
+    stable,
 };
 use crate::trials::{Flow, TrialError, TrialPool};
 use crate::world::{SetupError, robot_model, trim_to_contact};
@@ -48,33 +49,6 @@ const SETTLE_S: f64 = 0.5;
 const SETTLE_AFTER_S: f64 = 0.3;
 /// A placed start that settles further than this is redrawn (m, rad).
 const SETTLE_MOVE: (f64, f64) = (0.002, 0.02);
-
-/// How a problem was built: its seed and the witness plan.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Witness {
-    /// Seed of the problem's random stream; the construction is a function of it, the object
-    /// and the skeleton.
-    pub seed: u64,
-    /// Start states drawn before the one whose plan worked (0: the first).
-    pub attempt: u32,
-    /// The witness plan, step by step.
-    pub steps: Vec<WitnessStep>,
-}
-
-/// One executed step of a witness plan.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WitnessStep {
-    /// The skill.
-    pub skill: String,
-    /// Right palm at first contact (world frame), if used.
-    pub palm_right: Option<Pose7>,
-    /// Left palm at first contact, if used.
-    pub palm_left: Option<Pose7>,
-    /// The step's subgoal T (object_end = T · object_start).
-    pub transform: Pose7,
-    /// Where the object came to rest.
-    pub reached: Pose7,
-}
 
 /// Knobs of construction.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -253,7 +253,7 @@ pub enum Source {
         /// Makes one thread's sampler.
         make: Box<dyn Fn() -> Box<dyn sampler::CandidateSampler> + Send + Sync>,
         /// Mask registration settings.
-        registration: cloud::table::TableOptions,
+        registration: shared_types::config::RegistrationConfig,
     },
 }
 
@@ -288,7 +288,7 @@ impl Source {
                 sampler::new_sampler(kind, &model, &tunables, context)
                     .unwrap_or_else(|e| unreachable!("a sampler built once fails again: {e}"))
             }),
-            registration: cloud::table::TableOptions::from_config(&config.registration),
+            registration: config.registration.clone(),
         })
     }
 }

@@ -17,6 +17,7 @@
 pub mod construct;
 pub mod datagen;
 pub mod fidelity;
+pub mod grasp_reach;
 pub mod journal;
 pub mod judge;
 pub mod privileged;

@@ -22,6 +22,33 @@ use crate::start_state::{SkillRegion, sample_xy};
 use dataset::split::{Split, sizes_of};
 use shared_types::config::RegionsConfig;
 
+/// How a problem was built: its seed and the witness plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Witness {
+    /// Seed of the problem's random stream; the construction is a function of it, the object
+    /// and the skeleton.
+    pub seed: u64,
+    /// Start states drawn before the one whose plan worked (0: the first).
+    pub attempt: u32,
+    /// The witness plan, step by step.
+    pub steps: Vec<WitnessStep>,
+}
+
+/// One executed step of a witness plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WitnessStep {
+    /// The skill.
+    pub skill: String,
+    /// Right palm at first contact (world frame), if used.
+    pub palm_right: Option<Pose7>,
+    /// Left palm at first contact, if used.
+    pub palm_left: Option<Pose7>,
+    /// The step's subgoal T (object_end = T · object_start).
+    pub transform: Pose7,
+    /// Where the object came to rest.
+    pub reached: Pose7,
+}
+
 /// Why a problem file, a skeleton or generated problems are refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ProblemsError {
@@ -71,7 +98,7 @@ pub struct Problem {
     /// How the problem was built by construction (`rpo problems`): the seed that replays the
     /// witness plan, and that plan's steps. Absent in problems made at random or by hand.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub witness: Option<crate::construct::Witness>,
+    pub witness: Option<Witness>,
 }
 
 /// A problem checked and ready to run.

@@ -7,13 +7,14 @@
 use std::collections::BTreeMap;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_6};
 
-use cloud::table::{TableOptions, register_to_table};
+use cloud::table::register_to_table;
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robot::collision::Obstacle;
 use robot::{Arm, IkOptions, IkSolver, Joints};
+use shared_types::config::RegistrationConfig;
 use shared_types::messages::{Point3f, SkillKind};
 
 use sampler::synthetic::{camera_like_cloud, resting_pose};
@@ -60,8 +61,8 @@ pub type CloudMaker<'a> = dyn Fn(&[f64; 3], &Isometry3<f64>, u64) -> Vec<Point3f
 pub struct Measurement<'a> {
     /// The motion check.
     pub planner: &'a MotionPlanner,
-    /// Mask registration settings (the planner's: `TableOptions::from_config`).
-    pub registration: TableOptions,
+    /// Mask registration settings (the planner's: `RegistrationConfig::from_config`).
+    pub registration: RegistrationConfig,
     /// The clouds (e.g. rendered by the cameras); [`Measurement::new`] uses
     /// [`camera_like_cloud`] (100 points, 1 mm noise).
     pub clouds: Box<CloudMaker<'a>>,
@@ -69,7 +70,7 @@ pub struct Measurement<'a> {
 
 impl<'a> Measurement<'a> {
     /// A measurement with synthetic camera-like clouds.
-    pub fn new(planner: &'a MotionPlanner, registration: TableOptions) -> Measurement<'a> {
+    pub fn new(planner: &'a MotionPlanner, registration: RegistrationConfig) -> Measurement<'a> {
         Measurement {
             planner,
             registration,
@@ -203,7 +204,7 @@ pub fn candidate_params(
     skill: SkillKind,
     c: &shared_types::messages::Candidate,
     points: &[Point3<f64>],
-    registration: &TableOptions,
+    registration: &RegistrationConfig,
 ) -> Option<SkillParams> {
     let t = if c.has_transform == 1 {
         c.transform.to_isometry()

@@ -380,7 +380,7 @@ impl World {
         seed: u64,
         start_id: u64,
         sampler: &dyn sampler::CandidateSampler,
-        registration: &cloud::table::TableOptions,
+        registration: &shared_types::config::RegistrationConfig,
     ) -> Episode {
         let mut rng = episode_rng(seed, start_id);
         let Some(start) =
@@ -410,7 +410,7 @@ impl World {
         start: &StartState,
         trial: &SampledTrial,
         sampler: &dyn sampler::CandidateSampler,
-        registration: &cloud::table::TableOptions,
+        registration: &shared_types::config::RegistrationConfig,
     ) -> Episode {
         let mut episode = Episode::new(start_id);
         let (mut world, settled, scene_state) = match self.settle(start, &mut episode.times) {

@@ -4,7 +4,6 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use cloud::table::TableOptions;
 use iceoryx2::prelude::ipc;
 use registration::serve::{RegistrationPorts, RegistrationWorker};
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
@@ -34,7 +33,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     process_main("registration", &args.config, |config| {
         let names = ServiceNames::new(&config.ipc.service_prefix);
-        let options = TableOptions::from_config(&config.registration);
+        let options = config.registration.clone();
         let id = new_worker_id();
         let node =
             create_node::<ipc::Service>(&worker_node_name(&names, WorkerKind::Registration, id))?;

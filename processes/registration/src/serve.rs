@@ -15,13 +15,14 @@ use shared_types::messages::{
 use shared_types::pool_worker::{PoolWorker, WorkerPorts};
 use shared_types::services::ServiceNames;
 
-use cloud::table::{TableOptions, register_to_table};
+use cloud::table::register_to_table;
+use shared_types::config::RegistrationConfig;
 
 /// The registration worker: mask-to-table registration behind the pool's job and result
 /// services.
 pub struct RegistrationWorker {
     /// Registration settings.
-    pub options: TableOptions,
+    pub options: RegistrationConfig,
 }
 
 impl<S: Service> PoolWorker<S> for RegistrationWorker {
@@ -77,7 +78,7 @@ pub fn handle_job(
     worker_id: u64,
     header: &RegisterRequestHeader,
     points: &[MaskedPoint],
-    options: &TableOptions,
+    options: &RegistrationConfig,
 ) -> RegisterResult {
     let start = Instant::now();
     let mut reply = RegisterResult {
@@ -203,7 +204,7 @@ mod tests {
         .unwrap();
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
         let worker = RegistrationWorker {
-            options: TableOptions::default(),
+            options: RegistrationConfig::default(),
         };
         let ports =
             RegistrationPorts::<local::Service>::open(&node, &names, &limits, 9, &worker).unwrap();
@@ -279,7 +280,7 @@ mod tests {
         std::thread::spawn(move || {
             let node = NodeBuilder::new().create::<local::Service>().unwrap();
             let worker = RegistrationWorker {
-                options: TableOptions::default(),
+                options: RegistrationConfig::default(),
             };
             let mut ports = RegistrationPorts::<local::Service>::open(
                 &node,

@@ -184,10 +184,8 @@ fn bad_clouds_are_errors() {
     ));
 }
 
-fn registration() -> cloud::table::TableOptions {
-    cloud::table::TableOptions::from_config(
-        &shared_types::config::Config::default_config().registration,
-    )
+fn registration() -> shared_types::config::RegistrationConfig {
+    shared_types::config::RegistrationConfig::default()
 }
 
 /// Every grasp mask registers to a quarter turn about the grasp axis (the palms' normal), never

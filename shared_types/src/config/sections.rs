@@ -51,6 +51,18 @@ pub struct RegistrationConfig {
     pub icp_tolerance_m: f64,
     /// A masked point within this distance of the table counts as placed (fitness, m).
     pub fitness_tolerance_m: f64,
+    /// ICP leaves out, per iteration, masked points whose height deviates from the masked
+    /// median by more than this (m; robust to a few mislabelled points); absent: none is left
+    /// out.
+    #[serde(default)]
+    pub icp_max_correspondence_m: Option<f64>,
+}
+
+impl Default for RegistrationConfig {
+    /// The bundled configuration's.
+    fn default() -> Self {
+        super::Config::default_config().registration
+    }
 }
 
 /// `[sampler]`: the sampler workers and the samplers' tunables (the options type the `sampler`
@@ -552,6 +564,9 @@ impl RegistrationConfig {
             self.fitness_tolerance_m,
             1.0,
         )?;
+        if let Some(d) = self.icp_max_correspondence_m {
+            positive("registration.icp_max_correspondence_m", d, 1.0)?;
+        }
         Ok(())
     }
 }

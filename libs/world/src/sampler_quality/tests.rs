@@ -30,8 +30,8 @@ fn job(skill: SkillKind, cloud: &[Point3f], seed: u64) -> SampleJob<'_> {
     }
 }
 
-fn registration() -> cloud::table::TableOptions {
-    cloud::table::TableOptions::from_config(&Config::default_config().registration)
+fn registration() -> shared_types::config::RegistrationConfig {
+    shared_types::config::RegistrationConfig::default()
 }
 
 #[test]

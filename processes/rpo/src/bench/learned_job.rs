@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use robot::RobotModel;
+use sampler::learned::JobStage;
 use sampler::{Learned, SampleJob, SamplerContext};
 use serde::Serialize;
 use shared_types::config::Config;
@@ -108,11 +109,11 @@ pub fn job_split(
         let (candidates, t) = learned.sample_timed(&job(1000 + seed));
         let candidates = candidates.unwrap_or_default();
         total.push(started.elapsed());
-        faces.push(t.faces);
-        graph.push(t.graph);
-        decoder.push(t.decoder);
-        top_k.push(t.top_k);
-        palms.push(t.palms);
+        faces.push(t.stages.get(JobStage::Faces));
+        graph.push(t.stages.get(JobStage::Graph));
+        decoder.push(t.stages.get(JobStage::Decoder));
+        top_k.push(t.stages.get(JobStage::TopK));
+        palms.push(t.stages.get(JobStage::Palms));
         returned += candidates.len();
         draws += t.draws;
     }

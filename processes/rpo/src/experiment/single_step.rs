@@ -314,7 +314,7 @@ fn run<A: Serialize>(
     let done = journal.done::<Trial>();
     let world = World::new(config, skill, Split::Test, WorldOptions::default())
         .context("setting up the trials")?;
-    let registration = cloud::table::TableOptions::from_config(&config.registration);
+    let registration = config.registration.clone();
     let finished: std::collections::HashSet<(&str, usize, usize)> = done
         .iter()
         .map(|t| (t.arm.as_str(), t.object, t.start))

@@ -2,14 +2,12 @@
 //! the mask snapped onto a face the grasp can turn down (or the draw's or the given T), the
 //! pair turned about its axis and raised until both boxes clear the table.
 
-use std::time::Instant;
-
 use cloud::normals::pca_normal;
 use model::Draw;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use robot::PalmBox;
 
-use super::job_timing::JobTiming;
+use super::job_timing::{JobStage, JobTiming};
 use super::placement::{lifted, on_surface};
 use super::pose::{iso, sigmoid, transform_distance};
 use super::proposal::{Proposal, Proposer};
@@ -31,15 +29,15 @@ struct Pair<'a> {
 /// A grasp from one draw: both palms, and the mask (or the draw's T, or the given T). The
 /// palms come first: they fix the grasp axis, which a mask face must lie along.
 pub(super) fn proposal(p: &Proposer, d: &Draw, timing: &mut JobTiming) -> Option<Proposal> {
-    let started = Instant::now();
+    let started = timing.stages.start(JobStage::Palms);
     let pair = facing_palms(p, d);
-    timing.palms += started.elapsed();
+    timing.stages.stop(started);
     let pair = pair?;
-    let started = Instant::now();
+    let started = timing.stages.start(JobStage::TopK);
     let subgoal = mask_and_goal(p, d, &pair.axis);
-    timing.top_k += started.elapsed();
+    timing.stages.stop(started);
     let (mask, disagreement, goal) = subgoal?;
-    let started = Instant::now();
+    let started = timing.stages.start(JobStage::Palms);
     let result = (|| {
         let goal = goal?;
         let palms = turned_to_clear(&pair.boxes, &pair.axis, |turned| {
@@ -58,7 +56,7 @@ pub(super) fn proposal(p: &Proposer, d: &Draw, timing: &mut JobTiming) -> Option
             disagreement,
         })
     })();
-    timing.palms += started.elapsed();
+    timing.stages.stop(started);
     result
 }
 

@@ -1,28 +1,47 @@
 //! Where the time of one learned job went, stage by stage.
 
-use std::time::Duration;
+use shared_types::counters::{Counters, Stage};
 
-/// Where the time of one job went.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct JobTiming {
+/// The stages of a learned job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobStage {
     /// The cloud's faces, segmented once per grasp job to snap palms and masks onto them
     /// (RANSAC; zero when `snap_to_faces` is off or the skill is not a grasp).
-    pub faces: Duration,
+    Faces,
     /// The cloud's once-per-batch part: features, kNN graph, the decoder's geometry projection.
-    pub graph: Duration,
+    Graph,
     /// The decoder over the batch of draws.
-    pub decoder: Duration,
+    Decoder,
     /// The masks: top-k of each draw's mask logits, and the agreement of draws with a given T.
-    pub top_k: Duration,
+    TopK,
     /// The palms: best-ranked proposals, world poses, T projection, table clearance.
-    pub palms: Duration,
-    /// Latent draws decoded.
-    pub draws: usize,
+    Palms,
 }
 
-impl JobTiming {
-    /// All of it.
-    pub fn total(&self) -> Duration {
-        self.faces + self.graph + self.decoder + self.top_k + self.palms
+impl Stage for JobStage {
+    const ALL: &'static [JobStage] = &[
+        JobStage::Faces,
+        JobStage::Graph,
+        JobStage::Decoder,
+        JobStage::TopK,
+        JobStage::Palms,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            JobStage::Faces => "faces",
+            JobStage::Graph => "graph",
+            JobStage::Decoder => "decoder",
+            JobStage::TopK => "top_k",
+            JobStage::Palms => "palms",
+        }
     }
+}
+
+/// Where the time of one job went, and how many latent draws it decoded.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JobTiming {
+    /// Wall time per stage.
+    pub stages: Counters<JobStage>,
+    /// Latent draws decoded.
+    pub draws: usize,
 }

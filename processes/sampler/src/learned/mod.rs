@@ -39,7 +39,7 @@ mod sampler;
 mod single;
 
 pub use error::LearnedError;
-pub use job_timing::JobTiming;
+pub use job_timing::{JobStage, JobTiming};
 pub use learned_model::LearnedModel;
 pub use sampler::{Learned, REFILL_DRAWS, REFILL_ROUNDS};
 

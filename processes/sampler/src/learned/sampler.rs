@@ -1,8 +1,6 @@
 //! The learned sampler: its models, and a job's draws decoded in batches, refilled until enough
 //! candidates clear the table.
 
-use std::time::Instant;
-
 use model::{GivenSubgoal, LatentMode, SubgoalMode};
 use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
@@ -12,7 +10,7 @@ use shared_types::config::SamplerConfig;
 use shared_types::messages::{Candidate, MAX_MODEL_POINTS, Point3f, SamplerKind, SkillKind};
 
 use super::error::LearnedError;
-use super::job_timing::JobTiming;
+use super::job_timing::{JobStage, JobTiming};
 use super::learned_model::LearnedModel;
 use super::pose::pose7;
 use super::proposal::{Proposal, Proposer};
@@ -130,13 +128,13 @@ impl Learned {
         // stream: the draws do not depend on whether they are snapped).
         let faces = match (self.snap, job.skill) {
             (Some(options), SkillKind::Grasp) => {
-                let started = Instant::now();
+                let started = timing.stages.start(JobStage::Faces);
                 let faces = ObjectFaces::new(
                     cloud.seen.clone(),
                     &options,
                     &mut ChaCha8Rng::seed_from_u64(job.seed ^ FACE_STREAM),
                 );
-                timing.faces += started.elapsed();
+                timing.stages.stop(started);
                 faces
             }
             _ => None,
@@ -158,14 +156,14 @@ impl Learned {
                 timing,
             )?;
             if selects {
-                let started = Instant::now();
+                let started = timing.stages.start(JobStage::TopK);
                 proposals.sort_by(|a, b| a.disagreement.total_cmp(&b.disagreement));
-                timing.top_k += started.elapsed();
+                timing.stages.stop(started);
             }
-            let started = Instant::now();
+            let started = timing.stages.start(JobStage::Palms);
             let kept = proposals.into_iter().take(missing);
             out.extend(kept.map(|p| candidate(p, cloud.mirrored, job.cloud.len())));
-            timing.palms += started.elapsed();
+            timing.stages.stop(started);
         }
         if out.is_empty() {
             return Err(SampleError::NoClearance {
@@ -204,8 +202,8 @@ impl Learned {
         let (inference, t) = cvae
             .infer_timed(&cloud.points, &latents, given)
             .map_err(|e| SampleError::Model(e.to_string()))?;
-        timing.graph += t.graph;
-        timing.decoder += t.decoder;
+        timing.stages.add(JobStage::Graph, t.graph);
+        timing.stages.add(JobStage::Decoder, t.decoder);
         timing.draws += draws;
         let centroid = inference.centroid;
         let proposer = Proposer {

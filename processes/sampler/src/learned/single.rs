@@ -1,12 +1,10 @@
 //! A learned pull or push from one draw (in the right arm's world): its palm on the surface
 //! under it, raised until its box clears the table, and its SE(2) T.
 
-use std::time::Instant;
-
 use model::Draw;
 use shared_types::messages::SkillKind;
 
-use super::job_timing::JobTiming;
+use super::job_timing::{JobStage, JobTiming};
 use super::placement::{lifted, on_surface};
 use super::pose::{iso, sigmoid, transform_distance};
 use super::proposal::{Proposal, Proposer};
@@ -21,7 +19,7 @@ pub(super) fn proposal(
     skill: SkillKind,
     timing: &mut JobTiming,
 ) -> Option<Proposal> {
-    let started = Instant::now();
+    let started = timing.stages.start(JobStage::Palms);
     let result = (|| {
         let palm = d.best_palms(p.centroid)[0]?;
         let own = d.transform.map(|t| se2_about(&iso(&t), &p.c));
@@ -43,7 +41,7 @@ pub(super) fn proposal(
         draw.score = sigmoid(palm.logit);
         Some(Proposal { draw, disagreement })
     })();
-    timing.palms += started.elapsed();
+    timing.stages.stop(started);
     result
 }
 

@@ -19,7 +19,7 @@ use shared_types::messages::SamplerKind;
 
 use super::grasp::{level, snapped, turned_to_clear};
 use super::placement::lifted;
-use super::{Learned, LearnedError, mirror};
+use super::{JobStage, Learned, LearnedError, mirror};
 use crate::candidate_sampler::CandidateSampler;
 use crate::context::SamplerContext;
 use crate::geometry::{FaceOptions, ObjectFaces, PalmBoxes, rise_to_clear, se2_about};
@@ -199,7 +199,11 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     let out = out.unwrap();
     assert_eq!(out.len(), 8);
     assert_eq!(timing.draws, 8, "one batch of one draw per candidate");
-    assert_eq!(timing.faces, Duration::ZERO, "a pull segments no faces");
+    assert_eq!(
+        timing.stages.get(JobStage::Faces),
+        Duration::ZERO,
+        "a pull segments no faces"
+    );
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
         assert_eq!(cand.has_transform, 1);
@@ -344,8 +348,7 @@ fn a_grasp_times_its_face_segmentation_as_its_own_stage() {
     let learned = load(&options(Some(stem), None, None)).unwrap();
     let (out, t) = learned.sample_timed(&job(SkillKind::Grasp, &cloud, None));
     assert!(!out.unwrap().is_empty());
-    assert!(t.faces > Duration::ZERO, "{t:?}");
-    assert_eq!(t.total(), t.faces + t.graph + t.decoder + t.top_k + t.palms);
+    assert!(t.stages.get(JobStage::Faces) > Duration::ZERO, "{t:?}");
 }
 
 #[test]

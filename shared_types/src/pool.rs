@@ -141,14 +141,13 @@ impl<S: Service> WorkerAnnouncer<S> {
     ) -> Result<Self, IpcError> {
         Ok(WorkerAnnouncer {
             hello_tx: Outbox::fixed(node, &names.worker_hello(), &hello_limits(limits))?,
-            hello: WorkerHello {
-                header: MsgHeader::new(worker_id, 0),
+            hello: WorkerHello::new(
+                MsgHeader::new(worker_id, 0),
                 worker_id,
-                kind: kind as u32,
+                kind,
                 flavour,
-                pid: std::process::id(),
-                leaving: 0,
-            },
+                std::process::id(),
+            ),
             last: None,
         })
     }
@@ -177,7 +176,7 @@ impl<S: Service> WorkerAnnouncer<S> {
 
     /// Tells the dispatchers that this worker stops (best effort).
     pub fn leave(&mut self) {
-        self.hello.leaving = 1;
+        self.hello.set_leaving(true);
         let _ = self.announce();
     }
 }
@@ -352,7 +351,7 @@ impl<S: Service> Registry<S> {
             if self.departed.contains(&hello.worker_id) {
                 continue;
             }
-            if hello.leaving == 1 {
+            if hello.leaving() {
                 if let Some(info) = self.workers.remove(&hello.worker_id) {
                     self.departed.insert(info.id);
                     events.push(PoolEvent::Gone(info, Departure::Left));
@@ -1018,14 +1017,7 @@ mod tests {
     fn raw_hello(worker_id: u64, pid: u32) -> WorkerHello {
         let mut header = MsgHeader::new(worker_id, 1);
         header.stamp();
-        WorkerHello {
-            header,
-            worker_id,
-            kind: WorkerKind::Sampler as u32,
-            flavour: 1,
-            pid,
-            leaving: 0,
-        }
+        WorkerHello::new(header, worker_id, WorkerKind::Sampler, 1, pid)
     }
 
     /// Issue 14, defect 5: `kill(pid, 0)` counts an exited, unreaped child as alive, so the

@@ -8,6 +8,20 @@ use crate::validate::MessageError;
 
 /// A rigid pose, world frame unless said otherwise. `{"pos": [x,y,z], "quat_xyzw": [x,y,z,w]}`
 /// in files; the same layout in shared memory.
+///
+/// The wire form of a pose: converts to and from nalgebra's [`Isometry3`] with `From` (the
+/// same as [`Pose7::to_isometry`] and [`Pose7::from_isometry`]), and to and from its seven
+/// numbers `[x, y, z, qx, qy, qz, qw]` (exact, as stored).
+///
+/// ```
+/// use nalgebra::{Isometry3, Vector3};
+/// use shared_types::Pose7;
+/// let iso = Isometry3::new(Vector3::new(0.4, 0.0, 0.02), Vector3::z() * 0.3);
+/// let wire = Pose7::from(&iso);
+/// let back: Isometry3<f64> = wire.into();
+/// assert!((back.translation.vector - iso.translation.vector).norm() < 1e-12);
+/// assert_eq!(Pose7::from(<[f64; 7]>::from(wire)), wire);
+/// ```
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 #[serde(deny_unknown_fields)]
@@ -76,6 +90,54 @@ impl Pose7 {
     }
 }
 
+/// [`Pose7::to_isometry`]: the quaternion is renormalised.
+impl From<Pose7> for Isometry3<f64> {
+    fn from(p: Pose7) -> Self {
+        p.to_isometry()
+    }
+}
+
+/// [`Pose7::to_isometry`]: the quaternion is renormalised.
+impl From<&Pose7> for Isometry3<f64> {
+    fn from(p: &Pose7) -> Self {
+        p.to_isometry()
+    }
+}
+
+/// [`Pose7::from_isometry`]: exact.
+impl From<Isometry3<f64>> for Pose7 {
+    fn from(iso: Isometry3<f64>) -> Self {
+        Pose7::from_isometry(&iso)
+    }
+}
+
+/// [`Pose7::from_isometry`]: exact.
+impl From<&Isometry3<f64>> for Pose7 {
+    fn from(iso: &Isometry3<f64>) -> Self {
+        Pose7::from_isometry(iso)
+    }
+}
+
+/// The seven numbers `[x, y, z, qx, qy, qz, qw]`, exact.
+impl From<Pose7> for [f64; 7] {
+    fn from(p: Pose7) -> Self {
+        let [x, y, z] = p.pos;
+        let [qx, qy, qz, qw] = p.quat_xyzw;
+        [x, y, z, qx, qy, qz, qw]
+    }
+}
+
+/// The pose of seven numbers `[x, y, z, qx, qy, qz, qw]`, exact (not normalised, not checked:
+/// [`Pose7::validate`] does that).
+impl From<[f64; 7]> for Pose7 {
+    fn from([x, y, z, qx, qy, qz, qw]: [f64; 7]) -> Self {
+        Pose7 {
+            pos: [x, y, z],
+            quat_xyzw: [qx, qy, qz, qw],
+        }
+    }
+}
+
 /// Position error (m) and rotation angle (rad) between two poses.
 pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let dp = (a.translation.vector - b.translation.vector).norm();
@@ -93,6 +155,33 @@ mod tests {
         let back = Pose7::from_isometry(&iso).to_isometry();
         let (dp, da) = pose_error(&iso, &back);
         assert!(dp < 1e-12 && da < 1e-9);
+    }
+
+    #[test]
+    fn the_from_conversions_are_the_isometry_methods() {
+        let iso = Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.4, 0.5, -0.6));
+        let wire = Pose7::from(&iso);
+        assert_eq!(wire, Pose7::from_isometry(&iso));
+        assert_eq!(Pose7::from(iso), wire);
+        assert_eq!(Isometry3::from(wire), wire.to_isometry());
+        assert_eq!(Isometry3::from(&wire), wire.to_isometry());
+        let (dp, da) = pose_error(&iso, &Isometry3::from(wire));
+        assert!(dp < 1e-12 && da < 1e-9);
+    }
+
+    #[test]
+    fn a_pose_is_its_seven_numbers_in_order() {
+        let p = Pose7 {
+            pos: [1.0, 2.0, 3.0],
+            quat_xyzw: [0.0, 0.0, 0.6, 0.8],
+        };
+        let seven = <[f64; 7]>::from(p);
+        assert_eq!(seven, [1.0, 2.0, 3.0, 0.0, 0.0, 0.6, 0.8]);
+        assert_eq!(Pose7::from(seven), p);
+        // A non-unit quaternion is kept as given; reading it as an isometry renormalises it.
+        let raw = Pose7::from([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+        assert_eq!(raw.quat_xyzw, [0.0, 0.0, 0.0, 2.0]);
+        assert_eq!(Isometry3::from(raw), Isometry3::identity());
     }
 
     #[test]

@@ -1,9 +1,24 @@
 use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::Point3;
 
 use super::MsgHeader;
 use crate::validate::MessageError;
 
 /// A point in metres (world frame unless said otherwise).
+///
+/// The wire form of a point: converts to and from nalgebra's [`Point3`] with `From`. To f64 the
+/// conversion is exact; from f64 each coordinate is rounded to the nearest f32 (`as f32`: ties
+/// to even, beyond the f32 range to ±∞, NaN stays NaN), so a wire point read as f64 and written
+/// back is the same point bit for bit.
+///
+/// ```
+/// use nalgebra::Point3;
+/// use shared_types::messages::Point3f;
+/// let wire = Point3f::from(Point3::new(0.1_f64, -0.2, 0.3));
+/// assert_eq!(wire, Point3f::new(0.1, -0.2, 0.3));
+/// let p: Point3<f64> = wire.into();
+/// assert_eq!(p.x, 0.1_f32 as f64);
+/// ```
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("rpo::Point3f.v1")]
@@ -25,6 +40,69 @@ impl Point3f {
     /// Whether all coordinates are finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+/// Exact: every f32 is an f64.
+impl From<Point3f> for Point3<f64> {
+    fn from(p: Point3f) -> Self {
+        Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
+    }
+}
+
+/// Exact, as for the owned point.
+impl From<&Point3f> for Point3<f64> {
+    fn from(p: &Point3f) -> Self {
+        Point3::from(*p)
+    }
+}
+
+/// Rounds each coordinate to the nearest f32 (`as f32`).
+impl From<Point3<f64>> for Point3f {
+    fn from(p: Point3<f64>) -> Self {
+        Point3f::new(p.x as f32, p.y as f32, p.z as f32)
+    }
+}
+
+/// Rounds each coordinate to the nearest f32 (`as f32`), as for the owned point.
+impl From<&Point3<f64>> for Point3f {
+    fn from(p: &Point3<f64>) -> Self {
+        Point3f::from(*p)
+    }
+}
+
+/// Exact: the same three f32s.
+impl From<Point3f> for Point3<f32> {
+    fn from(p: Point3f) -> Self {
+        Point3::new(p.x, p.y, p.z)
+    }
+}
+
+/// Exact, as for the owned point.
+impl From<&Point3f> for Point3<f32> {
+    fn from(p: &Point3f) -> Self {
+        Point3::from(*p)
+    }
+}
+
+/// Exact: the same three f32s.
+impl From<Point3<f32>> for Point3f {
+    fn from(p: Point3<f32>) -> Self {
+        Point3f::new(p.x, p.y, p.z)
+    }
+}
+
+/// Exact: `[x, y, z]`.
+impl From<Point3f> for [f32; 3] {
+    fn from(p: Point3f) -> Self {
+        [p.x, p.y, p.z]
+    }
+}
+
+/// Exact: `[x, y, z]`.
+impl From<[f32; 3]> for Point3f {
+    fn from([x, y, z]: [f32; 3]) -> Self {
+        Point3f::new(x, y, z)
     }
 }
 
@@ -76,6 +154,40 @@ impl CloudHeader {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wire_point_survives_the_trip_through_f64_bit_for_bit() {
+        for p in [
+            Point3f::new(0.4, -0.0123456, 0.02),
+            Point3f::new(1e-7, f32::MAX, -0.0),
+            Point3f::new(f32::MIN_POSITIVE, -1.0 / 3.0, 12345.678),
+        ] {
+            let wide = Point3::<f64>::from(p);
+            assert_eq!(
+                (wide.x, wide.y, wide.z),
+                (p.x as f64, p.y as f64, p.z as f64)
+            );
+            let back = Point3f::from(wide);
+            assert_eq!(
+                [back.x.to_bits(), back.y.to_bits(), back.z.to_bits()],
+                [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+            );
+            assert_eq!(Point3f::from(Point3::<f32>::from(&p)), p);
+            assert_eq!(Point3f::from(<[f32; 3]>::from(p)), p);
+        }
+    }
+
+    #[test]
+    fn an_f64_point_is_rounded_to_the_nearest_f32() {
+        let p = Point3::new(0.1_f64, 1.0 + 2f64.powi(-24), 1e300);
+        let wire = Point3f::from(&p);
+        assert_eq!(wire.x, 0.1_f32);
+        assert_eq!(wire.y, 1.0, "a tie rounds to even");
+        assert_eq!(wire.z, f32::INFINITY, "beyond the f32 range");
+        let back = Point3::<f64>::from(wire);
+        assert!((back.x - 0.1).abs() <= 0.1 * f64::from(f32::EPSILON) / 2.0);
+        assert!(Point3f::from(Point3::new(f64::NAN, 0.0, 0.0)).x.is_nan());
+    }
 
     /// A sampled cloud larger than a candidate's mask is refused on receipt (the planner sliced
     /// `mask[..n_sampled]` and panicked on one).

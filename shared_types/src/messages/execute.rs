@@ -1,4 +1,5 @@
 use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::Isometry3;
 
 use super::{FixedText, MsgHeader};
 use crate::pose::Pose7;
@@ -24,6 +25,32 @@ pub struct JointWaypoint {
     pub expect_contact: u32,
 }
 
+impl JointWaypoint {
+    /// A waypoint of step `step` at `t_s` that expects no contact.
+    pub fn new(t_s: f64, q_right: [f64; ARM_DOF], q_left: [f64; ARM_DOF], step: u32) -> Self {
+        JointWaypoint {
+            t_s,
+            q_right,
+            q_left,
+            step,
+            expect_contact: 0,
+        }
+    }
+
+    /// The waypoint, expecting sticking palm–object contact or not.
+    pub fn expecting_contact(self, expects: bool) -> Self {
+        JointWaypoint {
+            expect_contact: u32::from(expects),
+            ..self
+        }
+    }
+
+    /// Whether this waypoint expects sticking palm–object contact (`expect_contact` is 1).
+    pub fn expects_contact(&self) -> bool {
+        self.expect_contact == 1
+    }
+}
+
 /// User header of an `ExecuteRequest`; the payload is a slice of [`JointWaypoint`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -46,6 +73,31 @@ pub struct ExecuteHeader {
 }
 
 impl ExecuteHeader {
+    /// A request to execute `n_waypoints` waypoints on scene `scene_id`, resetting the object
+    /// to `reset_to` first (sent as given) or executing on the current scene (`None`).
+    pub fn new(
+        header: MsgHeader,
+        scene_id: u64,
+        n_waypoints: usize,
+        reset_to: Option<Pose7>,
+        settle_after_s: f64,
+    ) -> Self {
+        ExecuteHeader {
+            header,
+            scene_id,
+            n_waypoints: n_waypoints as u32,
+            reset_object: u32::from(reset_to.is_some()),
+            object_pose: reset_to.unwrap_or_default(),
+            settle_after_s,
+        }
+    }
+
+    /// The object pose to reset to before executing (`reset_object` is 1), `None` to execute
+    /// on the current scene.
+    pub fn reset_to(&self) -> Option<Isometry3<f64>> {
+        (self.reset_object == 1).then(|| self.object_pose.to_isometry())
+    }
+
     /// Checks the header against its payload: counts, finite values, increasing times.
     pub fn validate(&self, waypoints: &[JointWaypoint]) -> Result<(), MessageError> {
         if waypoints.len() != self.n_waypoints as usize || waypoints.is_empty() {
@@ -113,6 +165,13 @@ pub struct ContactSample {
     pub expect_contact: u32,
 }
 
+impl ContactSample {
+    /// Whether the trajectory expected sticking contact here (`expect_contact` is 1).
+    pub fn expects_contact(&self) -> bool {
+        self.expect_contact == 1
+    }
+}
+
 /// User header of an `ExecuteResult`; the payload is a slice of [`ContactSample`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -136,4 +195,43 @@ pub struct ExecuteResultHeader {
     pub compute_ns: u64,
     /// Why it failed, if it did.
     pub reason: FixedText,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_waypoint_expects_contact_only_when_told() {
+        let w = JointWaypoint::new(0.5, [0.1; ARM_DOF], [-0.1; ARM_DOF], 2);
+        assert_eq!((w.t_s, w.step, w.expect_contact), (0.5, 2, 0));
+        assert!(!w.expects_contact());
+        let c = w.expecting_contact(true);
+        assert_eq!(c.expect_contact, 1);
+        assert!(c.expects_contact());
+        assert!(!c.expecting_contact(false).expects_contact());
+        let sample = ContactSample {
+            expect_contact: 1,
+            ..Default::default()
+        };
+        assert!(sample.expects_contact());
+    }
+
+    #[test]
+    fn a_reset_pose_travels_as_given_and_reads_as_an_isometry() {
+        let pose = Pose7 {
+            pos: [0.4, 0.0, 0.025],
+            quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        let h = ExecuteHeader::new(MsgHeader::default(), 7, 3, Some(pose), 0.5);
+        assert_eq!((h.scene_id, h.n_waypoints, h.reset_object), (7, 3, 1));
+        assert_eq!(h.object_pose, pose);
+        assert_eq!(h.reset_to(), Some(pose.to_isometry()));
+        let on_scene = ExecuteHeader::new(MsgHeader::default(), 7, 3, None, 0.5);
+        assert_eq!(
+            (on_scene.reset_object, on_scene.object_pose),
+            (0, Pose7::IDENTITY)
+        );
+        assert_eq!(on_scene.reset_to(), None);
+    }
 }

@@ -16,7 +16,7 @@ mod worker;
 pub use cloud::{CloudHeader, Point3f};
 pub use execute::{ARM_DOF, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint};
 pub use header::MsgHeader;
-pub use plan::{MAX_PLAN_STEPS, PlanRequest, PlanResultHeader, PlanStep, PlanTimings};
+pub use plan::{MAX_PLAN_STEPS, PlanBudget, PlanRequest, PlanResultHeader, PlanStep, PlanTimings};
 pub use register::{MaskedPoint, RegisterRequestHeader, RegisterResult};
 pub use reset::{ResetRequest, ResetResult};
 pub use sample::{Candidate, CandidatesHeader, MAX_MODEL_POINTS, SampleRequestHeader, SkillKind};

@@ -1,4 +1,5 @@
 use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::Isometry3;
 
 use super::{FixedText, MsgHeader, SamplerKind, SkillKind};
 use crate::pose::Pose7;
@@ -52,7 +53,82 @@ impl Default for PlanRequest {
     }
 }
 
+/// How much a planning task may spend; zeros leave the planner's configured limits.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PlanBudget {
+    /// Wall-clock budget (s); 0 for the planner's configured one.
+    pub budget_s: f64,
+    /// Candidates evaluated at most; 0 for the planner's configured cap.
+    pub max_samples: u64,
+}
+
 impl PlanRequest {
+    /// The request a driver sends for one problem: move the object from `start` (its pose in
+    /// the cloud of task `trace_id`) to `goal` through `skeleton`, with the sampler workers of
+    /// `sampler` (`None`: any), within `budget`, the search seeded by `seed`; the plan found is
+    /// executed (see [`PlanRequest::with_execution`]).
+    ///
+    /// The goal travels as the transform `goal · start⁻¹`. A skeleton longer than
+    /// [`MAX_PLAN_STEPS`] keeps its length in `n_steps`, so [`PlanRequest::validate`] rejects it.
+    ///
+    /// ```
+    /// use nalgebra::Isometry3;
+    /// use shared_types::messages::{PlanBudget, PlanRequest, SamplerKind, SkillKind};
+    /// let start = Isometry3::translation(0.4, 0.0, 0.025);
+    /// let goal = Isometry3::translation(0.3, 0.1, 0.025);
+    /// let budget = PlanBudget { budget_s: 10.0, ..Default::default() };
+    /// let skeleton = [SkillKind::PullRight, SkillKind::Grasp];
+    /// let request =
+    ///     PlanRequest::for_problem(7, &start, &goal, &skeleton, Some(SamplerKind::Heuristic), budget, 1);
+    /// assert_eq!(request.skills().unwrap(), skeleton);
+    /// assert!(request.validate().is_ok() && request.executes());
+    /// ```
+    pub fn for_problem(
+        trace_id: u64,
+        start: &Isometry3<f64>,
+        goal: &Isometry3<f64>,
+        skeleton: &[SkillKind],
+        sampler: Option<SamplerKind>,
+        budget: PlanBudget,
+        seed: u64,
+    ) -> PlanRequest {
+        let goal_transform = goal * start.inverse();
+        let mut request = PlanRequest {
+            header: MsgHeader::new(trace_id, 0),
+            n_steps: skeleton.len() as u32,
+            sampler_flavour: sampler.map_or(0, |k| k as u32),
+            execute: 1,
+            goal_transform: Pose7::from_isometry(&goal_transform),
+            budget_s: budget.budget_s,
+            max_samples: budget.max_samples,
+            seed,
+            ..Default::default()
+        };
+        for (slot, s) in request.skeleton.iter_mut().zip(skeleton) {
+            *slot = *s as u32;
+        }
+        request
+    }
+
+    /// The request, asking for the plan found to be executed in the simulator or not.
+    pub fn with_execution(self, execute: bool) -> PlanRequest {
+        PlanRequest {
+            execute: u32::from(execute),
+            ..self
+        }
+    }
+
+    /// Whether the plan found is to be executed (`execute` is 1).
+    pub fn executes(&self) -> bool {
+        self.execute == 1
+    }
+
+    /// The sampler flavour asked for: `None` for any (or an unknown code, which
+    /// [`PlanRequest::validate`] rejects).
+    pub fn sampler(&self) -> Option<SamplerKind> {
+        SamplerKind::from_code(self.sampler_flavour)
+    }
+
     /// The skeleton's skills.
     pub fn skills(&self) -> Result<Vec<SkillKind>, MessageError> {
         let n = self.n_steps as usize;
@@ -207,6 +283,28 @@ pub struct PlanResultHeader {
     pub reason: FixedText,
 }
 
+impl PlanResultHeader {
+    /// Whether a plan reaching the goal was found (`planned` is 1).
+    pub fn planned(&self) -> bool {
+        self.planned == 1
+    }
+
+    /// Records whether a plan reaching the goal was found.
+    pub fn set_planned(&mut self, planned: bool) {
+        self.planned = u32::from(planned);
+    }
+
+    /// Whether the plan was executed (`executed` is 1).
+    pub fn executed(&self) -> bool {
+        self.executed == 1
+    }
+
+    /// Records whether the plan was executed.
+    pub fn set_executed(&mut self, executed: bool) {
+        self.executed = u32::from(executed);
+    }
+}
+
 impl Default for PlanResultHeader {
     fn default() -> Self {
         PlanResultHeader {
@@ -233,6 +331,114 @@ impl Default for PlanResultHeader {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
+
+    /// The request the drivers built field by field (`rpo`'s evaluation runner and soak), kept
+    /// here as the reference `for_problem` must reproduce exactly.
+    #[allow(clippy::too_many_arguments)] // one argument per input the drivers used
+    fn by_hand(
+        trace_id: u64,
+        start: &Isometry3<f64>,
+        goal: &Isometry3<f64>,
+        skills: &[SkillKind],
+        flavour: u32,
+        budget_s: f64,
+        max_samples: u64,
+        seed: u64,
+    ) -> PlanRequest {
+        let goal_transform = goal * start.inverse();
+        let mut request = PlanRequest {
+            header: MsgHeader::new(trace_id, 0),
+            n_steps: skills.len() as u32,
+            sampler_flavour: flavour,
+            execute: 1,
+            goal_transform: Pose7::from_isometry(&goal_transform),
+            budget_s,
+            max_samples,
+            seed,
+            ..Default::default()
+        };
+        for (slot, s) in request.skeleton.iter_mut().zip(skills) {
+            *slot = *s as u32;
+        }
+        request
+    }
+
+    #[test]
+    fn a_problem_request_has_the_fields_the_drivers_set_by_hand() {
+        let start = Isometry3::new(
+            Vector3::new(0.41, 0.04, 0.0675),
+            Vector3::new(0.0, 0.0, 0.3),
+        );
+        let goal = Isometry3::new(Vector3::new(0.3, -0.1, 0.04), Vector3::new(0.0, 1.2, 0.1));
+        let skills = [SkillKind::PullRight, SkillKind::Grasp, SkillKind::PushLeft];
+        let budget = PlanBudget {
+            budget_s: 12.5,
+            max_samples: 400,
+        };
+        let sampler = Some(SamplerKind::Learned);
+        let made = PlanRequest::for_problem(9, &start, &goal, &skills, sampler, budget, 17);
+        let mut expected = by_hand(9, &start, &goal, &skills, 3, 12.5, 400, 17);
+        expected.header = made.header; // the clock moved on
+        assert_eq!(made, expected);
+        assert_eq!((made.header.trace_id, made.header.seq), (9, 0));
+        assert_eq!(made.skills().unwrap(), skills);
+        assert_eq!(made.sampler(), sampler);
+        assert!(made.executes() && made.validate().is_ok());
+
+        // The soak's form: no execution, the planner's sample cap.
+        let soak = PlanRequest::for_problem(
+            9,
+            &start,
+            &goal,
+            &skills[..1],
+            Some(SamplerKind::Uniform),
+            PlanBudget {
+                budget_s: 2.0,
+                ..Default::default()
+            },
+            5u64.wrapping_add(3),
+        )
+        .with_execution(false);
+        let mut expected = by_hand(9, &start, &goal, &skills[..1], 1, 2.0, 0, 8);
+        expected.execute = 0;
+        expected.header = soak.header;
+        assert_eq!(soak, expected);
+        assert!(!soak.executes());
+        assert!(soak.with_execution(true).executes());
+    }
+
+    #[test]
+    fn a_problem_request_for_any_sampler_or_too_long_a_skeleton() {
+        let at = Isometry3::translation(0.4, 0.0, 0.025);
+        let any = PlanRequest::for_problem(
+            1,
+            &at,
+            &at,
+            &[SkillKind::Grasp],
+            None,
+            PlanBudget::default(),
+            0,
+        );
+        assert_eq!((any.sampler_flavour, any.sampler()), (0, None));
+        assert_eq!(any.goal_transform, Pose7::IDENTITY);
+        let long = [SkillKind::PullLeft; MAX_PLAN_STEPS + 1];
+        let r = PlanRequest::for_problem(1, &at, &at, &long, None, PlanBudget::default(), 0);
+        assert_eq!(r.n_steps as usize, MAX_PLAN_STEPS + 1);
+        assert!(r.validate().is_err());
+    }
+
+    #[test]
+    fn result_flags_read_as_they_were_set() {
+        let mut r = PlanResultHeader::default();
+        assert!(!r.planned() && !r.executed());
+        r.set_planned(true);
+        r.set_executed(true);
+        assert_eq!((r.planned, r.executed), (1, 1));
+        assert!(r.planned() && r.executed());
+        r.set_executed(false);
+        assert_eq!(r.executed, 0);
+    }
 
     #[test]
     fn skeleton_and_fields_are_checked() {

@@ -15,6 +15,26 @@ pub struct MaskedPoint {
     pub mask: u32,
 }
 
+impl MaskedPoint {
+    /// A point, in the mask or not.
+    pub fn new(p: Point3f, masked: bool) -> Self {
+        MaskedPoint {
+            p,
+            mask: u32::from(masked),
+        }
+    }
+
+    /// Whether the point should end on the table (`mask` is not 0).
+    pub fn masked(&self) -> bool {
+        self.mask != 0
+    }
+
+    /// Puts the point in the mask or takes it out.
+    pub fn set_masked(&mut self, masked: bool) {
+        self.mask = u32::from(masked);
+    }
+}
+
 /// User header of a `RegisterRequest`; the payload is a slice of [`MaskedPoint`]s.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -45,7 +65,7 @@ impl RegisterRequestHeader {
                 field: "register.points",
             });
         }
-        if !points.iter().any(|p| p.mask != 0) {
+        if !points.iter().any(MaskedPoint::masked) {
             return Err(MessageError::OutOfRange {
                 field: "register.mask",
                 detail: "no point is masked".into(),
@@ -81,4 +101,21 @@ pub struct RegisterResult {
     pub job_idle_ns: u64,
     /// Why it failed, if it did.
     pub reason: FixedText,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn any_non_zero_mask_word_is_masked() {
+        let mut m = MaskedPoint::new(Point3f::new(0.4, 0.0, 0.02), true);
+        assert_eq!(m.mask, 1);
+        assert!(m.masked());
+        m.set_masked(false);
+        assert_eq!(m.mask, 0);
+        assert!(!m.masked());
+        m.mask = 5;
+        assert!(m.masked());
+    }
 }

@@ -1,4 +1,5 @@
 use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::Isometry3;
 
 use super::MsgHeader;
 use crate::pose::Pose7;
@@ -103,6 +104,18 @@ pub struct SampleRequestHeader {
 }
 
 impl SampleRequestHeader {
+    /// The transformation still to apply on the last step (`has_transform_to_go` is 1), `None`
+    /// on earlier steps.
+    pub fn transform_to_go(&self) -> Option<Isometry3<f64>> {
+        (self.has_transform_to_go == 1).then(|| self.transform_to_go.to_isometry())
+    }
+
+    /// Sets the transformation still to apply (the last step) or clears it (the identity pose).
+    pub fn set_transform_to_go(&mut self, to_go: Option<&Isometry3<f64>>) {
+        self.has_transform_to_go = u32::from(to_go.is_some());
+        self.transform_to_go = to_go.map_or(Pose7::IDENTITY, Pose7::from_isometry);
+    }
+
     /// Checks the header against its payload.
     pub fn validate(&self, n_points: usize) -> Result<(), MessageError> {
         if SkillKind::from_code(self.skill).is_none() {
@@ -171,6 +184,43 @@ impl Default for Candidate {
 }
 
 impl Candidate {
+    /// The subgoal transform when the candidate carries it (`has_transform` is 1); `None` when
+    /// the subgoal must come from registering the mask.
+    pub fn transform(&self) -> Option<Isometry3<f64>> {
+        (self.has_transform == 1).then(|| self.transform.to_isometry())
+    }
+
+    /// Sets the subgoal transform, or clears it (the identity pose) for a masked candidate.
+    pub fn set_transform(&mut self, transform: Option<&Isometry3<f64>>) {
+        self.has_transform = u32::from(transform.is_some());
+        self.transform = transform.map_or(Pose7::IDENTITY, Pose7::from_isometry);
+    }
+
+    /// Whether point `i` of the request's cloud is in the table-contact mask (false beyond the
+    /// mask's capacity).
+    pub fn masked(&self, i: usize) -> bool {
+        self.mask.get(i).is_some_and(|m| *m != 0)
+    }
+
+    /// The mask of the first `n_points` points (at most [`MAX_MODEL_POINTS`]), one bool each.
+    pub fn mask_bits(&self, n_points: usize) -> Vec<bool> {
+        self.mask.iter().take(n_points).map(|m| *m != 0).collect()
+    }
+
+    /// Indices of the masked points, in increasing order.
+    pub fn masked_indices(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..MAX_MODEL_POINTS).filter(|&i| self.mask[i] != 0)
+    }
+
+    /// Adds point `i` to the mask and counts it in `n_masked`; a point already masked, or
+    /// beyond the mask's capacity, is left as it is.
+    pub fn set_masked(&mut self, i: usize) {
+        if let Some(m) = self.mask.get_mut(i).filter(|m| **m == 0) {
+            *m = 1;
+            self.n_masked += 1;
+        }
+    }
+
     /// Checks poses and the mask.
     pub fn validate(&self, n_points: usize) -> Result<(), MessageError> {
         self.palm_right.validate("candidate.palm_right")?;
@@ -232,6 +282,57 @@ mod tests {
             assert_eq!(SkillKind::from_code(s as u32), Some(s));
         }
         assert_eq!(SkillKind::from_name("fly"), None);
+    }
+
+    #[test]
+    fn a_candidate_carries_either_a_transform_or_a_mask() {
+        let t = Isometry3::translation(0.1, 0.0, 0.0);
+        let mut c = Candidate::default();
+        assert_eq!(c.transform(), None);
+        c.set_transform(Some(&t));
+        assert_eq!(
+            (c.has_transform, c.transform),
+            (1, Pose7::from_isometry(&t))
+        );
+        assert_eq!(c.transform(), Some(t));
+        c.set_transform(None);
+        assert_eq!((c.has_transform, c.transform), (0, Pose7::IDENTITY));
+        c.has_transform = 2;
+        assert_eq!(c.transform(), None, "only 1 means set");
+    }
+
+    #[test]
+    fn mask_accessors_read_and_count_the_mask_bytes() {
+        let mut c = Candidate::default();
+        for i in [3, 0, 3, 127, MAX_MODEL_POINTS, 9] {
+            c.set_masked(i);
+        }
+        assert_eq!(
+            c.n_masked, 4,
+            "a repeat and an index beyond the capacity are not counted"
+        );
+        assert!(c.validate(MAX_MODEL_POINTS).is_ok());
+        assert_eq!(c.masked_indices().collect::<Vec<_>>(), vec![0, 3, 9, 127]);
+        assert!(c.masked(3) && !c.masked(4) && !c.masked(MAX_MODEL_POINTS));
+        assert_eq!(c.mask_bits(5), vec![true, false, false, true, false]);
+        assert_eq!(c.mask_bits(1000).len(), MAX_MODEL_POINTS);
+        c.mask[4] = 7;
+        assert!(c.masked(4), "any non-zero byte is set");
+    }
+
+    #[test]
+    fn the_transform_to_go_is_read_only_when_flagged() {
+        let t = Isometry3::translation(0.0, 0.2, 0.0);
+        let mut h = SampleRequestHeader::default();
+        assert_eq!(h.transform_to_go(), None);
+        h.set_transform_to_go(Some(&t));
+        assert_eq!(h.has_transform_to_go, 1);
+        assert_eq!(h.transform_to_go(), Some(t));
+        h.set_transform_to_go(None);
+        assert_eq!(
+            (h.has_transform_to_go, h.transform_to_go),
+            (0, Pose7::IDENTITY)
+        );
     }
 
     #[test]

@@ -31,6 +31,36 @@ pub struct WorkerHello {
     pub leaving: u32,
 }
 
+impl WorkerHello {
+    /// The hello of a worker that is (still) there.
+    pub fn new(
+        header: MsgHeader,
+        worker_id: u64,
+        kind: WorkerKind,
+        flavour: u32,
+        pid: u32,
+    ) -> Self {
+        WorkerHello {
+            header,
+            worker_id,
+            kind: kind as u32,
+            flavour,
+            pid,
+            leaving: 0,
+        }
+    }
+
+    /// Whether the worker is leaving (`leaving` is 1).
+    pub fn leaving(&self) -> bool {
+        self.leaving == 1
+    }
+
+    /// Marks the worker as leaving, or as staying.
+    pub fn set_leaving(&mut self, leaving: bool) {
+        self.leaving = u32::from(leaving);
+    }
+}
+
 /// What kind of sampler a sampler worker runs: the one list of kinds, used on command lines
 /// (`--kind`, `--sampler`), in config (`sampler.workers`), on the wire (`WorkerHello::flavour`,
 /// `PlanRequest::sampler_flavour`) and by the launch tools. Adding a kind is one variant here
@@ -109,6 +139,21 @@ impl std::fmt::Display for SamplerKind {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_hello_says_leaving_only_when_marked() {
+        let mut h = WorkerHello::new(MsgHeader::default(), 4, WorkerKind::Registration, 0, 99);
+        assert_eq!(
+            (h.worker_id, h.kind, h.pid),
+            (4, WorkerKind::Registration as u32, 99)
+        );
+        assert!(!h.leaving());
+        h.set_leaving(true);
+        assert_eq!(h.leaving, 1);
+        assert!(h.leaving());
+        h.leaving = 2;
+        assert!(!h.leaving(), "only 1 means leaving");
+    }
 
     #[test]
     fn every_kind_round_trips_through_its_name_code_and_serde_form() {

@@ -84,7 +84,7 @@ fn check_records(ds: &Dataset, skill: &str) {
         }
         // The cloud was seen on the object at the start pose.
         for p in &r.points {
-            let p = Point3::new(p.x as f64, p.y as f64, p.z as f64);
+            let p = Point3::from(p);
             assert!(
                 box_distance(&r.dims, &start, &p).abs() < 0.003,
                 "record {i}: stray point"

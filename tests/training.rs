@@ -14,7 +14,6 @@ use std::time::{Duration, Instant};
 use common::{bin, rpo, run_with_timeout, spawn_ready, unique_prefix};
 use iceoryx2::prelude::ipc;
 use serde_json::Value;
-use shared_types::Pose7;
 use shared_types::ipc::{Inbox, Outbox, create_node};
 use shared_types::messages::{
     Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SamplerKind, SkillKind,
@@ -424,9 +423,8 @@ fn the_learned_worker_answers_jobs_over_iceoryx2_with_valid_candidates() {
                 skill: SkillKind::Grasp as u32,
                 n_candidates: 32,
                 n_points: cloud.len() as u32,
-                has_transform_to_go: 0,
-                transform_to_go: Pose7::IDENTITY,
                 seed: seq as u64,
+                ..Default::default()
             };
             header.validate(cloud.len()).unwrap();
             jobs.send_slice(header, |h| h.header.stamp(), cloud)
@@ -444,7 +442,10 @@ fn the_learned_worker_answers_jobs_over_iceoryx2_with_valid_candidates() {
             if reply.status == Status::Ok as u32 {
                 for c in &got {
                     c.validate(cloud.len()).unwrap();
-                    assert_eq!(c.has_transform, 0, "a mask model's grasp carries a mask");
+                    assert!(
+                        c.transform().is_none(),
+                        "a mask model's grasp carries a mask"
+                    );
                     // The top 15, snapped onto one face of the cloud (all of a smaller one).
                     assert!((5..=15).contains(&c.n_masked), "{} masked", c.n_masked);
                 }

@@ -59,7 +59,7 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
         );
         let inv = captured.settled.inverse();
         for p in captured.full.iter().chain(captured.sampled.iter()) {
-            let local = inv * Point3::new(p.x as f64, p.y as f64, p.z as f64);
+            let local = inv * Point3::from(p);
             for k in 0..3 {
                 assert!(
                     local[k].abs() <= dims[k] / 2.0 + 1e-3,
@@ -80,10 +80,10 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
         let captured = client.reset_and_capture(&cylinder, &pose, 0.5).unwrap();
         assert_eq!(captured.sampled.len(), 100);
         let c = captured.settled.translation.vector;
-        for p in &captured.full {
-            let r = ((p.x as f64 - c.x).powi(2) + (p.y as f64 - c.y).powi(2)).sqrt();
+        for p in captured.full.iter().map(Point3::<f64>::from) {
+            let r = ((p.x - c.x).powi(2) + (p.y - c.y).powi(2)).sqrt();
             assert!(
-                r <= 0.031 && (p.z as f64) <= 0.101,
+                r <= 0.031 && p.z <= 0.101,
                 "point off the cylinder: r {r}, z {}",
                 p.z
             );

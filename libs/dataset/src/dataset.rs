@@ -26,7 +26,7 @@ use shared_types::messages::{Point3f, SkillKind};
 use thiserror::Error;
 
 use crate::npy::{NpyArray, NpyError, read_npz, read_npz_from, write_npz};
-use crate::record::{Record, palm_from_7, palm_to_7, pose_from_7, pose_to_7};
+use crate::record::{Record, palm_from_7, palm_to_7};
 
 /// The arrays file inside a dataset directory.
 pub const DATA_FILE: &str = "data.npz";
@@ -114,7 +114,7 @@ impl Dataset {
         }
         let xyz = |pts: &[Point3f], out: &mut Vec<f32>| {
             for q in pts {
-                out.extend_from_slice(&[q.x, q.y, q.z]);
+                out.extend_from_slice(&<[f32; 3]>::from(*q));
             }
         };
         let mut points = Vec::with_capacity(n * p * 3);
@@ -133,8 +133,8 @@ impl Dataset {
             mask.extend(r.mask.iter().map(|m| *m as u8));
             pr.extend_from_slice(&palm_to_7(&r.palm_right));
             pl.extend_from_slice(&palm_to_7(&r.palm_left));
-            tr.extend_from_slice(&pose_to_7(&r.transform));
-            sp.extend_from_slice(&pose_to_7(&r.start_pose));
+            tr.extend_from_slice(&<[f64; 7]>::from(r.transform));
+            sp.extend_from_slice(&<[f64; 7]>::from(r.start_pose));
             dims.extend_from_slice(&r.dims);
             skill.push(r.skill as i32);
             start_id.push(r.start_id as i64);
@@ -440,7 +440,7 @@ fn cloud(v: &[f32]) -> Vec<Point3f> {
 
 /// Record `record`'s pose `name`, validated.
 fn valid_pose(record: usize, name: &'static str, v: &[f64; 7]) -> Result<Pose7, DatasetError> {
-    let pose = pose_from_7(v);
+    let pose = Pose7::from(*v);
     pose.validate(name)
         .map(|_| pose)
         .map_err(|e| invalid(record, name, e.to_string()))

@@ -36,36 +36,22 @@ pub struct Record {
 pub fn table_mask(points: &[Point3f], t: &Isometry3<f64>, height_m: f64) -> Vec<bool> {
     points
         .iter()
-        .map(|p| (t * Point3::new(p.x as f64, p.y as f64, p.z as f64)).z < height_m)
+        .map(|p| (t * Point3::from(p)).z < height_m)
         .collect()
 }
 
-/// The seven numbers of a pose, `[x, y, z, qx, qy, qz, qw]`.
-pub fn pose_to_7(pose: &Pose7) -> [f64; 7] {
-    let [x, y, z] = pose.pos;
-    let [qx, qy, qz, qw] = pose.quat_xyzw;
-    [x, y, z, qx, qy, qz, qw]
-}
-
-/// The pose of seven numbers `[x, y, z, qx, qy, qz, qw]`.
-pub fn pose_from_7(v: &[f64]) -> Pose7 {
-    Pose7 {
-        pos: [v[0], v[1], v[2]],
-        quat_xyzw: [v[3], v[4], v[5], v[6]],
-    }
-}
-
-/// A palm's seven numbers, zeros for an unused palm.
+/// A palm's seven numbers (`[x, y, z, qx, qy, qz, qw]`, see [`Pose7`]), zeros for an unused
+/// palm.
 pub fn palm_to_7(palm: &Option<Pose7>) -> [f64; 7] {
-    palm.as_ref().map_or([0.0; 7], pose_to_7)
+    palm.map_or([0.0; 7], <[f64; 7]>::from)
 }
 
 /// The palm of seven numbers: `None` for all zeros.
-pub fn palm_from_7(v: &[f64]) -> Option<Pose7> {
+pub fn palm_from_7(v: &[f64; 7]) -> Option<Pose7> {
     if v.iter().all(|x| *x == 0.0) {
         None
     } else {
-        Some(pose_from_7(v))
+        Some(Pose7::from(*v))
     }
 }
 

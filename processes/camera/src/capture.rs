@@ -1,5 +1,6 @@
 //! The fused object cloud of one frame.
 
+use nalgebra::{Point3, Vector3};
 use shared_types::messages::Point3f;
 
 use crate::sampling::farthest_point_sample;
@@ -39,18 +40,8 @@ impl Capture {
         if self.points.is_empty() {
             return None;
         }
-        let mut s = [0.0f64; 3];
-        for p in &self.points {
-            s[0] += p.x as f64;
-            s[1] += p.y as f64;
-            s[2] += p.z as f64;
-        }
-        let n = self.points.len() as f64;
-        Some(Point3f::new(
-            (s[0] / n) as f32,
-            (s[1] / n) as f32,
-            (s[2] / n) as f32,
-        ))
+        let sum: Vector3<f64> = self.points.iter().map(|p| Point3::from(p).coords).sum();
+        Some(Point3f::from(Point3::from(sum / self.points.len() as f64)))
     }
 }
 

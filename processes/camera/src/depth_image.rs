@@ -71,7 +71,7 @@ impl DepthImage {
                 if self.body_id[i] == id {
                     let (dir, cos) = camera.pixel_dir(u, v);
                     let p = origin + dir * (self.depth_m[i] / cos);
-                    out.push(Point3f::new(p.x, p.y, p.z));
+                    out.push(Point3f::from(p.to_array()));
                 }
             }
         }

@@ -97,7 +97,7 @@ pub fn render_object_points(
                     }
                 };
                 let p = origin + dir * range;
-                out.push(Point3f::new(p.x, p.y, p.z));
+                out.push(Point3f::from(p.to_array()));
             }
             out
         })

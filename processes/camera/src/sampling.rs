@@ -236,12 +236,7 @@ mod tests {
         let mut serial = Vec::new();
         for _ in 0..20 {
             serial.push(next);
-            next = sweep(
-                &soa,
-                &mut d,
-                0,
-                [cloud[next].x, cloud[next].y, cloud[next].z],
-            );
+            next = sweep(&soa, &mut d, 0, cloud[next].into());
         }
         assert_eq!(par, serial);
     }

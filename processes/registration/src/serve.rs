@@ -96,11 +96,8 @@ pub fn handle_job(
         .validate(points)
         .map_err(|e| e.to_string())
         .and_then(|()| {
-            let cloud: Vec<Point3<f64>> = points
-                .iter()
-                .map(|m| Point3::new(f64::from(m.p.x), f64::from(m.p.y), f64::from(m.p.z)))
-                .collect();
-            let mask: Vec<bool> = points.iter().map(|m| m.mask != 0).collect();
+            let cloud: Vec<Point3<f64>> = points.iter().map(|m| Point3::from(m.p)).collect();
+            let mask: Vec<bool> = points.iter().map(MaskedPoint::masked).collect();
             register_to_table(&cloud, &mask, options).map_err(|e| e.to_string())
         });
     match outcome {
@@ -138,7 +135,6 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use shared_types::clock::monotonic_ns;
     use shared_types::ipc::{Inbox, Outbox};
-    use shared_types::messages::Point3f;
     use shared_types::pool::{PoolEvent, Registry};
     use shared_types::pool_worker::{run_worker, serve_pending};
 
@@ -155,13 +151,9 @@ mod tests {
         let dims = [0.06, 0.05, 0.04];
         cuboid_surface(dims, 100, &mut ChaCha8Rng::seed_from_u64(50))
             .iter()
-            .map(|p| MaskedPoint {
-                p: Point3f::new(
-                    (p.x + 0.4) as f32,
-                    (p.y + 0.02) as f32,
-                    (p.z + dims[2] / 2.0) as f32,
-                ),
-                mask: u32::from((p.x - dims[0] / 2.0).abs() < 1e-9),
+            .map(|p| {
+                let at = Point3::new(p.x + 0.4, p.y + 0.02, p.z + dims[2] / 2.0);
+                MaskedPoint::new(at.into(), (p.x - dims[0] / 2.0).abs() < 1e-9)
             })
             .collect()
     }
@@ -180,9 +172,9 @@ mod tests {
         assert!(reply.fitness > 0.99, "{reply:?}");
         let t = reply.transform.to_isometry();
         for m in points {
-            let z = (t * Point3::new(f64::from(m.p.x), f64::from(m.p.y), f64::from(m.p.z))).z;
+            let z = (t * Point3::from(m.p)).z;
             assert!(z > -1e-3);
-            if m.mask != 0 {
+            if m.masked() {
                 assert!(z.abs() < 1e-3, "{z}");
             }
         }
@@ -230,9 +222,12 @@ mod tests {
             .send_slice(job(9, 3, 5), |h| h.header.stamp(), &points)
             .unwrap();
         let mut unmasked = points.clone();
-        unmasked.iter_mut().take(98).for_each(|m| m.mask = 0);
-        unmasked[98].mask = 1;
-        unmasked[99].mask = 1;
+        unmasked
+            .iter_mut()
+            .take(98)
+            .for_each(|m| m.set_masked(false));
+        unmasked[98].set_masked(true);
+        unmasked[99].set_masked(true);
         jobs_tx
             .send_slice(job(9, 4, 100), |h| h.header.stamp(), &unmasked)
             .unwrap();

@@ -2,7 +2,7 @@
 
 use nalgebra::Isometry3;
 use shared_types::Pose7;
-use shared_types::messages::{Candidate, MAX_MODEL_POINTS, SkillKind};
+use shared_types::messages::{Candidate, SkillKind};
 
 /// One draw: the palms the skill uses, the subgoal when it is known, the mask otherwise.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,8 +29,7 @@ impl Draw {
 
     /// The wire form for a cloud of `n_points`; an unused palm is the identity pose.
     pub fn to_candidate(&self, n_points: usize) -> Candidate {
-        let pose =
-            |p: &Option<Isometry3<f64>>| p.as_ref().map_or(Pose7::IDENTITY, Pose7::from_isometry);
+        let pose = |p: &Option<Isometry3<f64>>| p.as_ref().map_or(Pose7::IDENTITY, Pose7::from);
         let mut c = Candidate {
             palm_right: pose(&self.palm_right),
             palm_left: pose(&self.palm_left),
@@ -41,15 +40,9 @@ impl Draw {
             },
             ..Candidate::default()
         };
-        if let Some(t) = &self.transform {
-            c.has_transform = 1;
-            c.transform = Pose7::from_isometry(t);
-        }
-        for &i in &self.mask {
-            if i < n_points.min(MAX_MODEL_POINTS) && c.mask[i] == 0 {
-                c.mask[i] = 1;
-                c.n_masked += 1;
-            }
+        c.set_transform(self.transform.as_ref());
+        for &i in self.mask.iter().filter(|&&i| i < n_points) {
+            c.set_masked(i);
         }
         c
     }

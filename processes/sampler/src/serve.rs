@@ -6,7 +6,6 @@ use std::time::Instant;
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
-use nalgebra::Isometry3;
 use shared_types::ipc::{IpcError, Outbox, PortLimits};
 use shared_types::messages::{
     Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SkillKind, Status,
@@ -95,13 +94,11 @@ pub fn handle_job(
         job_idle_ns: 0,
     };
     let outcome = validate(header, points).map(|skill| {
-        let transform_to_go: Option<Isometry3<f64>> =
-            (header.has_transform_to_go == 1).then(|| header.transform_to_go.to_isometry());
         sampler.sample(&SampleJob {
             skill,
             cloud: points,
             n_candidates: header.n_candidates as usize,
-            transform_to_go,
+            transform_to_go: header.transform_to_go(),
             seed: header.seed,
         })
     });
@@ -150,6 +147,7 @@ fn validate(header: &SampleRequestHeader, points: &[Point3f]) -> Result<SkillKin
 mod tests {
     use std::time::Duration;
 
+    use nalgebra::Isometry3;
     use shared_types::clock::monotonic_ns;
     use shared_types::messages::SamplerKind;
     use shared_types::pool::{PoolEvent, Registry};
@@ -309,7 +307,7 @@ mod tests {
             ),
         ];
         let mut to_go = good;
-        to_go.has_transform_to_go = 1;
+        to_go.set_transform_to_go(Some(&Isometry3::identity()));
         to_go.transform_to_go.quat_xyzw = [0.0, 0.0, 0.0, 3.0];
         cases.push((to_go, cloud.clone()));
         for (header, points) in cases {

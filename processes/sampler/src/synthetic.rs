@@ -62,7 +62,7 @@ pub fn cuboid_cloud(
                     w[k] += u * noise_m * (3.0f64 / 4.0).sqrt();
                 }
             }
-            Point3f::new(w.x as f32, w.y as f32, w.z as f32)
+            Point3f::from(w)
         })
         .collect()
 }

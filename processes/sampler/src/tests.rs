@@ -92,8 +92,8 @@ fn candidates_validate_and_keep_the_palms_off_the_table() {
                 for (b, p) in used {
                     let p = p.to_isometry();
                     assert!(b.clear(&p, clearance), "{kind:?} {skill:?} start");
-                    if c.has_transform == 1 {
-                        assert!(b.clear(&(c.transform.to_isometry() * p), clearance));
+                    if let Some(t) = c.transform() {
+                        assert!(b.clear(&(t * p), clearance));
                     }
                 }
                 check_skill_shape(kind, skill, c);
@@ -199,16 +199,13 @@ fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
         let dims = [0.1, 0.07, 0.1];
         let pose = resting_pose(&dims, 0.4, 0.02, yaw);
         let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, k as u64);
-        let points: Vec<Point3<f64>> = cloud
-            .iter()
-            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-            .collect();
+        let points: Vec<Point3<f64>> = cloud.iter().map(Point3::from).collect();
         for kind in SamplerKind::BASELINES {
             for c in sampler(kind)
                 .sample(&job(SkillKind::Grasp, &cloud, 9))
                 .unwrap()
             {
-                let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
+                let mask = c.mask_bits(cloud.len());
                 let fit = cloud::table::register_to_table(&points, &mask, &registration()).unwrap();
                 let (axis, angle) = fit.transform.rotation.axis_angle().unwrap();
                 assert!(
@@ -279,10 +276,7 @@ fn every_side_face_of_a_narrow_tall_cuboid_is_found() {
     for seed in 0..4 {
         let pose = resting_pose(&dims, 0.41, -0.03, 0.24);
         let cloud = crate::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, seed);
-        let points: Vec<Point3<f64>> = cloud
-            .iter()
-            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-            .collect();
+        let points: Vec<Point3<f64>> = cloud.iter().map(Point3::from).collect();
         let options = FaceOptions::of(&Config::default_config().sampler);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let faces = ObjectFaces::new(points, &options, &mut rng).unwrap();

@@ -26,13 +26,7 @@ fn physics(c: &mut Criterion) {
     world.reset(&shape, &pose, 0.5).expect("reset");
     let (q_right, q_left) = world.arm_joints();
     let hold: Vec<JointWaypoint> = [0.0, 2.0]
-        .map(|t_s| JointWaypoint {
-            t_s,
-            q_right,
-            q_left,
-            step: 0,
-            expect_contact: 0,
-        })
+        .map(|t_s| JointWaypoint::new(t_s, q_right, q_left, 0))
         .to_vec();
     group.bench_function("execute_hold_2s", |b| {
         b.iter(|| world.execute(&hold, 0.0).expect("execute"));

@@ -195,7 +195,7 @@ fn handle_execute(
     if let Some(why) = stale_scene(scene, header.scene_id) {
         return fail(result, Status::Rejected, why);
     }
-    if header.reset_object == 1 {
+    if let Some(pose) = header.reset_to() {
         let Some(shape) = world.object_shape().cloned() else {
             return fail(
                 result,
@@ -203,7 +203,7 @@ fn handle_execute(
                 "reset_object set but no object in the scene".into(),
             );
         };
-        if let Err(e) = world.reset(&shape, &header.object_pose.to_isometry(), 0.0) {
+        if let Err(e) = world.reset(&shape, &pose, 0.0) {
             return fail(result, Status::Failed, e.to_string());
         }
     }
@@ -243,20 +243,15 @@ mod tests {
     fn hold_request(scene_id: u64, config: &Config) -> (ExecuteHeader, Vec<JointWaypoint>) {
         let waypoints: Vec<JointWaypoint> = [0.0, 0.2]
             .iter()
-            .map(|&t_s| JointWaypoint {
-                t_s,
-                q_right: config.robot.home_right,
-                q_left: config.robot.home_left,
-                ..Default::default()
-            })
+            .map(|&t_s| JointWaypoint::new(t_s, config.robot.home_right, config.robot.home_left, 0))
             .collect();
-        let header = ExecuteHeader {
-            header: MsgHeader::new(scene_id, 2),
+        let header = ExecuteHeader::new(
+            MsgHeader::new(scene_id, 2),
             scene_id,
-            n_waypoints: waypoints.len() as u32,
-            settle_after_s: 0.0,
-            ..Default::default()
-        };
+            waypoints.len(),
+            None,
+            0.0,
+        );
         (header, waypoints)
     }
 

@@ -112,13 +112,7 @@ mod tests {
     use super::*;
 
     fn wp(t_s: f64, q: f64, step: u32) -> JointWaypoint {
-        JointWaypoint {
-            t_s,
-            q_right: [q; 7],
-            q_left: [-q; 7],
-            step,
-            expect_contact: step,
-        }
+        JointWaypoint::new(t_s, [q; 7], [-q; 7], step)
     }
 
     #[test]

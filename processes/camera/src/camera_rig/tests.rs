@@ -39,9 +39,7 @@ fn box_scene(others: Vec<(u32, SharedShape, Pose)>) -> SceneView {
 }
 
 fn in_box_frame(p: &Point3f) -> Vector3<f64> {
-    box_pose()
-        .inverse_transform_point(&Point3::new(p.x as f64, p.y as f64, p.z as f64))
-        .coords
+    box_pose().inverse_transform_point(&Point3::from(p)).coords
 }
 
 /// Distance from a box-frame point to the box boundary (inside or outside).
@@ -260,7 +258,7 @@ fn a_cylinder_cloud_lies_on_its_surface() {
     assert!(capture.points.len() > 1000, "{}", capture.points.len());
     let mut top = 0;
     for p in &capture.points {
-        let q = pose.inverse_transform_point(&Point3::new(p.x as f64, p.y as f64, p.z as f64));
+        let q = pose.inverse_transform_point(&Point3::from(p));
         let r = (q.x * q.x + q.y * q.y).sqrt();
         let d = (r - radius).abs().min((q.z.abs() - height / 2.0).abs());
         assert!(

@@ -32,11 +32,7 @@ pub(super) fn sample<R: Rules>(
         return Err(SampleError::BadCloud("a point is not finite".into()));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(job.seed);
-    let points: Vec<Point3<f64>> = job
-        .cloud
-        .iter()
-        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-        .collect();
+    let points: Vec<Point3<f64>> = job.cloud.iter().map(Point3::from).collect();
     let faces = ObjectFaces::new(points, &FaceOptions::of(&setup.config), &mut rng)
         .ok_or_else(|| SampleError::BadCloud("empty".into()))?;
     let mut out = Vec::with_capacity(job.n_candidates);

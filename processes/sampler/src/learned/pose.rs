@@ -1,24 +1,18 @@
 //! Conversions between the model's poses and isometries, and the distances and scores the
 //! learned sampler ranks draws by.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 use shared_types::Pose7;
 
-/// A model pose (xyz + quaternion xyzw, f32) as an isometry.
+/// A model pose (xyz + quaternion xyzw, f32) as an isometry: the wire pose's seven numbers,
+/// widened exactly (the quaternion is renormalised).
 pub(super) fn iso(p: &model::Pose7) -> Isometry3<f64> {
-    let v = p.map(f64::from);
-    Isometry3::from_parts(
-        Translation3::new(v[0], v[1], v[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5])),
-    )
+    Pose7::from(p.map(f64::from)).into()
 }
 
-/// An isometry as a model pose.
+/// An isometry as a model pose: the wire pose's seven numbers, each rounded to the nearest f32.
 pub(super) fn pose7(t: &Isometry3<f64>) -> model::Pose7 {
-    let p = Pose7::from_isometry(t);
-    let [x, y, z] = p.pos;
-    let [qx, qy, qz, qw] = p.quat_xyzw;
-    [x, y, z, qx, qy, qz, qw].map(|v| v as f32)
+    <[f64; 7]>::from(Pose7::from(t)).map(|v| v as f32)
 }
 
 /// The logistic function: a logit as a score in (0, 1).

@@ -249,11 +249,7 @@ fn seen_cloud(job: &SampleJob, wanted: usize) -> Result<SeenCloud, SampleError> 
         return Err(SampleError::BadCloud("a point is not finite".into()));
     }
     let mirrored = job.skill.is_left();
-    let world: Vec<Point3<f64>> = job
-        .cloud
-        .iter()
-        .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
-        .collect();
+    let world: Vec<Point3<f64>> = job.cloud.iter().map(Point3::from).collect();
     let seen: Vec<Point3<f64>> = if mirrored {
         world.iter().map(mirror::point).collect()
     } else {

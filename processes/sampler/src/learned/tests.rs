@@ -34,9 +34,7 @@ fn cloud() -> Vec<Point3f> {
 }
 
 fn centroid(cloud: &[Point3f]) -> Point3<f64> {
-    let s = cloud.iter().fold(Vector3::zeros(), |a, p| {
-        a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
-    });
+    let s: Vector3<f64> = cloud.iter().map(|p| Point3::from(p).coords).sum();
     Point3::from(s / cloud.len() as f64)
 }
 
@@ -569,10 +567,7 @@ fn the_models_and_the_fallback_come_from_the_config() {
 
 #[test]
 fn a_mask_across_an_edge_is_moved_onto_a_face_the_grasp_can_turn_down() {
-    let cloud: Vec<Point3<f64>> = cloud()
-        .iter()
-        .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
-        .collect();
+    let cloud: Vec<Point3<f64>> = cloud().iter().map(Point3::from).collect();
     let options = FaceOptions::of(&Config::default_config().sampler);
     let faces = ObjectFaces::new(cloud, &options, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
     let top_face = faces.top().unwrap().clone();
@@ -632,7 +627,7 @@ fn skills_without_a_model_are_served_by_the_fallback_baseline() {
     let grasp = learned
         .sample(&job(SkillKind::Grasp, &cloud, None))
         .unwrap();
-    assert!(grasp.iter().all(|c| c.has_transform == 1));
+    assert!(grasp.iter().all(|c| c.transform().is_some()));
 }
 
 #[test]

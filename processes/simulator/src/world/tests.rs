@@ -14,13 +14,7 @@ fn on_table(pose: &Isometry3<f64>, x: f64, y: f64) -> Isometry3<f64> {
 
 fn hold(q: (ArmJoints, ArmJoints), duration_s: f64) -> Vec<JointWaypoint> {
     [0.0, duration_s]
-        .map(|t_s| JointWaypoint {
-            t_s,
-            q_right: q.0,
-            q_left: q.1,
-            step: 0,
-            expect_contact: 0,
-        })
+        .map(|t_s| JointWaypoint::new(t_s, q.0, q.1, 0))
         .to_vec()
 }
 
@@ -224,27 +218,15 @@ fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
     let mut qr_end = qr;
     qr_end[0] += 0.2;
     let traj = vec![
-        JointWaypoint {
-            t_s: 0.0,
-            q_right: qr,
-            q_left: ql,
-            step: 0,
-            expect_contact: 0,
-        },
-        JointWaypoint {
-            t_s: 0.2,
-            q_right: qr_end,
-            q_left: ql,
-            step: 1,
-            expect_contact: 1,
-        },
+        JointWaypoint::new(0.0, qr, ql, 0),
+        JointWaypoint::new(0.2, qr_end, ql, 1).expecting_contact(true),
     ];
     let r = w.execute(&traj, 0.1).unwrap();
     assert_eq!(w.arm_joints(), (qr_end, ql));
     assert_eq!(r.samples.len(), 75);
     assert_eq!(r.samples[0].step, 0);
     assert_eq!(r.samples.last().unwrap().step, 1);
-    assert_eq!(r.samples.last().unwrap().expect_contact, 1);
+    assert!(r.samples.last().unwrap().expects_contact());
     // The scene reports the arm where it ended.
     let mut s = SceneState::default();
     w.fill_scene_state(&mut s);
@@ -422,20 +404,8 @@ fn a_cloned_world_steps_exactly_like_the_original() {
     let mut moved = qr;
     moved[0] += 0.3;
     let traj = vec![
-        JointWaypoint {
-            t_s: 0.0,
-            q_right: qr,
-            q_left: ql,
-            step: 0,
-            expect_contact: 0,
-        },
-        JointWaypoint {
-            t_s: 0.4,
-            q_right: moved,
-            q_left: ql,
-            step: 0,
-            expect_contact: 0,
-        },
+        JointWaypoint::new(0.0, qr, ql, 0),
+        JointWaypoint::new(0.4, moved, ql, 0),
     ];
     let run = |w: &mut SimWorld| {
         let settled = w.reset(&shape, &pose, 0.3).unwrap();

@@ -215,7 +215,7 @@ impl FuzzTarget for Execute {
                     && last.is_finite()
                     && last <= 600.0
                     && (0.0..=10.0).contains(&h.settle_after_s)
-                    && (h.reset_object != 1 || h.object_pose.validate("pose").is_ok()),
+                    && (h.reset_to().is_none() || h.object_pose.validate("pose").is_ok()),
                 || format!("accepted execute request {h:?}"),
             )?;
         }
@@ -298,7 +298,7 @@ impl FuzzTarget for Register {
         if h.validate(&masked).is_ok() {
             ensure(
                 masked.len() == h.n_points as usize
-                    && masked.iter().any(|m| m.mask != 0)
+                    && masked.iter().any(MaskedPoint::masked)
                     && masked.iter().all(|m| m.p.is_finite()),
                 || format!("accepted register request of {} points", masked.len()),
             )?;
@@ -374,7 +374,8 @@ impl FuzzTarget for Sample {
                 SkillKind::from_code(h.skill).is_some()
                     && (1..=MAX_MODEL_POINTS).contains(&n_points)
                     && (1..=1024).contains(&h.n_candidates)
-                    && (h.has_transform_to_go != 1 || h.transform_to_go.validate("to go").is_ok()),
+                    && (h.transform_to_go().is_none()
+                        || h.transform_to_go.validate("to go").is_ok()),
                 || format!("accepted sample request {h:?} for {n_points} points"),
             )?;
         }
@@ -411,13 +412,13 @@ impl FuzzTarget for CandidateCheck {
                 *m = u.arbitrary()?;
             }
         }
-        let set = c.mask.iter().filter(|m| **m != 0).count();
+        let set = c.masked_indices().count();
         c.n_masked = count_for(u, set)?;
         if c.validate(n_points).is_ok() {
-            let inside = c.mask[..within].iter().filter(|m| **m != 0).count();
+            let inside = c.masked_indices().filter(|&i| i < within).count();
             ensure(
                 inside == c.n_masked as usize
-                    && c.mask[within..].iter().all(|m| *m == 0)
+                    && c.masked_indices().all(|i| i < within)
                     && c.score.is_finite()
                     && c.palm_right.validate("r").is_ok()
                     && c.palm_left.validate("l").is_ok(),

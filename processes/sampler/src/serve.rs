@@ -131,12 +131,6 @@ pub fn handle_job(
 
 fn validate(header: &SampleRequestHeader, points: &[Point3f]) -> Result<SkillKind, String> {
     header.validate(points.len()).map_err(|e| e.to_string())?;
-    if header.has_transform_to_go > 1 {
-        return Err(format!(
-            "sample.has_transform_to_go is {}, allowed 0 or 1",
-            header.has_transform_to_go
-        ));
-    }
     if let Some(i) = points.iter().position(|p| !p.is_finite()) {
         return Err(format!("sample.points[{i}] is not finite"));
     }
@@ -252,7 +246,7 @@ mod tests {
         assert!(reply.header.t_send_ns >= reply.header.t_origin_ns);
         for c in &candidates {
             c.validate(cloud.len()).unwrap();
-            assert_eq!(c.has_transform, 1);
+            assert!(c.transform().is_some());
         }
         // The same job and seed, served directly, gives the same candidates.
         let (_, again) = handle_job(sampler.as_ref(), 42, &request(42, 1, &cloud), &cloud);

@@ -1,6 +1,6 @@
 //! Candidates of every skill and kind on synthetic cuboid clouds.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use robot::RobotModel;
 use shared_types::messages::{Candidate, Point3f, SkillKind};
 
@@ -105,8 +105,7 @@ fn candidates_validate_and_keep_the_palms_off_the_table() {
 fn check_skill_shape(kind: SamplerKind, skill: SkillKind, c: &Candidate) {
     match skill {
         SkillKind::PullRight | SkillKind::PullLeft | SkillKind::PushRight | SkillKind::PushLeft => {
-            assert_eq!(c.has_transform, 1);
-            let t = c.transform.to_isometry();
+            let t = c.transform().expect("pull and push carry their subgoal");
             assert!(
                 t.translation.z.abs() < 1e-3,
                 "SE(2): dz {}",
@@ -126,7 +125,7 @@ fn check_skill_shape(kind: SamplerKind, skill: SkillKind, c: &Candidate) {
             }
         }
         SkillKind::Grasp => {
-            assert_eq!(c.has_transform, 0, "grasp subgoals come from the mask");
+            assert!(c.transform().is_none(), "grasp subgoals come from the mask");
             assert!(c.n_masked >= 3);
             if kind == SamplerKind::Heuristic {
                 assert_eq!(c.n_masked, 15);
@@ -151,9 +150,9 @@ fn the_last_step_samples_palms_only_and_carries_the_transform_to_go() {
             let out = s.sample(&j).unwrap();
             assert!(!out.is_empty(), "{kind:?} {skill:?}");
             for c in &out {
-                assert_eq!(c.has_transform, 1);
+                let t = c.transform().expect("a last step carries its transform");
                 assert_eq!(c.n_masked, 0);
-                let (dp, da) = shared_types::pose::pose_error(&c.transform.to_isometry(), &to_go);
+                let (dp, da) = shared_types::pose::pose_error(&t, &to_go);
                 assert!(dp < 1e-12 && da < 1e-9);
             }
         }
@@ -194,7 +193,6 @@ fn registration() -> cloud::table::TableOptions {
 /// the half turn of a top-face mask.
 #[test]
 fn grasp_masks_register_to_a_quarter_turn_about_the_grasp_axis() {
-    use nalgebra::Point3;
     for (k, yaw) in [0.0, 0.4, -0.5, 1.2].into_iter().enumerate() {
         let dims = [0.1, 0.07, 0.1];
         let pose = resting_pose(&dims, 0.4, 0.02, yaw);
@@ -270,7 +268,6 @@ fn last_step_grasps_take_the_faces_across_the_tilt_axis() {
 /// pass finds all four side faces of a tall narrow cuboid anyway.
 #[test]
 fn every_side_face_of_a_narrow_tall_cuboid_is_found() {
-    use nalgebra::Point3;
     use rand::SeedableRng;
     let dims = [0.049, 0.05, 0.115];
     for seed in 0..4 {
@@ -290,9 +287,11 @@ fn heuristic_pulls_end_in_the_grasp_region_for_their_configured_share() {
     // A cloud far from the grasp region (more than a short pull away).
     let dims = [0.08, 0.1, 0.09];
     let far = cuboid_cloud(&dims, &resting_pose(&dims, 0.25, 0.35, 0.3), 100, 0.001, 3);
-    let c = far.iter().fold(Vector3::zeros(), |a, p| {
-        a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
-    }) / far.len() as f64;
+    let c = far
+        .iter()
+        .map(|p| Point3::from(p).coords)
+        .sum::<Vector3<f64>>()
+        / far.len() as f64;
     let in_grasp_region = |share: f64| {
         let mut config = Config::default_config();
         config.sampler.pull_to_grasp_share = share;
@@ -302,7 +301,7 @@ fn heuristic_pulls_end_in_the_grasp_region_for_their_configured_share() {
         let inside = out
             .iter()
             .filter(|cand| {
-                let moved = cand.transform.to_isometry() * nalgebra::Point3::from(c);
+                let moved = cand.transform.to_isometry() * Point3::from(c);
                 g.contains(moved.x, moved.y)
             })
             .count();

@@ -137,8 +137,15 @@ impl SampleRequestHeader {
                 detail: format!("{}, allowed 1..=1024", self.n_candidates),
             });
         }
-        if self.has_transform_to_go == 1 {
-            self.transform_to_go.validate("sample.transform_to_go")?;
+        match self.has_transform_to_go {
+            0 => {}
+            1 => self.transform_to_go.validate("sample.transform_to_go")?,
+            flag => {
+                return Err(MessageError::OutOfRange {
+                    field: "sample.has_transform_to_go",
+                    detail: format!("{flag}, allowed 0 or 1"),
+                });
+            }
         }
         Ok(())
     }
@@ -318,6 +325,20 @@ mod tests {
         assert_eq!(c.mask_bits(1000).len(), MAX_MODEL_POINTS);
         c.mask[4] = 7;
         assert!(c.masked(4), "any non-zero byte is set");
+    }
+
+    #[test]
+    fn a_transform_to_go_flag_other_than_0_or_1_is_rejected() {
+        let mut h = SampleRequestHeader {
+            skill: SkillKind::Grasp as u32,
+            n_candidates: 4,
+            n_points: 10,
+            ..Default::default()
+        };
+        assert!(h.validate(10).is_ok());
+        h.has_transform_to_go = 2;
+        let e = h.validate(10).unwrap_err().to_string();
+        assert!(e.contains("sample.has_transform_to_go"), "{e}");
     }
 
     #[test]

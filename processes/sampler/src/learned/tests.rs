@@ -200,7 +200,7 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     assert_eq!(timing.faces, Duration::ZERO, "a pull segments no faces");
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
-        assert_eq!(cand.has_transform, 1);
+        assert!(cand.transform().is_some());
         assert!(close(&cand.transform, &t), "{:?}", cand.transform);
         let expected = Translation3::from(cw.coords) * top_palm();
         assert!(
@@ -277,7 +277,7 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     assert_eq!(out.len(), 8);
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
-        assert_eq!((cand.has_transform, cand.n_masked), (1, 0));
+        assert_eq!((cand.transform().is_some(), cand.n_masked), (true, 0));
         assert!(on_face_of(
             &cand.palm_right,
             &(Translation3::from(cw.coords) * right)
@@ -312,7 +312,7 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     assert!(!out.is_empty());
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
-        assert_eq!((cand.has_transform, cand.n_masked), (0, 15));
+        assert_eq!((cand.transform().is_some(), cand.n_masked), (false, 15));
         // On the far face (snapped onto it: its points of highest, here equal, logit).
         let far = cloud.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
         for (p, m) in cloud.iter().zip(&cand.mask) {

@@ -76,10 +76,7 @@ impl FuzzTarget for Skills {
                 "the motion planner could not be built".into(),
             ));
         };
-        let points: Vec<Point3<f64>> = cloud(u)?
-            .iter()
-            .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
-            .collect();
+        let points: Vec<Point3<f64>> = cloud(u)?.iter().map(Point3::from).collect();
         let Some(object) = ObjectGeometry::from_cloud(&points) else {
             return Ok(());
         };

@@ -34,9 +34,7 @@ fn cloud() -> Vec<Point3f> {
 }
 
 fn centroid(cloud: &[Point3f]) -> Point3<f64> {
-    let s = cloud.iter().fold(Vector3::zeros(), |a, p| {
-        a + Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
-    });
+    let s: Vector3<f64> = cloud.iter().map(|p| Point3::from(p).coords).sum();
     Point3::from(s / cloud.len() as f64)
 }
 
@@ -206,7 +204,7 @@ fn a_pull_carries_the_models_palm_and_t_and_the_left_arm_is_its_mirror_image() {
     );
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
-        assert_eq!(cand.has_transform, 1);
+        assert!(cand.transform().is_some());
         assert!(close(&cand.transform, &t), "{:?}", cand.transform);
         let expected = Translation3::from(cw.coords) * top_palm();
         assert!(
@@ -283,7 +281,7 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     assert_eq!(out.len(), 8);
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
-        assert_eq!((cand.has_transform, cand.n_masked), (1, 0));
+        assert_eq!((cand.transform().is_some(), cand.n_masked), (true, 0));
         assert!(on_face_of(
             &cand.palm_right,
             &(Translation3::from(cw.coords) * right)
@@ -318,7 +316,7 @@ fn a_grasp_carries_both_palms_and_a_top_k_mask_or_the_models_t() {
     assert!(!out.is_empty());
     for cand in &out {
         cand.validate(cloud.len()).unwrap();
-        assert_eq!((cand.has_transform, cand.n_masked), (0, 15));
+        assert_eq!((cand.transform().is_some(), cand.n_masked), (false, 15));
         // On the far face (snapped onto it: its points of highest, here equal, logit).
         let far = cloud.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
         for (p, m) in cloud.iter().zip(&cand.mask) {
@@ -572,10 +570,7 @@ fn the_models_and_the_fallback_come_from_the_config() {
 
 #[test]
 fn a_mask_across_an_edge_is_moved_onto_a_face_the_grasp_can_turn_down() {
-    let cloud: Vec<Point3<f64>> = cloud()
-        .iter()
-        .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
-        .collect();
+    let cloud: Vec<Point3<f64>> = cloud().iter().map(Point3::from).collect();
     let options = FaceOptions::of(&Config::default_config().sampler);
     let faces = ObjectFaces::new(cloud, &options, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
     let top_face = faces.top().unwrap().clone();
@@ -635,7 +630,7 @@ fn skills_without_a_model_are_served_by_the_fallback_baseline() {
     let grasp = learned
         .sample(&job(SkillKind::Grasp, &cloud, None))
         .unwrap();
-    assert!(grasp.iter().all(|c| c.has_transform == 1));
+    assert!(grasp.iter().all(|c| c.transform().is_some()));
 }
 
 #[test]

@@ -200,14 +200,13 @@ impl<S: Service> WorldClient<S> {
         settle_after_s: f64,
     ) -> Result<Executed, WorldError> {
         self.seq += 1;
-        let header = ExecuteHeader {
-            header: MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq),
+        let header = ExecuteHeader::new(
+            MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq),
             scene_id,
-            n_waypoints: waypoints.len() as u32,
-            reset_object: reset_to.is_some() as u32,
-            object_pose: reset_to.copied().unwrap_or_default(),
+            waypoints.len(),
+            reset_to.copied(),
             settle_after_s,
-        };
+        );
         self.exec_tx
             .send_slice(header, |h| h.header.stamp(), waypoints)?;
         // The execution takes as long as the physics does: allow the trajectory's duration on top.

@@ -219,15 +219,13 @@ pub fn split(data: &Source, validation: Option<&Source>) -> Result<SplitData, Da
 
 /// A pose as the model's seven f32s.
 fn pose7(p: &Pose7) -> model::Pose7 {
-    let [x, y, z] = p.pos;
-    let [qx, qy, qz, qw] = p.quat_xyzw;
-    [x, y, z, qx, qy, qz, qw].map(|v| v as f32)
+    <[f64; 7]>::from(*p).map(|v| v as f32)
 }
 
 /// A record as the model sees it (an unused palm is all zeros).
 pub fn sample_of(r: &Record) -> Sample {
     Sample {
-        points: r.points.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        points: r.points.iter().map(|&p| <[f32; 3]>::from(p)).collect(),
         mask: r.mask.clone(),
         palm_right: r.palm_right.as_ref().map_or([0.0; 7], pose7),
         palm_left: r.palm_left.as_ref().map_or([0.0; 7], pose7),

@@ -191,7 +191,7 @@ pub fn judge(
         };
         let expected: Vec<&ContactSample> = samples
             .iter()
-            .filter(|s| s.step == k as u32 && s.expect_contact == 1)
+            .filter(|s| s.step == k as u32 && s.expects_contact())
             .collect();
         let ok = expected
             .iter()

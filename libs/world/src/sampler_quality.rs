@@ -109,10 +109,7 @@ impl<'a> Measurement<'a> {
                 rng.random_range(-region.yaw_rad..=region.yaw_rad),
             );
             let cloud = (self.clouds)(&dims, &pose, seed ^ (k as u64).wrapping_mul(0x9e37));
-            let points: Vec<Point3<f64>> = cloud
-                .iter()
-                .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-                .collect();
+            let points: Vec<Point3<f64>> = cloud.iter().map(Point3::from).collect();
             let Some(geometry) = ObjectGeometry::from_cloud(&points) else {
                 report.fail("degenerate_cloud", per_object);
                 continue;

@@ -15,23 +15,16 @@ use dataset::split::Split;
 #[test]
 fn trimming_keeps_the_contact_part_with_lead_and_tail() {
     let w: Vec<JointWaypoint> = (0..20)
-        .map(|i| JointWaypoint {
-            t_s: i as f64 * 0.2,
-            expect_contact: (8..=12).contains(&i) as u32,
-            ..Default::default()
+        .map(|i| {
+            JointWaypoint::new(i as f64 * 0.2, [0.0; 7], [0.0; 7], 0)
+                .expecting_contact((8..=12).contains(&i))
         })
         .collect();
     let t = trim_to_contact(&w, 0.5, 0.3);
     assert_eq!(t.first().unwrap().t_s, w[5].t_s);
     assert_eq!(t.last().unwrap().t_s, w[14].t_s);
     assert_eq!(trim_to_contact(&w, 10.0, 10.0).len(), 20);
-    let free: Vec<JointWaypoint> = w
-        .iter()
-        .map(|p| JointWaypoint {
-            expect_contact: 0,
-            ..*p
-        })
-        .collect();
+    let free: Vec<JointWaypoint> = w.iter().map(|p| p.expecting_contact(false)).collect();
     assert_eq!(trim_to_contact(&free, 0.5, 0.5).len(), 20);
 }
 

@@ -421,11 +421,7 @@ impl World {
             Ok(f) => f,
             Err(code) => return rejected(episode, code),
         };
-        let points: Vec<Point3<f64>> = frame
-            .sampled
-            .iter()
-            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-            .collect();
+        let points: Vec<Point3<f64>> = frame.sampled.iter().map(Point3::from).collect();
         let Some(geometry) = ObjectGeometry::from_cloud(&points) else {
             return rejected(episode, "start_degenerate_cloud");
         };
@@ -456,7 +452,7 @@ impl World {
                 Ok(plan) => {
                     episode.outcomes.push(Outcome::Rejected("feasible"));
                     let mask = (0..points.len())
-                        .filter(|&i| c.has_transform == 0 && c.mask[i] != 0)
+                        .filter(|&i| c.transform().is_none() && c.masked(i))
                         .map(|i| points[i])
                         .collect();
                     planned.push((index, params, plan, mask));
@@ -754,8 +750,8 @@ pub fn random_subset<T: Copy>(points: &[T], max: usize, seed: u64) -> Vec<T> {
 /// last one (the whole trajectory when it has no contact waypoint).
 pub fn trim_to_contact(waypoints: &[JointWaypoint], lead_s: f64, tail_s: f64) -> &[JointWaypoint] {
     let (Some(first), Some(last)) = (
-        waypoints.iter().position(|w| w.expect_contact == 1),
-        waypoints.iter().rposition(|w| w.expect_contact == 1),
+        waypoints.iter().position(JointWaypoint::expects_contact),
+        waypoints.iter().rposition(JointWaypoint::expects_contact),
     ) else {
         return waypoints;
     };

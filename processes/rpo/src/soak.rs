@@ -12,10 +12,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
 use iceoryx2::prelude::ipc;
-use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::ipc::{IpcError, create_node};
-use shared_types::messages::{MsgHeader, PlanRequest, PlanResultHeader, SamplerKind, Status};
+use shared_types::messages::{PlanBudget, PlanRequest, PlanResultHeader, SamplerKind, Status};
 use shared_types::services::ServiceNames;
 
 use crate::input;
@@ -152,12 +151,12 @@ impl SoakCounts {
     fn count(&mut self, i: u64, answer: Result<PlanResultHeader, IpcError>) -> bool {
         match answer {
             Ok(result) if result.status == Status::Ok as u32 => {
-                if result.planned == 1 {
+                if result.planned() {
                     self.planned += 1;
                 } else {
                     self.unplanned += 1;
                 }
-                self.executed += u64::from(result.executed == 1);
+                self.executed += u64::from(result.executed());
                 true
             }
             Ok(result) => {
@@ -214,20 +213,20 @@ pub fn run(args: &SoakArgs, config: &Config) -> Result<()> {
         }
         let Some(c) = &captured else { continue };
         let execute = args.execute_every > 0 && i % args.execute_every == 0;
-        let goal_transform = p.goal.to_isometry() * c.settled.inverse();
-        let mut request = PlanRequest {
-            header: MsgHeader::new(c.trace_id, 0),
-            n_steps: problem.skills.len() as u32,
-            sampler_flavour: args.sampler as u32,
-            execute: u32::from(execute),
-            goal_transform: Pose7::from_isometry(&goal_transform),
+        let budget = PlanBudget {
             budget_s: args.budget_s,
-            seed: args.seed.wrapping_add(i),
             ..Default::default()
         };
-        for (slot, s) in request.skeleton.iter_mut().zip(&problem.skills) {
-            *slot = *s as u32;
-        }
+        let request = PlanRequest::for_problem(
+            c.trace_id,
+            &c.settled,
+            &p.goal.to_isometry(),
+            &problem.skills,
+            Some(args.sampler),
+            budget,
+            args.seed.wrapping_add(i),
+        )
+        .with_execution(execute);
         let timeout = Duration::from_secs_f64(args.budget_s)
             + config.request_timeout() * 2
             + if execute {

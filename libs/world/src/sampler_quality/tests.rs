@@ -62,10 +62,7 @@ fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
         0.001,
         5,
     );
-    let points: Vec<Point3<f64>> = cloud
-        .iter()
-        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-        .collect();
+    let points: Vec<Point3<f64>> = cloud.iter().map(Point3::from).collect();
     let geometry = ObjectGeometry::from_cloud(&points).unwrap();
     let mp = motion_planner();
     let mut j = job(SkillKind::Grasp, &cloud, seed);
@@ -75,7 +72,7 @@ fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
         .unwrap()
         .iter()
         .filter(|c| {
-            let mask: Vec<bool> = (0..cloud.len()).map(|i| c.mask[i] != 0).collect();
+            let mask = c.mask_bits(cloud.len());
             let fit = cloud::table::register_to_table(&points, &mask, &registration());
             let t = fit.unwrap().transform;
             mp.plan(
@@ -116,10 +113,7 @@ fn last_step_grasps_carry_the_transform_to_go_and_plan() {
     let dims = [0.08, 0.06, 0.09];
     let pose = resting_pose(&dims, 0.4, 0.0, 0.0);
     let cloud = sampler::synthetic::camera_like_cloud(&dims, &pose, 100, 0.001, 5);
-    let points: Vec<Point3<f64>> = cloud
-        .iter()
-        .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-        .collect();
+    let points: Vec<Point3<f64>> = cloud.iter().map(Point3::from).collect();
     // +x (the far face) down: a quarter turn about +y; the object then stands 8 cm tall.
     let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
     let to_go = Translation3::new(0.4, 0.0, 0.04) * rot * Translation3::new(-0.4, 0.0, -0.045);
@@ -133,7 +127,7 @@ fn last_step_grasps_carry_the_transform_to_go_and_plan() {
     let ok = out
         .iter()
         .filter(|c| {
-            c.has_transform == 1
+            c.transform().is_some()
                 && mp
                     .plan(
                         &SkillParams::from_candidate(SkillKind::Grasp, c, to_go),

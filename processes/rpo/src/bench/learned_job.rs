@@ -139,10 +139,7 @@ pub fn job_split(
 /// The split of a free job and of a last-step job of `skill` (T to go: the bench cloud's far
 /// face turned down for a grasp, a 5 cm / 0.3 rad planar move for pull and push), 200 jobs each.
 pub fn splits(learned: &Learned, skill: SkillKind) -> Result<Vec<JobSplit>> {
-    let cloud: Vec<nalgebra::Point3<f64>> = job_cloud()
-        .iter()
-        .map(|p| nalgebra::Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
-        .collect();
+    let cloud: Vec<nalgebra::Point3<f64>> = job_cloud().iter().map(Into::into).collect();
     let c = nalgebra::Point3::from(
         cloud
             .iter()

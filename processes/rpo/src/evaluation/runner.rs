@@ -13,7 +13,7 @@ use serde::Serialize;
 use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::messages::{
-    ContactSample, MsgHeader, PlanRequest, PlanResultHeader, PlanTimings, SamplerKind, SkillKind,
+    ContactSample, PlanBudget, PlanRequest, PlanResultHeader, PlanTimings, SamplerKind, SkillKind,
     Status,
 };
 
@@ -232,22 +232,19 @@ pub fn run_problem<S: Service>(
         Err(e) => return fail(format!("scene reset: {e}")),
     };
     let goal = p.goal.to_isometry();
-    let goal_transform = goal * captured.settled.inverse();
-    let flavour = settings.sampler as u32;
-    let mut request = PlanRequest {
-        header: MsgHeader::new(captured.trace_id, 0),
-        n_steps: problem.skills.len() as u32,
-        sampler_flavour: flavour,
-        execute: 1,
-        goal_transform: Pose7::from_isometry(&goal_transform),
+    let budget = PlanBudget {
         budget_s: settings.budget_s,
         max_samples: settings.max_samples,
-        seed,
-        ..Default::default()
     };
-    for (slot, s) in request.skeleton.iter_mut().zip(&problem.skills) {
-        *slot = *s as u32;
-    }
+    let request = PlanRequest::for_problem(
+        captured.trace_id,
+        &captured.settled,
+        &goal,
+        &problem.skills,
+        Some(settings.sampler),
+        budget,
+        seed,
+    );
     // The planner's budget, the execution (a few simulated seconds per step) and the deadlines.
     let timeout = Duration::from_secs_f64(settings.budget_s)
         + config.request_timeout() * 2
@@ -283,9 +280,9 @@ pub fn judge_result(
         }
         return out;
     }
-    out.planned = result.planned == 1;
+    out.planned = result.planned();
     let (skills, intended) = step_reports(result, &mut out.steps);
-    if result.executed != 1 {
+    if !result.executed() {
         return out;
     }
     out.executed = true;

@@ -23,13 +23,11 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use planner::skills::SkillParams;
 use rand::Rng;
-use robot::RobotModel;
+use robot::{PalmBox, RobotModel};
 use shared_types::messages::SkillKind;
 
 use crate::start_state::sample_xy;
 use shared_types::config::{Config, RegionsConfig};
-
-pub use robot::PalmBox;
 
 /// Tunables of parameter sampling.
 #[derive(Debug, Clone, Copy, PartialEq)]

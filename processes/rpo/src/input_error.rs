@@ -1,7 +1,7 @@
 //! Bad input as `anyhow` errors (exit code 2): [`shared_types::InputError`], found anywhere in
 //! an error's chain.
 
-pub use shared_types::InputError;
+use shared_types::InputError;
 
 /// An [`InputError`] saying `what` (a message or another error) as an `anyhow` error.
 pub fn input(what: impl std::fmt::Display) -> anyhow::Error {

@@ -12,4 +12,4 @@ mod input_error;
 pub mod shape_args;
 pub mod soak;
 
-pub use input_error::{InputError, input, is_input, one_line};
+pub use input_error::{input, is_input, one_line};

@@ -71,8 +71,8 @@ pub use baseline::{Heuristic, Uniform};
 pub use candidate_sampler::CandidateSampler;
 pub use context::SamplerContext;
 pub use geometry::{
-    Face, FaceOptions, ObjectFaces, PalmBox, PalmBoxes, face_down_of, face_down_transform,
-    mask_transform, mask_transform_of, palm_pose, planar, push_arc, se2_about, turn_axis,
+    Face, FaceOptions, ObjectFaces, PalmBoxes, face_down_of, face_down_transform, mask_transform,
+    mask_transform_of, palm_pose, planar, push_arc, se2_about, turn_axis,
 };
 pub use job::{SampleError, SampleJob};
 pub use learned::{Learned, LearnedError};

@@ -13,5 +13,5 @@ pub use face::Face;
 pub use face_down::{MASK_AXIS_COS, face_down_of, face_down_transform, turn_axis};
 pub use mask::{mask_transform, mask_transform_of, slab};
 pub use object_faces::{FaceOptions, ObjectFaces};
-pub use palm_box::{CONTACT_EDGE_M, PalmBox, PalmBoxes, palm_pose, rise_to_clear};
+pub use palm_box::{CONTACT_EDGE_M, PalmBoxes, palm_pose, rise_to_clear};
 pub use planar::{planar, push_arc, se2_about};

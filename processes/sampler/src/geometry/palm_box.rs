@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use robot::RobotModel;
 use robot::palm_from_axes;
 
-pub use robot::PalmBox;
+use robot::PalmBox;
 
 /// A contact point raised for table clearance stays this far below the face's top (m).
 pub const CONTACT_EDGE_M: f64 = 0.005;

@@ -17,8 +17,6 @@ use iceoryx2::sample::Sample;
 use iceoryx2::waitset::WaitSetRunResult;
 use thiserror::Error;
 
-use crate::services::service_name;
-
 /// Failures of the transport layer, each naming the service involved.
 #[derive(Debug, Error)]
 pub enum IpcError {
@@ -540,6 +538,14 @@ where
         crate::stop::note();
     }
     failure.map_or(Ok(()), Err)
+}
+
+/// Turns a name into an iceoryx2 service name.
+pub fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|e| IpcError::Name {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })
 }
 
 /// Creates a node named `name` (for finding processes of a pipeline by name).

@@ -2,8 +2,6 @@
 //! pipelines can run on one machine). Each pub/sub service has an event service of the same name
 //! that its publishers notify after sending.
 
-use iceoryx2::prelude::ServiceName;
-
 /// Service names of one pipeline instance.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServiceNames {
@@ -85,14 +83,6 @@ impl ServiceNames {
     }
 }
 
-/// Turns a name into an iceoryx2 service name.
-pub fn service_name(name: &str) -> Result<ServiceName, crate::ipc::IpcError> {
-    ServiceName::new(name).map_err(|e| crate::ipc::IpcError::Name {
-        name: name.to_string(),
-        detail: format!("{e:?}"),
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,7 +98,7 @@ mod tests {
             n.registration_results(),
         ] {
             assert!(s.starts_with("test/abc/"), "{s}");
-            assert!(service_name(&s).is_ok());
+            assert!(iceoryx2::prelude::ServiceName::new(&s).is_ok());
         }
         assert_ne!(n.sampler_jobs(1), n.sampler_jobs(2));
     }

@@ -3,7 +3,7 @@
 use candle_core::{Device, Tensor};
 
 use crate::config::ModelConfig;
-use crate::cvae::ModelError;
+use crate::error::ModelError;
 use crate::graph::KnnGraph;
 use crate::layers::GraphContext;
 use crate::sample::{Pose7, Sample, centroid, contact_labels, palm_present};

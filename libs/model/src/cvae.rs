@@ -6,45 +6,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use crate::batch::{Batch, GEOMETRY, PALMS, TRANSFORM};
-use crate::config::{ConfigError, LatentMode, ModelConfig, SubgoalMode};
+use crate::config::{LatentMode, ModelConfig, SubgoalMode};
+use crate::error::ModelError;
 use crate::layers::{GraphContext, Stack};
 use crate::params::{Linear, ParamSet};
-use crate::sample::SampleError;
-
-/// Errors of building or running the model.
-#[derive(Debug, thiserror::Error)]
-pub enum ModelError {
-    /// The config does not describe a buildable model.
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    /// A record does not fit the model.
-    #[error("record {index}: {source}")]
-    Sample {
-        /// Index of the record in the batch.
-        index: usize,
-        /// What is wrong with it.
-        #[source]
-        source: SampleError,
-    },
-    /// A batch or a query with no record.
-    #[error("model: empty batch")]
-    EmptyBatch,
-    /// Latent draws of the wrong width.
-    #[error("model: latent draws have {found} values each, the model takes {expected}")]
-    LatentWidth {
-        /// Values per draw given.
-        found: usize,
-        /// Values per draw the model takes.
-        expected: usize,
-    },
-    /// A given subgoal the model cannot condition on (not the conditional variant, or a mask
-    /// for a direct-T model, or of the wrong length).
-    #[error("model: cannot propose palms for a given subgoal: {0}")]
-    GivenSubgoal(String),
-    /// A tensor operation failed.
-    #[error("model: tensor op failed: {0}")]
-    Tensor(#[from] candle_core::Error),
-}
 
 /// What a conditional palm decoder sees as the subgoal.
 pub(crate) enum SubgoalInput<'a> {
@@ -535,7 +500,7 @@ pub(crate) fn top_k_bits(logits: &Tensor, k: usize) -> candle_core::Result<Tenso
     let values = logits.to_vec2::<f32>()?;
     let mut bits = vec![0.0f32; rows * points];
     for (r, row) in values.iter().enumerate() {
-        for i in crate::infer::top_k_indices(row, k) {
+        for i in crate::sample::top_k_indices(row, k) {
             bits[r * points + i] = 1.0;
         }
     }

@@ -8,9 +8,11 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::batch::{TRANSFORM, cloud_geometry, transform_feature};
 use crate::config::{LatentMode, SubgoalMode};
-use crate::cvae::{Cvae, ModelError, SubgoalInput, standard_normal};
+use crate::cvae::{Cvae, SubgoalInput, standard_normal};
+use crate::error::ModelError;
 use crate::graph::KnnGraph;
 use crate::layers::GraphContext;
+use crate::sample::top_k_indices;
 use crate::sample::{Pose7, Sample, SampleError};
 
 /// One latent draw's outputs for the query cloud.
@@ -97,21 +99,6 @@ impl Draw {
             })
         })
     }
-}
-
-/// Indices of the `k` largest values, largest first (ties to the lower index; NaN ranks last).
-pub fn top_k_indices(values: &[f32], k: usize) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..values.len()).collect();
-    let key = |i: usize| {
-        if values[i].is_nan() {
-            f32::NEG_INFINITY
-        } else {
-            values[i]
-        }
-    };
-    order.sort_by(|&a, &b| key(b).total_cmp(&key(a)).then(a.cmp(&b)));
-    order.truncate(k);
-    order
 }
 
 /// Pose relative to the centroid → world frame, quaternion normalised (`None` for a zero quaternion).

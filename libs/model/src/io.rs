@@ -8,7 +8,8 @@ use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, EncoderKind, LatentMode, ModelConfig, SubgoalMode};
-use crate::cvae::{Cvae, ModelError};
+use crate::cvae::Cvae;
+use crate::error::ModelError;
 
 /// Version of the `NAME.json` layout.
 pub const FORMAT_VERSION: u32 = 1;

@@ -12,6 +12,7 @@ pub mod alloc;
 pub mod batch;
 pub mod config;
 pub mod cvae;
+pub mod error;
 pub mod gat_op;
 pub mod graph;
 pub mod infer;
@@ -27,11 +28,12 @@ pub mod train;
 
 pub use batch::Batch;
 pub use config::{ConfigError, EncoderKind, LatentMode, ModelConfig, SubgoalMode};
-pub use cvae::{Cvae, Decoded, Forward, ModelError, Noise};
-pub use infer::{Draw, GivenSubgoal, InferTiming, Inference, PalmProposal, top_k_indices};
+pub use cvae::{Cvae, Decoded, Forward, Noise};
+pub use error::ModelError;
+pub use infer::{Draw, GivenSubgoal, InferTiming, Inference, PalmProposal};
 pub use io::{LoadError, ModelInfo, SaveError};
 pub use loss::{LossTerms, loss};
-pub use sample::{Pose7, Sample, SampleError, contact_labels, palm_present};
+pub use sample::{Pose7, Sample, SampleError, contact_labels, palm_present, top_k_indices};
 
 #[cfg(test)]
 pub(crate) mod test_support {

@@ -3,7 +3,8 @@
 use candle_core::{D, Tensor};
 
 use crate::batch::Batch;
-use crate::cvae::{Forward, ModelError};
+use crate::cvae::Forward;
+use crate::error::ModelError;
 
 /// Weight of the subgoal and palm reconstruction terms.
 pub const RECONSTRUCTION_WEIGHT: f64 = 10.0;

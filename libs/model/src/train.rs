@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::batch::Batch;
 use crate::config::ModelConfig;
-use crate::cvae::{Cvae, Decoded, ModelError, Noise};
+use crate::cvae::{Cvae, Decoded, Noise};
+use crate::error::ModelError;
 use crate::io::{self, LoadError, ModelInfo, SaveError};
 use crate::loss::{LossTerms, loss};
 use crate::sample::Sample;
@@ -744,7 +745,7 @@ fn accumulate(
     let target_t = batch.targets.transform.to_vec2::<f32>()?;
     for (b, host) in batch.targets.host.iter().enumerate() {
         if let Some(mask) = &mask {
-            let top = crate::infer::top_k_indices(&mask[b], config.mask_top_k);
+            let top = crate::sample::top_k_indices(&mask[b], config.mask_top_k);
             let hits = top.iter().filter(|&&i| host.mask[i]).count() as f64;
             let truth = host.mask.iter().filter(|x| **x).count();
             m.precision += hits / top.len().max(1) as f64;

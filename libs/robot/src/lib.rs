@@ -13,6 +13,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod arm;
 mod chain;
 pub mod collision;
 mod ik;
@@ -20,10 +21,11 @@ mod link_tree;
 mod model;
 mod palm_box;
 
+pub use arm::{Arm, CHAIN_ORDER, RobotError};
 pub use chain::{ArmChain, ChainJoint, LinkGeometry, LinkShape};
 pub use ik::{IkError, IkOptions, IkSolution, IkSolver, wrap_into_limits};
 pub use link_tree::{ArmJoints, LinkCollision, LinkTree, TreeLink};
-pub use model::{Arm, CHAIN_ORDER, RobotError, RobotModel, joints_from_slice};
+pub use model::{RobotModel, joints_from_slice};
 pub use palm_box::{FINGERS_UP_Z, PalmBox, palm_from_axes};
 
 use shared_types::messages::SkillKind;

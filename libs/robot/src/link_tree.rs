@@ -12,8 +12,8 @@ use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use urdf_rs::{Geometry, JointType};
 
 use crate::DOF;
+use crate::arm::{Arm, RobotError};
 use crate::chain::LinkShape;
-use crate::model::{Arm, RobotError};
 
 /// Joint values of one arm (rad), in chain order, as plain numbers (the wire form).
 pub type ArmJoints = [f64; DOF];

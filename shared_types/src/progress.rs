@@ -9,7 +9,12 @@
 //! bar.finish_and_clear();
 //! ```
 
+use std::time::Duration;
+
 use indicatif::{ProgressBar, ProgressStyle};
+
+/// Work shorter than this prints no progress lines.
+const QUIET: Duration = Duration::from_secs(2);
 
 /// A progress bar over `total` items of `unit` (e.g. `"records"`), labelled `label`. Hidden
 /// without a terminal; [`advance`] then prints lines. The message (`set_message`) follows the
@@ -27,11 +32,12 @@ pub fn bar(label: &str, total: u64, unit: &str) -> ProgressBar {
 }
 
 /// Counts `n` more finished items on `bar`; without a terminal, where the bar is hidden, it
-/// prints a line each time another twentieth of the total is done.
+/// prints a line each time another twentieth of the total is done (none in the first two
+/// seconds: short work says nothing).
 pub fn advance(bar: &ProgressBar, n: u64) {
     let before = bar.position();
     bar.inc(n);
-    if !bar.is_hidden() {
+    if !bar.is_hidden() || bar.elapsed() < QUIET {
         return;
     }
     let (done, total) = (bar.position(), bar.length().unwrap_or(0));

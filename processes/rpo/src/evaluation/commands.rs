@@ -234,8 +234,8 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
             "--skeleton x --objects x --per-object = {total} problems, allowed at most {MAX_PROBLEMS}"
         )));
     }
-    let mut generators = Vec::new();
-    let mut list = Vec::new();
+    // Every skeleton is checked before any is built.
+    let mut skeletons = Vec::new();
     let mut names = Vec::new();
     for skeleton in &args.skeleton {
         let skills = problems::parse_skeleton(skeleton).map_err(input)?;
@@ -246,6 +246,11 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
             )));
         }
         names.push(name.clone());
+        skeletons.push((skills, name));
+    }
+    let mut generators = Vec::new();
+    let mut list = Vec::new();
+    for (skills, name) in &skeletons {
         if args.random {
             let settings = GenerateSettings {
                 skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
@@ -266,8 +271,8 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
                     draws: args.draws,
                 },
             };
-            let (built, stats) = construct_skeleton(&settings, &skills, config)?;
-            construct::print_stats(&name, &stats);
+            let (built, stats) = construct_skeleton(&settings, skills, config)?;
+            construct::print_stats(name, &stats);
             list.extend(built);
             generators.push(serde_json::json!({"construction": settings, "stats": stats}));
         }

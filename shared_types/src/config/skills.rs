@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
 use super::sections::{SamplerConfig, finite, positive, range};
+use super::units::Degrees;
 use crate::messages::{MAX_MODEL_POINTS, SkillKind};
 
 /// `[skills]`: how the skills turn parameters into checked joint trajectories.
@@ -34,8 +35,8 @@ pub struct SkillsConfig {
     pub lift_m: f64,
     /// Angular step between IK waypoints while a grasp carries the object (rad).
     pub carry_ang_step_rad: f64,
-    /// Largest roll/pitch of a pull or push subgoal (deg).
-    pub max_tilt_deg: f64,
+    /// Largest roll/pitch of a pull or push subgoal (deg; read in radians, `.rad()`).
+    pub max_tilt_deg: Degrees,
     /// Largest height change of a pull or push subgoal (m).
     pub max_dz_m: f64,
     /// Palm speed in free space (m/s).
@@ -88,7 +89,7 @@ impl SkillsConfig {
             ("skills.jump_threshold_rad", self.jump_threshold_rad, 3.2),
             ("skills.min_singular_value", self.min_singular_value, 1.0),
             ("skills.carry_ang_step_rad", self.carry_ang_step_rad, 1.0),
-            ("skills.max_tilt_deg", self.max_tilt_deg, 90.0),
+            ("skills.max_tilt_deg", self.max_tilt_deg.deg(), 90.0),
             ("skills.free_speed_mps", self.free_speed_mps, 2.0),
             ("skills.contact_speed_mps", self.contact_speed_mps, 2.0),
             ("skills.angular_speed_rps", self.angular_speed_rps, 10.0),

@@ -252,7 +252,7 @@ fn grasp_phase(
     let (Some(right), Some(left)) = (params.palm_right, params.palm_left) else {
         return "?";
     };
-    let o = &mp.options;
+    let o = mp.skills();
     let (lin, ang) = (o.cart_step_m, o.ang_step_rad);
     let raise = |p: &Isometry3<f64>| Translation3::new(0.0, 0.0, o.depart_m) * p;
     let (rpre, lpre) = (

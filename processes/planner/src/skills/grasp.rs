@@ -1,35 +1,15 @@
 //! Grasp-reorient: both palms squeeze antipodal side faces, lift, rotate/move by T, place,
-//! release (full SE(3) subgoal).
+//! release (full SE(3) subgoal). A skill of the layer above the checks: its segments, for the
+//! path follower.
 
 use nalgebra::{Isometry3, Translation3, Vector3};
-
-use super::motion::{Infeasible, MotionPlanner, Segment, interpolate};
-use super::object::ObjectGeometry;
-use super::pull::along_normal;
-use robot::collision::PalmContact;
 use shared_types::messages::SkillKind;
 
-fn both(
-    right: Vec<Isometry3<f64>>,
-    left: Vec<Isometry3<f64>>,
-    object: Vec<Isometry3<f64>>,
-    contact: bool,
-    speed: f64,
-    angular: f64,
-) -> Segment {
-    Segment {
-        right: Some(right),
-        left: Some(left),
-        object,
-        contact,
-        palms: PalmContact {
-            right: true,
-            left: true,
-        },
-        speed_mps: speed,
-        angular_speed_rps: angular,
-    }
-}
+use super::checks::SkillChecks;
+use super::object::ObjectGeometry;
+use super::segment::{Segment, along_normal, both, interpolate};
+use super::stability::rests_stably;
+use super::verdict::Infeasible;
 
 /// Palm paths for both palms through a sequence of object transforms (palms rigidly attached).
 fn attached(
@@ -72,17 +52,18 @@ fn object_path(
 /// pre-poses onto the faces and into the squeeze, after the checks of the grasp region, the
 /// antipodal normals and the palms' clearance of the table at the start.
 pub(super) fn approach(
-    mp: &MotionPlanner,
+    checks: &SkillChecks,
     right: &Isometry3<f64>,
     left: &Isometry3<f64>,
     object: &ObjectGeometry,
 ) -> Result<Segment, Infeasible> {
-    let o = &mp.options;
+    let o = checks.skills;
     let c = object.centroid();
-    if !mp.precondition_holds(SkillKind::Grasp, object) {
+    if !checks.precondition_holds(SkillKind::Grasp, object) {
+        let region = &checks.world.grasp_region;
         return Err(Infeasible::Precondition(format!(
             "object centroid ({:.3}, {:.3}) outside the grasp region x {:?}, y {:?}",
-            c.x, c.y, o.grasp_x_m, o.grasp_y_m
+            c.x, c.y, region.x_m, region.y_m
         )));
     }
     let nr = right.rotation * Vector3::y();
@@ -93,9 +74,9 @@ pub(super) fn approach(
             nr.dot(&nl)
         )));
     }
-    mp.palm_table_free(robot::Arm::Right, right, "start")?;
-    mp.palm_table_free(robot::Arm::Left, left, "start")?;
-    let (rp, lp) = squeezed(mp, right, left);
+    checks.palm_table_free(robot::Arm::Right, right, "start")?;
+    checks.palm_table_free(robot::Arm::Left, left, "start")?;
+    let (rp, lp) = squeezed(checks, right, left);
     let (rpre, lpre) = (
         along_normal(right, o.pre_pose_m),
         along_normal(left, o.pre_pose_m),
@@ -120,30 +101,30 @@ pub(super) fn approach(
 
 /// The palm poses of the squeeze: each palm pushed into its face by half the squeeze.
 fn squeezed(
-    mp: &MotionPlanner,
+    checks: &SkillChecks,
     right: &Isometry3<f64>,
     left: &Isometry3<f64>,
 ) -> (Isometry3<f64>, Isometry3<f64>) {
-    let half = mp.options.squeeze_m / 2.0;
+    let half = checks.skills.squeeze_m / 2.0;
     (along_normal(right, -half), along_normal(left, -half))
 }
 
 /// The rest of a grasp by the subgoal `t`: lift, move and turn by `t`, put down, release back
 /// to the pre-poses; after the check of the palms' clearance of the table at the goal.
 pub(super) fn carry(
-    mp: &MotionPlanner,
+    checks: &SkillChecks,
     right: &Isometry3<f64>,
     left: &Isometry3<f64>,
     object: &ObjectGeometry,
     t: &Isometry3<f64>,
 ) -> Result<Vec<Segment>, Infeasible> {
-    let o = &mp.options;
+    let o = checks.skills;
     let t = *t;
-    super::stability::rests_stably(object, &t, o.table_margin_m / 2.0)?;
-    mp.palm_table_free(robot::Arm::Right, &(t * right), "goal")?;
-    mp.palm_table_free(robot::Arm::Left, &(t * left), "goal")?;
+    rests_stably(object, &t, o.table_margin_m / 2.0)?;
+    checks.palm_table_free(robot::Arm::Right, &(t * right), "goal")?;
+    checks.palm_table_free(robot::Arm::Left, &(t * left), "goal")?;
     let c = object.centroid();
-    let (rp, lp) = squeezed(mp, right, left);
+    let (rp, lp) = squeezed(checks, right, left);
     let (lin, ang) = (o.cart_step_m, o.ang_step_rad);
     let lift = Isometry3::translation(0.0, 0.0, o.lift_m);
     let carry_ang = o.carry_ang_step_rad;

@@ -1,22 +1,27 @@
-//! Push: one palm on a side face pushes the object along a Dubins path (SE(2) subgoal).
+//! Push: one palm on a side face pushes the object along a Dubins path (SE(2) subgoal). A
+//! skill of the layer above the checks: its segments, for the path follower.
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 
+use super::checks::SkillChecks;
 use super::dubins::dubins_path;
-use super::motion::{Infeasible, MotionPlanner, Segment, interpolate, yaw_rotation};
 use super::object::ObjectGeometry;
 use super::params::SkillParams;
-use super::pull::{along_normal, one_arm, single_palm};
-use super::stability;
+use super::segment::{Segment, along_normal, interpolate, one_arm, yaw_rotation};
+use super::verdict::Infeasible;
 
+/// The segments of a push: onto the side face from the pre-pose, the push along the Dubins
+/// path to the subgoal, back off to the post-pose; after the checks of the subgoal, the palm
+/// (horizontal, clear of the table, on the object's centre line) and the object's way over the
+/// table.
 pub(super) fn segments(
-    mp: &MotionPlanner,
+    checks: &SkillChecks,
     params: &SkillParams,
     object: &ObjectGeometry,
 ) -> Result<Vec<Segment>, Infeasible> {
-    let (arm, palm) = single_palm(params)?;
-    let o = &mp.options;
-    mp.check_se2(&params.transform)?;
+    let (arm, palm) = params.single_palm()?;
+    let o = checks.skills;
+    checks.check_se2(&params.transform)?;
     let t = params.transform;
     let n = palm.rotation * Vector3::y();
     if n.z.abs() > 0.3 {
@@ -24,9 +29,9 @@ pub(super) fn segments(
             "push palm normal {n:?} is not horizontal"
         )));
     }
-    mp.palm_table_free(arm, &palm, "start")?;
-    mp.palm_table_free(arm, &(t * palm), "goal")?;
-    stability::push_centred(mp, object, &palm)?;
+    checks.palm_table_free(arm, &palm, "start")?;
+    checks.palm_table_free(arm, &(t * palm), "goal")?;
+    checks.push_centred(object, &palm)?;
 
     // The object moves like a car heading along the push direction (−n), turning with the
     // configured radius, from its centroid to the subgoal's.
@@ -52,8 +57,8 @@ pub(super) fn segments(
         *last = t;
     }
 
-    stability::on_table(mp, object, &moved)?;
-    stability::no_tipping(mp, object, &palm, &moved, false)?;
+    checks.on_table(object, &moved)?;
+    checks.no_tipping(object, &palm, &moved, false)?;
 
     let pressed = along_normal(&palm, -o.press_m);
     let pre = along_normal(&palm, o.pre_pose_m);

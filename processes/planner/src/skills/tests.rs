@@ -70,7 +70,7 @@ fn pull_feasible_case() {
     let plan = mp
         .plan(&params, &obj, None, 0)
         .unwrap_or_else(|e| panic!("pull should be feasible: {e}"));
-    let pressed = Translation3::new(0.0, 0.0, -mp.options.press_m) * p;
+    let pressed = Translation3::new(0.0, 0.0, -mp.skills().press_m) * p;
     check_plan(&mp, &plan, Arm::Right, &(t * pressed));
 }
 
@@ -151,7 +151,7 @@ fn push_feasible_and_infeasible() {
     let plan = mp
         .plan(&params, &obj, None, 0)
         .unwrap_or_else(|e| panic!("push should be feasible: {e}"));
-    let pressed = Translation3::new(mp.options.press_m, 0.0, 0.0) * p;
+    let pressed = Translation3::new(mp.skills().press_m, 0.0, 0.0) * p;
     check_plan(&mp, &plan, Arm::Right, &(t * pressed));
     // A palm whose lower edge is in the table.
     let low = palm(
@@ -256,7 +256,7 @@ fn grasp_feasible_and_outside_its_region() {
     let plan = mp
         .plan(&params, &obj, None, 0)
         .unwrap_or_else(|e| panic!("grasp should be feasible: {e}"));
-    let squeezed = Translation3::new(0.0, mp.options.squeeze_m / 2.0, 0.0) * right;
+    let squeezed = Translation3::new(0.0, mp.skills().squeeze_m / 2.0, 0.0) * right;
     check_plan(&mp, &plan, Arm::Right, &(t * squeezed));
     let c_goal = t * Point3::from(c);
     assert!((c_goal.z - 0.04).abs() < 1e-9);
@@ -359,7 +359,7 @@ fn configured_skills_and_regions_change_what_the_planner_does() {
 
 #[test]
 fn a_wrapping_joint_turned_a_full_turn_keeps_the_palm_pose_and_is_tried_once() {
-    use super::motion::WristTurns;
+    use super::wrist::WristTurns;
     let model = robot::RobotModel::bundled().unwrap();
     let chain = &model.right;
     let limit = |joint| Infeasible::JointLimit {

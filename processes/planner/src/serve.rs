@@ -21,7 +21,7 @@ use shared_types::services::ServiceNames;
 use shared_types::throttle::{Throttle, suppressed_note};
 use thiserror::Error;
 
-use crate::search::{PlannedStep, concatenate};
+use crate::search::{CheckPool, PlannedStep, concatenate};
 use crate::skills::MotionPlanner;
 use crate::task::{
     ResultInboxes, TASK_TICK, TaskEnd, TaskError, TaskPorts, TaskReport, TaskRun, TaskSettings,
@@ -72,6 +72,7 @@ impl<S: Service> Tasks<S> {
 pub struct Planner<S: Service> {
     config: Config,
     motion: MotionPlanner,
+    checks: CheckPool,
     result_tx: Outbox<S, [ContactSample], PlanResultHeader>,
     results: ResultInboxes<S>,
     exec_tx: Outbox<S, [JointWaypoint], ExecuteHeader>,
@@ -87,8 +88,14 @@ impl<S: Service> Planner<S>
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
-    /// Opens every port under the configured prefix.
-    pub fn open(node: &Node<S>, config: &Config, motion: MotionPlanner) -> Result<Self, IpcError> {
+    /// Opens every port under the configured prefix; tasks check candidates with `motion` on
+    /// the threads of `checks`.
+    pub fn open(
+        node: &Node<S>,
+        config: &Config,
+        motion: MotionPlanner,
+        checks: CheckPool,
+    ) -> Result<Self, IpcError> {
         let names = ServiceNames::new(&config.ipc.service_prefix);
         let limits = config.port_limits();
         Ok(Planner {
@@ -99,6 +106,7 @@ where
             pools: WorkerPools::open(node, config)?,
             config: config.clone(),
             motion,
+            checks,
             clouds: VecDeque::new(),
             exec_seq: 0,
             rejected_clouds: Throttle::for_rejections(),
@@ -274,6 +282,7 @@ where
         let settings = TaskSettings::new(&self.config.planner, request);
         let Planner {
             motion,
+            checks,
             pools,
             results,
             clouds,
@@ -284,6 +293,7 @@ where
             node,
             pools,
             results,
+            checks,
         };
         // A cloud of another scene after the task's own: the scene was reset, the driver gave up
         // on the task (the simulator would refuse its plan as a stale scene anyway).

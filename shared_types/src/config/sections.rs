@@ -205,6 +205,10 @@ pub struct PlannerConfig {
     /// A node whose sampler jobs all came back without a candidate is no longer sampled after
     /// this many of them.
     pub barren_after_failed_jobs: u32,
+    /// Threads the planner checks a job's candidates on, at once (0: one per core of the host).
+    /// A job's children and counts are the same whatever the number.
+    #[serde(default)]
+    pub check_threads: usize,
 }
 
 fn default_job_attempts() -> u32 {
@@ -574,6 +578,7 @@ impl PlannerConfig {
             1,
             1_000_000,
         )?;
+        range("planner.check_threads", self.check_threads, 0, 256)?;
         Ok(())
     }
 }

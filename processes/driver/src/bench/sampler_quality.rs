@@ -9,7 +9,7 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_6};
 
 use cloud::table::{TableOptions, register_to_table};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
-use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillParams};
+use planner::skills::{Infeasible, MotionPlanner, ObjectGeometry, SkillCandidate, SkillParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robot::collision::Obstacle;
@@ -205,15 +205,16 @@ pub fn candidate_params(
     points: &[Point3<f64>],
     registration: &TableOptions,
 ) -> Option<SkillParams> {
-    let t = if c.has_transform == 1 {
-        c.transform.to_isometry()
-    } else {
-        let mask: Vec<bool> = (0..points.len()).map(|i| c.mask[i] != 0).collect();
-        register_to_table(points, &mask, registration)
-            .ok()?
-            .transform
+    let candidate = SkillCandidate::from_wire(skill, c, points.len());
+    let t = match candidate.transform {
+        Some(t) => t,
+        None => {
+            register_to_table(points, &candidate.mask, registration)
+                .ok()?
+                .transform
+        }
     };
-    Some(SkillParams::from_candidate(skill, c, t))
+    Some(candidate.params(t))
 }
 
 /// The waypoint count of the planner's palm interpolation from `a` to `b`.

@@ -37,7 +37,7 @@ pub use dubins::{DubinsPath, dubins_path};
 pub use follow::SkillPlan;
 pub use motion::{GraspStart, MotionPlanner, MotionSetupError};
 pub use object::ObjectGeometry;
-pub use params::SkillParams;
+pub use params::{SkillCandidate, SkillParams};
 pub use verdict::Infeasible;
 
 pub use robot::{palm_from_axes, skill_arm, transform_about};

@@ -1,4 +1,6 @@
-//! Skill parameters: the palms and the subgoal of one skill instance.
+//! Skill parameters, the palms and the subgoal of one skill instance, and the candidates that
+//! become them: [`SkillCandidate::from_wire`] is the one conversion of a sampler's wire
+//! [`Candidate`].
 
 use nalgebra::Isometry3;
 use robot::{Arm, skill_arm};
@@ -19,23 +21,50 @@ pub struct SkillParams {
     pub transform: Isometry3<f64>,
 }
 
-impl SkillParams {
-    /// The parameters of a wire candidate with subgoal `transform` (the candidate's own when it
-    /// has one, else its registered mask's): the palms `skill` uses, the others `None`.
-    pub fn from_candidate(
-        skill: SkillKind,
-        candidate: &Candidate,
-        transform: Isometry3<f64>,
-    ) -> SkillParams {
+/// A sampler's candidate as the planner reads it: the palms its skill uses and its subgoal,
+/// given by the sampler or to be registered from its table-contact mask.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkillCandidate {
+    /// Which skill.
+    pub skill: SkillKind,
+    /// Right palm contact pose, if the skill uses it.
+    pub palm_right: Option<Isometry3<f64>>,
+    /// Left palm contact pose, if the skill uses it.
+    pub palm_left: Option<Isometry3<f64>>,
+    /// The subgoal, when the sampler gave one.
+    pub transform: Option<Isometry3<f64>>,
+    /// The table-contact mask, one flag per point of the job's cloud: the subgoal is
+    /// registered from it when the sampler gave none.
+    pub mask: Vec<bool>,
+}
+
+impl SkillCandidate {
+    /// The wire candidate `c` for `skill` on a cloud of `n_points`: the palms `skill` uses (the
+    /// others `None`), its subgoal if it carries one, its mask over the cloud.
+    pub fn from_wire(skill: SkillKind, c: &Candidate, n_points: usize) -> SkillCandidate {
         let (right, left) = skill.palms();
-        SkillParams {
+        SkillCandidate {
             skill,
-            palm_right: right.then(|| candidate.palm_right.to_isometry()),
-            palm_left: left.then(|| candidate.palm_left.to_isometry()),
-            transform,
+            palm_right: right.then(|| c.palm_right.to_isometry()),
+            palm_left: left.then(|| c.palm_left.to_isometry()),
+            transform: (c.has_transform == 1).then(|| c.transform.to_isometry()),
+            mask: c.mask.iter().take(n_points).map(|m| *m != 0).collect(),
         }
     }
 
+    /// The skill parameters of this candidate with the subgoal `transform` (its own, one
+    /// registered from its mask, or a search's transformation to go).
+    pub fn params(&self, transform: Isometry3<f64>) -> SkillParams {
+        SkillParams {
+            skill: self.skill,
+            palm_right: self.palm_right,
+            palm_left: self.palm_left,
+            transform,
+        }
+    }
+}
+
+impl SkillParams {
     /// The palm of a single-arm skill, or why it is missing.
     pub(super) fn single_palm(&self) -> Result<(Arm, Isometry3<f64>), Infeasible> {
         let arm = skill_arm(self.skill)

@@ -3,7 +3,7 @@
 //! A [`TaskRun`] owns the per-task state — the search tree, the sampler jobs in flight, the
 //! registration jobs in flight, the random stream and the [`TaskCounters`] — and has one
 //! handler per event: [`TaskRun::on_sampler_result`] (in `sampling.rs`),
-//! [`TaskRun::on_registration_result`] (in `registration.rs`) and [`TaskRun::upkeep`] (in
+//! [`TaskRun::on_registration_results`] (in `registration.rs`) and [`TaskRun::upkeep`] (in
 //! `upkeep.rs`, over the pools' one [`WorkerPools::refresh`]). [`TaskRun::run`] is the small
 //! loop that waits in a WaitSet with a deadline, calls the handlers and checks the budget; it
 //! ends with a plan, a [`StopReason`], or a [`TaskError`].
@@ -37,7 +37,9 @@ pub use counters::{HopStats, PoolCounters, TaskCounters, Wake};
 pub use pools::{ResultInboxes, WorkerPools};
 pub use stop::{RejectionCount, StopReason, TreeSummary, WantedWorker};
 
-use crate::search::{GoalTolerance, Pending, PlannedStep, SampleJob, Search, SearchError};
+use crate::search::{
+    CheckPool, GoalTolerance, Pending, PlannedStep, SampleJob, Search, SearchError,
+};
 use crate::skills::MotionPlanner;
 use sampling::SampleQueue;
 
@@ -180,6 +182,8 @@ pub struct TaskPorts<'a, S: Service> {
     pub pools: &'a mut WorkerPools<S>,
     /// The pools' result inboxes.
     pub results: &'a ResultInboxes<S>,
+    /// The threads candidates are checked on (kept by the planner for all its tasks).
+    pub checks: &'a CheckPool,
 }
 
 /// One planning task in progress.
@@ -187,6 +191,7 @@ pub struct TaskRun<'a, S: Service> {
     node: &'a Node<S>,
     pools: &'a mut WorkerPools<S>,
     results: &'a ResultInboxes<S>,
+    checks: &'a CheckPool,
     settings: TaskSettings,
     started: Instant,
     search: Search<'a>,
@@ -218,6 +223,7 @@ where
             node: ports.node,
             pools: ports.pools,
             results: ports.results,
+            checks: ports.checks,
             rng: ChaCha8Rng::seed_from_u64(settings.seed),
             queue: SampleQueue::new(&settings),
             settings,

@@ -8,18 +8,19 @@ use shared_types::messages::{
 
 use super::sampling::to_point3f;
 use super::{Handled, TaskError, TaskRun, Wake};
-use crate::search::{CandidateIn, Evaluation, Pending, PlannedStep, SampleJob};
+use crate::search::{Evaluation, Pending, PlannedStep, Registered, SampleJob};
+use crate::skills::SkillCandidate;
 
 impl<S: Service> TaskRun<'_, S>
 where
     iceoryx2::port::listener::Listener<S>: SynchronousMultiplexing,
 {
     /// Sends the mask of a candidate for `job` to a registration worker; its check finishes
-    /// in [`TaskRun::on_registration_result`].
+    /// in [`TaskRun::on_registration_results`].
     pub(super) fn submit_registration(
         &mut self,
         job: &SampleJob,
-        candidate: &CandidateIn,
+        candidate: &SkillCandidate,
         pending: Pending,
     ) {
         let header = RegisterRequestHeader {
@@ -44,57 +45,72 @@ where
         self.register_jobs.insert(seq, (job.clone(), pending));
     }
 
-    /// Reads every registration result while the budget lasts; the plan if one completes it.
+    /// Reads every registration result while the budget lasts, then finishes their
+    /// candidates' checks together on the check threads; the plan if one completes it.
     pub(super) fn read_registration_results(
         &mut self,
         wake: Wake,
     ) -> Result<Option<Vec<PlannedStep>>, TaskError> {
         let results = self.results;
+        let mut read = Vec::new();
         while !self.budget_spent() {
             let Some(r) = results.registered.try_receive()?.map(|s| *s) else {
                 break;
             };
-            if let Handled::Solved(steps) = self.on_registration_result(&r, wake) {
-                return Ok(Some(steps));
-            }
+            read.push(r);
         }
-        Ok(None)
+        Ok(match self.on_registration_results(&read, wake) {
+            Handled::Solved(steps) => Some(steps),
+            _ => None,
+        })
     }
 
-    /// Handles one registration result read after `wake`: counts it and finishes its
-    /// candidate's check with the registered subgoal (a failed registration rejects it).
-    /// Another task's result, or one already answered, is [`Handled::Nothing`].
-    pub fn on_registration_result(&mut self, r: &RegisterResult, wake: Wake) -> Handled {
-        if r.header.trace_id != self.settings.trace_id {
+    /// Handles registration results read after `wake`: counts each of this task's and
+    /// finishes its candidate's check with the registered subgoal (a failed registration
+    /// rejects it), all the checks at once on the check threads, applied in the results'
+    /// order. Other tasks' results, and those already answered, are skipped; none left is
+    /// [`Handled::Nothing`].
+    pub fn on_registration_results(&mut self, results: &[RegisterResult], wake: Wake) -> Handled {
+        let mut registered: Vec<Registered> = Vec::new();
+        let mut read = false;
+        for r in results {
+            if r.header.trace_id != self.settings.trace_id {
+                continue;
+            }
+            let Some(done) = self.pools.registrations.complete(r.header.seq) else {
+                continue;
+            };
+            let Some((job, pending)) = self.register_jobs.remove(&r.header.seq) else {
+                continue;
+            };
+            read = true;
+            self.counters.registration.record(
+                &done,
+                r.header.t_send_ns,
+                r.job_idle_ns,
+                r.compute_ns,
+                wake,
+            );
+            if r.status != Status::Ok as u32 || r.transform.validate("register").is_err() {
+                self.search.registration_failed(&job);
+                continue;
+            }
+            registered.push((job, pending, r.transform.to_isometry()));
+        }
+        if !read {
             return Handled::Nothing;
         }
-        let Some(done) = self.pools.registrations.complete(r.header.seq) else {
-            return Handled::Nothing;
-        };
-        let Some((job, pending)) = self.register_jobs.remove(&r.header.seq) else {
-            return Handled::Nothing;
-        };
-        self.counters.registration.record(
-            &done,
-            r.header.t_send_ns,
-            r.job_idle_ns,
-            r.compute_ns,
-            wake,
-        );
-        if r.status != Status::Ok as u32 || r.transform.validate("register").is_err() {
-            self.search.registration_failed(&job);
-            return Handled::Read;
-        }
-        let search = &mut self.search;
-        let e = self
-            .counters
-            .feasibility(|| search.evaluate_registered(&job, pending, r.transform.to_isometry()));
-        match e {
-            Evaluation::Goal(_) => self
+        let (started, budget) = (self.started, self.settings.budget);
+        let (search, checks) = (&mut self.search, self.checks);
+        let evaluations = self.counters.feasibility(|| {
+            search.evaluate_registered_batch(checks, registered, || started.elapsed() < budget)
+        });
+        if evaluations.iter().any(|e| matches!(e, Evaluation::Goal(_))) {
+            return self
                 .search
                 .solution()
-                .map_or(Handled::Read, Handled::Solved),
-            _ => Handled::Read,
+                .map_or(Handled::Read, Handled::Solved);
         }
+        Handled::Read
     }
 }

@@ -8,12 +8,12 @@ use nalgebra::Point3;
 use rand::Rng;
 use shared_types::Pose7;
 use shared_types::messages::{
-    Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, SkillKind, Status,
-    WorkerKind,
+    Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, Status, WorkerKind,
 };
 
 use super::{Handled, TaskError, TaskRun, TaskSettings, Wake};
-use crate::search::{CandidateIn, Evaluation, PlannedStep, SampleJob};
+use crate::search::{Evaluation, PlannedStep, SampleJob};
+use crate::skills::SkillCandidate;
 
 /// Sampler jobs kept in flight per worker.
 const JOBS_PER_WORKER: usize = 2;
@@ -136,32 +136,34 @@ where
         }
     }
 
-    /// Checks the candidates of `job` until the budget is spent; the plan if one reaches the
-    /// goal.
+    /// Checks the candidates of `job` on the check threads while the budget lasts, then grows
+    /// the tree from them in candidate order (sending masks to registration); the plan if one
+    /// reaches the goal.
     fn check_candidates(
         &mut self,
         job: &SampleJob,
         candidates: &[Candidate],
     ) -> Option<Vec<PlannedStep>> {
-        for c in candidates {
-            if self.budget_spent() {
-                break;
-            }
-            if c.validate(job.cloud.len()).is_err() {
-                self.search.count_rejection(job.step, "bad_candidate");
-                continue;
-            }
-            let candidate = candidate_in(c, job.skill, job.cloud.len());
-            let search = &mut self.search;
-            match self
-                .counters
-                .feasibility(|| search.evaluate(job, &candidate))
-            {
-                Evaluation::Goal(_) => return self.search.solution(),
-                Evaluation::NeedsRegistration(pending) => {
-                    self.submit_registration(job, &candidate, pending);
+        let n = job.cloud.len();
+        let candidates: Vec<Result<SkillCandidate, &'static str>> = candidates
+            .iter()
+            .map(|c| match c.validate(n) {
+                Ok(()) => Ok(SkillCandidate::from_wire(job.skill, c, n)),
+                Err(_) => Err("bad_candidate"),
+            })
+            .collect();
+        let (started, budget) = (self.started, self.settings.budget);
+        let (search, checks) = (&mut self.search, self.checks);
+        let evaluations = self.counters.feasibility(|| {
+            search.evaluate_batch(checks, job, &candidates, || started.elapsed() < budget)
+        });
+        for (candidate, e) in candidates.iter().zip(evaluations) {
+            match (candidate, e) {
+                (_, Evaluation::Goal(_)) => return self.search.solution(),
+                (Ok(candidate), Evaluation::NeedsRegistration(pending)) => {
+                    self.submit_registration(job, candidate, pending);
                 }
-                Evaluation::Child(_) | Evaluation::Rejected(_) => {}
+                _ => {}
             }
         }
         None
@@ -170,16 +172,4 @@ where
 
 pub(super) fn to_point3f(p: &Point3<f64>) -> Point3f {
     Point3f::new(p.x as f32, p.y as f32, p.z as f32)
-}
-
-/// A wire candidate as the search consumes it: the palms the skill uses, the subgoal if given,
-/// else the mask.
-fn candidate_in(c: &Candidate, skill: SkillKind, n_points: usize) -> CandidateIn {
-    let (right, left) = skill.palms();
-    CandidateIn {
-        palm_right: right.then(|| c.palm_right.to_isometry()),
-        palm_left: left.then(|| c.palm_left.to_isometry()),
-        transform: (c.has_transform == 1).then(|| c.transform.to_isometry()),
-        mask: c.mask.iter().take(n_points).map(|m| *m != 0).collect(),
-    }
 }

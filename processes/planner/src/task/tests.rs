@@ -38,6 +38,7 @@ struct Harness {
     pools: WorkerPools<local::Service>,
     results: ResultInboxes<local::Service>,
     motion: MotionPlanner,
+    checks: CheckPool,
 }
 
 impl Harness {
@@ -61,12 +62,14 @@ impl Harness {
         let pools = WorkerPools::open(&node, &config).unwrap();
         let results = ResultInboxes::open(&node, &config).unwrap();
         let motion = MotionPlanner::from_config(&config).unwrap();
+        let checks = CheckPool::new(config.planner.check_threads).unwrap();
         Harness {
             node,
             config,
             pools,
             results,
             motion,
+            checks,
         }
     }
 
@@ -107,6 +110,7 @@ impl Harness {
             node: &self.node,
             pools: &mut self.pools,
             results: &self.results,
+            checks: &self.checks,
         };
         let started = Instant::now();
         let run = TaskRun::new(

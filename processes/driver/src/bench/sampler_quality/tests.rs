@@ -2,7 +2,7 @@
 //! feasible (these tests need the planner, which the sampler library does not depend on).
 
 use nalgebra::Vector3;
-use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
+use planner::skills::{MotionPlanner, ObjectGeometry, SkillCandidate};
 use robot::RobotModel;
 use sampler::synthetic::resting_pose;
 use sampler::{CandidateSampler, SampleJob, SamplerOptions};
@@ -77,7 +77,7 @@ fn feasible_grasps(kind: SamplerKind, yaw: f64, n: usize, seed: u64) -> usize {
             let fit = cloud::table::register_to_table(&points, &mask, &registration());
             let t = fit.unwrap().transform;
             mp.plan(
-                &SkillParams::from_candidate(SkillKind::Grasp, c, t),
+                &SkillCandidate::from_wire(SkillKind::Grasp, c, cloud.len()).params(t),
                 &geometry,
                 None,
                 0,
@@ -134,7 +134,7 @@ fn last_step_grasps_carry_the_transform_to_go_and_plan() {
             c.has_transform == 1
                 && mp
                     .plan(
-                        &SkillParams::from_candidate(SkillKind::Grasp, c, to_go),
+                        &SkillCandidate::from_wire(SkillKind::Grasp, c, cloud.len()).params(to_go),
                         &geometry,
                         None,
                         0,

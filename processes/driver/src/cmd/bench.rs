@@ -80,6 +80,12 @@ pub enum BenchCommand {
     Fidelity(driver::evaluation::fidelity::FidelityArgs),
     /// Share of grasp-region start states with a feasible privileged grasp, by resting height.
     GraspReach(driver::bench::grasp_reach::GraspReachArgs),
+    /// The planner's feasibility checks on 1 and 2 check threads (`planner.check_threads`), in one
+    /// run: checks per second in-process on fixed jobs (pull and grasp candidates of a sampler on
+    /// camera-like cuboid clouds, through the planner's own batch check), the spread of one
+    /// check's time, and the median time to a PGP plan through the real process set (`rpo eval`
+    /// per thread count); a table with each count's ratio to the first.
+    Checks(driver::bench::check_threads::CheckThreadsArgs),
     /// (internal) The sending side of `bench latency`.
     #[command(hide = true)]
     LatencyPeer {
@@ -137,6 +143,9 @@ pub fn run(cmd: BenchCommand, config_args: &ConfigArgs, config: Option<&Config>)
         }
         BenchCommand::GraspReach(args) => {
             driver::bench::grasp_reach::run(&args, config()?).map(|_| ())
+        }
+        BenchCommand::Checks(args) => {
+            driver::bench::check_threads::run(&args, config_args, config()?)
         }
     }
 }

@@ -478,8 +478,18 @@ pub fn print_table(rows: &[Row], checks: usize, same: bool, spread: &Spread) {
         let passes: Vec<String> = r.passes.iter().map(|p| format!("{p:.1}")).collect();
         let cores =
             |v: &[f64]| median(v.iter().copied()).map_or("–".into(), |c| format!("{c:.2}"));
+        // Checks per CPU-second of the checks: what a thread gets done with a core, so pool
+        // overhead shows apart from cores taken by other load.
+        let per_cpu_s = median(
+            r.passes
+                .iter()
+                .zip(&r.own_cores)
+                .filter(|(_, c)| **c > 0.0)
+                .map(|(p, c)| p / c),
+        )
+        .map_or("–".into(), |v| format!("{v:.0}"));
         println!(
-            "{} thread(s): checks/s per pass {}; cores used by the checks {}, by other load {} (medians)",
+            "{} thread(s): checks/s per pass {}; cores used by the checks {}, by other load {}; checks per CPU-second {per_cpu_s} (medians)",
             r.threads,
             passes.join(" "),
             cores(&r.own_cores),

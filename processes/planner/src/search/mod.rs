@@ -3,6 +3,11 @@
 //! (and the registered subgoals of mask-only candidates) that come back, and it checks each for
 //! feasibility, grows the tree, and reports a plan once a leaf reaches the goal.
 //!
+//! A check touches nothing (`check.rs`: [`Search::check`], on `&self`), so a job's candidates
+//! are checked together on the threads of a [`CheckPool`] (`pool.rs`), and the tree then grows
+//! from their verdicts in candidate order ([`Search::apply`]): the same children, in the same
+//! order, whatever the thread count ([`Search::evaluate_batch`]).
+//!
 //! One node buffer per skeleton step: buffer `i` holds the nodes whose next skill is step `i`
 //! (the root, the start cloud, is in buffer 0). A feasible candidate for a node of buffer `i`
 //! becomes a child in buffer `i + 1` carrying the parent's cloud moved by the candidate's

@@ -117,7 +117,8 @@ pub struct TaskCounters {
     pub sampler: PoolCounters,
     /// The registration pool's jobs.
     pub registration: PoolCounters,
-    /// Time in feasibility checks (motion planning) in the planner.
+    /// Wall time of the planner's feasibility checks (motion planning, on the check threads)
+    /// and of growing the tree from their verdicts.
     pub feasibility_ns: u64,
     /// Jobs re-sent to another worker during the task (deadline missed or worker gone).
     pub resent_jobs: u64,
@@ -128,7 +129,8 @@ pub struct TaskCounters {
 }
 
 impl TaskCounters {
-    /// Runs one feasibility check, adding its time to [`TaskCounters::feasibility_ns`].
+    /// Runs the feasibility checks of one batch, adding their wall time to
+    /// [`TaskCounters::feasibility_ns`].
     pub fn feasibility<R>(&mut self, check: impl FnOnce() -> R) -> R {
         let clock = Instant::now();
         let r = check();

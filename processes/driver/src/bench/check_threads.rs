@@ -162,13 +162,24 @@ pub fn run(args: &CheckThreadsArgs, config_args: &ConfigArgs, config: &Config) -
     let spread = spread(&planner, &jobs);
     if args.tasks > 0 {
         let problems = pgp_problems(args, config)?;
+        let mut ran = Ok(());
         for row in &mut rows {
             eprintln!(
                 "pgp: {} tasks with {} check thread(s) through the process set ...",
                 args.tasks, row.threads
             );
-            row.pgp = Some(pgp_tasks(args, config_args, &problems, row.threads)?);
+            match pgp_tasks(args, config_args, &problems, row.threads) {
+                Ok(figures) => row.pgp = Some(figures),
+                Err(e) => {
+                    ran = Err(e);
+                    break;
+                }
+            }
         }
+        if args.problems.is_none() {
+            let _ = std::fs::remove_file(&problems);
+        }
+        ran?;
     }
     print_table(&rows, total, same, &spread);
     if !same {

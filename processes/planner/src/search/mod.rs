@@ -3,6 +3,11 @@
 //! (and the registered subgoals of mask-only candidates) that come back, and it checks each for
 //! feasibility, grows the tree, and reports a plan once a leaf reaches the goal.
 //!
+//! A check touches nothing (`check.rs`: [`Search::check`], on `&self`), so a job's candidates
+//! are checked together on the threads of a [`CheckPool`] (`pool.rs`), and the tree then grows
+//! from their verdicts in candidate order ([`Search::apply`]): the same children, in the same
+//! order, whatever the thread count ([`Search::evaluate_batch`]).
+//!
 //! One node buffer per skeleton step: buffer `i` holds the nodes whose next skill is step `i`
 //! (the root, the start cloud, is in buffer 0). A feasible candidate for a node of buffer `i`
 //! becomes a child in buffer `i + 1` carrying the parent's cloud moved by the candidate's
@@ -16,9 +21,13 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::messages::{JointWaypoint, SkillKind};
 
-use crate::skills::{
-    GraspStart, Infeasible, MotionPlanner, ObjectGeometry, SkillParams, SkillPlan,
-};
+use crate::skills::{GraspStart, MotionPlanner, ObjectGeometry, SkillParams, SkillPlan};
+
+mod check;
+mod pool;
+
+pub use check::{Checked, Registered};
+pub use pool::{CheckPool, CheckPoolError};
 
 /// Tolerances of the goal test.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,19 +51,6 @@ pub struct SampleJob {
     pub cloud: Vec<Point3<f64>>,
     /// The subgoal to use on the last step (the transformation to go).
     pub transform_to_go: Option<Isometry3<f64>>,
-}
-
-/// A candidate as the search consumes it (from a sampler's `Candidate`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct CandidateIn {
-    /// Right palm contact pose, if the skill uses it.
-    pub palm_right: Option<Isometry3<f64>>,
-    /// Left palm contact pose, if the skill uses it.
-    pub palm_left: Option<Isometry3<f64>>,
-    /// The subgoal, when the sampler gave one.
-    pub transform: Option<Isometry3<f64>>,
-    /// The table-contact mask (one flag per cloud point), when the subgoal must be registered.
-    pub mask: Vec<bool>,
 }
 
 /// What became of one candidate.
@@ -235,82 +231,6 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// Checks a candidate for `job` and grows the tree. A candidate without a subgoal (a mask
-    /// to register) is checked as far as it can be without one (a grasp up to its squeeze);
-    /// if that holds it returns [`Evaluation::NeedsRegistration`] for
-    /// [`Search::evaluate_registered`]. Every call counts one sample.
-    pub fn evaluate(&mut self, job: &SampleJob, candidate: &CandidateIn) -> Evaluation {
-        if self.solution.is_some() {
-            return Evaluation::Rejected("search_done");
-        }
-        self.samples += 1;
-        let mut params = SkillParams {
-            skill: job.skill,
-            palm_right: candidate.palm_right,
-            palm_left: candidate.palm_left,
-            transform: Isometry3::identity(),
-        };
-        match job.transform_to_go.or(candidate.transform) {
-            Some(t) => params.transform = t,
-            None if !candidate.mask.iter().any(|m| *m) => {
-                return self.reject(job.step, "no_subgoal");
-            }
-            None => {
-                let begun = match (job.skill, params.palm_right, params.palm_left) {
-                    (SkillKind::Grasp, Some(right), Some(left)) => {
-                        let parent = &self.nodes[job.node];
-                        match self.planner.begin_grasp(
-                            &right,
-                            &left,
-                            &parent.geometry,
-                            None,
-                            job.step as u32,
-                        ) {
-                            Ok(b) => Some(Box::new(b)),
-                            Err(e) => return self.reject(job.step, infeasible_code(&e)),
-                        }
-                    }
-                    _ => None,
-                };
-                return Evaluation::NeedsRegistration(Pending { params, begun });
-            }
-        }
-        let parent = &self.nodes[job.node];
-        match self
-            .planner
-            .plan(&params, &parent.geometry, None, job.step as u32)
-        {
-            Ok(plan) => self.grow(job, params, plan),
-            Err(e) => self.reject(job.step, infeasible_code(&e)),
-        }
-    }
-
-    /// Finishes the check of a candidate that waited for its subgoal, `registered` (the sample
-    /// was counted by [`Search::evaluate`]).
-    pub fn evaluate_registered(
-        &mut self,
-        job: &SampleJob,
-        pending: Pending,
-        registered: Isometry3<f64>,
-    ) -> Evaluation {
-        if self.solution.is_some() {
-            return Evaluation::Rejected("search_done");
-        }
-        let Pending { mut params, begun } = pending;
-        params.transform = registered;
-        let parent = &self.nodes[job.node];
-        let plan = match begun {
-            Some(b) => self.planner.finish_grasp(*b, registered, &parent.geometry),
-            None => self
-                .planner
-                .plan(&params, &parent.geometry, None, job.step as u32),
-        };
-        match plan {
-            Ok(plan) => self.grow(job, params, plan),
-            Err(e) => self.reject(job.step, infeasible_code(&e)),
-        }
-    }
-
     /// A candidate for `job` whose registration failed (the sample was counted by
     /// [`Search::evaluate`]).
     pub fn registration_failed(&mut self, job: &SampleJob) {
@@ -476,10 +396,6 @@ impl<'a> Search<'a> {
     }
 }
 
-fn infeasible_code(e: &Infeasible) -> &'static str {
-    e.code()
-}
-
 /// The mean of a cloud.
 pub fn centroid(points: &[Point3<f64>]) -> Point3<f64> {
     let n = points.len().max(1) as f64;
@@ -501,293 +417,4 @@ pub fn concatenate(steps: &[PlannedStep], gap_s: f64) -> Vec<JointWaypoint> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    use crate::skills::{palm_from_axes, transform_about};
-    use rand::SeedableRng;
-    use shared_types::config::Config;
-
-    fn planner() -> MotionPlanner {
-        MotionPlanner::from_config(&Config::default_config()).unwrap()
-    }
-
-    /// Surface points of an axis-aligned box resting on the table at (x, y).
-    fn box_cloud(x: f64, y: f64, d: [f64; 3]) -> Vec<Point3<f64>> {
-        let mut pts = Vec::new();
-        let n = 5;
-        for i in 0..=n {
-            for j in 0..=n {
-                let u = i as f64 / n as f64 - 0.5;
-                let v = j as f64 / n as f64 - 0.5;
-                for s in [-0.5, 0.5] {
-                    pts.push(Point3::new(s * d[0], u * d[1], v * d[2]));
-                    pts.push(Point3::new(u * d[0], s * d[1], v * d[2]));
-                    pts.push(Point3::new(u * d[0], v * d[1], s * d[2]));
-                }
-            }
-        }
-        pts.iter()
-            .map(|p| Point3::new(p.x + x, p.y + y, p.z + d[2] / 2.0))
-            .collect()
-    }
-
-    fn tolerance() -> GoalTolerance {
-        GoalTolerance {
-            pos_m: 0.02,
-            ori_rad: 15f64.to_radians(),
-        }
-    }
-
-    fn top_palm(c: Point3<f64>, h: f64) -> Isometry3<f64> {
-        // Palm on the top face: normal up, fingers along +x.
-        palm_from_axes(
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [1.0, 0.0, 0.0],
-            [c.x, c.y, h],
-        )
-    }
-
-    #[test]
-    fn one_step_pull_reaches_the_goal_with_the_transformation_to_go() {
-        let planner = planner();
-        let d = [0.06, 0.08, 0.05];
-        let cloud = box_cloud(0.4, -0.15, d);
-        let c = centroid(&cloud);
-        let goal = transform_about(
-            [c.x, c.y, c.z],
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3),
-            [c.x + 0.05, c.y + 0.03, c.z],
-        );
-        let mut search =
-            Search::new(&planner, &[SkillKind::PullRight], cloud, goal, tolerance()).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let job = search.next_job(&mut rng).unwrap();
-        assert_eq!(job.step, 0);
-        let to_go = job.transform_to_go.unwrap();
-        assert!((to_go.translation.vector - goal.translation.vector).norm() < 1e-9);
-        let candidate = CandidateIn {
-            palm_right: Some(top_palm(c, d[2])),
-            palm_left: None,
-            transform: None,
-            mask: vec![],
-        };
-        let e = search.evaluate(&job, &candidate);
-        assert!(matches!(e, Evaluation::Goal(_)), "{e:?}");
-        let plan = search.solution().unwrap();
-        assert_eq!(plan.len(), 1);
-        let (pos, ori) = search.solution_error().unwrap();
-        assert!(pos < 1e-9 && ori < 1e-9);
-        let wps = concatenate(&plan, 0.1);
-        assert!(wps.windows(2).all(|w| w[1].t_s > w[0].t_s));
-        assert!(search.next_job(&mut rng).is_none(), "done");
-    }
-
-    #[test]
-    fn infeasible_candidates_are_rejected_with_their_reason_and_grow_nothing() {
-        let planner = planner();
-        let d = [0.06, 0.08, 0.05];
-        let cloud = box_cloud(0.4, -0.15, d);
-        let c = centroid(&cloud);
-        let mut search = Search::new(
-            &planner,
-            &[SkillKind::PullRight, SkillKind::Grasp],
-            cloud,
-            Isometry3::identity(),
-            tolerance(),
-        )
-        .unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let job = search.next_job(&mut rng).unwrap();
-        assert_eq!(job.step, 0);
-        assert!(job.transform_to_go.is_none(), "not the last step");
-        // Palm inside the table.
-        let bad = CandidateIn {
-            palm_right: Some(top_palm(c, -0.05)),
-            palm_left: None,
-            transform: Some(Isometry3::translation(0.02, 0.0, 0.0)),
-            mask: vec![],
-        };
-        let e = search.evaluate(&job, &bad);
-        assert!(matches!(e, Evaluation::Rejected(_)), "{e:?}");
-        assert_eq!(search.nodes(), 1);
-        // A mask-only candidate needs registration first.
-        let masked = CandidateIn {
-            palm_right: Some(top_palm(c, d[2])),
-            palm_left: None,
-            transform: None,
-            mask: vec![true; 3],
-        };
-        assert!(matches!(
-            search.evaluate(&job, &masked),
-            Evaluation::NeedsRegistration(_)
-        ));
-        // A feasible pull that leaves the object outside the grasp region grows nothing.
-        let short = CandidateIn {
-            transform: Some(Isometry3::translation(0.03, 0.02, 0.0)),
-            mask: vec![],
-            ..masked
-        };
-        assert_eq!(
-            search.evaluate(&job, &short),
-            Evaluation::Rejected("next_precondition")
-        );
-        // A good pull into the grasp region becomes a child in the grasp buffer.
-        let good = CandidateIn {
-            transform: Some(Isometry3::translation(0.0, 0.1, 0.0)),
-            ..short
-        };
-        assert!(matches!(search.evaluate(&job, &good), Evaluation::Child(1)));
-        assert_eq!(search.samples(), 4);
-    }
-
-    #[test]
-    fn a_masked_grasp_is_checked_up_to_its_squeeze_before_it_is_registered() {
-        let planner = planner();
-        let d = [0.08, 0.08, 0.12];
-        let cloud = box_cloud(0.4, 0.0, d);
-        let n = cloud.len();
-        let mut search = Search::new(
-            &planner,
-            &[SkillKind::Grasp, SkillKind::PullRight],
-            cloud,
-            Isometry3::identity(),
-            tolerance(),
-        )
-        .unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let job = search.next_job(&mut rng).unwrap();
-        assert!(job.transform_to_go.is_none());
-        // Palms on the ±y faces, fingers forward (+x).
-        let right = palm_from_axes(
-            [0.0, 0.0, 1.0],
-            [0.0, -1.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.4, -0.04, 0.06],
-        );
-        let left = palm_from_axes(
-            [0.0, 0.0, -1.0],
-            [0.0, 1.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.4, 0.04, 0.06],
-        );
-        let mut mask = vec![false; n];
-        mask[..10].fill(true);
-        // Palms sunk into the table fail before any registration.
-        let sunk = Isometry3::translation(0.0, 0.0, -0.07);
-        let low = CandidateIn {
-            palm_right: Some(sunk * right),
-            palm_left: Some(sunk * left),
-            transform: None,
-            mask: mask.clone(),
-        };
-        assert_eq!(
-            search.evaluate(&job, &low),
-            Evaluation::Rejected("palm_table")
-        );
-        // Good palms wait for their subgoal; a failed registration grows nothing.
-        let good = CandidateIn {
-            palm_right: Some(right),
-            palm_left: Some(left),
-            transform: None,
-            mask,
-        };
-        let Evaluation::NeedsRegistration(pending) = search.evaluate(&job, &good) else {
-            panic!("the grasp's start is feasible");
-        };
-        search.registration_failed(&job);
-        assert_eq!(search.rejections()[&(0, "registration_failed")], 1);
-        // Registered: tip the box forward onto its side, about the grasp axis.
-        let tip = transform_about(
-            [0.4, 0.0, 0.06],
-            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2),
-            [0.4, 0.0, 0.04],
-        );
-        assert_eq!(
-            search.evaluate_registered(&job, pending, tip),
-            Evaluation::Child(1)
-        );
-        assert_eq!(search.buffer_sizes(), "1/1");
-        assert_eq!(
-            search.samples(),
-            2,
-            "one per candidate: registrations add none"
-        );
-    }
-
-    #[test]
-    fn a_node_whose_sampler_never_finds_a_candidate_stops_being_sampled() {
-        let planner = planner();
-        let d = [0.06, 0.08, 0.05];
-        let cloud = box_cloud(0.4, -0.15, d);
-        let c = centroid(&cloud);
-        let skeleton = [SkillKind::PullRight, SkillKind::Grasp];
-        let mut search = Search::new(
-            &planner,
-            &skeleton,
-            cloud.clone(),
-            Isometry3::identity(),
-            tolerance(),
-        )
-        .unwrap()
-        .with_barren_after(2);
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let job = search.next_job(&mut rng).unwrap();
-        search.sampler_answered(0);
-        let pull = CandidateIn {
-            palm_right: Some(top_palm(c, d[2])),
-            palm_left: None,
-            transform: Some(Isometry3::translation(0.0, 0.1, 0.0)),
-            mask: vec![],
-        };
-        assert!(matches!(search.evaluate(&job, &pull), Evaluation::Child(1)));
-        // The child's grasp sampler comes back empty twice: it leaves its buffer.
-        assert!(!search.sampler_failed(1));
-        assert_eq!(search.buffer_sizes(), "1/1");
-        assert!(search.sampler_failed(1));
-        assert_eq!(search.buffer_sizes(), "1/0");
-        assert_eq!(search.barren(), 1);
-        for _ in 0..20 {
-            assert_eq!(search.next_job(&mut rng).unwrap().node, 0);
-        }
-        // The root once had candidates: failures never make it barren.
-        for _ in 0..5 {
-            assert!(!search.sampler_failed(0));
-        }
-        assert!(!search.exhausted());
-        assert_eq!(search.rejections()[&(1, "sampler_failed")], 2);
-        assert_eq!(search.rejections()[&(0, "sampler_failed")], 5);
-        assert_eq!(search.samples(), 8, "1 pull + 7 failed jobs");
-
-        // A root that never gets a candidate exhausts the search.
-        let mut search = Search::new(
-            &planner,
-            &skeleton,
-            cloud,
-            Isometry3::identity(),
-            tolerance(),
-        )
-        .unwrap()
-        .with_barren_after(3);
-        for _ in 0..2 {
-            assert!(!search.sampler_failed(0));
-            assert!(!search.exhausted());
-        }
-        assert!(search.sampler_failed(0));
-        assert!(search.exhausted());
-        assert!(search.next_job(&mut rng).is_none());
-    }
-
-    #[test]
-    fn se2_projection_keeps_yaw_and_centroid_motion() {
-        let c = Point3::new(0.4, 0.1, 0.03);
-        let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4);
-        let tilt = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.05);
-        let t = transform_about([c.x, c.y, c.z], yaw * tilt, [0.45, 0.0, 0.035]);
-        let p = project_se2(&t, &c);
-        let moved = p * c;
-        assert!((moved - Point3::new(0.45, 0.0, 0.03)).norm() < 1e-9);
-        assert!(p.rotation.angle_to(&yaw) < 1e-9);
-    }
-}
+mod tests;

@@ -341,7 +341,7 @@ where
         if contacts.len() != result.n_samples as usize {
             return Err(TaskError::ContactCountMismatch);
         }
-        out.executed = 1;
+        out.set_executed(true);
         out.start_pose = result.start_pose;
         out.final_pose = result.final_pose;
         out.max_object_speed_mps = result.max_object_speed_mps;
@@ -368,10 +368,7 @@ fn receive_clouds<S: Service>(
             continue;
         }
         let n = header.n_sampled as usize;
-        let points = sample.payload()[..n]
-            .iter()
-            .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-            .collect();
+        let points = sample.payload()[..n].iter().map(Point3::from).collect();
         clouds.push_back(StoredCloud {
             trace_id: header.header.trace_id,
             points,
@@ -393,22 +390,22 @@ fn superseding_scene(clouds: &VecDeque<StoredCloud>, trace_id: u64) -> Option<u6
 /// The execute request of `request`'s plan: it may run only on the scene the task's cloud was
 /// taken of (the scene id is the task's trace id, the reset's), never on a later one.
 fn execute_header(request: &PlanRequest, seq: u64, n_waypoints: usize) -> ExecuteHeader {
-    ExecuteHeader {
-        header: MsgHeader {
-            seq,
-            ..MsgHeader::reply_to(&request.header)
-        },
-        scene_id: request.header.trace_id,
-        n_waypoints: n_waypoints as u32,
-        reset_object: 0,
-        object_pose: Pose7::IDENTITY,
-        settle_after_s: SETTLE_AFTER_S,
-    }
+    let header = MsgHeader {
+        seq,
+        ..MsgHeader::reply_to(&request.header)
+    };
+    ExecuteHeader::new(
+        header,
+        request.header.trace_id,
+        n_waypoints,
+        None,
+        SETTLE_AFTER_S,
+    )
 }
 
 /// Fills in the plan result's steps from a found plan.
 fn write_steps(out: &mut PlanResultHeader, steps: &[PlannedStep]) {
-    out.planned = 1;
+    out.set_planned(true);
     out.n_steps = steps.len() as u32;
     let pose = |p: &Option<nalgebra::Isometry3<f64>>| {
         p.as_ref().map_or(Pose7::IDENTITY, Pose7::from_isometry)
@@ -442,7 +439,10 @@ mod tests {
         assert_eq!(header.header.trace_id, 0xabc);
         assert_eq!(header.header.seq, 7);
         assert_eq!(header.n_waypoints, 12);
-        assert_eq!(header.reset_object, 0, "executed on the scene as it is");
+        assert!(
+            header.reset_to().is_none(),
+            "executed on the scene as it is"
+        );
     }
 
     fn stored(trace_id: u64) -> StoredCloud {

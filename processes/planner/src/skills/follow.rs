@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::collision::{CollisionChecker, Environment, PalmContact};
 use robot::{Arm, DOF, IkError, IkOptions, IkSolver, Joints, RobotModel};
 use shared_types::config::SkillsConfig;
-use shared_types::messages::{ARM_DOF, JointWaypoint};
+use shared_types::messages::JointWaypoint;
 
 use super::object::ObjectGeometry;
 use super::segment::{Segment, fit, interpolate};
@@ -550,17 +550,8 @@ impl PartialPlan {
 }
 
 fn waypoint(t: f64, q: &(Joints, Joints), step: u32, contact: bool) -> JointWaypoint {
-    let mut w = JointWaypoint {
-        t_s: t,
-        step,
-        expect_contact: contact as u32,
-        ..Default::default()
-    };
-    for k in 0..ARM_DOF {
-        w.q_right[k] = q.0[k];
-        w.q_left[k] = q.1[k];
-    }
-    w
+    let arm = |j: &Joints| std::array::from_fn(|k| j[k]);
+    JointWaypoint::new(t, arm(&q.0), arm(&q.1), step).expecting_contact(contact)
 }
 
 #[cfg(test)]

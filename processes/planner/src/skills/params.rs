@@ -47,8 +47,8 @@ impl SkillCandidate {
             skill,
             palm_right: right.then(|| c.palm_right.to_isometry()),
             palm_left: left.then(|| c.palm_left.to_isometry()),
-            transform: (c.has_transform == 1).then(|| c.transform.to_isometry()),
-            mask: c.mask.iter().take(n_points).map(|m| *m != 0).collect(),
+            transform: c.transform(),
+            mask: c.mask_bits(n_points),
         }
     }
 

@@ -24,11 +24,11 @@ fn check_plan(mp: &MotionPlanner, plan: &SkillPlan, arm: Arm, palm_goal: &Isomet
     let w = &plan.waypoints;
     assert!(w.windows(2).all(|p| p[1].t_s > p[0].t_s), "times increase");
     assert!(
-        w.iter().any(|p| p.expect_contact == 1),
+        w.iter().any(|p| p.expects_contact()),
         "some waypoints hold contact"
     );
     // The last contact waypoint puts the palm at its goal.
-    let last = w.iter().rev().find(|p| p.expect_contact == 1).unwrap();
+    let last = w.iter().rev().find(|p| p.expects_contact()).unwrap();
     let q = Joints::from_column_slice(if arm == Arm::Right {
         &last.q_right
     } else {
@@ -342,7 +342,7 @@ fn configured_skills_and_regions_change_what_the_planner_does() {
             // While the palms hold the object (the lift's height), not the way there.
             plan.waypoints
                 .iter()
-                .filter(|w| w.expect_contact == 1)
+                .filter(|w| w.expects_contact())
                 .map(|w| {
                     let q = Joints::from_column_slice(&w.q_right);
                     mp.model().right.fk(&q).translation.z

@@ -3,10 +3,9 @@
 
 use iceoryx2::prelude::*;
 use shared_types::messages::{
-    MaskedPoint, MsgHeader, RegisterRequestHeader, RegisterResult, Status,
+    MaskedPoint, MsgHeader, Point3f, RegisterRequestHeader, RegisterResult, Status,
 };
 
-use super::sampling::to_point3f;
 use super::{Handled, TaskError, TaskRun, Wake};
 use crate::search::{Evaluation, Pending, PlannedStep, Registered, SampleJob};
 use crate::skills::SkillCandidate;
@@ -33,10 +32,7 @@ where
             .cloud
             .iter()
             .zip(&candidate.mask)
-            .map(|(p, m)| MaskedPoint {
-                p: to_point3f(p),
-                mask: *m as u32,
-            })
+            .map(|(p, m)| MaskedPoint::new(Point3f::from(p), *m))
             .collect();
         let seq =
             self.pools

@@ -4,9 +4,7 @@
 use std::collections::HashMap;
 
 use iceoryx2::prelude::*;
-use nalgebra::Point3;
 use rand::Rng;
-use shared_types::Pose7;
 use shared_types::messages::{
     Candidate, CandidatesHeader, MsgHeader, Point3f, SampleRequestHeader, Status, WorkerKind,
 };
@@ -56,20 +54,17 @@ where
             let Some(job) = self.search.next_job(&mut self.rng) else {
                 return;
             };
-            let header = SampleRequestHeader {
+            let mut header = SampleRequestHeader {
                 header: MsgHeader::new(self.queue.trace, 0),
                 target_worker: 0,
                 skill: job.skill as u32,
                 n_candidates: self.queue.n_candidates,
                 n_points: job.cloud.len() as u32,
-                has_transform_to_go: job.transform_to_go.is_some() as u32,
-                transform_to_go: job
-                    .transform_to_go
-                    .as_ref()
-                    .map_or(Pose7::IDENTITY, Pose7::from_isometry),
                 seed: self.rng.random(),
+                ..Default::default()
             };
-            let payload = job.cloud.iter().map(to_point3f).collect();
+            header.set_transform_to_go(job.transform_to_go.as_ref());
+            let payload = job.cloud.iter().map(Point3f::from).collect();
             let seq = self.pools.samplers.submit(
                 self.node,
                 &self.pools.registry,
@@ -168,8 +163,4 @@ where
         }
         None
     }
-}
-
-pub(super) fn to_point3f(p: &Point3<f64>) -> Point3f {
-    Point3f::new(p.x as f32, p.y as f32, p.z as f32)
 }

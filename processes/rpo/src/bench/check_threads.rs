@@ -30,8 +30,8 @@ use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
 use shared_types::messages::{SamplerKind, SkillKind};
 
-use world::problems::demo_problem;
 use world::problems::Problem;
+use world::problems::demo_problem;
 
 /// `rpo bench checks`.
 #[derive(Debug, Clone, clap::Args)]
@@ -218,10 +218,7 @@ fn fixed_jobs(
             let seed = args.seed ^ (k as u64).wrapping_mul(0x9e37) ^ skill as u64;
             let wire =
                 camera_like_cloud(&dims, &pose, config.camera.downsample_points, 0.001, seed);
-            let cloud: Vec<Point3<f64>> = wire
-                .iter()
-                .map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64))
-                .collect();
+            let cloud: Vec<Point3<f64>> = wire.iter().map(Point3::from).collect();
             let job = sampler::SampleJob {
                 skill,
                 cloud: &wire,

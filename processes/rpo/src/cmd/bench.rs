@@ -145,9 +145,7 @@ pub fn run(cmd: BenchCommand, config_args: &ConfigArgs, config: Option<&Config>)
         BenchCommand::GraspReach(args) => {
             rpo::bench::grasp_reach::run(&args, config()?).map(|_| ())
         }
-        BenchCommand::Checks(args) => {
-            rpo::bench::check_threads::run(&args, config_args, config()?)
-        }
+        BenchCommand::Checks(args) => rpo::bench::check_threads::run(&args, config_args, config()?),
     }
 }
 

@@ -14,6 +14,7 @@
 //! - [`sampler_quality`]: a sampler's feasible share on captured clouds.
 #![warn(missing_docs)]
 
+pub mod check_rate;
 pub mod construct;
 pub mod datagen;
 pub mod fidelity;
@@ -24,6 +25,7 @@ pub mod privileged;
 pub mod problems;
 pub mod sampler_quality;
 pub mod single_step;
+pub mod stack_timing;
 pub mod start_state;
 pub mod tally;
 pub mod trials;

@@ -5,6 +5,7 @@
 //! Raw TOML → [`Config`] (serde, `deny_unknown_fields`) → [`Config::validate`]; processes only
 //! ever see a validated `Config`.
 
+mod check;
 mod sections;
 mod skills;
 mod units;

@@ -3,9 +3,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
+use super::check::{finite, positive, range};
 use super::skills::{RegionsConfig, SkillsConfig};
 use super::units::Degrees;
 use crate::ipc::PortLimits;
+use crate::messages::MAX_MODEL_POINTS;
 
 /// Longest `ipc.service_prefix`: service names (prefix plus up to ~40 characters) must stay well
 /// inside iceoryx2's name limits.
@@ -360,46 +362,6 @@ pub struct CameraConfig {
     pub views: Vec<CameraView>,
 }
 
-pub(super) fn range<T: PartialOrd + std::fmt::Display + Copy>(
-    key: &str,
-    v: T,
-    lo: T,
-    hi: T,
-) -> Result<(), ConfigError> {
-    if v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(ConfigError::Range {
-            key: key.to_string(),
-            value: v.to_string(),
-            allowed: format!("allowed [{lo}, {hi}]"),
-        })
-    }
-}
-
-pub(super) fn positive(key: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 && v <= hi {
-        Ok(())
-    } else {
-        Err(ConfigError::Range {
-            key: key.to_string(),
-            value: v.to_string(),
-            allowed: format!("allowed (0, {hi}]"),
-        })
-    }
-}
-
-pub(super) fn finite(key: &str, vs: &[f64]) -> Result<(), ConfigError> {
-    match vs.iter().find(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(v) => Err(ConfigError::Range {
-            key: key.to_string(),
-            value: v.to_string(),
-            allowed: "finite".into(),
-        }),
-    }
-}
-
 impl Config {
     /// Checks every value against its allowed range, section by section; the error names the
     /// key.
@@ -547,6 +509,61 @@ impl CameraConfig {
         for v in &self.views {
             finite("camera.views.yaw_deg", &[v.yaw_deg])?;
             range("camera.views.pitch_deg", v.pitch_deg, -89.9, 89.9)?;
+        }
+        Ok(())
+    }
+}
+
+impl SamplerConfig {
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        range("sampler.workers (count)", self.workers.len(), 0, 64)?;
+        positive("sampler.ransac_threshold_m", self.ransac_threshold_m, 1.0)?;
+        range(
+            "sampler.ransac_iterations",
+            self.ransac_iterations,
+            1,
+            100_000,
+        )?;
+        range(
+            "sampler.min_face_points",
+            self.min_face_points,
+            3,
+            MAX_MODEL_POINTS,
+        )?;
+        range("sampler.max_faces", self.max_faces, 1, 64)?;
+        range("sampler.normal_neighbours", self.normal_neighbours, 3, 64)?;
+        positive("sampler.normal_min_cos", self.normal_min_cos, 1.0)?;
+        range("sampler.mask_points", self.mask_points, 1, MAX_MODEL_POINTS)?;
+        positive("sampler.clearance_m", self.clearance_m, 0.5)?;
+        range("sampler.tries", self.tries, 1, 100_000)?;
+        positive("sampler.pull_max_travel_m", self.pull_max_travel_m, 2.0)?;
+        positive(
+            "sampler.pull_max_yaw_deg",
+            self.pull_max_yaw_deg.deg(),
+            180.0,
+        )?;
+        if !(0.0..=1.0).contains(&self.pull_to_grasp_share) {
+            return Err(ConfigError::Range {
+                key: "sampler.pull_to_grasp_share".into(),
+                value: self.pull_to_grasp_share.to_string(),
+                allowed: "allowed [0, 1]".into(),
+            });
+        }
+        positive("sampler.push_max_yaw_rad", self.push_max_yaw_rad, 3.2)?;
+        positive(
+            "sampler.grasp_max_tilt_deg",
+            self.grasp_max_tilt_deg.deg(),
+            90.0,
+        )?;
+        let [lo, hi] = self.push_length_m;
+        finite("sampler.push_length_m", &[lo, hi])?;
+        if !(lo > 0.0 && lo <= hi && hi <= 2.0) {
+            return Err(ConfigError::Range {
+                key: "sampler.push_length_m".into(),
+                value: format!("[{lo}, {hi}]"),
+                allowed: "0 < lo <= hi <= 2 m".into(),
+            });
         }
         Ok(())
     }

@@ -1,13 +1,12 @@
-//! The config sections of the skills: `[skills]` (motion generation and feasibility),
-//! `[regions]` (where each skill starts and the grasp precondition, defined once) and the
-//! validation of `[sampler]`.
+//! The config sections of the skills: `[skills]` (motion generation and feasibility) and
+//! `[regions]` (where each skill starts and the grasp precondition, defined once).
 
 use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
-use super::sections::{SamplerConfig, finite, positive, range};
+use super::check::{finite, positive, range};
 use super::units::Degrees;
-use crate::messages::{MAX_MODEL_POINTS, SkillKind};
+use crate::messages::SkillKind;
 
 /// `[skills]`: how the skills turn parameters into checked joint trajectories.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -241,61 +240,6 @@ impl RegionsConfig {
         ] {
             finite(key, &[v])?;
             range(key, v, 0.0, std::f64::consts::PI)?;
-        }
-        Ok(())
-    }
-}
-
-impl SamplerConfig {
-    /// Checks every value; the error names the key.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        range("sampler.workers (count)", self.workers.len(), 0, 64)?;
-        positive("sampler.ransac_threshold_m", self.ransac_threshold_m, 1.0)?;
-        range(
-            "sampler.ransac_iterations",
-            self.ransac_iterations,
-            1,
-            100_000,
-        )?;
-        range(
-            "sampler.min_face_points",
-            self.min_face_points,
-            3,
-            MAX_MODEL_POINTS,
-        )?;
-        range("sampler.max_faces", self.max_faces, 1, 64)?;
-        range("sampler.normal_neighbours", self.normal_neighbours, 3, 64)?;
-        positive("sampler.normal_min_cos", self.normal_min_cos, 1.0)?;
-        range("sampler.mask_points", self.mask_points, 1, MAX_MODEL_POINTS)?;
-        positive("sampler.clearance_m", self.clearance_m, 0.5)?;
-        range("sampler.tries", self.tries, 1, 100_000)?;
-        positive("sampler.pull_max_travel_m", self.pull_max_travel_m, 2.0)?;
-        positive(
-            "sampler.pull_max_yaw_deg",
-            self.pull_max_yaw_deg.deg(),
-            180.0,
-        )?;
-        if !(0.0..=1.0).contains(&self.pull_to_grasp_share) {
-            return Err(ConfigError::Range {
-                key: "sampler.pull_to_grasp_share".into(),
-                value: self.pull_to_grasp_share.to_string(),
-                allowed: "allowed [0, 1]".into(),
-            });
-        }
-        positive("sampler.push_max_yaw_rad", self.push_max_yaw_rad, 3.2)?;
-        positive(
-            "sampler.grasp_max_tilt_deg",
-            self.grasp_max_tilt_deg.deg(),
-            90.0,
-        )?;
-        let [lo, hi] = self.push_length_m;
-        finite("sampler.push_length_m", &[lo, hi])?;
-        if !(lo > 0.0 && lo <= hi && hi <= 2.0) {
-            return Err(ConfigError::Range {
-                key: "sampler.push_length_m".into(),
-                value: format!("[{lo}, {hi}]"),
-                allowed: "0 < lo <= hi <= 2 m".into(),
-            });
         }
         Ok(())
     }

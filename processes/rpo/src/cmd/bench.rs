@@ -227,8 +227,8 @@ fn robot(config: &Config, targets: usize, seed: u64, out: Option<PathBuf>) -> Re
     if targets == 0 {
         return Err(input("--targets must be at least 1"));
     }
-    let rows = rpo::bench::robot::run(config, targets, seed)?;
-    rpo::bench::robot::print(&rows);
+    let rows = world::stack_timing::run(config, targets, seed)?;
+    world::stack_timing::print(&rows);
     if let Some(out) = out {
         std::fs::write(
             &out,

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
 use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
@@ -392,6 +393,20 @@ fn check_pool_size(samplers: usize, config: &Config) -> Result<()> {
     }
 }
 
+/// The world's and the planner's clients, their waits ended by any death `supervisor` sees.
+fn clients(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+    config: &Config,
+    supervisor: &Supervisor,
+) -> Result<(WorldClient<ipc::Service>, PlanClient<ipc::Service>)> {
+    let mut world = WorldClient::open(node, names, config)?;
+    let mut planner = PlanClient::open(node, names, config)?;
+    world.watch_with(supervisor.liveness());
+    planner.watch_with(supervisor.liveness());
+    Ok((world, planner))
+}
+
 /// Most problems one `rpo problems` run writes (skeletons × objects × per object).
 pub const MAX_PROBLEMS: usize = 100_000;
 
@@ -405,10 +420,7 @@ pub fn eval_command(args: &EvalArgs, config_args: &ConfigArgs, config: &Config) 
     let node =
         create_node::<ipc::Service>(&names.node_name(&format!("rpo-eval-{}", std::process::id())))?;
     let supervisor = bring_up(&node, &names, config_args, config, flavour, args.samplers)?;
-    let mut world = WorldClient::open(&node, &names, config)?;
-    let mut planner = PlanClient::open(&node, &names, config)?;
-    world.watch_with(supervisor.liveness());
-    planner.watch_with(supervisor.liveness());
+    let (mut world, mut planner) = clients(&node, &names, config, &supervisor)?;
     let settings = EvalSettings {
         sampler: flavour,
         budget_s: args.budget_s,
@@ -570,10 +582,7 @@ pub fn demo_command(args: &DemoArgs, config_args: &ConfigArgs, config: &Config) 
         flavour.name(),
         args.budget_s
     );
-    let mut world = WorldClient::open(&node, &names, config)?;
-    let mut planner = PlanClient::open(&node, &names, config)?;
-    world.watch_with(supervisor.liveness());
-    planner.watch_with(supervisor.liveness());
+    let (mut world, mut planner) = clients(&node, &names, config, &supervisor)?;
     let settings = EvalSettings {
         sampler: flavour,
         budget_s: args.budget_s,

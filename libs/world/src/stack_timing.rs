@@ -1,10 +1,9 @@
-//! `rpo bench robot`: timings of the robot and skill stack, with success rates, as a table.
-//! FK, Jacobian, IK from random and from near seeds on reachable targets (FK of random
-//! configurations), one collision check, one skill feasibility check and one physics execution.
+//! Timings of the robot and skill stack with success rates (`rpo bench robot`): FK, Jacobian, IK
+//! from random and from near seeds on reachable targets (FK of random configurations), one
+//! collision check, one skill feasibility check and one physics execution.
 
 use std::time::Instant;
 
-use anyhow::Result;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams, palm_from_axes as palm};
 use rand::{Rng, SeedableRng};
@@ -16,6 +15,22 @@ use shared_types::ObjectShape;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use simulator::SimWorld;
+
+use crate::world::{SetupError, robot_model};
+
+/// Why the timings could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum StackError {
+    /// The robot or the physics world cannot be set up.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The benchmark's object has no geometry.
+    #[error("bad benchmark object")]
+    Object,
+    /// The benchmark's pull is not feasible under this configuration.
+    #[error("benchmark pull infeasible: {0}")]
+    Infeasible(String),
+}
 
 /// One row of the table.
 #[derive(Debug, Clone, Serialize)]
@@ -48,8 +63,8 @@ fn time<F: FnMut(usize) -> bool>(name: &str, count: usize, mut f: F) -> Row {
 }
 
 /// Runs every benchmark; `n` is the number of IK targets.
-pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>> {
-    let model = RobotModel::from_urdf(&config.robot_urdf()?)?;
+pub fn run(config: &Config, n: usize, seed: u64) -> Result<Vec<Row>, StackError> {
+    let model = robot_model(config)?;
     let chain = model.arm(Arm::Right);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let qs: Vec<Joints> = (0..n).map(|_| random_joints(chain, &mut rng)).collect();
@@ -139,14 +154,13 @@ fn collision_row(config: &Config, model: &RobotModel, qs: &[Joints]) -> Row {
 }
 
 /// Times planning one pull (`n / 100` times, at least 10) and executing its plan with physics.
-fn pull_rows(config: &Config, model: &RobotModel, n: usize) -> Result<Vec<Row>> {
+fn pull_rows(config: &Config, model: &RobotModel, n: usize) -> Result<Vec<Row>, StackError> {
     let mp = MotionPlanner::with_model(model.clone(), config);
     let shape = ObjectShape::Cuboid {
         dims: [0.08, 0.06, 0.05],
     };
     let start = Isometry3::translation(0.4, -0.15, 0.025);
-    let object = ObjectGeometry::from_shape(&shape, start)
-        .ok_or_else(|| anyhow::anyhow!("bad benchmark object"))?;
+    let object = ObjectGeometry::from_shape(&shape, start).ok_or(StackError::Object)?;
     let p = palm(
         [0.0, 1.0, 0.0],
         [0.0, 0.0, 1.0],
@@ -168,8 +182,8 @@ fn pull_rows(config: &Config, model: &RobotModel, n: usize) -> Result<Vec<Row>> 
     });
     let plan = mp
         .plan(&params, &object, None, 0)
-        .map_err(|e| anyhow::anyhow!("benchmark pull infeasible: {e}"))?;
-    let mut world = SimWorld::new(config)?;
+        .map_err(|e| StackError::Infeasible(e.to_string()))?;
+    let mut world = SimWorld::new(config).map_err(SetupError::from)?;
     let duration = plan.waypoints.last().map(|w| w.t_s).unwrap_or(0.0);
     let exec = time(
         &format!("pull: physics execution ({duration:.1} s simulated)"),

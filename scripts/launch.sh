@@ -10,7 +10,8 @@
 # $RPO_PROCESSES (e.g. "simulator camera") starts only those binaries instead. More samplers can
 # join a running set: scripts/add_sampler.sh KIND [N]. Binaries: $RPO_BIN_DIR (default:
 # target/release, built if missing). Logs and pids: a private (0700) folder, $RPO_RUN_DIR (default
-# rpo-run-<uid>-<prefix> under $XDG_RUNTIME_DIR or /tmp), removed again on a clean stop. The set
+# rpo-run-<uid>-<prefix>-<hash> under $XDG_RUNTIME_DIR or /tmp; a folder is used only if this
+# script made it), removed again on a clean stop. The set
 # is supervised (detached too): a process that dies is restarted after a back-off, and one that
 # dies 5 times within 60 s stops the set. Stale iceoryx2 resources are removed before every start.
 set -euo pipefail
@@ -58,8 +59,8 @@ crash_window_s=60
 crash_loop=5
 
 # Stops the supervisor (so it restarts nothing), then every process whose pid file still names
-# it, TERM then KILL; removes the run folder when every process was still running (a clean
-# stop), else keeps it for its logs.
+# it, TERM then KILL; on a clean stop (every process was still running) removes what it made in
+# the run folder and the folder, else keeps it for its logs.
 stop_all() {
   local pids=() clean=1 pid f
   if pid=$(owned_pid "$run_dir/supervisor.pid"); then
@@ -84,7 +85,7 @@ stop_all() {
   rm -f "$run_dir"/*.pid
   "$bin_dir/rpo" "${args[@]+"${args[@]}"}" cleanup >/dev/null || true
   if [ "$clean" = 1 ] && ! grep -qs ' died' "$run_dir/supervisor.log"; then
-    rm -rf -- "$run_dir"
+    remove_run_dir "$run_dir" || echo "kept $run_dir: it holds files the scripts did not make" >&2
   else
     echo "logs kept in $run_dir" >&2
   fi

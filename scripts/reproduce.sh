@@ -2,9 +2,10 @@
 # Reproduces the README's Results (`docs/architecture.md` §12): the single-step grasp ablation
 # (Fig. 4), the cylinders (Fig. 5), and Table I (problems built by construction, then every
 # sampler through the real processes). Each experiment writes JSON, a markdown table and PNG
-# charts into OUT_DIR/<experiment>/ and keeps what it finished: rerun with --resume to continue.
+# charts into OUT_DIR/<experiment>/ and keeps what it finished: rerun with --resume to continue,
+# or --fresh to start over (a folder with earlier results is refused without either).
 #
-#   scripts/reproduce.sh [OUT_DIR] [--quick | --smoke] [--resume] [--debug] [--config FILE] [--set key=value ...]
+#   scripts/reproduce.sh [OUT_DIR] [--quick | --smoke] [--resume | --fresh] [--debug] [--config FILE] [--set key=value ...]
 #
 # OUT_DIR: default results/. Full size: 20 test cuboids x 30 starts, 16 cylinders x 30 starts,
 # the first 100 of 120 problem slots per skeleton (PG, GP, PGP; a few slots fail to build) at
@@ -23,10 +24,11 @@ profile=release
 config=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --quick) size=quick; shift ;;
     --smoke) size=smoke; shift ;;
     --resume) resume=(--resume); shift ;;
+    --fresh) resume=(--fresh); shift ;;
     --debug) profile=debug; shift ;;
     --config|--set) config+=("$1" "$2"); shift 2 ;;
     *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
@@ -67,7 +69,7 @@ timed single-step experiment single-step --skill grasp --objects "$objects" --st
 timed cylinders experiment cylinders --radii "$radii" --heights "$heights" --starts "$starts" \
   --seed 0 "${arms[@]+"${arms[@]}"}" --out "$out/cylinders" "${resume[@]+"${resume[@]}"}"
 problems=$out/multi-step-problems.json
-if [ ! -f "$problems" ] || [ ${#resume[@]} -eq 0 ]; then
+if [ ! -f "$problems" ] || [ "${resume[*]-}" != --resume ]; then
   timed problems problems --skeleton pg --skeleton gp --skeleton pgp --objects "$pobjects" \
     --per-object "$per_object" --seed 0 --out "$problems"
 fi

@@ -9,15 +9,17 @@
 #
 # OUT_DIR: default config/models (what [sampler.learned] names). --records: records per skill
 # (default 5000). --epochs: most epochs (default 40; training stops earlier on a stalled
-# validation loss). --work: where the datasets go (default /tmp/rpo-train-models).
+# validation loss). --work: where the datasets go (default ~/.cache/rpo/train-models, private: 0700, yours).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=lib/procs.sh
+. "$root/scripts/lib/procs.sh"
 out=$root/config/models
 if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then out=$1; shift; fi
 records=5000
 epochs=40
-work=/tmp/rpo-train-models
+work=${XDG_CACHE_HOME:-$HOME/.cache}/rpo/train-models
 config=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -30,9 +32,10 @@ while [ $# -gt 0 ]; do
   esac
 done
 
+private_dir "$work" || exit 2
 (cd "$root" && cargo build --release --bins --quiet)
 rpo="${CARGO_TARGET_DIR:-$root/target}/release/rpo"
-mkdir -p "$out" "$work"
+mkdir -p "$out"
 start=$SECONDS
 # skill, model name, datagen seed, training seed
 for row in "grasp grasp 101 1" "pull_right pull 102 2" "push_right push 103 3"; do

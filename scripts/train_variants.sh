@@ -10,10 +10,12 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=lib/procs.sh
+. "$root/scripts/lib/procs.sh"
 out=$root/config/models/variants
 if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then out=$1; shift; fi
 epochs=15
-work=/tmp/rpo-train-models
+work=${XDG_CACHE_HOME:-$HOME/.cache}/rpo/train-models
 while [ $# -gt 0 ]; do
   case "$1" in
     -h|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -23,6 +25,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 
+private_dir "$work" || exit 2
 (cd "$root" && cargo build --release --bins --quiet)
 rpo="${CARGO_TARGET_DIR:-$root/target}/release/rpo"
 data=$work/grasp-5000-seed101

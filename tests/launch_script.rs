@@ -307,3 +307,183 @@ fn a_stop_during_a_restart_leaves_no_process_running() {
         );
     }
 }
+
+/// A folder's files and their contents, for checking that nothing in it changed.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Hardening 2, finding 1 (data loss): `RPO_RUN_DIR` naming a folder the script did not make —
+/// a start or a stop used to chmod it, empty its logs, delete its pid files, and `stop` removed
+/// the whole folder.
+#[test]
+fn a_stop_or_start_on_a_foreign_folder_leaves_it_intact() {
+    use std::os::unix::fs::PermissionsExt;
+    let prefix = unique_prefix("foreign");
+    let set = format!("ipc.service_prefix={prefix}");
+    let victim = std::env::temp_dir().join(format!("{prefix}-victim"));
+    std::fs::create_dir_all(&victim).unwrap();
+    std::fs::write(victim.join("thesis.tex"), "precious").unwrap();
+    std::fs::write(victim.join("simulator.log"), "my own log").unwrap();
+    std::fs::write(victim.join("notes.pid"), "12345 0 x\n").unwrap();
+    std::fs::set_permissions(&victim, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let before = snapshot(&victim);
+    for args in [vec!["stop", "--set", &set], vec!["--detach", "--set", &set]] {
+        let out = launch(&args, &victim);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("was not made by scripts/launch.sh"),
+            "{args:?}: {stderr}"
+        );
+        assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+        assert_eq!(snapshot(&victim), before, "{args:?} changed the folder");
+        let mode = std::fs::metadata(&victim).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o755, "{args:?} changed the folder's mode");
+    }
+    assert!(
+        nodes_under(&prefix).is_empty(),
+        "a refused start started something"
+    );
+    std::fs::remove_dir_all(&victim).unwrap();
+}
+
+/// Hardening 2, finding 1: a clean stop removes only what the scripts made; a file of the
+/// user's in the run folder keeps the folder (and the file).
+#[test]
+fn a_clean_stop_removes_only_the_files_the_scripts_made() {
+    let prefix = unique_prefix("ownfiles");
+    let set = format!("ipc.service_prefix={prefix}");
+    let run_dir = std::env::temp_dir().join(&prefix);
+    let only_sim = |args: &[&str]| {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/launch.sh");
+        run_with_timeout(
+            Command::new("bash")
+                .arg(script)
+                .args(args)
+                .env("RPO_BIN_DIR", bin("rpo").parent().unwrap())
+                .env("RPO_RUN_DIR", &run_dir)
+                .env("RPO_PROCESSES", "simulator"),
+            T,
+        )
+    };
+    let out = only_sim(&["--detach", "--set", &set]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(run_dir.join("mine.txt"), "keep me").unwrap();
+    let out = only_sim(&["stop", "--set", &set]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let left: Vec<String> = snapshot(&run_dir).into_iter().map(|f| f.0).collect();
+    assert!(left.contains(&"mine.txt".to_string()), "{left:?}");
+    assert!(
+        left.iter().all(|f| !f.ends_with(".pid")),
+        "pid files left: {left:?}"
+    );
+    std::fs::remove_dir_all(&run_dir).unwrap();
+}
+
+/// Hardening 2, finding 1: the prefixes `a/b` and `a_b` read the same once slashes are replaced;
+/// they used to share one run folder, so stopping one stopped the other.
+#[test]
+fn prefixes_that_read_alike_have_their_own_run_folders() {
+    let base = unique_prefix("alike");
+    let runtime = std::env::temp_dir().join(format!("{base}-runtime"));
+    std::fs::create_dir_all(&runtime).unwrap();
+    let slash = format!("{base}/x");
+    let underscore = format!("{base}_x");
+    let sim = |prefix: &str, action: &[&str]| {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/launch.sh");
+        let set = format!("ipc.service_prefix={prefix}");
+        run_with_timeout(
+            Command::new("bash")
+                .arg(script)
+                .args(action)
+                .args(["--set", &set])
+                .env("RPO_BIN_DIR", bin("rpo").parent().unwrap())
+                .env_remove("RPO_RUN_DIR")
+                .env("XDG_RUNTIME_DIR", &runtime)
+                .env("RPO_PROCESSES", "simulator"),
+            T,
+        )
+    };
+    for p in [&slash, &underscore] {
+        let out = sim(p, &["--detach"]);
+        assert!(
+            out.status.success(),
+            "{p}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = sim(&slash, &["stop"]);
+    assert!(out.status.success());
+    assert_eq!(running(&slash)["simulator"], 0);
+    assert_eq!(
+        running(&underscore)["simulator"],
+        1,
+        "stopping {slash} stopped {underscore}"
+    );
+    let out = sim(&underscore, &["stop"]);
+    assert!(out.status.success());
+    assert_eq!(running(&underscore)["simulator"], 0);
+    let _ = std::fs::remove_dir_all(&runtime);
+}
+
+/// Hardening 2, finding 4: the training scripts cached datasets in a fixed `/tmp` folder that
+/// another user could prepare; a work folder that others can write is refused before anything
+/// is built or read.
+#[test]
+fn the_training_scripts_refuse_a_work_folder_others_can_write() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = std::env::temp_dir().join(unique_prefix("work"));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o777)).unwrap();
+    for script in ["scripts/train_models.sh", "scripts/train_variants.sh"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(script);
+        let out = run_with_timeout(
+            Command::new("bash")
+                .arg(path)
+                .arg(dir.join("out"))
+                .args(["--work", dir.to_str().unwrap()]),
+            T,
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{script}: {stderr}");
+        assert!(
+            stderr.contains("can be written by others"),
+            "{script}: {stderr}"
+        );
+        assert!(!dir.join("out").exists(), "{script} went on");
+    }
+    // A missing folder is made private.
+    let fresh = dir.join("fresh");
+    let out = run_with_timeout(
+        Command::new("bash").arg("-c").arg(format!(
+            ". {}/scripts/lib/procs.sh && private_dir {}",
+            env!("CARGO_MANIFEST_DIR"),
+            fresh.display()
+        )),
+        T,
+    );
+    assert!(out.status.success());
+    let mode = std::fs::metadata(&fresh).unwrap().permissions().mode();
+    assert_eq!(mode & 0o777, 0o700);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

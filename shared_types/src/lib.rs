@@ -9,6 +9,7 @@ pub mod counters;
 pub mod input;
 pub mod ipc;
 pub mod messages;
+pub mod output;
 pub mod pool;
 pub mod pool_worker;
 pub mod pose;

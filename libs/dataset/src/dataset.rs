@@ -25,7 +25,7 @@ use shared_types::Pose7;
 use shared_types::messages::{Point3f, SkillKind};
 use thiserror::Error;
 
-use crate::npy::{NpyArray, NpyError, read_npz, read_npz_from, write_npz};
+use crate::npy::{NpyArray, NpyError, read_npz_entries, read_npz_only, write_npz};
 use crate::record::{Record, palm_from_7, palm_to_7};
 
 /// The arrays file inside a dataset directory.
@@ -218,7 +218,7 @@ impl Dataset {
 
     /// Reads and validates the records of one `.npz`.
     pub fn load_npz(path: &Path) -> Result<Vec<Record>, DatasetError> {
-        Dataset::records_of(read_npz(path)?)
+        Dataset::records_of(read_npz_only(path, Some(&NpzArrays::NAMES))?)
     }
 
     /// Reads and validates the records of an `.npz` from a reader (`what` names it in errors).
@@ -226,7 +226,7 @@ impl Dataset {
         reader: R,
         what: &str,
     ) -> Result<Vec<Record>, DatasetError> {
-        Dataset::records_of(read_npz_from(reader, what)?)
+        Dataset::records_of(read_npz_entries(reader, what, Some(&NpzArrays::NAMES))?)
     }
 
     /// The validated records of an `.npz`'s arrays.
@@ -261,6 +261,21 @@ struct NpzArrays {
 }
 
 impl NpzArrays {
+    /// The arrays a dataset is read from (no other entry of an archive is read).
+    const NAMES: [&'static str; 11] = [
+        "points",
+        "full_points",
+        "full_offsets",
+        "mask",
+        "palm_right",
+        "palm_left",
+        "transform",
+        "skill",
+        "dims",
+        "start_pose",
+        "start_id",
+    ];
+
     /// Takes every field's array out of `arrays`; the first missing one is the error.
     fn take(mut arrays: BTreeMap<String, NpyArray>) -> Result<NpzArrays, DatasetError> {
         let mut take = |name: &'static str| {

@@ -332,21 +332,46 @@ pub fn write_npz(path: &Path, arrays: &[(&str, &NpyArray)]) -> Result<(), NpyErr
 
 /// Reads every `NAME.npy` entry of the `.npz` at `path`.
 pub fn read_npz(path: &Path) -> Result<BTreeMap<String, NpyArray>, NpyError> {
+    read_npz_only(path, None)
+}
+
+/// Reads the `NAME.npy` entries of the `.npz` at `path` whose names are in `wanted` (all of
+/// them when `None`); other entries are not read.
+pub fn read_npz_only(
+    path: &Path,
+    wanted: Option<&[&str]>,
+) -> Result<BTreeMap<String, NpyArray>, NpyError> {
     let file = File::open(path).map_err(|source| NpyError::Io {
         what: format!("opening {}", path.display()),
         source,
     })?;
-    read_npz_from(file, &path.display().to_string())
+    read_npz_entries(file, &path.display().to_string(), wanted)
 }
 
 /// Reads every `NAME.npy` entry of an `.npz` from a reader (`what` names it in errors).
 pub fn read_npz_from<R: Read + Seek>(
+    reader: R,
+    what: &str,
+) -> Result<BTreeMap<String, NpyArray>, NpyError> {
+    read_npz_entries(reader, what, None)
+}
+
+/// Reads the wanted `NAME.npy` entries. An archive cannot make the reader hold more than its own
+/// size: two entries of one name, or entries whose data overlap (many directory entries can point
+/// at the same bytes), are refused, and the arrays read may not together exceed the archive's
+/// length.
+pub fn read_npz_entries<R: Read + Seek>(
     mut reader: R,
     what: &str,
+    wanted: Option<&[&str]>,
 ) -> Result<BTreeMap<String, NpyArray>, NpyError> {
     let zerr = |source| NpyError::Zip {
         what: format!("reading {what}"),
         source,
+    };
+    let refuse = |name: &str, detail: String| NpyError::Format {
+        name: name.to_string(),
+        detail,
     };
     // An entry's size is its headers' claim; the archive's length bounds what it can hold.
     let archive_len = reader
@@ -358,19 +383,52 @@ pub fn read_npz_from<R: Read + Seek>(
         })?;
     let mut zip = zip::ZipArchive::new(reader).map_err(zerr)?;
     let mut out = BTreeMap::new();
+    // (start, end) of every entry read, in the archive.
+    let mut spans: Vec<(u64, u64)> = Vec::new();
+    let mut budget = archive_len;
     for i in 0..zip.len() {
-        let mut entry = zip.by_index(i).map_err(zerr)?;
+        let entry = zip.by_index(i).map_err(zerr)?;
         let full = entry.name().map_err(zerr)?.into_owned();
         let Some(name) = full.strip_suffix(".npy").map(str::to_string) else {
             continue;
         };
-        let mut bytes = Vec::with_capacity(entry.size().min(archive_len) as usize);
+        if wanted.is_some_and(|w| !w.contains(&name.as_str())) {
+            continue;
+        }
+        if out.contains_key(&name) {
+            return Err(refuse(
+                &name,
+                format!("{what} holds two entries of this name"),
+            ));
+        }
+        let start = entry.header_start();
+        let end = start.saturating_add(entry.compressed_size());
+        if spans
+            .iter()
+            .any(|&(s, e)| start < e && s < end.max(start + 1))
+        {
+            return Err(refuse(
+                &name,
+                format!("its data in {what} overlap another entry's"),
+            ));
+        }
+        spans.push((start, end));
+        let mut bytes = Vec::with_capacity(entry.size().min(budget) as usize);
+        // One byte past the budget tells an entry that would exceed it.
         entry
+            .take(budget + 1)
             .read_to_end(&mut bytes)
             .map_err(|source| NpyError::Io {
                 what: format!("reading {name}.npy in {what}"),
                 source,
             })?;
+        if bytes.len() as u64 > budget {
+            return Err(refuse(
+                &name,
+                format!("the arrays of {what} hold more than its {archive_len} bytes"),
+            ));
+        }
+        budget -= bytes.len() as u64;
         let array = NpyArray::from_bytes(&name, &bytes)?;
         out.insert(name, array);
     }

@@ -311,3 +311,89 @@ fn validation_sizes_hold_out_every_test_size_and_about_a_fifth_of_the_train_size
     let (f, t) = (false, true);
     assert_eq!(pinned, [f, f, f, t, f, t, f, f, f, f, t, f]);
 }
+
+/// CRC-32 (IEEE) of `bytes`, as zip stores it.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = (crc >> 1) ^ (0xedb8_8320 & (crc & 1).wrapping_neg());
+        }
+    }
+    !crc
+}
+
+/// A stored zip whose one local entry (`name`, `data`) is named by every entry of `central`:
+/// many directory entries pointing at the same bytes.
+fn fanned_out_zip(name: &str, data: &[u8], central: &[&str]) -> Vec<u8> {
+    let crc = crc32(data);
+    let mut z = Vec::new();
+    let local = |z: &mut Vec<u8>, n: &str| {
+        z.extend_from_slice(&0x0403_4b50u32.to_le_bytes());
+        z.extend_from_slice(&[20, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
+        z.extend_from_slice(&crc.to_le_bytes());
+        z.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        z.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        z.extend_from_slice(&(n.len() as u16).to_le_bytes());
+        z.extend_from_slice(&0u16.to_le_bytes());
+        z.extend_from_slice(n.as_bytes());
+    };
+    local(&mut z, name);
+    z.extend_from_slice(data);
+    let cd_start = z.len() as u32;
+    for n in central {
+        z.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
+        z.extend_from_slice(&[20, 0, 20, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
+        z.extend_from_slice(&crc.to_le_bytes());
+        z.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        z.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        z.extend_from_slice(&(n.len() as u16).to_le_bytes());
+        z.extend_from_slice(&[0; 8]);
+        z.extend_from_slice(&[0; 4]);
+        z.extend_from_slice(&0u32.to_le_bytes());
+        z.extend_from_slice(n.as_bytes());
+    }
+    let cd_len = z.len() as u32 - cd_start;
+    z.extend_from_slice(&0x0605_4b50u32.to_le_bytes());
+    z.extend_from_slice(&[0; 4]);
+    z.extend_from_slice(&(central.len() as u16).to_le_bytes());
+    z.extend_from_slice(&(central.len() as u16).to_le_bytes());
+    z.extend_from_slice(&cd_len.to_le_bytes());
+    z.extend_from_slice(&cd_start.to_le_bytes());
+    z.extend_from_slice(&0u16.to_le_bytes());
+    z
+}
+
+/// Hardening 2, finding 5: a 1 MB `data.npz` whose 300 directory entries all point at one 1 MiB
+/// array was read 300 times (308 MiB) before it failed. Entries of one name, or whose data
+/// overlap, are refused after at most one array is read; names a dataset does not use are not
+/// read at all.
+#[test]
+fn an_npz_whose_entries_share_their_data_is_refused_after_one_array() {
+    let array = NpyArray::new(&[1 << 18], &vec![0.5f32; 1 << 18]).unwrap();
+    let data = array.to_bytes();
+    let read = |zip: &[u8]| crate::npy::read_npz_from(std::io::Cursor::new(zip), "fan.npz");
+    // The zip reader keeps one central entry per name; either way one array at most is read.
+    let same: Vec<&str> = vec!["points.npy"; 300];
+    match read(&fanned_out_zip("points.npy", &data, &same)) {
+        Ok(arrays) => assert_eq!(arrays.len(), 1, "one array of that name"),
+        Err(e) => assert!(e.to_string().contains("two entries"), "{e}"),
+    }
+    let names: Vec<String> = (0..300).map(|i| format!("a{i}.npy")).collect();
+    let mut central: Vec<&str> = vec!["points.npy"];
+    central.extend(names.iter().map(String::as_str));
+    let zip = fanned_out_zip("points.npy", &data, &central);
+    match read(&zip) {
+        Ok(arrays) => panic!("{} arrays read from one array's bytes", arrays.len()),
+        Err(e) => assert!(
+            e.to_string().contains("overlap") || e.to_string().contains("reading fan.npz"),
+            "{e}"
+        ),
+    }
+    // A dataset reads only its own arrays: the 300 others are never decoded.
+    match Dataset::read_npz_records(std::io::Cursor::new(&zip), "fan.npz") {
+        Ok(records) => panic!("{} records from a fanned-out archive", records.len()),
+        Err(e) => assert!(e.to_string().contains("missing"), "{e}"),
+    }
+}

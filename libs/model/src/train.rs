@@ -570,7 +570,6 @@ impl Trainer {
             .rng_word_pos
             .parse()
             .map_err(|_| bad("rng_word_pos", info.rng_word_pos.clone()))?;
-        let mut trainer = Self::new(&info.model, &info.train)?;
         let bytes = std::fs::read(&weights).map_err(|source| LoadError::Read {
             path: weights.clone(),
             source,
@@ -582,7 +581,17 @@ impl Trainer {
                 .filter_map(|(k, t)| k.strip_prefix(prefix).map(|n| (n.to_owned(), t.clone())))
                 .collect()
         };
-        io::assign(&trainer.model, &part("weight."), &weights)?;
+        // The weights are checked against the described shapes before the model is built, so
+        // that a crafted description cannot make training allocate more than the file holds
+        // (hardening 2, finding 7).
+        let shapes = Cvae::parameter_shapes(&info.model).map_err(|source| LoadError::Build {
+            path: weights.clone(),
+            source,
+        })?;
+        let own = part("weight.");
+        io::check_shapes(&shapes, &own, &weights, &info.model)?;
+        let mut trainer = Self::new(&info.model, &info.train)?;
+        io::assign(&trainer.model, &own, &weights)?;
         let (m, v) = (part("adam_m."), part("adam_v."));
         for (name, (mm, vv)) in trainer.adam.moments.iter_mut() {
             match (m.get(name), v.get(name)) {
@@ -986,6 +995,33 @@ mod tests {
         assert_eq!(outcome.stop, StopReason::Stalled);
         assert_eq!(outcome.epochs, 3);
         assert_eq!(outcome.best_epoch, Some(0));
+    }
+
+    /// Hardening 2, finding 7: `rpo train --resume` built the model a checkpoint's JSON
+    /// described before it looked at the weights; a crafted description (hidden 4096, 64
+    /// layers, the weights of a tiny model) aborted on a 2.9 GB allocation.
+    #[test]
+    fn a_checkpoint_describing_a_huge_model_is_refused_before_it_is_built() {
+        let dir = tempfile::tempdir().unwrap();
+        let stem = dir.path().join("checkpoint");
+        let data = cuboid_dataset(8, 32, 2);
+        let config = TrainConfig {
+            epochs: 1,
+            ..tiny_train()
+        };
+        let mut t = Trainer::new(&tiny_config(), &config).unwrap();
+        t.run(&data, &data[..4], Some(&stem), |_| {}).unwrap();
+        let (_, json) = io::paths(&stem);
+        let text = std::fs::read_to_string(&json).unwrap();
+        let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+        doc["model"]["hidden"] = 4096.into();
+        doc["model"]["layers"] = 64.into();
+        std::fs::write(&json, doc.to_string()).unwrap();
+        match Trainer::resume(&stem) {
+            Err(TrainError::Load(e)) => assert!(!e.to_string().is_empty()),
+            Err(e) => panic!("refused, but not as a bad checkpoint: {e}"),
+            Ok(_) => panic!("a checkpoint of other shapes was resumed"),
+        }
     }
 
     #[test]

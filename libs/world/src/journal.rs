@@ -37,6 +37,18 @@ fn written<T>(path: &Path, r: std::io::Result<T>) -> Result<T, JournalError> {
     })
 }
 
+/// How a run treats the trials an output folder already holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// A new run: a folder that already holds trials is refused (they are never lost to a
+    /// missing flag).
+    New,
+    /// Continue the folder's run: its trials are kept (the settings must match).
+    Resume,
+    /// Start over: the folder's trials are discarded.
+    Fresh,
+}
+
 /// The open trial log of an output folder.
 pub struct Journal {
     path: PathBuf,
@@ -45,21 +57,32 @@ pub struct Journal {
 }
 
 impl Journal {
-    /// Opens `dir` for a run with `settings`. Without `resume` any earlier trials are discarded;
-    /// with it, the folder must hold a run of the same settings (an input error names the
-    /// first that differs), and its trials are kept (a torn last line, from a crash mid-write,
-    /// is dropped).
+    /// Opens `dir` for a run with `settings`. [`Start::Resume`]: the folder must hold a run of
+    /// the same settings (an input error names the first that differs), and its trials are kept
+    /// (a torn last line, from a crash mid-write, is dropped). [`Start::Fresh`]: earlier trials
+    /// are discarded. [`Start::New`]: a folder with earlier trials is refused with one line
+    /// naming both flags.
     pub fn open(
         dir: &Path,
         settings: &serde_json::Value,
-        resume: bool,
+        start: Start,
     ) -> Result<Journal, JournalError> {
         std::fs::create_dir_all(dir)
             .map_err(|e| InputError(format!("cannot create {}: {e}", dir.display())))?;
         let settings_path = dir.join("experiment.json");
         let path = dir.join("trials.jsonl");
         let mut kept = Vec::new();
-        if resume {
+        if start == Start::New {
+            let earlier = std::fs::read_to_string(&path).map_or(0, |t| t.lines().count());
+            if earlier > 0 {
+                return Err(InputError(format!(
+                    "{} holds {earlier} trials of an earlier run: pass --resume to continue it or --fresh to discard them",
+                    path.display()
+                ))
+                .into());
+            }
+        }
+        if start == Start::Resume {
             let text = std::fs::read_to_string(&settings_path).map_err(|e| {
                 InputError(format!(
                     "--resume: cannot read {} ({e}); run without --resume first",
@@ -83,7 +106,10 @@ impl Journal {
         }
         written(
             &settings_path,
-            std::fs::write(&settings_path, format!("{settings:#}\n")),
+            shared_types::output::write_atomic(
+                &settings_path,
+                format!("{settings:#}\n").as_bytes(),
+            ),
         )?;
         // Rewritten with the kept lines only, so a torn line cannot precede new ones.
         let mut file = BufWriter::new(
@@ -138,7 +164,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("rpo-journal-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let settings = serde_json::json!({"seed": 1, "starts": 2});
-        let mut j = Journal::open(&dir, &settings, false).unwrap();
+        let mut j = Journal::open(&dir, &settings, Start::New).unwrap();
         j.append(&serde_json::json!({"n": 1})).unwrap();
         j.append(&serde_json::json!({"n": 2})).unwrap();
         drop(j);
@@ -147,7 +173,7 @@ mod tests {
         let mut text = std::fs::read_to_string(&path).unwrap();
         text.push_str("{\"n\": 3");
         std::fs::write(&path, text).unwrap();
-        let mut j = Journal::open(&dir, &settings, true).unwrap();
+        let mut j = Journal::open(&dir, &settings, Start::Resume).unwrap();
         let done: Vec<serde_json::Value> = j.done();
         assert_eq!(done.len(), 2);
         j.append(&serde_json::json!({"n": 4})).unwrap();
@@ -155,10 +181,21 @@ mod tests {
         let lines = std::fs::read_to_string(&path).unwrap();
         assert_eq!(lines.lines().count(), 3, "{lines}");
         let other = serde_json::json!({"seed": 2, "starts": 2});
-        let err = Journal::open(&dir, &other, true).err().unwrap().to_string();
+        let err = Journal::open(&dir, &other, Start::Resume)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(err.contains("\"seed\""), "{err}");
-        // Without --resume the folder starts over.
-        let j = Journal::open(&dir, &other, false).unwrap();
+        // Hardening 2, finding 2: without --resume or --fresh the trials are not emptied.
+        let before = std::fs::read_to_string(&path).unwrap();
+        let err = Journal::open(&dir, &other, Start::New)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("--resume") && err.contains("--fresh"), "{err}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
+        // With --fresh the folder starts over.
+        let j = Journal::open(&dir, &other, Start::Fresh).unwrap();
         assert!(j.done::<serde_json::Value>().is_empty());
         std::fs::remove_dir_all(&dir).unwrap();
     }

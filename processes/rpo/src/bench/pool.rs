@@ -303,7 +303,7 @@ impl PlannerTasks<'_> {
         self.tasks
             .iter()
             .map(|r| r["timings"][k].as_u64().unwrap_or(0))
-            .sum::<u64>()
+            .fold(0, u64::saturating_add)
     }
 
     /// How many tasks were executed.

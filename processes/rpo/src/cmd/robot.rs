@@ -49,7 +49,19 @@ pub fn run(cmd: RobotCommand, config: &shared_types::config::Config) -> Result<(
         RobotCommand::Fk { arm, joints } => {
             let arm = arm_of(&arm)?;
             let q = joints_from_slice(&joints).map_err(|e| input(format!("--joints: {e}")))?;
-            let pose = Pose7::from_isometry(&model.arm(arm).fk(&q));
+            let chain = model.arm(arm);
+            // Hardening 2, finding 6: far-out angles (1e308) gave a pose of zeros.
+            if let Some(k) = chain.limit_violation(&q) {
+                return Err(input(format!(
+                    "--joints: joint {} ({}) is {} rad, outside its limits [{}, {}]",
+                    k + 1,
+                    arm.joint_name(k),
+                    q[k],
+                    chain.lower()[k],
+                    chain.upper()[k]
+                )));
+            }
+            let pose = Pose7::from_isometry(&chain.fk(&q));
             println!("{}", json!({"pos": pose.pos, "quat_xyzw": pose.quat_xyzw}));
         }
         RobotCommand::Ik {

@@ -10,8 +10,8 @@ use shared_types::cli::ConfigArgs;
 use shared_types::config::Config;
 use shared_types::ipc::create_node;
 use shared_types::messages::{SamplerKind, WorkerKind};
-use shared_types::progress;
 use shared_types::services::ServiceNames;
+use shared_types::{output, progress};
 
 use crate::evaluation::runner::{
     EvalSettings, ProblemResult, invalid_result, run_problem, write_results,
@@ -219,8 +219,12 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     if let Some(file) = &args.replay {
         return replay_command(file, config);
     }
-    if args.attempts == 0 || args.draws == 0 {
-        return Err(input("--attempts and --draws must be at least 1"));
+    // Hardening 2, finding 6: a slot that cannot be built tries attempts × draws times.
+    if !(1..=MAX_ATTEMPTS).contains(&args.attempts) || !(1..=MAX_DRAWS).contains(&args.draws) {
+        return Err(input(format!(
+            "--attempts {} / --draws {}: allowed 1..={MAX_ATTEMPTS} / 1..={MAX_DRAWS}",
+            args.attempts, args.draws
+        )));
     }
     if args.objects == 0 || args.per_object == 0 {
         return Err(input("--objects and --per-object must be at least 1"));
@@ -407,6 +411,12 @@ fn clients(
     Ok((world, planner))
 }
 
+/// Most start states a problem slot tries before it is given up (`--attempts`).
+pub const MAX_ATTEMPTS: u32 = 1000;
+
+/// Most parameter draws per step of one start state (`--draws`).
+pub const MAX_DRAWS: u32 = 10_000;
+
 /// Most problems one `rpo problems` run writes (skeletons × objects × per object).
 pub const MAX_PROBLEMS: usize = 100_000;
 
@@ -521,16 +531,15 @@ fn load_entries(args: &EvalArgs, config: &Config) -> Result<Vec<Entry>> {
             entries.len()
         )));
     }
-    check_writable(&args.out)?;
+    check_writable(&args.out, &args.problems)?;
     Ok(entries)
 }
 
-/// Whether the results file can be written, found before any process starts: its temporary
-/// sibling is created and removed again.
-fn check_writable(out: &std::path::Path) -> Result<()> {
-    let tmp = out.with_extension("json.partial");
-    std::fs::write(&tmp, b"")
-        .and_then(|()| std::fs::remove_file(&tmp))
+/// Whether the results file can be written and is not the problem file, found before any
+/// process starts (no existing file is touched).
+fn check_writable(out: &std::path::Path, problems: &std::path::Path) -> Result<()> {
+    output::refuse_clobber("--out", out, &[("--problems", problems)])?;
+    output::check_writable(out)
         .map_err(|e| input(format!("--out {}: cannot write there: {e}", out.display())))
 }
 

@@ -430,11 +430,8 @@ pub fn write_results(
         "results": results,
         "summary": summarize(results),
     });
-    let tmp = path.with_extension("json.partial");
-    std::fs::write(&tmp, serde_json::to_string_pretty(&doc)?)
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    shared_types::output::write_atomic(path, serde_json::to_string_pretty(&doc)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// The results of invalid entries (they keep their place in the file's order).

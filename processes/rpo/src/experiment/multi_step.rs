@@ -49,9 +49,14 @@ pub struct MultiStepArgs {
     /// time.png, samples.png.
     #[arg(long)]
     pub out: PathBuf,
-    /// Continue the run in --out: finished samplers are kept, a partial one continues.
-    #[arg(long)]
+    /// Continue the run in --out: finished samplers are kept, a partial one continues (their
+    /// sampler, budget, seed and problems must be this run's).
+    #[arg(long, conflicts_with = "fresh")]
     pub resume: bool,
+    /// Start over in an --out that holds results of an earlier run (they are replaced); without
+    /// --resume or --fresh such a folder is refused.
+    #[arg(long)]
+    pub fresh: bool,
 }
 
 /// The part of a problem's result the experiment reads (`rpo eval`'s results file).
@@ -166,11 +171,24 @@ pub fn run(args: &MultiStepArgs, config_args: &ConfigArgs, config: &Config) -> R
     let budget = args.budgets.iter().copied().fold(0.0, f64::max);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| InputError(format!("cannot create {}: {e}", args.out.display())))?;
-    let problems = select_problems(args, config)?;
+    if !args.resume && !args.fresh {
+        let earlier = samplers
+            .iter()
+            .map(|k| args.out.join(format!("{}.json", k.name())))
+            .find(|p| p.exists());
+        if let Some(p) = earlier {
+            return Err(InputError(format!(
+                "{} holds results of an earlier run: pass --resume to continue it or --fresh to replace them",
+                p.display()
+            ))
+            .into());
+        }
+    }
+    let (problems, ids) = select_problems(args, config)?;
     let clock = Instant::now();
     let mut all = BTreeMap::new();
     for kind in &samplers {
-        let outcomes = run_sampler(args, config_args, *kind, &problems, budget)?;
+        let outcomes = run_sampler(args, config_args, *kind, &problems, &ids, budget)?;
         all.insert(kind.name().to_string(), outcomes);
     }
     let elapsed = clock.elapsed().as_secs_f64();
@@ -179,8 +197,9 @@ pub fn run(args: &MultiStepArgs, config_args: &ConfigArgs, config: &Config) -> R
     write_outputs(args, &all, &limits, budget, config, elapsed)
 }
 
-/// Writes the first `--per-skeleton` valid problems of each skeleton to `OUT/problems.json`.
-fn select_problems(args: &MultiStepArgs, config: &Config) -> Result<PathBuf> {
+/// Writes the first `--per-skeleton` valid problems of each skeleton to `OUT/problems.json`;
+/// that file and its problem ids, in order.
+fn select_problems(args: &MultiStepArgs, config: &Config) -> Result<(PathBuf, Vec<String>)> {
     let text = std::fs::read_to_string(&args.problems)
         .map_err(|e| InputError(format!("cannot read {}: {e}", args.problems.display())))?;
     let entries = world::problems::load(&text, config)
@@ -209,20 +228,29 @@ fn select_problems(args: &MultiStepArgs, config: &Config) -> Result<PathBuf> {
         let id = p.get("id").and_then(|i| i.as_str()).unwrap_or_default();
         keep.contains(id) && seen.insert(id.to_string())
     });
+    let ids: Vec<String> = list
+        .iter()
+        .filter_map(|p| p.get("id").and_then(|i| i.as_str()).map(str::to_string))
+        .collect();
     let path = args.out.join("problems.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&doc)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))?;
+    shared_types::output::refuse_clobber("--out", &path, &[("--problems", &args.problems)])?;
+    shared_types::output::write_atomic(
+        &path,
+        (serde_json::to_string_pretty(&doc)? + "\n").as_bytes(),
+    )
+    .with_context(|| format!("writing {}", path.display()))?;
     let counts: Vec<String> = per.iter().map(|(k, v)| format!("{k} {v}")).collect();
     eprintln!(
         "multi-step: {} problems ({})",
         keep.len(),
         counts.join(", ")
     );
-    Ok(path)
+    Ok((path, ids))
 }
 
-/// The results of an `rpo eval` file, and whether that run finished.
-fn read_results(path: &Path) -> Result<(Vec<Outcome>, bool)> {
+/// The results of an `rpo eval` file, whether that run finished, and its settings
+/// (`config.eval`).
+fn read_results(path: &Path) -> Result<(Vec<Outcome>, bool, serde_json::Value)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let doc: serde_json::Value =
@@ -238,7 +266,43 @@ fn read_results(path: &Path) -> Result<(Vec<Outcome>, bool)> {
         .transpose()
         .with_context(|| format!("reading the results of {}", path.display()))?
         .unwrap_or_default();
-    Ok((results, complete))
+    let eval = doc.pointer("/config/eval").cloned().unwrap_or_default();
+    Ok((results, complete, eval))
+}
+
+/// The results an earlier run of `kind` left in `path`, checked to belong to this run: the same
+/// sampler, budget and seed, and its problems the first of `ids`, in order (so the rest keep
+/// the seeds they would have had). An input error names what differs.
+fn kept_results(
+    path: &Path,
+    kind: SamplerKind,
+    budget: f64,
+    seed: u64,
+    ids: &[String],
+) -> Result<(Vec<Outcome>, bool)> {
+    let (done, complete, eval) = read_results(path)?;
+    let differs = |what: &str| {
+        InputError(format!(
+            "--resume: {} was run with another {what}; use the same options or a new --out",
+            path.display()
+        ))
+    };
+    if eval.get("sampler").and_then(|v| v.as_str()) != Some(kind.name()) {
+        return Err(differs("sampler").into());
+    }
+    if eval.get("budget_s").and_then(|v| v.as_f64()) != Some(budget) {
+        return Err(differs("budget").into());
+    }
+    if eval.get("seed").and_then(|v| v.as_u64()) != Some(seed) {
+        return Err(differs("seed").into());
+    }
+    let same_problems = done.len() <= ids.len()
+        && done.iter().zip(ids).all(|(o, id)| &o.id == id)
+        && (!complete || done.len() == ids.len());
+    if !same_problems {
+        return Err(differs("problem list").into());
+    }
+    Ok((done, complete))
 }
 
 /// One sampler's outcomes: run (or continued) with `rpo eval` at `budget` into `OUT/KIND.json`.
@@ -247,11 +311,12 @@ fn run_sampler(
     config_args: &ConfigArgs,
     kind: SamplerKind,
     problems: &Path,
+    ids: &[String],
     budget: f64,
 ) -> Result<Vec<Outcome>> {
     let out = args.out.join(format!("{}.json", kind.name()));
     let (done, complete) = if args.resume && out.exists() {
-        read_results(&out)?
+        kept_results(&out, kind, budget, args.seed, ids)?
     } else {
         (Vec::new(), false)
     };
@@ -314,13 +379,16 @@ fn run_sampler(
     if done.is_empty() {
         return Ok(read_results(&out)?.0);
     }
-    let (more, _) = read_results(&part)?;
+    let (more, _, _) = read_results(&part)?;
     let mut merged = done;
     merged.extend(more);
     let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&part)?)?;
     doc["results"] = serde_json::to_value(&merged)?;
     doc["summary"] = serde_json::Value::Null;
     doc["config"]["complete"] = serde_json::Value::Bool(true);
+    // The merged file describes the whole run (the continuation ran on the rest, seeded on).
+    doc["config"]["eval"]["seed"] = serde_json::Value::from(args.seed);
+    doc["config"]["problems"] = serde_json::Value::from(problems.display().to_string());
     std::fs::write(&out, serde_json::to_string_pretty(&doc)? + "\n")
         .with_context(|| format!("writing {}", out.display()))?;
     let _ = std::fs::remove_file(&part);

@@ -30,10 +30,13 @@ use dataset::Split;
 use report::chart::{BarSeries, grouped_bars};
 use report::stats::{Rate, cell, median};
 use shared_types::InputError;
-use world::journal::Journal;
+use world::journal::{Journal, Start};
 use world::single_step::{Trial, TrialObject};
 use world::trials::{Flow, TrialPool, workers_or_cores};
 use world::{World, WorldOptions};
+
+/// Most trials one single-step run holds (objects × starts × arms).
+pub const MAX_TRIALS: usize = 1_000_000;
 
 /// Options both single-step experiments share.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -65,8 +68,12 @@ pub struct TrialArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Continue the run in --out: trials already in its trials.jsonl are kept, not rerun.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "fresh")]
     pub resume: bool,
+    /// Start over in an --out that holds trials of an earlier run (they are discarded); without
+    /// --resume or --fresh such a folder is refused.
+    #[arg(long)]
+    pub fresh: bool,
 }
 
 /// `rpo experiment single-step`.
@@ -302,6 +309,17 @@ fn run<A: Serialize>(
         return Err(InputError("--workers must be at least 1".into()).into());
     }
     let arms = arms_of(args, skill, config)?;
+    // Hardening 2, finding 6: the trial list is made up front (objects × starts × arms).
+    let trials = (objects.len() as u128) * (args.starts as u128) * (arms.len() as u128);
+    if trials > MAX_TRIALS as u128 {
+        return Err(InputError(format!(
+            "{} objects x {} starts x {} arms = {trials} trials, allowed at most {MAX_TRIALS}",
+            objects.len(),
+            args.starts,
+            arms.len()
+        ))
+        .into());
+    }
     let settings = serde_json::json!({
         "title": title,
         "skill": skill.name(),
@@ -310,7 +328,12 @@ fn run<A: Serialize>(
         "candidates": args.candidates,
         "seed": args.seed,
     });
-    let journal = Journal::open(&args.out, &settings, args.resume)?;
+    let start = match (args.resume, args.fresh) {
+        (true, _) => Start::Resume,
+        (false, true) => Start::Fresh,
+        (false, false) => Start::New,
+    };
+    let journal = Journal::open(&args.out, &settings, start)?;
     let done = journal.done::<Trial>();
     let world = World::new(config, skill, Split::Test, WorldOptions::default())
         .context("setting up the trials")?;

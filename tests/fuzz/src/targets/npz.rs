@@ -296,6 +296,18 @@ impl FuzzTarget for Npz {
             }
             _ => u.arbitrary::<Vec<u8>>()?,
         };
+        // Hardening 2, finding 5: the arrays read never hold more than the archive (entries
+        // sharing their bytes, or many of them, once fanned a 1 MB file out to 308 MiB).
+        if let Ok(arrays) = read_npz_from(Cursor::new(&bytes), "fuzz.npz") {
+            let held: usize = arrays.values().map(|a| a.data.len()).sum();
+            ensure(held <= bytes.len(), || {
+                format!(
+                    "{} arrays of {held} bytes from a {}-byte archive",
+                    arrays.len(),
+                    bytes.len()
+                )
+            })?;
+        }
         if let Ok(records) = Dataset::read_npz_records(Cursor::new(&bytes), "fuzz.npz") {
             ensure(
                 records.iter().all(|r| {

@@ -295,17 +295,57 @@ impl CollisionChecker {
                 {
                     return Err(hit(Obstacle::Object));
                 }
-                if c.link_index >= BODY_ADJACENT_LINKS {
-                    for (bpose, bshape, bsphere) in &self.body {
-                        if self.near_s(&c.shape, &c.sphere, pose, bshape, bsphere, bpose) {
-                            return Err(hit(Obstacle::Body));
-                        }
-                    }
+                if self.hits_body(c, pose) {
+                    return Err(hit(Obstacle::Body));
                 }
             }
         }
-        for (rc, rpose) in &right {
-            for (lc, lpose) in &left {
+        self.arms_apart(&right, &left)
+    }
+
+    /// The first collision of the arms at (`q_right`, `q_left`) with the robot's body or with
+    /// each other, if any: what the robot can hit with nothing around it.
+    pub fn self_collision(&self, q_right: &Joints, q_left: &Joints) -> Result<(), Collision> {
+        let right = self.posed(Arm::Right, q_right);
+        let left = self.posed(Arm::Left, q_left);
+        self.self_collision_of(&right, &left)
+    }
+
+    fn self_collision_of(
+        &self,
+        right: &[(&LinkCollider, Isometry3<f64>)],
+        left: &[(&LinkCollider, Isometry3<f64>)],
+    ) -> Result<(), Collision> {
+        for (arm, links) in [(Arm::Right, right), (Arm::Left, left)] {
+            if let Some((c, _)) = links.iter().find(|(c, pose)| self.hits_body(c, pose)) {
+                return Err(Collision {
+                    arm,
+                    link: c.link.clone(),
+                    obstacle: Obstacle::Body,
+                    other_link: None,
+                });
+            }
+        }
+        self.arms_apart(right, left)
+    }
+
+    /// Whether link `c` at `pose` is within the margin of the robot's body (the links next to
+    /// the body always touch it and are skipped).
+    fn hits_body(&self, c: &LinkCollider, pose: &Isometry3<f64>) -> bool {
+        c.link_index >= BODY_ADJACENT_LINKS
+            && self.body.iter().any(|(bpose, bshape, bsphere)| {
+                self.near_s(&c.shape, &c.sphere, pose, bshape, bsphere, bpose)
+            })
+    }
+
+    /// The first pair of right and left links within the margin of each other, if any.
+    fn arms_apart(
+        &self,
+        right: &[(&LinkCollider, Isometry3<f64>)],
+        left: &[(&LinkCollider, Isometry3<f64>)],
+    ) -> Result<(), Collision> {
+        for (rc, rpose) in right {
+            for (lc, lpose) in left {
                 if self.near_s(&rc.shape, &rc.sphere, rpose, &lc.shape, &lc.sphere, lpose) {
                     return Err(Collision {
                         arm: Arm::Right,
@@ -461,5 +501,35 @@ mod tests {
             }
         }
         assert!(near > 100, "only {near} poses near the table");
+    }
+
+    #[test]
+    fn self_collision_is_the_body_and_arm_part_of_the_full_check() {
+        use rand::{Rng, SeedableRng};
+        let model = RobotModel::bundled().unwrap();
+        let checker = CollisionChecker::new(&model, 0.0);
+        // A table far away: the full check sees only the body and the other arm.
+        let env = Environment::with_table([100.0, 100.0], [0.1, 0.1], 0.05);
+        let (r, l) = home();
+        assert_eq!(checker.self_collision(&r, &l), Ok(()));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut random = |arm: &crate::ArmChain| {
+            let (lo, hi) = (arm.lower(), arm.upper());
+            Joints::from_fn(|k, _| rng.random_range(lo[k]..hi[k]))
+        };
+        let (mut hits, mut arm_hits) = (0, 0);
+        for _ in 0..400 {
+            let (qr, ql) = (random(&model.right), random(&model.left));
+            let own = checker.self_collision(&qr, &ql);
+            assert_eq!(own, checker.check(&qr, &ql, &env, PalmContact::default()));
+            if let Err(c) = own {
+                hits += 1;
+                arm_hits += (c.obstacle == Obstacle::OtherArm) as usize;
+            }
+        }
+        assert!(
+            hits > 20 && arm_hits > 0,
+            "{hits} collisions, {arm_hits} between the arms"
+        );
     }
 }

@@ -70,6 +70,14 @@ pub enum SimError {
         /// The previous waypoint's time.
         prev_s: f64,
     },
+    /// A trajectory the robot must not run (joint limits, speeds, self-collision, a jump).
+    #[error("unsafe trajectory, refused at waypoint {index}: {why}")]
+    UnsafeMotion {
+        /// The waypoint (or the segment ending at it) that fails.
+        index: usize,
+        /// What is wrong, naming the joint or the links.
+        why: String,
+    },
     /// An execution was requested with no object in the scene.
     #[error("no object in the scene: reset before executing")]
     NoObject,
@@ -79,4 +87,12 @@ pub enum SimError {
         /// Simulated time when it happened.
         t_s: f64,
     },
+}
+
+impl SimError {
+    /// Whether the request was refused before anything moved (as opposed to failing while it
+    /// ran): a bad request, not a bad outcome.
+    pub fn is_refusal(&self) -> bool {
+        !matches!(self, SimError::Diverged { .. })
+    }
 }

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 mod error;
+pub mod guard;
 pub mod hull;
 pub mod robot_bodies;
 pub mod serve;
@@ -19,6 +20,7 @@ pub mod trajectory;
 pub mod world;
 
 pub use error::SimError;
+pub use guard::MotionGuard;
 pub use stable_poses::{StablePose, stable_poses};
 pub use trajectory::Trajectory;
 pub use world::{ExecutionReport, SettleReport, SimWorld};

@@ -195,6 +195,9 @@ fn handle_execute(
     if let Some(why) = stale_scene(scene, header.scene_id) {
         return fail(result, Status::Rejected, why);
     }
+    if let Err(e) = world.check_motion(waypoints) {
+        return fail(result, Status::Rejected, e.to_string());
+    }
     if let Some(pose) = header.reset_to() {
         let Some(shape) = world.object_shape().cloned() else {
             return fail(
@@ -217,6 +220,7 @@ fn handle_execute(
             result.lowest_z_m = report.lowest_z_m;
             (result, report.samples)
         }
+        Err(e) if e.is_refusal() => fail(result, Status::Rejected, e.to_string()),
         Err(e) => fail(result, Status::Failed, e.to_string()),
     }
 }
@@ -224,6 +228,7 @@ fn handle_execute(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use robot::ArmJoints;
     use shared_types::ObjectShape;
     use shared_types::messages::ShapeDesc;
 
@@ -318,5 +323,81 @@ mod tests {
         assert_eq!(scene, None, "a refused reset leaves no scene to execute on");
         let (refused, _) = handle_execute(&mut world, scene, &on_a, &waypoints);
         assert_eq!(refused.status, Status::Rejected as u32);
+    }
+
+    /// A right arm pose touching the body or the left arm at home, found on a grid of the
+    /// right arm's first joints.
+    fn self_colliding_right_arm(config: &Config) -> ArmJoints {
+        let model = robot::RobotModel::bundled().unwrap();
+        let checker = robot::collision::CollisionChecker::new(&model, 0.0);
+        let left = robot::Joints::from_column_slice(&config.robot.home_left);
+        let (lo, hi) = (model.right.lower(), model.right.upper());
+        let grid = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * i as f64 / 8.0;
+        for (a, b, c) in
+            (0..=8).flat_map(|a| (0..=8).flat_map(move |b| (0..=8).map(move |c| (a, b, c))))
+        {
+            let mut q = config.robot.home_right;
+            (q[0], q[1], q[3]) = (grid(0, a), grid(1, b), grid(3, c));
+            if checker
+                .self_collision(&robot::Joints::from_column_slice(&q), &left)
+                .is_err()
+            {
+                return q;
+            }
+        }
+        panic!("no self-colliding pose on the grid");
+    }
+
+    /// Issue 25, finding 8: an execute request moved the robot along any finite trajectory, with
+    /// no check of joint limits, speeds or collisions.
+    #[test]
+    fn a_forged_execute_request_past_a_limit_too_fast_self_colliding_or_jumping_is_refused() {
+        let config = Config::default_config();
+        let mut world = SimWorld::new(&config).unwrap();
+        let mut scene = None;
+        assert_eq!(
+            reset(&mut world, &mut scene, 0xa, 0.40).status,
+            Status::Ok as u32
+        );
+        let (header, _) = hold_request(0xa, &config);
+        let (home_r, home_l) = (config.robot.home_right, config.robot.home_left);
+        let upper = robot::RobotModel::bundled().unwrap().right.upper();
+        let to = |t_s: f64, q_right: ArmJoints| {
+            vec![
+                JointWaypoint::new(0.0, home_r, home_l, 0),
+                JointWaypoint::new(t_s, q_right, home_l, 0),
+            ]
+        };
+        let mut past_limit = home_r;
+        past_limit[2] = upper[2] + 0.3;
+        let mut fast = home_r;
+        fast[0] += 0.5;
+        let mut elsewhere = to(1.0, home_r);
+        elsewhere[0].q_left[4] += 0.2;
+        let cases = [
+            (to(30.0, past_limit), "outside its limits"),
+            (to(0.01, fast), "rad/s"),
+            (to(30.0, self_colliding_right_arm(&config)), "hits itself"),
+            (elsewhere, "starts"),
+        ];
+        let (pose, arms) = (world.object_pose().unwrap(), world.arm_joints());
+        for (waypoints, why) in cases {
+            let mut header = header;
+            header.n_waypoints = waypoints.len() as u32;
+            let (refused, samples) = handle_execute(&mut world, scene, &header, &waypoints);
+            let reason = refused.reason.as_str();
+            assert_eq!(refused.status, Status::Rejected as u32, "{reason}");
+            assert!(reason.contains(why) && reason.contains("yumi_"), "{reason}");
+            assert!(samples.is_empty());
+            assert_eq!(
+                world.object_pose().unwrap(),
+                pose,
+                "the object did not move"
+            );
+            assert_eq!(world.arm_joints(), arms, "the arms did not move");
+        }
+        let (hold, waypoints) = hold_request(0xa, &config);
+        let (done, _) = handle_execute(&mut world, scene, &hold, &waypoints);
+        assert_eq!(done.status, Status::Ok as u32, "{}", done.reason.as_str());
     }
 }

@@ -1,6 +1,8 @@
 //! The physical truth: a rapier world with the table, the robot (kinematic links driven by joint
 //! trajectories) and at most one object.
 
+use std::sync::Arc;
+
 use cloud::convert::{iso_to_pose, pose_to_iso};
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::prelude::{
@@ -17,6 +19,7 @@ use shared_types::validate::MessageError;
 use shared_types::{ObjectShape, Pose7};
 
 use crate::SimError;
+use crate::guard::MotionGuard;
 use crate::robot_bodies::{RobotBodySet, RobotMaterial};
 use crate::trajectory::Trajectory;
 use robot::{Arm, ArmJoints, LinkTree, RobotModel};
@@ -77,6 +80,7 @@ struct ObjectMaterial {
 pub struct SimWorld {
     physics: PhysicsWorld,
     model: LinkTree,
+    guard: Arc<MotionGuard>,
     robot: RobotBodySet,
     home: (ArmJoints, ArmJoints),
     q: (ArmJoints, ArmJoints),
@@ -122,6 +126,7 @@ impl Clone for SimWorld {
                 ccd_solver: p.ccd_solver.clone(),
             },
             model: self.model.clone(),
+            guard: Arc::clone(&self.guard),
             robot: self.robot.clone(),
             home: self.home,
             q: self.q,
@@ -139,7 +144,9 @@ impl SimWorld {
         let urdf = config
             .robot_urdf()
             .map_err(|source| SimError::UrdfRead { source })?;
-        let model = RobotModel::from_urdf(&urdf)?.tree().clone();
+        let robot_model = RobotModel::from_urdf(&urdf)?;
+        let model = robot_model.tree().clone();
+        let guard = Arc::new(MotionGuard::new(robot_model));
         let home = (config.robot.home_right, config.robot.home_left);
         check_joints("robot home configuration", &home.0, &home.1)?;
 
@@ -206,6 +213,7 @@ impl SimWorld {
         Ok(SimWorld {
             physics,
             model,
+            guard,
             robot,
             home,
             q: home,
@@ -285,7 +293,9 @@ impl SimWorld {
 
     /// Plays a joint trajectory with physics, then holds the last waypoint for `settle_after_s`.
     ///
-    /// The arms jump to the first waypoint before the first step. Each physics step records a
+    /// The trajectory must start where the arms are and pass the [`MotionGuard`]'s checks (joint
+    /// limits, joint speeds, self-collision); otherwise nothing moves and the error says why
+    /// ([`SimError::UnsafeMotion`]). Each physics step records a
     /// [`ContactSample`]: `t_s` is the time since the first waypoint, `step` and `expect_contact`
     /// come from the latest waypoint reached. The arms stay where the trajectory ends.
     pub fn execute(
@@ -294,6 +304,8 @@ impl SimWorld {
         settle_after_s: f64,
     ) -> Result<ExecutionReport, SimError> {
         let trajectory = Trajectory::new(trajectory)?;
+        self.guard.check_start(&trajectory, &self.q)?;
+        self.guard.check(&trajectory)?;
         check_duration("settle time after the trajectory", settle_after_s)?;
         let start_pose = self.object_pose().ok_or(SimError::NoObject)?;
 
@@ -334,6 +346,12 @@ impl SimWorld {
             max_object_speed_mps: max_speed,
             lowest_z_m: lowest_z,
         })
+    }
+
+    /// The checks of [`SimWorld::execute`] that do not depend on where the arms are: a request
+    /// that fails them is refused before a reset it asks for.
+    pub fn check_motion(&self, trajectory: &[JointWaypoint]) -> Result<(), SimError> {
+        self.guard.check(&Trajectory::new(trajectory)?)
     }
 
     /// The object's pose (world frame, origin at its centroid), if there is an object.

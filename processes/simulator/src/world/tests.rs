@@ -205,7 +205,7 @@ fn palm_pressing_on_the_object_reports_a_force() {
 }
 
 #[test]
-fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
+fn a_trajectory_starts_where_the_arms_are_and_ends_where_it_ends() {
     let mut w = world();
     w.reset(
         &ObjectShape::Cuboid { dims: [0.05; 3] },
@@ -213,12 +213,28 @@ fn trajectory_jumps_to_its_start_and_ends_where_it_ends() {
         0.2,
     )
     .unwrap();
-    let (mut qr, ql) = w.arm_joints();
+    let (q0, ql) = w.arm_joints();
+    let mut qr = q0;
     qr[0] += 0.3; // swing the right arm outwards (away from the object at y = 0)
     let mut qr_end = qr;
     qr_end[0] += 0.2;
-    let traj = vec![
+    let jump = vec![
         JointWaypoint::new(0.0, qr, ql, 0),
+        JointWaypoint::new(0.2, qr_end, ql, 1),
+    ];
+    let e = w.execute(&jump, 0.1).unwrap_err();
+    assert!(
+        matches!(e, SimError::UnsafeMotion { index: 0, .. }) && e.to_string().contains("starts"),
+        "{e}"
+    );
+    assert_eq!(
+        w.arm_joints(),
+        (q0, ql),
+        "a refused trajectory moves nothing"
+    );
+    let traj = vec![
+        JointWaypoint::new(0.0, q0, ql, 0),
+        JointWaypoint::new(0.1, qr, ql, 0),
         JointWaypoint::new(0.2, qr_end, ql, 1).expecting_contact(true),
     ];
     let r = w.execute(&traj, 0.1).unwrap();

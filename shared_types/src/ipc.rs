@@ -68,6 +68,17 @@ pub enum IpcError {
         /// The service.
         name: String,
     },
+    /// A core process found another of its kind alive under the same prefix.
+    #[error(
+        "another process runs node {name:?} (pid {others}): stop it first (scripts/launch.sh \
+         stop) or choose another ipc.service_prefix"
+    )]
+    Duplicate {
+        /// The node name.
+        name: String,
+        /// The other processes' ids, comma-separated.
+        others: String,
+    },
     /// The wait was given up because the process that should answer is gone.
     #[error("gave up waiting on {name:?}: {reason}")]
     PeerGone {
@@ -556,6 +567,27 @@ pub fn create_node<S: Service>(name: &str) -> Result<Node<S>, IpcError> {
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<S>()
         .map_err(|e| open_err("node", name, e))
+}
+
+/// Creates the node of a core process, of which one may run under a prefix (the simulator, the
+/// camera, the planner): fails with [`IpcError::Duplicate`] if another alive node has the name.
+/// Two started at once may both fail, never both run; their receivers trust only a single node
+/// of the name (`crate::peer::Peer`).
+pub fn create_sole_node<S: Service>(name: &str) -> Result<Node<S>, IpcError> {
+    let node = create_node::<S>(name)?;
+    let others: Vec<String> = crate::peer::nodes_named::<S>(name)
+        .into_iter()
+        .filter(|(id, _)| id != node.id())
+        .map(|(_, pid)| pid.to_string())
+        .collect();
+    if others.is_empty() {
+        Ok(node)
+    } else {
+        Err(IpcError::Duplicate {
+            name: name.to_string(),
+            others: others.join(", "),
+        })
+    }
 }
 
 /// Names of the alive nodes whose name starts with `prefix`, and removes the stale resources of

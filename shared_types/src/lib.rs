@@ -10,6 +10,7 @@ pub mod input;
 pub mod ipc;
 pub mod messages;
 pub mod output;
+pub mod peer;
 pub mod pool;
 pub mod pool_worker;
 pub mod pose;

@@ -15,12 +15,15 @@ use std::time::{Duration, Instant};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 
+use iceoryx2::identifiers::UniqueNodeId;
+
 use crate::clock::monotonic_ns;
 use crate::ipc::{Inbox, IpcError, Outbox, PortLimits};
 use crate::messages::{
     MsgHeader, RegisterRequestHeader, SampleRequestHeader, WorkerHello, WorkerKind,
 };
 use crate::services::ServiceNames;
+use crate::throttle::Throttle;
 
 /// Port limits of a pool's job and result services: one subscriber each side in practice, but
 /// deep buffers, because the dispatcher sends bursts (a batch of masks to register) and reads
@@ -204,21 +207,26 @@ fn is_zombie(pid: u32) -> bool {
         .is_some_and(|state| state == "Z" || state == "X")
 }
 
-/// The process ids owning an alive iceoryx2 node of service kind `S`: iceoryx2 holds a lock on
-/// each node's monitor for its process's lifetime, so a killed (or zombie) process's nodes show
-/// as dead however the process ended.
-pub fn processes_with_alive_nodes<S: Service>() -> BTreeSet<u32> {
+/// The alive iceoryx2 nodes of service kind `S` and the process owning each: iceoryx2 holds a
+/// lock on each node's monitor for its process's lifetime, so a killed (or zombie) process's
+/// nodes show as dead however the process ended.
+pub fn alive_nodes<S: Service>() -> BTreeMap<UniqueNodeId, u32> {
     use iceoryx2::node::{NodeState, NodeView};
-    let mut pids = BTreeSet::new();
+    let mut nodes = BTreeMap::new();
     let _ = Node::<S>::list(iceoryx2::config::Config::global_config(), |state| {
         if let NodeState::Alive(view) = &state
             && let Some(details) = view.details()
         {
-            pids.insert(details.process_id().value() as u32);
+            nodes.insert(*view.id(), details.process_id().value() as u32);
         }
         CallbackProgression::Continue
     });
-    pids
+    nodes
+}
+
+/// The process ids owning an alive iceoryx2 node of service kind `S` (see [`alive_nodes`]).
+pub fn processes_with_alive_nodes<S: Service>() -> BTreeSet<u32> {
+    alive_nodes::<S>().into_values().collect()
 }
 
 /// What the dispatcher knows of one worker.
@@ -232,6 +240,8 @@ pub struct WorkerInfo {
     pub flavour: u32,
     /// Its process id.
     pub pid: u32,
+    /// The iceoryx2 node its first hello came from: only that node speaks for it.
+    pub node: UniqueNodeId,
     /// When its last hello arrived.
     pub last_seen: Instant,
 }
@@ -280,7 +290,9 @@ pub struct Registry<S: Service> {
     departed: Departed,
     silence: Duration,
     scanned_at: Option<Instant>,
-    node_pids: BTreeSet<u32>,
+    nodes: BTreeMap<UniqueNodeId, u32>,
+    refused: u64,
+    refusals: Throttle,
 }
 
 /// The ids of departed workers, at most [`DEPARTED_KEPT`] of them (the oldest forgotten first).
@@ -322,7 +334,9 @@ impl<S: Service> Registry<S> {
             departed: Departed::default(),
             silence: silence.max(HEARTBEAT * 2),
             scanned_at: None,
-            node_pids: BTreeSet::new(),
+            nodes: BTreeMap::new(),
+            refused: 0,
+            refusals: Throttle::for_rejections(),
         })
     }
 
@@ -343,12 +357,23 @@ impl<S: Service> Registry<S> {
             let Some(sample) = self.hello_rx.try_receive()? else {
                 break;
             };
-            let hello = *sample;
+            let (hello, from) = (*sample, sample.header().node_id());
             drop(sample);
             let Some(kind) = worker_kind(hello.kind) else {
                 continue;
             };
             if self.departed.contains(&hello.worker_id) {
+                continue;
+            }
+            if let Some(why) = self.forged(&hello, &from) {
+                self.refused += 1;
+                if let Some(skipped) = self.refusals.admit() {
+                    tracing::warn!(
+                        "ignored a hello for worker {:016x}: {why}{}",
+                        hello.worker_id,
+                        crate::throttle::suppressed_note(skipped)
+                    );
+                }
                 continue;
             }
             if hello.leaving() {
@@ -370,6 +395,7 @@ impl<S: Service> Registry<S> {
                         kind,
                         flavour: hello.flavour,
                         pid: hello.pid,
+                        node: from,
                         last_seen: sent,
                     };
                     self.workers.insert(info.id, info.clone());
@@ -382,15 +408,14 @@ impl<S: Service> Registry<S> {
         // exists before its first hello), so a join never reads as a death.
         let scan = joined || self.scanned_at.is_none_or(|t| t.elapsed() >= NODE_SCAN);
         if scan && !self.workers.is_empty() {
-            self.node_pids = processes_with_alive_nodes::<S>();
-            self.scanned_at = Some(Instant::now());
+            self.scan_nodes();
         }
         let dead: Vec<(u64, Departure)> = self
             .workers
             .values()
             .filter_map(|w| {
                 let process_gone =
-                    scan && (!self.node_pids.contains(&w.pid) || !process_alive(w.pid));
+                    scan && (self.nodes.get(&w.node) != Some(&w.pid) || !process_alive(w.pid));
                 if process_gone {
                     Some((w.id, Departure::ProcessGone))
                 } else if w.last_seen.elapsed() > self.silence {
@@ -410,6 +435,45 @@ impl<S: Service> Registry<S> {
             }
         }
         Ok(events)
+    }
+
+    fn scan_nodes(&mut self) {
+        self.nodes = alive_nodes::<S>();
+        self.scanned_at = Some(Instant::now());
+    }
+
+    /// Why a hello sent by node `from` does not speak for the worker it names, if it does not:
+    /// a known worker is heard only from the node of its first hello, and a new one only if
+    /// that node belongs to the process the hello names (so no other process can be made to
+    /// look like a silent worker, and be killed for it).
+    fn forged(&mut self, hello: &WorkerHello, from: &UniqueNodeId) -> Option<String> {
+        if let Some(info) = self.workers.get(&hello.worker_id) {
+            return (info.node != *from).then(|| {
+                format!(
+                    "it came from node {from}, the worker's hellos come from node {}",
+                    info.node
+                )
+            });
+        }
+        if hello.leaving() {
+            return None; // a worker unknown here leaving: nothing to do either way
+        }
+        if !self.nodes.contains_key(from) {
+            self.scan_nodes();
+        }
+        match self.nodes.get(from) {
+            Some(&pid) if pid == hello.pid => None,
+            Some(&pid) => Some(format!(
+                "it names process {} but its node {from} belongs to process {pid}",
+                hello.pid
+            )),
+            None => Some(format!("its node {from} is not alive")),
+        }
+    }
+
+    /// Hellos ignored so far because their node did not speak for the worker they name.
+    pub fn refused_hellos(&self) -> u64 {
+        self.refused
     }
 
     /// How many departed workers' ids are remembered (at most [`DEPARTED_KEPT`]).
@@ -497,6 +561,8 @@ struct PendingJob<T, H> {
     payload: Vec<T>,
     flavour: Option<u32>,
     worker: Option<u64>,
+    /// The nodes of the workers it was sent to: only their answers count.
+    sent_to: Vec<UniqueNodeId>,
     sent_at: Instant,
     first_sent_at: Option<Instant>,
     attempts: u32,
@@ -570,6 +636,7 @@ pub struct Dispatcher<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: P
     starved_since: Option<Instant>,
     max_attempts: u32,
     dropped: Vec<DroppedJob>,
+    refused: u64,
 }
 
 impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatcher<S, T, H> {
@@ -598,6 +665,7 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
             starved_since: None,
             max_attempts: DEFAULT_JOB_ATTEMPTS,
             dropped: Vec::new(),
+            refused: 0,
         }
     }
 
@@ -652,6 +720,7 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
                 payload,
                 flavour,
                 worker: None,
+                sent_to: Vec::new(),
                 sent_at: Instant::now(),
                 first_sent_at: None,
                 attempts: 0,
@@ -663,8 +732,14 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
         seq
     }
 
-    /// Marks job `seq` answered; `None` if it is unknown (already answered, or cancelled).
-    pub fn complete(&mut self, seq: u64) -> Option<Completed> {
+    /// Marks job `seq` answered by a result that node `from` sent; `None` if the job is
+    /// unknown (already answered, or cancelled) or was never sent to a worker of that node (a
+    /// forged or misdirected result: the job stays outstanding).
+    pub fn complete(&mut self, seq: u64, from: &UniqueNodeId) -> Option<Completed> {
+        if !self.jobs.get(&seq)?.sent_to.contains(from) {
+            self.refused += 1;
+            return None;
+        }
         let job = self.jobs.remove(&seq)?;
         self.queue.retain(|s| *s != seq);
         Some(Completed {
@@ -762,6 +837,11 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
         self.jobs.len()
     }
 
+    /// Results ignored so far because no worker the job went to sent them.
+    pub fn refused_results(&self) -> u64 {
+        self.refused
+    }
+
     /// Jobs re-sent so far (deadline missed or worker gone).
     pub fn resent(&self) -> u64 {
         self.resent
@@ -833,6 +913,11 @@ impl<S: Service, T: Debug + Copy + ZeroCopySend + 'static, H: PoolJob> Dispatche
                 .is_ok()
             {
                 job.worker = Some(worker);
+                if let Some(node) = registry.get(worker).map(|w| w.node)
+                    && !job.sent_to.contains(&node)
+                {
+                    job.sent_to.push(node);
+                }
                 job.sent_at = Instant::now();
                 job.first_sent_at.get_or_insert(job.sent_at);
                 job.attempts += 1;
@@ -1002,13 +1087,13 @@ mod tests {
         assert_eq!(resent.user_header().header.seq, dead_seq);
         assert_eq!(resent.payload().len(), if dead_seq == s1 { 1 } else { 0 });
         assert_eq!(dispatcher.resent(), 1);
-        assert!(dispatcher.complete(s1).is_some());
+        assert!(dispatcher.complete(s1, node.id()).is_some());
         assert!(
-            dispatcher.complete(s1).is_none(),
+            dispatcher.complete(s1, node.id()).is_none(),
             "a duplicate answer is ignored"
         );
         assert_eq!(
-            dispatcher.complete(s2).map(|c| c.attempts),
+            dispatcher.complete(s2, node.id()).map(|c| c.attempts),
             Some(if dead_seq == s2 { 2 } else { 1 })
         );
         assert_eq!(dispatcher.outstanding(), 0);
@@ -1041,32 +1126,36 @@ mod tests {
             Outbox::fixed(&node, &names.worker_hello(), &hello_limits(&limits)).unwrap();
         tx.send(raw_hello(9, pid)).unwrap();
         let events = registry.refresh().unwrap();
-        assert!(
-            events
-                .iter()
-                .any(|e| matches!(e, PoolEvent::Gone(w, Departure::ProcessGone) if w.id == 9)),
-            "{events:?}"
-        );
+        // The zombie owns no node: its hello does not even join (issue 25, finding 9).
+        assert!(events.is_empty(), "{events:?}");
+        assert_eq!(registry.refused_hellos(), 1);
         let _ = child.wait();
     }
 
-    /// A worker whose process owns no alive iceoryx2 node is gone, found by the node listing.
+    /// A worker whose node is gone is gone, found by the node listing.
     #[test]
     fn a_worker_without_an_alive_node_is_gone() {
         let node = NodeBuilder::new().create::<local::Service>().unwrap();
         let names = ServiceNames::new(&prefix("nonode"));
         let limits = PortLimits::default();
         let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(60)).unwrap();
-        let tx: Outbox<local::Service, WorkerHello, ()> =
-            Outbox::fixed(&node, &names.worker_hello(), &hello_limits(&limits)).unwrap();
-        // pid 1 exists, but owns no node of this process's local service.
-        tx.send(raw_hello(5, 1)).unwrap();
-        tx.send(raw_hello(6, std::process::id())).unwrap();
+        let worker_node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let mut worker =
+            WorkerAnnouncer::open(&worker_node, &names, &limits, 6, WorkerKind::Sampler, 1)
+                .unwrap();
+        let mut other =
+            WorkerAnnouncer::open(&node, &names, &limits, 7, WorkerKind::Sampler, 1).unwrap();
+        worker.announce().unwrap();
+        other.announce().unwrap();
+        assert_eq!(registry.refresh().unwrap().len(), 2);
+        drop(worker);
+        drop(worker_node);
+        std::thread::sleep(NODE_SCAN);
         let events = registry.refresh().unwrap();
         assert!(
             events
                 .iter()
-                .any(|e| matches!(e, PoolEvent::Gone(w, Departure::ProcessGone) if w.id == 5)),
+                .any(|e| matches!(e, PoolEvent::Gone(w, Departure::ProcessGone) if w.id == 6)),
             "{events:?}"
         );
         assert_eq!(
@@ -1074,7 +1163,7 @@ mod tests {
                 .alive(WorkerKind::Sampler)
                 .map(|w| w.id)
                 .collect::<Vec<_>>(),
-            vec![6]
+            vec![7]
         );
     }
 
@@ -1196,7 +1285,7 @@ mod tests {
         );
         assert!(dispatcher.take_dropped().is_empty());
         assert!(
-            dispatcher.complete(seq).is_none(),
+            dispatcher.complete(seq, node.id()).is_none(),
             "a late answer is ignored"
         );
     }
@@ -1325,7 +1414,7 @@ mod tests {
                 if !answer_all && rng.below(2) == 0 {
                     return true;
                 }
-                if dispatcher.complete(*seq).is_some() {
+                if dispatcher.complete(*seq, node.id()).is_some() {
                     *completed.entry(*seq).or_insert(0) += 1;
                 }
                 false
@@ -1478,5 +1567,127 @@ mod tests {
             done > 0 && dropped > 0,
             "{done} completed, {dropped} dropped"
         );
+    }
+
+    /// Issue 25, finding 9: a hello with `leaving = 1` and a real worker's id, sent by another
+    /// process, evicted that worker for good.
+    #[test]
+    fn a_forged_leaving_hello_does_not_evict() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let forger = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("forged_leave"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let mut worker =
+            WorkerAnnouncer::open(&node, &names, &limits, 42, WorkerKind::Sampler, 1).unwrap();
+        worker.announce().unwrap();
+        assert!(matches!(&registry.refresh().unwrap()[..], [PoolEvent::Joined(w)] if w.id == 42));
+        let mut fake =
+            WorkerAnnouncer::open(&forger, &names, &limits, 42, WorkerKind::Sampler, 1).unwrap();
+        fake.leave();
+        assert!(registry.refresh().unwrap().is_empty());
+        assert!(
+            registry.get(42).is_some(),
+            "the worker is still in the pool"
+        );
+        assert_eq!(registry.refused_hellos(), 1);
+        // Its own goodbye is honoured.
+        worker.leave();
+        let events = registry.refresh().unwrap();
+        assert!(matches!(&events[..], [PoolEvent::Gone(w, Departure::Left)] if w.id == 42));
+    }
+
+    /// Issue 25, finding 9: a hello naming a healthy process's pid and then falling silent made
+    /// the supervisor kill that process as a hung worker.
+    #[test]
+    fn a_hello_naming_another_process_is_refused() {
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("forged_pid"));
+        let limits = PortLimits::default();
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let mut fake =
+            WorkerAnnouncer::open(&node, &names, &limits, 9, WorkerKind::Sampler, 1).unwrap();
+        fake.hello.pid = child.id();
+        fake.announce().unwrap();
+        let events = registry.refresh().unwrap();
+        let _ = child.kill();
+        let _ = child.wait();
+        assert!(events.is_empty(), "{events:?}");
+        assert_eq!(registry.alive(WorkerKind::Sampler).count(), 0);
+        assert_eq!(registry.refused_hellos(), 1);
+        // The same hello naming its own process joins.
+        fake.hello.pid = std::process::id();
+        fake.announce().unwrap();
+        assert!(matches!(&registry.refresh().unwrap()[..], [PoolEvent::Joined(w)] if w.id == 9));
+    }
+
+    /// Issue 25, finding 9: results were accepted on trace id and sequence number alone, so
+    /// any process could answer a job.
+    #[test]
+    fn a_forged_result_from_an_unassigned_worker_is_ignored() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let worker_node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let forger = NodeBuilder::new().create::<local::Service>().unwrap();
+        let names = ServiceNames::new(&prefix("forged_result"));
+        let limits = pool_limits(&PortLimits::default());
+        let mut registry = Registry::open(&node, &names, &limits, Duration::from_secs(5)).unwrap();
+        let jobs: Inbox<local::Service, [crate::messages::Point3f], SampleRequestHeader> =
+            Inbox::slice(&worker_node, &names.sampler_jobs(1), &limits).unwrap();
+        let mut worker =
+            WorkerAnnouncer::open(&worker_node, &names, &limits, 1, WorkerKind::Sampler, 1)
+                .unwrap();
+        worker.announce().unwrap();
+        assert_eq!(registry.refresh().unwrap().len(), 1);
+        let mut dispatcher: Dispatcher<_, crate::messages::Point3f, SampleRequestHeader> =
+            Dispatcher::new(
+                WorkerKind::Sampler,
+                ServiceNames::sampler_jobs,
+                &names,
+                &limits,
+                16,
+                Duration::from_secs(5),
+            );
+        let seq = dispatcher.submit(
+            &node,
+            &registry,
+            SampleRequestHeader::default(),
+            vec![],
+            None,
+        );
+        assert_eq!(
+            jobs.try_receive()
+                .unwrap()
+                .unwrap()
+                .user_header()
+                .header
+                .seq,
+            seq
+        );
+        // Results on one shared service, as the pools have them.
+        let results: Inbox<local::Service, MsgHeader, ()> =
+            Inbox::fixed(&node, &names.sampler_results(), &limits).unwrap();
+        let answer = |from: &Node<local::Service>| {
+            let tx: Outbox<local::Service, MsgHeader, ()> =
+                Outbox::fixed(from, &names.sampler_results(), &limits).unwrap();
+            tx.send(MsgHeader::new(0, seq)).unwrap();
+            let got = results.try_receive().unwrap().unwrap();
+            assert_eq!(got.seq, seq);
+            got.header().node_id()
+        };
+        let forged = answer(&forger);
+        assert!(dispatcher.complete(seq, &forged).is_none());
+        assert_eq!(
+            dispatcher.outstanding(),
+            1,
+            "the job still waits for its worker"
+        );
+        assert_eq!(dispatcher.refused_results(), 1);
+        let real = answer(&worker_node);
+        assert!(dispatcher.complete(seq, &real).is_some());
+        assert_eq!(dispatcher.outstanding(), 0);
     }
 }

@@ -5,13 +5,13 @@
 //! each result to its [`Journal`](crate::journal::Journal), so an interrupted run resumes.
 //!
 //! ```
-//! use world::trials::{Flow, TrialPool};
+//! use world::trials::{Flow, TrialError, TrialPool};
 //! let pool = TrialPool::new(2).unwrap();
 //! let mut squares = Vec::new();
 //! let consumed = pool
 //!     .run(100, || (), |_, i| i * i, |_, sq| {
 //!         squares.push(sq);
-//!         Ok::<_, ()>(if squares.len() == 10 { Flow::Enough } else { Flow::More })
+//!         Ok::<_, TrialError>(if squares.len() == 10 { Flow::Enough } else { Flow::More })
 //!     })
 //!     .unwrap();
 //! assert_eq!(consumed, 10);

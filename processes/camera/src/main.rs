@@ -8,7 +8,7 @@ use camera::serve::{CameraPorts, run};
 use clap::Parser;
 use iceoryx2::prelude::ipc;
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
-use shared_types::ipc::create_node;
+use shared_types::ipc::create_sole_node;
 use shared_types::services::ServiceNames;
 
 /// Simulated RGB-D cameras with segmentation and fusion into one object cloud.
@@ -24,7 +24,7 @@ fn main() -> ExitCode {
     process_main("camera", &args.config, |config| {
         let names = ServiceNames::new(&config.ipc.service_prefix);
         let rig = CameraRig::new(&config.camera)?;
-        let node = create_node::<ipc::Service>(&names.node_name("camera"))?;
+        let node = create_sole_node::<ipc::Service>(&names.node_name("camera"))?;
         let ports = CameraPorts::open(&node, &config)?;
         announce_ready("camera", names.prefix());
         run(&ports, &rig, &config)?;

@@ -10,7 +10,7 @@ use planner::search::CheckPool;
 use planner::serve::{Planner, Tasks};
 use planner::skills::MotionPlanner;
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
-use shared_types::ipc::create_node;
+use shared_types::ipc::create_sole_node;
 use shared_types::services::ServiceNames;
 
 /// Multi-step planner: plans a skeleton of pull / push / grasp skills on the camera's cloud,
@@ -31,7 +31,7 @@ fn main() -> ExitCode {
         let names = ServiceNames::new(&config.ipc.service_prefix);
         let motion = MotionPlanner::from_config(&config)?;
         let checks = CheckPool::new(config.planner.check_threads)?;
-        let node = create_node::<ipc::Service>(&names.node_name("planner"))?;
+        let node = create_sole_node::<ipc::Service>(&names.node_name("planner"))?;
         let tasks = Tasks::open(&node, &config)?;
         let mut planner = Planner::open(&node, &config, motion, checks)?;
         announce_ready("planner", names.prefix());

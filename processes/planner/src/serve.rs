@@ -6,6 +6,7 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
+use iceoryx2::identifiers::UniqueNodeId;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use nalgebra::Point3;
@@ -17,6 +18,7 @@ use shared_types::messages::{
     CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader, FixedText, JointWaypoint,
     MsgHeader, PlanRequest, PlanResultHeader, PlanStep, Point3f, SkillKind, Status,
 };
+use shared_types::peer::Peer;
 use shared_types::services::ServiceNames;
 use shared_types::throttle::{Throttle, suppressed_note};
 use thiserror::Error;
@@ -80,6 +82,8 @@ pub struct Planner<S: Service> {
     pools: WorkerPools<S>,
     clouds: VecDeque<StoredCloud>,
     exec_seq: u64,
+    camera: Peer<S>,
+    simulator: Peer<S>,
     rejected_clouds: Throttle,
     rejected_tasks: Throttle,
 }
@@ -109,6 +113,8 @@ where
             checks,
             clouds: VecDeque::new(),
             exec_seq: 0,
+            camera: Peer::new(names.node_name("camera")),
+            simulator: Peer::new(names.node_name("simulator")),
             rejected_clouds: Throttle::for_rejections(),
             rejected_tasks: Throttle::for_rejections(),
         })
@@ -143,7 +149,12 @@ where
     }
 
     fn store_clouds(&mut self, tasks: &Tasks<S>) -> Result<(), IpcError> {
-        receive_clouds(&tasks.cloud_rx, &mut self.clouds, &mut self.rejected_clouds)
+        receive_clouds(
+            &tasks.cloud_rx,
+            &mut self.camera,
+            &mut self.clouds,
+            &mut self.rejected_clouds,
+        )
     }
 
     /// The cloud of `trace_id`, waiting for it up to the request deadline.
@@ -286,6 +297,7 @@ where
             pools,
             results,
             clouds,
+            camera,
             rejected_clouds,
             ..
         } = self;
@@ -299,7 +311,7 @@ where
         // on the task (the simulator would refuse its plan as a stale scene anyway).
         let trace_id = request.header.trace_id;
         let mut abandoned = || {
-            receive_clouds(&tasks.cloud_rx, clouds, rejected_clouds).ok()?;
+            receive_clouds(&tasks.cloud_rx, camera, clouds, rejected_clouds).ok()?;
             superseding_scene(clouds, trace_id)
         };
         Ok(
@@ -323,11 +335,15 @@ where
             .send_slice(header, |h| h.header.stamp(), waypoints)?;
         let duration = waypoints.last().map_or(0.0, |w| w.t_s) + SETTLE_AFTER_S;
         let timeout = self.config.request_timeout() + Duration::from_secs_f64(duration);
+        let simulator = &mut self.simulator;
         let (result, contacts) = self
             .exec_rx
             .wait_for(timeout, |s| {
                 let h = s.user_header();
-                (h.header.trace_id == header.header.trace_id && h.header.seq == header.header.seq)
+                let ours = h.header.trace_id == header.header.trace_id
+                    && h.header.seq == header.header.seq;
+                // A result with the right numbers from another node is a forgery: ignored.
+                (ours && from_peer(simulator, &s.header().node_id(), "execute result"))
                     .then(|| (*h, s.payload().to_vec()))
             })
             .map_err(TaskError::SimulatorSilent)?;
@@ -355,13 +371,17 @@ where
 /// rejected ones a few times per window.
 fn receive_clouds<S: Service>(
     rx: &Inbox<S, [Point3f], CloudHeader>,
+    camera: &mut Peer<S>,
     clouds: &mut VecDeque<StoredCloud>,
     rejected: &mut Throttle,
 ) -> Result<(), IpcError> {
     while let Some(sample) = rx.try_receive()? {
         let header = *sample.user_header();
         let hop_ns = monotonic_ns().saturating_sub(header.header.t_send_ns);
-        if let Err(e) = header.validate(sample.payload()) {
+        let checked = camera
+            .accepts(&sample.header().node_id())
+            .and_then(|()| header.validate(sample.payload()).map_err(|e| e.to_string()));
+        if let Err(e) = checked {
             if let Some(skipped) = rejected.admit() {
                 tracing::warn!("rejected cloud: {e}{}", suppressed_note(skipped));
             }
@@ -379,6 +399,17 @@ fn receive_clouds<S: Service>(
         }
     }
     Ok(())
+}
+
+/// Whether `from` is `peer`'s node; a message from another is logged and ignored.
+fn from_peer<S: Service>(peer: &mut Peer<S>, from: &UniqueNodeId, what: &str) -> bool {
+    match peer.accepts(from) {
+        Ok(()) => true,
+        Err(why) => {
+            tracing::warn!("ignored an {what}: {why}");
+            false
+        }
+    }
 }
 
 /// The scene that replaced the one of trace `trace_id`, if the newest cloud is of another scene

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use iceoryx2::prelude::ipc;
 use shared_types::cli::{ConfigArgs, announce_ready, process_main};
-use shared_types::ipc::create_node;
+use shared_types::ipc::create_sole_node;
 use shared_types::services::ServiceNames;
 use simulator::SimWorld;
 use simulator::serve::{SimulatorPorts, run};
@@ -24,7 +24,7 @@ fn main() -> ExitCode {
     process_main("simulator", &args.config, |config| {
         let names = ServiceNames::new(&config.ipc.service_prefix);
         let mut world = SimWorld::new(&config)?;
-        let node = create_node::<ipc::Service>(&names.node_name("simulator"))?;
+        let node = create_sole_node::<ipc::Service>(&names.node_name("simulator"))?;
         let ports = SimulatorPorts::open(&node, &config)?;
         announce_ready("simulator", names.prefix());
         run(&ports, &mut world)?;

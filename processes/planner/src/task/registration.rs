@@ -1,6 +1,7 @@
 //! The registration side of a task run: masks sent to the registration workers, and the
 //! subgoals they send back finishing their candidates' checks.
 
+use iceoryx2::identifiers::UniqueNodeId;
 use iceoryx2::prelude::*;
 use shared_types::messages::{
     MaskedPoint, MsgHeader, Point3f, RegisterRequestHeader, RegisterResult, Status,
@@ -50,7 +51,11 @@ where
         let results = self.results;
         let mut read = Vec::new();
         while !self.budget_spent() {
-            let Some(r) = results.registered.try_receive()?.map(|s| *s) else {
+            let Some(r) = results
+                .registered
+                .try_receive()?
+                .map(|s| (*s, s.header().node_id()))
+            else {
                 break;
             };
             read.push(r);
@@ -64,16 +69,20 @@ where
     /// Handles registration results read after `wake`: counts each of this task's and
     /// finishes its candidate's check with the registered subgoal (a failed registration
     /// rejects it), all the checks at once on the check threads, applied in the results'
-    /// order. Other tasks' results, and those already answered, are skipped; none left is
-    /// [`Handled::Nothing`].
-    pub fn on_registration_results(&mut self, results: &[RegisterResult], wake: Wake) -> Handled {
+    /// order. Other tasks' results, those already answered, and those from a node the job never
+    /// went to, are skipped; none left is [`Handled::Nothing`].
+    pub fn on_registration_results(
+        &mut self,
+        results: &[(RegisterResult, UniqueNodeId)],
+        wake: Wake,
+    ) -> Handled {
         let mut registered: Vec<Registered> = Vec::new();
         let mut read = false;
-        for r in results {
+        for (r, from) in results {
             if r.header.trace_id != self.settings.trace_id {
                 continue;
             }
-            let Some(done) = self.pools.registrations.complete(r.header.seq) else {
+            let Some(done) = self.pools.registrations.complete(r.header.seq, from) else {
                 continue;
             };
             let Some((job, pending)) = self.register_jobs.remove(&r.header.seq) else {

@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 
+use iceoryx2::identifiers::UniqueNodeId;
 use iceoryx2::prelude::*;
 use rand::Rng;
 use shared_types::messages::{
@@ -81,9 +82,10 @@ where
         let results = self.results;
         while let Some(sample) = results.candidates.try_receive()? {
             let header = *sample.user_header();
+            let from = sample.header().node_id();
             let candidates = sample.payload().to_vec();
             drop(sample);
-            match self.on_sampler_result(&header, &candidates, wake) {
+            match self.on_sampler_result(&header, &from, &candidates, wake) {
                 Handled::Nothing => continue,
                 handled => return Ok(handled),
             }
@@ -93,18 +95,19 @@ where
 
     /// Handles one sampler result read after `wake`: counts it, notes whether its node got
     /// candidates, hands the workers their next jobs, then checks the candidates (sending
-    /// masks to registration). Another task's result, or one already answered, is
-    /// [`Handled::Nothing`].
+    /// masks to registration). Another task's result, one already answered, or one that node
+    /// `from` sent though the job never went to a worker of it, is [`Handled::Nothing`].
     pub fn on_sampler_result(
         &mut self,
         h: &CandidatesHeader,
+        from: &UniqueNodeId,
         candidates: &[Candidate],
         wake: Wake,
     ) -> Handled {
         if h.header.trace_id != self.settings.trace_id {
             return Handled::Nothing;
         }
-        let Some(done) = self.pools.samplers.complete(h.header.seq) else {
+        let Some(done) = self.pools.samplers.complete(h.header.seq, from) else {
             return Handled::Nothing;
         };
         let Some(job) = self.queue.jobs.remove(&h.header.seq) else {

@@ -191,7 +191,7 @@ impl Tally {
     ) -> Result<()> {
         while let Some(sample) = results.try_receive()? {
             let h = sample.user_header();
-            if let Some(done) = dispatcher.complete(h.header.seq) {
+            if let Some(done) = dispatcher.complete(h.header.seq, &sample.header().node_id()) {
                 self.jobs += 1;
                 self.candidates += sample.payload().len() as u64;
                 self.round_trips += done.sent_at.elapsed();

@@ -477,6 +477,83 @@ fn out_of_range_numbers_are_refused_before_any_work() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Issue 25, finding 6: products of in-range options built 2·10⁹ trials up front, attempts
+/// and draws were unbounded, far-out joint angles gave a pose of zeros, and summed counts
+/// wrapped.
+#[test]
+fn products_of_options_far_out_joints_and_huge_counts_are_bounded() {
+    let dir = std::env::temp_dir().join(unique_prefix("products"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let problems = dir.join("p.json");
+    let problems = problems.to_str().unwrap();
+    let joints = ["1e308", "0", "0", "0", "0", "0", "0"];
+    let mut fk = vec!["robot", "fk", "--arm", "right", "--joints"];
+    fk.extend(joints);
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &[
+                "experiment",
+                "single-step",
+                "--skill",
+                "pull_right",
+                "--objects",
+                "10000",
+                "--starts",
+                "100000",
+                "--arm",
+                "uniform",
+                "--out",
+                out,
+            ],
+            "trials, allowed at most 1000000",
+        ),
+        (
+            &["problems", "--attempts", "4000000000", "--out", problems],
+            "--attempts",
+        ),
+        (
+            &["problems", "--draws", "4000000000", "--out", problems],
+            "--draws",
+        ),
+        (&fk, "outside its limits"),
+    ];
+    for (args, needle) in cases {
+        assert_clean_error(&rpo(args, T), needle);
+    }
+    assert!(!std::path::Path::new(problems).exists());
+    assert!(!std::path::Path::new(out).join("trials.jsonl").exists());
+
+    // Two tasks each counting u64::MAX sampler jobs: the sum saturates.
+    let task = serde_json::json!({
+        "executed": false,
+        "planning_time_s": 1.0,
+        "timings": {"sampler_jobs": u64::MAX, "registration_jobs": 1},
+    });
+    let results = dir.join("results.json");
+    std::fs::write(
+        &results,
+        serde_json::json!({"results": [task.clone(), task]}).to_string(),
+    )
+    .unwrap();
+    let shown = rpo(
+        &["bench", "task", "--results", results.to_str().unwrap()],
+        T,
+    );
+    let stdout = String::from_utf8_lossy(&shown.stdout);
+    assert!(
+        shown.status.success(),
+        "{}",
+        String::from_utf8_lossy(&shown.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("{} sampler jobs", u64::MAX)),
+        "the sum saturates: {stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Bad runs are refused before anything starts: a file none of whose problems is valid (it
 /// launched the set and exited 0), an unwritable results file (found after the first problem),
 /// a shape with no resting pose (it printed `[]` with exit 0).

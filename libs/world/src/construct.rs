@@ -298,7 +298,7 @@ impl Constructor {
                 .map_err(|e| format!("reset: {e}"))?
                 .settled;
             let waypoints = trim_to_contact(&plan.waypoints, 0.25, 0.25);
-            let report = match world.execute(waypoints, SETTLE_AFTER_S) {
+            let report = match world.execute_cut(waypoints, SETTLE_AFTER_S) {
                 Ok(r) => r,
                 Err(e) => {
                     why = format!("simulator: {e}");

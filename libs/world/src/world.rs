@@ -691,9 +691,12 @@ impl World {
         } else {
             waypoints
         };
-        let report = world
-            .execute(waypoints, self.options.settle_after_s)
-            .map_err(|_| "exec_sim_error")?;
+        let report = if self.options.trim {
+            world.execute_cut(waypoints, self.options.settle_after_s)
+        } else {
+            world.execute(waypoints, self.options.settle_after_s)
+        }
+        .map_err(|_| "exec_sim_error")?;
         let outcome = judge(
             &begin,
             &report,

@@ -305,6 +305,26 @@ impl SimWorld {
     ) -> Result<ExecutionReport, SimError> {
         let trajectory = Trajectory::new(trajectory)?;
         self.guard.check_start(&trajectory, &self.q)?;
+        self.play(trajectory, settle_after_s)
+    }
+
+    /// [`SimWorld::execute`] of a trajectory cut out of a plan (its part around contact): the
+    /// arms are put at its first waypoint at once, without a sweep. Joint limits, speeds and
+    /// self-collision are checked as for any trajectory. For in-process callers only; the
+    /// execute service never jumps.
+    pub fn execute_cut(
+        &mut self,
+        trajectory: &[JointWaypoint],
+        settle_after_s: f64,
+    ) -> Result<ExecutionReport, SimError> {
+        self.play(Trajectory::new(trajectory)?, settle_after_s)
+    }
+
+    fn play(
+        &mut self,
+        trajectory: Trajectory,
+        settle_after_s: f64,
+    ) -> Result<ExecutionReport, SimError> {
         self.guard.check(&trajectory)?;
         check_duration("settle time after the trajectory", settle_after_s)?;
         let start_pose = self.object_pose().ok_or(SimError::NoObject)?;

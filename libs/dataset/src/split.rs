@@ -9,7 +9,7 @@
 //! (data generation, training, evaluation) agrees on it.
 //!
 //! ```
-//! use driver::datagen::split::{Split, is_test_size, split_of};
+//! use dataset::split::{Split, is_test_size, split_of};
 //! let dims = [0.05, 0.1, 0.15];
 //! assert_eq!(is_test_size(&dims), split_of(&dims) == Split::Test);
 //! // The order of the edges does not matter.

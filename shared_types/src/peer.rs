@@ -138,9 +138,9 @@ mod tests {
             crate::clock::monotonic_ns()
         );
         let first = crate::ipc::create_sole_node::<local::Service>(&name).unwrap();
-        let e = crate::ipc::create_sole_node::<local::Service>(&name)
-            .err()
-            .expect("a second one is refused");
+        let Err(e) = crate::ipc::create_sole_node::<local::Service>(&name) else {
+            panic!("a second one is refused");
+        };
         let text = e.to_string();
         assert!(
             text.contains(&std::process::id().to_string()) && text.contains("service_prefix"),

@@ -56,7 +56,9 @@ impl std::fmt::Display for ObjectShape {
                 radius * 1e3,
                 height * 1e3
             ),
-            ObjectShape::ConvexMesh { .. } => f.write_str("convex mesh"),
+            ObjectShape::ConvexMesh { vertices } => {
+                write!(f, "convex mesh of {} vertices", vertices.len())
+            }
         }
     }
 }

@@ -184,6 +184,50 @@ impl ConvexHull {
             inward.dot(&(p.coords - a)) > margin
         })
     }
+
+    /// The facet an object resting on facet `f` topples onto when its centre of mass `com`
+    /// projects outside it: the neighbour across the edge through which the line from the
+    /// facet's centre to the projection leaves the polygon. `None` when it rests on `f`.
+    pub fn topples_to(&self, f: usize, com: &Point3<f64>) -> Option<usize> {
+        let facet = &self.facets[f];
+        if self.projects_inside(facet, com) {
+            return None;
+        }
+        let n = facet.normal.into_inner();
+        let poly: Vec<Vector3<f64>> = facet
+            .polygon
+            .iter()
+            .map(|&i| self.vertices[i].coords)
+            .collect();
+        let centre = poly.iter().sum::<Vector3<f64>>() / poly.len() as f64;
+        let target = com.coords - n * n.dot(&(com.coords - centre));
+        let towards = target - centre;
+        // The exit edge: the first edge line the ray from the centre crosses.
+        let (mut exit, mut first) = (None, f64::INFINITY);
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let outward = (b - a).cross(&n);
+            let rate = outward.dot(&towards);
+            if rate > 0.0 {
+                let t = outward.dot(&(a - centre)) / rate;
+                if t < first {
+                    (first, exit) = (t, Some((a, b)));
+                }
+            }
+        }
+        let (a, b) = exit?;
+        let size = poly.iter().map(|v| (v - centre).norm()).fold(0.0, f64::max);
+        let on = |g: &HullFacet, v: &Vector3<f64>| {
+            (g.normal.dot(v) - g.offset).abs() <= PLANE_TOLERANCE.max(1e-9) * size.max(1e-3) * 10.0
+        };
+        (0..self.facets.len())
+            .filter(|&g| g != f)
+            .filter(|&g| on(&self.facets[g], &a) && on(&self.facets[g], &b))
+            .max_by(|&g, &h| {
+                let d = |k: usize| self.facets[k].normal.dot(&n);
+                d(g).total_cmp(&d(h))
+            })
+    }
 }
 
 /// Solid angle of the triangle (a, b, c) seen from the origin (Van Oosterom & Strackee 1983).

@@ -1,8 +1,10 @@
 //! Stable resting poses of an object on the table, with their probabilities (`docs/architecture.md` §5).
 //!
-//! A facet of the convex hull is stable when the centre of mass projects strictly inside it; the
-//! probability of landing on it is the solid angle it subtends from the centre of mass (the
-//! quasi-static drop model), normalised over the stable facets.
+//! A facet of the convex hull is stable when the centre of mass projects strictly inside it. In
+//! the quasi-static drop model the object first lands on a facet with the probability of the
+//! solid angle it subtends from the centre of mass; landing on an unstable facet, it topples
+//! over the edge its centre of mass overhangs onto the next facet, until one is stable. A
+//! stable pose's probability is what flows into its facet.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -74,10 +76,27 @@ fn hull_poses(vertices: &[Point3<f64>]) -> Vec<StablePose> {
         return Vec::new();
     };
     let (_, com) = hull.volume_centroid();
+    let n = hull.facets.len();
+    let next: Vec<Option<usize>> = (0..n).map(|f| hull.topples_to(f, &com)).collect();
+    let mut landed = vec![0.0; n];
+    for (f, facet) in hull.facets.iter().enumerate() {
+        // Follow the topples (each lowers the centre of mass, so at most n of them).
+        let mut at = f;
+        for _ in 0..n {
+            match next[at] {
+                Some(g) => at = g,
+                None => break,
+            }
+        }
+        if next[at].is_none() && hull.projects_inside(&hull.facets[at], &com) {
+            landed[at] += hull.facet_solid_angle(facet, &com);
+        }
+    }
     hull.facets
         .iter()
-        .filter(|f| hull.projects_inside(f, &com))
-        .map(|f| {
+        .zip(&landed)
+        .filter(|(_, p)| **p > 0.0)
+        .map(|(f, &probability)| {
             let rot = rotation_onto_down(&f.normal);
             // Rest on the facet's own vertices: exact for the plane, and the hull lies above it.
             let on_facet: Vec<Point3<f64>> = f.polygon.iter().map(|&i| hull.vertices[i]).collect();
@@ -89,10 +108,7 @@ fn hull_poses(vertices: &[Point3<f64>]) -> Vec<StablePose> {
             if lowest < 0.0 {
                 pose.translation.vector.z -= lowest;
             }
-            StablePose {
-                pose,
-                probability: hull.facet_solid_angle(f, &com),
-            }
+            StablePose { pose, probability }
         })
         .collect()
 }

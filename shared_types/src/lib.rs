@@ -18,6 +18,7 @@ pub mod progress;
 pub mod services;
 pub mod shape;
 pub mod stop;
+pub mod symmetry;
 pub mod throttle;
 pub mod validate;
 

@@ -11,7 +11,7 @@ use shared_types::shape::MAX_MESH_VERTICES;
 use thiserror::Error;
 
 use crate::mass::hull_mass;
-use crate::symmetry::Symmetry;
+use shared_types::symmetry::Symmetry;
 
 /// Segments around the axis of the round families' meshes (a multiple of 4, so their meshes keep
 /// the half and quarter turns of the shape they approximate).

@@ -10,10 +10,9 @@
 
 pub mod family;
 pub mod mass;
-pub mod symmetry;
 
 pub use family::{Family, FamilyError, Generated};
-pub use symmetry::Symmetry;
+pub use shared_types::symmetry::Symmetry;
 
 use dataset::split::Split;
 use shared_types::ObjectShape;

@@ -21,6 +21,7 @@ use serde::Serialize;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use shared_types::progress;
+use shared_types::symmetry::Symmetry;
 use shared_types::{ObjectShape, Pose7};
 use simulator::SimWorld;
 
@@ -311,6 +312,7 @@ impl Constructor {
                 &params.transform,
                 &[skill],
                 &self.tolerances,
+                &Symmetry::of_shape(shape),
             );
             if let Some(class) = outcome.failure(STEP_POS_TOL_M, STEP_ORI_TOL_RAD) {
                 why = format!("executed: {}", class.name());

@@ -4,6 +4,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 use shared_types::messages::{ContactSample, SkillKind};
+use shared_types::symmetry::Symmetry;
 use simulator::ExecutionReport;
 
 /// Tolerances of the judgement.
@@ -166,17 +167,20 @@ fn active(skill: SkillKind) -> (bool, bool) {
 }
 
 /// Judges an execution that started with the object at `start` and should have applied the
-/// world-frame `intended` transform; `skills[k]` is the skill of step `k`.
+/// world-frame `intended` transform; `skills[k]` is the skill of step `k`. The object's pose
+/// is compared with the goal modulo `symmetry` (the object's, in its frame): a cylinder rolled
+/// about its axis is where it should be.
 pub fn judge(
     start: &Isometry3<f64>,
     report: &ExecutionReport,
     intended: &Isometry3<f64>,
     skills: &[SkillKind],
     tol: &Tolerances,
+    symmetry: &Symmetry,
 ) -> ExecutionOutcome {
     let end = &report.final_pose;
     let samples: &[ContactSample] = &report.samples;
-    let goal = intended * start;
+    let goal = symmetry.nearest_pose(&(intended * start), end);
     let pos_error_m = (end.translation.vector - goal.translation.vector).norm();
     let ori_error_rad = end.rotation.angle_to(&goal.rotation);
     let down_achieved = end.rotation.inverse() * -Vector3::z();

@@ -21,6 +21,7 @@ use robot::RobotModel;
 use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::messages::{JointWaypoint, SceneState, SkillKind};
+use shared_types::symmetry::Symmetry;
 use simulator::SimWorld;
 use thiserror::Error;
 
@@ -697,14 +698,16 @@ impl World {
             world.execute(waypoints, self.options.settle_after_s)
         }
         .map_err(|_| "exec_sim_error")?;
+        let symmetry = Symmetry::of_shape(&start.shape);
         let outcome = judge(
             &begin,
             &report,
             &params.transform,
             &[params.skill],
             &self.tolerances,
+            &symmetry,
         );
-        let goal = params.transform * begin;
+        let goal = symmetry.nearest_pose(&(params.transform * begin), &report.final_pose);
         let q_err = goal.rotation.inverse() * report.final_pose.rotation;
         Ok((outcome, 1.0 - q_err.w.abs()))
     }

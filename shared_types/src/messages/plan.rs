@@ -3,6 +3,7 @@ use nalgebra::Isometry3;
 
 use super::{FixedText, MsgHeader, SamplerKind, SkillKind};
 use crate::pose::Pose7;
+use crate::symmetry::{Symmetry, SymmetryDesc};
 use crate::validate::MessageError;
 
 /// Most steps of a plan skeleton.
@@ -12,7 +13,7 @@ pub const MAX_PLAN_STEPS: usize = 8;
 /// `header.trace_id` (the scene reset's trace), then execute the plan in the simulator.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rpo::PlanRequest.v1")]
+#[type_name("rpo::PlanRequest.v2")]
 pub struct PlanRequest {
     /// Trace (the cloud's) and timing.
     pub header: MsgHeader,
@@ -34,6 +35,8 @@ pub struct PlanRequest {
     pub max_samples: u64,
     /// Seed of the search's randomness.
     pub seed: u64,
+    /// The object's symmetry in the world frame at the start: the goal is met modulo it.
+    pub symmetry: SymmetryDesc,
 }
 
 impl Default for PlanRequest {
@@ -49,6 +52,7 @@ impl Default for PlanRequest {
             budget_s: 0.0,
             max_samples: 0,
             seed: 0,
+            symmetry: SymmetryDesc::default(),
         }
     }
 }
@@ -110,6 +114,20 @@ impl PlanRequest {
         request
     }
 
+    /// The request for an object of object-frame symmetry `symmetry` starting at `start`: any
+    /// goal pose it maps onto itself by will do.
+    pub fn with_symmetry(self, symmetry: &Symmetry, start: &Isometry3<f64>) -> PlanRequest {
+        PlanRequest {
+            symmetry: SymmetryDesc::from_symmetry(&symmetry.in_world(&start.rotation)),
+            ..self
+        }
+    }
+
+    /// The object's symmetry in the world frame, checked.
+    pub fn symmetry(&self) -> Result<Symmetry, MessageError> {
+        self.symmetry.to_symmetry()
+    }
+
     /// The request, asking for the plan found to be executed in the simulator or not.
     pub fn with_execution(self, execute: bool) -> PlanRequest {
         PlanRequest {
@@ -165,6 +183,7 @@ impl PlanRequest {
                 detail: format!("{} s, allowed [0, 86400]", self.budget_s),
             });
         }
+        self.symmetry()?;
         Ok(())
     }
 }

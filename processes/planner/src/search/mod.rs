@@ -20,6 +20,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::messages::{JointWaypoint, SkillKind};
+use shared_types::symmetry::Symmetry;
 
 use crate::skills::{GraspStart, MotionPlanner, ObjectGeometry, SkillParams, SkillPlan};
 
@@ -104,6 +105,7 @@ pub struct Search<'a> {
     planner: &'a MotionPlanner,
     skeleton: Vec<SkillKind>,
     goal: Isometry3<f64>,
+    symmetry: Symmetry,
     tolerance: GoalTolerance,
     nodes: Vec<Node>,
     buffers: Vec<Vec<usize>>,
@@ -174,6 +176,7 @@ impl<'a> Search<'a> {
             planner,
             skeleton: skeleton.to_vec(),
             goal,
+            symmetry: Symmetry::none(),
             tolerance,
             nodes: vec![root],
             buffers,
@@ -184,6 +187,14 @@ impl<'a> Search<'a> {
             barren_after: u32::MAX,
             barren: 0,
         })
+    }
+
+    /// Meets the goal modulo `symmetry` (the object's, in the world frame at the start): a
+    /// leaf whose transform differs from the goal by a rotation of it about the object's
+    /// centroid is at the goal, and the last step is sampled towards the nearest such goal.
+    pub fn with_symmetry(mut self, symmetry: Symmetry) -> Self {
+        self.symmetry = symmetry;
+        self
     }
 
     /// Stops sampling a node once `n` sampler jobs for it came back empty and none with a
@@ -221,10 +232,20 @@ impl<'a> Search<'a> {
         })
     }
 
+    /// The goal equivalent to the desired one under the object's symmetry that is nearest to a
+    /// transform `total` (the desired goal turned about the start centroid by a symmetry).
+    fn nearest_goal(&self, total: &Isometry3<f64>) -> Isometry3<f64> {
+        let s = self
+            .symmetry
+            .nearest(&(self.goal.rotation.inverse() * total.rotation));
+        let c = self.root_centroid.coords;
+        self.goal * Translation3::from(c) * s * Translation3::from(-c)
+    }
+
     /// The transformation still to go from `node`, as the last step's skill can apply it.
     fn to_go(&self, node: usize, skill: SkillKind) -> Isometry3<f64> {
         let n = &self.nodes[node];
-        let t = self.goal * n.total.inverse();
+        let t = self.nearest_goal(&n.total) * n.total.inverse();
         match skill {
             SkillKind::Grasp => t,
             _ => project_se2(&t, &centroid(&n.cloud)),
@@ -324,11 +345,13 @@ impl<'a> Search<'a> {
         pos < self.tolerance.pos_m && ori < self.tolerance.ori_rad
     }
 
-    /// Position (m) and orientation (rad) error of a total transform against the goal.
+    /// Position (m) and orientation (rad) error of a total transform against the goal, modulo
+    /// the object's symmetry.
     pub fn goal_error(&self, total: &Isometry3<f64>) -> (f64, f64) {
         let c = self.root_centroid;
-        let pos = ((total * c) - (self.goal * c)).norm();
-        let ori = total.rotation.angle_to(&self.goal.rotation);
+        let goal = self.nearest_goal(total);
+        let pos = ((total * c) - (goal * c)).norm();
+        let ori = total.rotation.angle_to(&goal.rotation);
         (pos, ori)
     }
 

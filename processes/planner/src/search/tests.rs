@@ -404,3 +404,59 @@ fn a_job_checked_on_any_number_of_threads_grows_the_same_children_in_the_same_or
     assert_eq!(run(2), one);
     assert_eq!(run(4), one);
 }
+
+/// Issue 21: goals are met modulo the object's symmetry, in the goal test and in the
+/// transformation to go.
+#[test]
+fn a_goal_turned_by_the_objects_symmetry_is_met_and_sampled_towards() {
+    let planner = planner();
+    // A box standing on a square section: a quarter turn about world z maps it onto itself.
+    let d = [0.06, 0.06, 0.1];
+    let cloud = box_cloud(0.4, -0.15, d);
+    let c = centroid(&cloud);
+    let quarter = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+    let goal = transform_about([c.x, c.y, c.z], quarter, [c.x + 0.05, c.y, c.z]);
+    let shift = Isometry3::translation(0.05, 0.0, 0.0);
+    let plain = Search::new(
+        &planner,
+        &[SkillKind::PullRight],
+        cloud.clone(),
+        goal,
+        tolerance(),
+    )
+    .unwrap();
+    let (_, ori) = plain.goal_error(&shift);
+    assert!(
+        (ori - std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+        "without symmetry: {ori}"
+    );
+
+    let square = Symmetry::of_cuboid(&d);
+    let symmetric = Search::new(
+        &planner,
+        &[SkillKind::PullRight],
+        cloud.clone(),
+        goal,
+        tolerance(),
+    )
+    .unwrap()
+    .with_symmetry(square.in_world(&UnitQuaternion::identity()));
+    let (pos, ori) = symmetric.goal_error(&shift);
+    assert!(
+        pos < 1e-9 && ori < 1e-9,
+        "a pure shift meets it: {pos} m, {ori} rad"
+    );
+    // The last step is sampled towards the nearest equivalent goal: a shift, no turn.
+    let job = symmetric
+        .next_job(&mut ChaCha8Rng::seed_from_u64(1))
+        .unwrap();
+    let to_go = job.transform_to_go.unwrap();
+    assert!(to_go.rotation.angle() < 1e-9, "{to_go}");
+    assert!((to_go.translation.vector - Vector3::new(0.05, 0.0, 0.0)).norm() < 1e-9);
+
+    // An oblong box is not at a goal a quarter turn away.
+    let oblong = Search::new(&planner, &[SkillKind::PullRight], cloud, goal, tolerance())
+        .unwrap()
+        .with_symmetry(Symmetry::of_cuboid(&[0.05, 0.08, 0.1]));
+    assert!(oblong.goal_error(&shift).1 > 1.0);
+}

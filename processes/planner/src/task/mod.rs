@@ -31,6 +31,7 @@ use shared_types::clock::monotonic_ns;
 use shared_types::config::PlannerConfig;
 use shared_types::ipc::IpcError;
 use shared_types::messages::{PlanRequest, SamplerKind, SkillKind};
+use shared_types::symmetry::Symmetry;
 use thiserror::Error;
 
 pub use counters::{HopStats, PoolCounters, TaskCounters, Wake};
@@ -107,6 +108,8 @@ pub struct TaskSettings {
     pub candidates_per_job: u32,
     /// The desired object transform.
     pub goal: Isometry3<f64>,
+    /// The object's symmetry (world frame at the start): the goal is met modulo it.
+    pub symmetry: Symmetry,
     /// The goal test's tolerances.
     pub tolerance: GoalTolerance,
 }
@@ -133,6 +136,8 @@ impl TaskSettings {
             flavour: (request.sampler_flavour != 0).then_some(request.sampler_flavour),
             candidates_per_job: config.candidates_per_job as u32,
             goal: request.goal_transform.to_isometry(),
+            // A request is validated before it becomes a task.
+            symmetry: request.symmetry().unwrap_or_else(|_| Symmetry::none()),
             tolerance: GoalTolerance {
                 pos_m: config.goal_pos_tol_m,
                 ori_rad: config.goal_ori_tol_deg.to_radians(),
@@ -217,6 +222,7 @@ where
         started: Instant,
     ) -> Result<Self, TaskError> {
         let search = Search::new(motion, skeleton, cloud, settings.goal, settings.tolerance)?
+            .with_symmetry(settings.symmetry.clone())
             .with_barren_after(settings.barren_after);
         Ok(TaskRun {
             resent_before: ports.pools.resent(),

@@ -101,6 +101,7 @@ impl Harness {
             flavour: None,
             candidates_per_job: p.candidates_per_job as u32,
             goal: goal(&cloud),
+            symmetry: shared_types::symmetry::Symmetry::none(),
             tolerance: GoalTolerance {
                 pos_m: p.goal_pos_tol_m,
                 ori_rad: p.goal_ori_tol_deg.to_radians(),

@@ -16,6 +16,7 @@ use shared_types::messages::{
     ContactSample, PlanBudget, PlanRequest, PlanResultHeader, PlanTimings, SamplerKind, SkillKind,
     Status,
 };
+use shared_types::symmetry::Symmetry;
 
 use process_set::plan_client::PlanClient;
 use process_set::world_client::{WorldClient, WorldError};
@@ -244,7 +245,8 @@ pub fn run_problem<S: Service>(
         Some(settings.sampler),
         budget,
         seed,
-    );
+    )
+    .with_symmetry(&Symmetry::of_shape(&p.object), &captured.settled);
     // The planner's budget, the execution (a few simulated seconds per step) and the deadlines.
     let timeout = Duration::from_secs_f64(settings.budget_s)
         + config.request_timeout() * 2
@@ -294,12 +296,14 @@ pub fn judge_result(
         lowest_z_m: result.lowest_z_m,
     };
     let tolerances = Tolerances::from_config(config);
-    let outcome = judge(start, &report, &intended, &skills, &tolerances);
+    let symmetry = Symmetry::of_shape(&p.object);
+    let outcome = judge(start, &report, &intended, &skills, &tolerances, &symmetry);
     for (step, contact) in out.steps.iter_mut().zip(&outcome.steps) {
         step.sticking = Some(contact.held);
     }
     out.sticking_contact = outcome.sticking && outcome.sane;
     let end = &report.final_pose;
+    let goal = symmetry.nearest_pose(goal, end);
     let pos = (end.translation.vector - goal.translation.vector).norm();
     let ori = end.rotation.angle_to(&goal.rotation);
     out.pos_error_m = Some(pos);

@@ -41,7 +41,8 @@ pub fn hull_mass(points: &[Point3<f64>]) -> Option<(f64, Point3<f64>)> {
         .iter()
         .map(|p| (p - origin).norm())
         .fold(0.0, f64::max);
-    if !(volume > 1e-9 * size.powi(3)) {
+    // Also refuses a NaN volume.
+    if volume.is_nan() || volume <= 1e-9 * size.powi(3) {
         return None;
     }
     Some((volume, origin + apex + moment / volume))

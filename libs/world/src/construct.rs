@@ -158,12 +158,6 @@ impl Constructor {
         skills: &[SkillKind],
         seed: u64,
     ) -> Result<Constructed, ConstructFailure> {
-        let ObjectShape::Cuboid { dims } = *shape else {
-            return Err(ConstructFailure {
-                start_height_m: 0.0,
-                reason: "construction draws skill parameters for cuboids only".into(),
-            });
-        };
         let Some(&first) = skills.first() else {
             return Err(ConstructFailure {
                 start_height_m: 0.0,
@@ -204,7 +198,7 @@ impl Constructor {
             if failure.start_height_m.is_nan() {
                 failure.start_height_m = height;
             }
-            match self.attempt(shape, &dims, skills, &placed, &mut rng) {
+            match self.attempt(shape, skills, &placed, &mut rng) {
                 Ok((start, goal, steps)) => {
                     return Ok(Constructed {
                         start,
@@ -228,7 +222,6 @@ impl Constructor {
     fn attempt(
         &self,
         shape: &ObjectShape,
-        dims: &[f64; 3],
         skills: &[SkillKind],
         placed: &Isometry3<f64>,
         rng: &mut ChaCha8Rng,
@@ -250,7 +243,7 @@ impl Constructor {
                 &self.free
             };
             let (params, reached) = self
-                .step(&mut world, shape, dims, skill, &pose, sampler, rng)
+                .step(&mut world, shape, skill, &pose, sampler, rng)
                 .map_err(|why| format!("step {} ({}): {why}", i + 1, skill.name()))?;
             steps.push(WitnessStep {
                 skill: skill.name().to_string(),
@@ -266,12 +259,10 @@ impl Constructor {
 
     /// Draws, plans and executes one step from `pose` until a draw works: its parameters and
     /// where the object came to rest, or the last draw's reason.
-    #[allow(clippy::too_many_arguments)] // one step's state, all named at the call
     fn step(
         &self,
         world: &mut SimWorld,
         shape: &ObjectShape,
-        dims: &[f64; 3],
         skill: SkillKind,
         pose: &Isometry3<f64>,
         sampler: &PrivilegedSampler,
@@ -280,7 +271,7 @@ impl Constructor {
         let geometry = ObjectGeometry::from_shape(shape, *pose).ok_or("degenerate object")?;
         let mut why = String::from("no draw");
         for _ in 0..self.options.draws {
-            let params = match sampler.sample(skill, dims, pose, rng) {
+            let params = match sampler.sample(skill, shape, pose, rng) {
                 Ok(p) => p,
                 Err(e) => {
                     why = e.code().to_string();

@@ -110,7 +110,7 @@ fn reach_of(
         verdicts: Vec::new(),
     };
     for _ in 0..args.draws {
-        match sampler.sample(SkillKind::Grasp, &start.dims, &start.pose, &mut rng) {
+        match sampler.sample(SkillKind::Grasp, &start.shape, &start.pose, &mut rng) {
             Err(e) => {
                 reach.failures.push(e.code());
                 reach.verdicts.push(e.code().to_string());

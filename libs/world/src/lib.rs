@@ -17,6 +17,7 @@
 pub mod check_rate;
 pub mod construct;
 pub mod datagen;
+pub mod faces;
 pub mod families;
 pub mod fidelity;
 pub mod grasp_reach;

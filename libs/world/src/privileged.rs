@@ -1,5 +1,6 @@
 //! Skill parameters drawn from the privileged object model (true shape and settled pose): palm
-//! contact poses on the cuboid's faces and the subgoal transform T.
+//! contact poses on the object's faces (a cuboid's six, or the facets of any other shape's
+//! hull, `crate::faces`) and the subgoal transform T.
 //!
 //! - Pull: palm on the top face at a random point (inset from the edges), fingers horizontal at a
 //!   random yaw about the normal; T = SE(2) about the centroid to a random xy of the pull region
@@ -15,6 +16,12 @@
 //!   direction that keeps the fingers from pointing up), then a yaw within ±π/6 and a shift of
 //!   the centroid within ±4 cm, resting on the table.
 //!
+//! On a shape other than a cuboid, a pull needs a top facet within 14° of level and as large as
+//! [`MIN_TOP_AREA_M2`]; a grasp takes a pair of side facets antipodal within
+//! [`ANTIPODAL_DEG`] (within the friction cone of μ = 1), the left contact straight across from
+//! the right one; its turn about the grasp axis puts another facet down (one whose normal is
+//! across the axis), at random among those that keep the fingers down.
+//!
 //! Every draw is retried (up to [`PrivilegedOptions::tries`]) until each palm clears the table by
 //! [`PrivilegedOptions::clearance_m`] at the start and at the goal, with its fingers not pointing up.
 
@@ -24,8 +31,10 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaterni
 use planner::skills::SkillParams;
 use rand::Rng;
 use robot::{PalmBox, RobotModel};
+use shared_types::ObjectShape;
 use shared_types::messages::SkillKind;
 
+use crate::faces::{Face, face_point, faces_of};
 use crate::start_state::sample_xy;
 use shared_types::config::{Config, RegionsConfig};
 
@@ -89,47 +98,6 @@ impl SampleFailure {
     }
 }
 
-/// One face of a cuboid at a pose (world frame).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Face {
-    /// Object axis the face is normal to (0, 1, 2).
-    pub axis: usize,
-    /// Outward unit normal.
-    pub normal: Vector3<f64>,
-    /// Centre of the face.
-    pub centre: Point3<f64>,
-    /// Unit tangents spanning the face.
-    pub tangents: [Vector3<f64>; 2],
-    /// Half extents along the tangents.
-    pub half: [f64; 2],
-}
-
-/// The six faces of a cuboid of `dims` at `pose`.
-pub fn cuboid_faces(dims: &[f64; 3], pose: &Isometry3<f64>) -> Vec<Face> {
-    let r = pose.rotation;
-    let mut faces = Vec::with_capacity(6);
-    for axis in 0..3 {
-        let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
-        for sign in [1.0, -1.0] {
-            let mut local = Vector3::zeros();
-            local[axis] = sign;
-            let normal = r * local;
-            let centre = pose * Point3::from(local * dims[axis] / 2.0);
-            let (mut ti, mut tj) = (Vector3::zeros(), Vector3::zeros());
-            ti[i] = 1.0;
-            tj[j] = 1.0;
-            faces.push(Face {
-                axis,
-                normal,
-                centre,
-                tangents: [r * ti, r * tj],
-                half: [dims[i] / 2.0, dims[j] / 2.0],
-            });
-        }
-    }
-    faces
-}
-
 /// The palm pose with its y axis along `normal` and its fingers (z axis) along `fingers`
 /// (projected onto the plane normal to `normal`), its tip at `at`.
 pub fn palm_pose(
@@ -158,6 +126,16 @@ const FINGERS_BACK: f64 = 0.2;
 const LIFT_MAX_FRACTION: f64 = 0.9;
 /// Extra clearance of a lifted grasp contact beyond the configured one (m).
 const LIFT_MARGIN_M: f64 = 0.001;
+
+/// Least upward normal (cos 14°) of a facet a pull's palm is put on.
+pub const MIN_TOP_NORMAL_Z: f64 = 0.97;
+
+/// Least area of a facet a pull's palm is put on (m²): a 3 × 3 cm patch.
+pub const MIN_TOP_AREA_M2: f64 = 9e-4;
+
+/// Largest angle between one grasp facet's normal and the other's reversed (deg), well inside
+/// the friction cone of μ = 1 (45°).
+pub const ANTIPODAL_DEG: f64 = 10.0;
 
 /// Draws skill parameters from the true object.
 #[derive(Debug, Clone, PartialEq)]
@@ -196,7 +174,7 @@ impl PrivilegedSampler {
         rng: &mut R,
     ) -> Option<Point3<f64>> {
         let right = palm_pose(&face.normal, fingers, &at);
-        let left = palm_pose(&other.normal, fingers, &(at + (other.centre - face.centre)));
+        let left = palm_pose(&other.normal, fingers, &opposite(face, other, &at)?);
         let lowest = self.right.lowest_z(&right).min(self.left.lowest_z(&left));
         let deficit = self.options.clearance_m + LIFT_MARGIN_M - lowest;
         if deficit <= 0.0 {
@@ -229,22 +207,27 @@ impl PrivilegedSampler {
         if need.is_nan() || need > room {
             return None;
         }
-        Some(at + up * (need + rng.random_range(0.0..=0.3) * (room - need)))
+        let lifted = at + up * (need + rng.random_range(0.0..=0.3) * (room - need));
+        // A facet is no rectangle: the lifted contacts must still be on both facets.
+        let on_both = face.polygon.is_empty()
+            || (face.contains(&lifted, LIFT_MAX_FRACTION)
+                && opposite(face, other, &lifted).is_some_and(|q| other.contains(&q, 1.0)));
+        on_both.then_some(lifted)
     }
 
-    /// Draws parameters of `skill` for a cuboid of `dims` resting at `pose`.
+    /// Draws parameters of `skill` for `shape` resting at `pose`.
     pub fn sample<R: Rng + ?Sized>(
         &self,
         skill: SkillKind,
-        dims: &[f64; 3],
+        shape: &ObjectShape,
         pose: &Isometry3<f64>,
         rng: &mut R,
     ) -> Result<SkillParams, SampleFailure> {
-        let faces = cuboid_faces(dims, pose);
+        let faces = faces_of(shape, pose);
         match skill {
             SkillKind::PullRight | SkillKind::PullLeft => self.pull(skill, &faces, pose, rng),
             SkillKind::PushRight | SkillKind::PushLeft => self.push(skill, &faces, pose, rng),
-            SkillKind::Grasp => self.grasp(&faces, dims, pose, rng),
+            SkillKind::Grasp => self.grasp(&faces, shape, pose, rng),
         }
     }
 
@@ -281,6 +264,11 @@ impl PrivilegedSampler {
             .iter()
             .max_by(|a, b| a.normal.z.total_cmp(&b.normal.z))
             .ok_or(SampleFailure::NoFace)?;
+        if !top.polygon.is_empty()
+            && (top.normal.z < MIN_TOP_NORMAL_Z || top.area < MIN_TOP_AREA_M2)
+        {
+            return Err(SampleFailure::NoFace);
+        }
         let region = self.options.regions.start(skill);
         let c = Point3::from(pose.translation.vector);
         let boxed = self.palm_box(skill);
@@ -342,31 +330,17 @@ impl PrivilegedSampler {
     fn grasp<R: Rng + ?Sized>(
         &self,
         faces: &[Face],
-        dims: &[f64; 3],
+        shape: &ObjectShape,
         pose: &Isometry3<f64>,
         rng: &mut R,
     ) -> Result<SkillParams, SampleFailure> {
-        // The antipodal side faces the two palms face: the pair whose normals lie closest to
-        // ±y (the right palm on the face towards −y). The other pair would need a palm on the
-        // face beyond the object, out of this robot's reach.
-        let mut pair: Option<(&Face, &Face)> = None;
-        for axis in 0..3 {
-            let two: Vec<&Face> = faces.iter().filter(|f| f.axis == axis).collect();
-            if let [a, b] = two[..] {
-                let better = pair.is_none_or(|(r, _)| a.normal.y.abs() > r.normal.y.abs());
-                if a.normal.z.abs() < SIDE_NORMAL_Z && better {
-                    pair = Some(if a.normal.y <= b.normal.y {
-                        (a, b)
-                    } else {
-                        (b, a)
-                    });
-                }
-            }
+        let (rf, lf) = match shape {
+            ObjectShape::Cuboid { .. } => cuboid_pair(faces),
+            _ => antipodal_pair(faces, rng),
         }
-        let (rf, lf) = pair.ok_or(SampleFailure::NoFace)?;
+        .ok_or(SampleFailure::NoFace)?;
         let c = Point3::from(pose.translation.vector);
-        let vertices: Vec<Point3<f64>> =
-            shared_types::ObjectShape::Cuboid { dims: *dims }.hull_vertices();
+        let vertices: Vec<Point3<f64>> = shape.hull_vertices();
         let axis = nalgebra::Unit::new_normalize(rf.normal);
         // The horizontal direction in the face plane pointing away from the robot.
         let mut away = rf.normal.cross(&Vector3::z()).normalize();
@@ -384,7 +358,9 @@ impl PrivilegedSampler {
             let Some(at_r) = self.lifted_clear(rf, lf, &fingers, at_r, rng) else {
                 continue;
             };
-            let at_l = at_r + (lf.centre - rf.centre);
+            let Some(at_l) = opposite(rf, lf, &at_r) else {
+                continue;
+            };
             let right = palm_pose(&rf.normal, &fingers, &at_r);
             let left = palm_pose(&lf.normal, &fingers, &at_l);
             // A quarter turn about the grasp axis onto a neighbouring face: of the two, one that
@@ -395,11 +371,22 @@ impl PrivilegedSampler {
                 let f = turned(theta);
                 f.z <= FINGERS_UP_Z && f.dot(&away) >= -FINGERS_BACK
             };
-            let theta = match (ok(FRAC_PI_2), ok(-FRAC_PI_2)) {
-                (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
-                (true, false) => FRAC_PI_2,
-                (false, true) => -FRAC_PI_2,
-                (false, false) => continue,
+            let theta = if rf.polygon.is_empty() {
+                match (ok(FRAC_PI_2), ok(-FRAC_PI_2)) {
+                    (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
+                    (true, false) => FRAC_PI_2,
+                    (false, true) => -FRAC_PI_2,
+                    (false, false) => continue,
+                }
+            } else {
+                let turns: Vec<f64> = turns_onto_a_facet(faces, &axis)
+                    .into_iter()
+                    .filter(|t| ok(*t))
+                    .collect();
+                if turns.is_empty() {
+                    continue;
+                }
+                turns[rng.random_range(0..turns.len())]
             };
             let yaw = rng.random_range(-PI / 6.0..=PI / 6.0);
             let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
@@ -431,14 +418,72 @@ impl PrivilegedSampler {
     }
 }
 
-/// A uniform point of `face` within `fraction` of its half extents from the centre.
-fn face_point<R: Rng + ?Sized>(face: &Face, fraction: f64, rng: &mut R) -> Point3<f64> {
-    let mut p = face.centre;
-    for k in 0..2 {
-        let h = face.half[k] * fraction;
-        p += face.tangents[k] * rng.random_range(-h..=h);
+/// The cuboid's antipodal side faces the two palms face: the pair whose normals lie closest to
+/// ±y (the right palm on the face towards −y). The other pair would need a palm on the face
+/// beyond the object, out of this robot's reach.
+fn cuboid_pair(faces: &[Face]) -> Option<(&Face, &Face)> {
+    let mut pair: Option<(&Face, &Face)> = None;
+    for axis in 0..3 {
+        let two: Vec<&Face> = faces.iter().filter(|f| f.axis == axis).collect();
+        if let [a, b] = two[..] {
+            let better = pair.is_none_or(|(r, _)| a.normal.y.abs() > r.normal.y.abs());
+            if a.normal.z.abs() < SIDE_NORMAL_Z && better {
+                pair = Some(if a.normal.y <= b.normal.y {
+                    (a, b)
+                } else {
+                    (b, a)
+                });
+            }
+        }
     }
-    p
+    pair
+}
+
+/// A pair of side facets antipodal within [`ANTIPODAL_DEG`], the right one facing −y within 45°
+/// (the robot reaches those), drawn at random among all such pairs.
+fn antipodal_pair<'a, R: Rng + ?Sized>(
+    faces: &'a [Face],
+    rng: &mut R,
+) -> Option<(&'a Face, &'a Face)> {
+    let cos = ANTIPODAL_DEG.to_radians().cos();
+    let side = |f: &Face| f.normal.z.abs() < SIDE_NORMAL_Z;
+    let pairs: Vec<(&Face, &Face)> = faces
+        .iter()
+        .filter(|r| side(r) && r.normal.y <= -std::f64::consts::FRAC_1_SQRT_2)
+        .flat_map(|r| {
+            faces
+                .iter()
+                .filter(move |l| side(l) && r.normal.dot(&l.normal) <= -cos)
+                .map(move |l| (r, l))
+        })
+        .collect();
+    (!pairs.is_empty()).then(|| pairs[rng.random_range(0..pairs.len())])
+}
+
+/// The left contact of a right contact `at` on `face`: straight across onto `other` (for a
+/// cuboid's parallel faces, the offset between their centres).
+fn opposite(face: &Face, other: &Face, at: &Point3<f64>) -> Option<Point3<f64>> {
+    if face.polygon.is_empty() {
+        Some(at + (other.centre - face.centre))
+    } else {
+        face.across(at, other)
+    }
+}
+
+/// The turns about `axis` (horizontal) that put a facet down: those of the facets whose
+/// normals lie across the axis, other than the one down now, within three quarters of a turn.
+fn turns_onto_a_facet(faces: &[Face], axis: &nalgebra::Unit<Vector3<f64>>) -> Vec<f64> {
+    let down = -Vector3::z();
+    faces
+        .iter()
+        .filter(|f| f.normal.dot(axis).abs() < 0.05 && f.normal.dot(&down) < 0.99)
+        .map(|f| {
+            let n = (f.normal - axis.into_inner() * f.normal.dot(axis)).normalize();
+            // The signed angle about the axis from n to down.
+            n.cross(&down).dot(axis).atan2(n.dot(&down))
+        })
+        .filter(|t| t.abs() <= 0.75 * PI && t.abs() >= PI / 12.0)
+        .collect()
 }
 
 /// The world transform turning by `rot` about `c` and moving `c` to `c_new`.

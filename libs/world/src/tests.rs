@@ -51,7 +51,7 @@ fn sampled_palms_sit_on_the_faces_with_the_normal_out_and_clear_the_table() {
         for _ in 0..200 {
             let region = config.regions.start(skill);
             let s = StartState::sample(&region, Split::Train, &config.object, &mut rng).unwrap();
-            let Ok(p) = sampler.sample(skill, &s.dims, &s.pose, &mut rng) else {
+            let Ok(p) = sampler.sample(skill, &s.shape, &s.pose, &mut rng) else {
                 continue;
             };
             drawn += 1;

@@ -503,7 +503,7 @@ impl World {
         let frame_seed: u64 = rng.random();
         let room = self
             .sampler
-            .sample(self.skill, &start.dims, &start.pose, rng);
+            .sample(self.skill, &start.shape, &start.pose, rng);
         times.stop(clock);
         room.map_err(|e| e.start_code())?;
         let object = ObjectGeometry::from_shape(&start.shape, start.pose)
@@ -587,7 +587,7 @@ impl World {
         let clock = times.start(WorldStage::Plan);
         let params = match self
             .sampler
-            .sample(self.skill, &start.dims, &start.pose, rng)
+            .sample(self.skill, &start.shape, &start.pose, rng)
         {
             Ok(p) => p,
             Err(e) => {

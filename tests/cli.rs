@@ -477,6 +477,68 @@ fn out_of_range_numbers_are_refused_before_any_work() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Issue 21: problems by construction on a family of meshes, carried in the file with their
+/// shape, replay from their witnesses (a mesh's vertices read back exactly); an unknown family
+/// is one line.
+#[test]
+fn problems_on_prisms_are_built_carry_their_mesh_and_replay() {
+    let dir = std::env::temp_dir().join(unique_prefix("prisms"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("prisms.json");
+    let file_s = file.to_str().unwrap();
+    let out = rpo(
+        &[
+            "problems",
+            "--skeleton",
+            "pg",
+            "--shapes",
+            "prisms",
+            "--objects",
+            "3",
+            "--per-object",
+            "2",
+            "--seed",
+            "1",
+            "--out",
+            file_s,
+        ],
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let problems = doc["problems"].as_array().unwrap();
+    assert!(!problems.is_empty(), "no prism problem built: {doc}");
+    for p in problems {
+        assert_eq!(p["object"]["shape"], "convex_mesh", "{p}");
+        assert!(p["object"]["vertices"].as_array().unwrap().len() >= 6);
+    }
+    assert_eq!(doc["generator"][0]["construction"]["shapes"][0], "prisms");
+    let replay = rpo(&["problems", "--replay", file_s], T);
+    let stdout = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("{0} of {0} witnesses replay", problems.len())),
+        "{stdout}"
+    );
+    assert_clean_error(
+        &rpo(
+            &["problems", "--shapes", "cuboids,spheres", "--out", file_s],
+            T,
+        ),
+        "unknown shape family \"spheres\"",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Issue 25, finding 6: products of in-range options built 2·10⁹ trials up front, attempts
 /// and draws were unbounded, far-out joint angles gave a pose of zeros, and summed counts
 /// wrapped.

@@ -11,6 +11,7 @@
 
 use std::collections::BTreeMap;
 
+use dataset::split::Split;
 use indicatif::ProgressBar;
 use nalgebra::Isometry3;
 use planner::skills::{MotionPlanner, ObjectGeometry, SkillParams};
@@ -18,6 +19,7 @@ use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use shapes::Family;
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use shared_types::progress;
@@ -328,7 +330,9 @@ impl Constructor {
 pub struct ConstructSettings {
     /// The skeleton, skill names.
     pub skeleton: Vec<String>,
-    /// Distinct object sizes (test split).
+    /// Object families (`shapes::Family` names).
+    pub shapes: Vec<String>,
+    /// Distinct objects (test split).
     pub objects: usize,
     /// Problem slots per object.
     pub per_object: usize,
@@ -340,6 +344,45 @@ pub struct ConstructSettings {
 
 /// One problem slot's outcome.
 pub type SlotResult = Result<Problem, ConstructFailure>;
+
+/// The objects of a file: `objects` test-split objects drawn with `seed`. Cuboids alone are
+/// sizes of the configured edge range, as they always were; with other families the objects
+/// take the families in turn, each drawn from its own stream until one of the test split comes.
+pub fn objects_of(
+    families: &[Family],
+    objects: usize,
+    seed: u64,
+    config: &Config,
+) -> Result<Vec<ObjectShape>, ProblemsError> {
+    if families == [Family::Cuboid] {
+        return Ok(object_sizes(objects, seed, config)?
+            .into_iter()
+            .map(|dims| ObjectShape::Cuboid { dims })
+            .collect());
+    }
+    let mut streams: Vec<ChaCha8Rng> = families
+        .iter()
+        .map(|f| {
+            ChaCha8Rng::seed_from_u64(seed ^ (*f as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15))
+        })
+        .collect();
+    (0..objects)
+        .map(|k| {
+            let i = k % families.len();
+            (0..TEST_DRAWS)
+                .map(|_| families[i].draw(&mut streams[i]))
+                .find(|o| shapes::split_of(o) == Split::Test)
+                .map(|o| o.shape)
+                .ok_or(ProblemsError::NoTestObject {
+                    family: families[i].name(),
+                    draws: TEST_DRAWS,
+                })
+        })
+        .collect()
+}
+
+/// Draws of one family tried for a test-split object (about one in five is).
+const TEST_DRAWS: usize = 1000;
 
 /// The object sizes of a file: `objects` test-split sizes drawn with `seed`.
 pub fn object_sizes(
@@ -416,18 +459,17 @@ pub fn build_slot(
     constructor: &Constructor,
     settings: &ConstructSettings,
     skills: &[SkillKind],
-    dims: [f64; 3],
+    shape: &ObjectShape,
     k: usize,
     j: usize,
 ) -> (f64, SlotResult) {
-    let shape = ObjectShape::Cuboid { dims };
     let seed = problem_seed(settings.seed, k, j);
-    match constructor.build(&shape, skills, seed) {
+    match constructor.build(shape, skills, seed) {
         Ok(c) => (
             c.start_height_m,
             Ok(Problem {
                 id: format!("{}-o{k:02}-{j:02}", skeleton_name(skills)),
-                object: shape,
+                object: shape.clone(),
                 start: Pose7::from_isometry(&c.start),
                 goal: Pose7::from_isometry(&c.goal),
                 skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
@@ -480,18 +522,18 @@ pub fn replay(constructor: &Constructor, problem: &Problem, skills: &[SkillKind]
     }
 }
 
-/// Builds every slot of `settings` (object `k` has size `sizes[k]`) on `pool`, in slot order;
-/// the built problems and the statistics.
+/// Builds every slot of `settings` (object `k` is `objects[k]`) on `pool`, in slot order; the
+/// built problems and the statistics.
 pub fn build_skeleton(
     constructor: &Constructor,
     settings: &ConstructSettings,
     skills: &[SkillKind],
-    sizes: &[[f64; 3]],
+    objects: &[ObjectShape],
     pool: &TrialPool,
     bar: &ProgressBar,
 ) -> Result<(Vec<Problem>, ConstructStats), TrialError> {
     let per_object = settings.per_object.max(1);
-    let slots = (sizes.len().min(settings.objects) * settings.per_object) as u64;
+    let slots = (objects.len().min(settings.objects) * settings.per_object) as u64;
     let mut stats = ConstructStats::default();
     let mut built = Vec::new();
     pool.run(
@@ -499,7 +541,7 @@ pub fn build_skeleton(
         || (),
         |_, n| {
             let (k, j) = (n as usize / per_object, n as usize % per_object);
-            build_slot(constructor, settings, skills, sizes[k], k, j)
+            build_slot(constructor, settings, skills, &objects[k], k, j)
         },
         |_, (height, r)| {
             stats.add(height, r.as_ref().err());

@@ -18,8 +18,8 @@
 //!
 //! On a shape other than a cuboid, a pull needs a top facet within 14° of level and as large as
 //! [`MIN_TOP_AREA_M2`]; a grasp takes a pair of side facets antipodal within
-//! [`ANTIPODAL_DEG`] (within the friction cone of μ = 1), the left contact straight across from
-//! the right one; its turn about the grasp axis puts another facet down (one whose normal is
+//! [`ANTIPODAL_DEG`] (within the friction cone of μ = 1) that reach high enough for the palms to
+//! clear the table, the left contact straight across from the right one; its turn about the grasp axis puts another facet down (one whose normal is
 //! across the axis), at random among those that keep the fingers down.
 //!
 //! Every draw is retried (up to [`PrivilegedOptions::tries`]) until each palm clears the table by
@@ -127,15 +127,23 @@ const LIFT_MAX_FRACTION: f64 = 0.9;
 /// Extra clearance of a lifted grasp contact beyond the configured one (m).
 const LIFT_MARGIN_M: f64 = 0.001;
 
-/// Least upward normal (cos 14°) of a facet a pull's palm is put on.
-pub const MIN_TOP_NORMAL_Z: f64 = 0.97;
+/// Least upward normal (cos 25°) of a facet a pull's palm is put on.
+pub const MIN_TOP_NORMAL_Z: f64 = 0.9;
 
-/// Least area of a facet a pull's palm is put on (m²): a 3 × 3 cm patch.
-pub const MIN_TOP_AREA_M2: f64 = 9e-4;
+/// Least area of a facet a pull's palm is put on (m²): a 1 × 1 cm patch.
+pub const MIN_TOP_AREA_M2: f64 = 1e-4;
 
-/// Largest angle between one grasp facet's normal and the other's reversed (deg), well inside
-/// the friction cone of μ = 1 (45°).
-pub const ANTIPODAL_DEG: f64 = 10.0;
+/// Largest |normal z| of a facet a mesh is grasped on (30° from vertical): a pair of facets
+/// tilted up towards each other squeezes the object down onto the table.
+pub const MESH_SIDE_NORMAL_Z: f64 = 0.5;
+
+/// Least height a grasp facet reaches above the table (m): lower, no palm clears the table.
+pub const MIN_GRASP_TOP_M: f64 = 0.03;
+
+/// Largest angle between one grasp facet's normal and the other's reversed (deg): each then
+/// lies within about 15° of the line between the contacts, well inside the friction cone of
+/// μ = 1 (45°).
+pub const ANTIPODAL_DEG: f64 = 30.0;
 
 /// Draws skill parameters from the true object.
 #[derive(Debug, Clone, PartialEq)]
@@ -334,88 +342,113 @@ impl PrivilegedSampler {
         pose: &Isometry3<f64>,
         rng: &mut R,
     ) -> Result<SkillParams, SampleFailure> {
-        let (rf, lf) = match shape {
-            ObjectShape::Cuboid { .. } => cuboid_pair(faces),
-            _ => antipodal_pair(faces, rng),
-        }
-        .ok_or(SampleFailure::NoFace)?;
-        let c = Point3::from(pose.translation.vector);
         let vertices: Vec<Point3<f64>> = shape.hull_vertices();
+        let grasped = Grasped {
+            faces,
+            vertices: &vertices,
+            pose,
+        };
+        // A cuboid's pair is fixed; on another shape each try draws a pair of facets.
+        let cuboid = matches!(shape, ObjectShape::Cuboid { .. });
+        let fixed = if cuboid {
+            Some(cuboid_pair(faces).ok_or(SampleFailure::NoFace)?)
+        } else {
+            None
+        };
+        for _ in 0..self.options.tries {
+            let pair = match fixed {
+                Some(pair) => pair,
+                None => antipodal_pair(faces, rng).ok_or(SampleFailure::NoFace)?,
+            };
+            if let Some(params) = self.try_grasp(&grasped, pair, rng) {
+                return Ok(params);
+            }
+        }
+        Err(SampleFailure::NoClearance)
+    }
+
+    /// One draw of a grasp on the pair of faces `(rf, lf)` (right palm on `rf`).
+    fn try_grasp<R: Rng + ?Sized>(
+        &self,
+        g: &Grasped,
+        (rf, lf): (&Face, &Face),
+        rng: &mut R,
+    ) -> Option<SkillParams> {
+        let c = Point3::from(g.pose.translation.vector);
         let axis = nalgebra::Unit::new_normalize(rf.normal);
         // The horizontal direction in the face plane pointing away from the robot.
         let mut away = rf.normal.cross(&Vector3::z()).normalize();
         if away.dot(&c.coords) < 0.0 {
             away = -away;
         }
-        for _ in 0..self.options.tries {
-            // Fingers in the face plane from π/6 back towards the robot past straight down
-            // (a = 0) to horizontal away from it (a = π/2): a low object is reachable only with
-            // the fingers about down, where the palm ends 3 cm below its tip, and a quarter turn
-            // then leaves fingers that were tilted away pointing up, those tilted back level.
-            let a = rng.random_range(-PI / 6.0..=FRAC_PI_2);
-            let fingers = -Vector3::z() * a.cos() + away * a.sin();
-            let at_r = face_point(rf, 0.8, rng);
-            let Some(at_r) = self.lifted_clear(rf, lf, &fingers, at_r, rng) else {
-                continue;
-            };
-            let Some(at_l) = opposite(rf, lf, &at_r) else {
-                continue;
-            };
-            let right = palm_pose(&rf.normal, &fingers, &at_r);
-            let left = palm_pose(&lf.normal, &fingers, &at_l);
-            // A quarter turn about the grasp axis onto a neighbouring face: of the two, one that
-            // leaves the fingers neither up nor pointing back at the robot (the arm cannot reach
-            // round the object), either at random when both do.
-            let turned = |theta: f64| UnitQuaternion::from_axis_angle(&axis, theta) * fingers;
-            let ok = |theta: f64| {
-                let f = turned(theta);
-                f.z <= FINGERS_UP_Z && f.dot(&away) >= -FINGERS_BACK
-            };
-            let theta = if rf.polygon.is_empty() {
-                match (ok(FRAC_PI_2), ok(-FRAC_PI_2)) {
-                    (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
-                    (true, false) => FRAC_PI_2,
-                    (false, true) => -FRAC_PI_2,
-                    (false, false) => continue,
-                }
-            } else {
-                let turns: Vec<f64> = turns_onto_a_facet(faces, &axis)
-                    .into_iter()
-                    .filter(|t| ok(*t))
-                    .collect();
-                if turns.is_empty() {
-                    continue;
-                }
-                turns[rng.random_range(0..turns.len())]
-            };
-            let yaw = rng.random_range(-PI / 6.0..=PI / 6.0);
-            let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
-                * UnitQuaternion::from_axis_angle(&axis, theta);
-            let new_rot = rot * pose.rotation;
-            let lowest = vertices
-                .iter()
-                .map(|v| (new_rot * v).z)
-                .fold(f64::INFINITY, f64::min);
-            let target = Point3::new(
-                c.x + rng.random_range(-0.04..=0.04),
-                c.y + rng.random_range(-0.04..=0.04),
-                -lowest,
-            );
-            let t = about(&c, &rot, &target);
-            if [(&self.right, &right), (&self.left, &left)]
-                .iter()
-                .all(|(b, p)| self.clear(b, p) && self.clear(b, &(t * *p)))
-            {
-                return Ok(SkillParams {
-                    skill: SkillKind::Grasp,
-                    palm_right: Some(right),
-                    palm_left: Some(left),
-                    transform: t,
-                });
+        // Fingers in the face plane from π/6 back towards the robot past straight down
+        // (a = 0) to horizontal away from it (a = π/2): a low object is reachable only with
+        // the fingers about down, where the palm ends 3 cm below its tip, and a quarter turn
+        // then leaves fingers that were tilted away pointing up, those tilted back level.
+        let a = rng.random_range(-PI / 6.0..=FRAC_PI_2);
+        let fingers = -Vector3::z() * a.cos() + away * a.sin();
+        let at_r = face_point(rf, 0.8, rng);
+        let at_r = self.lifted_clear(rf, lf, &fingers, at_r, rng)?;
+        let at_l = opposite(rf, lf, &at_r)?;
+        let right = palm_pose(&rf.normal, &fingers, &at_r);
+        let left = palm_pose(&lf.normal, &fingers, &at_l);
+        // A quarter turn about the grasp axis onto a neighbouring face: of the two, one that
+        // leaves the fingers neither up nor pointing back at the robot (the arm cannot reach
+        // round the object), either at random when both do.
+        let turned = |theta: f64| UnitQuaternion::from_axis_angle(&axis, theta) * fingers;
+        let ok = |theta: f64| {
+            let f = turned(theta);
+            f.z <= FINGERS_UP_Z && f.dot(&away) >= -FINGERS_BACK
+        };
+        let theta = if rf.polygon.is_empty() {
+            match (ok(FRAC_PI_2), ok(-FRAC_PI_2)) {
+                (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
+                (true, false) => FRAC_PI_2,
+                (false, true) => -FRAC_PI_2,
+                (false, false) => return None,
             }
-        }
-        Err(SampleFailure::NoClearance)
+        } else {
+            let turns: Vec<f64> = turns_onto_a_facet(g.faces, &axis)
+                .into_iter()
+                .filter(|t| ok(*t))
+                .collect();
+            if turns.is_empty() {
+                return None;
+            }
+            turns[rng.random_range(0..turns.len())]
+        };
+        let yaw = rng.random_range(-PI / 6.0..=PI / 6.0);
+        let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+            * UnitQuaternion::from_axis_angle(&axis, theta);
+        let new_rot = rot * g.pose.rotation;
+        let lowest = g
+            .vertices
+            .iter()
+            .map(|v| (new_rot * v).z)
+            .fold(f64::INFINITY, f64::min);
+        let target = Point3::new(
+            c.x + rng.random_range(-0.04..=0.04),
+            c.y + rng.random_range(-0.04..=0.04),
+            -lowest,
+        );
+        let t = about(&c, &rot, &target);
+        [(&self.right, &right), (&self.left, &left)]
+            .iter()
+            .all(|(b, p)| self.clear(b, p) && self.clear(b, &(t * *p)))
+            .then_some(SkillParams {
+                skill: SkillKind::Grasp,
+                palm_right: Some(right),
+                palm_left: Some(left),
+                transform: t,
+            })
     }
+}
+
+/// What a grasp draw reads of the object: its faces, hull vertices (object frame) and pose.
+struct Grasped<'a> {
+    faces: &'a [Face],
+    vertices: &'a [Point3<f64>],
+    pose: &'a Isometry3<f64>,
 }
 
 /// The cuboid's antipodal side faces the two palms face: the pair whose normals lie closest to

@@ -72,6 +72,14 @@ pub enum ProblemsError {
         /// Configured largest edge (m).
         max: f64,
     },
+    /// A family gave no test-split object in many draws.
+    #[error("no test-split object among {draws} draws of {family}")]
+    NoTestObject {
+        /// The family's name.
+        family: &'static str,
+        /// Draws tried.
+        draws: usize,
+    },
     /// The bundled demo problem does not validate under this configuration.
     #[error("the demo problem is invalid: {0}")]
     Demo(String),

@@ -36,9 +36,14 @@ pub struct ProblemsArgs {
     /// objects and seed, as separate runs of this command would).
     #[arg(long, default_value = "pgp")]
     pub skeleton: Vec<String>,
-    /// Distinct cuboid sizes, drawn from the test split (sizes never used in training).
+    /// Distinct objects, drawn from the test split (sizes never used in training, or a
+    /// held-out family).
     #[arg(long, default_value_t = 20)]
     pub objects: usize,
+    /// Object families, comma-separated (`rpo scene families` lists them; `all` for every one);
+    /// the objects take them in turn. Construction only.
+    #[arg(long, default_value = "cuboids")]
+    pub shapes: String,
     /// Problems per object.
     #[arg(long, default_value_t = 10)]
     pub per_object: usize,
@@ -117,14 +122,21 @@ fn construct_skeleton(
     config: &Config,
 ) -> Result<(Vec<Problem>, ConstructStats)> {
     let constructor = Constructor::new(config, settings.options)?;
-    let sizes = construct::object_sizes(settings.objects, settings.seed, config).map_err(input)?;
+    let families = settings
+        .shapes
+        .iter()
+        .map(|f| shapes::Family::parse_list(f).map_err(|e| input(format!("--shapes: {e}"))))
+        .collect::<Result<Vec<_>>>()?
+        .concat();
+    let objects =
+        construct::objects_of(&families, settings.objects, settings.seed, config).map_err(input)?;
     let bar = progress::bar(
         &format!("constructing {}", problems::skeleton_name(skills)),
         (settings.objects * settings.per_object) as u64,
         "problems",
     );
     let pool = TrialPool::new(workers_or_cores(None))?;
-    let built = construct::build_skeleton(&constructor, settings, skills, &sizes, &pool, &bar)?;
+    let built = construct::build_skeleton(&constructor, settings, skills, &objects, &pool, &bar)?;
     bar.finish_and_clear();
     Ok(built)
 }
@@ -229,6 +241,9 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     if args.objects == 0 || args.per_object == 0 {
         return Err(input("--objects and --per-object must be at least 1"));
     }
+    if args.random && args.shapes != "cuboids" {
+        return Err(input("--shapes: the --random mode draws cuboids only"));
+    }
     let total = args
         .skeleton
         .len()
@@ -268,6 +283,11 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
         } else {
             let settings = ConstructSettings {
                 skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
+                shapes: args
+                    .shapes
+                    .split(',')
+                    .map(|f| f.trim().to_string())
+                    .collect(),
                 objects: args.objects,
                 per_object: args.per_object,
                 seed: args.seed,
@@ -291,7 +311,7 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     std::fs::write(&args.out, serde_json::to_string_pretty(&doc)?)
         .with_context(|| format!("writing {}", args.out.display()))?;
     eprintln!(
-        "wrote {} {} problems on {} test-split sizes to {}",
+        "wrote {} {} problems on {} test-split objects to {}",
         list.len(),
         names.join(" + "),
         args.objects,

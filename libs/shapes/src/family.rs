@@ -160,147 +160,15 @@ impl Family {
 
     /// Draws one object of the family.
     pub fn draw<R: Rng + ?Sized>(self, rng: &mut R) -> Generated {
-        let mm = |rng: &mut R, lo: f64, hi: f64| rng.random_range(lo..=hi) * 1e-3;
         match self {
-            Family::Cuboid => {
-                let dims = [
-                    mm(rng, 30.0, 150.0),
-                    mm(rng, 30.0, 150.0),
-                    mm(rng, 30.0, 150.0),
-                ];
-                Generated {
-                    family: self,
-                    shape: ObjectShape::Cuboid { dims },
-                    symmetry: Symmetry::of_cuboid(&dims),
-                    params: vec![("x", dims[0]), ("y", dims[1]), ("z", dims[2])],
-                }
-            }
-            Family::Cylinder => {
-                let (radius, height) = (mm(rng, 20.0, 50.0), mm(rng, 40.0, 150.0));
-                Generated {
-                    family: self,
-                    shape: ObjectShape::Cylinder { radius, height },
-                    symmetry: Symmetry::Revolution {
-                        axis: Vector3::z_axis(),
-                        flip: true,
-                    },
-                    params: vec![("radius", radius), ("height", height)],
-                }
-            }
-            Family::Prism => {
-                let sides = rng.random_range(3..=8usize);
-                let (r, h) = (mm(rng, 25.0, 70.0), mm(rng, 40.0, 150.0));
-                let mut v = ring(sides, r, -h / 2.0);
-                v.extend(ring(sides, r, h / 2.0));
-                self.mesh(
-                    v,
-                    Symmetry::about_z(sides, true),
-                    vec![("sides", sides as f64), ("circumradius", r), ("height", h)],
-                )
-            }
-            Family::Frustum => {
-                let sides = [4, 5, 6, 7, 8, ROUND_SEGMENTS][rng.random_range(0..6usize)];
-                let r = mm(rng, 30.0, 70.0);
-                let top = r * rng.random_range(0.40..=0.85);
-                let h = mm(rng, 50.0, 150.0);
-                let mut v = ring(sides, r, 0.0);
-                v.extend(ring(sides, top, h));
-                self.mesh(
-                    v,
-                    Symmetry::about_z(sides, false),
-                    vec![
-                        ("sides", sides as f64),
-                        ("bottom_circumradius", r),
-                        ("top_circumradius", top),
-                        ("height", h),
-                    ],
-                )
-            }
-            Family::Pyramid => {
-                let sides = rng.random_range(3..=6usize);
-                let (r, h) = (mm(rng, 35.0, 70.0), mm(rng, 50.0, 130.0));
-                let mut v = ring(sides, r, 0.0);
-                v.push(Point3::new(0.0, 0.0, h));
-                self.mesh(
-                    v,
-                    Symmetry::about_z(sides, false),
-                    vec![("sides", sides as f64), ("circumradius", r), ("height", h)],
-                )
-            }
-            Family::Ellipsoid => {
-                let axes = Vector3::new(
-                    mm(rng, 25.0, 70.0),
-                    mm(rng, 25.0, 70.0),
-                    mm(rng, 25.0, 70.0),
-                );
-                let v = sphere_mesh(8)
-                    .into_iter()
-                    .map(|p| p.coords.component_mul(&axes).into())
-                    .collect();
-                // The mesh keeps the three half turns of an ellipsoid with three semi-axes.
-                self.mesh(
-                    v,
-                    Symmetry::half_turns(),
-                    vec![("a", axes.x), ("b", axes.y), ("c", axes.z)],
-                )
-            }
-            Family::Capsule => {
-                let (r, length) = (mm(rng, 20.0, 45.0), mm(rng, 30.0, 100.0));
-                // A sphere mesh split at its equator, the halves moved apart along z, then laid
-                // along x.
-                let v = sphere_mesh(6)
-                    .into_iter()
-                    .flat_map(|p| {
-                        let p = p * r;
-                        let shift = length / 2.0 * p.z.signum();
-                        if p.z.abs() < 1e-12 {
-                            vec![
-                                Point3::new(p.z - length / 2.0, p.y, p.x),
-                                Point3::new(p.z + length / 2.0, p.y, p.x),
-                            ]
-                        } else {
-                            vec![Point3::new(p.z + shift, p.y, p.x)]
-                        }
-                    })
-                    .collect();
-                self.mesh(
-                    v,
-                    Symmetry::Revolution {
-                        axis: Vector3::x_axis(),
-                        flip: true,
-                    },
-                    vec![("radius", r), ("length", length)],
-                )
-            }
-            Family::RandomHull => {
-                let n = rng.random_range(10..=30usize);
-                let axes = Vector3::new(
-                    mm(rng, 30.0, 70.0),
-                    mm(rng, 30.0, 70.0),
-                    mm(rng, 30.0, 70.0),
-                );
-                let v = (0..n)
-                    .map(|_| {
-                        let z: f64 = rng.random_range(-1.0..=1.0);
-                        let a: f64 = rng.random_range(0.0..TAU);
-                        let s = (1.0 - z * z).sqrt();
-                        let radial: f64 = rng.random_range(0.8..=1.0);
-                        Point3::from(
-                            Vector3::new(s * a.cos(), s * a.sin(), z).component_mul(&axes) * radial,
-                        )
-                    })
-                    .collect();
-                self.mesh(
-                    v,
-                    Symmetry::none(),
-                    vec![
-                        ("points", n as f64),
-                        ("a", axes.x),
-                        ("b", axes.y),
-                        ("c", axes.z),
-                    ],
-                )
-            }
+            Family::Cuboid => draw_cuboid(rng),
+            Family::Cylinder => draw_cylinder(rng),
+            Family::Prism => draw_prism(rng),
+            Family::Frustum => draw_frustum(rng),
+            Family::Pyramid => draw_pyramid(rng),
+            Family::Ellipsoid => draw_ellipsoid(rng),
+            Family::Capsule => draw_capsule(rng),
+            Family::RandomHull => draw_random_hull(rng),
         }
     }
 
@@ -333,6 +201,164 @@ impl Family {
             params,
         }
     }
+}
+
+/// A length drawn uniformly in [`lo`, `hi`] mm, in metres.
+fn mm<R: Rng + ?Sized>(rng: &mut R, lo: f64, hi: f64) -> f64 {
+    rng.random_range(lo..=hi) * 1e-3
+}
+
+/// One object of [`Family::Cuboid`].
+fn draw_cuboid<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let dims = [
+        mm(rng, 30.0, 150.0),
+        mm(rng, 30.0, 150.0),
+        mm(rng, 30.0, 150.0),
+    ];
+    Generated {
+        family: Family::Cuboid,
+        shape: ObjectShape::Cuboid { dims },
+        symmetry: Symmetry::of_cuboid(&dims),
+        params: vec![("x", dims[0]), ("y", dims[1]), ("z", dims[2])],
+    }
+}
+
+/// One object of [`Family::Cylinder`].
+fn draw_cylinder<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let (radius, height) = (mm(rng, 20.0, 50.0), mm(rng, 40.0, 150.0));
+    Generated {
+        family: Family::Cylinder,
+        shape: ObjectShape::Cylinder { radius, height },
+        symmetry: Symmetry::Revolution {
+            axis: Vector3::z_axis(),
+            flip: true,
+        },
+        params: vec![("radius", radius), ("height", height)],
+    }
+}
+
+/// One object of [`Family::Prism`].
+fn draw_prism<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let sides = rng.random_range(3..=8usize);
+    let (r, h) = (mm(rng, 25.0, 70.0), mm(rng, 40.0, 150.0));
+    let mut v = ring(sides, r, -h / 2.0);
+    v.extend(ring(sides, r, h / 2.0));
+    Family::Prism.mesh(
+        v,
+        Symmetry::about_z(sides, true),
+        vec![("sides", sides as f64), ("circumradius", r), ("height", h)],
+    )
+}
+
+/// One object of [`Family::Frustum`].
+fn draw_frustum<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let sides = [4, 5, 6, 7, 8, ROUND_SEGMENTS][rng.random_range(0..6usize)];
+    let r = mm(rng, 30.0, 70.0);
+    let top = r * rng.random_range(0.40..=0.85);
+    let h = mm(rng, 50.0, 150.0);
+    let mut v = ring(sides, r, 0.0);
+    v.extend(ring(sides, top, h));
+    Family::Frustum.mesh(
+        v,
+        Symmetry::about_z(sides, false),
+        vec![
+            ("sides", sides as f64),
+            ("bottom_circumradius", r),
+            ("top_circumradius", top),
+            ("height", h),
+        ],
+    )
+}
+
+/// One object of [`Family::Pyramid`].
+fn draw_pyramid<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let sides = rng.random_range(3..=6usize);
+    let (r, h) = (mm(rng, 35.0, 70.0), mm(rng, 50.0, 130.0));
+    let mut v = ring(sides, r, 0.0);
+    v.push(Point3::new(0.0, 0.0, h));
+    Family::Pyramid.mesh(
+        v,
+        Symmetry::about_z(sides, false),
+        vec![("sides", sides as f64), ("circumradius", r), ("height", h)],
+    )
+}
+
+/// One object of [`Family::Ellipsoid`].
+fn draw_ellipsoid<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let axes = Vector3::new(
+        mm(rng, 25.0, 70.0),
+        mm(rng, 25.0, 70.0),
+        mm(rng, 25.0, 70.0),
+    );
+    let v = sphere_mesh(8)
+        .into_iter()
+        .map(|p| p.coords.component_mul(&axes).into())
+        .collect();
+    // The mesh keeps the three half turns of an ellipsoid with three semi-axes.
+    Family::Ellipsoid.mesh(
+        v,
+        Symmetry::half_turns(),
+        vec![("a", axes.x), ("b", axes.y), ("c", axes.z)],
+    )
+}
+
+/// One object of [`Family::Capsule`].
+fn draw_capsule<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let (r, length) = (mm(rng, 20.0, 45.0), mm(rng, 30.0, 100.0));
+    // A sphere mesh split at its equator, the halves moved apart along z, then laid
+    // along x.
+    let v = sphere_mesh(6)
+        .into_iter()
+        .flat_map(|p| {
+            let p = p * r;
+            let shift = length / 2.0 * p.z.signum();
+            if p.z.abs() < 1e-12 {
+                vec![
+                    Point3::new(p.z - length / 2.0, p.y, p.x),
+                    Point3::new(p.z + length / 2.0, p.y, p.x),
+                ]
+            } else {
+                vec![Point3::new(p.z + shift, p.y, p.x)]
+            }
+        })
+        .collect();
+    Family::Capsule.mesh(
+        v,
+        Symmetry::Revolution {
+            axis: Vector3::x_axis(),
+            flip: true,
+        },
+        vec![("radius", r), ("length", length)],
+    )
+}
+
+/// One object of [`Family::RandomHull`].
+fn draw_random_hull<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let n = rng.random_range(10..=30usize);
+    let axes = Vector3::new(
+        mm(rng, 30.0, 70.0),
+        mm(rng, 30.0, 70.0),
+        mm(rng, 30.0, 70.0),
+    );
+    let v = (0..n)
+        .map(|_| {
+            let z: f64 = rng.random_range(-1.0..=1.0);
+            let a: f64 = rng.random_range(0.0..TAU);
+            let s = (1.0 - z * z).sqrt();
+            let radial: f64 = rng.random_range(0.8..=1.0);
+            Point3::from(Vector3::new(s * a.cos(), s * a.sin(), z).component_mul(&axes) * radial)
+        })
+        .collect();
+    Family::RandomHull.mesh(
+        v,
+        Symmetry::none(),
+        vec![
+            ("points", n as f64),
+            ("a", axes.x),
+            ("b", axes.y),
+            ("c", axes.z),
+        ],
+    )
 }
 
 fn singular(f: Family) -> &'static str {

@@ -42,7 +42,7 @@ fn main() {
             continue;
         };
         for _ in 0..4 {
-            let Ok(params) = sampler.sample(skill, &start.dims, &start.pose, &mut rng) else {
+            let Ok(params) = sampler.sample(skill, &start.shape, &start.pose, &mut rng) else {
                 continue;
             };
             done += 1;

@@ -289,15 +289,8 @@ fn unique(mut arms: Vec<Arm>) -> Vec<Arm> {
     arms
 }
 
-/// Runs every arm on every start state of `objects`, writes the results into `args.out`.
-fn run<A: Serialize>(
-    skill: SkillKind,
-    objects: &[TrialObject],
-    args: &TrialArgs,
-    all_args: &A,
-    title: &str,
-    config: &Config,
-) -> Result<Vec<ArmSummary>> {
+/// The run's sizes are in range, and so is their product (the trial list is made up front).
+fn check_sizes(args: &TrialArgs, objects: usize, arms: usize) -> Result<()> {
     if args.starts == 0 || args.starts > 100_000 || !(1..=64).contains(&args.candidates) {
         return Err(InputError(format!(
             "--starts {} / --candidates {}: allowed 1..=100000 / 1..=64",
@@ -308,18 +301,29 @@ fn run<A: Serialize>(
     if args.workers == Some(0) {
         return Err(InputError("--workers must be at least 1".into()).into());
     }
-    let arms = arms_of(args, skill, config)?;
     // Hardening 2, finding 6: the trial list is made up front (objects × starts × arms).
-    let trials = (objects.len() as u128) * (args.starts as u128) * (arms.len() as u128);
+    let trials = (objects as u128) * (args.starts as u128) * (arms as u128);
     if trials > MAX_TRIALS as u128 {
         return Err(InputError(format!(
             "{} objects x {} starts x {} arms = {trials} trials, allowed at most {MAX_TRIALS}",
-            objects.len(),
-            args.starts,
-            arms.len()
+            objects, args.starts, arms
         ))
         .into());
     }
+    Ok(())
+}
+
+/// Runs every arm on every start state of `objects`, writes the results into `args.out`.
+fn run<A: Serialize>(
+    skill: SkillKind,
+    objects: &[TrialObject],
+    args: &TrialArgs,
+    all_args: &A,
+    title: &str,
+    config: &Config,
+) -> Result<Vec<ArmSummary>> {
+    let arms = arms_of(args, skill, config)?;
+    check_sizes(args, objects.len(), arms.len())?;
     let settings = serde_json::json!({
         "title": title,
         "skill": skill.name(),

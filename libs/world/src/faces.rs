@@ -16,7 +16,7 @@ pub struct Face {
     pub normal: Vector3<f64>,
     /// Centre of the face (a facet's area centroid).
     pub centre: Point3<f64>,
-    /// Unit tangents spanning the face (a facet's: its principal directions).
+    /// Unit tangents spanning the face (a facet's: along its longest edge, and across).
     pub tangents: [Vector3<f64>; 2],
     /// Half extents along the tangents (a facet's: of its bounding rectangle).
     pub half: [f64; 2],
@@ -76,12 +76,12 @@ fn hull_faces(shape: &ObjectShape, pose: &Isometry3<f64>) -> Vec<Face> {
                 f.polygon.iter().map(|&i| pose * hull.vertices[i]).collect();
             let normal = pose.rotation * f.normal.into_inner();
             let (area, centre) = polygon_area_centroid(&polygon, &normal)?;
-            // Principal in-plane direction: the longest vertex offset from the centre.
-            let far = polygon
-                .iter()
-                .map(|v| v - centre)
+            // The first tangent runs along the longest edge: a rectangle's frame is its own.
+            let n_vertices = polygon.len();
+            let longest = (0..n_vertices)
+                .map(|i| polygon[(i + 1) % n_vertices] - polygon[i])
                 .max_by(|a, b| a.norm().total_cmp(&b.norm()))?;
-            let t0 = (far - normal * normal.dot(&far)).try_normalize(1e-12)?;
+            let t0 = (longest - normal * normal.dot(&longest)).try_normalize(1e-12)?;
             let t1 = normal.cross(&t0);
             let half = [t0, t1].map(|t| {
                 polygon

@@ -226,3 +226,39 @@ fn bad_input_gives_one_clean_line() {
     );
     std::fs::remove_file(file).unwrap();
 }
+
+/// Issue 21: data generation on other families; a family held out for testing gives no
+/// training data (one line, exit 2).
+#[test]
+fn datagen_draws_other_families_and_never_trains_on_a_held_out_one() {
+    let dir = out_dir("prisms");
+    let run = datagen(
+        "pull_right",
+        "3",
+        &dir,
+        &["--seed", "2", "--shapes", "prisms"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let ds = Dataset::load(&dir).unwrap();
+    assert_eq!(ds.records.len(), 3);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["args"]["shapes"], "prisms");
+    // A prism's bounding box: two of its extents are those of its n-gon, not lattice sizes.
+    assert!(
+        ds.records.iter().any(|r| r
+            .dims
+            .iter()
+            .any(|d| (d * 200.0 - (d * 200.0).round()).abs() > 1e-6)),
+        "{:?}",
+        ds.records.iter().map(|r| r.dims).collect::<Vec<_>>()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    let refused = datagen("grasp", "3", &dir, &["--shapes", "capsules,frusta"]);
+    assert_clean_error(&refused, "held out");
+    assert!(!dir.join("data.npz").exists());
+}

@@ -1,8 +1,10 @@
-//! Start states of data generation (`docs/architecture.md` §5): a cuboid of a split's size in one of its stable
-//! poses (drawn by probability), at a random yaw and xy in the skill's region.
+//! Start states of data generation (`docs/architecture.md` §5): an object of a split (a cuboid of
+//! the split's sizes, or a draw of another family) in one of its stable poses (drawn by
+//! probability), at a random yaw and xy in the skill's region.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
+use shapes::Family;
 use shared_types::ObjectShape;
 use shared_types::config::ObjectConfig;
 
@@ -41,17 +43,31 @@ impl StartState {
     ) -> Option<StartState> {
         let dims = sample_size(split, object.min_edge_m, object.max_edge_m, rng)?;
         let shape = ObjectShape::Cuboid { dims };
-        let poses = simulator::stable_poses(&shape);
-        let mut pick = rng.random_range(0.0..1.0);
-        let mut rest = poses.last()?.pose;
-        for p in &poses {
-            if pick < p.probability {
-                rest = p.pose;
-                break;
-            }
-            pick -= p.probability;
-        }
+        let rest = pick_pose(&simulator::stable_poses(&shape), rng)?;
         Some(StartState::placed(shape, dims, &rest, region, rng))
+    }
+
+    /// Draws a start state of one of `families` (uniformly) with an object of `split`: cuboids
+    /// alone are [`StartState::sample`]; another family is drawn until an object of the split
+    /// comes (at most [`SPLIT_DRAWS`] draws; `None` if none does, e.g. training objects of a
+    /// held-out family).
+    pub fn sample_of<R: Rng + ?Sized>(
+        families: &[Family],
+        region: &SkillRegion,
+        split: Split,
+        object: &ObjectConfig,
+        rng: &mut R,
+    ) -> Option<StartState> {
+        if families == [Family::Cuboid] {
+            return StartState::sample(region, split, object, rng);
+        }
+        let family = *families.get(rng.random_range(0..families.len().max(1)))?;
+        let drawn = (0..SPLIT_DRAWS)
+            .map(|_| family.draw(rng))
+            .find(|o| shapes::split_of(o) == split)?;
+        let rest = pick_pose(&simulator::stable_poses(&drawn.shape), rng)?;
+        let dims = shapes::extents(&drawn.shape);
+        Some(StartState::placed(drawn.shape, dims, &rest, region, rng))
     }
 
     /// `shape` (edges or bounding box `dims`) resting as `rest` (a stable pose at the origin),
@@ -70,4 +86,22 @@ impl StartState {
             * rest;
         StartState { shape, dims, pose }
     }
+}
+
+/// Draws of a family tried for an object of the wanted split.
+pub const SPLIT_DRAWS: usize = 1000;
+
+/// A stable pose drawn by its probability (the last one if rounding leaves some mass over).
+fn pick_pose<R: Rng + ?Sized>(
+    poses: &[simulator::StablePose],
+    rng: &mut R,
+) -> Option<Isometry3<f64>> {
+    let mut pick = rng.random_range(0.0..1.0);
+    for p in poses {
+        if pick < p.probability {
+            return Some(p.pose);
+        }
+        pick -= p.probability;
+    }
+    poses.last().map(|p| p.pose)
 }

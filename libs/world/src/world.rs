@@ -30,6 +30,7 @@ use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
 use crate::start_state::{SkillRegion, StartState};
 use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
 use dataset::split::{Split, sizes_of};
+use shapes::Family;
 
 /// Largest motion of a placed start state while it settles (m); more drops the start state.
 const SETTLE_MOVE_M: f64 = 0.001;
@@ -58,6 +59,8 @@ pub struct WorldOptions {
     pub tail_s: f64,
     /// Parameter sampling.
     pub sampler: PrivilegedOptions,
+    /// Object families the start states draw from (uniformly); cuboids by default.
+    pub families: Vec<Family>,
     /// Keep at most this many points of each full cloud (a seeded uniform random subset, in
     /// capture order); `None` keeps the whole fused cloud (capped at `ipc.max_cloud_points` like
     /// the pipeline's).
@@ -76,6 +79,7 @@ impl Default for WorldOptions {
             lead_s: 0.25,
             tail_s: 0.25,
             sampler: PrivilegedOptions::default(),
+            families: vec![Family::Cuboid],
             full_points_max: None,
         }
     }
@@ -93,6 +97,10 @@ pub enum SetupError {
     /// The physics world cannot be built.
     #[error("simulator: {0}")]
     Sim(#[from] simulator::SimError),
+    /// A bad request of the caller's, e.g. no family given draws objects of the split (every
+    /// one held out, for training data).
+    #[error("{0}")]
+    Input(#[from] shared_types::InputError),
     /// The configured edge range holds no size of the split.
     #[error(
         "object.min_edge_m..object.max_edge_m = {min}..{max} holds no {split} size on the 5 mm lattice"
@@ -310,7 +318,19 @@ impl World {
         let rig = camera::CameraRig::new(&config.camera)?;
         let template = SimWorld::new(config)?;
         let o = &config.object;
-        if sizes_of(split, o.min_edge_m, o.max_edge_m).is_empty() {
+        if options.families.is_empty()
+            || (split == Split::Train && options.families.iter().all(|f| f.held_out()))
+        {
+            return Err(shared_types::InputError::new(format!(
+                "no object family given has {} objects (frusta and capsules are held out: test \
+                 objects only)",
+                split.name()
+            ))
+            .into());
+        }
+        if options.families.contains(&Family::Cuboid)
+            && sizes_of(split, o.min_edge_m, o.max_edge_m).is_empty()
+        {
             return Err(SetupError::NoSizes {
                 split: split.name(),
                 min: o.min_edge_m,
@@ -384,9 +404,13 @@ impl World {
         registration: &shared_types::config::RegistrationConfig,
     ) -> Episode {
         let mut rng = episode_rng(seed, start_id);
-        let Some(start) =
-            StartState::sample(&self.region, self.split, &self.config.object, &mut rng)
-        else {
+        let Some(start) = StartState::sample_of(
+            &self.options.families,
+            &self.region,
+            self.split,
+            &self.config.object,
+            &mut rng,
+        ) else {
             return rejected(Episode::new(start_id), "start_no_size");
         };
         let trial = SampledTrial {
@@ -498,8 +522,14 @@ impl World {
         times: &mut StageTimes,
     ) -> Result<DrawnStart, &'static str> {
         let clock = times.start(WorldStage::Draw);
-        let start = StartState::sample(&self.region, self.split, &self.config.object, rng)
-            .ok_or("start_no_size")?;
+        let start = StartState::sample_of(
+            &self.options.families,
+            &self.region,
+            self.split,
+            &self.config.object,
+            rng,
+        )
+        .ok_or("start_no_size")?;
         let frame_seed: u64 = rng.random();
         let room = self
             .sampler

@@ -1,19 +1,16 @@
 //! Data generation by rejection sampling with privileged object knowledge (`docs/architecture.md` §7):
 //! `rpo datagen --skill S --records N --out DIR`.
 //!
-//! Start states are drawn (a cuboid of the split's sizes, a stable pose by probability, a random
-//! yaw and xy in the skill's region), settled in the simulator and captured by the camera rig
-//! once; skill parameters are drawn from the true model ([`param_sampler`]), planned by the
-//! planner library and executed with physics; a candidate becomes a [`Record`] when the judged
-//! execution is sane, keeps sticking contact and ends within the pose tolerances of its subgoal.
-//!
-//! Determinism: start state `i` uses its own random stream of `(seed, i)` and a copy of the
-//! pristine physics world (which steps exactly like a freshly built one); worker threads take start states in index order and their episodes are consumed in
-//! index order, so the same seed gives the same records whatever the number of workers.
+//! Start states are drawn (an object of the split, a stable pose by probability, a random yaw and
+//! xy in the skill's region), settled in the simulator and captured by the camera rig once; skill
+//! parameters are drawn from the true model (`world::privileged`), planned and executed with
+//! physics; a candidate becomes a record when the judged execution is sane, keeps sticking
+//! contact and ends within the pose tolerances of its subgoal. Start state `i` uses its own
+//! random stream of `(seed, i)` and a copy of the pristine physics world, and episodes are
+//! consumed in index order: the same seed gives the same records whatever the number of workers.
 //!
 //! Output: `DIR/data.npz` (arrays: [`dataset`]) and `DIR/manifest.json` (config, arguments,
-//! counts, rejection reasons, timing, split rule). Read it back with [`Dataset::load`], or with
-//! NumPy: `d = np.load("DIR/data.npz"); d["points"].shape == (N, 100, 3)`.
+//! counts, rejection reasons, timing, split rule). NumPy: `np.load("DIR/data.npz")["points"]`.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -25,7 +22,9 @@ use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use shared_types::progress;
 
+use crate::input;
 use dataset::{Dataset, Split, npy, record, split};
+use shapes::Family;
 use world::datagen::{Generated, generate};
 use world::privileged::PrivilegedOptions;
 use world::trials::{TrialPool, workers_or_cores};
@@ -52,6 +51,10 @@ pub struct DatagenArgs {
     /// Object sizes to draw from (see `datagen::split`).
     #[arg(long, value_enum, default_value = "train")]
     pub split: Split,
+    /// Object families, comma-separated (`rpo scene families`); the start states take them
+    /// uniformly. Held-out families have test objects only.
+    #[arg(long, default_value = "cuboids")]
+    pub shapes: String,
     /// Parameter candidates drawn per start state (each start state is settled and captured once).
     #[arg(long, default_value_t = 4)]
     pub candidates_per_start: usize,
@@ -84,11 +87,6 @@ pub struct DatagenArgs {
 /// tens of kilobytes).
 pub const MAX_RECORDS: usize = 100_000;
 
-/// A bad argument of `rpo datagen` as an `anyhow` error (exit code 2).
-fn bad(msg: String) -> anyhow::Error {
-    crate::input(msg)
-}
-
 /// The options of a generator from the command line.
 pub fn options_of(args: &DatagenArgs, config: &Config) -> WorldOptions {
     WorldOptions {
@@ -100,6 +98,8 @@ pub fn options_of(args: &DatagenArgs, config: &Config) -> WorldOptions {
         trim: !args.full_execution,
         sampler: PrivilegedOptions::from_config(config),
         full_points_max: args.full_points_max,
+        // Checked by `check_args`.
+        families: Family::parse_list(&args.shapes).unwrap_or_default(),
         ..WorldOptions::default()
     }
 }
@@ -107,26 +107,27 @@ pub fn options_of(args: &DatagenArgs, config: &Config) -> WorldOptions {
 /// The skill of `args`, or an input error naming the first bad argument.
 fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
     let skill = SkillKind::from_name(&args.skill).ok_or_else(|| {
-        bad(format!(
+        input(format!(
             "unknown skill {:?}: expected one of {}",
             args.skill,
             SkillKind::ALL.map(|s| s.name()).join(", ")
         ))
     })?;
     if args.records == 0 || args.records > MAX_RECORDS {
-        return Err(bad(format!(
+        return Err(input(format!(
             "--records {}: allowed 1..={MAX_RECORDS}",
             args.records
         )));
     }
+    Family::parse_list(&args.shapes).map_err(|e| input(format!("--shapes: {e}")))?;
     if args.workers == Some(0) {
-        return Err(bad("--workers must be at least 1".into()));
+        return Err(input("--workers must be at least 1"));
     }
     if args.candidates_per_start == 0 {
-        return Err(bad("--candidates-per-start must be at least 1".into()));
+        return Err(input("--candidates-per-start must be at least 1"));
     }
     if args.max_start_states == Some(0) {
-        return Err(bad("--max-start-states must be at least 1".into()));
+        return Err(input("--max-start-states must be at least 1"));
     }
     for (flag, v, max) in [
         ("--settle-s", args.settle_s, simulator::world::MAX_SETTLE_S),
@@ -139,7 +140,7 @@ fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
         ("--ori-tol", args.ori_tol, 1.0),
     ] {
         if !(v.is_finite() && (0.0..=max).contains(&v)) {
-            return Err(bad(format!("{flag} must be within [0, {max}], got {v}")));
+            return Err(input(format!("{flag} must be within [0, {max}], got {v}")));
         }
     }
     Ok(skill)
@@ -148,7 +149,7 @@ fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
 /// Creates `dir` and checks that a file can be written in it.
 fn prepare_out_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| {
-        bad(format!(
+        input(format!(
             "cannot create output directory {}: {e}",
             dir.display()
         ))
@@ -157,7 +158,7 @@ fn prepare_out_dir(dir: &Path) -> Result<()> {
     std::fs::File::create(&probe)
         .and_then(|mut f| f.write_all(b"ok"))
         .map_err(|e| {
-            bad(format!(
+            input(format!(
                 "output directory {} is not writable: {e}",
                 dir.display()
             ))
@@ -171,7 +172,7 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
     let skill = check_args(args)?;
     let least = config.camera.downsample_points;
     if args.full_points_max.is_some_and(|m| m < least) {
-        return Err(bad(format!(
+        return Err(input(format!(
             "--full-points-max must be at least camera.downsample_points ({least})"
         )));
     }

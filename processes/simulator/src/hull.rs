@@ -162,15 +162,20 @@ impl ConvexHull {
             .sum()
     }
 
+    /// The facet's polygon as coordinates.
+    fn corners(&self, facet: &HullFacet) -> Vec<Vector3<f64>> {
+        facet
+            .polygon
+            .iter()
+            .map(|&i| self.vertices[i].coords)
+            .collect()
+    }
+
     /// Whether the projection of `p` along the facet normal lies strictly inside the facet's
     /// polygon (by more than a small tolerance relative to the facet's size).
     pub fn projects_inside(&self, facet: &HullFacet, p: &Point3<f64>) -> bool {
         let n = facet.normal.into_inner();
-        let poly: Vec<Vector3<f64>> = facet
-            .polygon
-            .iter()
-            .map(|&i| self.vertices[i].coords)
-            .collect();
+        let poly = self.corners(facet);
         let size = poly
             .iter()
             .map(|v| (v - poly[0]).norm())
@@ -194,11 +199,7 @@ impl ConvexHull {
             return None;
         }
         let n = facet.normal.into_inner();
-        let poly: Vec<Vector3<f64>> = facet
-            .polygon
-            .iter()
-            .map(|&i| self.vertices[i].coords)
-            .collect();
+        let poly = self.corners(facet);
         let centre = poly.iter().sum::<Vector3<f64>>() / poly.len() as f64;
         let target = com.coords - n * n.dot(&(com.coords - centre));
         let towards = target - centre;

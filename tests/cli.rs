@@ -539,6 +539,39 @@ fn problems_on_prisms_are_built_carry_their_mesh_and_replay() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Issue 21: the privileged fidelity bench runs on another family.
+#[test]
+fn fidelity_runs_on_another_family() {
+    let dir = std::env::temp_dir().join(unique_prefix("fid"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("fid.json");
+    let run = rpo(
+        &[
+            "bench",
+            "fidelity",
+            "--shapes",
+            "prisms",
+            "--skill",
+            "push_right",
+            "--samples",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        T,
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(doc["args"]["shapes"], "prisms");
+    assert_eq!(doc["skills"][0]["samples"], 3, "{doc}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Issue 25, finding 6: products of in-range options built 2·10⁹ trials up front, attempts
 /// and draws were unbounded, far-out joint angles gave a pose of zeros, and summed counts
 /// wrapped.

@@ -295,3 +295,37 @@ impl Source {
 
 #[cfg(test)]
 mod tests;
+
+/// One sample as a JSON object: where the object ended against its goal, contact and cause.
+pub fn sample_json(e: &Executed, tol: &FidelityTolerances) -> serde_json::Value {
+    let o = &e.outcome;
+    let goal = e.params.transform * e.start_pose;
+    let end = o.achieved * e.start_pose;
+    let d = (end.translation.vector - goal.translation.vector) * 1e3;
+    let pose = |p: &nalgebra::Isometry3<f64>| {
+        let q = p.rotation.coords;
+        serde_json::json!({"pos": p.translation.vector.as_slice(), "quat_xyzw": [q.x, q.y, q.z, q.w]})
+    };
+    serde_json::json!({
+        "skill": e.params.skill.name(),
+        "start_id": e.start_id,
+        "candidate": e.candidate,
+        "dims_m": e.dims,
+        "palm_right": e.params.palm_right.as_ref().map(pose),
+        "palm_left": e.params.palm_left.as_ref().map(pose),
+        "start": pose(&e.start_pose),
+        "goal": pose(&goal),
+        "end": pose(&end),
+        "error_mm": [d.x, d.y, d.z],
+        "pos_error_mm": o.pos_error_m * 1e3,
+        "ori_error_deg": o.ori_error_rad.to_degrees(),
+        "on_intended_face": o.on_intended_face,
+        "sticking": o.sticking,
+        "held_fraction": o.steps.iter().map(|s| s.held_fraction).collect::<Vec<_>>(),
+        "max_speed_mps": o.max_speed_mps,
+        "lowest_z_mm": o.lowest_z_m * 1e3,
+        "median_force_n": o.steps.iter().map(|s| s.median_force_n).collect::<Vec<_>>(),
+        "miss": miss_of(e, tol).map(FailureClass::name),
+        "datagen_rejection": e.rejection,
+    })
+}

@@ -14,11 +14,10 @@ use shared_types::progress;
 use dataset::Split;
 use shared_types::InputError;
 use world::fidelity::{
-    FidelityTolerances, Percentiles, SkillFidelity, Source, collect, miss_of, summarise,
+    FidelityTolerances, Percentiles, SkillFidelity, Source, collect, sample_json, summarise,
 };
-use world::judge::FailureClass;
 use world::trials::{TrialPool, workers_or_cores};
-use world::{Executed, World, WorldOptions};
+use world::{World, WorldOptions};
 
 /// Arguments of `rpo bench fidelity`.
 #[derive(Debug, Clone, clap::Args, Serialize)]
@@ -38,6 +37,9 @@ pub struct FidelityArgs {
     /// Object sizes to draw from.
     #[arg(long, value_enum, default_value = "train")]
     pub split: Split,
+    /// Object families, comma-separated (`rpo scene families`), drawn uniformly.
+    #[arg(long, default_value = "cuboids")]
+    pub shapes: String,
     /// Where the candidates come from: `privileged` (the data generator's draws from the true
     /// object), or a sampler kind (uniform, heuristic, learned) proposing on the cameras' cloud,
     /// planned on the geometry the cloud shows, as in `rpo eval`.
@@ -75,6 +77,8 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     let tol = FidelityTolerances::default();
     let source = Source::parse(&args.sampler, config)?;
     let mut rows = Vec::new();
+    let families = shapes::Family::parse_list(&args.shapes)
+        .map_err(|e| InputError(format!("--shapes: {e}")))?;
     let mut dump = match &args.dump {
         Some(path) => Some(std::io::BufWriter::new(
             std::fs::File::create(path)
@@ -83,8 +87,12 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
         None => None,
     };
     for skill in skills {
-        let world = World::new(config, skill, args.split, WorldOptions::default())
-            .context("setting up the samples")?;
+        let options = WorldOptions {
+            families: families.clone(),
+            ..WorldOptions::default()
+        };
+        let world =
+            World::new(config, skill, args.split, options).context("setting up the samples")?;
         let bounds = (
             world.tolerances().max_speed_mps,
             world.tolerances().max_table_penetration_m,
@@ -129,40 +137,6 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
             .with_context(|| format!("writing {}", out.display()))?;
     }
     Ok(rows)
-}
-
-/// One sample as a JSON object: where the object ended against its goal, contact and cause.
-pub fn sample_json(e: &Executed, tol: &FidelityTolerances) -> serde_json::Value {
-    let o = &e.outcome;
-    let goal = e.params.transform * e.start_pose;
-    let end = o.achieved * e.start_pose;
-    let d = (end.translation.vector - goal.translation.vector) * 1e3;
-    let pose = |p: &nalgebra::Isometry3<f64>| {
-        let q = p.rotation.coords;
-        serde_json::json!({"pos": p.translation.vector.as_slice(), "quat_xyzw": [q.x, q.y, q.z, q.w]})
-    };
-    serde_json::json!({
-        "skill": e.params.skill.name(),
-        "start_id": e.start_id,
-        "candidate": e.candidate,
-        "dims_m": e.dims,
-        "palm_right": e.params.palm_right.as_ref().map(pose),
-        "palm_left": e.params.palm_left.as_ref().map(pose),
-        "start": pose(&e.start_pose),
-        "goal": pose(&goal),
-        "end": pose(&end),
-        "error_mm": [d.x, d.y, d.z],
-        "pos_error_mm": o.pos_error_m * 1e3,
-        "ori_error_deg": o.ori_error_rad.to_degrees(),
-        "on_intended_face": o.on_intended_face,
-        "sticking": o.sticking,
-        "held_fraction": o.steps.iter().map(|s| s.held_fraction).collect::<Vec<_>>(),
-        "max_speed_mps": o.max_speed_mps,
-        "lowest_z_mm": o.lowest_z_m * 1e3,
-        "median_force_n": o.steps.iter().map(|s| s.median_force_n).collect::<Vec<_>>(),
-        "miss": miss_of(e, tol).map(FailureClass::name),
-        "datagen_rejection": e.rejection,
-    })
 }
 
 fn pct(p: &Percentiles) -> String {

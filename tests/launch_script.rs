@@ -49,6 +49,7 @@ fn running(prefix: &str) -> serde_json::Value {
 #[test]
 fn launch_stop_and_relaunch_after_a_crash() {
     let prefix = unique_prefix("launch");
+    let _kill = common::KillOnDrop::new(&[&prefix]);
     let set = format!("ipc.service_prefix={prefix}");
     let run_dir = std::env::temp_dir().join(&prefix);
 
@@ -143,6 +144,7 @@ fn launch_stop_and_relaunch_after_a_crash() {
 fn stop_signals_only_its_own_processes_and_a_clean_stop_removes_the_private_run_folder() {
     use std::os::unix::fs::PermissionsExt;
     let prefix = unique_prefix("launchpid");
+    let _kill = common::KillOnDrop::new(&[&prefix]);
     let set = format!("ipc.service_prefix={prefix}");
     let run_dir = std::env::temp_dir().join(&prefix);
     let out = launch(
@@ -255,6 +257,7 @@ fn processes_naming(prefix: &str) -> Vec<String> {
 fn a_stop_during_a_restart_leaves_no_process_running() {
     for (k, delay_ms) in [150u64, 300, 450].into_iter().enumerate() {
         let prefix = unique_prefix(&format!("restartstop{k}"));
+        let _kill = common::KillOnDrop::new(&[&prefix]);
         let set = format!("ipc.service_prefix={prefix}");
         let run_dir = std::env::temp_dir().join(&prefix);
         let out = launch(&["--detach", "--set", &set], &run_dir);
@@ -331,6 +334,7 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn a_stop_or_start_on_a_foreign_folder_leaves_it_intact() {
     use std::os::unix::fs::PermissionsExt;
     let prefix = unique_prefix("foreign");
+    let _kill = common::KillOnDrop::new(&[&prefix]);
     let set = format!("ipc.service_prefix={prefix}");
     let victim = std::env::temp_dir().join(format!("{prefix}-victim"));
     std::fs::create_dir_all(&victim).unwrap();
@@ -364,6 +368,7 @@ fn a_stop_or_start_on_a_foreign_folder_leaves_it_intact() {
 #[test]
 fn a_clean_stop_removes_only_the_files_the_scripts_made() {
     let prefix = unique_prefix("ownfiles");
+    let _kill = common::KillOnDrop::new(&[&prefix]);
     let set = format!("ipc.service_prefix={prefix}");
     let run_dir = std::env::temp_dir().join(&prefix);
     let only_sim = |args: &[&str]| {
@@ -409,6 +414,7 @@ fn prefixes_that_read_alike_have_their_own_run_folders() {
     std::fs::create_dir_all(&runtime).unwrap();
     let slash = format!("{base}/x");
     let underscore = format!("{base}_x");
+    let _kill = common::KillOnDrop::new(&[&slash, &underscore]);
     let sim = |prefix: &str, action: &[&str]| {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/launch.sh");
         let set = format!("ipc.service_prefix={prefix}");
@@ -486,4 +492,28 @@ fn the_training_scripts_refuse_a_work_folder_others_can_write() {
     let mode = std::fs::metadata(&fresh).unwrap().permissions().mode();
     assert_eq!(mode & 0o777, 0o700);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A test that fails with a detached set running still ends it: the tests' guard kills every
+/// process started under the test's prefix.
+#[test]
+fn the_tests_guard_ends_what_runs_under_its_prefix() {
+    let prefix = unique_prefix("guard");
+    let mut child = Command::new("bash")
+        .args(["-c", "sleep 30", &format!("ipc.service_prefix={prefix}")])
+        .spawn()
+        .unwrap();
+    let other = unique_prefix("guardother");
+    let mut bystander = Command::new("bash")
+        .args(["-c", "sleep 30", &format!("ipc.service_prefix={other}")])
+        .spawn()
+        .unwrap();
+    drop(common::KillOnDrop::new(&[&prefix]));
+    assert!(!child.wait().unwrap().success(), "killed");
+    assert!(
+        bystander.try_wait().unwrap().is_none(),
+        "another prefix's process runs on"
+    );
+    let _ = bystander.kill();
+    let _ = bystander.wait();
 }

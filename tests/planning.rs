@@ -278,6 +278,8 @@ fn a_sampler_killed_mid_run_loses_no_problem() {
     };
     let workers = r#"sampler.workers=["uniform","uniform"]"#;
     let out = launch(&["--detach", "--set", &set, "--set", workers]);
+    // A failing assertion below still ends the detached set.
+    let _kill = common::KillOnDrop::new(&[&s.prefix]);
     assert!(
         out.status.success(),
         "{}",

@@ -166,3 +166,41 @@ pub fn nodes_under(prefix: &str) -> Vec<String> {
     });
     names
 }
+
+/// Kills, when dropped (also when a test panics), every process started with one of these
+/// service prefixes (`--set ipc.service_prefix=P`): a failing test leaves nothing running. After
+/// a clean stop it finds nothing.
+pub struct KillOnDrop(pub Vec<String>);
+
+impl KillOnDrop {
+    /// A guard for the processes under `prefixes`.
+    pub fn new(prefixes: &[&str]) -> KillOnDrop {
+        KillOnDrop(
+            prefixes
+                .iter()
+                .map(|p| format!("ipc.service_prefix={p}"))
+                .collect(),
+        )
+    }
+}
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let Ok(entries) = std::fs::read_dir("/proc") else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().to_string();
+            if name.parse::<u32>().is_err() || name == std::process::id().to_string() {
+                continue;
+            }
+            let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
+                continue;
+            };
+            let args = String::from_utf8_lossy(&cmdline).to_string();
+            if args.split('\0').any(|a| self.0.iter().any(|n| n == a)) {
+                let _ = Command::new("kill").args(["-KILL", &name]).status();
+            }
+        }
+    }
+}

@@ -137,6 +137,20 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
             Err(WorldError::Simulator(reason)) => assert!(reason.contains("increase"), "{reason}"),
             other => panic!("expected a rejection, got {other:?}"),
         }
+        // Issue 25, finding 8: a well-formed trajectory past a joint limit is refused over the
+        // wire too, naming the joint.
+        let mut past = hold.clone();
+        past[1].q_right[2] = 3.5;
+        past[1].t_s = 30.0;
+        match client.execute(&past, None, 0.1) {
+            Err(WorldError::Simulator(reason)) => {
+                assert!(
+                    reason.contains("outside its limits") && reason.contains("yumi_joint"),
+                    "{reason}"
+                )
+            }
+            other => panic!("expected a rejection, got {other:?}"),
+        }
         // Issue 14, defect 2: a trajectory made for an earlier scene never runs on a later one.
         let second = client.reset_and_capture(&shape, &pose, 0.2).unwrap();
         assert_ne!(first.trace_id, second.trace_id);
@@ -164,4 +178,82 @@ fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
         Vec::<String>::new(),
         "iceoryx2 nodes left behind"
     );
+}
+
+/// Issue 21: a mesh read from a problem file's JSON goes over the wire to the simulator, which
+/// rests it on its facet, and to the camera, whose cloud lies on it.
+#[test]
+fn a_mesh_from_a_file_goes_over_the_wire_to_the_simulator_and_the_camera() {
+    let prefix = unique_prefix("mesh");
+    let sim = spawn_ready("simulator", &prefix, &SMALL_CAMERAS);
+    let cam = spawn_ready("camera", &prefix, &SMALL_CAMERAS);
+    {
+        let config = Config::load(
+            None,
+            &[
+                format!("ipc.service_prefix={prefix}"),
+                "camera.width_px=320".into(),
+                "camera.height_px=240".into(),
+            ],
+        )
+        .unwrap();
+        let names = ServiceNames::new(&prefix);
+        let node = create_node::<ipc::Service>(&names.node_name("test-client")).unwrap();
+        let mut client = WorldClient::open(&node, &names, &config).unwrap();
+        // A hexagonal prism, as a problems file carries it.
+        let (r, h) = (0.04, 0.09);
+        let vertices: Vec<[f64; 3]> = [-h / 2.0, h / 2.0]
+            .iter()
+            .flat_map(|&z| {
+                (0..6).map(move |k| {
+                    let a = std::f64::consts::TAU * k as f64 / 6.0;
+                    [r * a.cos(), r * a.sin(), z]
+                })
+            })
+            .collect();
+        let text = serde_json::json!({"shape": "convex_mesh", "vertices": vertices}).to_string();
+        let shape: ObjectShape = serde_json::from_str(&text).unwrap();
+        let pose = Pose7 {
+            pos: [0.42, 0.0, h / 2.0],
+            quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        let captured = client.reset_and_capture(&shape, &pose, 0.5).unwrap();
+        assert!(
+            captured.moved_m < 1e-3 && captured.rotated_rad < 1e-2,
+            "a prism standing on its cap moved {} m, turned {} rad",
+            captured.moved_m,
+            captured.rotated_rad
+        );
+        assert!(
+            captured.full.len() > 300,
+            "only {} points",
+            captured.full.len()
+        );
+        let inv = captured.settled.inverse();
+        // Inside the prism (its hexagon's inscribed radius bounds it across its faces) and on
+        // its surface: on a cap, or on a side.
+        let inscribed = r * (std::f64::consts::PI / 6.0).cos();
+        for p in captured.full.iter().map(Point3::<f64>::from) {
+            let l = inv * p;
+            let across = (0..6)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * (k as f64 + 0.5) / 6.0;
+                    l.x * a.cos() + l.y * a.sin()
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert!(
+                across <= inscribed + 1e-3 && l.z.abs() <= h / 2.0 + 1e-3,
+                "{l} off the prism"
+            );
+            let on_surface =
+                (l.z.abs() - h / 2.0).abs() < 2e-3 || (across - inscribed).abs() < 2e-3;
+            assert!(on_surface, "{l} inside the prism, not on its surface");
+        }
+    }
+    assert_eq!(
+        sim.terminate(),
+        Some(0),
+        "simulator exits cleanly on SIGTERM"
+    );
+    assert_eq!(cam.terminate(), Some(0), "camera exits cleanly on SIGTERM");
 }

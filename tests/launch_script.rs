@@ -495,25 +495,18 @@ fn the_training_scripts_refuse_a_work_folder_others_can_write() {
 }
 
 /// A test that fails with a detached set running still ends it: the tests' guard kills every
-/// process started under the test's prefix.
+/// process started under the test's prefix, and nothing under another.
 #[test]
 fn the_tests_guard_ends_what_runs_under_its_prefix() {
     let prefix = unique_prefix("guard");
-    let mut child = Command::new("bash")
-        .args(["-c", "sleep 30", &format!("ipc.service_prefix={prefix}")])
-        .spawn()
-        .unwrap();
+    let mut ours = common::spawn_ready("simulator", &prefix, &[]);
     let other = unique_prefix("guardother");
-    let mut bystander = Command::new("bash")
-        .args(["-c", "sleep 30", &format!("ipc.service_prefix={other}")])
-        .spawn()
-        .unwrap();
+    let mut bystander = common::spawn_ready("simulator", &other, &[]);
     drop(common::KillOnDrop::new(&[&prefix]));
-    assert!(!child.wait().unwrap().success(), "killed");
+    let status = ours.child.wait().unwrap();
+    assert!(!status.success(), "killed: {status:?}");
     assert!(
-        bystander.try_wait().unwrap().is_none(),
+        bystander.child.try_wait().unwrap().is_none(),
         "another prefix's process runs on"
     );
-    let _ = bystander.kill();
-    let _ = bystander.wait();
 }

@@ -20,21 +20,26 @@ const SMALL_CAMERAS: [&str; 4] = [
     "camera.height_px=240",
 ];
 
+/// The configuration the processes run with: the test's prefix, small cameras.
+fn small_camera_config(prefix: &str) -> Config {
+    Config::load(
+        None,
+        &[
+            format!("ipc.service_prefix={prefix}"),
+            "camera.width_px=320".into(),
+            "camera.height_px=240".into(),
+        ],
+    )
+    .unwrap()
+}
+
 #[test]
 fn reset_scene_and_receive_its_cloud_over_iceoryx2() {
     let prefix = unique_prefix("world");
     let sim = spawn_ready("simulator", &prefix, &SMALL_CAMERAS);
     let cam = spawn_ready("camera", &prefix, &SMALL_CAMERAS);
     {
-        let config = Config::load(
-            None,
-            &[
-                format!("ipc.service_prefix={prefix}"),
-                "camera.width_px=320".into(),
-                "camera.height_px=240".into(),
-            ],
-        )
-        .unwrap();
+        let config = small_camera_config(&prefix);
         let names = ServiceNames::new(&prefix);
         let node = create_node::<ipc::Service>(&names.node_name("test-client")).unwrap();
         let mut client = WorldClient::open(&node, &names, &config).unwrap();
@@ -188,15 +193,7 @@ fn a_mesh_from_a_file_goes_over_the_wire_to_the_simulator_and_the_camera() {
     let sim = spawn_ready("simulator", &prefix, &SMALL_CAMERAS);
     let cam = spawn_ready("camera", &prefix, &SMALL_CAMERAS);
     {
-        let config = Config::load(
-            None,
-            &[
-                format!("ipc.service_prefix={prefix}"),
-                "camera.width_px=320".into(),
-                "camera.height_px=240".into(),
-            ],
-        )
-        .unwrap();
+        let config = small_camera_config(&prefix);
         let names = ServiceNames::new(&prefix);
         let node = create_node::<ipc::Service>(&names.node_name("test-client")).unwrap();
         let mut client = WorldClient::open(&node, &names, &config).unwrap();

@@ -70,16 +70,29 @@ impl<S: Service> Peer<S> {
 /// The alive nodes of service kind `S` named exactly `name`, with their processes' ids.
 pub fn nodes_named<S: Service>(name: &str) -> Vec<(UniqueNodeId, u32)> {
     let mut found = Vec::new();
+    for_each_alive_node::<S>(|id, pid, node_name| {
+        if node_name == name {
+            found.push((*id, pid));
+        }
+    });
+    found
+}
+
+/// Calls `visit` with the id, process id and name of every alive node of service kind `S` that
+/// shows its details (the one node listing the pool and the peers read).
+pub fn for_each_alive_node<S: Service>(mut visit: impl FnMut(&UniqueNodeId, u32, &str)) {
     let _ = Node::<S>::list(iceoryx2::config::Config::global_config(), |state| {
         if let NodeState::Alive(view) = &state
             && let Some(details) = view.details()
-            && details.name().as_str() == name
         {
-            found.push((*view.id(), details.process_id().value() as u32));
+            visit(
+                view.id(),
+                details.process_id().value() as u32,
+                details.name().as_str(),
+            );
         }
         CallbackProgression::Continue
     });
-    found
 }
 
 #[cfg(test)]

@@ -211,15 +211,9 @@ fn is_zombie(pid: u32) -> bool {
 /// lock on each node's monitor for its process's lifetime, so a killed (or zombie) process's
 /// nodes show as dead however the process ended.
 pub fn alive_nodes<S: Service>() -> BTreeMap<UniqueNodeId, u32> {
-    use iceoryx2::node::{NodeState, NodeView};
     let mut nodes = BTreeMap::new();
-    let _ = Node::<S>::list(iceoryx2::config::Config::global_config(), |state| {
-        if let NodeState::Alive(view) = &state
-            && let Some(details) = view.details()
-        {
-            nodes.insert(*view.id(), details.process_id().value() as u32);
-        }
-        CallbackProgression::Continue
+    crate::peer::for_each_alive_node::<S>(|id, pid, _| {
+        nodes.insert(*id, pid);
     });
     nodes
 }

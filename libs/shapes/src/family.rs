@@ -4,7 +4,8 @@
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Point3, Vector3};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use shared_types::ObjectShape;
 use shared_types::shape::MAX_MESH_VERTICES;
@@ -156,6 +157,12 @@ impl Family {
                 "10-30 points on an ellipsoid of semi-axes 30-70 mm, 80-100 % out"
             }
         }
+    }
+
+    /// The family's own random stream of `seed`: a run drawing several families gives each the
+    /// same objects whatever the others are.
+    pub fn stream(self, seed: u64) -> ChaCha8Rng {
+        ChaCha8Rng::seed_from_u64(seed ^ (self as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15))
     }
 
     /// Draws one object of the family.

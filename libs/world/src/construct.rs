@@ -360,12 +360,7 @@ pub fn objects_of(
             .map(|dims| ObjectShape::Cuboid { dims })
             .collect());
     }
-    let mut streams: Vec<ChaCha8Rng> = families
-        .iter()
-        .map(|f| {
-            ChaCha8Rng::seed_from_u64(seed ^ (*f as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15))
-        })
-        .collect();
+    let mut streams: Vec<ChaCha8Rng> = families.iter().map(|f| f.stream(seed)).collect();
     (0..objects)
         .map(|k| {
             let i = k % families.len();

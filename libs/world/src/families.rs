@@ -31,16 +31,15 @@ pub fn table() -> String {
     out
 }
 
-/// `count` objects of each of `families` drawn from `seed` (each family its own stream), with
+/// `count` objects of each of `families` drawn from `seed` (each family its own stream,
+/// [`Family::stream`]), with
 /// their hull vertices, split and stable poses (the object-frame direction that points down,
 /// the pose and its probability).
 pub fn draws_json(families: &[Family], count: usize, seed: u64) -> Value {
     let objects: Vec<Value> = families
         .iter()
         .flat_map(|family| {
-            let mut rng = ChaCha8Rng::seed_from_u64(
-                seed ^ (*family as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
-            );
+            let mut rng = family.stream(seed);
             (0..count)
                 .map(move |_| draw_json(&family.draw(&mut rng)))
                 .collect::<Vec<_>>()

@@ -195,10 +195,11 @@ fn handle_execute(
     if let Some(why) = stale_scene(scene, header.scene_id) {
         return fail(result, Status::Rejected, why);
     }
-    if let Err(e) = world.check_motion(waypoints) {
-        return fail(result, Status::Rejected, e.to_string());
-    }
     if let Some(pose) = header.reset_to() {
+        // `execute` checks the motion itself; a reset it asks for must not happen first.
+        if let Err(e) = world.check_motion(waypoints) {
+            return fail(result, Status::Rejected, e.to_string());
+        }
         let Some(shape) = world.object_shape().cloned() else {
             return fail(
                 result,
@@ -245,6 +246,17 @@ mod tests {
         handle_reset(world, scene, &request)
     }
 
+    /// A world with a box reset as scene 0xa.
+    fn world_on_scene_a(config: &Config) -> (SimWorld, Option<u64>) {
+        let mut world = SimWorld::new(config).unwrap();
+        let mut scene = None;
+        assert_eq!(
+            reset(&mut world, &mut scene, 0xa, 0.40).status,
+            Status::Ok as u32
+        );
+        (world, scene)
+    }
+
     fn hold_request(scene_id: u64, config: &Config) -> (ExecuteHeader, Vec<JointWaypoint>) {
         let waypoints: Vec<JointWaypoint> = [0.0, 0.2]
             .iter()
@@ -265,12 +277,7 @@ mod tests {
     #[test]
     fn a_plan_made_for_an_earlier_scene_is_refused_on_a_later_one() {
         let config = Config::default_config();
-        let mut world = SimWorld::new(&config).unwrap();
-        let mut scene = None;
-        assert_eq!(
-            reset(&mut world, &mut scene, 0xa, 0.40).status,
-            Status::Ok as u32
-        );
+        let (mut world, mut scene) = world_on_scene_a(&config);
         assert_eq!(scene, Some(0xa));
         let (on_a, waypoints) = hold_request(0xa, &config);
         let (done, _) = handle_execute(&mut world, scene, &on_a, &waypoints);
@@ -353,12 +360,7 @@ mod tests {
     #[test]
     fn a_forged_execute_request_past_a_limit_too_fast_self_colliding_or_jumping_is_refused() {
         let config = Config::default_config();
-        let mut world = SimWorld::new(&config).unwrap();
-        let mut scene = None;
-        assert_eq!(
-            reset(&mut world, &mut scene, 0xa, 0.40).status,
-            Status::Ok as u32
-        );
+        let (mut world, scene) = world_on_scene_a(&config);
         let (header, _) = hold_request(0xa, &config);
         let (home_r, home_l) = (config.robot.home_right, config.robot.home_left);
         let upper = robot::RobotModel::bundled().unwrap().right.upper();

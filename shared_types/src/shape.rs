@@ -10,8 +10,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::validate::MessageError;
 
-/// Most vertices a convex-mesh object may have (fixed capacity of the message).
-pub const MAX_MESH_VERTICES: usize = 128;
+/// Most vertices a mesh object may have.
+pub const MAX_MESH_VERTICES: usize = 20_000;
+
+/// Most triangles a triangle-mesh object may have.
+pub const MAX_MESH_TRIANGLES: usize = 20_000;
+
+/// Largest bounding radius of any object (m).
+pub const MAX_OBJECT_RADIUS_M: f64 = 1.0;
+
+/// How far a mesh's centre of mass may lie from its frame's origin, as a share of its bounding
+/// radius.
+pub const CENTRE_TOLERANCE: f64 = 1e-3;
 
 /// Segments used where a cylinder must be polygonised (e.g. convex hulls).
 pub const CYLINDER_SEGMENTS: usize = 32;
@@ -37,6 +47,15 @@ pub enum ObjectShape {
         /// Vertices (m).
         vertices: Vec<[f64; 3]>,
     },
+    /// A closed triangle mesh, convex or not (object frame, centre of mass at the origin). Its
+    /// triangles wind counter-clockwise seen from outside, and every edge is shared by exactly
+    /// two of them.
+    TriMesh {
+        /// Vertices (m).
+        vertices: Vec<[f64; 3]>,
+        /// Triangles as indices into `vertices`.
+        triangles: Vec<[u32; 3]>,
+    },
 }
 
 /// The shape as a person reads it: `cuboid 80 x 130 x 130 mm`, `cylinder r 30 mm, h 100 mm`.
@@ -58,6 +77,9 @@ impl std::fmt::Display for ObjectShape {
             ),
             ObjectShape::ConvexMesh { vertices } => {
                 write!(f, "convex mesh of {} vertices", vertices.len())
+            }
+            ObjectShape::TriMesh { triangles, .. } => {
+                write!(f, "triangle mesh of {} triangles", triangles.len())
             }
         }
     }
@@ -89,20 +111,7 @@ impl ObjectShape {
                 positive("object.height", *height)?;
             }
             ObjectShape::ConvexMesh { vertices } => {
-                if vertices.len() < 4 || vertices.len() > MAX_MESH_VERTICES {
-                    return Err(MessageError::OutOfRange {
-                        field: "object.vertices",
-                        detail: format!(
-                            "{} vertices, allowed 4..={MAX_MESH_VERTICES}",
-                            vertices.len()
-                        ),
-                    });
-                }
-                if vertices.iter().flatten().any(|v| !v.is_finite()) {
-                    return Err(MessageError::NonFinite {
-                        field: "object.vertices",
-                    });
-                }
+                mesh_vertices_valid(vertices)?;
                 if !spans_volume(&self.hull_vertices()) {
                     return Err(MessageError::OutOfRange {
                         field: "object.vertices",
@@ -110,6 +119,22 @@ impl ObjectShape {
                     });
                 }
             }
+            ObjectShape::TriMesh {
+                vertices,
+                triangles,
+            } => {
+                mesh_vertices_valid(vertices)?;
+                trimesh_valid(vertices, triangles)?;
+            }
+        }
+        if self.bounding_radius() > MAX_OBJECT_RADIUS_M {
+            return Err(MessageError::OutOfRange {
+                field: "object.size",
+                detail: format!(
+                    "bounding radius {:.3} m, allowed up to {MAX_OBJECT_RADIUS_M} m",
+                    self.bounding_radius()
+                ),
+            });
         }
         Ok(())
     }
@@ -139,11 +164,60 @@ impl ObjectShape {
                 }
                 v
             }
-            ObjectShape::ConvexMesh { vertices } => vertices
-                .iter()
-                .map(|v| Point3::new(v[0], v[1], v[2]))
-                .collect(),
+            ObjectShape::ConvexMesh { vertices } | ObjectShape::TriMesh { vertices, .. } => {
+                vertices
+                    .iter()
+                    .map(|v| Point3::new(v[0], v[1], v[2]))
+                    .collect()
+            }
         }
+    }
+
+    /// A triangle mesh moved so that its centre of mass is the origin (see
+    /// [`mesh_volume_centroid`]); validate it before use.
+    pub fn centred_trimesh(vertices: Vec<[f64; 3]>, triangles: Vec<[u32; 3]>) -> ObjectShape {
+        let (_, c) = mesh_volume_centroid(&vertices, &triangles);
+        ObjectShape::TriMesh {
+            vertices: vertices
+                .into_iter()
+                .map(|v| [v[0] - c.x, v[1] - c.y, v[2] - c.z])
+                .collect(),
+            triangles,
+        }
+    }
+
+    /// A regular octahedron of circumradius `r` as a triangle mesh (a small closed mesh for
+    /// tests and examples).
+    pub fn octahedron(r: f64) -> ObjectShape {
+        let vertices = vec![
+            [r, 0.0, 0.0],
+            [-r, 0.0, 0.0],
+            [0.0, r, 0.0],
+            [0.0, -r, 0.0],
+            [0.0, 0.0, r],
+            [0.0, 0.0, -r],
+        ];
+        let mut triangles = Vec::with_capacity(8);
+        for (x, sx) in [(0, 1), (1, -1)] {
+            for (y, sy) in [(2, 1), (3, -1)] {
+                for (z, sz) in [(4, 1), (5, -1)] {
+                    triangles.push(if sx * sy * sz > 0 {
+                        [x, y, z]
+                    } else {
+                        [x, z, y]
+                    });
+                }
+            }
+        }
+        ObjectShape::TriMesh {
+            vertices,
+            triangles,
+        }
+    }
+
+    /// Whether the shape is its own convex hull.
+    pub fn is_convex(&self) -> bool {
+        !matches!(self, ObjectShape::TriMesh { .. })
     }
 
     /// Radius of a sphere about the origin that encloses the shape.
@@ -153,13 +227,111 @@ impl ObjectShape {
             ObjectShape::Cylinder { radius, height } => {
                 (radius * radius + height * height / 4.0).sqrt()
             }
-            ObjectShape::ConvexMesh { .. } => self
+            ObjectShape::ConvexMesh { .. } | ObjectShape::TriMesh { .. } => self
                 .hull_vertices()
                 .iter()
                 .map(|p| p.coords.norm())
                 .fold(0.0, f64::max),
         }
     }
+}
+
+/// Checks a mesh's vertex count and that every coordinate is finite.
+fn mesh_vertices_valid(vertices: &[[f64; 3]]) -> Result<(), MessageError> {
+    if vertices.len() < 4 || vertices.len() > MAX_MESH_VERTICES {
+        return Err(MessageError::OutOfRange {
+            field: "object.vertices",
+            detail: format!(
+                "{} vertices, allowed 4..={MAX_MESH_VERTICES}",
+                vertices.len()
+            ),
+        });
+    }
+    if vertices.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(MessageError::NonFinite {
+            field: "object.vertices",
+        });
+    }
+    Ok(())
+}
+
+/// Checks a triangle mesh: indices in range, no degenerate triangle, closed and consistently
+/// wound (each directed edge once, its reverse once), enclosing a positive volume, centred on
+/// its centre of mass.
+fn trimesh_valid(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(), MessageError> {
+    let bad = |detail: String| MessageError::OutOfRange {
+        field: "object.triangles",
+        detail,
+    };
+    if triangles.len() < 4 || triangles.len() > MAX_MESH_TRIANGLES {
+        return Err(bad(format!(
+            "{} triangles, allowed 4..={MAX_MESH_TRIANGLES}",
+            triangles.len()
+        )));
+    }
+    let n = vertices.len() as u32;
+    let mut edges = std::collections::HashMap::with_capacity(3 * triangles.len());
+    for (i, t) in triangles.iter().enumerate() {
+        if t.iter().any(|&k| k >= n) {
+            return Err(bad(format!(
+                "triangle {i} indexes a vertex past the {n} there are"
+            )));
+        }
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            return Err(bad(format!("triangle {i} repeats a vertex")));
+        }
+        for k in 0..3 {
+            let edge = (t[k], t[(k + 1) % 3]);
+            if edges.insert(edge, i).is_some() {
+                return Err(bad(format!(
+                    "edge {}-{} runs the same way in two triangles (not closed and \
+                     consistently wound)",
+                    edge.0, edge.1
+                )));
+            }
+        }
+    }
+    if let Some((a, b)) = edges.keys().find(|(a, b)| !edges.contains_key(&(*b, *a))) {
+        return Err(bad(format!(
+            "edge {a}-{b} borders one triangle only: the mesh is not watertight"
+        )));
+    }
+    let (volume, centre) = mesh_volume_centroid(vertices, triangles);
+    let radius = vertices
+        .iter()
+        .map(|v| Vector3::from(*v).norm())
+        .fold(0.0, f64::max);
+    if !(volume > 1e-9) {
+        return Err(bad(format!(
+            "it encloses {volume:.3e} m³ (inside out, or no volume)"
+        )));
+    }
+    if centre.coords.norm() > CENTRE_TOLERANCE * radius {
+        return Err(bad(format!(
+            "its centre of mass is {:.2} mm from the origin (meshes are centred on it)",
+            centre.coords.norm() * 1e3
+        )));
+    }
+    Ok(())
+}
+
+/// Volume and centre of mass (uniform density) of a closed, outward-wound triangle mesh, by
+/// signed tetrahedra from the origin.
+pub fn mesh_volume_centroid(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> (f64, Point3<f64>) {
+    let mut volume = 0.0;
+    let mut moment = Vector3::zeros();
+    for t in triangles {
+        let [a, b, c] = t.map(|k| Vector3::from(vertices[k as usize]));
+        let v = a.dot(&b.cross(&c)) / 6.0;
+        volume += v;
+        moment += (a + b + c) * (v / 4.0);
+    }
+    let centre = if volume.abs() > 0.0 {
+        moment / volume
+    } else {
+        Vector3::zeros()
+    };
+    (volume, centre.into())
 }
 
 /// Whether the points span a volume: some four of them are not coplanar (1 µm tolerance).
@@ -252,6 +424,61 @@ mod tests {
             }
             .validate()
             .is_ok()
+        );
+    }
+
+    #[test]
+    fn trimesh_checks() {
+        let good = ObjectShape::octahedron(0.05);
+        good.validate().unwrap();
+        let ObjectShape::TriMesh {
+            vertices,
+            triangles,
+        } = good
+        else {
+            unreachable!()
+        };
+        let with = |v: &[[f64; 3]], t: &[[u32; 3]]| {
+            ObjectShape::TriMesh {
+                vertices: v.to_vec(),
+                triangles: t.to_vec(),
+            }
+            .validate()
+            .map_err(|e| e.to_string())
+        };
+        let open = with(&vertices, &triangles[1..]).unwrap_err();
+        assert!(open.contains("not watertight"), "{open}");
+        let flipped: Vec<_> = triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
+        let inside_out = with(&vertices, &flipped).unwrap_err();
+        assert!(inside_out.contains("inside out"), "{inside_out}");
+        let mut mixed = triangles.clone();
+        mixed[0] = [mixed[0][0], mixed[0][2], mixed[0][1]];
+        assert!(with(&vertices, &mixed).unwrap_err().contains("same way"));
+        let shifted: Vec<_> = vertices.iter().map(|v| [v[0] + 0.01, v[1], v[2]]).collect();
+        assert!(
+            with(&shifted, &triangles)
+                .unwrap_err()
+                .contains("centre of mass")
+        );
+        let recentred = ObjectShape::centred_trimesh(shifted, triangles.clone());
+        recentred.validate().unwrap();
+        let mut past = triangles.clone();
+        past[0][0] = 99;
+        assert!(with(&vertices, &past).unwrap_err().contains("past the"));
+        let mut nan = vertices.clone();
+        nan[2][1] = f64::NAN;
+        assert!(with(&nan, &triangles).is_err());
+        let huge: Vec<_> = vertices.iter().map(|v| v.map(|x| x * 100.0)).collect();
+        assert!(
+            with(&huge, &triangles)
+                .unwrap_err()
+                .contains("bounding radius")
+        );
+        let (volume, _) = mesh_volume_centroid(&vertices, &triangles);
+        // An octahedron of circumradius r holds 4 r³ / 3.
+        assert!(
+            (volume - 4.0 * 0.05f64.powi(3) / 3.0).abs() < 1e-12,
+            "{volume}"
         );
     }
 

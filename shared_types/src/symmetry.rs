@@ -98,19 +98,37 @@ impl Symmetry {
                 axis: Vector3::z_axis(),
                 flip: true,
             },
-            ObjectShape::ConvexMesh { .. } => Symmetry::of_points(&shape.hull_vertices()),
+            ObjectShape::ConvexMesh { .. } | ObjectShape::TriMesh { .. } => {
+                Symmetry::of_points(&shape.hull_vertices())
+            }
         }
     }
 
     /// The rotations about the frame's axes that map `points` onto themselves.
     fn of_points(points: &[Point3<f64>]) -> Symmetry {
         let size = points.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
-        let maps_onto_itself = |q: &UnitQuaternion<f64>| {
-            points.iter().all(|p| {
-                let moved = q * p;
-                points.iter().any(|r| (r - moved).norm() <= 1e-6 * size)
+        let tolerance = 1e-6 * size;
+        // Points by grid cell (of the tolerance's size): a moved point's match lies in its own
+        // cell or a neighbour.
+        let cell = |p: &Point3<f64>| p.coords.map(|x| (x / tolerance).floor() as i64);
+        let mut grid: std::collections::HashMap<_, Vec<Point3<f64>>> =
+            std::collections::HashMap::with_capacity(points.len());
+        for p in points {
+            grid.entry(cell(p)).or_default().push(*p);
+        }
+        let has_point_near = |moved: &Point3<f64>| {
+            let c = cell(moved);
+            (-1..=1).any(|dx| {
+                (-1..=1).any(|dy| {
+                    (-1..=1).any(|dz| {
+                        grid.get(&(c + Vector3::new(dx, dy, dz)))
+                            .is_some_and(|ps| ps.iter().any(|r| (r - moved).norm() <= tolerance))
+                    })
+                })
             })
         };
+        let maps_onto_itself =
+            |q: &UnitQuaternion<f64>| points.iter().all(|p| has_point_near(&(q * p)));
         let mut generators = Vec::new();
         let mut z_fold = 1;
         for axis in [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis()] {

@@ -3,11 +3,13 @@
 
 use parry3d::glamx::Quat;
 use parry3d::math::{Pose, Vector};
-use parry3d::shape::SharedShape;
+use parry3d::shape::{SharedShape, TriMeshFlags};
 use shared_types::ObjectShape;
 
 /// The parry shape of `shape` and its pose in the object frame (non-identity only for
-/// cylinders). `None` for a convex mesh that spans no volume.
+/// cylinders). A triangle mesh is its true surface (a parry `TriMesh`, oriented, so that points
+/// inside it can be told); callers that need a convex shape take [`hull_shape`]. `None` for a
+/// mesh that spans no volume.
 pub fn parry_shape(shape: &ObjectShape) -> Option<(SharedShape, Pose)> {
     match shape {
         ObjectShape::Cuboid { dims } => Some((
@@ -30,7 +32,34 @@ pub fn parry_shape(shape: &ObjectShape) -> Option<(SharedShape, Pose)> {
                 .collect();
             SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
         }
+        ObjectShape::TriMesh {
+            vertices,
+            triangles,
+        } => SharedShape::trimesh_with_flags(
+            vertices
+                .iter()
+                .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+                .collect(),
+            triangles.clone(),
+            TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES,
+        )
+        .ok()
+        .map(|s| (s, Pose::identity())),
     }
+}
+
+/// The convex hull of `shape` as a parry shape in the object frame (a cylinder polygonised with
+/// [`shared_types::shape::CYLINDER_SEGMENTS`] sides only where the shape is not already convex).
+pub fn hull_shape(shape: &ObjectShape) -> Option<(SharedShape, Pose)> {
+    if shape.is_convex() {
+        return parry_shape(shape);
+    }
+    let pts: Vec<Vector> = shape
+        .hull_vertices()
+        .iter()
+        .map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32))
+        .collect();
+    SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
 }
 
 #[cfg(test)]
@@ -68,10 +97,12 @@ mod tests {
                     [0.0, 0.0, 0.1],
                 ],
             },
+            ObjectShape::octahedron(0.05),
         ];
         for s in &shapes {
             s.validate().unwrap();
             assert!(parry_shape(s).is_some(), "{s:?}");
+            assert!(hull_shape(s).is_some(), "{s:?}");
         }
     }
 }

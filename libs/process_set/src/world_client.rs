@@ -8,8 +8,8 @@ use iceoryx2::prelude::Service;
 use nalgebra::Isometry3;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, MsgHeader,
-    Point3f, ResetRequest, ResetResult, ShapeDesc, Status,
+    CloudHeader, ContactSample, ExecuteHeader, ExecuteResultHeader, JointWaypoint, MeshWord,
+    MsgHeader, Point3f, ResetRequest, ResetResult, ShapeDesc, Status,
 };
 use shared_types::services::ServiceNames;
 use shared_types::{ObjectShape, Pose7};
@@ -72,7 +72,7 @@ pub struct Executed {
 
 /// Ports to the simulator and camera.
 pub struct WorldClient<S: Service> {
-    reset_tx: Outbox<S, ResetRequest, ()>,
+    reset_tx: Outbox<S, [MeshWord], ResetRequest>,
     reset_rx: Inbox<S, ResetResult, ()>,
     cloud_rx: Inbox<S, [Point3f], CloudHeader>,
     exec_tx: Outbox<S, [JointWaypoint], ExecuteHeader>,
@@ -95,7 +95,7 @@ impl<S: Service> WorldClient<S> {
         Ok(WorldClient {
             cloud_rx: Inbox::slice(node, &names.cloud(), &limits)?,
             reset_rx: Inbox::fixed(node, &names.reset_result(), &limits)?,
-            reset_tx: Outbox::fixed(node, &names.reset_request(), &limits)?,
+            reset_tx: Outbox::slice(node, &names.reset_request(), &limits, 1)?,
             exec_rx: Inbox::slice(node, &names.execute_result(), &limits)?,
             exec_tx: Outbox::slice(node, &names.execute_request(), &limits, 1024)?,
             timeout: config.request_timeout(),
@@ -121,15 +121,16 @@ impl<S: Service> WorldClient<S> {
     ) -> Result<Captured, WorldError> {
         self.seq += 1;
         let header = MsgHeader::new(self.trace_base.wrapping_add(self.seq), self.seq);
+        let (shape, mesh) = ShapeDesc::from_shape(shape);
         let request = ResetRequest {
             header,
-            shape: ShapeDesc::from_shape(shape),
+            shape,
             pose: *pose,
             settle_s,
         };
         // Whatever comes of the reset, the scene before it is gone.
         self.scene = header.trace_id;
-        self.reset_tx.send(request)?;
+        self.reset_tx.send_slice(request, |_| {}, &mesh)?;
         let liveness = self.liveness.clone();
         let mut watch = || liveness.as_ref().and_then(|l| l());
         let result = self

@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::RobotModel;
 use shared_types::Pose7;
 use shared_types::config::Config;
-use shared_types::messages::{JointWaypoint, SceneState, SkillKind};
+use shared_types::messages::{JointWaypoint, SkillKind};
 use shared_types::symmetry::Symmetry;
 use simulator::SimWorld;
 use thiserror::Error;
@@ -256,7 +256,7 @@ struct DrawnStart {
 /// world (with the settled pose and the scene the cameras see) and the cameras' frame.
 #[derive(Default)]
 struct StartScene {
-    physics: Option<(SimWorld, Isometry3<f64>, SceneState)>,
+    physics: Option<(SimWorld, Isometry3<f64>, camera::SceneView)>,
     frame: Option<camera::serve::Frame>,
 }
 
@@ -438,11 +438,11 @@ impl World {
         registration: &shared_types::config::RegistrationConfig,
     ) -> Episode {
         let mut episode = Episode::new(start_id);
-        let (mut world, settled, scene_state) = match self.settle(start, &mut episode.times) {
+        let (mut world, settled, view) = match self.settle(start, &mut episode.times) {
             Ok(p) => p,
             Err(code) => return rejected(episode, code),
         };
-        let frame = match self.capture(&scene_state, trial.frame_seed, &mut episode) {
+        let frame = match self.capture(&view, trial.frame_seed, &mut episode) {
             Ok(f) => f,
             Err(code) => return rejected(episode, code),
         };
@@ -560,7 +560,7 @@ impl World {
             Ok(planned) => planned,
             Err(code) => return CandidateEnd::Judged(Outcome::Rejected(code)),
         };
-        let (world, settled, scene_state) = match &mut scene.physics {
+        let (world, settled, view) = match &mut scene.physics {
             Some(p) => p,
             None => match self.settle(&drawn.start, &mut episode.times) {
                 Ok(p) => scene.physics.insert(p),
@@ -597,7 +597,7 @@ impl World {
         }
         let frame = match &scene.frame {
             Some(f) => f,
-            None => match self.capture(scene_state, drawn.frame_seed, episode) {
+            None => match self.capture(view, drawn.frame_seed, episode) {
                 Ok(rendered) => scene.frame.insert(rendered),
                 Err(code) => return CandidateEnd::DropStart(code),
             },
@@ -636,15 +636,12 @@ impl World {
     /// episode's outcomes).
     fn capture(
         &self,
-        scene_state: &SceneState,
+        view: &camera::SceneView,
         frame_seed: u64,
         episode: &mut Episode,
     ) -> Result<camera::serve::Frame, &'static str> {
         let clock = episode.times.start(WorldStage::Capture);
-        let mut rendered = match camera::SceneView::from_scene_state(scene_state) {
-            Ok(view) => camera::serve::render_frame(&self.rig, &view, frame_seed, &self.config),
-            Err(_) => return Err("start_scene_error"),
-        };
+        let mut rendered = camera::serve::render_frame(&self.rig, view, frame_seed, &self.config);
         episode.times.stop(clock);
         if rendered.sampled.len() < self.config.camera.downsample_points {
             // Too few points for the model's cloud: the start state is dropped.
@@ -687,7 +684,7 @@ impl World {
         &self,
         start: &StartState,
         times: &mut StageTimes,
-    ) -> Result<(SimWorld, Isometry3<f64>, SceneState), &'static str> {
+    ) -> Result<(SimWorld, Isometry3<f64>, camera::SceneView), &'static str> {
         let clock = times.start(WorldStage::World);
         let mut world = self.template.clone();
         times.stop(clock);
@@ -698,9 +695,11 @@ impl World {
         if report.moved_m > SETTLE_MOVE_M || report.rotated_rad > SETTLE_TURN_RAD {
             return Err("start_moved_settling");
         }
-        let mut scene = SceneState::default();
-        world.fill_scene_state(&mut scene);
-        Ok((world, report.settled, scene))
+        // The scene as the camera would receive it over the wire.
+        let (scene, mesh) = world.scene_state();
+        let view =
+            camera::SceneView::from_scene_state(&scene, &mesh).map_err(|_| "start_scene_error")?;
+        Ok((world, report.settled, view))
     }
 
     /// Executes a plan from the settled start and judges it: the outcome and the `1 − |q_w|` of

@@ -11,7 +11,7 @@ use parry3d::shape::SharedShape;
 use shared_types::ObjectShape;
 
 /// A ray-castable form of an object shape, in the object frame (cylinder axis = z).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum ObjectCaster {
     /// An axis-aligned box with these half extents.
     Cuboid {
@@ -27,6 +27,9 @@ pub enum ObjectCaster {
     },
     /// A convex polyhedron as half-spaces `n · x ≤ d` (unit `n`).
     Planes(Vec<(Vector3<f64>, f64)>),
+    /// A closed triangle mesh, cast triangle by triangle (parry's bounding-volume tree, in
+    /// `f32`: exact intersections, not GJK).
+    Mesh(SharedShape),
 }
 
 impl ObjectCaster {
@@ -43,6 +46,9 @@ impl ObjectCaster {
             ObjectShape::ConvexMesh { .. } => {
                 let (hull, _) = cloud::shape::parry_shape(shape)?;
                 planes_of(&hull).map(ObjectCaster::Planes)
+            }
+            ObjectShape::TriMesh { .. } => {
+                cloud::shape::parry_shape(shape).map(|(mesh, _)| ObjectCaster::Mesh(mesh))
             }
         }
     }
@@ -82,6 +88,15 @@ impl ObjectCaster {
                     }
                 }
                 span
+            }
+            ObjectCaster::Mesh(mesh) => {
+                let f = |v: &Vector3<f64>| {
+                    parry3d::math::Vector::new(v.x as f32, v.y as f32, v.z as f32)
+                };
+                let ray = parry3d::query::Ray::new(f(&origin.coords), f(dir));
+                return mesh
+                    .cast_local_ray(&ray, max_t as f32, true)
+                    .map(|t| t as f64);
             }
         };
         (enter <= exit && exit >= 0.0 && enter <= max_t).then(|| enter.max(0.0))

@@ -6,7 +6,7 @@ use parry3d::bounding_volume::{Aabb, BoundingSphere};
 use parry3d::math::Pose;
 use parry3d::shape::SharedShape;
 use shared_types::ObjectShape;
-use shared_types::messages::{BodyShapeKind, SceneState};
+use shared_types::messages::{BodyShapeKind, MeshWord, SceneState};
 
 use crate::error::CameraError;
 use crate::object_caster::ObjectCaster;
@@ -120,9 +120,8 @@ impl SceneView {
 
     /// Builds the view of a received scene after validating it. Bodies: `Cuboid` params are half
     /// extents, `Capsule` params are (radius, half height) along the body's local z.
-    pub fn from_scene_state(s: &SceneState) -> Result<SceneView, CameraError> {
-        s.validate()?;
-        let object = s.object_shape.to_shape()?;
+    pub fn from_scene_state(s: &SceneState, mesh: &[MeshWord]) -> Result<SceneView, CameraError> {
+        let object = s.validate(mesh)?;
         if cloud::shape::parry_shape(&object).is_none() || ObjectCaster::new(&object).is_none() {
             return Err(CameraError::DegenerateObject);
         }
@@ -191,7 +190,8 @@ mod tests {
         let mut s = SceneState {
             object_shape: ShapeDesc::from_shape(&ObjectShape::Cuboid {
                 dims: [0.1, 0.06, 0.04],
-            }),
+            })
+            .0,
             object_pose: Pose7 {
                 pos: [0.4, 0.0, 0.02],
                 quat_xyzw: [0.0, 0.0, 0.0, 1.0],
@@ -222,7 +222,7 @@ mod tests {
 
     #[test]
     fn builds_bodies_from_a_scene_state() {
-        let view = SceneView::from_scene_state(&scene_state()).unwrap();
+        let view = SceneView::from_scene_state(&scene_state(), &[]).unwrap();
         assert_eq!(view.bodies().len(), 2);
         let table = view.bodies()[0]
             .shape()
@@ -243,17 +243,17 @@ mod tests {
         let mut s = scene_state();
         s.bodies[1].body_id = SceneState::OBJECT_ID;
         assert!(matches!(
-            SceneView::from_scene_state(&s),
+            SceneView::from_scene_state(&s, &[]),
             Err(CameraError::ReservedBodyId { index: 1, .. })
         ));
         let mut s = scene_state();
         s.object_pose.pos[0] = f64::NAN;
         assert!(matches!(
-            SceneView::from_scene_state(&s),
+            SceneView::from_scene_state(&s, &[]),
             Err(CameraError::Scene(_))
         ));
         let mut s = scene_state();
         s.bodies[0].kind = 7;
-        assert!(SceneView::from_scene_state(&s).is_err());
+        assert!(SceneView::from_scene_state(&s, &[]).is_err());
     }
 }

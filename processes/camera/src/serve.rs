@@ -7,7 +7,7 @@ use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use shared_types::config::Config;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
-use shared_types::messages::{CloudHeader, MsgHeader, Point3f, SceneState};
+use shared_types::messages::{CloudHeader, MeshWord, MsgHeader, Point3f, SceneState};
 use shared_types::services::ServiceNames;
 use thiserror::Error;
 
@@ -23,7 +23,7 @@ pub enum ServeError {
 
 /// The camera's ports.
 pub struct CameraPorts<S: Service> {
-    scene_rx: Inbox<S, SceneState, ()>,
+    scene_rx: Inbox<S, [MeshWord], SceneState>,
     cloud_tx: Outbox<S, [Point3f], CloudHeader>,
 }
 
@@ -34,7 +34,7 @@ impl<S: Service> CameraPorts<S> {
         let limits = config.port_limits();
         Ok(CameraPorts {
             cloud_tx: Outbox::slice(node, &names.cloud(), &limits, 16 * 1024)?,
-            scene_rx: Inbox::fixed(node, &names.scene(), &limits)?,
+            scene_rx: Inbox::slice(node, &names.scene(), &limits)?,
         })
     }
 }
@@ -79,11 +79,12 @@ fn serve_pending<S: Service>(
     config: &Config,
 ) -> Result<(), ServeError> {
     while let Some(sample) = ports.scene_rx.try_receive()? {
-        let scene = *sample;
-        drop(sample);
+        let scene = *sample.user_header();
         let span = tracing::debug_span!("frame", trace_id = scene.header.trace_id);
         let _enter = span.enter();
-        let view = match SceneView::from_scene_state(&scene) {
+        let view = SceneView::from_scene_state(&scene, sample.payload());
+        drop(sample);
+        let view = match view {
             Ok(v) => v,
             Err(e) => {
                 tracing::warn!("rejected scene (trace {}): {e}", scene.header.trace_id);

@@ -7,8 +7,8 @@ use shared_types::Pose7;
 use shared_types::config::Config;
 use shared_types::ipc::{Inbox, IpcError, Outbox};
 use shared_types::messages::{
-    ContactSample, ExecuteHeader, ExecuteResultHeader, FixedText, JointWaypoint, MsgHeader,
-    ResetRequest, ResetResult, SceneState, Status,
+    ContactSample, ExecuteHeader, ExecuteResultHeader, FixedText, JointWaypoint, MeshWord,
+    MsgHeader, ResetRequest, ResetResult, SceneState, Status,
 };
 use shared_types::services::ServiceNames;
 use thiserror::Error;
@@ -25,11 +25,11 @@ pub enum ServeError {
 
 /// The simulator's ports.
 pub struct SimulatorPorts<S: Service> {
-    reset_rx: Inbox<S, ResetRequest, ()>,
+    reset_rx: Inbox<S, [MeshWord], ResetRequest>,
     reset_tx: Outbox<S, ResetResult, ()>,
     exec_rx: Inbox<S, [JointWaypoint], ExecuteHeader>,
     exec_tx: Outbox<S, [ContactSample], ExecuteResultHeader>,
-    scene_tx: Outbox<S, SceneState, ()>,
+    scene_tx: Outbox<S, [MeshWord], SceneState>,
 }
 
 impl<S: Service> SimulatorPorts<S> {
@@ -38,10 +38,10 @@ impl<S: Service> SimulatorPorts<S> {
         let names = ServiceNames::new(&config.ipc.service_prefix);
         let limits = config.port_limits();
         Ok(SimulatorPorts {
-            scene_tx: Outbox::fixed(node, &names.scene(), &limits)?,
+            scene_tx: Outbox::slice(node, &names.scene(), &limits, 1)?,
             reset_tx: Outbox::fixed(node, &names.reset_result(), &limits)?,
             exec_tx: Outbox::slice(node, &names.execute_result(), &limits, 1024)?,
-            reset_rx: Inbox::fixed(node, &names.reset_request(), &limits)?,
+            reset_rx: Inbox::slice(node, &names.reset_request(), &limits)?,
             exec_rx: Inbox::slice(node, &names.execute_request(), &limits)?,
         })
     }
@@ -64,11 +64,12 @@ fn serve_pending<S: Service>(
     world: &mut SimWorld,
     scene: &mut Option<u64>,
 ) -> Result<(), ServeError> {
-    while let Some(request) = ports.reset_rx.try_receive()? {
-        let request = *request;
+    while let Some(sample) = ports.reset_rx.try_receive()? {
+        let request = *sample.user_header();
         let span = tracing::debug_span!("reset", trace_id = request.header.trace_id);
         let _enter = span.enter();
-        let reply = handle_reset(world, scene, &request);
+        let reply = handle_reset(world, scene, &request, sample.payload());
+        drop(sample);
         ports.reset_tx.send(reply)?;
         if reply.status == Status::Ok as u32 {
             publish_scene(ports, world, &request.header)?;
@@ -97,10 +98,9 @@ fn publish_scene<S: Service>(
     world: &SimWorld,
     cause: &MsgHeader,
 ) -> Result<(), IpcError> {
-    let mut scene = SceneState::default();
-    world.fill_scene_state(&mut scene);
+    let (mut scene, words) = world.scene_state();
     scene.header = MsgHeader::reply_to(cause);
-    ports.scene_tx.send(scene)
+    ports.scene_tx.send_slice(scene, |_| {}, &words)
 }
 
 /// Serves a reset; `scene` becomes the request's trace id when it succeeds and none when it
@@ -109,6 +109,7 @@ fn handle_reset(
     world: &mut SimWorld,
     scene: &mut Option<u64>,
     request: &ResetRequest,
+    mesh: &[MeshWord],
 ) -> ResetResult {
     *scene = None;
     let mut reply = ResetResult {
@@ -119,15 +120,10 @@ fn handle_reset(
         rotated_rad: 0.0,
         reason: FixedText::default(),
     };
-    if let Err(e) = request.validate() {
-        tracing::warn!("rejected reset request: {e}");
-        reply.status = Status::Rejected as u32;
-        reply.reason = FixedText::new(&e.to_string());
-        return reply;
-    }
-    let shape = match request.shape.to_shape() {
+    let shape = match request.validate(mesh) {
         Ok(s) => s,
         Err(e) => {
+            tracing::warn!("rejected reset request: {e}");
             reply.status = Status::Rejected as u32;
             reply.reason = FixedText::new(&e.to_string());
             return reply;
@@ -234,16 +230,17 @@ mod tests {
     use shared_types::messages::ShapeDesc;
 
     fn reset(world: &mut SimWorld, scene: &mut Option<u64>, trace_id: u64, x: f64) -> ResetResult {
+        let (shape, mesh) = ShapeDesc::from_shape(&ObjectShape::Cuboid { dims: [0.05; 3] });
         let request = ResetRequest {
             header: MsgHeader::new(trace_id, 1),
-            shape: ShapeDesc::from_shape(&ObjectShape::Cuboid { dims: [0.05; 3] }),
+            shape,
             pose: Pose7 {
                 pos: [x, 0.0, 0.025],
                 quat_xyzw: [0.0, 0.0, 0.0, 1.0],
             },
             settle_s: 0.0,
         };
-        handle_reset(world, scene, &request)
+        handle_reset(world, scene, &request, &mesh)
     }
 
     /// A world with a box reset as scene 0xa.

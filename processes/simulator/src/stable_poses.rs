@@ -40,8 +40,11 @@ pub fn stable_poses(shape: &ObjectShape) -> Vec<StablePose> {
     let mut poses = match shape {
         ObjectShape::Cylinder { radius, height } => cylinder_poses(*radius, *height),
         ObjectShape::Cuboid { .. } | ObjectShape::ConvexMesh { .. } => {
-            hull_poses(&shape.hull_vertices())
+            hull_poses(&shape.hull_vertices(), None)
         }
+        // A mesh that is not convex rests on its hull, about its own centre of mass (the origin
+        // of its frame), not the hull's.
+        ObjectShape::TriMesh { .. } => hull_poses(&shape.hull_vertices(), Some(Point3::origin())),
     };
     let total: f64 = poses.iter().map(|p| p.probability).sum();
     if total <= 0.0 || !total.is_finite() {
@@ -71,11 +74,11 @@ fn resting(rot: UnitQuaternion<f64>, vertices: &[Point3<f64>]) -> Isometry3<f64>
     Isometry3::from_parts(Translation3::new(0.0, 0.0, -lowest), rot)
 }
 
-fn hull_poses(vertices: &[Point3<f64>]) -> Vec<StablePose> {
+fn hull_poses(vertices: &[Point3<f64>], centre_of_mass: Option<Point3<f64>>) -> Vec<StablePose> {
     let Some(hull) = ConvexHull::new(vertices) else {
         return Vec::new();
     };
-    let (_, com) = hull.volume_centroid();
+    let com = centre_of_mass.unwrap_or_else(|| hull.volume_centroid().1);
     let n = hull.facets.len();
     let next: Vec<Option<usize>> = (0..n).map(|f| hull.topples_to(f, &com)).collect();
     let mut landed = vec![0.0; n];

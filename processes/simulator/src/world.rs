@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use cloud::convert::{iso_to_pose, pose_to_iso};
 use nalgebra::{Isometry3, Vector3};
+use rapier3d::parry::transformation::vhacd::VHACDParameters;
 use rapier3d::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, CollisionPipeline, FrictionModel,
     IntegrationParameters, PhysicsPipeline, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
@@ -12,7 +13,8 @@ use rapier3d::prelude::{
 };
 use shared_types::config::Config;
 use shared_types::messages::{
-    BodyDesc, BodyShapeKind, ContactSample, JointWaypoint, MAX_SCENE_BODIES, SceneState, ShapeDesc,
+    BodyDesc, BodyShapeKind, ContactSample, JointWaypoint, MAX_SCENE_BODIES, MeshWord, SceneState,
+    ShapeDesc,
 };
 use shared_types::pose::pose_error;
 use shared_types::validate::MessageError;
@@ -401,9 +403,11 @@ impl SimWorld {
     /// Writes the object's shape and pose and the bodies (table with id 0, then every robot
     /// collision primitive with ids from 2, at their current poses). The header is left as is;
     /// with no object the object fields are left as they are.
-    pub fn fill_scene_state(&self, out: &mut SceneState) {
+    pub fn scene_state(&self) -> (SceneState, Vec<MeshWord>) {
+        let mut out = SceneState::default();
+        let mut words = Vec::new();
         if let (Some(shape), Some(pose)) = (self.object_shape(), self.object_pose()) {
-            out.object_shape = ShapeDesc::from_shape(shape);
+            (out.object_shape, words) = ShapeDesc::from_shape(shape);
             out.object_pose = Pose7::from_isometry(&pose);
         }
         let poses = self.model.link_poses(&self.q.0, &self.q.1);
@@ -415,6 +419,7 @@ impl SimWorld {
         let n = (1 + robot.len()).min(MAX_SCENE_BODIES);
         out.bodies[1..n].copy_from_slice(&robot[..n - 1]);
         out.n_bodies = n as u32;
+        (out, words)
     }
 
     /// Physics time step (s).
@@ -547,8 +552,41 @@ pub fn object_collider_shape(shape: &ObjectShape) -> Option<(SharedShape, rapier
                 rapier3d::math::Pose::identity(),
             ))
         }
+        ObjectShape::TriMesh {
+            vertices,
+            triangles,
+        } => {
+            let points: Vec<Vector> = vertices
+                .iter()
+                .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+                .collect();
+            let compound = SharedShape::convex_decomposition_with_params(
+                &points,
+                triangles,
+                &VHACDParameters {
+                    max_convex_hulls: MAX_CONVEX_PIECES,
+                    ..VHACDParameters::default()
+                },
+            );
+            let pieces = compound.as_compound().map_or(0, |c| c.shapes().len());
+            (pieces > 0).then_some((compound, rapier3d::math::Pose::identity()))
+        }
         _ => cloud::shape::parry_shape(shape),
     }
+}
+
+/// Most convex pieces of the decomposition of a mesh that is not convex (V-HACD, parry's
+/// defaults otherwise: a 64³ voxel grid, concavity 0.01).
+pub const MAX_CONVEX_PIECES: u32 = 32;
+
+/// How many convex pieces physics uses for `shape`: one for a convex shape, the decomposition's
+/// count for a triangle mesh.
+pub fn convex_pieces(shape: &ObjectShape) -> Option<usize> {
+    if shape.is_convex() {
+        return Some(1);
+    }
+    let (collider, _) = object_collider_shape(shape)?;
+    Some(collider.as_compound().map_or(1, |c| c.shapes().len()))
 }
 
 /// How far the ends of a cylinder's side prism stay inside its caps (m).

@@ -20,7 +20,7 @@ pub use plan::{MAX_PLAN_STEPS, PlanBudget, PlanRequest, PlanResultHeader, PlanSt
 pub use register::{MaskedPoint, RegisterRequestHeader, RegisterResult};
 pub use reset::{ResetRequest, ResetResult};
 pub use sample::{Candidate, CandidatesHeader, MAX_MODEL_POINTS, SampleRequestHeader, SkillKind};
-pub use scene::{BodyDesc, BodyShapeKind, MAX_SCENE_BODIES, SceneState, ShapeDesc};
+pub use scene::{BodyDesc, BodyShapeKind, MAX_SCENE_BODIES, MeshWord, SceneState, ShapeDesc};
 pub use text::FixedText;
 pub use worker::{SamplerKind, WorkerHello, WorkerKind};
 

@@ -1,13 +1,15 @@
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{FixedText, MsgHeader, ShapeDesc};
+use super::{FixedText, MeshWord, MsgHeader, ShapeDesc};
+use crate::ObjectShape;
 use crate::pose::Pose7;
 use crate::validate::MessageError;
 
-/// Ask the simulator to reset the scene with one object at a pose and let it settle.
+/// Ask the simulator to reset the scene with one object at a pose and let it settle: the header
+/// of a message whose payload is the object's mesh (see [`ShapeDesc`]).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rpo::ResetRequest.v1")]
+#[type_name("rpo::ResetRequest.v2")]
 pub struct ResetRequest {
     /// Trace and timing; the reply and the resulting scene carry the same trace id.
     pub header: MsgHeader,
@@ -19,10 +21,21 @@ pub struct ResetRequest {
     pub settle_s: f64,
 }
 
+impl Default for ResetRequest {
+    fn default() -> Self {
+        ResetRequest {
+            header: MsgHeader::default(),
+            shape: ShapeDesc::default(),
+            pose: Pose7::IDENTITY,
+            settle_s: 0.0,
+        }
+    }
+}
+
 impl ResetRequest {
-    /// Checks shape, pose and settle time.
-    pub fn validate(&self) -> Result<(), MessageError> {
-        self.shape.to_shape()?;
+    /// Checks shape (decoded from `payload`), pose and settle time, and returns the shape.
+    pub fn validate(&self, payload: &[MeshWord]) -> Result<ObjectShape, MessageError> {
+        let shape = self.shape.to_shape(payload)?;
         self.pose.validate("reset.pose")?;
         if !self.settle_s.is_finite() || !(0.0..=10.0).contains(&self.settle_s) {
             return Err(MessageError::OutOfRange {
@@ -30,7 +43,7 @@ impl ResetRequest {
                 detail: format!("{} s, allowed [0, 10]", self.settle_s),
             });
         }
-        Ok(())
+        Ok(shape)
     }
 }
 

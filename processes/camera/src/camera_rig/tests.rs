@@ -281,7 +281,7 @@ fn scene_state_round_trip_renders_the_same() {
     use shared_types::Pose7;
     use shared_types::messages::{BodyDesc, BodyShapeKind, ShapeDesc};
     let mut s = SceneState {
-        object_shape: ShapeDesc::from_shape(&ObjectShape::Cuboid { dims: DIMS }),
+        object_shape: ShapeDesc::from_shape(&ObjectShape::Cuboid { dims: DIMS }).0,
         object_pose: Pose7::from_isometry(&box_pose()),
         n_bodies: 1,
         ..SceneState::default()
@@ -296,7 +296,7 @@ fn scene_state_round_trip_renders_the_same() {
         },
     };
     let rig = CameraRig::new(&config()).unwrap();
-    let from_msg = rig.capture(&SceneView::from_scene_state(&s).unwrap(), 0);
+    let from_msg = rig.capture(&SceneView::from_scene_state(&s, &[]).unwrap(), 0);
     let direct = rig.capture(&box_scene(vec![]), 0);
     assert_eq!(from_msg.per_view, direct.per_view);
 }

@@ -39,10 +39,11 @@ impl ObjectGeometry {
     ) -> Option<ObjectGeometry> {
         let (s, local) = cloud::shape::parry_shape(shape)?;
         let local = cloud::convert::pose_to_iso(&local);
-        let shape = if local == Isometry3::identity() {
+        let shape = if local == Isometry3::identity() && shape.is_convex() {
             s
         } else {
-            // Bake the local offset into a hull of the shape's vertices.
+            // Bake the local offset into a hull of the shape's vertices; the planner works on
+            // the hull of a shape that is not convex.
             let pts: Vec<Vector> = shape
                 .hull_vertices()
                 .iter()

@@ -21,8 +21,7 @@ fn hold(q: (ArmJoints, ArmJoints), duration_s: f64) -> Vec<JointWaypoint> {
 #[test]
 fn scene_state_lists_table_and_robot() {
     let w = world();
-    let mut s = SceneState::default();
-    w.fill_scene_state(&mut s);
+    let (s, _) = w.scene_state();
     assert_eq!(s.n_bodies, 16, "table + body box + 2 × (6 capsules + palm)");
     assert_eq!(s.bodies()[0].body_id, SceneState::TABLE_ID);
     assert_eq!(s.bodies()[0].kind, BodyShapeKind::Cuboid as u32);
@@ -41,7 +40,7 @@ fn scene_state_lists_table_and_robot() {
         .count();
     assert_eq!(capsules, 12);
     // No object yet: the object fields are untouched, so the state does not validate.
-    assert!(s.validate().is_err());
+    assert!(s.validate(&[]).is_err());
     let mut w = w;
     w.reset(
         &ObjectShape::Cuboid { dims: [0.05; 3] },
@@ -49,9 +48,16 @@ fn scene_state_lists_table_and_robot() {
         0.0,
     )
     .unwrap();
-    w.fill_scene_state(&mut s);
-    s.validate().unwrap();
+    let (s, mesh) = w.scene_state();
+    s.validate(&mesh).unwrap();
     assert!((s.object_pose.pos[0] - 0.4).abs() < 1e-6);
+    // A triangle mesh travels as the scene's payload.
+    let octahedron = ObjectShape::octahedron(0.0625);
+    w.reset(&octahedron, &Isometry3::translation(0.4, 0.0, 0.07), 0.0)
+        .unwrap();
+    let (s, mesh) = w.scene_state();
+    assert_eq!(mesh.len(), 6 + 8);
+    assert_eq!(s.validate(&mesh).unwrap(), octahedron);
 }
 
 #[test]
@@ -244,8 +250,7 @@ fn a_trajectory_starts_where_the_arms_are_and_ends_where_it_ends() {
     assert_eq!(r.samples.last().unwrap().step, 1);
     assert!(r.samples.last().unwrap().expects_contact());
     // The scene reports the arm where it ended.
-    let mut s = SceneState::default();
-    w.fill_scene_state(&mut s);
+    let (s, _) = w.scene_state();
     let model = w.link_tree();
     let palm = model.palm_link(Arm::Right);
     let expected = model.link_poses(&qr_end, &ql)[palm] * model.links()[palm].collisions[0].origin;

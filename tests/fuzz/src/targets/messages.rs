@@ -5,13 +5,12 @@
 use std::time::Duration;
 
 use arbitrary::{Result as GenResult, Unstructured};
-use shared_types::Pose7;
 use shared_types::messages::{
     Candidate, CloudHeader, ExecuteHeader, JointWaypoint, MAX_MODEL_POINTS, MAX_PLAN_STEPS,
-    MAX_SCENE_BODIES, MaskedPoint, MsgHeader, PlanRequest, Point3f, RegisterRequestHeader,
-    ResetRequest, SampleRequestHeader, SceneState, ShapeDesc, SkillKind,
+    MAX_SCENE_BODIES, MaskedPoint, MeshWord, MsgHeader, PlanRequest, Point3f,
+    RegisterRequestHeader, ResetRequest, SampleRequestHeader, SceneState, ShapeDesc, SkillKind,
 };
-use shared_types::shape::MAX_MESH_VERTICES;
+use shared_types::{ObjectShape, Pose7};
 
 use super::{CaseError, FuzzTarget, TargetSpec, ensure};
 use crate::mutate::{f32_any, f64_any, f64_finite, u32_edge};
@@ -78,9 +77,11 @@ fn count_for(u: &mut Unstructured<'_>, len: usize) -> GenResult<u32> {
     })
 }
 
-fn shape_desc(u: &mut Unstructured<'_>) -> GenResult<ShapeDesc> {
+/// A shape description and its payload: near-valid meshes (an octahedron with one fault or
+/// none), degenerate vertex layouts, random triangles, and counts that disagree with the payload.
+fn shape_desc(u: &mut Unstructured<'_>) -> GenResult<(ShapeDesc, Vec<MeshWord>)> {
     let mut d = ShapeDesc {
-        kind: *u.choose(&[1, 1, 2, 2, 3, 3, 0, 4, u32::MAX])?,
+        kind: *u.choose(&[1, 1, 2, 2, 3, 3, 4, 4, 0, 5, u32::MAX])?,
         ..ShapeDesc::default()
     };
     for v in &mut d.params {
@@ -90,31 +91,64 @@ fn shape_desc(u: &mut Unstructured<'_>) -> GenResult<ShapeDesc> {
             f64_any(u)?
         };
     }
-    let n = u.int_in_range(0..=MAX_MESH_VERTICES)?;
+    if d.kind == 4 && u.ratio(1, 2)? {
+        let (mut desc, mut words) = ShapeDesc::from_shape(&ObjectShape::octahedron(
+            f64::from(u.int_in_range(1..=600u16)?) / 1000.0,
+        ));
+        match u.int_in_range(0..=5u8)? {
+            0 => {}
+            1 => {
+                let k = u.choose_index(words.len())?;
+                words[k].0[u.int_in_range(0..=2usize)?] = u.arbitrary()?;
+            }
+            2 => {
+                words.pop();
+            }
+            3 => desc.n_triangles = u32_edge(u)?,
+            4 => desc.n_vertices = u32_edge(u)?,
+            _ => words.swap(0, 6),
+        }
+        return Ok((desc, words));
+    }
+    let n = u.int_in_range(0..=256usize)?;
     let layout = u.int_in_range(0..=3u8)?;
-    for (i, v) in d.vertices.iter_mut().take(n).enumerate() {
-        *v = match layout {
+    let mut words = Vec::with_capacity(n);
+    for i in 0..n {
+        words.push(MeshWord::vertex(&match layout {
             // On a line, in a plane, all one point: hulls without volume.
-            0 => [i as f32 * 0.01, 0.0, 0.0],
-            1 => [
-                f64_finite(u)? as f32 * 0.1,
-                f64_finite(u)? as f32 * 0.1,
-                0.0,
-            ],
+            0 => [i as f64 * 0.01, 0.0, 0.0],
+            1 => [f64_finite(u)? * 0.1, f64_finite(u)? * 0.1, 0.0],
             2 => [0.02, 0.02, 0.02],
             _ => [
-                f64_finite(u)? as f32 * 0.1,
-                f64_finite(u)? as f32 * 0.1,
-                f64_finite(u)? as f32 * 0.1,
+                f64_finite(u)? * 0.1,
+                f64_finite(u)? * 0.1,
+                f64_finite(u)? * 0.1,
             ],
-        };
+        }));
+    }
+    let triangles = if d.kind == 4 {
+        u.int_in_range(0..=64usize)?
+    } else {
+        0
+    };
+    for _ in 0..triangles {
+        let mut t = [0u32; 3];
+        for k in &mut t {
+            *k = u.int_in_range(0..=n as u32)?;
+        }
+        words.push(MeshWord::triangle(&t));
     }
     d.n_vertices = if u.ratio(7, 8)? {
         n as u32
     } else {
         u32_edge(u)?
     };
-    Ok(d)
+    d.n_triangles = if u.ratio(7, 8)? {
+        triangles as u32
+    } else {
+        u32_edge(u)?
+    };
+    Ok((d, words))
 }
 
 macro_rules! spec {
@@ -316,9 +350,10 @@ spec!(
 struct Reset;
 impl FuzzTarget for Reset {
     fn case(&mut self, u: &mut Unstructured<'_>) -> Result<(), CaseError> {
+        let (shape, mesh) = shape_desc(u)?;
         let r = ResetRequest {
             header: header(u)?,
-            shape: shape_desc(u)?,
+            shape,
             pose: pose(u)?,
             settle_s: if u.ratio(3, 4)? {
                 f64::from(u.int_in_range(0..=12u8)?)
@@ -326,8 +361,8 @@ impl FuzzTarget for Reset {
                 f64_any(u)?
             },
         };
-        if r.validate().is_ok() {
-            let shape = r.shape.to_shape();
+        if r.validate(&mesh).is_ok() {
+            let shape = r.shape.to_shape(&mesh);
             ensure(
                 shape.as_ref().is_ok_and(|s| s.validate().is_ok())
                     && (0.0..=10.0).contains(&r.settle_s),
@@ -438,9 +473,10 @@ spec!(
 struct Scene;
 impl FuzzTarget for Scene {
     fn case(&mut self, u: &mut Unstructured<'_>) -> Result<(), CaseError> {
+        let (object_shape, mesh) = shape_desc(u)?;
         let mut s = SceneState {
             header: header(u)?,
-            object_shape: shape_desc(u)?,
+            object_shape,
             object_pose: pose(u)?,
             ..SceneState::default()
         };
@@ -458,10 +494,10 @@ impl FuzzTarget for Scene {
             b.pose = pose(u)?;
         }
         s.n_bodies = count_for(u, n)?;
-        if s.validate().is_ok() {
+        if s.validate(&mesh).is_ok() {
             ensure(
                 s.bodies().len() == s.n_bodies as usize
-                    && s.object_shape.to_shape().is_ok()
+                    && s.object_shape.to_shape(&mesh).is_ok()
                     && s.bodies()
                         .iter()
                         .all(|b| b.params.iter().all(|p| p.is_finite() && *p >= 0.0)),

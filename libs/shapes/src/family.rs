@@ -3,7 +3,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -12,6 +12,7 @@ use shared_types::shape::MAX_MESH_VERTICES;
 use thiserror::Error;
 
 use crate::mass::hull_mass;
+use crate::meshes;
 use shared_types::symmetry::Symmetry;
 
 /// Segments around the axis of the round families' meshes (a multiple of 4, so their meshes keep
@@ -38,6 +39,14 @@ pub enum Family {
     Capsule,
     /// The convex hull of points drawn on an ellipsoid.
     RandomHull,
+    /// L-shaped slabs: two bars joined at a right angle (not convex).
+    LShape,
+    /// T-shaped slabs: a bar with a stem from its middle (not convex).
+    TShape,
+    /// Bottles: a round body, a shoulder and a neck (not convex).
+    Bottle,
+    /// Mugs: round cups open at the top, without a handle (not convex).
+    Mug,
 }
 
 /// Why a family list was refused.
@@ -74,7 +83,7 @@ pub struct Generated {
 
 impl Family {
     /// Every family, in a fixed order.
-    pub const ALL: [Family; 8] = [
+    pub const ALL: [Family; 12] = [
         Family::Cuboid,
         Family::Cylinder,
         Family::Prism,
@@ -83,6 +92,10 @@ impl Family {
         Family::Ellipsoid,
         Family::Capsule,
         Family::RandomHull,
+        Family::LShape,
+        Family::TShape,
+        Family::Bottle,
+        Family::Mug,
     ];
 
     /// The name used on command lines and in files (plural, as in `--shapes cuboids,prisms`).
@@ -96,6 +109,10 @@ impl Family {
             Family::Ellipsoid => "ellipsoids",
             Family::Capsule => "capsules",
             Family::RandomHull => "random_hulls",
+            Family::LShape => "l_shapes",
+            Family::TShape => "t_shapes",
+            Family::Bottle => "bottles",
+            Family::Mug => "mugs",
         }
     }
 
@@ -136,9 +153,21 @@ impl Family {
 
     /// Whether the family is held out: its objects appear only in the test split, never in
     /// training or validation. Frusta lie between prisms and pyramids, capsules between
-    /// cylinders and ellipsoids: a sampler that learnt surfaces, not families, handles them.
+    /// cylinders and ellipsoids, T-shapes beside L-shapes and mugs beside bottles: a sampler
+    /// that learnt surfaces, not families, handles them.
     pub fn held_out(self) -> bool {
-        matches!(self, Family::Frustum | Family::Capsule)
+        matches!(
+            self,
+            Family::Frustum | Family::Capsule | Family::TShape | Family::Mug
+        )
+    }
+
+    /// Whether the family's objects are their own convex hulls.
+    pub fn convex(self) -> bool {
+        !matches!(
+            self,
+            Family::LShape | Family::TShape | Family::Bottle | Family::Mug
+        )
     }
 
     /// The parameter ranges, as a person reads them.
@@ -156,6 +185,15 @@ impl Family {
             Family::RandomHull => {
                 "10-30 points on an ellipsoid of semi-axes 30-70 mm, 80-100 % out"
             }
+            Family::LShape => "legs 70-150 mm long, 25-50 mm wide, 40-90 mm thick",
+            Family::TShape => {
+                "bar 80-150 mm, stem 50-110 mm beyond it, each 25-45 mm wide, 40-90 mm thick"
+            }
+            Family::Bottle => {
+                "radius 25-45 mm, body 60-110 mm, shoulder 15-30 mm, neck 35-55 % of the \
+                 radius and 15-35 mm long"
+            }
+            Family::Mug => "radius 30-50 mm, height 60-120 mm, wall 4-8 mm, bottom 6-10 mm",
         }
     }
 
@@ -176,6 +214,25 @@ impl Family {
             Family::Ellipsoid => draw_ellipsoid(rng),
             Family::Capsule => draw_capsule(rng),
             Family::RandomHull => draw_random_hull(rng),
+            Family::LShape => draw_l_shape(rng),
+            Family::TShape => draw_t_shape(rng),
+            Family::Bottle => draw_bottle(rng),
+            Family::Mug => draw_mug(rng),
+        }
+    }
+
+    /// A closed triangle mesh, moved so that its centre of mass is the origin.
+    fn trimesh(
+        self,
+        (vertices, triangles): (Vec<[f64; 3]>, Vec<[u32; 3]>),
+        symmetry: Symmetry,
+        params: Vec<(&'static str, f64)>,
+    ) -> Generated {
+        Generated {
+            family: self,
+            shape: ObjectShape::centred_trimesh(vertices, triangles),
+            symmetry,
+            params,
         }
     }
 
@@ -365,6 +422,116 @@ fn draw_random_hull<R: Rng + ?Sized>(rng: &mut R) -> Generated {
             ("b", axes.y),
             ("c", axes.z),
         ],
+    )
+}
+
+/// One object of [`Family::LShape`].
+fn draw_l_shape<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let (a, b) = (mm(rng, 70.0, 150.0), mm(rng, 70.0, 150.0));
+    let (wa, wb) = (mm(rng, 25.0, 50.0), mm(rng, 25.0, 50.0));
+    let h = mm(rng, 40.0, 90.0);
+    // Leg a along x, leg b along y, meeting at the origin's corner.
+    let outline = [[0.0, 0.0], [a, 0.0], [a, wa], [wb, wa], [wb, b], [0.0, b]];
+    Family::LShape.trimesh(
+        meshes::extrude(&outline, h),
+        Symmetry::none(),
+        vec![
+            ("leg_x", a),
+            ("leg_y", b),
+            ("width_x", wa),
+            ("width_y", wb),
+            ("thickness", h),
+        ],
+    )
+}
+
+/// One object of [`Family::TShape`].
+fn draw_t_shape<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let (bar, stem) = (mm(rng, 80.0, 150.0), mm(rng, 50.0, 110.0));
+    let (wb, ws) = (mm(rng, 25.0, 45.0), mm(rng, 25.0, 45.0));
+    let h = mm(rng, 40.0, 90.0);
+    // The bar along x on top (y in [0, wb]), the stem down the y axis.
+    let (x, s) = (bar / 2.0, ws / 2.0);
+    let outline = [
+        [-s, -stem],
+        [s, -stem],
+        [s, 0.0],
+        [x, 0.0],
+        [x, wb],
+        [-x, wb],
+        [-x, 0.0],
+        [-s, 0.0],
+    ];
+    // Mirror-symmetric across the stem: the half turn about the stem's axis (y, through the
+    // centre of mass at mid-thickness) maps it onto itself.
+    Family::TShape.trimesh(
+        meshes::extrude(&outline, h),
+        Symmetry::Discrete(vec![
+            UnitQuaternion::identity(),
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), PI),
+        ]),
+        vec![
+            ("bar", bar),
+            ("stem", stem),
+            ("bar_width", wb),
+            ("stem_width", ws),
+            ("thickness", h),
+        ],
+    )
+}
+
+/// Segments about the axis of the bottles' and mugs' meshes.
+pub const REVOLVED_SEGMENTS: usize = 24;
+
+/// One object of [`Family::Bottle`].
+fn draw_bottle<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let (r, body, shoulder) = (mm(rng, 25.0, 45.0), mm(rng, 60.0, 110.0), mm(rng, 15.0, 30.0));
+    let neck_r = r * rng.random_range(0.35..=0.55);
+    let neck = mm(rng, 15.0, 35.0);
+    let top = body + shoulder + neck;
+    let profile = [
+        [0.0, 0.0],
+        [r, 0.0],
+        [r, body],
+        [neck_r, body + shoulder],
+        [neck_r, top],
+        [0.0, top],
+    ];
+    Family::Bottle.trimesh(
+        meshes::revolve(&profile, REVOLVED_SEGMENTS),
+        Symmetry::Revolution {
+            axis: Vector3::z_axis(),
+            flip: false,
+        },
+        vec![
+            ("radius", r),
+            ("body", body),
+            ("shoulder", shoulder),
+            ("neck_radius", neck_r),
+            ("neck", neck),
+        ],
+    )
+}
+
+/// One object of [`Family::Mug`].
+fn draw_mug<R: Rng + ?Sized>(rng: &mut R) -> Generated {
+    let (r, h) = (mm(rng, 30.0, 50.0), mm(rng, 60.0, 120.0));
+    let (wall, bottom) = (mm(rng, 4.0, 8.0), mm(rng, 6.0, 10.0));
+    let profile = [
+        [0.0, 0.0],
+        [r, 0.0],
+        [r, h],
+        [r - wall, h],
+        [r - wall, bottom],
+        [0.0, bottom],
+    ];
+    Family::Mug.trimesh(
+        meshes::revolve(&profile, REVOLVED_SEGMENTS),
+        Symmetry::Revolution {
+            axis: Vector3::z_axis(),
+            flip: false,
+        },
+        vec![("radius", r), ("height", h), ("wall", wall), ("bottom", bottom)],
     )
 }
 

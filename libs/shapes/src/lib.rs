@@ -1,6 +1,7 @@
 //! Object families for a general-purpose world: cuboids and cylinders as before, and prisms,
-//! frusta, pyramids, ellipsoids, capsules and random convex hulls, each drawn from a seed with
-//! stated parameter ranges, centred on its centre of mass, with its symmetry.
+//! frusta, pyramids, ellipsoids, capsules and random convex hulls, L- and T-shaped slabs, bottles
+//! and mugs (the last four not convex), each drawn from a seed with stated parameter ranges,
+//! centred on its centre of mass, with its symmetry.
 //!
 //! - [`Family`]: the families, their names (`--shapes cuboids,prisms`), ranges and draws.
 //! - [`Symmetry`]: the rotations that map a shape onto itself; goals are met modulo them.
@@ -10,6 +11,7 @@
 
 pub mod family;
 pub mod mass;
+pub mod meshes;
 
 pub use family::{Family, FamilyError, Generated};
 pub use shared_types::symmetry::Symmetry;

@@ -485,7 +485,11 @@ pub const REVOLVED_SEGMENTS: usize = 24;
 
 /// One object of [`Family::Bottle`].
 fn draw_bottle<R: Rng + ?Sized>(rng: &mut R) -> Generated {
-    let (r, body, shoulder) = (mm(rng, 25.0, 45.0), mm(rng, 60.0, 110.0), mm(rng, 15.0, 30.0));
+    let (r, body, shoulder) = (
+        mm(rng, 25.0, 45.0),
+        mm(rng, 60.0, 110.0),
+        mm(rng, 15.0, 30.0),
+    );
     let neck_r = r * rng.random_range(0.35..=0.55);
     let neck = mm(rng, 15.0, 35.0);
     let top = body + shoulder + neck;
@@ -531,7 +535,12 @@ fn draw_mug<R: Rng + ?Sized>(rng: &mut R) -> Generated {
             axis: Vector3::z_axis(),
             flip: false,
         },
-        vec![("radius", r), ("height", h), ("wall", wall), ("bottom", bottom)],
+        vec![
+            ("radius", r),
+            ("height", h),
+            ("wall", wall),
+            ("bottom", bottom),
+        ],
     )
 }
 

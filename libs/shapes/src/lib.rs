@@ -11,6 +11,7 @@
 
 pub mod family;
 pub mod mass;
+pub mod mesh_file;
 pub mod meshes;
 
 pub use family::{Family, FamilyError, Generated};

@@ -24,11 +24,18 @@ MAX_PROBABILITY_ERROR = 0.05
 SAME_FACET_DEG = 1.0
 
 
-def trimesh_poses(vertices):
-    """(down direction in the object frame, probability) of trimesh's stable poses."""
+def trimesh_poses(vertices, triangles=None):
+    """(down direction in the object frame, probability) of trimesh's stable poses. A mesh that
+    is not convex rests on its hull about its own centre of mass (trimesh's, from its
+    triangles), not the hull's."""
     hull = trimesh.convex.convex_hull(np.asarray(vertices))
+    centre = hull.center_mass
+    if triangles is not None:
+        mesh = trimesh.Trimesh(np.asarray(vertices), np.asarray(triangles), process=False)
+        assert mesh.is_watertight, "a generated mesh is closed"
+        centre = mesh.center_mass
     transforms, probs = trimesh.poses.compute_stable_poses(
-        hull, center_mass=hull.center_mass, sigma=0.0, n_samples=1
+        hull, center_mass=centre, sigma=0.0, n_samples=1
     )
     out = []
     for t, p in zip(transforms, probs):
@@ -79,7 +86,8 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument(
         "--shapes",
-        default="prisms,frusta,pyramids,ellipsoids,capsules,random_hulls",
+        default="prisms,frusta,pyramids,ellipsoids,capsules,random_hulls,l_shapes,t_shapes,"
+        "bottles,mugs",
         help="families (mesh ones: cylinders are analytic here, trimesh needs a mesh)",
     )
     args = ap.parse_args()
@@ -93,7 +101,7 @@ def main():
     rows, failed = {}, 0
     for d in draws:
         ours = [(np.asarray(p["down"]), p["probability"]) for p in d["stable_poses"]]
-        theirs = merged(trimesh_poses(d["vertices"]))
+        theirs = merged(trimesh_poses(d["vertices"], d.get("triangles")))
         failures = match(ours, theirs)
         errors = [
             abs(p - q)

@@ -254,3 +254,103 @@ fn a_mesh_from_a_file_goes_over_the_wire_to_the_simulator_and_the_camera() {
     );
     assert_eq!(cam.terminate(), Some(0), "camera exits cleanly on SIGTERM");
 }
+
+/// A mug (a cup open at the top: not convex) from an STL file, in millimetres, through the
+/// wire: the simulator settles it upright on its decomposition, and the cameras see into the
+/// cup, so they cast the true mesh, not its hull.
+#[test]
+fn a_mug_from_an_stl_file_goes_over_the_wire_and_the_cameras_see_into_it() {
+    use shapes::mesh_file::{MeshOptions, Units};
+    let (r, h, wall, bottom) = (40.0, 90.0, 5.0, 8.0);
+    let (vertices, triangles) = shapes::meshes::revolve(
+        &[
+            [0.0, 0.0],
+            [r, 0.0],
+            [r, h],
+            [r - wall, h],
+            [r - wall, bottom],
+            [0.0, bottom],
+        ],
+        32,
+    );
+    let mut stl = String::from("solid mug\n");
+    for t in &triangles {
+        stl.push_str("facet normal 0 0 0\nouter loop\n");
+        for &k in t {
+            let v = vertices[k as usize];
+            stl.push_str(&format!("vertex {} {} {}\n", v[0], v[1], v[2]));
+        }
+        stl.push_str("endloop\nendfacet\n");
+    }
+    stl.push_str("endsolid mug\n");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mug.stl");
+    std::fs::write(&path, stl).unwrap();
+    let options = MeshOptions {
+        units: Units::Mm,
+        scale: 1.0,
+        hull: false,
+        max_extent_m: 1.0,
+    };
+    let mesh = shapes::mesh_file::load(&path, &options).unwrap();
+    assert!(matches!(mesh.shape, ObjectShape::TriMesh { .. }));
+    let stable = simulator::stable_poses(&mesh.shape);
+    let upright = stable
+        .iter()
+        .find(|p| (p.pose.rotation * nalgebra::Vector3::z()).z > 0.99)
+        .expect("a mug stands on its bottom");
+
+    let prefix = unique_prefix("mug");
+    let sim = spawn_ready("simulator", &prefix, &SMALL_CAMERAS);
+    let cam = spawn_ready("camera", &prefix, &SMALL_CAMERAS);
+    {
+        let config = small_camera_config(&prefix);
+        let names = ServiceNames::new(&prefix);
+        let node = create_node::<ipc::Service>(&names.node_name("test-client")).unwrap();
+        let mut client = WorldClient::open(&node, &names, &config).unwrap();
+        let mut pose = Pose7::from_isometry(&upright.pose);
+        pose.pos[0] = config.camera.target_m[0];
+        pose.pos[1] = config.camera.target_m[1];
+        let captured = client.reset_and_capture(&mesh.shape, &pose, 0.5).unwrap();
+        assert!(
+            captured.moved_m < 2e-3 && captured.rotated_rad < 2e-2,
+            "an upright mug moved {} m, turned {} rad while settling",
+            captured.moved_m,
+            captured.rotated_rad
+        );
+        let inv = captured.settled.inverse();
+        let surface = shapes::meshes::distance_to_surface(&mesh.shape).unwrap();
+        let (mut inside_cup, mut far) = (0, 0);
+        let bottom_z = -mesh_centre_height(&mesh.shape) + bottom * 1e-3;
+        for p in captured.full.iter().map(Point3::<f64>::from) {
+            let l = inv * p;
+            if surface(&l) > 2e-3 {
+                far += 1;
+            }
+            // On the inner wall or the inner bottom: nearer the axis than the wall's middle,
+            // above the base, below the rim.
+            let radial = (l.x * l.x + l.y * l.y).sqrt();
+            let rim_z = bottom_z - bottom * 1e-3 + h * 1e-3;
+            if radial < (r - wall / 2.0) * 1e-3 && l.z > bottom_z - 1e-3 && l.z < rim_z - 1e-3 {
+                inside_cup += 1;
+            }
+        }
+        assert_eq!(far, 0, "points off the mug's surface");
+        assert!(
+            inside_cup > 20,
+            "only {inside_cup} of {} points inside the cup",
+            captured.full.len()
+        );
+    }
+    assert_eq!(sim.terminate(), Some(0));
+    assert_eq!(cam.terminate(), Some(0));
+}
+
+/// How far below the frame's origin (the centre of mass) a mesh's lowest vertex lies.
+fn mesh_centre_height(shape: &ObjectShape) -> f64 {
+    -shape
+        .hull_vertices()
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::INFINITY, f64::min)
+}

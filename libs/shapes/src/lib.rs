@@ -13,9 +13,11 @@ pub mod family;
 pub mod mass;
 pub mod mesh_file;
 pub mod meshes;
+pub mod source;
 
 pub use family::{Family, FamilyError, Generated};
 pub use shared_types::symmetry::Symmetry;
+pub use source::ObjectSource;
 
 use dataset::split::Split;
 use shared_types::ObjectShape;

@@ -72,6 +72,16 @@ impl Units {
         }
     }
 
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::M => "m",
+            Units::Cm => "cm",
+            Units::Mm => "mm",
+            Units::In => "in",
+        }
+    }
+
     /// Parses `m`, `cm`, `mm` or `in`.
     pub fn parse(s: &str) -> Result<Units, String> {
         match s {

@@ -5,6 +5,9 @@
 
 use std::f64::consts::TAU;
 
+use nalgebra::Point3;
+use shared_types::ObjectShape;
+
 /// The mesh of a simple polygon `outline` (counter-clockwise in the xy plane) extruded from
 /// z = 0 to z = `height`: vertices and triangles.
 pub fn extrude(outline: &[[f64; 2]], height: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
@@ -65,6 +68,27 @@ pub fn revolve(profile: &[[f64; 2]], segments: usize) -> (Vec<[f64; 3]>, Vec<[u3
     (vertices, triangles)
 }
 
+/// The distance from an object-frame point to the surface of `shape`: a triangle mesh's own
+/// triangles, any other shape's convex hull (a cylinder polygonised); `None` for a shape that
+/// spans no volume.
+pub fn distance_to_surface(shape: &ObjectShape) -> Option<impl Fn(&Point3<f64>) -> f64 + use<>> {
+    use parry3d::math::{Pose, Vector};
+    use parry3d::shape::{SharedShape, TriMeshFlags};
+    let f = |p: &Point3<f64>| Vector::new(p.x as f32, p.y as f32, p.z as f32);
+    let vertices: Vec<Vector> = shape.hull_vertices().iter().map(f).collect();
+    let surface = match shape {
+        ObjectShape::TriMesh { triangles, .. } => {
+            SharedShape::trimesh_with_flags(vertices, triangles.clone(), TriMeshFlags::ORIENTED)
+                .ok()?
+        }
+        _ => SharedShape::convex_hull(&vertices)?,
+    };
+    Some(move |p: &Point3<f64>| {
+        let projected = surface.project_point(&Pose::identity(), f(p), false);
+        (projected.point - f(p)).length() as f64
+    })
+}
+
 /// Triangles of a simple polygon (counter-clockwise) by ear clipping, as indices into it.
 fn ear_clip(outline: &[[f64; 2]]) -> Vec<[u32; 3]> {
     let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
@@ -102,7 +126,6 @@ fn ear_clip(outline: &[[f64; 2]]) -> Vec<[u32; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared_types::ObjectShape;
     use shared_types::shape::mesh_volume_centroid;
 
     #[test]

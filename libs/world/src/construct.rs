@@ -19,7 +19,7 @@ use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use shapes::Family;
+use shapes::{Family, ObjectSource};
 use shared_types::config::Config;
 use shared_types::messages::SkillKind;
 use shared_types::progress;
@@ -345,39 +345,47 @@ pub struct ConstructSettings {
 /// One problem slot's outcome.
 pub type SlotResult = Result<Problem, ConstructFailure>;
 
-/// The objects of a file: `objects` test-split objects drawn with `seed`. Cuboids alone are
-/// sizes of the configured edge range, as they always were; with other families the objects
-/// take the families in turn, each drawn from its own stream until one of the test split comes.
+/// The objects of a file, each with its family's name: `objects` test-split objects drawn with
+/// `seed`. Cuboids alone are sizes of the configured edge range, as they always were; with
+/// other families the objects take the families in turn, each drawn from its own stream until
+/// one of the test split comes; a user's mesh is every object.
 pub fn objects_of(
-    families: &[Family],
+    source: &ObjectSource,
     objects: usize,
     seed: u64,
     config: &Config,
-) -> Result<Vec<ObjectShape>, ProblemsError> {
-    if families == [Family::Cuboid] {
-        return Ok(object_sizes(objects, seed, config)?
-            .into_iter()
-            .map(|dims| ObjectShape::Cuboid { dims })
-            .collect());
-    }
+) -> Result<Vec<(String, ObjectShape)>, ProblemsError> {
+    let families = match source {
+        _ if source.is_cuboids() => {
+            return Ok(object_sizes(objects, seed, config)?
+                .into_iter()
+                .map(|dims| {
+                    (
+                        Family::Cuboid.name().to_string(),
+                        ObjectShape::Cuboid { dims },
+                    )
+                })
+                .collect());
+        }
+        ObjectSource::Mesh { name, shape } => {
+            return Ok(vec![(name.clone(), shape.clone()); objects]);
+        }
+        ObjectSource::Families(families) => families,
+    };
     let mut streams: Vec<ChaCha8Rng> = families.iter().map(|f| f.stream(seed)).collect();
     (0..objects)
         .map(|k| {
             let i = k % families.len();
-            (0..TEST_DRAWS)
-                .map(|_| families[i].draw(&mut streams[i]))
-                .find(|o| shapes::split_of(o) == Split::Test)
-                .map(|o| o.shape)
+            let one = ObjectSource::Families(vec![families[i]]);
+            one.draw_from(0, Split::Test, &mut streams[i])
+                .map(|(name, shape)| (name.to_string(), shape))
                 .ok_or(ProblemsError::NoTestObject {
                     family: families[i].name(),
-                    draws: TEST_DRAWS,
+                    draws: shapes::source::SPLIT_DRAWS,
                 })
         })
         .collect()
 }
-
-/// Draws of one family tried for a test-split object (about one in five is).
-const TEST_DRAWS: usize = 1000;
 
 /// The object sizes of a file: `objects` test-split sizes drawn with `seed`.
 pub fn object_sizes(
@@ -402,20 +410,25 @@ pub struct ConstructStats {
     pub failed: usize,
     /// Per 1 cm start-height bin (lower edge in cm): (slots, failed).
     pub by_height_cm: BTreeMap<u32, (usize, usize)>,
+    /// Per object family: (slots, failed).
+    pub by_family: BTreeMap<String, (usize, usize)>,
     /// How the failed slots' last attempts ended (reason without the numbers).
     pub reasons: BTreeMap<String, usize>,
 }
 
 impl ConstructStats {
     /// Counts one slot.
-    pub fn add(&mut self, height_m: f64, failure: Option<&ConstructFailure>) {
+    pub fn add(&mut self, family: &str, height_m: f64, failure: Option<&ConstructFailure>) {
         self.slots += 1;
         let bin = (height_m * 100.0).floor().max(0.0) as u32;
         let row = self.by_height_cm.entry(bin).or_default();
         row.0 += 1;
+        let by_family = self.by_family.entry(family.to_string()).or_default();
+        by_family.0 += 1;
         if let Some(f) = failure {
             self.failed += 1;
             row.1 += 1;
+            by_family.1 += 1;
             *self.reasons.entry(f.reason.clone()).or_insert(0) += 1;
         }
     }
@@ -441,6 +454,14 @@ pub fn print_stats(name: &str, s: &ConstructStats) {
         .map(|(cm, (n, f))| format!("{cm}-{} cm {f}/{n}", cm + 1))
         .collect();
     println!("  failed by start height: {}", bins.join(", "));
+    if s.by_family.len() > 1 {
+        let families: Vec<String> = s
+            .by_family
+            .iter()
+            .map(|(name, (n, f))| format!("{name} {f}/{n}"))
+            .collect();
+        println!("  failed by family: {}", families.join(", "));
+    }
     let mut reasons: Vec<(&String, &usize)> = s.reasons.iter().collect();
     reasons.sort_by(|a, b| b.1.cmp(a.1));
     for (r, n) in reasons.iter().take(5) {
@@ -454,7 +475,7 @@ pub fn build_slot(
     constructor: &Constructor,
     settings: &ConstructSettings,
     skills: &[SkillKind],
-    shape: &ObjectShape,
+    (family, shape): &(String, ObjectShape),
     k: usize,
     j: usize,
 ) -> (f64, SlotResult) {
@@ -464,6 +485,7 @@ pub fn build_slot(
             c.start_height_m,
             Ok(Problem {
                 id: format!("{}-o{k:02}-{j:02}", skeleton_name(skills)),
+                family: Some(family.clone()),
                 object: shape.clone(),
                 start: Pose7::from_isometry(&c.start),
                 goal: Pose7::from_isometry(&c.goal),
@@ -523,7 +545,7 @@ pub fn build_skeleton(
     constructor: &Constructor,
     settings: &ConstructSettings,
     skills: &[SkillKind],
-    objects: &[ObjectShape],
+    objects: &[(String, ObjectShape)],
     pool: &TrialPool,
     bar: &ProgressBar,
 ) -> Result<(Vec<Problem>, ConstructStats), TrialError> {
@@ -538,8 +560,9 @@ pub fn build_skeleton(
             let (k, j) = (n as usize / per_object, n as usize % per_object);
             build_slot(constructor, settings, skills, &objects[k], k, j)
         },
-        |_, (height, r)| {
-            stats.add(height, r.as_ref().err());
+        |n, (height, r)| {
+            let family = &objects[n as usize / per_object].0;
+            stats.add(family, height, r.as_ref().err());
             built.extend(r.ok());
             progress::advance(bar, 1);
             Ok::<_, TrialError>(Flow::More)

@@ -7,7 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use shapes::{Family, Generated};
-use shared_types::Pose7;
+use shared_types::{ObjectShape, Pose7};
 
 /// One line per family: name, ranges, the symmetry of its first draw from seed 0, split.
 pub fn table() -> String {
@@ -68,6 +68,11 @@ fn draw_json(object: &Generated) -> Value {
         .iter()
         .map(|p| [p.x, p.y, p.z])
         .collect();
+    // A mesh that is not convex carries its triangles (its vertices are the mesh's).
+    let triangles = match &object.shape {
+        ObjectShape::TriMesh { triangles, .. } => json!(triangles),
+        _ => Value::Null,
+    };
     json!({
         "family": object.family.name(),
         "shape": object.shape.to_string(),
@@ -75,6 +80,7 @@ fn draw_json(object: &Generated) -> Value {
         "symmetry": object.symmetry.describe(),
         "split": shapes::split_of(object).name(),
         "vertices": vertices,
+        "triangles": triangles,
         "stable_poses": poses,
     })
 }

@@ -21,6 +21,7 @@ pub mod faces;
 pub mod families;
 pub mod fidelity;
 pub mod grasp_reach;
+pub mod inspect;
 pub mod journal;
 pub mod judge;
 pub mod privileged;

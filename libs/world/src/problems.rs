@@ -95,6 +95,9 @@ pub const STABLE_HEIGHT_M: f64 = 0.005;
 pub struct Problem {
     /// Identifier (unique within the file).
     pub id: String,
+    /// The object's family (`shapes::Family` name, or `mesh:<file>`), for per-family reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<String>,
     /// The object.
     pub object: ObjectShape,
     /// Start pose of the object (a stable resting pose on the table).
@@ -499,6 +502,7 @@ pub fn generate(
             );
             problems.push(Problem {
                 id: format!("{name}-o{k:02}-{j:02}"),
+                family: None,
                 object: shape.clone(),
                 start: Pose7::from_isometry(&start),
                 goal: Pose7::from_isometry(&goal),

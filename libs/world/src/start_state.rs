@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
-use shapes::Family;
+use shapes::ObjectSource;
 use shared_types::ObjectShape;
 use shared_types::config::ObjectConfig;
 
@@ -47,27 +47,25 @@ impl StartState {
         Some(StartState::placed(shape, dims, &rest, region, rng))
     }
 
-    /// Draws a start state of one of `families` (uniformly) with an object of `split`: cuboids
-    /// alone are [`StartState::sample`]; another family is drawn until an object of the split
-    /// comes (at most [`SPLIT_DRAWS`] draws; `None` if none does, e.g. training objects of a
-    /// held-out family).
+    /// Draws a start state of an object of `objects` (a family drawn uniformly) of `split`:
+    /// cuboids alone are [`StartState::sample`]; another family is drawn until an object of the
+    /// split comes (at most [`shapes::source::SPLIT_DRAWS`] draws; `None` if none does, e.g.
+    /// training objects of a held-out family); a user's mesh is itself every time.
     pub fn sample_of<R: Rng + ?Sized>(
-        families: &[Family],
+        objects: &ObjectSource,
         region: &SkillRegion,
         split: Split,
         object: &ObjectConfig,
         rng: &mut R,
     ) -> Option<StartState> {
-        if families == [Family::Cuboid] {
+        if objects.is_cuboids() {
             return StartState::sample(region, split, object, rng);
         }
-        let family = *families.get(rng.random_range(0..families.len().max(1)))?;
-        let drawn = (0..SPLIT_DRAWS)
-            .map(|_| family.draw(rng))
-            .find(|o| shapes::split_of(o) == split)?;
-        let rest = pick_pose(&simulator::stable_poses(&drawn.shape), rng)?;
-        let dims = shapes::extents(&drawn.shape);
-        Some(StartState::placed(drawn.shape, dims, &rest, region, rng))
+        let index = rng.random_range(0..objects.len().max(1));
+        let (_, shape) = objects.draw_from(index, split, rng)?;
+        let rest = pick_pose(&simulator::stable_poses(&shape), rng)?;
+        let dims = shapes::extents(&shape);
+        Some(StartState::placed(shape, dims, &rest, region, rng))
     }
 
     /// `shape` (edges or bounding box `dims`) resting as `rest` (a stable pose at the origin),
@@ -87,9 +85,6 @@ impl StartState {
         StartState { shape, dims, pose }
     }
 }
-
-/// Draws of a family tried for an object of the wanted split.
-pub const SPLIT_DRAWS: usize = 1000;
 
 /// A stable pose drawn by its probability (the last one if rounding leaves some mass over).
 fn pick_pose<R: Rng + ?Sized>(

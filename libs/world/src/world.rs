@@ -30,7 +30,7 @@ use crate::privileged::{PrivilegedOptions, PrivilegedSampler};
 use crate::start_state::{SkillRegion, StartState};
 use dataset::record::{MASK_HEIGHT_M, Record, table_mask};
 use dataset::split::{Split, sizes_of};
-use shapes::Family;
+use shapes::{Family, ObjectSource};
 
 /// Largest motion of a placed start state while it settles (m); more drops the start state.
 const SETTLE_MOVE_M: f64 = 0.001;
@@ -59,8 +59,8 @@ pub struct WorldOptions {
     pub tail_s: f64,
     /// Parameter sampling.
     pub sampler: PrivilegedOptions,
-    /// Object families the start states draw from (uniformly); cuboids by default.
-    pub families: Vec<Family>,
+    /// The objects the start states draw from (a family drawn uniformly); cuboids by default.
+    pub objects: ObjectSource,
     /// Keep at most this many points of each full cloud (a seeded uniform random subset, in
     /// capture order); `None` keeps the whole fused cloud (capped at `ipc.max_cloud_points` like
     /// the pipeline's).
@@ -79,7 +79,7 @@ impl Default for WorldOptions {
             lead_s: 0.25,
             tail_s: 0.25,
             sampler: PrivilegedOptions::default(),
-            families: vec![Family::Cuboid],
+            objects: ObjectSource::Families(vec![Family::Cuboid]),
             full_points_max: None,
         }
     }
@@ -318,17 +318,20 @@ impl World {
         let rig = camera::CameraRig::new(&config.camera)?;
         let template = SimWorld::new(config)?;
         let o = &config.object;
-        if options.families.is_empty()
-            || (split == Split::Train && options.families.iter().all(|f| f.held_out()))
-        {
+        if !options.objects.has(split) {
+            let held_out: Vec<&str> = Family::ALL
+                .iter()
+                .filter(|f| f.held_out())
+                .map(|f| f.name())
+                .collect();
             return Err(shared_types::InputError::new(format!(
-                "no object family given has {} objects (frusta and capsules are held out: test \
-                 objects only)",
-                split.name()
+                "no object family given has {} objects ({} are held out: test objects only)",
+                split.name(),
+                held_out.join(", ")
             ))
             .into());
         }
-        if options.families.contains(&Family::Cuboid)
+        if matches!(&options.objects, ObjectSource::Families(f) if f.contains(&Family::Cuboid))
             && sizes_of(split, o.min_edge_m, o.max_edge_m).is_empty()
         {
             return Err(SetupError::NoSizes {
@@ -405,7 +408,7 @@ impl World {
     ) -> Episode {
         let mut rng = episode_rng(seed, start_id);
         let Some(start) = StartState::sample_of(
-            &self.options.families,
+            &self.options.objects,
             &self.region,
             self.split,
             &self.config.object,
@@ -523,7 +526,7 @@ impl World {
     ) -> Result<DrawnStart, &'static str> {
         let clock = times.start(WorldStage::Draw);
         let start = StartState::sample_of(
-            &self.options.families,
+            &self.options.objects,
             &self.region,
             self.split,
             &self.config.object,

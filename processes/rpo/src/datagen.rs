@@ -23,8 +23,8 @@ use shared_types::messages::SkillKind;
 use shared_types::progress;
 
 use crate::input;
+use crate::shape_args::ObjectArgs;
 use dataset::{Dataset, Split, npy, record, split};
-use shapes::Family;
 use world::datagen::{Generated, generate};
 use world::privileged::PrivilegedOptions;
 use world::trials::{TrialPool, workers_or_cores};
@@ -51,10 +51,11 @@ pub struct DatagenArgs {
     /// Object sizes to draw from (see `datagen::split`).
     #[arg(long, value_enum, default_value = "train")]
     pub split: Split,
-    /// Object families, comma-separated (`rpo scene families`); the start states take them
-    /// uniformly. Held-out families have test objects only.
-    #[arg(long, default_value = "cuboids")]
-    pub shapes: String,
+    /// The objects (`--shapes` families, drawn uniformly: held-out families have test objects
+    /// only; or `--mesh FILE`).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub objects: ObjectArgs,
     /// Parameter candidates drawn per start state (each start state is settled and captured once).
     #[arg(long, default_value_t = 4)]
     pub candidates_per_start: usize,
@@ -88,8 +89,8 @@ pub struct DatagenArgs {
 pub const MAX_RECORDS: usize = 100_000;
 
 /// The options of a generator from the command line.
-pub fn options_of(args: &DatagenArgs, config: &Config) -> WorldOptions {
-    WorldOptions {
+pub fn options_of(args: &DatagenArgs, config: &Config) -> Result<WorldOptions> {
+    Ok(WorldOptions {
         candidates_per_start: args.candidates_per_start,
         settle_s: args.settle_s,
         settle_after_s: args.settle_after_s,
@@ -98,10 +99,9 @@ pub fn options_of(args: &DatagenArgs, config: &Config) -> WorldOptions {
         trim: !args.full_execution,
         sampler: PrivilegedOptions::from_config(config),
         full_points_max: args.full_points_max,
-        // Checked by `check_args`.
-        families: Family::parse_list(&args.shapes).unwrap_or_default(),
+        objects: args.objects.source(config)?,
         ..WorldOptions::default()
-    }
+    })
 }
 
 /// The skill of `args`, or an input error naming the first bad argument.
@@ -119,7 +119,6 @@ fn check_args(args: &DatagenArgs) -> Result<SkillKind> {
             args.records
         )));
     }
-    Family::parse_list(&args.shapes).map_err(|e| input(format!("--shapes: {e}")))?;
     if args.workers == Some(0) {
         return Err(input("--workers must be at least 1"));
     }
@@ -179,7 +178,7 @@ pub fn run(args: &DatagenArgs, config: &Config) -> Result<()> {
     prepare_out_dir(&args.out)?;
     let pool = TrialPool::new(workers_or_cores(args.workers))?;
     let workers = pool.workers();
-    let world = World::new(config, skill, args.split, options_of(args, config))
+    let world = World::new(config, skill, args.split, options_of(args, config)?)
         .context("setting up data generation")?;
     let max_starts = args
         .max_start_states

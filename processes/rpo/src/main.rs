@@ -105,7 +105,7 @@ fn run(cli: Cli) -> Result<()> {
 
 fn run_with_config(command: Command, args: &ConfigArgs, config: &Config) -> Result<()> {
     match command {
-        Command::Scene(c) => cmd::scene::run(c),
+        Command::Scene(c) => cmd::scene::run(c, config),
         Command::Camera(c) => cmd::camera::run(c, args, config),
         Command::Datagen(a) => rpo::datagen::run(&a, config),
         Command::Train(a) => Ok(training::run(&a)?),

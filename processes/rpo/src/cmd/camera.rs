@@ -75,7 +75,7 @@ pub fn run(cmd: CameraCommand, config_args: &ConfigArgs, config: &Config) -> Res
             out_full,
             settle_s,
         } => {
-            let shape = shape.to_shape()?;
+            let shape = shape.to_shape(config)?;
             let pose = match pose_json {
                 Some(text) => {
                     let pose: Pose7 = serde_json::from_str(&text)

@@ -6,6 +6,7 @@ use rpo::input;
 use rpo::shape_args::ShapeArgs;
 use serde_json::json;
 use shared_types::Pose7;
+use shared_types::config::Config;
 
 /// Object and scene tools.
 #[derive(Subcommand)]
@@ -14,6 +15,16 @@ pub enum SceneCommand {
     StablePoses {
         #[command(flatten)]
         shape: ShapeArgs,
+    },
+    /// Inspect an object (your own `--mesh FILE`, or a `--shape`): size, mass properties, the
+    /// convex pieces physics uses, symmetry, stable poses with their probabilities; with --out,
+    /// the cameras' cloud of it resting in its most probable pose, as PLY.
+    Inspect {
+        #[command(flatten)]
+        shape: ShapeArgs,
+        /// Write the cameras' (downsampled) cloud here (PLY).
+        #[arg(long, value_name = "FILE")]
+        out: Option<std::path::PathBuf>,
     },
     /// Print the object families: parameter ranges, symmetry, split (a markdown table).
     Families,
@@ -32,9 +43,15 @@ pub enum SceneCommand {
 }
 
 /// Runs a scene command.
-pub fn run(cmd: SceneCommand) -> Result<()> {
+pub fn run(cmd: SceneCommand, config: &Config) -> Result<()> {
     match cmd {
-        SceneCommand::StablePoses { shape } => stable_poses(&shape),
+        SceneCommand::StablePoses { shape } => stable_poses(&shape, config),
+        SceneCommand::Inspect { shape, out } => {
+            let shape = shape.to_shape(config)?;
+            let report = world::inspect::inspect(&shape, out.as_deref(), config)?;
+            print!("{report}");
+            Ok(())
+        }
         SceneCommand::Families => {
             print!("{}", world::families::table());
             Ok(())
@@ -53,8 +70,8 @@ pub fn run(cmd: SceneCommand) -> Result<()> {
     }
 }
 
-fn stable_poses(shape: &ShapeArgs) -> Result<()> {
-    let shape = shape.to_shape()?;
+fn stable_poses(shape: &ShapeArgs, config: &Config) -> Result<()> {
+    let shape = shape.to_shape(config)?;
     let poses: Vec<_> = simulator::stable_poses(&shape)
         .into_iter()
         .map(|p| {

@@ -16,6 +16,7 @@ use shared_types::{output, progress};
 use crate::evaluation::runner::{
     EvalSettings, ProblemResult, invalid_result, run_problem, write_results,
 };
+use crate::shape_args::ObjectArgs;
 use process_set::launch::{Launched, WorkerSpec, ensure_running, ensure_workers};
 use process_set::plan_client::PlanClient;
 use process_set::supervisor::{Supervisor, SupervisorSpec};
@@ -40,10 +41,9 @@ pub struct ProblemsArgs {
     /// held-out family).
     #[arg(long, default_value_t = 20)]
     pub objects: usize,
-    /// Object families, comma-separated (`rpo scene families` lists them; `all` for every one);
-    /// the objects take them in turn. Construction only.
-    #[arg(long, default_value = "cuboids")]
-    pub shapes: String,
+    /// The objects (`--shapes` families, taken in turn, or `--mesh FILE`). Construction only.
+    #[command(flatten)]
+    pub objects_from: ObjectArgs,
     /// Problems per object.
     #[arg(long, default_value_t = 10)]
     pub per_object: usize,
@@ -118,18 +118,13 @@ pub struct DemoArgs {
 /// Builds every slot of one skeleton, in slot order; the built problems and the statistics.
 fn construct_skeleton(
     settings: &ConstructSettings,
+    source: &shapes::ObjectSource,
     skills: &[shared_types::messages::SkillKind],
     config: &Config,
 ) -> Result<(Vec<Problem>, ConstructStats)> {
     let constructor = Constructor::new(config, settings.options)?;
-    let families = settings
-        .shapes
-        .iter()
-        .map(|f| shapes::Family::parse_list(f).map_err(|e| input(format!("--shapes: {e}"))))
-        .collect::<Result<Vec<_>>>()?
-        .concat();
     let objects =
-        construct::objects_of(&families, settings.objects, settings.seed, config).map_err(input)?;
+        construct::objects_of(source, settings.objects, settings.seed, config).map_err(input)?;
     let bar = progress::bar(
         &format!("constructing {}", problems::skeleton_name(skills)),
         (settings.objects * settings.per_object) as u64,
@@ -241,8 +236,10 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
     if args.objects == 0 || args.per_object == 0 {
         return Err(input("--objects and --per-object must be at least 1"));
     }
-    if args.random && args.shapes != "cuboids" {
-        return Err(input("--shapes: the --random mode draws cuboids only"));
+    if args.random && !args.objects_from.is_default() {
+        return Err(input(
+            "--shapes / --mesh: the --random mode draws cuboids only",
+        ));
     }
     let total = args
         .skeleton
@@ -268,6 +265,7 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
         names.push(name.clone());
         skeletons.push((skills, name));
     }
+    let source = args.objects_from.source(config)?;
     let mut generators = Vec::new();
     let mut list = Vec::new();
     for (skills, name) in &skeletons {
@@ -283,11 +281,7 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
         } else {
             let settings = ConstructSettings {
                 skeleton: skills.iter().map(|s| s.name().to_string()).collect(),
-                shapes: args
-                    .shapes
-                    .split(',')
-                    .map(|f| f.trim().to_string())
-                    .collect(),
+                shapes: source.describe().split(',').map(str::to_string).collect(),
                 objects: args.objects,
                 per_object: args.per_object,
                 seed: args.seed,
@@ -296,7 +290,7 @@ pub fn problems_command(args: &ProblemsArgs, config: &Config) -> Result<()> {
                     draws: args.draws,
                 },
             };
-            let (built, stats) = construct_skeleton(&settings, skills, config)?;
+            let (built, stats) = construct_skeleton(&settings, &source, skills, config)?;
             construct::print_stats(name, &stats);
             list.extend(built);
             generators.push(serde_json::json!({"construction": settings, "stats": stats}));

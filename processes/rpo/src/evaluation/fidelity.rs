@@ -37,9 +37,10 @@ pub struct FidelityArgs {
     /// Object sizes to draw from.
     #[arg(long, value_enum, default_value = "train")]
     pub split: Split,
-    /// Object families, comma-separated (`rpo scene families`), drawn uniformly.
-    #[arg(long, default_value = "cuboids")]
-    pub shapes: String,
+    /// The objects (`--shapes` families, drawn uniformly, or `--mesh FILE`).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub objects: crate::shape_args::ObjectArgs,
     /// Where the candidates come from: `privileged` (the data generator's draws from the true
     /// object), or a sampler kind (uniform, heuristic, learned) proposing on the cameras' cloud,
     /// planned on the geometry the cloud shows, as in `rpo eval`.
@@ -77,8 +78,10 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     let tol = FidelityTolerances::default();
     let source = Source::parse(&args.sampler, config)?;
     let mut rows = Vec::new();
-    let families = shapes::Family::parse_list(&args.shapes)
-        .map_err(|e| InputError(format!("--shapes: {e}")))?;
+    let objects = args
+        .objects
+        .source(config)
+        .map_err(|e| InputError(e.to_string()))?;
     let mut dump = match &args.dump {
         Some(path) => Some(std::io::BufWriter::new(
             std::fs::File::create(path)
@@ -88,7 +91,7 @@ pub fn run(args: &FidelityArgs, config: &Config) -> Result<Vec<SkillFidelity>> {
     };
     for skill in skills {
         let options = WorldOptions {
-            families: families.clone(),
+            objects: objects.clone(),
             ..WorldOptions::default()
         };
         let world =

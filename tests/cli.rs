@@ -727,3 +727,129 @@ fn hopeless_runs_are_refused_before_the_set_starts() {
     assert_clean_error(&out, "no stable resting pose");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 21: every bad mesh file is one line naming the file and the fault, exit 2, before any
+/// work starts; a good one is inspected (size, pieces, stable poses, the cameras' cloud).
+#[test]
+fn mesh_files_are_inspected_and_bad_ones_refused_in_one_line() {
+    let dir = std::env::temp_dir().join(unique_prefix("meshcli"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    // An L-shaped slab in millimetres, as an OBJ with quads.
+    let (v, t) = shapes::meshes::extrude(
+        &[
+            [0.0, 0.0],
+            [100.0, 0.0],
+            [100.0, 30.0],
+            [30.0, 30.0],
+            [30.0, 80.0],
+            [0.0, 80.0],
+        ],
+        50.0,
+    );
+    let mut obj = String::new();
+    for p in &v {
+        obj.push_str(&format!("v {} {} {}\n", p[0], p[1], p[2]));
+    }
+    for f in &t {
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    let good = write("ell.obj", obj.as_bytes());
+    let cloud = dir.join("ell.ply");
+    let out = rpo(
+        &[
+            "scene",
+            "inspect",
+            "--mesh",
+            &good,
+            "--units",
+            "mm",
+            "--out",
+            cloud.to_str().unwrap(),
+        ],
+        T,
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for needle in [
+        "triangle mesh of 20 triangles",
+        "size: 100.0 x 80.0 x 50.0 mm",
+        "convex piece(s)",
+        "stable poses",
+        "points (",
+    ] {
+        assert!(stdout.contains(needle), "{needle:?} missing in {stdout}");
+    }
+    assert!(std::fs::metadata(&cloud).unwrap().len() > 100);
+
+    let open: String = obj
+        .lines()
+        .take(obj.lines().count() - 1)
+        .collect::<Vec<_>>()
+        .join("\n");
+    let mut nan = obj.clone();
+    nan.replace_range(0..obj.find('\n').unwrap(), "v nan 0 0");
+    let flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n";
+    let garbage: Vec<u8> = (0..4000u32).map(|i| (i * 7919 % 251) as u8).collect();
+    let mm = vec!["--units", "mm"];
+    let cases: Vec<(String, Vec<&str>, &str)> = vec![
+        (write("empty.stl", b""), mm.clone(), "not a valid STL"),
+        (write("junk.ply", &garbage), mm.clone(), "not a valid PLY"),
+        (write("cut.obj", b"v 0 0 0\nv 1 0"), mm.clone(), ""),
+        (write("nan.obj", nan.as_bytes()), mm.clone(), "non-finite"),
+        (write("flat.obj", flat.as_bytes()), vec![], "zero volume"),
+        (
+            write("open.obj", open.as_bytes()),
+            mm.clone(),
+            "pass --hull",
+        ),
+        (good.clone(), vec![], "larger than the table"),
+        (
+            good.clone(),
+            vec!["--units", "mm", "--scale", "0.05"],
+            "smaller than",
+        ),
+    ];
+    for (path, extra, needle) in &cases {
+        let mut args = vec!["scene", "inspect", "--mesh", path.as_str()];
+        args.extend(extra);
+        let out = rpo(&args, T);
+        assert_clean_error(&out, needle);
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(path.as_str()),
+            "the line names the file"
+        );
+    }
+    // The open mesh with --hull is its hull; a mesh and families at once are refused.
+    let out = rpo(
+        &[
+            "scene",
+            "inspect",
+            "--mesh",
+            &write("open2.obj", open.as_bytes()),
+            "--units",
+            "mm",
+            "--hull",
+        ],
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("convex mesh"));
+    assert_clean_error(
+        &rpo(&["problems", "--mesh", &good, "--shapes", "prisms"], T),
+        "--mesh and --shapes",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

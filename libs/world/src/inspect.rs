@@ -25,6 +25,14 @@ pub enum InspectError {
     /// The object has no stable pose.
     #[error("the object has no stable resting pose")]
     NoRest,
+    /// The asked pose is not there.
+    #[error("--rest {asked}: the object has {count} stable poses (0..{count})")]
+    NoSuchRest {
+        /// The pose asked for.
+        asked: usize,
+        /// The poses there are.
+        count: usize,
+    },
     /// The cloud could not be written.
     #[error("cannot write {}: {source}", path.display())]
     Write {
@@ -38,11 +46,12 @@ pub enum InspectError {
 /// Stable poses listed one by one (the most probable).
 pub const LISTED_POSES: usize = 12;
 
-/// The report of `shape` as text; with `cloud_out`, the cameras' downsampled cloud of it resting
-/// (settled by physics) in its most probable pose below the camera target is written there.
+/// The report of `shape` as text; with `cloud_out = (file, k)`, the cameras' downsampled cloud
+/// of it resting (settled by physics) in its `k`-th stable pose (0: the most probable) below the
+/// camera target is written there.
 pub fn inspect(
     shape: &ObjectShape,
-    cloud_out: Option<&Path>,
+    cloud_out: Option<(&Path, usize)>,
     config: &Config,
 ) -> Result<String, InspectError> {
     let mut r = String::new();
@@ -76,14 +85,15 @@ pub fn inspect(
         mass / volume.max(1e-15)
     );
     if let Some((collider, local)) = simulator::world::object_collider_shape(shape) {
-        let props = collider.mass_properties(1.0);
+        let props = simulator::world::mesh_mass_properties(shape, 1.0)
+            .unwrap_or_else(|| collider.mass_properties(1.0));
         let scale = mass / (props.mass() as f64).max(1e-15);
         let inertia = props.principal_inertia();
         let com = local * props.local_com;
         let _ = writeln!(
             r,
-            "physics: {} convex piece(s); centre of mass of the pieces at ({:.2}, {:.2}, {:.2}) mm \
-             (the frame's origin is the mesh's); principal inertia {:.3e} {:.3e} {:.3e} kg·m²",
+            "physics: {} convex piece(s) collide; centre of mass ({:.2}, {:.2}, {:.2}) mm, principal \
+             inertia {:.3e} {:.3e} {:.3e} kg·m²",
             simulator::world::convex_pieces(shape).unwrap_or(0),
             com.x * 1e3,
             com.y * 1e3,
@@ -120,8 +130,12 @@ pub fn inspect(
             poses.len() - LISTED_POSES
         );
     }
-    if let Some(path) = cloud_out {
-        let line = capture(shape, &poses[0].pose, path, config)?;
+    if let Some((path, k)) = cloud_out {
+        let rest = poses.get(k).ok_or(InspectError::NoSuchRest {
+            asked: k,
+            count: poses.len(),
+        })?;
+        let line = capture(shape, &rest.pose, path, config)?;
         let _ = writeln!(r, "{line}");
     }
     Ok(r)

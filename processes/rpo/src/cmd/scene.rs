@@ -25,6 +25,10 @@ pub enum SceneCommand {
         /// Write the cameras' (downsampled) cloud here (PLY).
         #[arg(long, value_name = "FILE")]
         out: Option<std::path::PathBuf>,
+        /// The stable pose the cloud is taken in (its number in the list; 0 is the most
+        /// probable).
+        #[arg(long, default_value_t = 0)]
+        rest: usize,
     },
     /// Print the object families: parameter ranges, symmetry, split (a markdown table).
     Families,
@@ -46,9 +50,13 @@ pub enum SceneCommand {
 pub fn run(cmd: SceneCommand, config: &Config) -> Result<()> {
     match cmd {
         SceneCommand::StablePoses { shape } => stable_poses(&shape, config),
-        SceneCommand::Inspect { shape, out } => {
+        SceneCommand::Inspect { shape, out, rest } => {
             let shape = shape.to_shape(config)?;
-            let report = world::inspect::inspect(&shape, out.as_deref(), config)?;
+            let report = world::inspect::inspect(&shape, out.as_deref().map(|o| (o, rest)), config)
+                .map_err(|e| match e {
+                    world::inspect::InspectError::NoSuchRest { .. } => input(e),
+                    e => e.into(),
+                })?;
             print!("{report}");
             Ok(())
         }

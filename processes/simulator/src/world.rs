@@ -563,7 +563,10 @@ pub fn object_collider_shape(shape: &ObjectShape) -> Option<(SharedShape, rapier
             triangles,
         } => {
             let cached = |cache: &Vec<(ObjectShape, SharedShape)>| {
-                cache.iter().find(|(s, _)| s == shape).map(|(_, c)| c.clone())
+                cache
+                    .iter()
+                    .find(|(s, _)| s == shape)
+                    .map(|(_, c)| c.clone())
             };
             let lock = || DECOMPOSITIONS.lock().unwrap_or_else(|e| e.into_inner());
             if let Some(compound) = cached(&lock()) {

@@ -1,6 +1,7 @@
 //! The targets, one module per reader or family, and the list the runner and the tests walk.
 
 mod config;
+mod meshes;
 mod messages;
 mod npz;
 mod planner;
@@ -53,6 +54,7 @@ pub const TARGETS: &[TargetSpec] = &[
     npz::NPY_SPEC,
     npz::NPZ_SPEC,
     ply::SPEC,
+    meshes::SPEC,
     urdf::SPEC,
     messages::CLOUD_SPEC,
     messages::EXECUTE_SPEC,

@@ -301,7 +301,7 @@ fn trimesh_valid(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(), Me
         .iter()
         .map(|v| Vector3::from(*v).norm())
         .fold(0.0, f64::max);
-    if !(volume > 1e-9) {
+    if volume.is_nan() || volume <= 1e-9 {
         return Err(bad(format!(
             "it encloses {volume:.3e} m³ (inside out, or no volume)"
         )));

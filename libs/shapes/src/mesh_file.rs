@@ -462,7 +462,6 @@ fn read_obj(bytes: &[u8]) -> Result<RawMesh, MeshFault> {
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..tobj::LoadOptions::default()
     };
     let (models, _) = tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |_| {
         // Materials do not matter here.

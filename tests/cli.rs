@@ -853,3 +853,57 @@ fn mesh_files_are_inspected_and_bad_ones_refused_in_one_line() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 21: construction and `--replay` on a family that is not convex (T-shaped slabs): the
+/// file carries each triangle mesh and its family, and every witness replays.
+#[test]
+fn problems_on_t_shapes_carry_their_triangles_and_replay() {
+    let dir = std::env::temp_dir().join(unique_prefix("tshapes"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("t.json");
+    let file_s = file.to_str().unwrap();
+    let out = rpo(
+        &[
+            "problems",
+            "--skeleton",
+            "pg",
+            "--shapes",
+            "t_shapes",
+            "--objects",
+            "2",
+            "--per-object",
+            "1",
+            "--seed",
+            "0",
+            "--out",
+            file_s,
+        ],
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let problems = doc["problems"].as_array().unwrap();
+    assert!(!problems.is_empty(), "no T-shape problem built: {doc}");
+    for p in problems {
+        assert_eq!(p["object"]["shape"], "tri_mesh", "{p}");
+        assert_eq!(p["family"], "t_shapes", "{p}");
+        assert!(p["object"]["triangles"].as_array().unwrap().len() >= 12);
+    }
+    let replay = rpo(&["problems", "--replay", file_s], T);
+    let stdout = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("{0} of {0} witnesses replay", problems.len())),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -27,6 +27,7 @@ pub mod judge;
 pub mod privileged;
 pub mod problems;
 pub mod sampler_quality;
+pub mod shape_cost;
 pub mod single_step;
 pub mod stack_timing;
 pub mod start_state;

@@ -48,7 +48,7 @@ impl TrialObject {
         let dims = match &shape {
             ObjectShape::Cuboid { dims } => *dims,
             ObjectShape::Cylinder { radius, height } => [2.0 * radius, 2.0 * radius, *height],
-            ObjectShape::ConvexMesh { .. } | ObjectShape::TriMesh { .. } => return None,
+            ObjectShape::ConvexMesh { .. } | ObjectShape::TriMesh { .. } => shapes::extents(&shape),
         };
         Some(TrialObject {
             rests: rests.into_iter().map(|(p, w)| (p, w / total)).collect(),

@@ -87,6 +87,18 @@ pub enum BenchCommand {
     /// check's time, and the median time to a PGP plan through the real process set (`rpo eval`
     /// per thread count); a table with each count's ratio to the first.
     Checks(rpo::bench::check_threads::CheckThreadsArgs),
+    /// What an object's shape costs each stage, in one run: a camera capture, a second of physics
+    /// in contact, the planner's geometry of the cloud and the first reset (a mesh's
+    /// decomposition), for a cuboid, a cylinder, an L-shape and a bottle and a mug of 2 000
+    /// triangles; a table with each cost's ratio to the cuboid's.
+    Shapes {
+        /// Repetitions per object (medians are reported).
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..=1000))]
+        reps: u16,
+        /// Write the results as JSON here too.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
     /// (internal) The sending side of `bench latency`.
     #[command(hide = true)]
     LatencyPeer {
@@ -146,6 +158,16 @@ pub fn run(cmd: BenchCommand, config_args: &ConfigArgs, config: Option<&Config>)
             rpo::bench::grasp_reach::run(&args, config()?).map(|_| ())
         }
         BenchCommand::Checks(args) => rpo::bench::check_threads::run(&args, config_args, config()?),
+        BenchCommand::Shapes { reps, out } => {
+            let rows = world::shape_cost::measure(config()?, reps.into())?;
+            print!("{}", world::shape_cost::table(&rows));
+            if let Some(path) = out {
+                let text = serde_json::to_string_pretty(&json!({"reps": reps, "rows": rows}))?;
+                shared_types::output::write_atomic(&path, text.as_bytes())
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            Ok(())
+        }
     }
 }
 

@@ -82,9 +82,13 @@ pub struct SingleStepArgs {
     /// Skill: grasp, pull_right, pull_left, push_right or push_left.
     #[arg(long, default_value = "grasp")]
     pub skill: String,
-    /// Objects: cuboid sizes drawn from the test split (never trained on).
+    /// Objects: drawn from the test split (never trained on).
     #[arg(long, default_value_t = 20)]
     pub objects: usize,
+    /// Their families (`--shapes`, taken in turn; cuboid sizes by default) or `--mesh FILE`.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub objects_from: crate::shape_args::ObjectArgs,
     /// The trials.
     #[command(flatten)]
     pub trial: TrialArgs,
@@ -185,6 +189,29 @@ pub fn single_step(args: &SingleStepArgs, config: &Config) -> Result<Vec<ArmSumm
     })?;
     if args.objects == 0 || args.objects > 10_000 {
         return Err(InputError(format!("--objects {}: allowed 1..=10000", args.objects)).into());
+    }
+    let source = args
+        .objects_from
+        .source(config)
+        .map_err(|e| InputError(e.to_string()))?;
+    if !source.is_cuboids() {
+        let drawn = world::construct::objects_of(&source, args.objects, args.trial.seed, config)
+            .map_err(|e| InputError(e.to_string()))?;
+        let objects: Vec<TrialObject> = drawn
+            .into_iter()
+            .map(|(family, shape)| {
+                TrialObject::new(shape, false).ok_or_else(|| {
+                    InputError(format!("a {family} object has no stable pose")).into()
+                })
+            })
+            .collect::<Result<_>>()?;
+        let title = format!(
+            "single step, {}: {} test-split objects ({})",
+            skill.name(),
+            objects.len(),
+            source.describe()
+        );
+        return run(skill, &objects, &args.trial, args, &title, config);
     }
     let o = &config.object;
     let mut rng = ChaCha8Rng::seed_from_u64(args.trial.seed);

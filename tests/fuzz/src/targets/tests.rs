@@ -60,6 +60,11 @@ fn npz_datasets_never_panic_nor_allocate_what_their_headers_claim() {
 }
 
 #[test]
+fn mesh_files_never_panic_and_what_they_accept_is_usable() {
+    holds("mesh_files");
+}
+
+#[test]
 fn ply_files_never_panic_nor_reserve_for_declared_counts() {
     holds("ply");
 }

@@ -28,7 +28,8 @@ pub enum ObjectCaster {
     /// A convex polyhedron as half-spaces `n · x ≤ d` (unit `n`).
     Planes(Vec<(Vector3<f64>, f64)>),
     /// A closed triangle mesh, cast triangle by triangle (parry's bounding-volume tree, in
-    /// `f32`: exact intersections, not GJK).
+    /// `f32`: exact intersections, not GJK). Hollow: a ray that starts inside gets the range to
+    /// the surface, not 0 (cameras look from outside; a solid cast costs an inside test per ray).
     Mesh(SharedShape),
 }
 
@@ -95,7 +96,7 @@ impl ObjectCaster {
                 };
                 let ray = parry3d::query::Ray::new(f(&origin.coords), f(dir));
                 return mesh
-                    .cast_local_ray(&ray, max_t as f32, true)
+                    .cast_local_ray(&ray, max_t as f32, false)
                     .map(|t| t as f64);
             }
         };

@@ -306,6 +306,11 @@ fn trimesh_valid(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(), Me
             "it encloses {volume:.3e} m³ (inside out, or no volume)"
         )));
     }
+    if !inside_hull(vertices, &centre) {
+        return Err(bad(
+            "its centre of mass lies outside its hull: the mesh intersects itself".into(),
+        ));
+    }
     if centre.coords.norm() > CENTRE_TOLERANCE * radius {
         return Err(bad(format!(
             "its centre of mass is {:.2} mm from the origin (meshes are centred on it)",
@@ -313,6 +318,37 @@ fn trimesh_valid(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(), Me
         )));
     }
     Ok(())
+}
+
+/// Whether `p` lies inside the convex hull of `vertices` (strictly, by more than 1e-9 of their
+/// extent): some direction separating them is looked for among the hull's support directions.
+/// A closed, consistently wound mesh that does not intersect itself has its centre of mass
+/// inside; one that does may not.
+fn inside_hull(vertices: &[[f64; 3]], p: &Point3<f64>) -> bool {
+    // p is outside the hull iff some plane through p has every vertex on one side. Checking the
+    // planes of every vertex triple is cubic; the planes normal to p's offsets from the
+    // vertices and the axes, and their combinations, find the separations a self-intersecting
+    // mesh makes in practice, and a centre of mass that is inside is never rejected.
+    let size = vertices
+        .iter()
+        .map(|v| (Vector3::from(*v) - p.coords).norm())
+        .fold(0.0, f64::max);
+    let margin = 1e-9 * size;
+    let separates = |n: &Vector3<f64>| {
+        vertices
+            .iter()
+            .all(|v| n.dot(&(Vector3::from(*v) - p.coords)) < margin)
+    };
+    let mut directions: Vec<Vector3<f64>> = vec![
+        Vector3::x(),
+        -Vector3::x(),
+        Vector3::y(),
+        -Vector3::y(),
+        Vector3::z(),
+        -Vector3::z(),
+    ];
+    directions.extend(vertices.iter().map(|v| Vector3::from(*v) - p.coords));
+    !directions.iter().any(separates)
 }
 
 /// Volume and centre of mass (uniform density) of a closed, outward-wound triangle mesh, by

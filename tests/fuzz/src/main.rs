@@ -105,6 +105,11 @@ fn run(args: Args) -> Result<bool> {
             report.panics,
             report.violations
         );
+        // Every kept finding, to replay with --case.
+        for f in &report.findings {
+            let line = f.message.lines().next().unwrap_or("");
+            eprintln!("{} case {} ({:?}): {line}", spec.name, f.case, f.kind);
+        }
     }
     Ok(clean)
 }

@@ -1183,7 +1183,12 @@ mod tests {
                 w.announce().unwrap();
             }
         }
-        registry.refresh().unwrap();
+        // A refresh reads for a bounded slice of time (on a loaded machine, only part of the
+        // buffer): read until every worker is seen; a heartbeat the buffer lost never comes.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while registry.alive(WorkerKind::Sampler).count() < 32 && Instant::now() < deadline {
+            registry.refresh().unwrap();
+        }
         assert_eq!(registry.alive(WorkerKind::Sampler).count(), 32);
     }
 

@@ -5,10 +5,12 @@
 //!
 //! - [`Family`]: the families, their names (`--shapes cuboids,prisms`), ranges and draws.
 //! - [`Symmetry`]: the rotations that map a shape onto itself; goals are met modulo them.
+//! - [`cli`]: the command-line form (`--shapes`, `--mesh FILE`, `--shape`).
 //! - [`split_of`]: which split an object belongs to. Held-out families ([`Family::held_out`])
 //!   are test objects only; the others split by size with the dataset's rule.
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod family;
 pub mod mass;
 pub mod mesh_file;

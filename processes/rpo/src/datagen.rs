@@ -23,8 +23,8 @@ use shared_types::messages::SkillKind;
 use shared_types::progress;
 
 use crate::input;
-use crate::shape_args::ObjectArgs;
 use dataset::{Dataset, Split, npy, record, split};
+use shapes::cli::ObjectArgs;
 use world::datagen::{Generated, generate};
 use world::privileged::PrivilegedOptions;
 use world::trials::{TrialPool, workers_or_cores};

@@ -9,7 +9,6 @@ pub mod datagen;
 pub mod evaluation;
 pub mod experiment;
 mod input_error;
-pub mod shape_args;
 pub mod soak;
 
 pub use input_error::{input, is_input, one_line};

@@ -3,8 +3,8 @@
 use anyhow::Result;
 use clap::Subcommand;
 use rpo::input;
-use rpo::shape_args::ShapeArgs;
 use serde_json::json;
+use shapes::cli::ShapeArgs;
 use shared_types::Pose7;
 use shared_types::config::Config;
 

@@ -16,11 +16,11 @@ use shared_types::{output, progress};
 use crate::evaluation::runner::{
     EvalSettings, ProblemResult, invalid_result, run_problem, write_results,
 };
-use crate::shape_args::ObjectArgs;
 use process_set::launch::{Launched, WorkerSpec, ensure_running, ensure_workers};
 use process_set::plan_client::PlanClient;
 use process_set::supervisor::{Supervisor, SupervisorSpec};
 use process_set::world_client::WorldClient;
+use shapes::cli::ObjectArgs;
 use world::construct::{
     self, ConstructOptions, ConstructSettings, ConstructStats, Constructor, Replay,
 };

@@ -40,7 +40,7 @@ pub struct FidelityArgs {
     /// The objects (`--shapes` families, drawn uniformly, or `--mesh FILE`).
     #[command(flatten)]
     #[serde(flatten)]
-    pub objects: crate::shape_args::ObjectArgs,
+    pub objects: shapes::cli::ObjectArgs,
     /// Where the candidates come from: `privileged` (the data generator's draws from the true
     /// object), or a sampler kind (uniform, heuristic, learned) proposing on the cameras' cloud,
     /// planned on the geometry the cloud shows, as in `rpo eval`.

@@ -88,7 +88,7 @@ pub struct SingleStepArgs {
     /// Their families (`--shapes`, taken in turn; cuboid sizes by default) or `--mesh FILE`.
     #[command(flatten)]
     #[serde(flatten)]
-    pub objects_from: crate::shape_args::ObjectArgs,
+    pub objects_from: shapes::cli::ObjectArgs,
     /// The trials.
     #[command(flatten)]
     pub trial: TrialArgs,

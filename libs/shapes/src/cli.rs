@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use shapes::mesh_file::{self, MeshOptions, Units};
-use shapes::{Family, ObjectSource};
+use crate::mesh_file::{self, MeshOptions, Units};
+use crate::{Family, ObjectSource};
 use shared_types::config::Config;
 use shared_types::{InputError, ObjectShape};
 

@@ -4,6 +4,7 @@
 use parry3d::glamx::Quat;
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::{SharedShape, TriMeshFlags};
+use parry3d::transformation::vhacd::VHACDParameters;
 use shared_types::ObjectShape;
 
 /// The parry shape of `shape` and its pose in the object frame (non-identity only for
@@ -62,6 +63,63 @@ pub fn hull_shape(shape: &ObjectShape) -> Option<(SharedShape, Pose)> {
     SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
 }
 
+/// Most convex pieces of the decomposition of a mesh that is not convex (V-HACD; parry's
+/// defaults otherwise: concavity 0.01).
+pub const MAX_CONVEX_PIECES: u32 = 32;
+
+/// V-HACD's voxel grid (per axis). At parry's default of 64 a bottle lying on its side slid
+/// 5 mm while settling (its pieces' surfaces are voxel-coarse); at 128, under 1.1 mm. It costs
+/// about 2 s per mesh, hence the cache ([`DECOMPOSITIONS_KEPT`]).
+pub const DECOMPOSITION_RESOLUTION: u32 = 128;
+
+/// Triangle meshes whose decompositions are kept: a run resets the same few objects many times,
+/// and every world in the process shares them.
+pub const DECOMPOSITIONS_KEPT: usize = 16;
+
+/// The decompositions of the last [`DECOMPOSITIONS_KEPT`] meshes.
+static DECOMPOSITIONS: std::sync::Mutex<Vec<(ObjectShape, SharedShape)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// The convex decomposition physics collides a triangle mesh with (a compound of V-HACD's
+/// pieces, each the exact hull of the mesh's part); `None` for other shapes, or when V-HACD
+/// fails. parry's V-HACD panics on some degenerate meshes (an internal hull step's `unwrap`,
+/// found by the mesh-file fuzzer): that panic is caught here and reads as a failure.
+pub fn decomposition(shape: &ObjectShape) -> Option<SharedShape> {
+    let ObjectShape::TriMesh {
+        vertices,
+        triangles,
+    } = shape
+    else {
+        return None;
+    };
+    let lock = || DECOMPOSITIONS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, c)) = lock().iter().find(|(s, _)| s == shape) {
+        return Some(c.clone());
+    }
+    let points: Vec<Vector> = vertices
+        .iter()
+        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+        .collect();
+    let params = VHACDParameters {
+        max_convex_hulls: MAX_CONVEX_PIECES,
+        resolution: DECOMPOSITION_RESOLUTION,
+        ..VHACDParameters::default()
+    };
+    let compound = std::panic::catch_unwind(|| {
+        SharedShape::convex_decomposition_with_params(&points, triangles, &params)
+    })
+    .ok()?;
+    if compound.as_compound().is_none_or(|c| c.shapes().is_empty()) {
+        return None;
+    }
+    let mut cache = lock();
+    if cache.len() >= DECOMPOSITIONS_KEPT {
+        cache.remove(0);
+    }
+    cache.push((shape.clone(), compound.clone()));
+    Some(compound)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,5 +162,7 @@ mod tests {
             assert!(parry_shape(s).is_some(), "{s:?}");
             assert!(hull_shape(s).is_some(), "{s:?}");
         }
+        let pieces = decomposition(&ObjectShape::octahedron(0.05)).unwrap();
+        assert!(!pieces.as_compound().unwrap().shapes().is_empty());
     }
 }

@@ -209,6 +209,11 @@ pub enum MeshFault {
     /// The scale is not a positive number.
     #[error("scale {0} is not a positive finite number")]
     BadScale(f64),
+    /// Physics cannot split it into convex pieces.
+    #[error(
+        "physics cannot split it into convex pieces (V-HACD failed); pass --hull to use its convex hull"
+    )]
+    NoDecomposition,
     /// The checked shape was still refused.
     #[error("{0}")]
     Shape(String),
@@ -300,6 +305,11 @@ pub fn parse(
     shape
         .validate()
         .map_err(|e| MeshFault::Shape(e.to_string()))?;
+    // Decomposed now (and cached for the run), so that a mesh physics cannot use is refused
+    // here, naming the file.
+    if !shape.is_convex() && cloud::shape::decomposition(&shape).is_none() {
+        return Err(MeshFault::NoDecomposition);
+    }
     Ok((shape, file_vertices, file_triangles))
 }
 

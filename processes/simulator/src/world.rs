@@ -6,7 +6,6 @@ use std::sync::Arc;
 use cloud::convert::{iso_to_pose, pose_to_iso};
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::parry::mass_properties::MassProperties;
-use rapier3d::parry::transformation::vhacd::VHACDParameters;
 use rapier3d::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, CollisionPipeline, FrictionModel,
     IntegrationParameters, PhysicsPipeline, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
@@ -558,43 +557,8 @@ pub fn object_collider_shape(shape: &ObjectShape) -> Option<(SharedShape, rapier
                 rapier3d::math::Pose::identity(),
             ))
         }
-        ObjectShape::TriMesh {
-            vertices,
-            triangles,
-        } => {
-            let cached = |cache: &Vec<(ObjectShape, SharedShape)>| {
-                cache
-                    .iter()
-                    .find(|(s, _)| s == shape)
-                    .map(|(_, c)| c.clone())
-            };
-            let lock = || DECOMPOSITIONS.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some(compound) = cached(&lock()) {
-                return Some((compound, rapier3d::math::Pose::identity()));
-            }
-            let points: Vec<Vector> = vertices
-                .iter()
-                .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-                .collect();
-            let compound = SharedShape::convex_decomposition_with_params(
-                &points,
-                triangles,
-                &VHACDParameters {
-                    max_convex_hulls: MAX_CONVEX_PIECES,
-                    resolution: DECOMPOSITION_RESOLUTION,
-                    ..VHACDParameters::default()
-                },
-            );
-            if compound.as_compound().is_none_or(|c| c.shapes().is_empty()) {
-                return None;
-            }
-            let mut cache = lock();
-            if cache.len() >= DECOMPOSITIONS_KEPT {
-                cache.remove(0);
-            }
-            cache.push((shape.clone(), compound.clone()));
-            Some((compound, rapier3d::math::Pose::identity()))
-        }
+        ObjectShape::TriMesh { .. } => cloud::shape::decomposition(shape)
+            .map(|compound| (compound, rapier3d::math::Pose::identity())),
         _ => cloud::shape::parry_shape(shape),
     }
 }
@@ -618,23 +582,6 @@ pub fn mesh_mass_properties(shape: &ObjectShape, mass_kg: f64) -> Option<MassPro
     (volume > 0.0)
         .then(|| MassProperties::from_trimesh(mass_kg as f32 / volume, &points, triangles))
 }
-
-/// Most convex pieces of the decomposition of a mesh that is not convex (V-HACD; parry's
-/// defaults otherwise: concavity 0.01).
-pub const MAX_CONVEX_PIECES: u32 = 32;
-
-/// V-HACD's voxel grid (per axis). At parry's default of 64 a bottle lying on its side slid
-/// 5 mm while settling (its pieces' surfaces are voxel-coarse); at 128, under 1.1 mm. It costs
-/// about 2 s per mesh, hence [`DECOMPOSITIONS`].
-pub const DECOMPOSITION_RESOLUTION: u32 = 128;
-
-/// Decompositions of the last [`DECOMPOSITIONS_KEPT`] triangle meshes: a run resets the same
-/// few objects many times, and every clone of a world shares them.
-static DECOMPOSITIONS: std::sync::Mutex<Vec<(ObjectShape, SharedShape)>> =
-    std::sync::Mutex::new(Vec::new());
-
-/// Triangle meshes whose decompositions are kept.
-pub const DECOMPOSITIONS_KEPT: usize = 16;
 
 /// How many convex pieces physics uses for `shape`: one for a convex shape, the decomposition's
 /// count for a triangle mesh.

@@ -27,26 +27,28 @@ pub fn parry_shape(shape: &ObjectShape) -> Option<(SharedShape, Pose)> {
             Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)),
         )),
         ObjectShape::ConvexMesh { vertices } => {
-            let pts: Vec<Vector> = vertices
-                .iter()
-                .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-                .collect();
+            let pts: Vec<Vector> = parry_points(vertices);
             SharedShape::convex_hull(&pts).map(|s| (s, Pose::identity()))
         }
         ObjectShape::TriMesh {
             vertices,
             triangles,
         } => SharedShape::trimesh_with_flags(
-            vertices
-                .iter()
-                .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-                .collect(),
+            parry_points(vertices),
             triangles.clone(),
             TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES,
         )
         .ok()
         .map(|s| (s, Pose::identity())),
     }
+}
+
+/// A mesh's vertices as parry points (`f32`).
+pub fn parry_points(vertices: &[[f64; 3]]) -> Vec<Vector> {
+    vertices
+        .iter()
+        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+        .collect()
 }
 
 /// The convex hull of `shape` as a parry shape in the object frame (a cylinder polygonised with
@@ -96,10 +98,7 @@ pub fn decomposition(shape: &ObjectShape) -> Option<SharedShape> {
     if let Some((_, c)) = lock().iter().find(|(s, _)| s == shape) {
         return Some(c.clone());
     }
-    let points: Vec<Vector> = vertices
-        .iter()
-        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-        .collect();
+    let points: Vec<Vector> = parry_points(vertices);
     let params = VHACDParameters {
         max_convex_hulls: MAX_CONVEX_PIECES,
         resolution: DECOMPOSITION_RESOLUTION,

@@ -573,10 +573,7 @@ pub fn mesh_mass_properties(shape: &ObjectShape, mass_kg: f64) -> Option<MassPro
     else {
         return None;
     };
-    let points: Vec<Vector> = vertices
-        .iter()
-        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-        .collect();
+    let points: Vec<Vector> = cloud::shape::parry_points(vertices);
     // At unit density the mass is the volume.
     let volume = MassProperties::from_trimesh(1.0, &points, triangles).mass();
     (volume > 0.0)

@@ -42,6 +42,10 @@ pub struct SkillsConfig {
     pub free_speed_mps: f64,
     /// Palm speed in contact (m/s).
     pub contact_speed_mps: f64,
+    /// Palm speed while a grasp lets go of the object it put down (m/s): slower than
+    /// `contact_speed_mps`, since an object lying on a round side rolls away from a quick
+    /// release.
+    pub release_speed_mps: f64,
     /// Palm angular speed (rad/s).
     pub angular_speed_rps: f64,
     /// Palm speed while a grasp carries the object (m/s).
@@ -91,6 +95,7 @@ impl SkillsConfig {
             ("skills.max_tilt_deg", self.max_tilt_deg.deg(), 90.0),
             ("skills.free_speed_mps", self.free_speed_mps, 2.0),
             ("skills.contact_speed_mps", self.contact_speed_mps, 2.0),
+            ("skills.release_speed_mps", self.release_speed_mps, 2.0),
             ("skills.angular_speed_rps", self.angular_speed_rps, 10.0),
             ("skills.carry_speed_mps", self.carry_speed_mps, 2.0),
             (

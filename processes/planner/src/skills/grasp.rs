@@ -159,7 +159,7 @@ pub(super) fn carry(
         rl,
         vec![t; m],
         false,
-        o.contact_speed_mps,
+        o.release_speed_mps,
         o.angular_speed_rps,
     );
     Ok(vec![hold, release])

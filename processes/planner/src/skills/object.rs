@@ -14,7 +14,18 @@ pub struct ObjectGeometry {
     pub pose: Isometry3<f64>,
     /// Lowest z of the shape's points in its frame relative to the pose origin (for checks).
     pub points: Vec<Point3<f64>>,
+    /// How far above the lowest point a point may lie and still count as standing on the table
+    /// (m): a cloud's noise, or a true shape's settling (see [`SUPPORT_BAND_CLOUD_M`]).
+    pub support_band_m: f64,
 }
+
+/// The support band of a cloud (m): the cameras' depth noise and the registration's tilt.
+pub const SUPPORT_BAND_CLOUD_M: f64 = 0.003;
+
+/// The support band of a true shape (m): above what physics leaves of a settled face's tilt,
+/// below the 0.4-0.7 mm that the next strip round a polygonised cylinder's side (2-3.5 cm
+/// radius) stands above the table.
+pub const SUPPORT_BAND_SHAPE_M: f64 = 0.00025;
 
 impl ObjectGeometry {
     /// The convex hull of a world-frame cloud (frame = world, pose = identity). `None` if the
@@ -29,6 +40,7 @@ impl ObjectGeometry {
             shape,
             pose: Isometry3::identity(),
             points: points.to_vec(),
+            support_band_m: SUPPORT_BAND_CLOUD_M,
         })
     }
 
@@ -56,6 +68,7 @@ impl ObjectGeometry {
             shape,
             pose,
             points,
+            support_band_m: SUPPORT_BAND_SHAPE_M,
         })
     }
 
@@ -65,6 +78,7 @@ impl ObjectGeometry {
             shape: self.shape.clone(),
             pose: t * self.pose,
             points: self.points.clone(),
+            support_band_m: self.support_band_m,
         }
     }
 

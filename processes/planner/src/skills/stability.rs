@@ -67,12 +67,18 @@ impl SkillChecks<'_> {
         Ok(())
     }
 
-    /// The object does not tip over its leading edge while the palm (at `palm` on the object at
-    /// its start) drags or pushes it through `moved`. Table friction μ resists the motion at the
-    /// base. A pulling palm presses down far harder than the object weighs, so the object tips
-    /// once the leading edge lies nearer than μ · h ahead of the contact (h: contact height); a
-    /// pushing palm presses sideways, so the weight at the centroid must reach further than μ · h
-    /// ahead. `tip_safety` scales μ · h.
+    /// The object does not tip over an edge of its support while the palm (at `palm` on the
+    /// object at its start) drags or pushes it through `moved`, checked at every waypoint. Table
+    /// friction μ resists the motion at the base, which moves the centre of pressure μ · h ahead
+    /// of the palm's contact (h: contact height) for a pull, whose palm presses down far harder
+    /// than the object weighs, or ahead of the centroid for a push, whose palm presses sideways.
+    /// That point, `tip_safety` · μ · h ahead along the motion, must stay inside the support
+    /// polygon.
+    ///
+    /// The support is what stands on the table at that waypoint (see [`support_polygon`]), not
+    /// the whole outline: a box's bottom edge reaches as far as its top, but a cylinder lying on
+    /// its side stands on a line below its axis and rolls over it however it is pushed across it
+    /// or pulled from above.
     pub fn no_tipping(
         &self,
         object: &ObjectGeometry,
@@ -92,12 +98,10 @@ impl SkillChecks<'_> {
                 continue;
             }
             let d = step.normalize();
-            let lead = object
-                .world_points()
-                .map(|p| (a * p).coords.dot(&d))
-                .fold(f64::NEG_INFINITY, f64::max);
             let pivot = if pulled { a * p0 } else { a * c0 };
-            let reach = lead - pivot.coords.dot(&d);
+            let reach = support_polygon(object, &a).map_or(0.0, |hull| {
+                reach_along(&hull, (pivot.x, pivot.y), (d.x, d.y))
+            });
             if reach < needed {
                 return Err(Infeasible::Tips {
                     waypoint: waypoint + 1,
@@ -112,6 +116,73 @@ impl SkillChecks<'_> {
 
 /// Points of the object within this of its lowest point at the goal are its support (m).
 const SUPPORT_BAND_M: f64 = 0.003;
+
+/// Half width of the strip a line support stands on (m): a cylinder lying on its side, pushed
+/// along its axis by a palm flat on its cap, slides; pushed a few degrees across it, it rolls.
+const SUPPORT_LINE_HALF_WIDTH_M: f64 = 0.001;
+
+/// The polygon the object stands on at pose `a` (counter-clockwise, table plane): the convex
+/// hull of its points within the geometry's support band of the lowest, or a strip
+/// [`SUPPORT_LINE_HALF_WIDTH_M`] wide about them when they lie on a line (a cylinder on its
+/// side). `None` when they stand at a point.
+fn support_polygon(object: &ObjectGeometry, a: &Isometry3<f64>) -> Option<Vec<(f64, f64)>> {
+    let points: Vec<Point3<f64>> = object.world_points().map(|p| a * p).collect();
+    let lowest = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let mut base: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.z <= lowest + object.support_band_m)
+        .map(|p| (p.x, p.y))
+        .collect();
+    let hull = convex_hull(&mut base);
+    // Sorted by x, then y: the ends of the longest chord of a near line are the first and the
+    // last point.
+    let (&(x0, y0), &(x1, y1)) = (base.first()?, base.last()?);
+    let (ex, ey) = (x1 - x0, y1 - y0);
+    let len = ex.hypot(ey);
+    let off_line = |&(x, y): &(f64, f64)| ((x - x0) * ey - (y - y0) * ex).abs() / len;
+    let thin =
+        len > 0.0 && base.iter().map(off_line).fold(0.0, f64::max) < SUPPORT_LINE_HALF_WIDTH_M;
+    if !thin {
+        return hull;
+    }
+    if len < 2.0 * SUPPORT_LINE_HALF_WIDTH_M {
+        return None;
+    }
+    let w = SUPPORT_LINE_HALF_WIDTH_M / len;
+    let (nx, ny) = (-ey * w, ex * w);
+    Some(vec![
+        (x0 - nx, y0 - ny),
+        (x1 - nx, y1 - ny),
+        (x1 + nx, y1 + ny),
+        (x0 + nx, y0 + ny),
+    ])
+}
+
+/// How far from `p` along the unit `d` the counter-clockwise convex polygon `hull` reaches
+/// before its boundary; negative (how far outside) when `p` lies outside it.
+fn reach_along(hull: &[(f64, f64)], p: (f64, f64), d: (f64, f64)) -> f64 {
+    let inside = distance_inside(hull, p);
+    if inside < 0.0 {
+        return inside;
+    }
+    let mut reach = f64::INFINITY;
+    for k in 0..hull.len() {
+        let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+        let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+        let len = (ex * ex + ey * ey).sqrt();
+        if len < 1e-12 {
+            continue;
+        }
+        // The edge's outward unit normal (the polygon runs counter-clockwise).
+        let (nx, ny) = (ey / len, -ex / len);
+        let towards = nx * d.0 + ny * d.1;
+        if towards > 1e-12 {
+            let depth = (ex * (p.1 - a.1) - ey * (p.0 - a.0)) / len;
+            reach = reach.min(depth / towards);
+        }
+    }
+    reach
+}
 
 /// After `t` the object rests on a face: its centroid lies over the polygon of the points it
 /// stands on (those within a few mm of its lowest), at least `margin_m` inside its edges. A

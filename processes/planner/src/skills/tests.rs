@@ -471,6 +471,81 @@ fn pushes_off_centre_off_the_table_or_tipping_and_tipping_pulls_are_infeasible()
 }
 
 #[test]
+fn a_cylinder_lying_on_its_side_rolls_when_pushed_across_its_axis_and_slides_along_it() {
+    let mp = planner();
+    let (radius, length) = (0.035, 0.12);
+    let lying = |axis: Vector3<f64>| {
+        let r = UnitQuaternion::rotation_between(&Vector3::z(), &axis).unwrap();
+        ObjectGeometry::from_shape(
+            &shared_types::ObjectShape::Cylinder {
+                radius,
+                height: length,
+            },
+            Isometry3::from_parts(Translation3::new(0.30, -0.2, radius), r),
+        )
+        .unwrap()
+    };
+    let push = |obj: &ObjectGeometry, at: [f64; 3]| {
+        // Right palm facing −x, fingers down, pushing 8 cm along +x.
+        let p = palm([0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], at);
+        let c = obj.centroid();
+        let t = about(
+            [c.x, c.y, c.z],
+            UnitQuaternion::identity(),
+            [0.38, -0.2, c.z],
+        );
+        mp.plan(
+            &SkillParams {
+                skill: SkillKind::PushRight,
+                palm_right: Some(p),
+                palm_left: None,
+                transform: t,
+            },
+            obj,
+            None,
+            0,
+        )
+    };
+    // Axis along y: the push runs across the line it stands on, at its axis or above.
+    let across = lying(Vector3::y());
+    for h in [0.5, 0.75] {
+        let e = push(&across, [0.30 - radius, -0.2, 2.0 * radius * h]).unwrap_err();
+        assert_eq!(e.code(), "tips", "at {h} of its height: {e}");
+    }
+    // Axis along x: the palm on its cap pushes along the line, which the support reaches along.
+    let along = lying(Vector3::x());
+    let slid = push(&along, [0.30 - length / 2.0, -0.2, radius]);
+    assert!(
+        slid.as_ref().map_or_else(|e| e.code() != "tips", |_| true),
+        "{:?}",
+        slid.err()
+    );
+    // A palm on top, a few millimetres off the axis, pulling along it: it rolls.
+    let p = palm(
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, -1.0, 0.0],
+        [0.30, -0.197, 2.0 * radius],
+    );
+    let pulled = mp.plan(
+        &SkillParams {
+            skill: SkillKind::PullRight,
+            palm_right: Some(p),
+            palm_left: None,
+            transform: about(
+                [0.30, -0.2, radius],
+                UnitQuaternion::identity(),
+                [0.38, -0.2, radius],
+            ),
+        },
+        &along,
+        None,
+        0,
+    );
+    assert_eq!(pulled.err().map(|e| e.code()), Some("tips"));
+}
+
+#[test]
 fn a_grasp_subgoal_that_stands_the_object_on_an_edge_is_infeasible() {
     let mp = planner();
     let c = [0.4, 0.0, 0.06];

@@ -78,6 +78,9 @@ pub enum SampleFailure {
     NoFace,
     /// No draw kept the palms clear of the table (the object is too low for the palm).
     NoClearance,
+    /// Every draw put a palm where the object's hull bridges a hollow or a notch (a mug's
+    /// opening), off the true surface.
+    OffSurface,
 }
 
 impl SampleFailure {
@@ -86,6 +89,7 @@ impl SampleFailure {
         match self {
             SampleFailure::NoFace => "sample_no_face",
             SampleFailure::NoClearance => "sample_no_clearance",
+            SampleFailure::OffSurface => "sample_off_surface",
         }
     }
 
@@ -94,6 +98,7 @@ impl SampleFailure {
         match self {
             SampleFailure::NoFace => "start_no_face",
             SampleFailure::NoClearance => "start_no_clearance",
+            SampleFailure::OffSurface => "start_off_surface",
         }
     }
 }
@@ -144,6 +149,39 @@ pub const MIN_GRASP_TOP_M: f64 = 0.03;
 /// lies within about 15° of the line between the contacts, well inside the friction cone of
 /// μ = 1 (45°).
 pub const ANTIPODAL_DEG: f64 = 30.0;
+
+/// Farthest a palm contact drawn on a hull facet may lie from the true surface (m).
+pub const CONTACT_ON_SURFACE_M: f64 = 0.002;
+
+/// The true surface of an object that is not its own hull: a palm contact drawn on a hull
+/// facet must touch it, not the air over a mug's opening or an L's notch.
+struct Surface {
+    distance: Option<Box<dyn Fn(&Point3<f64>) -> f64>>,
+    to_object: Isometry3<f64>,
+}
+
+impl Surface {
+    fn of(shape: &ObjectShape, pose: &Isometry3<f64>) -> Surface {
+        let distance = match shape {
+            ObjectShape::TriMesh { .. } if !shape.is_convex() => {
+                shapes::meshes::distance_to_surface(shape)
+                    .map(|d| Box::new(d) as Box<dyn Fn(&Point3<f64>) -> f64>)
+            }
+            _ => None,
+        };
+        Surface {
+            distance,
+            to_object: pose.inverse(),
+        }
+    }
+
+    /// Whether the world-frame point `p` lies on the object's true surface.
+    fn touches(&self, p: &Point3<f64>) -> bool {
+        self.distance
+            .as_ref()
+            .is_none_or(|d| d(&(self.to_object * p)) <= CONTACT_ON_SURFACE_M)
+    }
+}
 
 /// Draws skill parameters from the true object.
 #[derive(Debug, Clone, PartialEq)]
@@ -232,10 +270,15 @@ impl PrivilegedSampler {
         rng: &mut R,
     ) -> Result<SkillParams, SampleFailure> {
         let faces = faces_of(shape, pose);
+        let surface = Surface::of(shape, pose);
         match skill {
-            SkillKind::PullRight | SkillKind::PullLeft => self.pull(skill, &faces, pose, rng),
-            SkillKind::PushRight | SkillKind::PushLeft => self.push(skill, &faces, pose, rng),
-            SkillKind::Grasp => self.grasp(&faces, shape, pose, rng),
+            SkillKind::PullRight | SkillKind::PullLeft => {
+                self.pull(skill, &faces, &surface, pose, rng)
+            }
+            SkillKind::PushRight | SkillKind::PushLeft => {
+                self.push(skill, &faces, &surface, pose, rng)
+            }
+            SkillKind::Grasp => self.grasp(&faces, &surface, shape, pose, rng),
         }
     }
 
@@ -265,6 +308,7 @@ impl PrivilegedSampler {
         &self,
         skill: SkillKind,
         faces: &[Face],
+        surface: &Surface,
         pose: &Isometry3<f64>,
         rng: &mut R,
     ) -> Result<SkillParams, SampleFailure> {
@@ -280,8 +324,13 @@ impl PrivilegedSampler {
         let region = self.options.regions.start(skill);
         let c = Point3::from(pose.translation.vector);
         let boxed = self.palm_box(skill);
+        let mut off_surface = 0;
         for _ in 0..self.options.tries {
             let at = face_point(top, 0.5, rng);
+            if !surface.touches(&at) {
+                off_surface += 1;
+                continue;
+            }
             let yaw = rng.random_range(-PI..PI);
             let palm = palm_pose(&top.normal, &Vector3::new(yaw.cos(), yaw.sin(), 0.0), &at);
             let (x, y) = sample_xy(&region, rng);
@@ -295,13 +344,14 @@ impl PrivilegedSampler {
                 return Ok(self.single(skill, palm, t));
             }
         }
-        Err(SampleFailure::NoClearance)
+        Err(self.exhausted(off_surface))
     }
 
     fn push<R: Rng + ?Sized>(
         &self,
         skill: SkillKind,
         faces: &[Face],
+        surface: &Surface,
         pose: &Isometry3<f64>,
         rng: &mut R,
     ) -> Result<SkillParams, SampleFailure> {
@@ -314,9 +364,14 @@ impl PrivilegedSampler {
         }
         let c0 = Point3::from(pose.translation.vector);
         let boxed = self.palm_box(skill);
+        let mut off_surface = 0;
         for _ in 0..self.options.tries {
             let face = sides[rng.random_range(0..sides.len())];
             let at = face_point(face, 0.4, rng);
+            if !surface.touches(&at) {
+                off_surface += 1;
+                continue;
+            }
             let palm = palm_pose(&face.normal, &-Vector3::z(), &at);
             // An arc along the push direction −n.
             let length = rng.random_range(0.03..=0.15);
@@ -332,12 +387,13 @@ impl PrivilegedSampler {
                 return Ok(self.single(skill, palm, t));
             }
         }
-        Err(SampleFailure::NoClearance)
+        Err(self.exhausted(off_surface))
     }
 
     fn grasp<R: Rng + ?Sized>(
         &self,
         faces: &[Face],
+        surface: &Surface,
         shape: &ObjectShape,
         pose: &Isometry3<f64>,
         rng: &mut R,
@@ -347,6 +403,7 @@ impl PrivilegedSampler {
             faces,
             vertices: &vertices,
             pose,
+            surface,
         };
         // A cuboid's pair is fixed; on another shape each try draws a pair of facets.
         let cuboid = matches!(shape, ObjectShape::Cuboid { .. });
@@ -355,16 +412,19 @@ impl PrivilegedSampler {
         } else {
             None
         };
+        let mut off_surface = 0;
         for _ in 0..self.options.tries {
             let pair = match fixed {
                 Some(pair) => pair,
                 None => antipodal_pair(faces, rng).ok_or(SampleFailure::NoFace)?,
             };
-            if let Some(params) = self.try_grasp(&grasped, pair, rng) {
-                return Ok(params);
+            match self.try_grasp(&grasped, pair, rng) {
+                Ok(params) => return Ok(params),
+                Err(Missed::OffSurface) => off_surface += 1,
+                Err(Missed::Clearance) => {}
             }
         }
-        Err(SampleFailure::NoClearance)
+        Err(self.exhausted(off_surface))
     }
 
     /// One draw of a grasp on the pair of faces `(rf, lf)` (right palm on `rf`).
@@ -373,7 +433,7 @@ impl PrivilegedSampler {
         g: &Grasped,
         (rf, lf): (&Face, &Face),
         rng: &mut R,
-    ) -> Option<SkillParams> {
+    ) -> Result<SkillParams, Missed> {
         let c = Point3::from(g.pose.translation.vector);
         let axis = nalgebra::Unit::new_normalize(rf.normal);
         // The horizontal direction in the face plane pointing away from the robot.
@@ -388,8 +448,13 @@ impl PrivilegedSampler {
         let a = rng.random_range(-PI / 6.0..=FRAC_PI_2);
         let fingers = -Vector3::z() * a.cos() + away * a.sin();
         let at_r = face_point(rf, 0.8, rng);
-        let at_r = self.lifted_clear(rf, lf, &fingers, at_r, rng)?;
-        let at_l = opposite(rf, lf, &at_r)?;
+        let at_r = self
+            .lifted_clear(rf, lf, &fingers, at_r, rng)
+            .ok_or(Missed::Clearance)?;
+        let at_l = opposite(rf, lf, &at_r).ok_or(Missed::Clearance)?;
+        if !(g.surface.touches(&at_r) && g.surface.touches(&at_l)) {
+            return Err(Missed::OffSurface);
+        }
         let right = palm_pose(&rf.normal, &fingers, &at_r);
         let left = palm_pose(&lf.normal, &fingers, &at_l);
         // A quarter turn about the grasp axis onto a neighbouring face: of the two, one that
@@ -405,7 +470,7 @@ impl PrivilegedSampler {
                 (true, true) => [FRAC_PI_2, -FRAC_PI_2][rng.random_range(0..2)],
                 (true, false) => FRAC_PI_2,
                 (false, true) => -FRAC_PI_2,
-                (false, false) => return None,
+                (false, false) => return Err(Missed::Clearance),
             }
         } else {
             let turns: Vec<f64> = turns_onto_a_facet(g.faces, &axis)
@@ -413,7 +478,7 @@ impl PrivilegedSampler {
                 .filter(|t| ok(*t))
                 .collect();
             if turns.is_empty() {
-                return None;
+                return Err(Missed::Clearance);
             }
             turns[rng.random_range(0..turns.len())]
         };
@@ -441,14 +506,34 @@ impl PrivilegedSampler {
                 palm_left: Some(left),
                 transform: t,
             })
+            .ok_or(Missed::Clearance)
+    }
+
+    /// The failure after every try missed: off the surface when every one of them was.
+    fn exhausted(&self, off_surface: usize) -> SampleFailure {
+        if off_surface >= self.options.tries {
+            SampleFailure::OffSurface
+        } else {
+            SampleFailure::NoClearance
+        }
     }
 }
 
-/// What a grasp draw reads of the object: its faces, hull vertices (object frame) and pose.
+/// Why one draw missed.
+enum Missed {
+    /// A palm would not clear the table, or no turn suits the fingers.
+    Clearance,
+    /// A contact lies off the true surface.
+    OffSurface,
+}
+
+/// What a grasp draw reads of the object: its faces, hull vertices (object frame), pose and
+/// true surface.
 struct Grasped<'a> {
     faces: &'a [Face],
     vertices: &'a [Point3<f64>],
     pose: &'a Isometry3<f64>,
+    surface: &'a Surface,
 }
 
 /// The cuboid's antipodal side faces the two palms face: the pair whose normals lie closest to

@@ -101,3 +101,38 @@ fn random_subsets_are_seeded_ordered_and_without_repeats() {
     assert_ne!(a, random_subset(&v, 100, 6));
     assert_eq!(random_subset(&v, 2000, 5), v);
 }
+
+#[test]
+fn palm_contacts_on_a_mug_lie_on_its_true_surface_never_over_its_opening() {
+    let config = Config::default_config();
+    let model = robot::RobotModel::bundled().unwrap();
+    let sampler = PrivilegedSampler::new(&model, PrivilegedOptions::default()).unwrap();
+    let objects = shapes::source::ObjectSource::Families(vec![shapes::Family::Mug]);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (mut drawn, mut off_surface) = (0, 0);
+    for skill in [SkillKind::PullRight, SkillKind::PushRight, SkillKind::Grasp] {
+        for _ in 0..60 {
+            let region = config.regions.start(skill);
+            let Some(s) =
+                StartState::sample_of(&objects, &region, Split::Test, &config.object, &mut rng)
+            else {
+                continue;
+            };
+            let distance = shapes::meshes::distance_to_surface(&s.shape).unwrap();
+            match sampler.sample(skill, &s.shape, &s.pose, &mut rng) {
+                Ok(p) => {
+                    drawn += 1;
+                    for palm in [p.palm_right, p.palm_left].into_iter().flatten() {
+                        let tip = s.pose.inverse() * Point3::from(palm.translation.vector);
+                        let d = distance(&tip);
+                        assert!(d <= 0.002, "{skill:?}: palm {d} m off the mug's surface");
+                    }
+                }
+                Err(e) => off_surface += usize::from(e.code() == "sample_off_surface"),
+            }
+        }
+    }
+    assert!(drawn > 30, "only {drawn} draws");
+    // An upright mug's top facet is mostly its opening: some pulls find no rim to press.
+    assert!(off_surface > 0, "no draw was refused over the opening");
+}

@@ -370,8 +370,9 @@ fn draw_ellipsoid<R: Rng + ?Sized>(rng: &mut R) -> Generated {
 fn draw_capsule<R: Rng + ?Sized>(rng: &mut R) -> Generated {
     let (r, length) = (mm(rng, 20.0, 45.0), mm(rng, 30.0, 100.0));
     // A sphere mesh split at its equator, the halves moved apart along z, then laid
-    // along x.
-    let v = sphere_mesh(6)
+    // along x. Rings every 15°: with coarser ones, the fan of facets round a pole is flat
+    // enough for a short capsule to stand on its end, which a round one cannot.
+    let v = sphere_mesh(12)
         .into_iter()
         .flat_map(|p| {
             let p = p * r;

@@ -185,9 +185,9 @@ fn reach_along(hull: &[(f64, f64)], p: (f64, f64), d: (f64, f64)) -> f64 {
 }
 
 /// After `t` the object rests on a face: its centroid lies over the polygon of the points it
-/// stands on (those within a few mm of its lowest), at least `margin_m` inside its edges. A
-/// subgoal that stands the object on an edge or a corner (a mask spanning two faces registers
-/// to such a tilt) lets it topple when the palms let go.
+/// stands on (those within a few mm of its lowest), at least `margin_m` inside its edges, and
+/// over those within the geometry's own support band. A subgoal that stands the object on an edge or a corner (a
+/// mask spanning two faces registers to such a tilt) lets it topple when the palms let go.
 pub(super) fn rests_stably(
     object: &ObjectGeometry,
     t: &Isometry3<f64>,
@@ -204,9 +204,15 @@ pub(super) fn rests_stably(
     let inside = convex_hull(&mut base)
         .map(|hull| distance_inside(&hull, (c.x, c.y)))
         .unwrap_or(f64::NEG_INFINITY);
-    if inside < margin_m {
+    // And over what stands on the table within the geometry's own band: a capsule on a facet
+    // beside the pole of its rounded end has its centroid beyond that facet, which the ring of
+    // points a few millimetres up would hide.
+    let exact = support_polygon(object, t)
+        .map(|hull| distance_inside(&hull, (c.x, c.y)))
+        .unwrap_or(f64::NEG_INFINITY);
+    if inside < margin_m || exact < 0.0 {
         return Err(Infeasible::UnstableGoal {
-            inside_m: inside.max(-1.0),
+            inside_m: inside.min(exact).max(-1.0),
             margin_m,
         });
     }

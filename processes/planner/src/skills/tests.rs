@@ -575,3 +575,36 @@ fn a_grasp_subgoal_that_stands_the_object_on_an_edge_is_infeasible() {
         "{quarter:?}"
     );
 }
+
+#[test]
+fn a_grasp_subgoal_that_stands_a_round_end_on_its_pole_is_infeasible() {
+    let mp = planner();
+    // A ball of 6 cm radius polygonised every 10°: its ring 10° up stands 0.9 mm above the pole,
+    // inside the few millimetres a cloud's support allows, but a ball rests on one point.
+    let radius = 0.06;
+    let mut vertices = vec![[0.0, 0.0, -radius], [0.0, 0.0, radius]];
+    for ring in 1..18 {
+        let polar = (ring as f64 * 10.0).to_radians();
+        for k in 0..12 {
+            let a = (k as f64 * 30.0).to_radians();
+            vertices.push([
+                radius * polar.sin() * a.cos(),
+                radius * polar.sin() * a.sin(),
+                -radius * polar.cos(),
+            ]);
+        }
+    }
+    let shape = shared_types::ObjectShape::ConvexMesh { vertices };
+    let c = [0.4, 0.0, radius];
+    let ball =
+        ObjectGeometry::from_shape(&shape, Isometry3::translation(c[0], c[1], c[2])).unwrap();
+    let (right, left) = side_palms();
+    let params = SkillParams {
+        skill: SkillKind::Grasp,
+        palm_right: Some(right),
+        palm_left: Some(left),
+        transform: about(c, UnitQuaternion::identity(), [0.4, 0.0, radius]),
+    };
+    let e = mp.plan(&params, &ball, None, 0).unwrap_err();
+    assert_eq!(e.code(), "unstable_goal", "{e}");
+}

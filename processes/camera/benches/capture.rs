@@ -1,6 +1,7 @@
 //! One full 4-view capture of a default cuboid on the table (640 × 480 and 320 × 240), and
 //! farthest-point sampling of its cloud down to the model's 100 points; then the same capture
-//! among 31 bodies, and one full depth image for comparison.
+//! among 31 bodies, and one full depth image for comparison; then a capture of a bottle of
+//! 2 000 triangles lying on the table (a triangle mesh is rasterised, not cast per pixel).
 
 use std::hint::black_box;
 
@@ -117,5 +118,41 @@ fn bench_with_arms(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, bench_with_arms);
+fn bench_mesh(c: &mut Criterion) {
+    let profile = [
+        [0.0, 0.0],
+        [0.035, 0.0],
+        [0.035, 0.09],
+        [0.015, 0.11],
+        [0.015, 0.135],
+        [0.0, 0.135],
+    ];
+    let (vertices, triangles) = shapes::meshes::revolve(&profile, 250);
+    let bottle = ObjectShape::centred_trimesh(vertices, triangles);
+    let table = (
+        SceneState::TABLE_ID,
+        SharedShape::cuboid(0.5, 0.6, 0.025),
+        Pose::from_translation(Vector::new(0.5, 0.0, -0.025)),
+    );
+    let pose = Isometry3::new(
+        Vector3::new(0.4, 0.0, 0.035),
+        Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.3),
+    );
+    let scene = SceneView::new(bottle, pose, vec![table]);
+    let rig = match CameraRig::new(&config(640, 480)) {
+        Ok(r) => r,
+        Err(e) => panic!("rig: {e}"),
+    };
+    let capture = rig.capture(&scene, 0);
+    println!(
+        "640x480 bottle: {} points per capture, per view {:?}",
+        capture.points.len(),
+        capture.per_view
+    );
+    c.bench_function("capture_4_views_640x480_bottle_2000_triangles", |b| {
+        b.iter(|| rig.capture(black_box(&scene), black_box(1)))
+    });
+}
+
+criterion_group!(benches, bench, bench_with_arms, bench_mesh);
 criterion_main!(benches);

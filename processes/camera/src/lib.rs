@@ -6,8 +6,9 @@
 //! [`SceneView`] (the object and the other bodies as parry shapes) and returns a [`Capture`].
 //! [`serve`] is the process's event loop; every other module is free of IPC.
 //! Only the rays that can hit the object are cast: those inside the projection of its
-//! bounding box; the object is cast first, then only the bodies that can stand in front of
-//! it. [`render_depth`] renders a full depth + segmentation image for tests and debugging.
+//! bounding box; the object is cast first (a triangle mesh is rasterised over that window
+//! instead), then only the bodies that can stand in front of it. [`render_depth`] renders a
+//! full depth + segmentation image for tests and debugging.
 //!
 //! View placement (the original's pybullet yaw–pitch convention) is documented at
 //! [`PinholeCamera::from_view`]; image and depth conventions at [`pinhole_camera`].

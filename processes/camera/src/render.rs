@@ -5,7 +5,9 @@
 //! The fast path casts only the pixels inside the projection of the object's world AABB (every
 //! ray that can hit the object passes there), casts the object first, and then asks only the
 //! bodies that can stand between the camera and the object (a cone test per view, then a
-//! bounding-sphere test per ray) whether they hit closer.
+//! bounding-sphere test per ray) whether they hit closer. A triangle-mesh object is not cast
+//! per pixel but rasterised once per view over that window (see [`mesh_depth`]), which gives
+//! the same ranges.
 
 use parry3d::bounding_volume::BoundingSphere;
 use parry3d::math::Vector;
@@ -15,8 +17,13 @@ use shared_types::messages::{Point3f, SceneState};
 
 use crate::depth_image::DepthImage;
 use crate::depth_noise::ViewNoise;
+use crate::object_caster::ObjectCaster;
 use crate::pinhole_camera::PinholeCamera;
 use crate::scene_view::{ObjectGeometry, SceneBody, SceneView};
+
+mod mesh_depth;
+
+use mesh_depth::MeshDepth;
 
 /// Renders the full, noise-free depth image of `view` with segmentation: each pixel holds the
 /// nearest hit within the depth range and the id of the body hit (the object is
@@ -54,17 +61,34 @@ pub fn render_depth(view: &PinholeCamera, scene: &SceneView) -> DepthImage {
 
 /// Casts only the rays of `view` that can hit the object and returns the visible object points
 /// (world frame, row-major order), with depth noise when `noise` is given. Empty when the
-/// object is out of view, beyond the depth range, or hidden.
+/// object is out of view, beyond the depth range, or hidden. A triangle mesh is rasterised
+/// instead of cast, unless it reaches behind (or within 1 mm of) the camera.
 pub fn render_object_points(
     view: &PinholeCamera,
     scene: &SceneView,
     noise: Option<&ViewNoise>,
+) -> Vec<Point3f> {
+    object_points(view, scene, noise, true)
+}
+
+/// [`render_object_points`]; with `rasterise` false, a triangle mesh is cast ray by ray too.
+fn object_points(
+    view: &PinholeCamera,
+    scene: &SceneView,
+    noise: Option<&ViewNoise>,
+    rasterise: bool,
 ) -> Vec<Point3f> {
     let Some(g) = scene.object_geometry() else {
         return Vec::new();
     };
     let Some(window) = object_window(view, g) else {
         return Vec::new();
+    };
+    let raster = match &g.caster {
+        ObjectCaster::Mesh(shape) if rasterise => shape
+            .as_trimesh()
+            .and_then(|mesh| MeshDepth::render(view, mesh, &g.pose, window)),
+        _ => None,
     };
     let occluders = occluders(view, scene, g);
     let origin = view.origin_f32();
@@ -77,7 +101,12 @@ pub fn render_object_points(
             for u in window.u0..window.u1 {
                 let (dir, cos) = view.pixel_dir(u, v);
                 let ray = Ray::new(origin, dir);
-                let Some(t) = cast_object(g, &ray, depth_max / cos) else {
+                let max_range = depth_max / cos;
+                let hit = match &raster {
+                    Some(depth) => depth.range(u, v).filter(|t| *t <= max_range),
+                    None => cast_object(g, &ray, max_range),
+                };
+                let Some(t) = hit else {
                     continue;
                 };
                 if occluders

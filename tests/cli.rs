@@ -870,7 +870,7 @@ fn problems_on_t_shapes_carry_their_triangles_and_replay() {
             "--shapes",
             "t_shapes",
             "--objects",
-            "2",
+            "4",
             "--per-object",
             "1",
             "--seed",

@@ -99,7 +99,7 @@ impl SkillChecks<'_> {
             }
             let d = step.normalize();
             let pivot = if pulled { a * p0 } else { a * c0 };
-            let reach = support_polygon(object, &a).map_or(0.0, |hull| {
+            let reach = support_polygon(object, &a, 0.0).map_or(0.0, |hull| {
                 reach_along(&hull, (pivot.x, pivot.y), (d.x, d.y))
             });
             if reach < needed {
@@ -121,16 +121,28 @@ const SUPPORT_BAND_M: f64 = 0.003;
 /// along its axis by a palm flat on its cap, slides; pushed a few degrees across it, it rolls.
 const SUPPORT_LINE_HALF_WIDTH_M: f64 = 0.001;
 
+/// Slope from the lowest point (tan 5°) within which a grasp subgoal's points still count as
+/// standing on the table: a subgoal turned onto a facet that the turn leaves a few degrees off
+/// level settles onto it, while a capsule's facets round its pole rise far more steeply.
+const GOAL_TILT_SLOPE: f64 = 0.087;
+
 /// The polygon the object stands on at pose `a` (counter-clockwise, table plane): the convex
-/// hull of its points within the geometry's support band of the lowest, or a strip
-/// [`SUPPORT_LINE_HALF_WIDTH_M`] wide about them when they lie on a line (a cylinder on its
-/// side). `None` when they stand at a point.
-fn support_polygon(object: &ObjectGeometry, a: &Isometry3<f64>) -> Option<Vec<(f64, f64)>> {
+/// hull of its points within the geometry's support band, plus `slope` times their horizontal
+/// distance, of the lowest; or a strip [`SUPPORT_LINE_HALF_WIDTH_M`] wide about them when they
+/// lie on a line (a cylinder on its side). `None` when they stand at a point.
+fn support_polygon(
+    object: &ObjectGeometry,
+    a: &Isometry3<f64>,
+    slope: f64,
+) -> Option<Vec<(f64, f64)>> {
     let points: Vec<Point3<f64>> = object.world_points().map(|p| a * p).collect();
-    let lowest = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let lowest = points.iter().min_by(|p, q| p.z.total_cmp(&q.z))?;
     let mut base: Vec<(f64, f64)> = points
         .iter()
-        .filter(|p| p.z <= lowest + object.support_band_m)
+        .filter(|p| {
+            let run = (p.x - lowest.x).hypot(p.y - lowest.y);
+            p.z <= lowest.z + object.support_band_m + slope * run
+        })
         .map(|p| (p.x, p.y))
         .collect();
     let hull = convex_hull(&mut base);
@@ -207,7 +219,7 @@ pub(super) fn rests_stably(
     // And over what stands on the table within the geometry's own band: a capsule on a facet
     // beside the pole of its rounded end has its centroid beyond that facet, which the ring of
     // points a few millimetres up would hide.
-    let exact = support_polygon(object, t)
+    let exact = support_polygon(object, t, GOAL_TILT_SLOPE)
         .map(|hull| distance_inside(&hull, (c.x, c.y)))
         .unwrap_or(f64::NEG_INFINITY);
     if inside < margin_m || exact < 0.0 {

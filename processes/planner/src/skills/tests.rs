@@ -577,34 +577,40 @@ fn a_grasp_subgoal_that_stands_the_object_on_an_edge_is_infeasible() {
 }
 
 #[test]
-fn a_grasp_subgoal_that_stands_a_round_end_on_its_pole_is_infeasible() {
+fn a_grasp_subgoal_that_stands_a_capsule_on_its_round_end_is_infeasible() {
     let mp = planner();
-    // A ball of 6 cm radius polygonised every 10°: its ring 10° up stands 0.9 mm above the pole,
-    // inside the few millimetres a cloud's support allows, but a ball rests on one point.
-    let radius = 0.06;
-    let mut vertices = vec![[0.0, 0.0, -radius], [0.0, 0.0, radius]];
-    for ring in 1..18 {
-        let polar = (ring as f64 * 10.0).to_radians();
+    // A capsule of 4 cm radius and a 10 cm straight part, polygonised every 15°, standing on its
+    // pole: the ring 15° up stands 1.4 mm above the pole, inside the few millimetres a cloud's
+    // support allows, but a round end rests on one point.
+    let (radius, half) = (0.04, 0.05);
+    let mut vertices = vec![[0.0, 0.0, -half - radius], [0.0, 0.0, half + radius]];
+    for ring in 1..12 {
+        let polar = (ring as f64 * 15.0).to_radians();
+        let z = -radius * polar.cos();
+        let shift = if ring < 6 { -half } else { half };
         for k in 0..12 {
             let a = (k as f64 * 30.0).to_radians();
-            vertices.push([
+            let (x, y) = (
                 radius * polar.sin() * a.cos(),
                 radius * polar.sin() * a.sin(),
-                -radius * polar.cos(),
-            ]);
+            );
+            vertices.push([x, y, z + shift]);
+            if ring == 6 {
+                vertices.push([x, y, z - half]);
+            }
         }
     }
     let shape = shared_types::ObjectShape::ConvexMesh { vertices };
-    let c = [0.4, 0.0, radius];
-    let ball =
+    let c = [0.4, 0.0, half + radius];
+    let capsule =
         ObjectGeometry::from_shape(&shape, Isometry3::translation(c[0], c[1], c[2])).unwrap();
     let (right, left) = side_palms();
     let params = SkillParams {
         skill: SkillKind::Grasp,
         palm_right: Some(right),
         palm_left: Some(left),
-        transform: about(c, UnitQuaternion::identity(), [0.4, 0.0, radius]),
+        transform: about(c, UnitQuaternion::identity(), c),
     };
-    let e = mp.plan(&params, &ball, None, 0).unwrap_err();
+    let e = mp.plan(&params, &capsule, None, 0).unwrap_err();
     assert_eq!(e.code(), "unstable_goal", "{e}");
 }

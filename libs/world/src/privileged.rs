@@ -153,10 +153,13 @@ pub const ANTIPODAL_DEG: f64 = 30.0;
 /// Farthest a palm contact drawn on a hull facet may lie from the true surface (m).
 pub const CONTACT_ON_SURFACE_M: f64 = 0.002;
 
+/// The distance from an object-frame point to a shape's true surface (m).
+type SurfaceDistance = Box<dyn Fn(&Point3<f64>) -> f64>;
+
 /// The true surface of an object that is not its own hull: a palm contact drawn on a hull
 /// facet must touch it, not the air over a mug's opening or an L's notch.
 struct Surface {
-    distance: Option<Box<dyn Fn(&Point3<f64>) -> f64>>,
+    distance: Option<SurfaceDistance>,
     to_object: Isometry3<f64>,
 }
 
@@ -164,8 +167,7 @@ impl Surface {
     fn of(shape: &ObjectShape, pose: &Isometry3<f64>) -> Surface {
         let distance = match shape {
             ObjectShape::TriMesh { .. } if !shape.is_convex() => {
-                shapes::meshes::distance_to_surface(shape)
-                    .map(|d| Box::new(d) as Box<dyn Fn(&Point3<f64>) -> f64>)
+                shapes::meshes::distance_to_surface(shape).map(|d| Box::new(d) as SurfaceDistance)
             }
             _ => None,
         };

@@ -28,6 +28,38 @@ pub fn extrude(outline: &[[f64; 2]], height: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3
     (vertices, triangles)
 }
 
+/// Revolution segments that give the reference bottle and mug 2 000 triangles (four rings and
+/// two fans: 8 triangles per segment).
+pub const REFERENCE_SEGMENTS: usize = 250;
+
+/// The profile of the reference bottle the cost benchmark and the camera's tests use: radius
+/// 35 mm, body 90 mm, a neck of 15 mm radius to 135 mm.
+pub const REFERENCE_BOTTLE: [[f64; 2]; 6] = [
+    [0.0, 0.0],
+    [0.035, 0.0],
+    [0.035, 0.09],
+    [0.015, 0.11],
+    [0.015, 0.135],
+    [0.0, 0.135],
+];
+
+/// The profile of the reference mug: radius 40 mm, height 100 mm, wall 6 mm, bottom 8 mm, open
+/// at the top.
+pub const REFERENCE_MUG: [[f64; 2]; 6] = [
+    [0.0, 0.0],
+    [0.04, 0.0],
+    [0.04, 0.1],
+    [0.034, 0.1],
+    [0.034, 0.008],
+    [0.0, 0.008],
+];
+
+/// A reference profile revolved in [`REFERENCE_SEGMENTS`] steps, centred on its centre of mass.
+pub fn reference_object(profile: &[[f64; 2]]) -> ObjectShape {
+    let (vertices, triangles) = revolve(profile, REFERENCE_SEGMENTS);
+    ObjectShape::centred_trimesh(vertices, triangles)
+}
+
 /// The mesh of `profile` (points `(r, z)`, r ≥ 0, first and last on the axis r = 0, running so
 /// that the solid lies on its left: outward along r at the bottom) revolved about the z axis in
 /// `segments` steps.

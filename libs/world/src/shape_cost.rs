@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Translation3};
 use planner::skills::ObjectGeometry;
+use shapes::meshes::{REFERENCE_BOTTLE, REFERENCE_MUG, reference_object};
 use shared_types::ObjectShape;
 use shared_types::config::Config;
 use simulator::SimWorld;
@@ -72,30 +73,11 @@ pub fn objects() -> Vec<(String, ObjectShape)> {
         0.05,
     );
     v.push(("L-shape".to_string(), ObjectShape::centred_trimesh(l, lt)));
-    // Four rings and two fans: 8 triangles per segment.
-    let segments = 250;
-    let bottle = [
-        [0.0, 0.0],
-        [0.035, 0.0],
-        [0.035, 0.09],
-        [0.015, 0.11],
-        [0.015, 0.135],
-        [0.0, 0.135],
-    ];
-    let mug = [
-        [0.0, 0.0],
-        [0.04, 0.0],
-        [0.04, 0.1],
-        [0.034, 0.1],
-        [0.034, 0.008],
-        [0.0, 0.008],
-    ];
-    for (name, profile) in [("bottle", bottle), ("mug", mug)] {
-        let (vertices, triangles) = shapes::meshes::revolve(&profile, segments);
-        v.push((
-            name.to_string(),
-            ObjectShape::centred_trimesh(vertices, triangles),
-        ));
+    for (name, profile) in [
+        ("bottle", REFERENCE_BOTTLE.as_slice()),
+        ("mug", REFERENCE_MUG.as_slice()),
+    ] {
+        v.push((name.to_string(), reference_object(profile)));
     }
     v
 }

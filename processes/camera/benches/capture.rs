@@ -119,16 +119,7 @@ fn bench_with_arms(c: &mut Criterion) {
 }
 
 fn bench_mesh(c: &mut Criterion) {
-    let profile = [
-        [0.0, 0.0],
-        [0.035, 0.0],
-        [0.035, 0.09],
-        [0.015, 0.11],
-        [0.015, 0.135],
-        [0.0, 0.135],
-    ];
-    let (vertices, triangles) = shapes::meshes::revolve(&profile, 250);
-    let bottle = ObjectShape::centred_trimesh(vertices, triangles);
+    let bottle = shapes::meshes::reference_object(&shapes::meshes::REFERENCE_BOTTLE);
     let table = (
         SceneState::TABLE_ID,
         SharedShape::cuboid(0.5, 0.6, 0.025),

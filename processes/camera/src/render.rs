@@ -103,7 +103,7 @@ fn object_points(
                 let ray = Ray::new(origin, dir);
                 let max_range = depth_max / cos;
                 let hit = match &raster {
-                    Some(depth) => depth.range(u, v).filter(|t| *t <= max_range),
+                    Some(depth) => depth.range(u, v, cos).filter(|t| *t <= max_range),
                     None => cast_object(g, &ray, max_range),
                 };
                 let Some(t) = hit else {

@@ -31,8 +31,6 @@ const SPAN_MARGIN_PX: f64 = 1e-3;
 pub(super) struct MeshDepth {
     window: Window,
     width: usize,
-    focal_px: f64,
-    principal: (f64, f64),
     /// 1 / depth (1/m) of the nearest triangle, row-major over the window; 0 where none.
     inv_depth: Vec<f64>,
 }
@@ -64,8 +62,6 @@ impl MeshDepth {
         let mut depth = MeshDepth {
             window,
             width,
-            focal_px,
-            principal: (cx, cy),
             inv_depth: vec![0.0; width * (window.v1 - window.v0)],
         };
         let w_far = 1.0 / view.depth_max_m();
@@ -179,9 +175,10 @@ impl MeshDepth {
     }
 
     /// Range (m) along the unit ray of pixel `(u, v)` to the nearest triangle, if any covers it
-    /// (any distance: the caller applies the depth range). `None` outside the window.
+    /// (any distance: the caller applies the depth range); `cos` is the ray's cosine to the
+    /// optical axis, as [`PinholeCamera::pixel_dir`] gives it. `None` outside the window.
     #[inline]
-    pub(super) fn range(&self, u: usize, v: usize) -> Option<f32> {
+    pub(super) fn range(&self, u: usize, v: usize, cos: f32) -> Option<f32> {
         let Window { u0, u1, v0, v1 } = self.window;
         if !(u0..u1).contains(&u) || !(v0..v1).contains(&v) {
             return None;
@@ -190,9 +187,7 @@ impl MeshDepth {
         if w <= 0.0 {
             return None;
         }
-        let xn = (u as f64 + 0.5 - self.principal.0) / self.focal_px;
-        let yn = (v as f64 + 0.5 - self.principal.1) / self.focal_px;
-        Some(((xn * xn + yn * yn + 1.0).sqrt() / w) as f32)
+        Some((1.0 / (w * cos as f64)) as f32)
     }
 }
 
@@ -238,16 +233,7 @@ mod tests {
 
     /// A mug of 2 000 triangles (radius 40 mm, height 100 mm, wall 6 mm), open at the top.
     fn mug() -> ObjectShape {
-        let profile = [
-            [0.0, 0.0],
-            [0.04, 0.0],
-            [0.04, 0.1],
-            [0.034, 0.1],
-            [0.034, 0.008],
-            [0.0, 0.008],
-        ];
-        let (vertices, triangles) = shapes::meshes::revolve(&profile, 250);
-        ObjectShape::centred_trimesh(vertices, triangles)
+        shapes::meshes::reference_object(&shapes::meshes::REFERENCE_MUG)
     }
 
     /// The mug tipped 0.6 rad about x near the cameras' target, so that they see into it.
@@ -311,7 +297,7 @@ mod tests {
                     let (dir, cos) = view.pixel_dir(u, v);
                     let ray = Ray::new(view.origin_f32(), dir);
                     let cast = cast_object(g, &ray, depth_max / cos);
-                    let raster = depth.range(u, v).filter(|t| *t <= depth_max / cos);
+                    let raster = depth.range(u, v, cos).filter(|t| *t <= depth_max / cos);
                     match (cast, raster) {
                         (Some(c), Some(r)) => {
                             hits += 1;
@@ -430,9 +416,9 @@ mod tests {
         let inside = |i: usize| ((i as f64 + 0.5 - 32.0) / f).abs() < s as f64;
         for v in 0..64 {
             for u in 0..64 {
-                let range = depth.range(u, v);
+                let (_, cos) = view.pixel_dir(u, v);
+                let range = depth.range(u, v, cos);
                 if inside(u) && inside(v) {
-                    let (_, cos) = view.pixel_dir(u, v);
                     let t = range.unwrap_or_else(|| panic!("pixel ({u}, {v}) lost"));
                     assert!((t * cos - 1.0).abs() < 1e-6, "({u}, {v}): {t}");
                 } else {

@@ -135,16 +135,7 @@ fn support_polygon(
     a: &Isometry3<f64>,
     slope: f64,
 ) -> Option<Vec<(f64, f64)>> {
-    let points: Vec<Point3<f64>> = object.world_points().map(|p| a * p).collect();
-    let lowest = points.iter().min_by(|p, q| p.z.total_cmp(&q.z))?;
-    let mut base: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|p| {
-            let run = (p.x - lowest.x).hypot(p.y - lowest.y);
-            p.z <= lowest.z + object.support_band_m + slope * run
-        })
-        .map(|p| (p.x, p.y))
-        .collect();
+    let mut base = standing(object, a, object.support_band_m, slope);
     let hull = convex_hull(&mut base);
     // Sorted by x, then y: the ends of the longest chord of a near line are the first and the
     // last point.
@@ -170,6 +161,23 @@ fn support_polygon(
     ])
 }
 
+/// The table-plane points of the object at pose `a` that stand on the table: within `band`,
+/// plus `slope` times their horizontal distance, of the lowest point.
+fn standing(object: &ObjectGeometry, a: &Isometry3<f64>, band: f64, slope: f64) -> Vec<(f64, f64)> {
+    let points: Vec<Point3<f64>> = object.world_points().map(|p| a * p).collect();
+    let Some(lowest) = points.iter().min_by(|p, q| p.z.total_cmp(&q.z)) else {
+        return Vec::new();
+    };
+    points
+        .iter()
+        .filter(|p| {
+            let run = (p.x - lowest.x).hypot(p.y - lowest.y);
+            p.z <= lowest.z + band + slope * run
+        })
+        .map(|p| (p.x, p.y))
+        .collect()
+}
+
 /// How far from `p` along the unit `d` the counter-clockwise convex polygon `hull` reaches
 /// before its boundary; negative (how far outside) when `p` lies outside it.
 fn reach_along(hull: &[(f64, f64)], p: (f64, f64), d: (f64, f64)) -> f64 {
@@ -177,41 +185,25 @@ fn reach_along(hull: &[(f64, f64)], p: (f64, f64), d: (f64, f64)) -> f64 {
     if inside < 0.0 {
         return inside;
     }
-    let mut reach = f64::INFINITY;
-    for k in 0..hull.len() {
-        let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
-        let (ex, ey) = (b.0 - a.0, b.1 - a.1);
-        let len = (ex * ex + ey * ey).sqrt();
-        if len < 1e-12 {
-            continue;
-        }
-        // The edge's outward unit normal (the polygon runs counter-clockwise).
-        let (nx, ny) = (ey / len, -ex / len);
-        let towards = nx * d.0 + ny * d.1;
-        if towards > 1e-12 {
-            let depth = (ex * (p.1 - a.1) - ey * (p.0 - a.0)) / len;
-            reach = reach.min(depth / towards);
-        }
-    }
-    reach
+    edge_depths(hull, p)
+        .filter_map(|((nx, ny), depth)| {
+            let towards = nx * d.0 + ny * d.1;
+            (towards > 1e-12).then(|| depth / towards)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// After `t` the object rests on a face: its centroid lies over the polygon of the points it
 /// stands on (those within a few mm of its lowest), at least `margin_m` inside its edges, and
-/// over those within the geometry's own support band. A subgoal that stands the object on an edge or a corner (a
-/// mask spanning two faces registers to such a tilt) lets it topple when the palms let go.
+/// over those within the geometry's own support band. A subgoal that stands the object on an
+/// edge or a corner (a mask spanning two faces registers to such a tilt) lets it topple when
+/// the palms let go.
 pub(super) fn rests_stably(
     object: &ObjectGeometry,
     t: &Isometry3<f64>,
     margin_m: f64,
 ) -> Result<(), Infeasible> {
-    let points: Vec<Point3<f64>> = object.world_points().map(|p| t * p).collect();
-    let lowest = points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
-    let mut base: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|p| p.z <= lowest + SUPPORT_BAND_M)
-        .map(|p| (p.x, p.y))
-        .collect();
+    let mut base = standing(object, t, SUPPORT_BAND_M, 0.0);
     let c = t * object.centroid();
     let inside = convex_hull(&mut base)
         .map(|hull| distance_inside(&hull, (c.x, c.y)))
@@ -261,15 +253,21 @@ fn convex_hull(points: &mut [(f64, f64)]) -> Option<Vec<(f64, f64)>> {
 
 /// How far `p` lies inside the counter-clockwise convex polygon `hull` (negative: outside).
 fn distance_inside(hull: &[(f64, f64)], p: (f64, f64)) -> f64 {
-    let mut inside = f64::INFINITY;
-    for k in 0..hull.len() {
+    edge_depths(hull, p)
+        .map(|(_, depth)| depth)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Per edge of the counter-clockwise convex polygon `hull` (degenerate ones skipped): its
+/// outward unit normal and how far `p` lies inside its line.
+fn edge_depths(hull: &[(f64, f64)], p: (f64, f64)) -> impl Iterator<Item = ((f64, f64), f64)> + '_ {
+    (0..hull.len()).filter_map(move |k| {
         let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
         let (ex, ey) = (b.0 - a.0, b.1 - a.1);
         let len = (ex * ex + ey * ey).sqrt();
-        if len < 1e-12 {
-            continue;
-        }
-        inside = inside.min((ex * (p.1 - a.1) - ey * (p.0 - a.0)) / len);
-    }
-    inside
+        (len >= 1e-12).then(|| {
+            let depth = (ex * (p.1 - a.1) - ey * (p.0 - a.0)) / len;
+            ((ey / len, -ex / len), depth)
+        })
+    })
 }
